@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.16)
+project(liggghts_bpm CXX)
+
+set(CMAKE_CXX_STANDARD 11)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+
+find_package(MPI REQUIRED COMPONENTS CXX)
+
+find_path(LIGGGHTS_INCLUDE_DIR lammps.h PATHS /usr/include/liggghts
+          DOC "directory holding LIGGGHTS's headers (lammps.h, bond.h, ...)")
+find_library(LIGGGHTS_LIBRARY NAMES liggghts DOC "libliggghts.so")
+if(NOT LIGGGHTS_INCLUDE_DIR OR NOT LIGGGHTS_LIBRARY)
+  message(FATAL_ERROR "LIGGGHTS 3.8 headers/library not found: "
+    "apt-get install --no-install-recommends libliggghts-dev libopenmpi-dev")
+endif()
+
+file(GLOB BPM_STYLE_SOURCES ${CMAKE_SOURCE_DIR}/src_plugin/*.cpp)
+
+# the plugin: style files + glue that interposes LIGGGHTS's style selection
+add_library(liggghts_bpm SHARED ${BPM_STYLE_SOURCES} src_plugin/plugin/bpm_plugin.cpp)
+target_include_directories(liggghts_bpm PUBLIC src_plugin src_plugin/plugin ${LIGGGHTS_INCLUDE_DIR})
+target_link_libraries(liggghts_bpm PUBLIC ${LIGGGHTS_LIBRARY} MPI::MPI_CXX ${CMAKE_DL_LIBS})
+target_compile_options(liggghts_bpm PRIVATE -Wall -Wno-unused-result -Wno-deprecated-declarations)
+
+# the driver: plugin linked before libliggghts so its definitions come first
+add_executable(liggghts-bpm src_plugin/plugin/liggghts_bpm_main.cpp)
+target_link_libraries(liggghts-bpm PRIVATE liggghts_bpm ${LIGGGHTS_LIBRARY} MPI::MPI_CXX)
+set_target_properties(liggghts-bpm PROPERTIES BUILD_RPATH "${CMAKE_BINARY_DIR}")
+
+# kernel unit tests (no LIGGGHTS needed)
+enable_testing()
+find_package(GTest)
+if(GTest_FOUND)
+  add_executable(test_bond_kernel tests/kernel/test_bond_kernel.cpp)
+  target_include_directories(test_bond_kernel PRIVATE src_plugin)
+  target_link_libraries(test_bond_kernel PRIVATE GTest::gtest_main)
+  add_test(NAME bond_kernel COMMAND test_bond_kernel)
+else()
+  message(WARNING "GoogleTest not found: kernel unit tests not built "
+                  "(apt-get install libgtest-dev)")
+endif()

@@ -1,0 +1,71 @@
+/* ----------------------------------------------------------------------
+   liggghts-bpm: bond_style musen/elastic
+
+   MUSEN-style elastic solid bond between spheres (seed paper eqs. 1-5):
+   total normal force from the bond's length change, incremental tangential
+   force, bending and torsion moments rotated with the bond every step,
+   breakage on normal or shear stress. The physics is in bpm_bond_kernel.h.
+------------------------------------------------------------------------- */
+
+#ifdef BOND_CLASS
+
+BondStyle(musen/elastic,BondMusenElastic)
+
+#else
+
+#ifndef LMP_BOND_MUSEN_ELASTIC_H
+#define LMP_BOND_MUSEN_ELASTIC_H
+
+#include "bond.h"
+#include "bpm_bond_kernel.h"
+#include <cstdio>
+
+namespace LAMMPS_NS {
+
+class BondMusenElastic : public Bond {
+ public:
+  BondMusenElastic(class LAMMPS *);
+  virtual ~BondMusenElastic();
+  virtual void compute(int, int);
+  virtual void settings(int, char **);
+  virtual void coeff(int, char **);
+  virtual void init_style();
+  virtual double equilibrium_distance(int);
+  virtual void write_restart(FILE *);
+  virtual void read_restart(FILE *);
+  virtual void write_data(FILE *);
+  virtual double single(int, double, int, int, double &);
+  virtual double memory_usage();
+
+  // one local bond: owner i (local), partner j (local or ghost), slot m of i
+  struct LocalBond { int i, j, slot, type; };
+
+  // walk the local bonds; used by compute bond/musen and bond/musen/local
+  int local_bond_count();
+  const LocalBond *local_bonds();
+  // forces/stresses of a local bond from the history as it is (no increment)
+  bool evaluate(const LocalBond &, BPM::BondResult &, bool &broken);
+  class FixBondHistoryMusen *history_fix() { return fix_history; }
+  const BPM::BondType &bond_type_params(int t) const { return params[t]; }
+
+  // the caller changed the bond topology: rebuild the local list
+  void topology_changed() { list_ncalls = -1; }
+
+ protected:
+  BPM::BondOptions options;
+  BPM::BondType *params;     // [ntypes+1]
+  class FixBondHistoryMusen *fix_history;
+  LocalBond *list;
+  int nlist, maxlist;
+  bigint list_ncalls;
+
+  void allocate();
+  void find_or_create_history_fix();
+  void build_local_list();
+  bool init_bond(const LocalBond &, double *hist);
+};
+
+}
+
+#endif
+#endif

@@ -1,0 +1,321 @@
+/* ----------------------------------------------------------------------
+   liggghts-bpm: MUSEN-style elastic solid-bond kernel (no LIGGGHTS needed)
+
+   One bond's state update from the two particles' kinematics, following
+   the seed paper eqs. (1)-(5). Everything here is pure and header-only so
+   it is unit-tested without LIGGGHTS and compiled inline into the bond loop.
+
+   Sign conventions: i is the bond's first atom, d = x_i - x_j, n = d/|d|.
+   Forces/torques returned are the ones acting on i (force on j = -force_i).
+------------------------------------------------------------------------- */
+
+#ifndef LMP_BPM_BOND_KERNEL_H
+#define LMP_BPM_BOND_KERNEL_H
+
+#include <cmath>
+
+namespace BPM {
+
+enum LengthMode { LENGTH_SURFACE = 0, LENGTH_CENTER = 1 };
+enum RotationMode { ROTATION_OBJECTIVE = 0, ROTATION_MUSEN = 1 };
+
+// Per-bond history, 14 doubles, stored per owning atom and bond slot.
+enum HistoryIndex {
+  H_L0 = 0,      // initial bond length (<= 0: not yet initialised)
+  H_FT = 1,      // tangential force F_t (3)
+  H_MT = 4,      // bending moment M_t (3)
+  H_MN = 7,      // torsion moment M_n (3)
+  H_DPREV = 10,  // bond vector d at the last update (3)
+  H_BROKEN = 13, // 1.0 once broken
+  HISTORY_SIZE = 14
+};
+
+static const double BPM_PI = 3.14159265358979323846;
+
+// Per-type material constants, precomputed once by the bond style.
+struct BondType {
+  double E;        // Young's modulus of the bond material
+  double nu;       // Poisson ratio
+  double G;        // shear modulus E/(2(1+nu))
+  double sigma_n;  // normal (tensile/compressive) strength
+  double sigma_t;  // shear strength
+  double diameter; // nominal bond diameter D_b
+};
+
+struct BondOptions {
+  int length_mode;    // LengthMode
+  int rotation_mode;  // RotationMode
+  bool breakable;
+  double damping;     // BETA, fraction of critical damping, 0 = off
+};
+
+// The two particles' state; x, v, omega point at 3-vectors.
+struct ParticleState {
+  const double *x, *v, *omega;
+  double radius, mass;
+};
+
+// Cross-section of a bond: D = min(D_b, 2 r_i, 2 r_j).
+struct BondSection {
+  double R, A, I, J;
+};
+
+struct BondResult {
+  double force[3];     // on i: F_n + F_t (+ damping)
+  double torque_i[3];  // M_n + M_t - (d/2) x F_t
+  double torque_j[3];  // -(M_n + M_t) - (d/2) x F_t
+  double normal_force; // signed |F_n|: > 0 in tension
+  double sigma, tau;   // breakage stresses
+  double strain;       // L/L0
+  double energy;       // elastic energy stored in the bond
+  bool broke;          // broke in this update
+};
+
+// ---------------------------------------------------------------------
+// small vector helpers
+
+inline double dot3(const double *a, const double *b)
+{ return a[0]*b[0] + a[1]*b[1] + a[2]*b[2]; }
+
+inline void cross3(const double *a, const double *b, double *c)
+{
+  c[0] = a[1]*b[2] - a[2]*b[1];
+  c[1] = a[2]*b[0] - a[0]*b[2];
+  c[2] = a[0]*b[1] - a[1]*b[0];
+}
+
+inline double norm3(const double *a) { return std::sqrt(dot3(a, a)); }
+
+// remove the component of a along unit vector n
+inline void project_out(double *a, const double *n)
+{
+  const double an = dot3(a, n);
+  a[0] -= an*n[0]; a[1] -= an*n[1]; a[2] -= an*n[2];
+}
+
+// ---------------------------------------------------------------------
+// geometry
+
+inline BondSection bond_section(double nominal_diameter, double ri, double rj)
+{
+  double D = nominal_diameter;
+  if (2.0*ri < D) D = 2.0*ri;
+  if (2.0*rj < D) D = 2.0*rj;
+  BondSection s;
+  s.R = 0.5*D;
+  s.A = BPM_PI*s.R*s.R;
+  s.I = 0.25*BPM_PI*s.R*s.R*s.R*s.R;
+  s.J = 2.0*s.I;
+  return s;
+}
+
+// Seed eq. (3): surface length L = L_c - sqrt(r_i^2 - R_b^2) - sqrt(r_j^2 - R_b^2)
+inline double bond_length(int length_mode, double center_distance,
+                          double ri, double rj, double Rb)
+{
+  if (length_mode == LENGTH_CENTER) return center_distance;
+  const double ci = ri*ri - Rb*Rb, cj = rj*rj - Rb*Rb;
+  return center_distance - std::sqrt(ci > 0.0 ? ci : 0.0)
+                         - std::sqrt(cj > 0.0 ? cj : 0.0);
+}
+
+inline bool history_initialised(const double *h) { return h[H_L0] > 0.0; }
+inline bool history_broken(const double *h) { return h[H_BROKEN] != 0.0; }
+
+// Start a bond at the current configuration: L0 = L, no stored loads.
+// Returns L0 (the caller rejects L0 <= 0).
+inline double init_history(double *h, int length_mode, const double *d,
+                           double ri, double rj, const BondType &t)
+{
+  const BondSection s = bond_section(t.diameter, ri, rj);
+  const double L0 = bond_length(length_mode, norm3(d), ri, rj, s.R);
+  for (int k = 0; k < HISTORY_SIZE; k++) h[k] = 0.0;
+  h[H_L0] = L0;
+  h[H_DPREV+0] = d[0]; h[H_DPREV+1] = d[1]; h[H_DPREV+2] = d[2];
+  return L0;
+}
+
+// ---------------------------------------------------------------------
+// rotation of stored vectors with the bond (the transformation matrix T)
+
+// rotation objective: X <- R_spin(n, phi) R_align(n_prev -> n) X,
+// with the Rodrigues form R X = X cos + c x X + (c.X) c/(1+cos), c = n_prev x n.
+inline void rotate_objective(double *X, const double *n_prev, const double *n,
+                             double spin_angle)
+{
+  double c[3], cx[3];
+  cross3(n_prev, n, c);
+  const double cosa = dot3(n_prev, n);
+  if (cosa > -0.999999) {
+    cross3(c, X, cx);
+    const double f = dot3(c, X)/(1.0 + cosa);
+    for (int k = 0; k < 3; k++) X[k] = X[k]*cosa + cx[k] + f*c[k];
+  }
+  if (spin_angle != 0.0) {
+    const double cs = std::cos(spin_angle), sn = std::sin(spin_angle);
+    double nx[3];
+    cross3(n, X, nx);
+    const double nX = dot3(n, X);
+    for (int k = 0; k < 3; k++)
+      X[k] = X[k]*cs + nx[k]*sn + n[k]*nX*(1.0 - cs);
+  }
+}
+
+// rotation musen: MUSEN 1.74's arithmetic, X <- (I + [t]x)(I - [Phi]x) X,
+// t = d_prev x d (not normalised), Phi = n (n.(w_i+w_j)) dt/2.
+inline void rotate_musen(double *X, const double *t, const double *Phi)
+{
+  double px[3], y[3], ty[3];
+  cross3(Phi, X, px);
+  for (int k = 0; k < 3; k++) y[k] = X[k] - px[k];
+  cross3(t, y, ty);
+  for (int k = 0; k < 3; k++) X[k] = y[k] + ty[k];
+}
+
+// ---------------------------------------------------------------------
+// Elastic energy stored in a bond: normal + shear + bending + torsion.
+inline double bond_energy(double kn_stretch2, const double *h,
+                          const BondType &t, const BondSection &s, double L0)
+{
+  const double kt = t.G*s.A/L0, kb = t.E*s.I/L0, ktor = t.G*s.J/L0;
+  return 0.5*kn_stretch2
+    + 0.5*dot3(h + H_FT, h + H_FT)/kt
+    + 0.5*dot3(h + H_MT, h + H_MT)/kb
+    + 0.5*dot3(h + H_MN, h + H_MN)/ktor;
+}
+
+/* ---------------------------------------------------------------------
+   One bond's update.
+   increment = true:  rotate the stored F_t, M_t, M_n with the bond and add
+                      this step's increments (seed eq. 4), then test breakage.
+   increment = false: forces from the stored history as it is (setup calls,
+                      reports); history is not changed.
+   Returns false when the bond is (or just became) broken: result forces 0.
+------------------------------------------------------------------------ */
+inline bool update_bond(const BondType &t, const BondOptions &opt,
+                        const ParticleState &pi, const ParticleState &pj,
+                        const double *d, double dt, bool increment,
+                        double *h, BondResult &r)
+{
+  for (int k = 0; k < 3; k++) r.force[k] = r.torque_i[k] = r.torque_j[k] = 0.0;
+  r.normal_force = r.sigma = r.tau = r.energy = 0.0;
+  r.strain = 1.0;
+  r.broke = false;
+  if (history_broken(h)) return false;
+
+  const double Lc = norm3(d);
+  const double inv_Lc = 1.0/Lc;
+  const double n[3] = {d[0]*inv_Lc, d[1]*inv_Lc, d[2]*inv_Lc};
+  const BondSection s = bond_section(t.diameter, pi.radius, pj.radius);
+  const double L0 = h[H_L0];
+  const double L = bond_length(opt.length_mode, Lc, pi.radius, pj.radius, s.R);
+  const double strain = (L - L0)/L0;
+  r.strain = L/L0;
+
+  // eq. (1): total normal force, k_n = E_b/L0
+  const double Fn_mag = -t.E*s.A*strain;   // along n, on i
+  double *Ft = h + H_FT, *Mt = h + H_MT, *Mn = h + H_MN, *dprev = h + H_DPREV;
+
+  // relative velocity at the bond midpoint and relative spin
+  double wsum[3], wsum_x_half_d[3], vrel[3], wrel[3];
+  for (int k = 0; k < 3; k++) wsum[k] = pi.omega[k] + pj.omega[k];
+  const double half_d[3] = {0.5*d[0], 0.5*d[1], 0.5*d[2]};
+  cross3(wsum, half_d, wsum_x_half_d);
+  for (int k = 0; k < 3; k++) {
+    vrel[k] = pi.v[k] - pj.v[k] - wsum_x_half_d[k];
+    wrel[k] = pi.omega[k] - pj.omega[k];
+  }
+  const double vn = dot3(vrel, n), wn = dot3(wrel, n);
+  double vt[3], wt[3], wnv[3];
+  for (int k = 0; k < 3; k++) {
+    vt[k] = vrel[k] - vn*n[k];
+    wnv[k] = wn*n[k];
+    wt[k] = wrel[k] - wnv[k];
+  }
+
+  if (increment) {
+    // rotate the stored vectors with the bond (matrix T)
+    if (opt.rotation_mode == ROTATION_OBJECTIVE) {
+      const double Lp = norm3(dprev);
+      const double np[3] = {dprev[0]/Lp, dprev[1]/Lp, dprev[2]/Lp};
+      const double spin = dot3(wsum, n)*0.5*dt;
+      rotate_objective(Ft, np, n, spin);
+      rotate_objective(Mt, np, n, spin);
+      rotate_objective(Mn, np, n, spin);
+    } else {
+      double tvec[3], Phi[3];
+      cross3(dprev, d, tvec);
+      const double phi = dot3(n, wsum)*0.5*dt;
+      for (int k = 0; k < 3; k++) Phi[k] = n[k]*phi;
+      rotate_musen(Ft, tvec, Phi);
+      rotate_musen(Mt, tvec, Phi);
+      rotate_musen(Mn, tvec, Phi);
+    }
+    // eq. (4): incremental tangential force, bending and torsion moments
+    const double ct = dt*t.G/L0*s.A, cb = dt*t.E/L0*s.I, ctor = dt*t.G/L0*s.J;
+    for (int k = 0; k < 3; k++) {
+      Ft[k] -= vt[k]*ct;
+      Mt[k] -= wt[k]*cb;
+      Mn[k] -= wnv[k]*ctor;
+    }
+    if (opt.rotation_mode == ROTATION_OBJECTIVE) {
+      project_out(Ft, n);
+      project_out(Mt, n);
+      const double mn = dot3(Mn, n);
+      for (int k = 0; k < 3; k++) Mn[k] = mn*n[k];
+    }
+    dprev[0] = d[0]; dprev[1] = d[1]; dprev[2] = d[2];
+  }
+
+  // eq. (5): breakage stresses (never include damping)
+  const double Ft_abs = norm3(Ft), Mt_abs = norm3(Mt), Mn_abs = norm3(Mn);
+  const double sign = (L < L0) ? -1.0 : 1.0;
+  r.sigma = sign*std::fabs(Fn_mag)/s.A + Mt_abs*s.R/s.I;
+  r.tau = Ft_abs/s.A + Mn_abs*s.R/s.J;
+  r.normal_force = -Fn_mag;  // > 0 in tension
+  if (increment && opt.breakable &&
+      (r.sigma >= t.sigma_n || r.tau >= t.sigma_t)) {
+    h[H_BROKEN] = 1.0;
+    r.broke = true;
+    return false;
+  }
+
+  const double kn = t.E*s.A/L0;
+  r.energy = bond_energy(kn*(L - L0)*(L - L0), h, t, s, L0);
+
+  // optional viscous damping, BETA x critical damping 2 sqrt(k m_red) per mode
+  double Fd[3] = {0.0, 0.0, 0.0}, Md[3] = {0.0, 0.0, 0.0};
+  if (opt.damping > 0.0) {
+    const double m_red = pi.mass*pj.mass/(pi.mass + pj.mass);
+    const double Ii = 0.4*pi.mass*pi.radius*pi.radius;
+    const double Ij = 0.4*pj.mass*pj.radius*pj.radius;
+    const double I_red = Ii*Ij/(Ii + Ij);
+    const double cn = 2.0*opt.damping*std::sqrt(kn*m_red);
+    const double ctan = 2.0*opt.damping*std::sqrt(t.G*s.A/L0*m_red);
+    const double cbend = 2.0*opt.damping*std::sqrt(t.E*s.I/L0*I_red);
+    const double ctors = 2.0*opt.damping*std::sqrt(t.G*s.J/L0*I_red);
+    for (int k = 0; k < 3; k++) {
+      Fd[k] = -cn*vn*n[k] - ctan*vt[k];
+      Md[k] = -cbend*wt[k] - ctors*wnv[k];
+    }
+  }
+
+  // forces on i (on j: the negative); F_t acts at the bond midpoint, -d/2 from x_i
+  // (the normal part of the damping force is parallel to d: no lever)
+  double Fsum[3], lever[3];
+  for (int k = 0; k < 3; k++) {
+    Fsum[k] = Ft[k] + Fd[k];
+    r.force[k] = Fn_mag*n[k] + Fsum[k];
+  }
+  cross3(half_d, Fsum, lever);
+  for (int k = 0; k < 3; k++) {
+    const double M = Mn[k] + Mt[k] + Md[k];
+    r.torque_i[k] = M - lever[k];
+    r.torque_j[k] = -M - lever[k];
+  }
+  return true;
+}
+
+} // namespace BPM
+
+#endif

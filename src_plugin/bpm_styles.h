@@ -1,0 +1,10 @@
+/* ----------------------------------------------------------------------
+   liggghts-bpm: the list of the plugin's style headers. Included once
+   normally (class definitions) and once with BOND_CLASS / FIX_CLASS /
+   COMPUTE_CLASS defined (style tables), the way LIGGGHTS's style_*.h work.
+------------------------------------------------------------------------- */
+
+#include "bond_musen_elastic.h"
+#include "fix_bond_history_musen.h"
+#include "compute_bond_musen.h"
+#include "compute_bond_musen_local.h"

@@ -1,0 +1,196 @@
+/* ----------------------------------------------------------------------
+   liggghts-bpm: per-bond history of bond_style musen/elastic
+------------------------------------------------------------------------- */
+
+#include "fix_bond_history_musen.h"
+#include "atom.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "memory.h"
+#include "update.h"
+#include <cstdio>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+/* ---------------------------------------------------------------------- */
+
+FixBondHistoryMusen::FixBondHistoryMusen(LAMMPS *lmp, int narg, char **arg) :
+  Fix(lmp, narg, arg), history(NULL), slots_per_atom(0),
+  last_increment_step(-1), nmax(0)
+{
+  if (narg != 3) error->all(FLERR,"Illegal fix bond/history/musen command: "
+                            "it takes no arguments (created by bond_style musen/elastic)");
+  if (atom->molecular == 0)
+    error->all(FLERR,"Fix bond/history/musen requires an atom style with bonds");
+  slots_per_atom = atom->bond_per_atom;
+  if (slots_per_atom < 1) slots_per_atom = 1;
+
+  restart_global = 1;
+  restart_peratom = 1;
+
+  grow_arrays(atom->nmax);
+  atom->add_callback(0);
+  atom->add_callback(1);
+}
+
+FixBondHistoryMusen::~FixBondHistoryMusen()
+{
+  atom->delete_callback(id,0);
+  atom->delete_callback(id,1);
+  memory->destroy(history);
+}
+
+int FixBondHistoryMusen::setmask()
+{
+  int mask = 0;
+  mask |= PRE_NEIGHBOR;
+  mask |= MIN_PRE_NEIGHBOR;
+  return mask;
+}
+
+/* ----------------------------------------------------------------------
+   bond partners must be present as ghosts before neighbor->build() is asked
+   for them: give a message that names the communication cutoff
+------------------------------------------------------------------------- */
+
+void FixBondHistoryMusen::check_bond_partners()
+{
+  const int nlocal = atom->nlocal;
+  int *num_bond = atom->num_bond;
+  int **bond_atom = atom->bond_atom;
+  int **bond_type = atom->bond_type;
+  for (int i = 0; i < nlocal; i++)
+    for (int m = 0; m < num_bond[i]; m++) {
+      if (bond_type[i][m] <= 0) continue;
+      if (atom->map(bond_atom[i][m]) < 0) {
+        char str[512];
+        double cut = comm->cutghostuser;
+        sprintf(str,"Bond style musen/elastic: atom %d of the bond %d-%d is not "
+                "known on proc %d at step " BIGINT_FORMAT ": the communication "
+                "cutoff (ghost cutoff >= %g) is shorter than this bond; use "
+                "'communicate single cutoff X vel yes' with X above the longest "
+                "bond's center distance",
+                bond_atom[i][m],atom->tag[i],bond_atom[i][m],comm->me,
+                update->ntimestep,cut);
+        error->one(FLERR,str);
+      }
+    }
+}
+
+void FixBondHistoryMusen::setup_pre_neighbor() { check_bond_partners(); }
+void FixBondHistoryMusen::pre_neighbor() { check_bond_partners(); }
+
+/* ---------------------------------------------------------------------- */
+
+void FixBondHistoryMusen::grow_arrays(int nmax_new)
+{
+  const int n = slots_per_atom*BPM::HISTORY_SIZE;
+  memory->grow(history,nmax_new,n,"bond/history/musen:history");
+  for (int i = nmax; i < nmax_new; i++)
+    for (int k = 0; k < n; k++) history[i][k] = 0.0;
+  if (nmax_new > nmax) nmax = nmax_new;
+}
+
+void FixBondHistoryMusen::copy_arrays(int i, int j, int /*delflag*/)
+{
+  memcpy(history[j],history[i],sizeof(double)*slots_per_atom*BPM::HISTORY_SIZE);
+}
+
+void FixBondHistoryMusen::set_arrays(int i)
+{
+  memset(history[i],0,sizeof(double)*slots_per_atom*BPM::HISTORY_SIZE);
+}
+
+void FixBondHistoryMusen::reset_slot(int i, int m)
+{
+  memset(slot(i,m),0,sizeof(double)*BPM::HISTORY_SIZE);
+}
+
+/* ----------------------------------------------------------------------
+   exchange and restart carry the used slots only: [count, slots...]
+------------------------------------------------------------------------- */
+
+int FixBondHistoryMusen::pack_exchange(int i, double *buf)
+{
+  int nslots = atom->num_bond[i];
+  if (nslots > slots_per_atom) nslots = slots_per_atom;
+  const int n = nslots*BPM::HISTORY_SIZE;
+  buf[0] = nslots;
+  memcpy(&buf[1],history[i],sizeof(double)*n);
+  return n + 1;
+}
+
+int FixBondHistoryMusen::unpack_exchange(int nlocal, double *buf)
+{
+  const int nslots = static_cast<int>(buf[0]);
+  const int n = nslots*BPM::HISTORY_SIZE;
+  set_arrays(nlocal);
+  memcpy(history[nlocal],&buf[1],sizeof(double)*n);
+  return n + 1;
+}
+
+int FixBondHistoryMusen::pack_restart(int i, double *buf)
+{
+  int nslots = atom->num_bond[i];
+  if (nslots > slots_per_atom) nslots = slots_per_atom;
+  const int n = nslots*BPM::HISTORY_SIZE;
+  buf[0] = n + 2;        // LAMMPS convention: first value = size of this block
+  buf[1] = nslots;
+  memcpy(&buf[2],history[i],sizeof(double)*n);
+  return n + 2;
+}
+
+void FixBondHistoryMusen::unpack_restart(int nlocal, int nth)
+{
+  double **extra = atom->extra;
+  int m = 0;
+  for (int i = 0; i < nth; i++) m += static_cast<int>(extra[nlocal][m]);
+  m++;
+  int nslots = static_cast<int>(extra[nlocal][m++]);
+  if (nslots > slots_per_atom)
+    error->one(FLERR,"Fix bond/history/musen: restart file has more bond slots "
+               "per atom than this run ('extra bond per atom' changed?)");
+  set_arrays(nlocal);
+  memcpy(history[nlocal],&extra[nlocal][m],sizeof(double)*nslots*BPM::HISTORY_SIZE);
+}
+
+int FixBondHistoryMusen::size_restart(int i)
+{
+  int nslots = atom->num_bond[i];
+  if (nslots > slots_per_atom) nslots = slots_per_atom;
+  return nslots*BPM::HISTORY_SIZE + 2;
+}
+
+int FixBondHistoryMusen::maxsize_restart()
+{
+  return slots_per_atom*BPM::HISTORY_SIZE + 2;
+}
+
+/* ----------------------------------------------------------------------
+   global state: the step whose increments the history holds, so a second
+   run (or a restarted one) never increments the same step twice
+------------------------------------------------------------------------- */
+
+void FixBondHistoryMusen::write_restart(FILE *fp)
+{
+  if (comm->me != 0) return;
+  double list[2] = {static_cast<double>(last_increment_step),
+                    static_cast<double>(slots_per_atom)};
+  int size = 2*sizeof(double);
+  fwrite(&size,sizeof(int),1,fp);
+  fwrite(list,sizeof(double),2,fp);
+}
+
+void FixBondHistoryMusen::restart(char *buf)
+{
+  double *list = (double *) buf;
+  last_increment_step = static_cast<bigint>(list[0]);
+}
+
+double FixBondHistoryMusen::memory_usage()
+{
+  return static_cast<double>(nmax)*slots_per_atom*BPM::HISTORY_SIZE*sizeof(double);
+}
