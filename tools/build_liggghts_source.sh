@@ -222,8 +222,29 @@ remove_vtk_only_files() {
     log "removed dump_mesh_vtk.{cpp,h} (VTK-only, unguarded)"
 }
 
+fix_makefile_auto() {
+    # GNU make >= 4.3 no longer strips the backslash of "\#" inside a function
+    # call, so Makefile.auto's probes  $(shell echo '\#include <mpi.h> ...')
+    # write "\#include" and every probe misfires (Open MPI is then taken for
+    # MPICH and -lmpich -lmpichcxx is linked).  A variable holding "#" works
+    # with every make version.
+    local f="$SRC/MAKE/Makefile.auto"
+    if grep -q '^LIGGGHTS_BPM_HASH := ' "$f"; then
+        log "Makefile.auto: already fixed"; return
+    fi
+    local n
+    n=$(grep -c '\\#' "$f" || true)
+    [ "$n" -gt 0 ] || die "Makefile.auto: no '\\#' probes found -- source differs from LIGGGHTS 3.8.0"
+    sed -i 's/\\#/$(LIGGGHTS_BPM_HASH)/g' "$f"
+    sed -i '1i # liggghts-bpm: "\\#" inside $(shell ...) breaks with GNU make >= 4.3\nLIGGGHTS_BPM_HASH := \\#' "$f"
+    grep -q '\\#include' "$f" && die "Makefile.auto: fix did not apply"
+    [ "$(sed -n 2p "$f")" = 'LIGGGHTS_BPM_HASH := \#' ] || die "Makefile.auto: fix did not apply"
+    log "Makefile.auto: $n '\\#' probe lines made GNU make 4.3 safe"
+}
+
 fix_utils_h
 fix_finish_cpp
+fix_makefile_auto
 remove_vtk_only_files
 
 # ----------------------------------------------------------- style files

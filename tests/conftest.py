@@ -1,0 +1,136 @@
+"""Shared helpers for the LIGGGHTS deck tests: build, run, parse."""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BUILD = ROOT / "build"
+DRIVER = BUILD / "liggghts-bpm"
+PLUGIN = BUILD / "libliggghts_bpm.so"
+sys.path.insert(0, str(ROOT / "tools"))
+
+MPIRUN = ["mpirun", "--allow-run-as-root", "--oversubscribe", "--bind-to", "none"]
+
+# common head of the bonded-sphere decks
+DECK_HEAD = """\
+units           si
+atom_style      hybrid sphere molecular
+atom_modify     map array sort 0 0.0
+boundary        {boundary}
+newton          off on
+communicate     single cutoff {cutoff} vel yes
+{processors}
+read_data       {data}
+neighbor        {skin} bin
+neigh_modify    delay 0 every 1 check yes
+"""
+
+
+def ensure_build():
+    """Configure and build the plugin and driver once per test session."""
+    if not (BUILD / "CMakeCache.txt").exists():
+        subprocess.run(["cmake", "-S", str(ROOT), "-B", str(BUILD)], check=True,
+                       stdout=subprocess.DEVNULL)
+    subprocess.run(["cmake", "--build", str(BUILD), "-j2"], check=True,
+                   stdout=subprocess.DEVNULL)
+
+
+@pytest.fixture(scope="session")
+def driver():
+    ensure_build()
+    return DRIVER
+
+
+def deck_head(data, boundary="f f f", cutoff=1e-4, skin=2e-5, processors=""):
+    return DECK_HEAD.format(boundary=boundary, cutoff=cutoff, skin=skin,
+                            processors=processors, data=data)
+
+
+class Run:
+    def __init__(self, proc, cwd):
+        self.returncode = proc.returncode
+        self.output = proc.stdout + proc.stderr
+        self.cwd = Path(cwd)
+
+    def thermo(self):
+        """Thermo rows of the last run as a dict of column -> array."""
+        return parse_thermo(self.output)
+
+
+def run_deck(cwd, deck, np_=1, executable=None, check=True, timeout=900,
+             env=None):
+    """Write `deck` to cwd/in.deck and run it with the driver (mpirun if np_>1)."""
+    cwd = Path(cwd)
+    (cwd / "in.deck").write_text(deck)
+    exe = str(executable or DRIVER)
+    cmd = ([*MPIRUN, "-np", str(np_)] if np_ > 1 else []) + \
+        [exe, "-in", "in.deck", "-log", "log.liggghts"]
+    e = dict(os.environ)
+    e.update(env or {})
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env=e)
+    r = Run(proc, cwd)
+    if check and (proc.returncode != 0 or "ERROR" in r.output):
+        raise AssertionError(f"LIGGGHTS run failed ({proc.returncode}):\n"
+                             + r.output[-4000:])
+    return r
+
+
+def parse_thermo(text):
+    """Parse the last thermo block (header 'Step ...' until 'Loop time')."""
+    lines = text.splitlines()
+    blocks = []
+    for k, line in enumerate(lines):
+        if line.strip().startswith("Step "):
+            cols = line.split()
+            rows = []
+            for row in lines[k + 1:]:
+                if row.startswith("Loop time"):
+                    break
+                parts = row.split()
+                if len(parts) != len(cols):
+                    continue
+                try:
+                    rows.append([float(p) for p in parts])
+                except ValueError:
+                    continue
+            blocks.append((cols, np.array(rows)))
+    if not blocks:
+        raise AssertionError("no thermo output found")
+    cols, data = blocks[-1]
+    return {c: data[:, i] for i, c in enumerate(cols)}
+
+
+def read_dump(path):
+    """Read a LAMMPS text dump: list of (step, columns, array) per snapshot."""
+    snaps = []
+    with open(path) as f:
+        lines = f.read().splitlines()
+    k = 0
+    while k < len(lines):
+        if lines[k].startswith("ITEM: TIMESTEP"):
+            step = int(lines[k + 1])
+            n = int(lines[k + 3])
+            j = k + 4
+            while not lines[j].startswith("ITEM: ATOMS"):
+                j += 1
+            cols = lines[j].split()[2:]
+            arr = np.array([[float(v) for v in lines[j + 1 + m].split()]
+                            for m in range(n)])
+            snaps.append((step, cols, arr))
+            k = j + 1 + n
+        else:
+            k += 1
+    return snaps
+
+
+def copper_mass(radius, density=8930.0):
+    return density * 4.0 / 3.0 * np.pi * radius ** 3
