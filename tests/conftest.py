@@ -75,7 +75,7 @@ def run_deck(cwd, deck, np_=1, executable=None, check=True, timeout=900,
         [exe, "-in", "in.deck", "-log", "log.liggghts"]
     e = dict(os.environ)
     e.update(env or {})
-    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True,
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, errors="replace",
                           timeout=timeout, env=e)
     r = Run(proc, cwd)
     if check and (proc.returncode != 0 or "ERROR" in r.output):

@@ -299,7 +299,9 @@ if [ "${LIGGGHTS_BPM_NO_CCACHE:-0}" != 1 ] && command -v ccache >/dev/null 2>&1;
     ccache --max-size="${CCACHE_MAXSIZE:-2G}" >/dev/null
     # the source tree moves between builds; compile commands use relative paths
     export CCACHE_BASEDIR="$BUILD_DIR"
-    ccache --zero-stats >/dev/null 2>&1 || true
+    # per-build statistics without touching the cache's global counters
+    export CCACHE_STATSLOG="$BUILD_DIR/ccache-stats.log"
+    rm -f "$CCACHE_STATSLOG"
     USE_CCACHE=1
     log "ccache enabled (CCACHE_DIR=$CCACHE_DIR)"
 else
@@ -324,7 +326,7 @@ if [ $rc -ne 0 ] || [ ! -x "$SRC/lmp_auto" ]; then
 fi
 if [ "$USE_CCACHE" = 1 ]; then
     log "ccache statistics for this build:"
-    ccache --show-stats 2>/dev/null | grep -Ei 'hit|miss|cache size' | sed 's/^/    /' || true
+    ccache --show-log-stats 2>/dev/null | grep -Ei 'hit|miss' | sed 's/^/    /' || true
 fi
 
 EXE="$SRC/lmp_auto"

@@ -1,0 +1,103 @@
+"""Breakage happens at the load predicted by sigma = s|F_n|/A + |M_t| R_b/I and
+tau = |F_t|/A + |M_n| R_b/J, for tension, shear, bending and torsion separately.
+The particles' motion is prescribed (fix move linear, or constant spins with no
+integrator), so the load at step n is known in closed form."""
+import math
+
+import numpy as np
+import pytest
+
+from conftest import deck_head, run_deck
+from liggghts_data import write_data
+
+R, LC, DB = 15e-6, 40e-6, 20e-6
+E, NU = 6e9, 0.3
+G = E / (2 * (1 + NU))
+SN, ST = 150e6, 120e6   # normal and shear strength
+HUGE = 1e15
+DT = 1e-9
+RB = DB / 2
+A, I, J = math.pi * RB ** 2, math.pi * RB ** 4 / 4, math.pi * RB ** 4 / 2
+L0 = LC - 2 * math.sqrt(R ** 2 - RB ** 2)     # 'length surface'
+TARGET = 1000.4                                 # predicted break step (non-integer)
+
+
+def cases():
+    # rate such that the failure criterion is met at step TARGET
+    v_tension = SN * L0 / E / (2 * DT * TARGET)          # each particle moves +-v along x
+    v_shear = ST * A / (G * A / L0) / (2 * DT * TARGET)  # +-v along y
+    w_bend = SN * I / RB / (E * I / L0) / (2 * DT * TARGET)   # +-w about z
+    w_twist = ST * J / RB / (G * J / L0) / (2 * DT * TARGET)  # +-w about x
+    return {
+        "tension": dict(sn=SN, st=HUGE, move=(v_tension, 0, 0), spin=(0, 0, 0)),
+        "shear": dict(sn=HUGE, st=ST, move=(0, v_shear, 0), spin=(0, 0, 0)),
+        "bending": dict(sn=SN, st=HUGE, move=None, spin=(0, 0, w_bend)),
+        "torsion": dict(sn=HUGE, st=ST, move=None, spin=(w_twist, 0, 0)),
+    }
+
+
+@pytest.mark.parametrize("mode", ["tension", "shear", "bending", "torsion"])
+def test_break_at_predicted_load(driver, tmp_path, mode):
+    c = cases()[mode]
+    w = np.array(c["spin"])
+    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+               diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
+               box=((-2e-4, 2e-4),) * 3, omegas=[w, -w])
+    move = ""
+    if c["move"] is not None:
+        vx, vy, vz = c["move"]
+        move = f"""group           a1 id 1
+group           a2 id 2
+fix             m1 a1 move linear {vx!r} {vy!r} {vz!r}
+fix             m2 a2 move linear {-vx!r} {-vy!r} {-vz!r}
+"""
+    deck = deck_head("pair.data") + f"""
+bond_style      musen/elastic
+bond_coeff      1 {E} {NU} {c['sn']} {c['st']} {DB}
+pair_style      none
+{move}
+timestep        {DT}
+compute         b all bond/musen
+compute         bl all bond/musen/local
+thermo_style    custom step c_b[1] c_b[2] c_b[3]
+thermo          1
+run             {int(TARGET) + 20}
+"""
+    res = run_deck(tmp_path, deck)
+    th = res.thermo()
+    broken = th["b[2]"]
+    assert broken[0] == 0 and broken[-1] == 1, "bond did not break"
+    first = int(th["Step"][np.argmax(broken > 0.5)])
+    print(f"{mode}: broke at step {first}, predicted {math.ceil(TARGET)}")
+    # the stored load grows linearly; criterion first met at ceil(TARGET)
+    assert abs(first - math.ceil(TARGET)) <= 1, (mode, first, TARGET)
+    # a broken bond transmits nothing and stays broken
+    after = th["Step"] >= first
+    assert np.all(th["b[1]"][after] == 0)
+    assert np.all(th["b[3]"][after] == 0)
+    assert np.all(th["b[3]"][~after][1:] > 0)
+
+
+def test_compression_does_not_break_in_tension_criterion(driver, tmp_path):
+    """s = -1 in compression: pushing the pair together by the tensile
+    breaking strain must not break the bond."""
+    v = SN * L0 / E / (2 * DT * TARGET)
+    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+               diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
+               box=((-2e-4, 2e-4),) * 3)
+    deck = deck_head("pair.data") + f"""
+bond_style      musen/elastic
+bond_coeff      1 {E} {NU} {SN} {HUGE} {DB}
+pair_style      none
+group           a1 id 1
+group           a2 id 2
+fix             m1 a1 move linear {-v!r} 0 0
+fix             m2 a2 move linear {v!r} 0 0
+timestep        {DT}
+compute         b all bond/musen
+thermo_style    custom step c_b[1] c_b[2]
+thermo          100
+run             {int(1.5 * TARGET)}
+"""
+    th = run_deck(tmp_path, deck).thermo()
+    assert np.all(th["b[2]"] == 0) and np.all(th["b[1]"] == 1)
