@@ -5,6 +5,7 @@
 #include "bond_musen_elastic.h"
 #include "fix_bond_history_musen.h"
 #include "atom.h"
+#include "bpm_error.h"
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
@@ -191,8 +192,8 @@ void BondMusenElastic::build_local_list()
       if (bond_type[i][m] <= 0) continue;
       int j = atom->map(bond_atom[i][m]);
       if (j < 0) {
-        fix_history->check_bond_partners();   // errors with the cutoff message
-        error->one(FLERR,"Bond style musen/elastic: bond partner missing");
+        fix_history->check_bond_partners(false);   // errors with the cutoff message
+        bpm_error_one(lmp,FLERR,"Bond style musen/elastic: bond partner missing");
       }
       j = domain->closest_image(i,j);
       if (nlist == maxlist) {
@@ -236,7 +237,7 @@ bool BondMusenElastic::init_bond(const LocalBond &b, double *hist)
             "D_b = %g larger than both particles (d = %g, %g): in 'length "
             "surface' the bond length sqrt(r^2 - R_b^2) would be undefined",
             atom->tag[b.i],atom->tag[b.j],b.type,t.diameter,2.0*ri,2.0*rj);
-    error->one(FLERR,str);
+    bpm_error_one(lmp,FLERR,str);
   }
   const double L0 = BPM::init_history(hist,options.length_mode,d,ri,rj,t);
   if (!(L0 > 0.0)) {
@@ -244,7 +245,7 @@ bool BondMusenElastic::init_bond(const LocalBond &b, double *hist)
             "L0 = %g <= 0 (particles overlap more than 'length surface' allows; "
             "use 'length center' or separate them)",
             atom->tag[b.i],atom->tag[b.j],L0);
-    error->one(FLERR,str);
+    bpm_error_one(lmp,FLERR,str);
   }
   return true;
 }
@@ -360,7 +361,7 @@ void BondMusenElastic::read_restart(FILE *fp)
   if (comm->me == 0) {
     if (fread(opts,sizeof(int),3,fp) != 3 || fread(buf,sizeof(double),1,fp) != 1 ||
         fread(p,sizeof(double),5*n,fp) != (size_t) 5*n)
-      error->one(FLERR,"Bond style musen/elastic: restart file is truncated");
+      bpm_error_one(lmp,FLERR,"Bond style musen/elastic: restart file is truncated");
   }
   MPI_Bcast(opts,3,MPI_INT,0,world);
   MPI_Bcast(buf,1,MPI_DOUBLE,0,world);

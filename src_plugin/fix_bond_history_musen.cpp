@@ -4,6 +4,7 @@
 
 #include "fix_bond_history_musen.h"
 #include "atom.h"
+#include "bpm_error.h"
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
@@ -11,6 +12,7 @@
 #include "update.h"
 #include <cstdio>
 #include <cstring>
+#include <cmath>
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
@@ -56,32 +58,50 @@ int FixBondHistoryMusen::setmask()
    for them: give a message that names the communication cutoff
 ------------------------------------------------------------------------- */
 
-void FixBondHistoryMusen::check_bond_partners()
+void FixBondHistoryMusen::check_bond_partners(bool check_length)
 {
   const int nlocal = atom->nlocal;
   int *num_bond = atom->num_bond;
   int **bond_atom = atom->bond_atom;
   int **bond_type = atom->bond_type;
+  double **x = atom->x;
+  const double cutghost = comm->cutghost[0];
+  double longest = 0.0;
   for (int i = 0; i < nlocal; i++)
     for (int m = 0; m < num_bond[i]; m++) {
       if (bond_type[i][m] <= 0) continue;
-      if (atom->map(bond_atom[i][m]) < 0) {
+      int j = atom->map(bond_atom[i][m]);
+      if (j < 0) {
         char str[512];
-        double cut = comm->cutghostuser;
         sprintf(str,"Bond style musen/elastic: atom %d of the bond %d-%d is not "
                 "known on proc %d at step " BIGINT_FORMAT ": the communication "
-                "cutoff (ghost cutoff >= %g) is shorter than this bond; use "
-                "'communicate single cutoff X vel yes' with X above the longest "
-                "bond's center distance",
+                "cutoff (%g) is shorter than this bond; use 'communicate single "
+                "cutoff X vel yes' with X above the longest bond's center distance",
                 bond_atom[i][m],atom->tag[i],bond_atom[i][m],comm->me,
-                update->ntimestep,cut);
-        error->one(FLERR,str);
+                update->ntimestep,cutghost);
+        bpm_error_one(lmp,FLERR,str);
       }
+      if (!check_length) continue;
+      j = domain->closest_image(i,j);
+      const double dx = x[i][0]-x[j][0], dy = x[i][1]-x[j][1], dz = x[i][2]-x[j][2];
+      const double L = sqrt(dx*dx + dy*dy + dz*dz);
+      if (L > longest) longest = L;
     }
+  if (!check_length) return;
+  double longest_all;
+  MPI_Allreduce(&longest,&longest_all,1,MPI_DOUBLE,MPI_MAX,world);
+  if (longest_all > cutghost) {
+    char str[512];
+    sprintf(str,"Bond style musen/elastic: the communication cutoff (%g) is "
+            "shorter than the longest bond (center distance %g): bond partners "
+            "would be missing on other MPI ranks; use 'communicate single cutoff "
+            "X vel yes' with X > %g",cutghost,longest_all,longest_all);
+    error->all(FLERR,str);
+  }
 }
 
-void FixBondHistoryMusen::setup_pre_neighbor() { check_bond_partners(); }
-void FixBondHistoryMusen::pre_neighbor() { check_bond_partners(); }
+void FixBondHistoryMusen::setup_pre_neighbor() { check_bond_partners(true); }
+void FixBondHistoryMusen::pre_neighbor() { check_bond_partners(false); }
 
 /* ---------------------------------------------------------------------- */
 
@@ -151,7 +171,7 @@ void FixBondHistoryMusen::unpack_restart(int nlocal, int nth)
   m++;
   int nslots = static_cast<int>(extra[nlocal][m++]);
   if (nslots > slots_per_atom)
-    error->one(FLERR,"Fix bond/history/musen: restart file has more bond slots "
+    bpm_error_one(lmp,FLERR,"Fix bond/history/musen: restart file has more bond slots "
                "per atom than this run ('extra bond per atom' changed?)");
   set_arrays(nlocal);
   memcpy(history[nlocal],&extra[nlocal][m],sizeof(double)*nslots*BPM::HISTORY_SIZE);

@@ -47,7 +47,9 @@ class FixBondHistoryMusen : public Fix {
   double *slot(int i, int m) { return history[i] + m*BPM::HISTORY_SIZE; }
   // reset one slot so the bond is initialised (L0 taken) at its next use
   void reset_slot(int i, int m);
-  void check_bond_partners();
+  // error if a bond partner is no ghost, or (check_length) a bond is longer
+  // than the communication cutoff
+  void check_bond_partners(bool check_length);
 
   double **history;         // [nmax][slots*HISTORY_SIZE]
   int slots_per_atom;       // atom->bond_per_atom at creation

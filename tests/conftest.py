@@ -39,7 +39,8 @@ def ensure_build():
     if not (BUILD / "CMakeCache.txt").exists():
         subprocess.run(["cmake", "-S", str(ROOT), "-B", str(BUILD)], check=True,
                        stdout=subprocess.DEVNULL)
-    subprocess.run(["cmake", "--build", str(BUILD), "-j2"], check=True,
+    subprocess.run(["cmake", "--build", str(BUILD), "-j2", "--target", "liggghts-bpm"],
+                   check=True,
                    stdout=subprocess.DEVNULL)
 
 

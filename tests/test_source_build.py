@@ -153,16 +153,20 @@ def source_exe():
 
 @pytest.fixture(scope="module")
 def driver_exe():
-    """The plugin driver build/liggghts-bpm, built with cmake if missing."""
-    if not DRIVER.exists():
-        if not shutil.which("cmake"):
-            pytest.skip("cmake not found; cannot build the plugin driver")
-        for cmd in (["cmake", "-S", str(ROOT), "-B", str(BUILD)],
-                    ["cmake", "--build", str(BUILD), "-j", JOBS]):
-            proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
-                                  errors="replace", timeout=BUILD_TIMEOUT)
-            assert proc.returncode == 0, (f"{' '.join(cmd)} failed:\n"
-                                          + _tail(proc.stdout + proc.stderr))
+    """The plugin driver build/liggghts-bpm: configured with cmake if there is
+    no build/ yet, then (incrementally) built so it matches src_plugin/."""
+    if not shutil.which("cmake"):
+        if DRIVER.exists():
+            return DRIVER
+        pytest.skip("cmake not found; cannot build the plugin driver")
+    cmds = [] if (BUILD / "CMakeCache.txt").exists() else \
+        [["cmake", "-S", str(ROOT), "-B", str(BUILD)]]
+    cmds.append(["cmake", "--build", str(BUILD), "-j", JOBS])
+    for cmd in cmds:
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
+                              errors="replace", timeout=BUILD_TIMEOUT)
+        assert proc.returncode == 0, (f"{' '.join(cmd)} failed:\n"
+                                      + _tail(proc.stdout + proc.stderr))
     assert DRIVER.exists(), f"{DRIVER} missing after the cmake build"
     return DRIVER
 

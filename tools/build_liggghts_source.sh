@@ -334,16 +334,12 @@ LINK="$BUILD_DIR/liggghts-bpm-src"
 ln -sfn "$EXE" "$LINK"
 
 # ------------------------------------------------------------------ verify
-# 1) the executable starts (LIGGGHTS banner from -h)
+# 1) every style declared in the copied headers is compiled in (nm -C)
+# 2) the executable runs a tiny deck that instantiates bond_style
+#    musen/elastic (harmonic for --no-styles)
 VERIFY_DIR=$(mktemp -d "${TMPDIR:-/tmp}/liggghts-bpm-verify.XXXXXX")
 trap 'rm -rf "$VERIFY_DIR"' EXIT
-if ! ( cd "$VERIFY_DIR" && timeout 60 "$EXE" -h ) > "$VERIFY_DIR/help.out" 2>&1 \
-   || ! grep -q 'LIGGGHTS (Version' "$VERIFY_DIR/help.out"; then
-    tail -n 20 "$VERIFY_DIR/help.out" >&2 || true
-    die "the built executable does not run: $EXE"
-fi
 
-# 2) every style declared in the copied headers is compiled in
 if [ "$NO_STYLES" = 0 ]; then
     command -v nm >/dev/null 2>&1 || die "nm (binutils) is needed to verify the styles"
     nm -C "$EXE" > "$VERIFY_DIR/nm.out" 2>/dev/null || die "nm failed on $EXE"
@@ -361,7 +357,30 @@ if [ "$NO_STYLES" = 0 ]; then
     [ $declared -gt 0 ] || die "no *Style(name,Class) declarations found in the copied style headers"
     grep -q 'BondMusenElastic::' "$VERIFY_DIR/nm.out" \
         || die "BondMusenElastic (bond_style musen/elastic) is not in $EXE"
+    SMOKE_BOND=musen/elastic
+else
+    SMOKE_BOND=harmonic
 fi
+
+cat > "$VERIFY_DIR/in.smoke" <<EOF
+units           si
+atom_style      hybrid sphere molecular
+atom_modify     map array
+newton          off on
+communicate     single cutoff 1e-4 vel yes
+region          box block -1e-4 1e-4 -1e-4 1e-4 -1e-4 1e-4 units box
+create_box      1 box
+bond_style      $SMOKE_BOND
+print           "LIGGGHTS_BPM_SMOKE_OK"
+EOF
+smoke_rc=0
+( cd "$VERIFY_DIR" && OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
+    timeout 120 "$EXE" -in in.smoke -log none ) > "$VERIFY_DIR/smoke.out" 2>&1 || smoke_rc=$?
+if [ $smoke_rc -ne 0 ] || ! grep -q '^LIGGGHTS_BPM_SMOKE_OK' "$VERIFY_DIR/smoke.out"; then
+    tail -n 20 "$VERIFY_DIR/smoke.out" >&2 || true
+    die "smoke run with 'bond_style $SMOKE_BOND' failed (exit $smoke_rc): $EXE"
+fi
+log "verified: the executable runs a deck with 'bond_style $SMOKE_BOND'"
 
 TOTAL_ELAPSED=$((SECONDS - START_SECONDS))
 log "build OK: make took ${MAKE_ELAPSED}s, total ${TOTAL_ELAPSED}s (jobs=$JOBS, ccache=$USE_CCACHE)"
