@@ -140,25 +140,48 @@ inline double init_history(double *h, int length_mode, const double *d,
 
 // rotation objective: X <- R_spin(n, phi) R_align(n_prev -> n) X,
 // with the Rodrigues form R X = X cos + c x X + (c.X) c/(1+cos), c = n_prev x n.
+// Built once per bond, applied to F_t, M_t and M_n.
+struct ObjectiveRotation {
+  double c[3], cosa, f_align; // alignment: c = n_prev x n, f = 1/(1+cos)
+  double n[3], cs, sn;        // spin about n by phi: cos phi, sin phi
+  bool align, spin;
+};
+
+inline ObjectiveRotation objective_rotation(const double *n_prev, const double *n,
+                                            double spin_angle)
+{
+  ObjectiveRotation R;
+  cross3(n_prev, n, R.c);
+  R.cosa = dot3(n_prev, n);
+  R.align = R.cosa > -0.999999;   // a flipped bond (cos = -1) has no unique rotation
+  R.f_align = R.align ? 1.0/(1.0 + R.cosa) : 0.0;
+  for (int k = 0; k < 3; k++) R.n[k] = n[k];
+  R.spin = spin_angle != 0.0;
+  R.cs = R.spin ? std::cos(spin_angle) : 1.0;
+  R.sn = R.spin ? std::sin(spin_angle) : 0.0;
+  return R;
+}
+
+inline void apply_rotation(const ObjectiveRotation &R, double *X)
+{
+  if (R.align) {
+    double cx[3];
+    cross3(R.c, X, cx);
+    const double f = dot3(R.c, X)*R.f_align;
+    for (int k = 0; k < 3; k++) X[k] = X[k]*R.cosa + cx[k] + f*R.c[k];
+  }
+  if (R.spin) {
+    double nx[3];
+    cross3(R.n, X, nx);
+    const double nX = dot3(R.n, X)*(1.0 - R.cs);
+    for (int k = 0; k < 3; k++) X[k] = X[k]*R.cs + nx[k]*R.sn + R.n[k]*nX;
+  }
+}
+
 inline void rotate_objective(double *X, const double *n_prev, const double *n,
                              double spin_angle)
 {
-  double c[3], cx[3];
-  cross3(n_prev, n, c);
-  const double cosa = dot3(n_prev, n);
-  if (cosa > -0.999999) {
-    cross3(c, X, cx);
-    const double f = dot3(c, X)/(1.0 + cosa);
-    for (int k = 0; k < 3; k++) X[k] = X[k]*cosa + cx[k] + f*c[k];
-  }
-  if (spin_angle != 0.0) {
-    const double cs = std::cos(spin_angle), sn = std::sin(spin_angle);
-    double nx[3];
-    cross3(n, X, nx);
-    const double nX = dot3(n, X);
-    for (int k = 0; k < 3; k++)
-      X[k] = X[k]*cs + nx[k]*sn + n[k]*nX*(1.0 - cs);
-  }
+  apply_rotation(objective_rotation(n_prev, n, spin_angle), X);
 }
 
 // rotation musen: MUSEN 1.74's arithmetic, X <- (I + [t]x)(I - [Phi]x) X,
@@ -238,10 +261,10 @@ inline bool update_bond(const BondType &t, const BondOptions &opt,
     if (opt.rotation_mode == ROTATION_OBJECTIVE) {
       const double Lp = norm3(dprev);
       const double np[3] = {dprev[0]/Lp, dprev[1]/Lp, dprev[2]/Lp};
-      const double spin = dot3(wsum, n)*0.5*dt;
-      rotate_objective(Ft, np, n, spin);
-      rotate_objective(Mt, np, n, spin);
-      rotate_objective(Mn, np, n, spin);
+      const ObjectiveRotation R = objective_rotation(np, n, dot3(wsum, n)*0.5*dt);
+      apply_rotation(R, Ft);
+      apply_rotation(R, Mt);
+      apply_rotation(R, Mn);
     } else {
       double tvec[3], Phi[3];
       cross3(dprev, d, tvec);

@@ -673,15 +673,15 @@ TEST(Objectivity, RigidRotationCarriesStoredLoads)
       if (s % 1000 == 0) {
         // stored vectors rotated with the body: X = Rot(ax, s th) X0
         double e[3];
-        rodrigues(ax, s*th, Ft0, e); EXPECT_VEC_NEAR(b.Ft(), e, 1e-7*nFt);
-        rodrigues(ax, s*th, Mt0, e); EXPECT_VEC_NEAR(b.Mt(), e, 1e-7*nMt);
-        rodrigues(ax, s*th, Mn0, e); EXPECT_VEC_NEAR(b.Mn(), e, 1e-7*nMn);
+        rodrigues(ax, s*th, Ft0, e); EXPECT_VEC_NEAR(b.Ft(), e, 1e-8*nFt);
+        rodrigues(ax, s*th, Mt0, e); EXPECT_VEC_NEAR(b.Mt(), e, 1e-8*nMt);
+        rodrigues(ax, s*th, Mn0, e); EXPECT_VEC_NEAR(b.Mn(), e, 1e-8*nMn);
         rodrigues(ax, s*th, r0.force, e);
-        EXPECT_VEC_NEAR(r.force, e, 1e-7*vnorm(r0.force));
+        EXPECT_VEC_NEAR(r.force, e, 1e-8*vnorm(r0.force));
         rodrigues(ax, s*th, r0.torque_i, e);
-        EXPECT_VEC_NEAR(r.torque_i, e, 1e-7*vnorm(r0.torque_i));
+        EXPECT_VEC_NEAR(r.torque_i, e, 1e-8*vnorm(r0.torque_i));
         rodrigues(ax, s*th, r0.torque_j, e);
-        EXPECT_VEC_NEAR(r.torque_j, e, 1e-7*vnorm(r0.torque_j));
+        EXPECT_VEC_NEAR(r.torque_j, e, 1e-8*vnorm(r0.torque_j));
       }
       if (HasFailure()) return;
     }
@@ -816,6 +816,39 @@ TEST(Objectivity, MusenArithmeticOneStep)
   EXPECT_VEC_NEAR(h + H_DPREV, d, 0.0);
   // not re-projected: F_t keeps a component along n (= 1.08)
   EXPECT_NEAR(vdot(h + H_FT, d), 1.08, 1e-12);
+}
+
+TEST(Objectivity, ObjectiveModeReprojectsStoredLoads)
+{
+  // a stored state off its subspaces (e.g. written by another mode) is
+  // re-projected after the update: F_t, M_t perpendicular to n, M_n along n.
+  // d = d_prev = Lc x, no motion: T = identity, no increments, so
+  // F_t = (0, Fy, Fz), M_t = (0, My, Mz), M_n = (Mx, 0, 0) of the stored ones.
+  const double r0 = 15e-6, Lc = 30e-6;
+  Particle pi(r0), pj(r0);
+  place_along_x(pi, pj, Lc);
+  for (int mode = ROTATION_OBJECTIVE; mode <= ROTATION_MUSEN; mode++) {
+    Bond b(make_type(), make_opt(LENGTH_CENTER, mode));
+    b.init(pi, pj);
+    set3(b.Ft(), 1e-4, -2e-4, 3e-4);
+    set3(b.Mt(), 4e-10, 5e-10, -6e-10);
+    set3(b.Mn(), -7e-10, 8e-10, 9e-10);
+    BondResult r;
+    ASSERT_TRUE(b.update(pi, pj, DT, true, r));
+    if (mode == ROTATION_OBJECTIVE) {
+      const double Ft[3] = {0.0, -2e-4, 3e-4}, Mt[3] = {0.0, 5e-10, -6e-10},
+                   Mn[3] = {-7e-10, 0.0, 0.0};
+      EXPECT_VEC_NEAR(b.Ft(), Ft, 1e-12*3e-4);
+      EXPECT_VEC_NEAR(b.Mt(), Mt, 1e-12*6e-10);
+      EXPECT_VEC_NEAR(b.Mn(), Mn, 1e-12*9e-10);
+    } else {                                   // musen: kept as they are
+      const double Ft[3] = {1e-4, -2e-4, 3e-4}, Mt[3] = {4e-10, 5e-10, -6e-10},
+                   Mn[3] = {-7e-10, 8e-10, 9e-10};
+      EXPECT_VEC_NEAR(b.Ft(), Ft, 1e-12*3e-4);
+      EXPECT_VEC_NEAR(b.Mt(), Mt, 1e-12*6e-10);
+      EXPECT_VEC_NEAR(b.Mn(), Mn, 1e-12*9e-10);
+    }
+  }
 }
 
 // =====================================================================
