@@ -31,6 +31,12 @@ add_executable(liggghts-bpm src_plugin/plugin/liggghts_bpm_main.cpp)
 target_link_libraries(liggghts-bpm PRIVATE liggghts_bpm ${LIGGGHTS_LIBRARY} MPI::MPI_CXX)
 set_target_properties(liggghts-bpm PROPERTIES BUILD_RPATH "${CMAKE_BINARY_DIR}")
 
+# test-only: the same driver linked with libliggghts BEFORE the plugin, so the
+# hook cannot fire; tests/test_plugin_loading.py checks that this fails loudly
+add_executable(liggghts-bpm-mislinked src_plugin/plugin/liggghts_bpm_main.cpp)
+target_link_libraries(liggghts-bpm-mislinked PRIVATE ${LIGGGHTS_LIBRARY} liggghts_bpm MPI::MPI_CXX)
+set_target_properties(liggghts-bpm-mislinked PROPERTIES BUILD_RPATH "${CMAKE_BINARY_DIR}")
+
 # kernel unit tests (no LIGGGHTS needed)
 enable_testing()
 find_package(GTest)

@@ -153,12 +153,11 @@ void Modify::add_compute(int narg, char **arg, char *suffix)
 
 void bpm_self_test(LAMMPS *lmp)
 {
+  // 'none' is valid for both the hook and the stock chain, so the stock one
+  // cannot error out first: only the hook's call counter tells them apart
   const int before = new_bond_hook_calls;
-  lmp->force->create_bond("musen/elastic", NULL);
-  const bool ok = new_bond_hook_calls > before &&
-                  dynamic_cast<BondMusenElastic *>(lmp->force->bond) != NULL;
   lmp->force->create_bond("none", NULL);
-  if (!ok)
+  if (new_bond_hook_calls == before)
     lmp->error->all(FLERR, "liggghts-bpm self-test failed: libliggghts did not "
                     "call the plugin's Force::new_bond hook, so bond_style "
                     "musen/elastic cannot be selected (was libliggghts linked "

@@ -5,9 +5,9 @@
 namespace LAMMPS_NS { class LAMMPS; }
 
 // Checks, in this running LAMMPS instance, that the bond style hook is the
-// one libliggghts calls: creates bond_style musen/elastic through the
-// library's own Force::create_bond and removes it again. Errors out loudly
-// (error->all) if the hook never fired.
+// one libliggghts calls: sets bond_style none through the library's own
+// Force::create_bond and errors out loudly (error->all) if the hook did not
+// see the call.
 void bpm_self_test(LAMMPS_NS::LAMMPS *lmp);
 
 // Version string of the plugin.
