@@ -101,3 +101,38 @@ run             {int(1.5 * TARGET)}
 """
     th = run_deck(tmp_path, deck).thermo()
     assert np.all(th["b[2]"] == 0) and np.all(th["b[1]"] == 1)
+
+
+def test_local_compute_reports_the_stretched_bond(driver, tmp_path):
+    """compute bond/musen/local (dump local): at step n of a prescribed
+    stretch, L/L0 = 1 + 2 v n dt/L0, Fn = E A (L-L0)/L0, sigma = Fn/A."""
+    v = 0.05
+    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+               diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
+               box=((-2e-4, 2e-4),) * 3)
+    deck = deck_head("pair.data") + f"""
+bond_style      musen/elastic
+bond_coeff      1 {E} {NU} {SN} {ST} {DB}
+pair_style      none
+group           a1 id 1
+group           a2 id 2
+fix             m1 a1 move linear {v} 0 0
+fix             m2 a2 move linear {-v} 0 0
+timestep        {DT}
+compute         bl all bond/musen/local
+dump            dl all local 500 bonds.dump c_bl[1] c_bl[2] c_bl[3] c_bl[4] c_bl[5] c_bl[6] c_bl[7] c_bl[8] c_bl[9] c_bl[10] c_bl[11]
+dump_modify     dl format "%g %g %g %.15g %.15g %.15g %.15g %.15g %.15g %.15g %g"
+run             1000
+"""
+    run_deck(tmp_path, deck)
+    lines = (tmp_path / "bonds.dump").read_text().splitlines()
+    k = max(i for i, l in enumerate(lines) if l.startswith("ITEM: TIMESTEP"))
+    assert int(lines[k + 1]) == 1000
+    row = [float(t) for t in lines[k + 9].split()]
+    strain = 2 * v * 1000 * DT / L0
+    assert row[0:3] == [1, 2, 1]
+    assert abs(row[3] - (1 + strain)) < 1e-9
+    assert abs(row[4] - E * A * strain) < 1e-9 * E * A * strain
+    assert abs(row[5]) < 1e-12 and abs(row[6]) < 1e-20 and abs(row[7]) < 1e-20
+    assert abs(row[8] - E * strain) < 1e-9 * E * strain
+    assert row[9] < 1e-6 * E * strain and row[10] == 0
