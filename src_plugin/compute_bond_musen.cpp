@@ -4,6 +4,7 @@
 
 #include "compute_bond_musen.h"
 #include "bond_musen_elastic.h"
+#include "fix_bond_history_musen.h"
 #include "atom.h"
 #include "error.h"
 #include "force.h"
@@ -62,4 +63,6 @@ void ComputeBondMusen::compute_vector()
     local[2] += r.energy;
   }
   MPI_Allreduce(local,vector,3,MPI_DOUBLE,MPI_SUM,world);
+  // plus the broken bonds already removed from the topology at reneighboring
+  vector[1] += static_cast<double>(bond->history_fix()->nbroken_removed);
 }

@@ -21,7 +21,7 @@ using namespace FixConst;
 
 FixBondHistoryMusen::FixBondHistoryMusen(LAMMPS *lmp, int narg, char **arg) :
   Fix(lmp, narg, arg), history(NULL), slots_per_atom(0),
-  last_increment_step(-1), nmax(0)
+  last_increment_step(-1), nbroken_removed(0), nmax(0)
 {
   if (narg != 3) error->all(FLERR,"Illegal fix bond/history/musen command: "
                             "it takes no arguments (created by bond_style musen/elastic)");
@@ -100,8 +100,50 @@ void FixBondHistoryMusen::check_bond_partners(bool check_length)
   }
 }
 
-void FixBondHistoryMusen::setup_pre_neighbor() { check_bond_partners(true); }
-void FixBondHistoryMusen::pre_neighbor() { check_bond_partners(false); }
+void FixBondHistoryMusen::setup_pre_neighbor()
+{
+  remove_broken_bonds();
+  check_bond_partners(true);
+}
+
+void FixBondHistoryMusen::pre_neighbor()
+{
+  remove_broken_bonds();
+  check_bond_partners(false);
+}
+
+/* ----------------------------------------------------------------------
+   broken bonds leave the topology at the next reneighboring (their atoms
+   may then drift apart beyond the ghost cutoff): the last slot of the atom
+   moves into the broken one, with its history. Bond types are never negated.
+------------------------------------------------------------------------- */
+
+void FixBondHistoryMusen::remove_broken_bonds()
+{
+  const int nlocal = atom->nlocal;
+  int *num_bond = atom->num_bond;
+  int **bond_atom = atom->bond_atom;
+  int **bond_type = atom->bond_type;
+  bigint removed = 0;
+  for (int i = 0; i < nlocal; i++)
+    for (int m = num_bond[i] - 1; m >= 0; m--) {
+      if (!BPM::history_broken(slot(i,m))) continue;
+      const int last = num_bond[i] - 1;
+      if (m != last) {
+        bond_atom[i][m] = bond_atom[i][last];
+        bond_type[i][m] = bond_type[i][last];
+        memcpy(slot(i,m),slot(i,last),sizeof(double)*BPM::HISTORY_SIZE);
+      }
+      reset_slot(i,last);
+      num_bond[i]--;
+      removed++;
+    }
+  bigint removed_all = 0;
+  MPI_Allreduce(&removed,&removed_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
+  if (removed_all == 0) return;
+  atom->nbonds -= removed_all;
+  nbroken_removed += removed_all;
+}
 
 /* ---------------------------------------------------------------------- */
 
@@ -197,17 +239,19 @@ int FixBondHistoryMusen::maxsize_restart()
 void FixBondHistoryMusen::write_restart(FILE *fp)
 {
   if (comm->me != 0) return;
-  double list[2] = {static_cast<double>(last_increment_step),
-                    static_cast<double>(slots_per_atom)};
-  int size = 2*sizeof(double);
+  double list[3] = {static_cast<double>(last_increment_step),
+                    static_cast<double>(slots_per_atom),
+                    static_cast<double>(nbroken_removed)};
+  int size = 3*sizeof(double);
   fwrite(&size,sizeof(int),1,fp);
-  fwrite(list,sizeof(double),2,fp);
+  fwrite(list,sizeof(double),3,fp);
 }
 
 void FixBondHistoryMusen::restart(char *buf)
 {
   double *list = (double *) buf;
   last_increment_step = static_cast<bigint>(list[0]);
+  nbroken_removed = static_cast<bigint>(list[2]);
 }
 
 double FixBondHistoryMusen::memory_usage()

@@ -54,6 +54,8 @@ class FixBondHistoryMusen : public Fix {
   double **history;         // [nmax][slots*HISTORY_SIZE]
   int slots_per_atom;       // atom->bond_per_atom at creation
   bigint last_increment_step; // step whose increments are in the history
+  bigint nbroken_removed;     // broken bonds already removed from the topology
+  void remove_broken_bonds();
 
  private:
   int nmax;

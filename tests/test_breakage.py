@@ -136,3 +136,35 @@ run             1000
     assert abs(row[5]) < 1e-12 and abs(row[6]) < 1e-20 and abs(row[7]) < 1e-20
     assert abs(row[8] - E * strain) < 1e-9 * E * strain
     assert row[9] < 1e-6 * E * strain and row[10] == 0
+
+
+@pytest.mark.parametrize("np_", [1, 2])
+def test_broken_bond_leaves_topology(driver, tmp_path, np_):
+    """After breaking, the pair flies apart far beyond the ghost cutoff: the
+    run (and a second run) goes on, the broken bond is counted once and is
+    gone from the topology (write_data has no bonds)."""
+    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+               diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
+               box=((-2e-3, 2e-3), (-2e-4, 2e-4), (-2e-4, 2e-4)),
+               velocities=[(20.0, 0, 0), (-20.0, 0, 0)])
+    procs = "processors      2 1 1" if np_ == 2 else ""
+    deck = deck_head("pair.data", processors=procs) + f"""
+bond_style      musen/elastic
+bond_coeff      1 {E} {NU} {SN} {ST} {DB}
+pair_style      none
+fix             integ all nve/sphere
+timestep        {DT}
+compute         b all bond/musen
+thermo_style    custom step atoms c_b[1] c_b[2]
+thermo          1000
+run             20000
+run             5000
+write_data      after.data
+"""
+    res = run_deck(tmp_path, deck, np_=np_)
+    th = res.thermo()
+    assert th["b[1]"][-1] == 0 and np.all(th["b[2]"] == 1)
+    header = (tmp_path / "after.data").read_text().split("Atoms")[0]
+    assert "0 bonds" in header
+    # the two particles really left each other's ghost range (1e-4 m)
+    assert 20.0 * 20000 * DT > 1e-4

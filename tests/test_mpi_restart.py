@@ -137,3 +137,21 @@ def test_restart_continues_identically(driver, cluster, np_):
     err = np.abs(xa - xb).max() / SPACING
     print(f"restart np{np_}: max |dx| / bond length = {err:.2e}")
     assert err < 1e-8
+
+
+def test_cluster_np1_np2(driver, cluster):
+    """A 3-D cluster cut by the processor boundary (atoms with up to 6 bonds,
+    forces summed in a different order): same trajectory to 1e-8."""
+    out = {}
+    for np_ in (1, 2):
+        d = cluster / f"np{np_}"
+        d.mkdir()
+        (d / "cluster.data").write_text((cluster / "cluster.data").read_text())
+        text = cluster_deck("cluster.data", [10000])
+        if np_ == 2:
+            text = text.replace("read_data", "processors      2 1 1\nread_data", 1)
+        run_deck(d, text, np_=np_)
+        out[np_] = final_positions(d / "final.dump")
+    err = np.abs(out[1] - out[2]).max() / SPACING
+    print(f"cluster np1 vs np2: max |dx| / bond length = {err:.2e}")
+    assert err < 1e-8
