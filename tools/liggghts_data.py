@@ -60,3 +60,67 @@ def write_data(path, positions, diameters, densities, bonds,
             f.write("\nBonds\n\n")
             for k, (a, b) in enumerate(bonds):
                 f.write(f"{k+1} {btypes[k]} {a+1} {b+1}\n")
+
+
+def read_data(path):
+    """Read a data file written for `hybrid sphere molecular` (as above).
+
+    Returns dict with ids, types, positions (N,3), radii (N,), densities,
+    bonds (M,2) as 0-based indices in file order, bond_types, box.
+    """
+    with open(path) as f:
+        lines = f.read().splitlines()
+    box = [None, None, None]
+    counts = {}
+    k = 1
+    while k < len(lines):
+        s = lines[k].split("#")[0].strip()
+        if s in ("Atoms", "Velocities", "Bonds", "Masses", "Bond Coeffs") or \
+                s.startswith("Atoms"):
+            break
+        parts = s.split()
+        if len(parts) >= 2 and parts[-1] in ("atoms", "bonds"):
+            counts[parts[-1]] = int(parts[0])
+        for a, ax in enumerate("xyz"):
+            if s.endswith(f"{ax}lo {ax}hi"):
+                box[a] = (float(parts[0]), float(parts[1]))
+        k += 1
+    sections = {}
+    while k < len(lines):
+        name = lines[k].split("#")[0].strip()
+        if not name:
+            k += 1
+            continue
+        k += 1
+        while k < len(lines) and not lines[k].strip():
+            k += 1
+        rows = []
+        while k < len(lines) and lines[k].strip():
+            rows.append(lines[k].split("#")[0].split())
+            k += 1
+        sections[name.split()[0]] = rows
+    if "Atoms" not in sections:
+        raise ValueError(f"{path}: no Atoms section")
+    atoms = np.array(sections["Atoms"], dtype=float)
+    if atoms.shape[1] < 8:
+        raise ValueError(f"{path}: Atoms lines need 'id type x y z diameter density molID'")
+    order = np.argsort(atoms[:, 0])
+    atoms = atoms[order]
+    ids = atoms[:, 0].astype(int)
+    index = {i: n for n, i in enumerate(ids)}
+    bonds = np.zeros((0, 2), dtype=int)
+    btypes = np.zeros(0, dtype=int)
+    if "Bonds" in sections:
+        b = np.array(sections["Bonds"], dtype=int)
+        btypes = b[:, 1]
+        try:
+            bonds = np.array([[index[a], index[c]] for a, c in b[:, 2:4]], dtype=int)
+        except KeyError as e:
+            raise ValueError(f"{path}: bond refers to unknown atom {e}") from None
+    if counts.get("atoms", len(ids)) != len(ids):
+        raise ValueError(f"{path}: header says {counts['atoms']} atoms, found {len(ids)}")
+    if counts.get("bonds", len(bonds)) != len(bonds):
+        raise ValueError(f"{path}: header says {counts['bonds']} bonds, found {len(bonds)}")
+    return dict(ids=ids, types=atoms[:, 1].astype(int), positions=atoms[:, 2:5],
+                radii=atoms[:, 5] / 2, densities=atoms[:, 6], bonds=bonds,
+                bond_types=btypes, box=box)
