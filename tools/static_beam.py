@@ -106,6 +106,24 @@ def solve_constrained(K, fixed_dofs, fixed_values):
     return u, reactions
 
 
+def modulus_from_load_points(F, d, L, a, b, h):
+    """Four-point bending, total load F on two load points a from each support
+    (span L), load-point deflection d: E = F a^2 (3L - 4a)/(b h^3 d); with
+    a = L/4 this is the seed's eq. (6), E = F L^3/(8 b h^3 d)."""
+    return F * a ** 2 * (3 * L - 4 * a) / (b * h ** 3 * d)
+
+
+def modulus_from_midspan(F, delta_mid, L, a, b, h):
+    """Same from the midspan deflection: E = F a (3L^2 - 4a^2)/(4 b h^3 delta);
+    a = L/4 gives E = 11 F L^3/(64 b h^3 delta)."""
+    return F * a * (3 * L ** 2 - 4 * a ** 2) / (4 * b * h ** 3 * delta_mid)
+
+
+def flexural_strength(F_max, L, a, b, h):
+    """Max bending stress 3 F a/(b h^2); a = L/4 gives 3 F L/(4 b h^2)."""
+    return 3 * F_max * a / (b * h ** 2)
+
+
 def roller_row(x, r, X0, Z0, R, y_bin):
     """Particles a roller (axis y at x=X0, z=Z0, radius R) touches first: in
     each y-slice, the particle with the smallest gap to the roller surface."""
@@ -160,8 +178,8 @@ def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
     xs = [np.mean(x[rw, 0]) for rw in lower + upper]
     L_eff = xs[1] - xs[0]
     a_eff = 0.5 * ((xs[2] - xs[0]) + (xs[1] - xs[3]))
-    E_load = F * a_eff ** 2 * (3 * L_eff - 4 * a_eff) / (b * h ** 3 * deflection)
-    E_mid = F * a_eff * (3 * L_eff ** 2 - 4 * a_eff ** 2) / (4 * b * h ** 3 * delta_mid)
+    E_load = modulus_from_load_points(F, deflection, L_eff, a_eff, b, h)
+    E_mid = modulus_from_midspan(F, delta_mid, L_eff, a_eff, b, h)
     return dict(E_load=E_load, E_mid=E_mid, L_eff=L_eff, a_eff=a_eff, F=F, F_lower=F_lower, deflection=deflection,
                 delta_mid=delta_mid, b=b, h=h, span=span, load_offset=load_x,
                 rollers_rows=[len(rw) for rw in lower + upper],
