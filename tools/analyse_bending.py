@@ -1,0 +1,122 @@
+#!/usr/bin/env python3
+"""Modulus, strength and quasi-static checks of a four-point bending run
+(curve.txt + run.json written by tools/run_bending.py); load-deflection plot."""
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import static_beam as sb  # noqa: E402
+
+COLS = ["step", "droll", "F", "Fsup", "zl", "zu", "zm", "kin", "ebond", "broken"]
+
+
+def load(run_dir):
+    run_dir = Path(run_dir)
+    info = json.loads((run_dir / "run.json").read_text())
+    data = np.loadtxt(run_dir / "curve.txt", comments="#", ndmin=2)
+    return info, {c: data[:, k] for k, c in enumerate(COLS)}
+
+
+def fit_range(F, lo=0.15, hi=0.6):
+    """Points in the linear part: after the start-up transient (F above lo of
+    the pre-failure peak) and before damage (below hi of the peak), up to the
+    peak."""
+    k_peak = int(np.argmax(F))
+    sel = np.zeros(len(F), bool)
+    sel[:k_peak + 1] = True
+    peak = F[k_peak]
+    return sel & (F >= lo * peak) & (F <= hi * peak)
+
+
+def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
+    info, c = load(run_dir)
+    xr = info["x_rows"]
+    L_rows = xr["sup2"] - xr["sup1"]
+    a_rows = 0.5 * ((xr["load1"] - xr["sup1"]) + (xr["sup2"] - xr["load2"]))
+    v = info["vars"]
+    L_roll = v["xl2"] - v["xl1"]
+    a_roll = 0.5 * ((v["xu1"] - v["xl1"]) + (v["xl2"] - v["xu2"]))
+    b, h = info["b"], info["h"]
+    d_beam = (c["zl"] - c["zl"][0]) - (c["zu"] - c["zu"][0])
+    d_mid = (c["zl"] - c["zl"][0]) - (c["zm"] - c["zm"][0])
+    F = c["F"]
+    sel = fit_range(F, lo, hi)
+    if sel.sum() < 4:
+        raise ValueError("too few points in the linear range of the load curve")
+    slope_beam = np.polyfit(d_beam[sel], F[sel], 1)[0]
+    slope_roll = np.polyfit(c["droll"][sel], F[sel], 1)[0]
+    slope_mid = np.polyfit(d_mid[sel], F[sel], 1)[0]
+    k_end = np.where(sel)[0][-1]
+    F_max = F.max()
+    broke = c["broken"][-1] > 0 and F[-1] < 0.7 * F_max
+    res = dict(
+        E_beam=sb.modulus_from_load_points(slope_beam, 1.0, L_rows, a_rows, b, h),
+        E_roller=sb.modulus_from_load_points(slope_roll, 1.0, L_roll, a_roll, b, h),
+        E_mid=sb.modulus_from_midspan(slope_mid, 1.0, L_rows, a_rows, b, h),
+        F_max=F_max, failed=bool(broke),
+        strength=sb.flexural_strength(F_max, L_roll, a_roll, b, h) if broke else None,
+        broken_bonds=int(c["broken"][-1]), bonds=info["bonds"],
+        kinetic_fraction=float(c["kin"][k_end] / max(c["ebond"][k_end], 1e-300)),
+        force_balance=float(np.median(np.abs(c["F"][sel] - c["Fsup"][sel]) / c["F"][sel])),
+        fit_points=int(sel.sum()), fit_F=(float(F[sel].min()), float(F[sel].max())),
+        L=L_roll, a=a_roll, b=b, h=h, particles=info["particles"],
+        vload=v["vload"], wall_seconds=info.get("wall_seconds"))
+    res["quasi_static"] = bool(res["kinetic_fraction"] < 0.01 and res["force_balance"] < 0.02)
+    (Path(run_dir) / "result.json").write_text(json.dumps(res, indent=2))
+    if plot:
+        plot_curve(Path(run_dir) / "load_deflection.png", c, d_beam, sel, res)
+    return res
+
+
+def plot_curve(path, c, d_beam, sel, res):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=130)
+    ax.plot(c["droll"] * 1e6, c["F"] * 1e3, color="0.55", lw=1.2,
+            label="vs roller displacement")
+    ax.plot(d_beam * 1e6, c["F"] * 1e3, color="C0", lw=1.8,
+            label="vs beam deflection at load rows")
+    ax.plot(d_beam[sel] * 1e6, c["F"][sel] * 1e3, color="C1", lw=4, alpha=0.5,
+            label=f"fit range: E = {res['E_beam'] / 1e9:.2f} GPa")
+    if res["failed"]:
+        ax.axhline(res["F_max"] * 1e3, color="C3", ls=":", lw=1,
+                   label=f"F_max: strength {res['strength'] / 1e6:.1f} MPa")
+    ax.set_xlabel("deflection (µm)")
+    ax.set_ylabel("total load on the upper rollers (mN)")
+    ax.set_title(f"Four-point bending, {res['particles']} particles, "
+                 f"{res['vload'] * 1e3:g} mm/s")
+    ax.legend(frameon=False, fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def report(res):
+    print(f"E (eq. 6, beam deflection at the load rows) = {res['E_beam'] / 1e9:.3f} GPa")
+    print(f"E (eq. 6, roller displacement, incl. contact) = {res['E_roller'] / 1e9:.3f} GPa")
+    print(f"E (midspan deflection)                      = {res['E_mid'] / 1e9:.3f} GPa")
+    if res["failed"]:
+        print(f"flexural strength 3 F_max L/(4 b h^2) = {res['strength'] / 1e6:.2f} MPa "
+              f"(F_max {res['F_max'] * 1e3:.3f} mN, {res['broken_bonds']} bonds broken)")
+    else:
+        print(f"no failure in this run (F_max {res['F_max'] * 1e3:.3f} mN, "
+              f"{res['broken_bonds']} bonds broken)")
+    print(f"quasi-static: {'yes' if res['quasi_static'] else 'NO'} (kinetic/bond energy "
+          f"{res['kinetic_fraction']:.2e}, |F_upper - F_lower|/F {res['force_balance']:.2e})")
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("run_dir")
+    a = p.parse_args()
+    report(analyse(a.run_dir, plot=True))
+
+
+if __name__ == "__main__":
+    main()

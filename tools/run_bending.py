@@ -1,0 +1,166 @@
+#!/usr/bin/env python3
+"""Run a four-point bending test of a bonded beam with LIGGGHTS and analyse it.
+
+From a data file (tools/generate_beam.py or any bonded packing): places the
+four rollers (support span L, load points L/4 from each support, rollers just
+touching the beam), marks the particles under the rollers and at midspan by
+atom type, picks a stable time step, runs examples/four_point_bending/in.4pb
+with mpirun (progress and ETA on screen), then calls analyse_bending.
+"""
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(HERE))
+from liggghts_data import read_data, write_data  # noqa: E402
+import static_beam  # noqa: E402
+
+DECK_DIR = ROOT / "examples" / "four_point_bending"
+
+
+def setup_geometry(dat, span, roller_radius, load_offset=None):
+    """Roller axes (x, z) and the rows they touch first."""
+    x, r = dat["positions"], dat["radii"]
+    xc = 0.5 * ((x[:, 0] - r).min() + (x[:, 0] + r).max())
+    zlo, zhi = (x[:, 2] - r).min(), (x[:, 2] + r).max()
+    load_x = span / 4 if load_offset is None else load_offset
+    y_bin = 2 * np.mean(r)
+    geo = {}
+    for name, X0, below in (("sup1", xc - span / 2, True), ("sup2", xc + span / 2, True),
+                            ("load1", xc - load_x, False), ("load2", xc + load_x, False)):
+        Z0 = zlo - roller_radius if below else zhi + roller_radius
+        gap = np.hypot(x[:, 0] - X0, x[:, 2] - Z0) - roller_radius - r
+        # move the roller onto the first particle it would touch
+        Z0 += gap.min() if below else -gap.min()
+        rows = static_beam.roller_row(x, r, X0, Z0, roller_radius, y_bin)
+        geo[name] = dict(x=X0, z=Z0, rows=rows)
+    dist = np.abs(x[:, 0] - xc)
+    geo["mid"] = np.where(dist < dist.min() + np.mean(r))[0]
+    geo["xc"], geo["b"] = xc, (x[:, 1] + r).max() - (x[:, 1] - r).min()
+    geo["h"] = zhi - zlo
+    return geo
+
+
+def stable_timestep(dat, E_b, D_b, length_mode="surface", safety=0.3):
+    x, r, bonds = dat["positions"], dat["radii"], dat["bonds"]
+    m = dat["densities"] * 4 / 3 * np.pi * r ** 3
+    d, Rb, L0 = static_beam.bond_geometry(x, r, bonds, D_b, length_mode)
+    kn = E_b * np.pi * Rb ** 2 / L0
+    i, j = bonds[:, 0], bonds[:, 1]
+    # the stiffest mode of a bond: ~3 k_n (1/m_i + 1/m_j) (shear-rotation coupling)
+    w2 = 3 * kn * (1 / m[i] + 1 / m[j])
+    # a particle's bonds act together: sum k_n per particle
+    ksum = np.bincount(i, kn, len(r)) + np.bincount(j, kn, len(r))
+    w2 = max(w2.max(), (3 * ksum / m).max())
+    return safety / math.sqrt(w2), float(d.__len__() and np.linalg.norm(d, axis=1).max())
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--data", required=True)
+    p.add_argument("--out", default="out/bending")
+    p.add_argument("--span", type=float, default=3.6e-3)
+    p.add_argument("--roller-radius", type=float, default=0.25e-3)
+    p.add_argument("--bond", nargs=4, type=float, default=(6e9, 0.3, 150e6, 30e-6),
+                   metavar=("E_b", "nu_b", "sigma", "D_b"))
+    p.add_argument("--vload", type=float, default=0.01, help="upper roller speed (m/s)")
+    p.add_argument("--deflection", type=float, default=None,
+                   help="roller travel to simulate (m); default 0.5 %% of the span")
+    p.add_argument("--damping", type=float, default=0.05)
+    p.add_argument("--pair", choices=("none", "gran"), default="none")
+    p.add_argument("--np", type=int, default=2)
+    p.add_argument("--dt", type=float, default=None)
+    p.add_argument("--points", type=int, default=400, help="curve points")
+    p.add_argument("--dumps", type=int, default=0,
+                   help="particle/bond dumps at this many load levels (pictures, VTK)")
+    p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
+    p.add_argument("--quiet", action="store_true")
+    a = p.parse_args(argv)
+
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    dat = read_data(a.data)
+    E_b, nu_b, sigma, D_b = a.bond
+    geo = setup_geometry(dat, a.span, a.roller_radius)
+    types = np.ones(len(dat["radii"]), dtype=int)
+    types[geo["mid"]] = 4
+    for name, t in (("sup1", 2), ("sup2", 2), ("load1", 3), ("load2", 3)):
+        types[geo[name]["rows"]] = t
+    write_data(out / "beam.data", dat["positions"], 2 * dat["radii"], dat["densities"],
+               dat["bonds"], dat["box"], types=types, n_atom_types=4,
+               title="beam for four-point bending: types 2 lower rows, 3 upper rows, 4 midspan")
+    dt, longest = stable_timestep(dat, E_b, D_b)
+    dt = a.dt or dt
+    deflection = a.deflection or 0.005 * a.span
+    nsteps = int(math.ceil(deflection / (a.vload * dt)))
+    every = max(1, nsteps // a.points)
+    for f in ("in.4pb", "in.pair_none", "in.pair_gran", "in.output_none", "in.output_dumps"):
+        shutil.copy(DECK_DIR / f, out / f)
+    var = dict(data="beam.data", Eb=E_b, nub=nu_b, sigma=sigma, Db=D_b, damping=a.damping,
+               cutoff=max(1.2 * longest, 4 * np.mean(dat["radii"])), dt=dt, nsteps=nsteps,
+               every=every, vload=a.vload, rroller=a.roller_radius,
+               xl1=geo["sup1"]["x"], xl2=geo["sup2"]["x"], xu1=geo["load1"]["x"],
+               xu2=geo["load2"]["x"], zl1=geo["sup1"]["z"], zl2=geo["sup2"]["z"],
+               zu1=geo["load1"]["z"], zu2=geo["load2"]["z"],
+               pairstyle=a.pair, output="dumps" if a.dumps else "none",
+               dumpevery=max(1, nsteps // max(a.dumps, 1)))
+    run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
+                          for k, v in var.items()},
+                    span=a.span, b=geo["b"], h=geo["h"], particles=len(types),
+                    bonds=len(dat["bonds"]), np=a.np,
+                    rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
+                    x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
+                            for k in ("sup1", "sup2", "load1", "load2")})
+    (out / "run.json").write_text(json.dumps(run_info, indent=2))
+    cmd = ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", str(a.np),
+           a.executable, "-in", "in.4pb", "-log", "log.liggghts"]
+    for k, v in var.items():
+        cmd += ["-var", k, repr(v) if isinstance(v, float) else str(v)]
+    if not a.quiet:
+        print(f"four-point bending: {len(types)} particles, {len(dat['bonds'])} bonds, "
+              f"dt = {dt:.3e} s, {nsteps} steps to {deflection * 1e6:.2f} um at "
+              f"{a.vload * 1e3:g} mm/s on {a.np} ranks", flush=True)
+    t0 = time.time()
+    proc = subprocess.Popen(cmd, cwd=out, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, errors="replace")
+    tail = []
+    for line in proc.stdout:
+        tail = (tail + [line])[-60:]
+        parts = line.split()
+        if a.quiet or len(parts) != 8 or not parts[0].isdigit():
+            continue
+        try:
+            step, eta = int(parts[0]), float(parts[1])
+            droll, F, nbroken = float(parts[2]), float(parts[3]), int(float(parts[6]))
+        except ValueError:
+            continue
+        print(f"\r  step {step}/{nsteps} ({100 * step / nsteps:5.1f} %), ETA "
+              f"{time.strftime('%H:%M:%S', time.gmtime(eta))}, roller {droll * 1e6:7.3f} um, "
+              f"F {F * 1e3:8.4f} mN, broken {nbroken}   ", end="", flush=True)
+    proc.wait()
+    if not a.quiet:
+        print()
+    if proc.returncode != 0 or any("ERROR" in l for l in tail):
+        sys.stderr.write("".join(tail))
+        raise SystemExit(f"LIGGGHTS failed in {out}")
+    run_info["wall_seconds"] = time.time() - t0
+    (out / "run.json").write_text(json.dumps(run_info, indent=2))
+    import analyse_bending
+    res = analyse_bending.analyse(out, plot=True)
+    if not a.quiet:
+        analyse_bending.report(res)
+    return res
+
+
+if __name__ == "__main__":
+    main()
