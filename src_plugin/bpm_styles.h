@@ -8,3 +8,5 @@
 #include "fix_bond_history_musen.h"
 #include "compute_bond_musen.h"
 #include "compute_bond_musen_local.h"
+#include "fix_bend_roller.h"
+#include "fix_bond_create_musen.h"

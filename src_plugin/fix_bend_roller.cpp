@@ -1,0 +1,494 @@
+/* ----------------------------------------------------------------------
+   liggghts-bpm: fix bend/roller (see fix_bend_roller.h and
+   doc/fix_bend_roller.txt for the contact law)
+------------------------------------------------------------------------- */
+
+#include "fix_bend_roller.h"
+#include "atom.h"
+#include "bpm_error.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "fix_property_global.h"
+#include "memory.h"
+#include "modify.h"
+#include "update.h"
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+namespace {
+const char *const DIM_NAME[3] = {"x","y","z"};
+const int RESTART_GLOBAL_SIZE = 6;
+}
+
+/* ---------------------------------------------------------------------- */
+
+double FixBendRoller::read_value(int narg, char **arg, int iarg,
+                                 const char *keyword, int k, int need)
+{
+  char str[512];
+  if (iarg + need >= narg) {
+    snprintf(str,sizeof(str),"Fix bend/roller: keyword '%s' needs %d value%s",
+             keyword,need,need == 1 ? "" : "s");
+    error->all(FLERR,str);
+  }
+  const char *s = arg[iarg + k];
+  char *end = NULL;
+  const double v = strtod(s,&end);
+  if (end == s || *end != '\0' || !std::isfinite(v)) {
+    snprintf(str,sizeof(str),"Fix bend/roller: keyword '%s' expects a number, "
+             "got '%s'",keyword,s);
+    error->all(FLERR,str);
+  }
+  return v;
+}
+
+FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
+  Fix(lmp, narg, arg), axis(1), radius(0.0), E_r(200.0e9), nu_r(0.3),
+  E_p_kw(-1.0), nu_p_kw(-2.0), mu(0.0), beta(0.0), E_p(NULL), nu_p(NULL),
+  ntypes_alloc(0), last_move_step(0), last_increment_step(-1), force_flag(0),
+  shear(NULL), nmax(0)
+{
+  char str[512];
+  const char *usage = "fix ID group bend/roller axis x|y|z C1 V1 C2 V2 radius R "
+    "[velocity VX VY VZ] [youngs E poisson NU] [particle_youngs E particle_poisson NU] "
+    "[friction MU] [damping BETA]";
+
+  if (!atom->radius_flag)
+    error->all(FLERR,"Fix bend/roller requires an atom style with a per-atom "
+               "radius (atom_style sphere or hybrid sphere ...)");
+
+  // fixed part: axis A  C1 V1  C2 V2  radius R
+  if (narg < 11 || strcmp(arg[3],"axis") != 0) {
+    snprintf(str,sizeof(str),"Fix bend/roller: missing values; syntax: %s",usage);
+    error->all(FLERR,str);
+  }
+  if (strcmp(arg[4],"x") == 0) axis = 0;
+  else if (strcmp(arg[4],"y") == 0) axis = 1;
+  else if (strcmp(arg[4],"z") == 0) axis = 2;
+  else {
+    snprintf(str,sizeof(str),"Fix bend/roller: 'axis' must be x, y or z, got '%s'",arg[4]);
+    error->all(FLERR,str);
+  }
+  perp[0] = axis == 0 ? 1 : 0;
+  perp[1] = axis == 2 ? 1 : 2;
+  for (int k = 0; k < 2; k++) {
+    const char *name = arg[5 + 2*k];
+    if (strcmp(name,DIM_NAME[perp[k]]) != 0) {
+      snprintf(str,sizeof(str),"Fix bend/roller: for axis %s the roller position "
+               "is given as '%s %s0 %s %s0', expected '%s' but got '%s'",
+               DIM_NAME[axis],DIM_NAME[perp[0]],DIM_NAME[perp[0]],
+               DIM_NAME[perp[1]],DIM_NAME[perp[1]],DIM_NAME[perp[k]],name);
+      error->all(FLERR,str);
+    }
+    c0[k] = read_value(narg,arg,5 + 2*k,name,1,1);
+  }
+  if (strcmp(arg[9],"radius") != 0) {
+    snprintf(str,sizeof(str),"Fix bend/roller: expected 'radius R' after the "
+             "roller position, got '%s'",arg[9]);
+    error->all(FLERR,str);
+  }
+  radius = read_value(narg,arg,9,"radius",1,1);
+  if (radius <= 0.0) error->all(FLERR,"Fix bend/roller: radius must be > 0");
+
+  vel[0] = vel[1] = vel[2] = 0.0;
+  bool have_youngs = false, have_poisson = false;
+  bool have_pyoungs = false, have_ppoisson = false;
+  int iarg = 11;
+  while (iarg < narg) {
+    const char *kw = arg[iarg];
+    if (strcmp(kw,"velocity") == 0) {
+      for (int k = 0; k < 3; k++) vel[k] = read_value(narg,arg,iarg,kw,k + 1,3);
+      iarg += 4;
+    } else if (strcmp(kw,"youngs") == 0) {
+      E_r = read_value(narg,arg,iarg,kw,1,1);
+      have_youngs = true;
+      iarg += 2;
+    } else if (strcmp(kw,"poisson") == 0) {
+      nu_r = read_value(narg,arg,iarg,kw,1,1);
+      have_poisson = true;
+      iarg += 2;
+    } else if (strcmp(kw,"particle_youngs") == 0) {
+      E_p_kw = read_value(narg,arg,iarg,kw,1,1);
+      have_pyoungs = true;
+      iarg += 2;
+    } else if (strcmp(kw,"particle_poisson") == 0) {
+      nu_p_kw = read_value(narg,arg,iarg,kw,1,1);
+      have_ppoisson = true;
+      iarg += 2;
+    } else if (strcmp(kw,"friction") == 0) {
+      mu = read_value(narg,arg,iarg,kw,1,1);
+      iarg += 2;
+    } else if (strcmp(kw,"damping") == 0) {
+      beta = read_value(narg,arg,iarg,kw,1,1);
+      iarg += 2;
+    } else {
+      snprintf(str,sizeof(str),"Fix bend/roller: unknown keyword '%s'; syntax: %s",
+               kw,usage);
+      error->all(FLERR,str);
+    }
+  }
+  if (have_youngs != have_poisson)
+    error->all(FLERR,"Fix bend/roller: 'youngs' and 'poisson' must be given together");
+  if (have_pyoungs != have_ppoisson)
+    error->all(FLERR,"Fix bend/roller: 'particle_youngs' and 'particle_poisson' "
+               "must be given together");
+  if (E_r <= 0.0) error->all(FLERR,"Fix bend/roller: youngs E must be > 0");
+  if (!(nu_r > -1.0 && nu_r < 0.5))
+    error->all(FLERR,"Fix bend/roller: poisson NU must lie in (-1, 0.5)");
+  if (have_pyoungs && E_p_kw <= 0.0)
+    error->all(FLERR,"Fix bend/roller: particle_youngs E must be > 0");
+  if (have_ppoisson && !(nu_p_kw > -1.0 && nu_p_kw < 0.5))
+    error->all(FLERR,"Fix bend/roller: particle_poisson NU must lie in (-1, 0.5)");
+  if (mu < 0.0) error->all(FLERR,"Fix bend/roller: friction MU must be >= 0");
+  if (beta < 0.0) error->all(FLERR,"Fix bend/roller: damping BETA must be >= 0");
+  if (mu > 0.0 && (!atom->omega_flag || !atom->torque_flag))
+    error->all(FLERR,"Fix bend/roller: friction requires an atom style with "
+               "omega and torque (atom_style sphere)");
+  if (beta > 0.0 && !atom->rmass_flag && !atom->mass)
+    error->all(FLERR,"Fix bend/roller: damping requires per-atom or per-type masses");
+
+  disp[0] = disp[1] = disp[2] = 0.0;
+  last_move_step = update->ntimestep;
+  for (int k = 0; k < 6; k++) force_local[k] = force_all[k] = 0.0;
+
+  vector_flag = 1;
+  size_vector = 6;
+  global_freq = 1;
+  extvector = -1;
+  extlist = new int[6];
+  extlist[0] = extlist[1] = extlist[2] = 1;   // total force: extensive
+  extlist[3] = extlist[4] = extlist[5] = 0;   // displacement: intensive
+  restart_global = 1;
+  restart_peratom = 1;
+  dynamic_group_allow = 1;
+
+  grow_arrays(atom->nmax);
+  atom->add_callback(0);
+  atom->add_callback(1);
+}
+
+FixBendRoller::~FixBendRoller()
+{
+  atom->delete_callback(id,0);
+  atom->delete_callback(id,1);
+  memory->destroy(shear);
+  delete [] E_p;
+  delete [] nu_p;
+  delete [] extlist;
+  extlist = NULL;
+}
+
+int FixBendRoller::setmask()
+{
+  int mask = 0;
+  mask |= POST_FORCE;
+  return mask;
+}
+
+/* ----------------------------------------------------------------------
+   particle elastic constants per atom type: fix property/global
+   youngsModulus / poissonsRatio peratomtype if defined, else the keywords
+------------------------------------------------------------------------- */
+
+void FixBendRoller::init()
+{
+  char str[512];
+  const int ntypes = atom->ntypes;
+  delete [] E_p;
+  delete [] nu_p;
+  E_p = new double[ntypes + 1];
+  nu_p = new double[ntypes + 1];
+  ntypes_alloc = ntypes;
+
+  const char *names[2] = {"youngsModulus","poissonsRatio"};
+  double *dest[2] = {E_p,nu_p};
+  const double kw[2] = {E_p_kw,nu_p_kw};
+  const bool have_kw[2] = {E_p_kw > 0.0,nu_p_kw > -1.5};
+  for (int q = 0; q < 2; q++) {
+    Fix *fp = modify->find_fix_property(names[q],"property/global","peratomtype",
+                                        0,0,style,false);
+    if (fp) {
+      // exists: it must hold one value per atom type (LIGGGHTS's own error)
+      FixPropertyGlobal *fpg = static_cast<FixPropertyGlobal *>(
+        modify->find_fix_property(names[q],"property/global","peratomtype",
+                                  ntypes,0,style,true));
+      for (int t = 1; t <= ntypes; t++) dest[q][t] = fpg->compute_vector(t - 1);
+      if (have_kw[q] && comm->me == 0) {
+        snprintf(str,sizeof(str),"Fix bend/roller: particle elastic constants "
+                 "are taken from fix property/global %s; keyword '%s' ignored",
+                 names[q],q == 0 ? "particle_youngs" : "particle_poisson");
+        error->warning(FLERR,str);
+      }
+    } else if (have_kw[q]) {
+      for (int t = 1; t <= ntypes; t++) dest[q][t] = kw[q];
+    } else {
+      error->all(FLERR,"Fix bend/roller: the particles' elastic constants are "
+                 "unavailable: define 'fix ID all property/global youngsModulus "
+                 "peratomtype ...' and 'poissonsRatio peratomtype ...', or give "
+                 "'particle_youngs E particle_poisson NU'");
+    }
+  }
+  for (int t = 1; t <= ntypes; t++) {
+    if (!(E_p[t] > 0.0)) {
+      snprintf(str,sizeof(str),"Fix bend/roller: particle Young's modulus of "
+               "atom type %d must be > 0 (got %g)",t,E_p[t]);
+      error->all(FLERR,str);
+    }
+    if (!(nu_p[t] > -1.0 && nu_p[t] < 0.5)) {
+      snprintf(str,sizeof(str),"Fix bend/roller: particle Poisson's ratio of "
+               "atom type %d must lie in (-1, 0.5) (got %g)",t,nu_p[t]);
+      error->all(FLERR,str);
+    }
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixBendRoller::setup(int /*vflag*/)
+{
+  apply(false);
+}
+
+void FixBendRoller::post_force(int /*vflag*/)
+{
+  apply(true);
+}
+
+/* ----------------------------------------------------------------------
+   contact forces. increment = false (setup of a run): neither the roller
+   nor the tangential springs advance, so run N + run M == run N+M.
+------------------------------------------------------------------------- */
+
+void FixBendRoller::apply(bool increment)
+{
+  const bigint step = update->ntimestep;
+  const double dt = update->dt;
+  if (increment && step > last_move_step)
+    for (int k = 0; k < 3; k++) disp[k] += vel[k]*dt*(double)(step - last_move_step);
+  last_move_step = step;
+  const bool do_inc = increment && step > last_increment_step;
+  if (increment) last_increment_step = step;
+
+  const double p0 = c0[0] + disp[perp[0]];
+  const double p1 = c0[1] + disp[perp[1]];
+  const double G_r = E_r/(2.0*(1.0 + nu_r));
+
+  double **x = atom->x;
+  double **v = atom->v;
+  double **f = atom->f;
+  double **omega = atom->omega;
+  double **torque = atom->torque;
+  double *rad = atom->radius;
+  double *rmass = atom->rmass;
+  double *mass = atom->mass;
+  int *type = atom->type;
+  int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+
+  for (int k = 0; k < 6; k++) force_local[k] = 0.0;
+  force_flag = 0;
+
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    double d[3] = {0.0,0.0,0.0};
+    d[perp[0]] = x[i][perp[0]] - p0;
+    d[perp[1]] = x[i][perp[1]] - p1;
+    domain->minimum_image(d);
+    d[axis] = 0.0;
+    const double dist = sqrt(d[0]*d[0] + d[1]*d[1] + d[2]*d[2]);
+    const double r = rad[i];
+    const double delta = r + radius - dist;
+    double *s = shear[i];
+    if (delta <= 0.0) {
+      s[0] = s[1] = s[2] = 0.0;
+      continue;
+    }
+    if (dist <= 1.0e-12*radius) {
+      char str[256];
+      snprintf(str,sizeof(str),"Fix bend/roller: center of atom %d lies on the "
+               "roller axis (step " BIGINT_FORMAT ")",atom->tag[i],step);
+      bpm_error_one(lmp,FLERR,str);
+    }
+    const double n[3] = {d[0]/dist,d[1]/dist,d[2]/dist};   // axis -> particle
+
+    const int t = type[i];
+    const double Ep = E_p[t], nup = nu_p[t];
+    const double Estar = 1.0/((1.0 - nup*nup)/Ep + (1.0 - nu_r*nu_r)/E_r);
+    const double Rpp = r*radius/(r + radius);
+    const double Re = sqrt(r*Rpp);
+    const double sqrtRd = sqrt(Re*delta);
+    const double Fn_el = 4.0/3.0*Estar*sqrtRd*delta;
+    const double cri = r - 0.5*delta;         // center -> contact point
+
+    // velocity of the particle's contact point relative to the roller
+    double vc[3] = {v[i][0] - vel[0],v[i][1] - vel[1],v[i][2] - vel[2]};
+    if (omega) {
+      // omega x (-cri n)
+      vc[0] -= cri*(omega[i][1]*n[2] - omega[i][2]*n[1]);
+      vc[1] -= cri*(omega[i][2]*n[0] - omega[i][0]*n[2]);
+      vc[2] -= cri*(omega[i][0]*n[1] - omega[i][1]*n[0]);
+    }
+    const double vn = vc[0]*n[0] + vc[1]*n[1] + vc[2]*n[2];
+
+    double Fn = Fn_el;
+    if (beta > 0.0) {
+      const double m = rmass ? rmass[i] : mass[t];
+      const double kn = 2.0*Estar*sqrtRd;
+      Fn -= beta*2.0*sqrt(kn*m)*vn;
+      if (Fn < 0.0) Fn = 0.0;
+    }
+    double F[3] = {Fn*n[0],Fn*n[1],Fn*n[2]};
+
+    if (mu > 0.0) {
+      if (do_inc) {
+        // keep the spring in the tangent plane, then add v_t dt
+        const double sn = s[0]*n[0] + s[1]*n[1] + s[2]*n[2];
+        const double old2 = s[0]*s[0] + s[1]*s[1] + s[2]*s[2];
+        for (int k = 0; k < 3; k++) s[k] -= sn*n[k];
+        const double new2 = s[0]*s[0] + s[1]*s[1] + s[2]*s[2];
+        if (new2 > 0.0) {
+          const double scale = sqrt(old2/new2);
+          for (int k = 0; k < 3; k++) s[k] *= scale;
+        }
+        for (int k = 0; k < 3; k++) s[k] += (vc[k] - vn*n[k])*dt;
+      }
+      const double Gp = Ep/(2.0*(1.0 + nup));
+      const double Gstar = 1.0/((2.0 - nup)/Gp + (2.0 - nu_r)/G_r);
+      const double kt = 8.0*Gstar*sqrtRd;
+      double Ft[3] = {-kt*s[0],-kt*s[1],-kt*s[2]};
+      const double Ftmag = sqrt(Ft[0]*Ft[0] + Ft[1]*Ft[1] + Ft[2]*Ft[2]);
+      const double cap = mu*Fn;
+      if (Ftmag > cap) {
+        const double scale = cap/Ftmag;
+        for (int k = 0; k < 3; k++) {
+          Ft[k] *= scale;
+          s[k] = -Ft[k]/kt;
+        }
+      }
+      for (int k = 0; k < 3; k++) F[k] += Ft[k];
+      // torque of the tangential force about the center: (-cri n) x Ft
+      torque[i][0] -= cri*(n[1]*Ft[2] - n[2]*Ft[1]);
+      torque[i][1] -= cri*(n[2]*Ft[0] - n[0]*Ft[2]);
+      torque[i][2] -= cri*(n[0]*Ft[1] - n[1]*Ft[0]);
+    } else {
+      s[0] = s[1] = s[2] = 0.0;
+    }
+
+    for (int k = 0; k < 3; k++) {
+      f[i][k] += F[k];
+      force_local[k] -= F[k];
+    }
+    force_local[3] += 1.0;
+  }
+}
+
+/* ----------------------------------------------------------------------
+   [0-2] force of the particles on the roller, [3-5] roller displacement
+------------------------------------------------------------------------- */
+
+double FixBendRoller::compute_vector(int n)
+{
+  if (n >= 3) return disp[n - 3];
+  if (force_flag == 0) {
+    MPI_Allreduce(force_local,force_all,4,MPI_DOUBLE,MPI_SUM,world);
+    force_flag = 1;
+  }
+  return force_all[n];
+}
+
+/* ----------------------------------------------------------------------
+   per-atom tangential spring: grows, copies, migrates and restarts
+------------------------------------------------------------------------- */
+
+void FixBendRoller::grow_arrays(int nmax_new)
+{
+  memory->grow(shear,nmax_new,3,"bend/roller:shear");
+  for (int i = nmax; i < nmax_new; i++) shear[i][0] = shear[i][1] = shear[i][2] = 0.0;
+  if (nmax_new > nmax) nmax = nmax_new;
+}
+
+void FixBendRoller::copy_arrays(int i, int j, int /*delflag*/)
+{
+  for (int k = 0; k < 3; k++) shear[j][k] = shear[i][k];
+}
+
+void FixBendRoller::set_arrays(int i)
+{
+  shear[i][0] = shear[i][1] = shear[i][2] = 0.0;
+}
+
+int FixBendRoller::pack_exchange(int i, double *buf)
+{
+  for (int k = 0; k < 3; k++) buf[k] = shear[i][k];
+  return 3;
+}
+
+int FixBendRoller::unpack_exchange(int nlocal, double *buf)
+{
+  for (int k = 0; k < 3; k++) shear[nlocal][k] = buf[k];
+  return 3;
+}
+
+int FixBendRoller::pack_restart(int i, double *buf)
+{
+  buf[0] = 4;          // LAMMPS convention: first value = size of this block
+  for (int k = 0; k < 3; k++) buf[k + 1] = shear[i][k];
+  return 4;
+}
+
+void FixBendRoller::unpack_restart(int nlocal, int nth)
+{
+  double **extra = atom->extra;
+  int m = 0;
+  for (int i = 0; i < nth; i++) m += static_cast<int>(extra[nlocal][m]);
+  m++;
+  for (int k = 0; k < 3; k++) shear[nlocal][k] = extra[nlocal][m + k];
+}
+
+int FixBendRoller::size_restart(int /*i*/)
+{
+  return 4;
+}
+
+int FixBendRoller::maxsize_restart()
+{
+  return 4;
+}
+
+/* ----------------------------------------------------------------------
+   global state: roller displacement and the steps it and the tangential
+   springs correspond to
+------------------------------------------------------------------------- */
+
+void FixBendRoller::write_restart(FILE *fp)
+{
+  if (comm->me != 0) return;
+  double list[RESTART_GLOBAL_SIZE] = {
+    disp[0],disp[1],disp[2],static_cast<double>(last_move_step),
+    static_cast<double>(last_increment_step),static_cast<double>(axis)};
+  int size = RESTART_GLOBAL_SIZE*sizeof(double);
+  fwrite(&size,sizeof(int),1,fp);
+  fwrite(list,sizeof(double),RESTART_GLOBAL_SIZE,fp);
+}
+
+void FixBendRoller::restart(char *buf)
+{
+  double *list = (double *) buf;
+  for (int k = 0; k < 3; k++) disp[k] = list[k];
+  last_move_step = static_cast<bigint>(list[3]);
+  last_increment_step = static_cast<bigint>(list[4]);
+  if (static_cast<int>(list[5]) != axis && comm->me == 0)
+    error->warning(FLERR,"Fix bend/roller: the restart file's roller had "
+                   "another axis; its displacement is kept");
+}
+
+double FixBendRoller::memory_usage()
+{
+  return static_cast<double>(nmax)*3*sizeof(double);
+}
