@@ -61,10 +61,13 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         strength=sb.flexural_strength(F_max, L_roll, a_roll, b, h) if broke else None,
         broken_bonds=int(c["broken"][-1]), bonds=info["bonds"],
         kinetic_fraction=float(c["kin"][k_end] / max(c["ebond"][k_end], 1e-300)),
-        force_balance=float(np.median(np.abs(c["F"][sel] - c["Fsup"][sel]) / c["F"][sel])),
+        # lower vs upper rollers: their load slopes agree when the beam is
+        # quasi-static (a constant offset is the background drag of fix viscous)
+        force_balance=float(abs(np.polyfit(d_beam[sel], c["Fsup"][sel], 1)[0] / slope_beam - 1)),
         fit_points=int(sel.sum()), fit_F=(float(F[sel].min()), float(F[sel].max())),
         L=L_roll, a=a_roll, b=b, h=h, particles=info["particles"],
-        vload=v["vload"], wall_seconds=info.get("wall_seconds"))
+        vload=v["vload"], wall_seconds=info.get("wall_seconds"),
+        static_E_load=info.get("static_E_load"), static_E_mid=info.get("static_E_mid"))
     res["quasi_static"] = bool(res["kinetic_fraction"] < 0.01 and res["force_balance"] < 0.02)
     (Path(run_dir) / "result.json").write_text(json.dumps(res, indent=2))
     if plot:
@@ -101,6 +104,9 @@ def report(res):
     print(f"E (eq. 6, beam deflection at the load rows) = {res['E_beam'] / 1e9:.3f} GPa")
     print(f"E (eq. 6, roller displacement, incl. contact) = {res['E_roller'] / 1e9:.3f} GPa")
     print(f"E (midspan deflection)                      = {res['E_mid'] / 1e9:.3f} GPa")
+    if res.get("static_E_load"):
+        print(f"quasi-static linear solver: E = {res['static_E_load'] / 1e9:.3f} GPa "
+              f"(DEM/static = {res['E_beam'] / res['static_E_load']:.4f})")
     if res["failed"]:
         print(f"flexural strength 3 F_max L/(4 b h^2) = {res['strength'] / 1e6:.2f} MPa "
               f"(F_max {res['F_max'] * 1e3:.3f} mN, {res['broken_bonds']} bonds broken)")
@@ -108,7 +114,7 @@ def report(res):
         print(f"no failure in this run (F_max {res['F_max'] * 1e3:.3f} mN, "
               f"{res['broken_bonds']} bonds broken)")
     print(f"quasi-static: {'yes' if res['quasi_static'] else 'NO'} (kinetic/bond energy "
-          f"{res['kinetic_fraction']:.2e}, |F_upper - F_lower|/F {res['force_balance']:.2e})")
+          f"{res['kinetic_fraction']:.2e}, |dF_lower/dF_upper - 1| {res['force_balance']:.2e})")
 
 
 def main():

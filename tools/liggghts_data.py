@@ -12,7 +12,7 @@ import numpy as np
 def write_data(path, positions, diameters, densities, bonds,
                box, velocities=None, omegas=None, types=None,
                bond_types=None, n_atom_types=None, n_bond_types=None,
-               extra_bonds_per_atom=0, molecule_ids=None,
+               extra_bonds_per_atom=0, molecule_ids=None, bond_coeffs=None,
                title="liggghts-bpm data file"):
     """Write a data file.
 
@@ -49,6 +49,10 @@ def write_data(path, positions, diameters, densities, bonds,
         for k in range(n):
             f.write(f"{k+1} {types[k]} {x[k,0]!r} {x[k,1]!r} {x[k,2]!r} "
                     f"{d[k]!r} {rho[k]!r} {mol[k]}\n")
+        if bond_coeffs is not None:
+            f.write("\nBond Coeffs\n\n")
+            for k, c in enumerate(bond_coeffs):
+                f.write(f"{k+1} {c}\n")
         if velocities is not None or omegas is not None:
             v = np.zeros((n, 3)) if velocities is None else np.asarray(velocities, float)
             w = np.zeros((n, 3)) if omegas is None else np.asarray(omegas, float)

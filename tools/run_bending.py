@@ -65,6 +65,24 @@ def stable_timestep(dat, E_b, D_b, length_mode="surface", safety=0.3):
     return safety / math.sqrt(w2), float(d.__len__() and np.linalg.norm(d, axis=1).max())
 
 
+def harmonic_types(dat, E_b, D_b, ntypes):
+    """Stock bond_style harmonic, E = K (r - r0)^2: bonds grouped into length
+    classes (quantiles of the center distance), K = k_n/2 with the class's mean
+    k_n = E_b A/L0 of musen/elastic, r0 = the class's mean bonded distance (the
+    residual pre-stress is the spread within a class)."""
+    x, r, bonds = dat["positions"], dat["radii"], dat["bonds"]
+    d, Rb, L0 = static_beam.bond_geometry(x, r, bonds, D_b, "surface")
+    Lc = np.linalg.norm(d, axis=1)
+    kn = E_b * np.pi * Rb ** 2 / L0
+    edges = np.quantile(Lc, np.linspace(0, 1, ntypes + 1))
+    cls = np.clip(np.searchsorted(edges, Lc, side="right") - 1, 0, ntypes - 1)
+    used = np.unique(cls)
+    remap = {c: k for k, c in enumerate(used)}
+    btypes = np.array([remap[c] + 1 for c in cls])
+    coeffs = [(0.5 * kn[cls == c].mean(), Lc[cls == c].mean()) for c in used]
+    return btypes, coeffs
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--data", required=True)
@@ -76,8 +94,19 @@ def main(argv=None):
     p.add_argument("--vload", type=float, default=0.01, help="upper roller speed (m/s)")
     p.add_argument("--deflection", type=float, default=None,
                    help="roller travel to simulate (m); default 0.5 %% of the span")
-    p.add_argument("--damping", type=float, default=0.05)
-    p.add_argument("--pair", choices=("none", "gran"), default="none")
+    p.add_argument("--damping", type=float, default=0.05, help="bond damping BETA")
+    p.add_argument("--roller-damping", type=float, default=0.3,
+                   help="roller contact damping BETA (fix bend/roller damping)")
+    p.add_argument("--model", choices=("musen", "harmonic", "cohesion"), default="musen",
+                   help="musen/elastic bonds, or the stock alternatives: bond_style "
+                        "harmonic (central force), or no bonds with pair cohesion")
+    p.add_argument("--pair", choices=("none", "gran", "gran_cohesion"), default=None,
+                   help="default: none for musen, gran for harmonic, gran_cohesion for cohesion")
+    p.add_argument("--cohesion-energy-density", type=float, default=1e6)
+    p.add_argument("--harmonic-types", type=int, default=64,
+                   help="bond types (length classes) for the harmonic model")
+    p.add_argument("--viscous", type=float, default=0.5,
+                   help="background damping ratio of the first bending mode (fix viscous); 0: off")
     p.add_argument("--np", type=int, default=2)
     p.add_argument("--dt", type=float, default=None)
     p.add_argument("--points", type=int, default=400, help="curve points")
@@ -96,28 +125,52 @@ def main(argv=None):
     types[geo["mid"]] = 4
     for name, t in (("sup1", 2), ("sup2", 2), ("load1", 3), ("load2", 3)):
         types[geo[name]["rows"]] = t
+    pair = a.pair or {"musen": "none", "harmonic": "gran", "cohesion": "gran_cohesion"}[a.model]
+    bonds, btypes, nbt = dat["bonds"], None, None
+    if a.model == "harmonic":
+        btypes, coeffs = harmonic_types(dat, E_b, D_b, a.harmonic_types)
+        nbt = len(coeffs)
+        (out / "harmonic_coeffs.in").write_text(
+            "".join(f"bond_coeff {k + 1} {K!r} {r0!r}\n" for k, (K, r0) in enumerate(coeffs)))
+    elif a.model == "cohesion":
+        bonds = np.zeros((0, 2), dtype=int)
     write_data(out / "beam.data", dat["positions"], 2 * dat["radii"], dat["densities"],
-               dat["bonds"], dat["box"], types=types, n_atom_types=4,
+               bonds, dat["box"], types=types, n_atom_types=4, bond_types=btypes,
+               n_bond_types=nbt,
                title="beam for four-point bending: types 2 lower rows, 3 upper rows, 4 midspan")
+    # reference: the quasi-static linear solution (one row per roller)
+    static = static_beam.four_point_bending(dat["positions"], dat["radii"], dat["bonds"],
+                                            E_b, nu_b, D_b, a.span,
+                                            roller_radius=a.roller_radius)
+    mass = dat["densities"] * 4 / 3 * np.pi * dat["radii"] ** 3
+    length = (dat["positions"][:, 0] + dat["radii"]).max() - \
+        (dat["positions"][:, 0] - dat["radii"]).min()
+    EI = static["E_load"] * static["b"] * static["h"] ** 3 / 12
+    omega1 = (math.pi / a.span) ** 2 * math.sqrt(EI / (mass.sum() / length))
+    gamma = 2 * a.viscous * omega1 * mass.mean()      # fix viscous: F = -gamma v
     dt, longest = stable_timestep(dat, E_b, D_b)
     dt = a.dt or dt
     deflection = a.deflection or 0.005 * a.span
     nsteps = int(math.ceil(deflection / (a.vload * dt)))
     every = max(1, nsteps // a.points)
-    for f in ("in.4pb", "in.pair_none", "in.pair_gran", "in.output_none", "in.output_dumps"):
-        shutil.copy(DECK_DIR / f, out / f)
+    for f in DECK_DIR.glob("in.*"):
+        shutil.copy(f, out / f.name)
     var = dict(data="beam.data", Eb=E_b, nub=nu_b, sigma=sigma, Db=D_b, damping=a.damping,
+               rdamping=a.roller_damping, gamma=gamma,
                cutoff=max(1.2 * longest, 4 * np.mean(dat["radii"])), dt=dt, nsteps=nsteps,
                every=every, vload=a.vload, rroller=a.roller_radius,
                xl1=geo["sup1"]["x"], xl2=geo["sup2"]["x"], xu1=geo["load1"]["x"],
                xu2=geo["load2"]["x"], zl1=geo["sup1"]["z"], zl2=geo["sup2"]["z"],
                zu1=geo["load1"]["z"], zu2=geo["load2"]["z"],
-               pairstyle=a.pair, output="dumps" if a.dumps else "none",
+               model=a.model, pairstyle=pair, ced=a.cohesion_energy_density,
+               output="dumps" if a.dumps else "none",
                dumpevery=max(1, nsteps // max(a.dumps, 1)))
     run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
                           for k, v in var.items()},
                     span=a.span, b=geo["b"], h=geo["h"], particles=len(types),
-                    bonds=len(dat["bonds"]), np=a.np,
+                    bonds=len(dat["bonds"]), np=a.np, model=a.model,
+                    static_E_load=static["E_load"], static_E_mid=static["E_mid"],
+                    omega1_estimate=omega1, viscous_zeta=a.viscous,
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
                             for k in ("sup1", "sup2", "load1", "load2")})

@@ -1,0 +1,166 @@
+#!/usr/bin/env python3
+"""Pictures and VTK files of a four-point bending run (tools/run_bending.py
+with --dumps N): side view of the beam with the bonds coloured by their normal
+force (compression blue, tension red) at three load levels (as the seed's
+Fig. 3), and legacy-VTK files of particles and bonds for ParaView."""
+import argparse
+import glob
+import json
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+BOND_COLS = ["atom1", "atom2", "type", "strain", "Fn", "Ft", "Mn", "Mt", "sigma", "tau", "broken"]
+
+
+def read_particle_dump(path):
+    with open(path) as f:
+        lines = f.read().splitlines()
+    step = int(lines[1])
+    n = int(lines[3])
+    k = next(i for i, l in enumerate(lines) if l.startswith("ITEM: ATOMS"))
+    cols = lines[k].split()[2:]
+    arr = np.loadtxt(lines[k + 1:k + 1 + n], ndmin=2)
+    return step, {c: arr[:, i] for i, c in enumerate(cols)}
+
+
+def read_bond_dump(path):
+    with open(path) as f:
+        lines = f.read().splitlines()
+    step = int(lines[1])
+    n = int(lines[3])
+    k = next(i for i, l in enumerate(lines) if l.startswith("ITEM: ENTRIES"))
+    arr = np.loadtxt(lines[k + 1:k + 1 + n], ndmin=2) if n else np.zeros((0, 11))
+    return step, {c: arr[:, i] for i, c in enumerate(BOND_COLS)}
+
+
+def snapshots(run_dir):
+    parts = {int(re.findall(r"(\d+)$", p)[0]): p
+             for p in glob.glob(str(Path(run_dir) / "dump.particles.*"))}
+    bonds = {int(re.findall(r"(\d+)$", p)[0]): p
+             for p in glob.glob(str(Path(run_dir) / "dump.bonds.*"))}
+    return [(s, parts[s], bonds[s]) for s in sorted(set(parts) & set(bonds))]
+
+
+def write_vtk(path, p, b):
+    """Legacy VTK polydata: particles as vertices (radius, id), bonds as lines
+    (normal force, sigma, tau, broken)."""
+    ids = p["id"].astype(int)
+    index = {i: k for k, i in enumerate(ids)}
+    pts = np.column_stack([p["x"], p["y"], p["z"]])
+    keep = [k for k in range(len(b["atom1"]))
+            if int(b["atom1"][k]) in index and int(b["atom2"][k]) in index]
+    n, m = len(pts), len(keep)
+    with open(path, "w") as f:
+        f.write("# vtk DataFile Version 3.0\nliggghts-bpm particles and bonds\nASCII\n"
+                "DATASET POLYDATA\n")
+        f.write(f"POINTS {n} double\n")
+        np.savetxt(f, pts, fmt="%.9g")
+        f.write(f"VERTICES {n} {2 * n}\n")
+        np.savetxt(f, np.column_stack([np.ones(n, int), np.arange(n)]), fmt="%d")
+        f.write(f"LINES {m} {3 * m}\n")
+        lines = np.array([[2, index[int(b["atom1"][k])], index[int(b["atom2"][k])]]
+                          for k in keep], dtype=int).reshape(-1, 3)
+        np.savetxt(f, lines, fmt="%d")
+        f.write(f"POINT_DATA {n}\nSCALARS radius double 1\nLOOKUP_TABLE default\n")
+        np.savetxt(f, p["radius"], fmt="%.9g")
+        f.write("SCALARS id int 1\nLOOKUP_TABLE default\n")
+        np.savetxt(f, ids, fmt="%d")
+        f.write(f"CELL_DATA {n + m}\n")
+        for name in ("Fn", "sigma", "tau", "broken"):
+            f.write(f"SCALARS {name} double 1\nLOOKUP_TABLE default\n")
+            np.savetxt(f, np.concatenate([np.zeros(n), b[name][keep]]), fmt="%.9g")
+
+
+def side_view(path, snaps, run_info=None, levels=3):
+    """Fig. 3-like panels: x-z projection, bonds coloured by F_n."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import TwoSlopeNorm
+    chosen = [snaps[int(round(k))] for k in np.linspace(1, len(snaps) - 1, levels)] \
+        if len(snaps) > levels else snaps
+    data = [(s, read_particle_dump(pp)[1], read_bond_dump(bb)[1]) for s, pp, bb in chosen]
+    fmax = max(np.abs(b["Fn"]).max() if len(b["Fn"]) else 0 for _, _, b in data) or 1.0
+    norm = TwoSlopeNorm(vmin=-fmax, vcenter=0.0, vmax=fmax)
+    fig, axes = plt.subplots(len(data), 1, figsize=(11, 2.1 * len(data) + 0.6), dpi=130,
+                             sharex=True, squeeze=False)
+    curve = None
+    if run_info is not None:
+        c = np.loadtxt(Path(run_info["dir"]) / "curve.txt", comments="#", ndmin=2)
+        curve = dict(step=c[:, 0], F=c[:, 2], d=c[:, 1])
+    for ax, (step, p, b) in zip(axes[:, 0], data):
+        ids = p["id"].astype(int)
+        index = np.full(ids.max() + 1, -1)
+        index[ids] = np.arange(len(ids))
+        ok = (b["broken"] == 0)
+        i1 = index[b["atom1"][ok].astype(int)]
+        i2 = index[b["atom2"][ok].astype(int)]
+        seg = np.stack([np.column_stack([p["x"][i1], p["z"][i1]]),
+                        np.column_stack([p["x"][i2], p["z"][i2]])], axis=1) * 1e3
+        ax.scatter(p["x"] * 1e3, p["z"] * 1e3, s=(p["radius"] / p["radius"].max()) ** 2 * 2,
+                   color="0.8", lw=0, zorder=1)
+        order = np.argsort(np.abs(b["Fn"][ok]))
+        lc = LineCollection(seg[order], cmap="coolwarm", norm=norm, linewidths=0.8, zorder=2)
+        lc.set_array(b["Fn"][ok][order])
+        ax.add_collection(lc)
+        title = f"step {step}"
+        if curve is not None:
+            k = int(np.argmin(np.abs(curve["step"] - step)))
+            title += f": load {curve['F'][k] * 1e3:.2f} mN, roller {curve['d'][k] * 1e6:.2f} µm"
+        title += f", broken bonds {int(b['broken'].sum())}"
+        ax.set_title(title, fontsize=9, loc="left")
+        ax.set_aspect("equal")
+        ax.set_ylabel("z (mm)")
+    axes[-1, 0].set_xlabel("x (mm)")
+    cb = fig.colorbar(lc, ax=axes[:, 0].tolist(), fraction=0.025, pad=0.01)
+    cb.set_label("bond normal force (N): compression < 0 < tension")
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def modulus_vs_copper(path, sim, experiment=None):
+    """E versus copper content (seed's Fig. 4): sim = list of (vol%, E_Pa);
+    experiment: optional list of (vol%, E_Pa, error_Pa)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5.5, 4), dpi=130)
+    s = np.array(sorted(sim))
+    ax.plot(s[:, 0], s[:, 1] / 1e9, "o-", color="C0", label="DEM (musen/elastic)")
+    if experiment is not None and len(experiment):
+        e = np.array(sorted(experiment))
+        ax.errorbar(e[:, 0], e[:, 1] / 1e9, yerr=(e[:, 2] / 1e9 if e.shape[1] > 2 else None),
+                    fmt="s", color="k", capsize=3, label="experiment")
+    ax.set_xlabel("copper content (vol%)")
+    ax.set_ylabel("flexural modulus E (GPa)")
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("run_dir")
+    p.add_argument("--levels", type=int, default=3)
+    a = p.parse_args()
+    snaps = snapshots(a.run_dir)
+    if not snaps:
+        raise SystemExit("no dump.particles.* / dump.bonds.* files: run with --dumps N")
+    for s, pp, bb in snaps:
+        write_vtk(Path(a.run_dir) / f"beam_{s:09d}.vtk", read_particle_dump(pp)[1],
+                  read_bond_dump(bb)[1])
+    side_view(Path(a.run_dir) / "side_view_bond_forces.png", snaps,
+              run_info={"dir": a.run_dir}, levels=a.levels)
+    print(f"wrote {len(snaps)} VTK files and side_view_bond_forces.png in {a.run_dir}")
+
+
+if __name__ == "__main__":
+    main()
