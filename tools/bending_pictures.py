@@ -88,8 +88,11 @@ def side_view(path, snaps, run_info=None, levels=3):
     data = [(s, read_particle_dump(pp)[1], read_bond_dump(bb)[1]) for s, pp, bb in chosen]
     fmax = max(np.abs(b["Fn"]).max() if len(b["Fn"]) else 0 for _, _, b in data) or 1.0
     norm = TwoSlopeNorm(vmin=-fmax, vcenter=0.0, vmax=fmax)
-    fig, axes = plt.subplots(len(data), 1, figsize=(11, 2.1 * len(data) + 0.6), dpi=130,
-                             sharex=True, squeeze=False)
+    p0 = data[0][1]
+    aspect = (np.ptp(p0["x"]) + 2 * p0["radius"].max()) / (np.ptp(p0["z"]) + 2 * p0["radius"].max())
+    panel = 10.0 / aspect + 0.55
+    fig, axes = plt.subplots(len(data), 1, figsize=(11.5, panel * len(data) + 0.5), dpi=130,
+                             sharex=True, squeeze=False, constrained_layout=True)
     curve = None
     if run_info is not None:
         c = np.loadtxt(Path(run_info["dir"]) / "curve.txt", comments="#", ndmin=2)
@@ -109,6 +112,14 @@ def side_view(path, snaps, run_info=None, levels=3):
         lc = LineCollection(seg[order], cmap="coolwarm", norm=norm, linewidths=0.8, zorder=2)
         lc.set_array(b["Fn"][ok][order])
         ax.add_collection(lc)
+        if run_info is not None and "vars" in run_info:
+            v = run_info["vars"]
+            zlim = (p["z"].min() - p["radius"].max(), p["z"].max() + p["radius"].max())
+            for X, Z in ((v["xl1"], v["zl1"]), (v["xl2"], v["zl2"]),
+                         (v["xu1"], v["zu1"]), (v["xu2"], v["zu2"])):
+                ax.add_patch(plt.Circle((X * 1e3, Z * 1e3), v["rroller"] * 1e3, fill=False,
+                                        color="0.35", lw=1.0, zorder=3))
+            ax.set_ylim(zlim[0] * 1e3 - 0.15 * np.ptp(zlim) * 1e3, zlim[1] * 1e3 + 0.15 * np.ptp(zlim) * 1e3)
         title = f"step {step}"
         if curve is not None:
             k = int(np.argmin(np.abs(curve["step"] - step)))
@@ -118,7 +129,7 @@ def side_view(path, snaps, run_info=None, levels=3):
         ax.set_aspect("equal")
         ax.set_ylabel("z (mm)")
     axes[-1, 0].set_xlabel("x (mm)")
-    cb = fig.colorbar(lc, ax=axes[:, 0].tolist(), fraction=0.025, pad=0.01)
+    cb = fig.colorbar(lc, ax=axes[:, 0].tolist(), fraction=0.02, pad=0.01, aspect=30)
     cb.set_label("bond normal force (N): compression < 0 < tension")
     fig.savefig(path)
     plt.close(fig)
@@ -157,8 +168,10 @@ def main():
     for s, pp, bb in snaps:
         write_vtk(Path(a.run_dir) / f"beam_{s:09d}.vtk", read_particle_dump(pp)[1],
                   read_bond_dump(bb)[1])
-    side_view(Path(a.run_dir) / "side_view_bond_forces.png", snaps,
-              run_info={"dir": a.run_dir}, levels=a.levels)
+    info = json.loads((Path(a.run_dir) / "run.json").read_text())
+    info["dir"] = a.run_dir
+    side_view(Path(a.run_dir) / "side_view_bond_forces.png", snaps, run_info=info,
+              levels=a.levels)
     print(f"wrote {len(snaps)} VTK files and side_view_bond_forces.png in {a.run_dir}")
 
 
