@@ -45,8 +45,12 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     d_mid = (c["zl"] - c["zl"][0]) - (c["zm"] - c["zm"][0])
     F = c["F"]
     sel = fit_range(F, lo, hi)
+    linear = True
     if sel.sum() < 4:
-        raise ValueError("too few points in the linear range of the load curve")
+        # no linear rise (e.g. a mechanism that carries no load): fit the second half
+        linear = False
+        sel = np.zeros(len(F), bool)
+        sel[len(F) // 2:] = True
     slope_beam = np.polyfit(d_beam[sel], F[sel], 1)[0]
     slope_roll = np.polyfit(c["droll"][sel], F[sel], 1)[0]
     slope_mid = np.polyfit(d_mid[sel], F[sel], 1)[0]
@@ -60,15 +64,17 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         F_max=F_max, failed=bool(broke),
         strength=sb.flexural_strength(F_max, L_roll, a_roll, b, h) if broke else None,
         broken_bonds=int(c["broken"][-1]), bonds=info["bonds"],
-        kinetic_fraction=float(c["kin"][k_end] / max(c["ebond"][k_end], 1e-300)),
+        # kinetic energy against the work the upper rollers have done so far
+        kinetic_fraction=float(c["kin"][k_end] / max(np.trapz(F[:k_end + 1], c["droll"][:k_end + 1]), 1e-300)),
         # lower vs upper rollers: their load slopes agree when the beam is
         # quasi-static (a constant offset is the background drag of fix viscous)
         force_balance=float(abs(np.polyfit(d_beam[sel], c["Fsup"][sel], 1)[0] / slope_beam - 1)),
-        fit_points=int(sel.sum()), fit_F=(float(F[sel].min()), float(F[sel].max())),
+        fit_points=int(sel.sum()), linear_range_found=linear, fit_F=(float(F[sel].min()), float(F[sel].max())),
         L=L_roll, a=a_roll, b=b, h=h, particles=info["particles"],
         vload=v["vload"], wall_seconds=info.get("wall_seconds"),
         static_E_load=info.get("static_E_load"), static_E_mid=info.get("static_E_mid"))
-    res["quasi_static"] = bool(res["kinetic_fraction"] < 0.01 and res["force_balance"] < 0.02)
+    res["quasi_static"] = bool(linear and res["kinetic_fraction"] < 0.01
+                               and res["force_balance"] < 0.02)
     (Path(run_dir) / "result.json").write_text(json.dumps(res, indent=2))
     if plot:
         plot_curve(Path(run_dir) / "load_deflection.png", c, d_beam, sel, res)
@@ -113,7 +119,7 @@ def report(res):
     else:
         print(f"no failure in this run (F_max {res['F_max'] * 1e3:.3f} mN, "
               f"{res['broken_bonds']} bonds broken)")
-    print(f"quasi-static: {'yes' if res['quasi_static'] else 'NO'} (kinetic/bond energy "
+    print(f"quasi-static: {'yes' if res['quasi_static'] else 'NO'} (kinetic energy/work of the rollers "
           f"{res['kinetic_fraction']:.2e}, |dF_lower/dF_upper - 1| {res['force_balance']:.2e})")
 
 
