@@ -269,6 +269,7 @@ void BondMusenElastic::compute(int eflag, int vflag)
   double **omega = atom->omega, **torque = atom->torque;
   double *radius = atom->radius, *rmass = atom->rmass;
 
+  const unsigned want = eflag_global ? BPM::WANT_ENERGY : 0;
   BPM::BondResult r;
   for (int n = 0; n < nlist; n++) {
     const LocalBond &b = list[n];
@@ -282,7 +283,7 @@ void BondMusenElastic::compute(int eflag, int vflag)
     const BPM::ParticleState pi = {x[i],v[i],omega[i],radius[i],rmass[i]};
     const BPM::ParticleState pj = {x[j],v[j],omega[j],radius[j],rmass[j]};
     if (!BPM::update_bond(params[b.type],options,pi,pj,d,dt,increment && !fresh,
-                          hist,r)) {
+                          hist,r,want)) {
       continue;
     }
 

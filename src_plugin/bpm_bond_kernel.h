@@ -215,10 +215,14 @@ inline double bond_energy(double kn_stretch2, const double *h,
                       reports); history is not changed.
    Returns false when the bond is (or just became) broken: result forces 0.
 ------------------------------------------------------------------------ */
+// what update_bond reports besides the forces (the bond loop asks only for
+// what it needs: stresses to test breakage, energy when it is tallied)
+enum { WANT_STRESS = 1, WANT_ENERGY = 2, WANT_ALL = 3 };
+
 inline bool update_bond(const BondType &t, const BondOptions &opt,
                         const ParticleState &pi, const ParticleState &pj,
                         const double *d, double dt, bool increment,
-                        double *h, BondResult &r)
+                        double *h, BondResult &r, unsigned want = WANT_ALL)
 {
   for (int k = 0; k < 3; k++) r.force[k] = r.torque_i[k] = r.torque_j[k] = 0.0;
   r.normal_force = r.sigma = r.tau = r.energy = 0.0;
@@ -291,20 +295,22 @@ inline bool update_bond(const BondType &t, const BondOptions &opt,
   }
 
   // eq. (5): breakage stresses (never include damping)
-  const double Ft_abs = norm3(Ft), Mt_abs = norm3(Mt), Mn_abs = norm3(Mn);
-  const double sign = (L < L0) ? -1.0 : 1.0;
-  r.sigma = sign*std::fabs(Fn_mag)/s.A + Mt_abs*s.R/s.I;
-  r.tau = Ft_abs/s.A + Mn_abs*s.R/s.J;
   r.normal_force = -Fn_mag;  // > 0 in tension
-  if (increment && opt.breakable &&
-      (r.sigma >= t.sigma_n || r.tau >= t.sigma_t)) {
-    h[H_BROKEN] = 1.0;
-    r.broke = true;
-    return false;
+  if ((want & WANT_STRESS) || opt.breakable) {
+    const double Ft_abs = norm3(Ft), Mt_abs = norm3(Mt), Mn_abs = norm3(Mn);
+    const double sign = (L < L0) ? -1.0 : 1.0;
+    r.sigma = sign*std::fabs(Fn_mag)/s.A + Mt_abs*s.R/s.I;
+    r.tau = Ft_abs/s.A + Mn_abs*s.R/s.J;
+    if (increment && opt.breakable &&
+        (r.sigma >= t.sigma_n || r.tau >= t.sigma_t)) {
+      h[H_BROKEN] = 1.0;
+      r.broke = true;
+      return false;
+    }
   }
 
   const double kn = t.E*s.A/L0;
-  r.energy = bond_energy(kn*(L - L0)*(L - L0), h, t, s, L0);
+  if (want & WANT_ENERGY) r.energy = bond_energy(kn*(L - L0)*(L - L0), h, t, s, L0);
 
   // optional viscous damping, BETA x critical damping 2 sqrt(k m_red) per mode
   double Fd[3] = {0.0, 0.0, 0.0}, Md[3] = {0.0, 0.0, 0.0};
