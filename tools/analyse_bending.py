@@ -11,7 +11,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import static_beam as sb  # noqa: E402
 
-COLS = ["step", "droll", "F", "Fsup", "zl", "zu", "zm", "kin", "ebond", "broken"]
+COLS = ["step", "droll", "F", "Fsup", "zl", "zu", "zm", "kin", "ebond", "broken",
+        "zs1", "zs2", "zs3"]
 
 
 def load(run_dir):
@@ -54,6 +55,10 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     slope_beam = np.polyfit(d_beam[sel], F[sel], 1)[0]
     slope_roll = np.polyfit(c["droll"][sel], F[sel], 1)[0]
     slope_mid = np.polyfit(d_mid[sel], F[sel], 1)[0]
+    # constant-moment zone: midspan section relative to the load-line sections
+    d_zone = 0.5 * ((c["zs1"] - c["zs1"][0]) + (c["zs3"] - c["zs3"][0])) - (c["zs2"] - c["zs2"][0])
+    slope_zone = np.polyfit(d_zone[sel], F[sel], 1)[0]
+    xs = info["section_x"]
     k_end = np.where(sel)[0][-1]
     F_max = F.max()
     broke = c["broken"][-1] > 0 and F[-1] < 0.7 * F_max
@@ -61,6 +66,7 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         E_beam=sb.modulus_from_load_points(slope_beam, 1.0, L_rows, a_rows, b, h),
         E_roller=sb.modulus_from_load_points(slope_roll, 1.0, L_roll, a_roll, b, h),
         E_mid=sb.modulus_from_midspan(slope_mid, 1.0, L_rows, a_rows, b, h),
+        E_zone=sb.modulus_from_moment_zone(slope_zone, 1.0, a_rows, xr["load2"] - xr["load1"], b, h),
         F_max=F_max, failed=bool(broke),
         strength=sb.flexural_strength(F_max, L_roll, a_roll, b, h) if broke else None,
         broken_bonds=int(c["broken"][-1]), bonds=info["bonds"],
@@ -72,7 +78,8 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         fit_points=int(sel.sum()), linear_range_found=linear, fit_F=(float(F[sel].min()), float(F[sel].max())),
         L=L_roll, a=a_roll, b=b, h=h, particles=info["particles"],
         vload=v["vload"], wall_seconds=info.get("wall_seconds"),
-        static_E_load=info.get("static_E_load"), static_E_mid=info.get("static_E_mid"))
+        static_E_load=info.get("static_E_load"), static_E_mid=info.get("static_E_mid"),
+        static_E_zone=info.get("static_E_zone"))
     res["quasi_static"] = bool(linear and res["kinetic_fraction"] < 0.01
                                and res["force_balance"] < 0.02)
     (Path(run_dir) / "result.json").write_text(json.dumps(res, indent=2))
@@ -110,9 +117,11 @@ def report(res):
     print(f"E (eq. 6, beam deflection at the load rows) = {res['E_beam'] / 1e9:.3f} GPa")
     print(f"E (eq. 6, roller displacement, incl. contact) = {res['E_roller'] / 1e9:.3f} GPa")
     print(f"E (midspan deflection)                      = {res['E_mid'] / 1e9:.3f} GPa")
+    print(f"E (constant-moment zone, sections)           = {res['E_zone'] / 1e9:.3f} GPa")
     if res.get("static_E_load"):
-        print(f"quasi-static linear solver: E = {res['static_E_load'] / 1e9:.3f} GPa "
-              f"(DEM/static = {res['E_beam'] / res['static_E_load']:.4f})")
+        print(f"quasi-static linear solver: E (eq. 6 at the rows) = {res['static_E_load'] / 1e9:.3f} GPa "
+              f"(DEM/static {res['E_beam'] / res['static_E_load']:.4f}), E (moment zone) = "
+              f"{res['static_E_zone'] / 1e9:.3f} GPa (DEM/static {res['E_zone'] / res['static_E_zone']:.4f})")
     if res["failed"]:
         print(f"flexural strength 3 F_max L/(4 b h^2) = {res['strength'] / 1e6:.2f} MPa "
               f"(F_max {res['F_max'] * 1e3:.3f} mN, {res['broken_bonds']} bonds broken)")

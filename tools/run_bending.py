@@ -65,6 +65,14 @@ def stable_timestep(dat, E_b, D_b, length_mode="surface", safety=0.3):
     return safety / math.sqrt(w2), float(d.__len__() and np.linalg.norm(d, axis=1).max())
 
 
+def section_vars(dat, xs):
+    out = {}
+    for k, X in enumerate(xs, start=1):
+        w = static_beam.section_halfwidth(dat["positions"], dat["radii"], X)
+        out[f"xs{k}lo"], out[f"xs{k}hi"] = X - w, X + w
+    return out
+
+
 def harmonic_types(dat, E_b, D_b, ntypes):
     """Stock bond_style harmonic, E = K (r - r0)^2: bonds grouped into length
     classes (quantiles of the center distance), K = k_n/2 with the class's mean
@@ -162,6 +170,7 @@ def main(argv=None):
                xl1=geo["sup1"]["x"], xl2=geo["sup2"]["x"], xu1=geo["load1"]["x"],
                xu2=geo["load2"]["x"], zl1=geo["sup1"]["z"], zl2=geo["sup2"]["z"],
                zu1=geo["load1"]["z"], zu2=geo["load2"]["z"],
+               **section_vars(dat, static["section_x"]),
                model=a.model, pairstyle=pair, ced=a.cohesion_energy_density,
                output="dumps" if a.dumps else "none",
                dumpevery=max(1, nsteps // max(a.dumps, 1)))
@@ -170,6 +179,7 @@ def main(argv=None):
                     span=a.span, b=geo["b"], h=geo["h"], particles=len(types),
                     bonds=len(dat["bonds"]), np=a.np, model=a.model,
                     static_E_load=static["E_load"], static_E_mid=static["E_mid"],
+                    static_E_zone=static["E_zone"], section_x=static["section_x"],
                     omega1_estimate=omega1, viscous_zeta=a.viscous,
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))

@@ -119,6 +119,26 @@ def modulus_from_midspan(F, delta_mid, L, a, b, h):
     return F * a * (3 * L ** 2 - 4 * a ** 2) / (4 * b * h ** 3 * delta_mid)
 
 
+def modulus_from_moment_zone(F, delta_rel, a, l, b, h):
+    """Between the load points the moment is constant, M = F a/2; the
+    midspan deflects relative to the two load-point cross-sections by
+    delta_rel = M l^2/(8 E I) (l = distance of the load points), so
+    E = 3 F a l^2/(4 b h^3 delta_rel). Insensitive to how the rollers
+    contact the beam."""
+    return 3 * F * a * l ** 2 / (4 * b * h ** 3 * delta_rel)
+
+
+def section_halfwidth(x, r, X):
+    """Half-width of the cross-section slab at x = X: one mean radius, or up
+    to the column nearest to X on a lattice."""
+    return max(np.mean(r), np.abs(x[:, 0] - X).min() + 0.5 * np.mean(r))
+
+
+def section_members(x, r, X):
+    """Particles of the cross-section at x = X."""
+    return np.where(np.abs(x[:, 0] - X) < section_halfwidth(x, r, X))[0]
+
+
 def flexural_strength(F_max, L, a, b, h):
     """Max bending stress 3 F a/(b h^2); a = L/4 gives 3 F L/(4 b h^2)."""
     return 3 * F_max * a / (b * h ** 2)
@@ -180,7 +200,14 @@ def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
     a_eff = 0.5 * ((xs[2] - xs[0]) + (xs[1] - xs[3]))
     E_load = modulus_from_load_points(F, deflection, L_eff, a_eff, b, h)
     E_mid = modulus_from_midspan(F, delta_mid, L_eff, a_eff, b, h)
-    return dict(E_load=E_load, E_mid=E_mid, L_eff=L_eff, a_eff=a_eff, F=F, F_lower=F_lower, deflection=deflection,
+    # constant-moment zone: whole cross-sections at midspan and at the load lines
+    uz = u[2::6]
+    secs = [section_members(x, r, X) for X in (xc - load_x, xc, xc + load_x)]
+    delta_rel = np.mean(uz[secs[0]]) / 2 + np.mean(uz[secs[2]]) / 2 - np.mean(uz[secs[1]])
+    l_load = xs[3] - xs[2]
+    E_zone = modulus_from_moment_zone(F, delta_rel, a_eff, l_load, b, h)
+    return dict(E_load=E_load, E_mid=E_mid, E_zone=E_zone, delta_rel=delta_rel,
+                section_x=[xc - load_x, xc, xc + load_x], L_eff=L_eff, a_eff=a_eff, F=F, F_lower=F_lower, deflection=deflection,
                 delta_mid=delta_mid, b=b, h=h, span=span, load_offset=load_x,
                 rollers_rows=[len(rw) for rw in lower + upper],
                 dofs=6 * len(x), bonds=len(bonds), seconds=time.time() - t0)
@@ -230,7 +257,8 @@ def main(argv=None):
     res = four_point_bending(dat["positions"], dat["radii"], dat["bonds"], E, nu, Db,
                              a.span, a.length, a.roller_radius)
     print(f"static 4PB: E (eq. 6, load points) = {res['E_load'] / 1e9:.3f} GPa, "
-          f"E (midspan) = {res['E_mid'] / 1e9:.3f} GPa; F = {res['F']:.4e} N at "
+          f"E (midspan) = {res['E_mid'] / 1e9:.3f} GPa, E (moment zone) = "
+          f"{res['E_zone'] / 1e9:.3f} GPa; F = {res['F']:.4e} N at "
           f"d = {res['deflection']:.1e} m; {res['dofs']} DOF, {res['seconds']:.1f} s")
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=2))
