@@ -3,8 +3,9 @@ compiled in (tools/build_liggghts_source.sh) must run the canonical
 two-particle axial-stretch deck and agree with the plugin driver
 build/liggghts-bpm to 1e-10 (relative).
 
-Self-contained (no conftest helpers).  Slow: a cold build takes ~20 min on
-two cores, a ccache-warm one a few minutes.
+Self-contained (no conftest helpers).  Slow: a cold build takes ~15-20 min
+on two cores, a ccache-warm one ~5-8 min (every run starts from a pristine
+tree; lammps.cpp and the style files are recompiled).
 
 Environment knobs:
   LIGGGHTS_BPM_JOBS=N            make/cmake parallelism (default: min(2, nproc))
@@ -140,8 +141,10 @@ def source_exe():
             proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
                                   errors="replace", timeout=BUILD_TIMEOUT, env=_env())
         except subprocess.TimeoutExpired as exc:
+            def _s(b):
+                return b.decode(errors="replace") if isinstance(b, bytes) else (b or "")
             pytest.fail(f"source build exceeded {BUILD_TIMEOUT}s:\n"
-                        + _tail(str(exc.stdout or "") + str(exc.stderr or "")))
+                        + _tail(_s(exc.stdout) + _s(exc.stderr)))
         out = proc.stdout + proc.stderr
         assert proc.returncode == 0, (f"{' '.join(cmd)} failed ({proc.returncode}):\n"
                                       + _tail(out))
@@ -153,20 +156,19 @@ def source_exe():
 
 @pytest.fixture(scope="module")
 def driver_exe():
-    """The plugin driver build/liggghts-bpm: configured with cmake if there is
-    no build/ yet, then (incrementally) built so it matches src_plugin/."""
-    if not shutil.which("cmake"):
-        if DRIVER.exists():
-            return DRIVER
-        pytest.skip("cmake not found; cannot build the plugin driver")
-    cmds = [] if (BUILD / "CMakeCache.txt").exists() else \
-        [["cmake", "-S", str(ROOT), "-B", str(BUILD)]]
-    cmds.append(["cmake", "--build", str(BUILD), "-j", JOBS])
-    for cmd in cmds:
-        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
-                              errors="replace", timeout=BUILD_TIMEOUT)
-        assert proc.returncode == 0, (f"{' '.join(cmd)} failed:\n"
-                                      + _tail(proc.stdout + proc.stderr))
+    """The plugin driver build/liggghts-bpm; built with cmake only if missing
+    (an existing driver is used as it is: the other deck tests keep it current)."""
+    if not DRIVER.exists():
+        if not shutil.which("cmake"):
+            pytest.skip("cmake not found; cannot build the plugin driver")
+        cmds = [] if (BUILD / "CMakeCache.txt").exists() else \
+            [["cmake", "-S", str(ROOT), "-B", str(BUILD)]]
+        cmds.append(["cmake", "--build", str(BUILD), "-j", JOBS])
+        for cmd in cmds:
+            proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
+                                  errors="replace", timeout=BUILD_TIMEOUT)
+            assert proc.returncode == 0, (f"{' '.join(cmd)} failed:\n"
+                                          + _tail(proc.stdout + proc.stderr))
     assert DRIVER.exists(), f"{DRIVER} missing after the cmake build"
     return DRIVER
 

@@ -78,6 +78,14 @@ done
 [ -n "$JOBS" ] || JOBS=$(nproc 2>/dev/null || echo 1)
 case "$JOBS" in ''|*[!0-9]*|0) die "--jobs must be a positive integer (got '$JOBS')" ;; esac
 case "$NO_STYLES" in 1|yes|true|on) NO_STYLES=1 ;; *) NO_STYLES=0 ;; esac
+# validate the inputs before anything in the build dir is touched
+if [ -n "$TARBALL" ]; then
+    [ -f "$TARBALL" ] || die "tarball not found: $TARBALL"
+fi
+if [ -n "$SOURCE_DIR" ]; then
+    [ -f "$SOURCE_DIR/src/Makefile" ] && [ -f "$SOURCE_DIR/src/lammps.cpp" ] \
+        || die "$SOURCE_DIR does not look like a LIGGGHTS source tree (no src/Makefile, src/lammps.cpp)"
+fi
 
 # ------------------------------------------------------------ prerequisites
 missing=()
@@ -223,23 +231,39 @@ remove_vtk_only_files() {
 }
 
 fix_makefile_auto() {
-    # GNU make >= 4.3 no longer strips the backslash of "\#" inside a function
-    # call, so Makefile.auto's probes  $(shell echo '\#include <mpi.h> ...')
-    # write "\#include" and every probe misfires (Open MPI is then taken for
-    # MPICH and -lmpich -lmpichcxx is linked).  A variable holding "#" works
-    # with every make version.
     local f="$SRC/MAKE/Makefile.auto"
+    # (a) GNU make >= 4.3 no longer strips the backslash of "\#" inside a
+    # function call, so Makefile.auto's probes $(shell echo '\#include <mpi.h>
+    # ...') write "\#include" and every probe misfires (Open MPI is then taken
+    # for MPICH and -lmpich -lmpichcxx is linked).  A variable holding "#"
+    # works with every make version.
     if grep -q '^LIGGGHTS_BPM_HASH := ' "$f"; then
-        log "Makefile.auto: already fixed"; return
+        log "Makefile.auto: '\\#' probes already fixed"
+    else
+        local n
+        n=$(grep -c '\\#' "$f" || true)
+        [ "$n" -gt 0 ] || die "Makefile.auto: no '\\#' probes found -- source differs from LIGGGHTS 3.8.0"
+        sed -i 's/\\#/$(LIGGGHTS_BPM_HASH)/g' "$f"
+        sed -i '1i # liggghts-bpm: "\\#" inside $(shell ...) breaks with GNU make >= 4.3\nLIGGGHTS_BPM_HASH := \\#' "$f"
+        grep -q '\\#include' "$f" && die "Makefile.auto: '\\#' fix did not apply"
+        grep -qx 'LIGGGHTS_BPM_HASH := \\#' "$f" || die "Makefile.auto: '\\#' fix did not apply"
+        log "Makefile.auto: $n '\\#' probe lines made GNU make 4.3 safe"
     fi
-    local n
-    n=$(grep -c '\\#' "$f" || true)
-    [ "$n" -gt 0 ] || die "Makefile.auto: no '\\#' probes found -- source differs from LIGGGHTS 3.8.0"
-    sed -i 's/\\#/$(LIGGGHTS_BPM_HASH)/g' "$f"
-    sed -i '1i # liggghts-bpm: "\\#" inside $(shell ...) breaks with GNU make >= 4.3\nLIGGGHTS_BPM_HASH := \\#' "$f"
-    grep -q '\\#include' "$f" && die "Makefile.auto: fix did not apply"
-    [ "$(sed -n 2p "$f")" = 'LIGGGHTS_BPM_HASH := \#' ] || die "Makefile.auto: fix did not apply"
-    log "Makefile.auto: $n '\\#' probe lines made GNU make 4.3 safe"
+    # (b) EXTRA_RPATH = -Wl,<rpaths of the -L dirs>: with no -L dir at all
+    # (no VTK, system MPI) this is a bare "-Wl," and ld fails with
+    # "cannot find : No such file or directory".  Emit it only when non-empty.
+    if grep -q '^LIGGGHTS_BPM_RPATHS = ' "$f"; then
+        log "Makefile.auto: EXTRA_RPATH already fixed"
+    else
+        [ "$(grep -c '^EXTRA_RPATH = -Wl,\$(shell .*)$' "$f")" -eq 1 ] \
+            || die "Makefile.auto: EXTRA_RPATH line not found -- source differs from LIGGGHTS 3.8.0"
+        sed -i '1i LIGGGHTS_BPM_COMMA := ,' "$f"
+        sed -i 's/^EXTRA_RPATH = -Wl,\$(shell \(.*\))$/# liggghts-bpm: no bare "-Wl," when there are no rpaths (breaks ld)\nLIGGGHTS_BPM_RPATHS = $(shell \1)\nEXTRA_RPATH = $(if $(strip $(LIGGGHTS_BPM_RPATHS)),-Wl$(LIGGGHTS_BPM_COMMA)$(LIGGGHTS_BPM_RPATHS))/' "$f"
+        grep -q '^EXTRA_RPATH = \$(if \$(strip \$(LIGGGHTS_BPM_RPATHS))' "$f" \
+            && grep -q '^LIGGGHTS_BPM_COMMA := ,$' "$f" \
+            || die "Makefile.auto: EXTRA_RPATH fix did not apply"
+        log "Makefile.auto: EXTRA_RPATH no longer a bare '-Wl,' without rpaths"
+    fi
 }
 
 fix_utils_h
@@ -296,14 +320,15 @@ if [ "${LIGGGHTS_BPM_NO_CCACHE:-0}" != 1 ] && command -v ccache >/dev/null 2>&1;
     export PATH="$WRAP:$PATH"
     export CCACHE_DIR="${CCACHE_DIR:-$CACHE_ROOT/ccache}"
     mkdir -p "$CCACHE_DIR"
-    ccache --max-size="${CCACHE_MAXSIZE:-2G}" >/dev/null
+    # env var, not "ccache -M": never rewrites the limit of a shared cache
+    export CCACHE_MAXSIZE="${CCACHE_MAXSIZE:-2G}"
     # the source tree moves between builds; compile commands use relative paths
     export CCACHE_BASEDIR="$BUILD_DIR"
     # per-build statistics without touching the cache's global counters
     export CCACHE_STATSLOG="$BUILD_DIR/ccache-stats.log"
     rm -f "$CCACHE_STATSLOG"
     USE_CCACHE=1
-    log "ccache enabled (CCACHE_DIR=$CCACHE_DIR)"
+    log "ccache enabled (CCACHE_DIR=$CCACHE_DIR, max size $CCACHE_MAXSIZE)"
 else
     USE_CCACHE=0
     log "ccache not used (not installed or LIGGGHTS_BPM_NO_CCACHE=1; apt-get install ccache for fast rebuilds)"
