@@ -1,0 +1,711 @@
+/* ----------------------------------------------------------------------
+   liggghts-bpm: fix bond/create/musen (see fix_bond_create_musen.h)
+
+   fix ID group bond/create/musen btype T gap GMIN GMAX
+       [coordination Z] [diameter min D_b | diameter ratio R]
+------------------------------------------------------------------------- */
+
+#include "fix_bond_create_musen.h"
+#include "bond_musen_elastic.h"
+#include "fix_bond_history_musen.h"
+#include "atom.h"
+#include "atom_vec.h"
+#include "bond.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "group.h"
+#include "modify.h"
+#include "update.h"
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+
+using namespace LAMMPS_NS;
+using namespace FixConst;
+
+namespace {
+
+const char HISTORY_FIX_ID[] = "BPM_BOND_HISTORY";
+
+enum { DIAMETER_NONE = 0, DIAMETER_MIN = 1, DIAMETER_RATIO = 2 };
+
+// doubles as unsigned integers in the same order (no NaNs here)
+uint64_t ordered_key(double g)
+{
+  uint64_t b;
+  memcpy(&b,&g,sizeof(b));
+  const uint64_t sign = (uint64_t) 1 << 63;
+  return (b & sign) ? ~b : (b | sign);
+}
+
+typedef FixBondCreateMusen::Candidate Candidate;
+
+bool by_pair_then_key(const Candidate &a, const Candidate &b)
+{
+  if (a.tag_i != b.tag_i) return a.tag_i < b.tag_i;
+  if (a.tag_j != b.tag_j) return a.tag_j < b.tag_j;
+  return a.key < b.key;
+}
+
+bool by_key_then_pair(const Candidate &a, const Candidate &b)
+{
+  if (a.key != b.key) return a.key < b.key;
+  if (a.tag_i != b.tag_i) return a.tag_i < b.tag_i;
+  return a.tag_j < b.tag_j;
+}
+
+bool key_less(const Candidate &a, uint64_t k) { return a.key < k; }
+bool less_key(uint64_t k, const Candidate &a) { return k < a.key; }
+
+uint64_t pair_id(int ti, int tj)
+{
+  return ((uint64_t) (uint32_t) ti << 32) | (uint64_t) (uint32_t) tj;
+}
+
+}
+
+/* ---------------------------------------------------------------------- */
+
+FixBondCreateMusen::FixBondCreateMusen(LAMMPS *lmp, int narg, char **arg) :
+  Fix(lmp, narg, arg), btype(0), gap_min(0.0), gap_max(0.0),
+  coordination_flag(false), coordination_target(0.0),
+  diameter_mode(DIAMETER_NONE), diameter_value(0.0), done(false),
+  ncandidates(0), slots_used(0), coord(NULL)
+{
+  if (atom->molecular == 0 || !atom->avec->bonds_allow)
+    error->all(FLERR,"Fix bond/create/musen requires an atom style with bonds: "
+               "use atom_style hybrid sphere molecular");
+  if (!atom->radius_flag)
+    error->all(FLERR,"Fix bond/create/musen requires atoms with a radius: "
+               "use atom_style hybrid sphere molecular");
+
+  bool have_btype = false, have_gap = false;
+  char str[512];
+  int iarg = 3;
+  while (iarg < narg) {
+    const char *key = arg[iarg];
+    if (strcmp(key,"btype") == 0) {
+      if (iarg + 2 > narg)
+        error->all(FLERR,"Fix bond/create/musen: keyword 'btype' needs a value");
+      btype = force->inumeric(FLERR,arg[iarg+1]);
+      have_btype = true;
+      iarg += 2;
+    } else if (strcmp(key,"gap") == 0) {
+      if (iarg + 3 > narg)
+        error->all(FLERR,"Fix bond/create/musen: keyword 'gap' needs two values GMIN GMAX");
+      gap_min = force->numeric(FLERR,arg[iarg+1]);
+      gap_max = force->numeric(FLERR,arg[iarg+2]);
+      have_gap = true;
+      iarg += 3;
+    } else if (strcmp(key,"coordination") == 0) {
+      if (iarg + 2 > narg)
+        error->all(FLERR,"Fix bond/create/musen: keyword 'coordination' needs a value");
+      coordination_target = force->numeric(FLERR,arg[iarg+1]);
+      coordination_flag = true;
+      if (!(coordination_target > 0.0))
+        error->all(FLERR,"Fix bond/create/musen: 'coordination' must be > 0");
+      iarg += 2;
+    } else if (strcmp(key,"diameter") == 0) {
+      if (iarg + 3 > narg)
+        error->all(FLERR,"Fix bond/create/musen: keyword 'diameter' needs two values: "
+                   "'min D_b' or 'ratio R'");
+      diameter_value = force->numeric(FLERR,arg[iarg+2]);
+      if (strcmp(arg[iarg+1],"min") == 0) {
+        diameter_mode = DIAMETER_MIN;
+        if (!(diameter_value > 0.0))
+          error->all(FLERR,"Fix bond/create/musen: 'diameter min D_b' needs D_b > 0");
+      } else if (strcmp(arg[iarg+1],"ratio") == 0) {
+        diameter_mode = DIAMETER_RATIO;
+        if (!(diameter_value > 0.0 && diameter_value <= 2.0))
+          error->all(FLERR,"Fix bond/create/musen: 'diameter ratio R' needs 0 < R <= 2 "
+                     "(D = R r_min: a bond is at most as wide as its smaller particle)");
+      } else {
+        error->all(FLERR,"Fix bond/create/musen: 'diameter' must be followed by "
+                   "'min D_b' or 'ratio R'");
+      }
+      iarg += 3;
+    } else {
+      sprintf(str,"Fix bond/create/musen: unknown keyword '%s' "
+              "(expected btype, gap, coordination or diameter)",key);
+      error->all(FLERR,str);
+    }
+  }
+  if (!have_btype) error->all(FLERR,"Fix bond/create/musen: keyword 'btype T' is required");
+  if (!have_gap) error->all(FLERR,"Fix bond/create/musen: keyword 'gap GMIN GMAX' is required");
+  if (btype < 1 || btype > atom->nbondtypes) {
+    sprintf(str,"Fix bond/create/musen: bond type %d is out of range: the data file "
+            "declares %d bond types",btype,atom->nbondtypes);
+    error->all(FLERR,str);
+  }
+  if (gap_min > gap_max) {
+    sprintf(str,"Fix bond/create/musen: GMIN = %g is larger than GMAX = %g",
+            gap_min,gap_max);
+    error->all(FLERR,str);
+  }
+
+  vector_flag = 1;
+  size_vector = 2;
+  global_freq = 1;
+  extvector = 0;
+  comm_reverse = 1;
+  stats[0] = stats[1] = 0.0;
+}
+
+FixBondCreateMusen::~FixBondCreateMusen()
+{
+  delete [] coord;
+}
+
+int FixBondCreateMusen::setmask()
+{
+  int mask = 0;
+  mask |= PRE_NEIGHBOR;
+  mask |= MIN_PRE_NEIGHBOR;
+  return mask;
+}
+
+void FixBondCreateMusen::init()
+{
+  if (domain->triclinic)
+    error->all(FLERR,"Fix bond/create/musen does not support triclinic boxes");
+  if (!force->newton_bond)
+    error->all(FLERR,"Fix bond/create/musen requires newton_bond on (each bond is "
+               "stored once, on one of its atoms): use 'newton off on'");
+}
+
+void FixBondCreateMusen::setup_pre_neighbor()
+{
+  if (done) return;
+  done = true;
+  create_bonds();
+}
+
+double FixBondCreateMusen::compute_vector(int n)
+{
+  return stats[n];
+}
+
+/* ----------------------------------------------------------------------
+   ghost contributions to the per-atom count of new bonds go to the owner
+------------------------------------------------------------------------- */
+
+int FixBondCreateMusen::pack_reverse_comm(int n, int first, double *buf)
+{
+  int m = 0;
+  for (int i = first; i < first + n; i++) buf[m++] = coord[i];
+  return 1;          // LIGGGHTS 3.8's Comm::reverse_comm_fix: values per atom
+}
+
+void FixBondCreateMusen::unpack_reverse_comm(int n, int *list, double *buf)
+{
+  for (int k = 0; k < n; k++) coord[list[k]] += buf[k];
+}
+
+/* ----------------------------------------------------------------------
+   is the pair already bonded? (own bonds, the partner's if it is local,
+   and the 1-2 special list, which holds bonds stored on either atom when
+   they were read from a data file)
+------------------------------------------------------------------------- */
+
+bool FixBondCreateMusen::already_bonded(int i, int j) const
+{
+  const int *tag = atom->tag;
+  int *num_bond = atom->num_bond;
+  int **bond_atom = atom->bond_atom;
+  for (int m = 0; m < num_bond[i]; m++)
+    if (bond_atom[i][m] == tag[j]) return true;
+  if (j < atom->nlocal)
+    for (int m = 0; m < num_bond[j]; m++)
+      if (bond_atom[j][m] == tag[i]) return true;
+  if (atom->nspecial && atom->special && atom->maxspecial > 0)
+    for (int k = 0; k < atom->nspecial[i][0]; k++)
+      if (atom->special[i][k] == tag[j]) return true;
+  return false;
+}
+
+/* ----------------------------------------------------------------------
+   the atom that stores a bond (its first atom): the smaller particle, so
+   large particles with many small neighbours do not need many slots; for
+   equal radii the lower ID if ID_i + ID_j is even, else the higher ID, which
+   halves the slots an atom needs in a monodisperse packing. Depends only on
+   the pair, never on the MPI decomposition.
+------------------------------------------------------------------------- */
+
+bool FixBondCreateMusen::owns(int i, int j) const
+{
+  const double ri = atom->radius[i], rj = atom->radius[j];
+  if (ri < rj) return true;
+  if (ri > rj) return false;
+  const int ti = atom->tag[i], tj = atom->tag[j];
+  if (ti == tj) return false;
+  const bool even = ((ti ^ tj) & 1) == 0;
+  return even ? (ti < tj) : (ti > tj);
+}
+
+/* ----------------------------------------------------------------------
+   candidate pairs from local + ghost atoms binned in cells at least as
+   large as the longest candidate center distance 2 r_max + GMAX
+------------------------------------------------------------------------- */
+
+void FixBondCreateMusen::find_candidates(std::vector<Candidate> &cand, double rmax)
+{
+  cand.clear();
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  double **x = atom->x;
+  double *radius = atom->radius;
+  int *mask = atom->mask;
+  int *tag = atom->tag;
+
+  double lo[3] = {1e300,1e300,1e300}, hi[3] = {-1e300,-1e300,-1e300};
+  int nin = 0;
+  for (int i = 0; i < nall; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    nin++;
+    for (int d = 0; d < 3; d++) {
+      if (x[i][d] < lo[d]) lo[d] = x[i][d];
+      if (x[i][d] > hi[d]) hi[d] = x[i][d];
+    }
+  }
+  if (nin < 2) return;
+
+  double cut = 2.0*rmax + gap_max;
+  if (!(cut > 0.0)) return;        // no pair can have such a gap
+  double size[3];
+  int nc[3];
+  const double limit = 8.0*nin + 1000.0;
+  for (int pass = 0; pass < 60; pass++) {
+    double total = 1.0;
+    for (int d = 0; d < 3; d++) {
+      const double ext = hi[d] - lo[d];
+      double n = floor(ext/cut);
+      if (n < 1.0) n = 1.0;
+      if (n > 1.0e6) n = 1.0e6;
+      nc[d] = (int) n;
+      size[d] = (ext > 0.0) ? ext/nc[d] : cut;
+      if (size[d] < cut) size[d] = cut;
+      total *= nc[d];
+    }
+    if (total <= limit) break;
+    cut *= 1.5;                    // sparse set of atoms: coarser cells
+  }
+  const int ncells = nc[0]*nc[1]*nc[2];
+  std::vector<int> head(ncells,-1), next(nall,-1), cellof(nall,-1);
+  for (int i = 0; i < nall; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    int c[3];
+    for (int d = 0; d < 3; d++) {
+      c[d] = (int) ((x[i][d] - lo[d])/size[d]);
+      if (c[d] < 0) c[d] = 0;
+      if (c[d] >= nc[d]) c[d] = nc[d] - 1;
+    }
+    const int id = (c[2]*nc[1] + c[1])*nc[0] + c[0];
+    cellof[i] = id;
+    next[i] = head[id];
+    head[id] = i;
+  }
+
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const int id = cellof[i];
+    const int cx = id % nc[0], cy = (id/nc[0]) % nc[1], cz = id/(nc[0]*nc[1]);
+    for (int dz = -1; dz <= 1; dz++) {
+      const int z = cz + dz;
+      if (z < 0 || z >= nc[2]) continue;
+      for (int dy = -1; dy <= 1; dy++) {
+        const int y = cy + dy;
+        if (y < 0 || y >= nc[1]) continue;
+        for (int dx = -1; dx <= 1; dx++) {
+          const int xx = cx + dx;
+          if (xx < 0 || xx >= nc[0]) continue;
+          for (int j = head[(z*nc[1] + y)*nc[0] + xx]; j >= 0; j = next[j]) {
+            if (!owns(i,j)) continue;        // the owner decides (and stores it)
+            const double dxv = x[i][0] - x[j][0];
+            const double dyv = x[i][1] - x[j][1];
+            const double dzv = x[i][2] - x[j][2];
+            const double gap = sqrt(dxv*dxv + dyv*dyv + dzv*dzv) - radius[i] - radius[j];
+            if (gap < gap_min || gap > gap_max) continue;
+            if (already_bonded(i,j)) continue;
+            Candidate c;
+            c.gap = gap; c.key = ordered_key(gap);
+            c.tag_i = tag[i]; c.tag_j = tag[j];
+            c.i = i; c.j = j;
+            c.selected = false;
+            cand.push_back(c);
+          }
+        }
+      }
+    }
+  }
+
+  // several images of the same partner (small periodic boxes): the closest
+  std::sort(cand.begin(),cand.end(),by_pair_then_key);
+  size_t n = 0;
+  for (size_t k = 0; k < cand.size(); k++) {
+    if (n > 0 && cand[n-1].tag_i == cand[k].tag_i && cand[n-1].tag_j == cand[k].tag_j)
+      continue;
+    cand[n++] = cand[k];
+  }
+  cand.resize(n);
+  std::sort(cand.begin(),cand.end(),by_key_then_pair);
+}
+
+/* ----------------------------------------------------------------------
+   the ntarget globally smallest (gap, ID_i, ID_j): bisection on the gap
+   (as an ordered integer, so it ends at an exact candidate gap) with
+   global counts, then the ties at the threshold gap ordered by atom IDs
+------------------------------------------------------------------------- */
+
+void FixBondCreateMusen::select_by_coordination(std::vector<Candidate> &cand,
+                                                bigint ntarget)
+{
+  if (ntarget <= 0) return;
+  uint64_t lo = ordered_key(gap_min) - 1;     // count(key <= lo) = 0
+  uint64_t hi = ordered_key(gap_max);         // count(key <= hi) = all >= ntarget
+  while (hi - lo > 1) {
+    const uint64_t mid = lo + (hi - lo)/2;
+    bigint c = std::upper_bound(cand.begin(),cand.end(),mid,less_key) - cand.begin();
+    bigint call = 0;
+    MPI_Allreduce(&c,&call,1,MPI_LMP_BIGINT,MPI_SUM,world);
+    if (call >= ntarget) hi = mid;
+    else lo = mid;
+  }
+  const uint64_t K = hi;
+  const size_t first_tie = std::lower_bound(cand.begin(),cand.end(),K,key_less) - cand.begin();
+  const size_t end_tie = std::upper_bound(cand.begin(),cand.end(),K,less_key) - cand.begin();
+  bigint nless = first_tie, nless_all = 0;
+  MPI_Allreduce(&nless,&nless_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
+  const bigint need = ntarget - nless_all;
+
+  for (size_t k = 0; k < first_tie; k++) cand[k].selected = true;
+
+  // ties at gap K: gather their pair IDs, the lowest 'need' of them win
+  int nt = (int) (end_tie - first_tie);
+  std::vector<uint64_t> mine(nt);
+  for (int k = 0; k < nt; k++)
+    mine[k] = pair_id(cand[first_tie+k].tag_i,cand[first_tie+k].tag_j);
+  std::vector<int> counts(comm->nprocs), displs(comm->nprocs);
+  MPI_Allgather(&nt,1,MPI_INT,&counts[0],1,MPI_INT,world);
+  int ntot = 0;
+  for (int p = 0; p < comm->nprocs; p++) { displs[p] = ntot; ntot += counts[p]; }
+  std::vector<uint64_t> all(ntot > 0 ? ntot : 1);
+  MPI_Allgatherv(nt > 0 ? &mine[0] : NULL,nt,MPI_UINT64_T,&all[0],&counts[0],
+                 &displs[0],MPI_UINT64_T,world);
+  all.resize(ntot);
+  std::sort(all.begin(),all.end());
+  if (need < (bigint) all.size()) all.resize(need);
+  for (int k = 0; k < nt; k++)
+    if (std::binary_search(all.begin(),all.end(),mine[k]))
+      cand[first_tie+k].selected = true;
+}
+
+/* ----------------------------------------------------------------------
+   distinct radii of the group (all ranks), for 'diameter ratio'
+------------------------------------------------------------------------- */
+
+static void unique_radii(std::vector<double> &r)
+{
+  std::sort(r.begin(),r.end());
+  size_t n = 0;
+  for (size_t k = 0; k < r.size(); k++) {
+    if (n > 0 && r[k] - r[n-1] <= 1.0e-9*r[k]) continue;
+    r[n++] = r[k];
+  }
+  r.resize(n);
+}
+
+void FixBondCreateMusen::find_size_classes()
+{
+  const int MAXCLASSES = 64;
+  size_classes.clear();
+  std::vector<double> mine;
+  for (int i = 0; i < atom->nlocal; i++)
+    if (atom->mask[i] & groupbit) mine.push_back(atom->radius[i]);
+  unique_radii(mine);
+  int n = (int) mine.size(), too_many = n > MAXCLASSES, too_many_all = 0;
+  MPI_Allreduce(&too_many,&too_many_all,1,MPI_INT,MPI_MAX,world);
+  if (!too_many_all) {
+    std::vector<int> counts(comm->nprocs), displs(comm->nprocs);
+    MPI_Allgather(&n,1,MPI_INT,&counts[0],1,MPI_INT,world);
+    int ntot = 0;
+    for (int p = 0; p < comm->nprocs; p++) { displs[p] = ntot; ntot += counts[p]; }
+    std::vector<double> all(ntot > 0 ? ntot : 1);
+    MPI_Allgatherv(n > 0 ? &mine[0] : NULL,n,MPI_DOUBLE,&all[0],&counts[0],&displs[0],
+                   MPI_DOUBLE,world);
+    all.resize(ntot);
+    unique_radii(all);
+    size_classes = all;
+    if ((int) size_classes.size() > MAXCLASSES) too_many_all = 1;
+  }
+  char str[512];
+  if (too_many_all) {
+    sprintf(str,"Fix bond/create/musen: 'diameter ratio' makes one bond type per "
+            "particle size, but the group has more than %d different radii; use "
+            "'diameter min D_b'",MAXCLASSES);
+    error->all(FLERR,str);
+  }
+  const int ntypes = (int) size_classes.size();
+  if (btype + ntypes - 1 > atom->nbondtypes) {
+    sprintf(str,"Fix bond/create/musen: 'diameter ratio' needs one bond type per "
+            "particle size of the group (%d sizes: bond types %d..%d), but the data "
+            "file declares %d bond types; declare %d bond types (the coefficients "
+            "of type %d are copied to the others)",ntypes,btype,btype + ntypes - 1,
+            atom->nbondtypes,btype + ntypes - 1,btype);
+    error->all(FLERR,str);
+  }
+}
+
+int FixBondCreateMusen::type_for_pair(int i, int j) const
+{
+  if (diameter_mode != DIAMETER_RATIO) return btype;
+  const double r = std::min(atom->radius[i],atom->radius[j]);
+  size_t k = std::lower_bound(size_classes.begin(),size_classes.end(),
+                              r*(1.0 - 1.0e-9)) - size_classes.begin();
+  if (k >= size_classes.size()) k = size_classes.size() - 1;
+  return btype + (int) k;
+}
+
+/* ----------------------------------------------------------------------
+   diameter rule, through the bond coefficients (musen/elastic uses
+   D = min(D_b, 2 r_i, 2 r_j) with one D_b per bond type):
+     min D_b:   D_b of type T
+     ratio R:   type T + k for the bonds whose smaller particle has the k-th
+                smallest radius r_k of the group, D_b = R r_k (E, nu and
+                strengths copied from type T)
+------------------------------------------------------------------------- */
+
+void FixBondCreateMusen::apply_diameter_rule()
+{
+  if (diameter_mode == DIAMETER_NONE) return;
+  BondMusenElastic *b = dynamic_cast<BondMusenElastic *>(force->bond);
+  if (!b)
+    error->all(FLERR,"Fix bond/create/musen: keyword 'diameter' requires "
+               "bond_style musen/elastic");
+  const BPM::BondType p = b->bond_type_params(btype);
+  const int ntypes = diameter_mode == DIAMETER_RATIO ? (int) size_classes.size() : 1;
+  std::string text;
+  char line[256];
+  for (int k = 0; k < ntypes; k++) {
+    const int t = btype + k;
+    const double D = diameter_mode == DIAMETER_RATIO ?
+      diameter_value*size_classes[k] : diameter_value;
+    char s[6][64];
+    sprintf(s[0],"%d",t);
+    sprintf(s[1],"%.17g",p.E);
+    sprintf(s[2],"%.17g",p.nu);
+    sprintf(s[3],"%.17g",p.sigma_n);
+    sprintf(s[4],"%.17g",p.sigma_t);
+    sprintf(s[5],"%.17g",D);
+    char *args[6] = {s[0],s[1],s[2],s[3],s[4],s[5]};
+    b->coeff(6,args);
+    if (diameter_mode == DIAMETER_RATIO)
+      sprintf(line,"  bond type %d: smaller particle r = %g, D_b = %g\n",t,
+              size_classes[k],D);
+    else sprintf(line,"  bond type %d: D_b = %g\n",t,D);
+    text += line;
+  }
+  if (comm->me == 0) {
+    std::string head = "fix bond/create/musen: bond diameters (D = min(D_b, 2 r_i, 2 r_j))\n";
+    if (screen) { fputs(head.c_str(),screen); fputs(text.c_str(),screen); }
+    if (logfile) { fputs(head.c_str(),logfile); fputs(text.c_str(),logfile); }
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+void FixBondCreateMusen::create_bonds()
+{
+  const double t0 = MPI_Wtime();
+  char str[1024];
+  const int nlocal = atom->nlocal;
+  double *radius = atom->radius;
+  int *mask = atom->mask;
+
+  bigint natoms = group->count(igroup);
+  double rmax_local = 0.0;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    if (radius[i] > rmax_local) rmax_local = radius[i];
+  }
+  double rmax = 0.0;
+  MPI_Allreduce(&rmax_local,&rmax,1,MPI_DOUBLE,MPI_MAX,world);
+
+  // every candidate partner must be a ghost here
+  double cutghost = comm->cutghost[0];
+  if (comm->cutghost[1] < cutghost) cutghost = comm->cutghost[1];
+  if (comm->cutghost[2] < cutghost) cutghost = comm->cutghost[2];
+  const double longest = 2.0*rmax + gap_max;
+  if (natoms > 1 && longest > cutghost) {
+    sprintf(str,"Fix bond/create/musen: the ghost cutoff (%g) is shorter than "
+            "2 r_max + GMAX = %g, the longest center distance of a bond it may "
+            "create: partners on other MPI ranks would be missed; use 'communicate "
+            "single cutoff X vel yes' with X >= %g",cutghost,longest,longest);
+    error->all(FLERR,str);
+  }
+
+  if (diameter_mode == DIAMETER_RATIO) find_size_classes();
+
+  std::vector<Candidate> cand;
+  find_candidates(cand,rmax);
+  bigint nc = cand.size(), nc_all = 0;
+  MPI_Allreduce(&nc,&nc_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
+
+  if (coordination_flag) {
+    bigint ntarget = (bigint) ceil(0.5*coordination_target*(double) natoms - 1.0e-9);
+    if (ntarget > nc_all) {
+      const double zmax = natoms > 0 ? 2.0*nc_all/(double) natoms : 0.0;
+      sprintf(str,"Fix bond/create/musen: target coordination %g is not reachable "
+              "with gaps in [%g, %g]: the window holds " BIGINT_FORMAT " pairs of the "
+              BIGINT_FORMAT " atoms, i.e. a mean coordination of at most %g; raise "
+              "GMAX (or lower the target)",coordination_target,gap_min,gap_max,
+              nc_all,natoms,zmax);
+      error->all(FLERR,str);
+    }
+    select_by_coordination(cand,ntarget);
+  } else {
+    for (size_t k = 0; k < cand.size(); k++) cand[k].selected = true;
+  }
+
+  // free slots on the owners (first atoms)
+  int *num_bond = atom->num_bond;
+  std::vector<int> add(nlocal,0);
+  for (size_t k = 0; k < cand.size(); k++) if (cand[k].selected) add[cand[k].i]++;
+  int need_local = 0;
+  for (int i = 0; i < nlocal; i++)
+    if (add[i] > 0 && num_bond[i] + add[i] > need_local) need_local = num_bond[i] + add[i];
+  int need = 0;
+  MPI_Allreduce(&need_local,&need,1,MPI_INT,MPI_MAX,world);
+  if (need > atom->bond_per_atom) {
+    sprintf(str,"Fix bond/create/musen: no free bond slots: an atom needs %d bond "
+            "slots (it stores its bonds to larger neighbours and half of those to "
+            "equal ones), %d per atom are "
+            "reserved; reserve them with 'N extra bond per atom' in the header of the "
+            "data file read by read_data (LIGGGHTS 3.8's create_box cannot reserve "
+            "bond slots: a deck that inserts its particles first reads a data file "
+            "with 0 atoms and that header line)",need,atom->bond_per_atom);
+    error->all(FLERR,str);
+  }
+  slots_used = need;
+
+  apply_diameter_rule();
+
+  // history slots of musen/elastic, reset so L0 is taken at the first use
+  FixBondHistoryMusen *hist = NULL;
+  BondMusenElastic *bme = dynamic_cast<BondMusenElastic *>(force->bond);
+  if (bme) {
+    int ifix = modify->find_fix(HISTORY_FIX_ID);
+    if (ifix >= 0 && strcmp(modify->fix[ifix]->style,"bond/history/musen") == 0)
+      hist = static_cast<FixBondHistoryMusen *>(modify->fix[ifix]);
+    if (!hist)
+      error->all(FLERR,"Fix bond/create/musen: bond_style musen/elastic has no "
+                 "history fix (was the bond style initialised?)");
+    if (hist->slots_per_atom < atom->bond_per_atom)
+      error->all(FLERR,"Fix bond/create/musen: the bond history holds fewer slots "
+                 "per atom than atom->bond_per_atom");
+  }
+
+  int **bond_atom = atom->bond_atom;
+  int **bond_type = atom->bond_type;
+  bigint created = 0;
+  for (size_t k = 0; k < cand.size(); k++) {
+    if (!cand[k].selected) continue;
+    const int i = cand[k].i;
+    const int m = num_bond[i];
+    bond_atom[i][m] = cand[k].tag_j;
+    bond_type[i][m] = type_for_pair(i,cand[k].j);
+    num_bond[i]++;
+    if (hist) hist->reset_slot(i,m);
+    created++;
+  }
+  bigint created_all = 0;
+  MPI_Allreduce(&created,&created_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
+  atom->nbonds += created_all;
+  if (bme) bme->topology_changed();
+
+  stats[0] = (double) created_all;
+  stats[1] = natoms > 0 ? 2.0*created_all/(double) natoms : 0.0;
+
+  ncandidates = nc_all;
+  report(cand,natoms,created_all,MPI_Wtime() - t0);
+}
+
+/* ----------------------------------------------------------------------
+   bonds created, mean coordination, histogram, gap range (rank 0 prints)
+------------------------------------------------------------------------- */
+
+void FixBondCreateMusen::report(const std::vector<Candidate> &cand, bigint natoms,
+                                bigint ncreated, double seconds)
+{
+  const int nlocal = atom->nlocal;
+  const int nall = nlocal + atom->nghost;
+  delete [] coord;
+  coord = new double[nall > 0 ? nall : 1];
+  for (int i = 0; i < nall; i++) coord[i] = 0.0;
+  double gmin_local = 1e300, gmax_local = -1e300;
+  for (size_t k = 0; k < cand.size(); k++) {
+    if (!cand[k].selected) continue;
+    coord[cand[k].i] += 1.0;
+    coord[cand[k].j] += 1.0;
+    if (cand[k].gap < gmin_local) gmin_local = cand[k].gap;
+    if (cand[k].gap > gmax_local) gmax_local = cand[k].gap;
+  }
+  comm->reverse_comm_fix(this);
+  double gmin = 0.0, gmax = 0.0;
+  MPI_Allreduce(&gmin_local,&gmin,1,MPI_DOUBLE,MPI_MIN,world);
+  MPI_Allreduce(&gmax_local,&gmax,1,MPI_DOUBLE,MPI_MAX,world);
+
+  int *mask = atom->mask;
+  int cmax_local = 0;
+  for (int i = 0; i < nlocal; i++)
+    if ((mask[i] & groupbit) && (int) coord[i] > cmax_local) cmax_local = (int) coord[i];
+  int cmax = 0;
+  MPI_Allreduce(&cmax_local,&cmax,1,MPI_INT,MPI_MAX,world);
+  std::vector<bigint> h(cmax + 1,0), hall(cmax + 1,0);
+  for (int i = 0; i < nlocal; i++)
+    if (mask[i] & groupbit) h[(int) coord[i]]++;
+  MPI_Allreduce(&h[0],&hall[0],cmax + 1,MPI_LMP_BIGINT,MPI_SUM,world);
+  delete [] coord;
+  coord = NULL;
+
+  if (comm->me != 0) return;
+  std::string text;
+  char line[512];
+  char types[64];
+  if (diameter_mode == DIAMETER_RATIO && size_classes.size() > 1)
+    sprintf(types,"types %d..%d",btype,btype + (int) size_classes.size() - 1);
+  else sprintf(types,"type %d",btype);
+  sprintf(line,"fix bond/create/musen: " BIGINT_FORMAT " bonds of %s created "
+          "between " BIGINT_FORMAT " atoms of group %s (%.3f s)\n",ncreated,types,
+          natoms,group->names[igroup],seconds);
+  text += line;
+  sprintf(line,"  " BIGINT_FORMAT " candidate pairs (not yet bonded) with a surface gap "
+          "in [%g, %g]\n",
+          ncandidates,gap_min,gap_max);
+  text += line;
+  sprintf(line,"  bond slots: at most %d used on one atom, %d per atom reserved\n",
+          slots_used,atom->bond_per_atom);
+  text += line;
+  sprintf(line,"  mean coordination %.4f",stats[1]);
+  text += line;
+  if (coordination_flag) {
+    sprintf(line," (target %g)",coordination_target);
+    text += line;
+  }
+  text += "\n  coordination histogram (bonds per atom: atoms):";
+  for (int c = 0; c <= cmax; c++) {
+    sprintf(line," %d:" BIGINT_FORMAT,c,hall[c]);
+    text += line;
+  }
+  text += "\n";
+  if (ncreated > 0) sprintf(line,"  surface gap of the bonded pairs: min %g, max %g "
+                            "(window [%g, %g])\n",gmin,gmax,gap_min,gap_max);
+  else sprintf(line,"  no pair in the gap window [%g, %g]\n",gap_min,gap_max);
+  text += line;
+  if (screen) fputs(text.c_str(),screen);
+  if (logfile) fputs(text.c_str(),logfile);
+}

@@ -1,0 +1,85 @@
+/* ----------------------------------------------------------------------
+   liggghts-bpm: fix bond/create/musen
+
+   One-shot creation of bonds between neighbouring particles of a group at
+   the setup of the next run (or minimisation): pairs whose surface gap
+   |x_i - x_j| - r_i - r_j lies in [GMIN, GMAX], either all of them or the
+   closest ones (smallest gap first, ties by atom IDs) until the mean
+   coordination 2 N_bonds / N_atoms reaches a target. The selection is
+   global over the MPI ranks, so any number of ranks gives the same bonds.
+   Each bond is stored once, on its owner (newton_bond on): the smaller
+   particle, for equal radii the lower or higher ID by the parity of
+   ID_i + ID_j; its bond/history/musen slot is reset so L0 is taken at the
+   first use.
+------------------------------------------------------------------------- */
+
+#ifdef FIX_CLASS
+
+FixStyle(bond/create/musen,FixBondCreateMusen)
+
+#else
+
+#ifndef LMP_FIX_BOND_CREATE_MUSEN_H
+#define LMP_FIX_BOND_CREATE_MUSEN_H
+
+#include "fix.h"
+#include "lmptype.h"
+#include <stdint.h>
+#include <vector>
+
+namespace LAMMPS_NS {
+
+class FixBondCreateMusen : public Fix {
+ public:
+  FixBondCreateMusen(class LAMMPS *, int, char **);
+  ~FixBondCreateMusen();
+  int setmask();
+  void init();
+  void setup_pre_neighbor();
+  void min_setup_pre_neighbor() { setup_pre_neighbor(); }
+  void pre_neighbor() {}
+  void min_pre_neighbor() {}
+  double compute_vector(int);
+  int pack_reverse_comm(int, int, double *);
+  void unpack_reverse_comm(int, int *, double *);
+
+  // one candidate pair: i local and its owner (see owns()), j local or ghost
+  struct Candidate {
+    double gap;
+    uint64_t key;     // gap as an ordered integer (exact comparisons)
+    int tag_i, tag_j;
+    int i, j;
+    bool selected;
+  };
+
+ private:
+  int btype;
+  double gap_min, gap_max;
+  bool coordination_flag;
+  double coordination_target;
+  int diameter_mode;          // 0 none, 1 min D_b, 2 ratio
+  double diameter_value;
+  bool done;
+  bigint ncandidates;         // pairs in the gap window (all ranks)
+  int slots_used;             // most bond slots used on one atom
+
+  double stats[2];            // [0] bonds created, [1] mean coordination
+  double *coord;              // per-atom (local + ghost) count of new bonds
+
+  void create_bonds();
+  void find_candidates(std::vector<Candidate> &, double rmax);
+  bool already_bonded(int i, int j) const;
+  bool owns(int i, int j) const;
+  void select_by_coordination(std::vector<Candidate> &, bigint ntarget);
+  std::vector<double> size_classes;   // distinct radii ('diameter ratio')
+  void find_size_classes();
+  int type_for_pair(int i, int j) const;
+  void apply_diameter_rule();
+  void report(const std::vector<Candidate> &, bigint natoms, bigint ncreated,
+              double seconds);
+};
+
+}
+
+#endif
+#endif
