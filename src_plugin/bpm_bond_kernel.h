@@ -234,10 +234,10 @@ inline bool update_bond(const BondType &t, const BondOptions &opt,
   const double inv_Lc = 1.0/Lc;
   const double n[3] = {d[0]*inv_Lc, d[1]*inv_Lc, d[2]*inv_Lc};
   const BondSection s = bond_section(t.diameter, pi.radius, pj.radius);
-  const double L0 = h[H_L0];
+  const double L0 = h[H_L0], inv_L0 = 1.0/L0;
   const double L = bond_length(opt.length_mode, Lc, pi.radius, pj.radius, s.R);
-  const double strain = (L - L0)/L0;
-  r.strain = L/L0;
+  const double strain = (L - L0)*inv_L0;
+  r.strain = L*inv_L0;
 
   // eq. (1): total normal force, k_n = E_b/L0
   const double Fn_mag = -t.E*s.A*strain;   // along n, on i
@@ -263,8 +263,8 @@ inline bool update_bond(const BondType &t, const BondOptions &opt,
   if (increment) {
     // rotate the stored vectors with the bond (matrix T)
     if (opt.rotation_mode == ROTATION_OBJECTIVE) {
-      const double Lp = norm3(dprev);
-      const double np[3] = {dprev[0]/Lp, dprev[1]/Lp, dprev[2]/Lp};
+      const double inv_Lp = 1.0/norm3(dprev);
+      const double np[3] = {dprev[0]*inv_Lp, dprev[1]*inv_Lp, dprev[2]*inv_Lp};
       const ObjectiveRotation R = objective_rotation(np, n, dot3(wsum, n)*0.5*dt);
       apply_rotation(R, Ft);
       apply_rotation(R, Mt);
@@ -279,7 +279,7 @@ inline bool update_bond(const BondType &t, const BondOptions &opt,
       rotate_musen(Mn, tvec, Phi);
     }
     // eq. (4): incremental tangential force, bending and torsion moments
-    const double ct = dt*t.G/L0*s.A, cb = dt*t.E/L0*s.I, ctor = dt*t.G/L0*s.J;
+    const double ct = dt*t.G*inv_L0*s.A, cb = dt*t.E*inv_L0*s.I, ctor = dt*t.G*inv_L0*s.J;
     for (int k = 0; k < 3; k++) {
       Ft[k] -= vt[k]*ct;
       Mt[k] -= wt[k]*cb;
