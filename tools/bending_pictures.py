@@ -17,25 +17,25 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 BOND_COLS = ["atom1", "atom2", "type", "strain", "Fn", "Ft", "Mn", "Mt", "sigma", "tau", "broken"]
 
 
-def read_particle_dump(path):
+def read_dump(path, item, columns=None):
+    """One snapshot of a text dump: (step, {column: array}); `item` is the
+    section header ("ITEM: ATOMS" for dump custom, "ITEM: ENTRIES" for dump
+    local, whose columns are given)."""
     with open(path) as f:
         lines = f.read().splitlines()
-    step = int(lines[1])
-    n = int(lines[3])
-    k = next(i for i, l in enumerate(lines) if l.startswith("ITEM: ATOMS"))
-    cols = lines[k].split()[2:]
-    arr = np.loadtxt(lines[k + 1:k + 1 + n], ndmin=2)
+    step, n = int(lines[1]), int(lines[3])
+    k = next(i for i, l in enumerate(lines) if l.startswith(item))
+    cols = columns or lines[k].split()[2:]
+    arr = np.loadtxt(lines[k + 1:k + 1 + n], ndmin=2) if n else np.zeros((0, len(cols)))
     return step, {c: arr[:, i] for i, c in enumerate(cols)}
 
 
+def read_particle_dump(path):
+    return read_dump(path, "ITEM: ATOMS")
+
+
 def read_bond_dump(path):
-    with open(path) as f:
-        lines = f.read().splitlines()
-    step = int(lines[1])
-    n = int(lines[3])
-    k = next(i for i, l in enumerate(lines) if l.startswith("ITEM: ENTRIES"))
-    arr = np.loadtxt(lines[k + 1:k + 1 + n], ndmin=2) if n else np.zeros((0, 11))
-    return step, {c: arr[:, i] for i, c in enumerate(BOND_COLS)}
+    return read_dump(path, "ITEM: ENTRIES", BOND_COLS)
 
 
 def snapshots(run_dir):
