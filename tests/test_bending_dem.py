@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+import bending_pictures
 import make_lattice_bar
 import run_bending
 
@@ -24,8 +25,9 @@ def beam(tmp_path_factory):
 def runs(beam, driver):
     out = {}
     for np_ in (1, 2):
+        extra = ["--dumps", "2"] if np_ == 2 else []
         out[np_] = run_bending.main(["--data", str(beam / "beam.data"), "--out",
-                                     str(beam / f"np{np_}"), "--np", str(np_), *ARGS])
+                                     str(beam / f"np{np_}"), "--np", str(np_), *ARGS, *extra])
     return out
 
 
@@ -43,3 +45,35 @@ def test_dem_modulus_matches_static_solver(runs):
 def test_np1_np2_same_modulus(runs):
     assert abs(runs[1]["E_beam"] / runs[2]["E_beam"] - 1) < 1e-6
     assert abs(runs[1]["F_max"] / runs[2]["F_max"] - 1) < 1e-6
+
+
+def test_pictures_and_vtk(runs, beam):
+    """Dumps become legacy-VTK files with every particle and bond, and the
+    side view; the bonds on the beam's lower face are in tension."""
+    run = beam / "np2"
+    snaps = bending_pictures.snapshots(run)
+    assert len(snaps) >= 2
+    step, pfile, bfile = snaps[-1]
+    p = bending_pictures.read_particle_dump(pfile)[1]
+    b = bending_pictures.read_bond_dump(bfile)[1]
+    assert len(p["id"]) == 480 and len(b["atom1"]) == 1148
+    bending_pictures.write_vtk(run / "last.vtk", p, b)
+    text = (run / "last.vtk").read_text()
+    assert "POINTS 480 double" in text and "LINES 1148 3444" in text
+    # lower face (z = 0 row) carries tension between the supports, upper face compression
+    z = dict(zip(p["id"].astype(int), p["z"]))
+    x = dict(zip(p["id"].astype(int), p["x"]))
+    zlow = min(z.values()) + 20e-6      # the lowest lattice layer (spacing 40 um)
+    xs = sorted(x.values())
+    mid = 0.5 * (xs[0] + xs[-1])
+    def face(zsel):
+        return [f for a1, a2, f in zip(b["atom1"], b["atom2"], b["Fn"])
+                if zsel(z[int(a1)]) and zsel(z[int(a2)]) and abs(x[int(a1)] - mid) < 2e-4
+                and abs(x[int(a1)] - x[int(a2)]) > 20e-6]          # bonds along the beam
+    lower = face(lambda zz: zz < zlow)
+    upper = face(lambda zz: zz > max(z.values()) - 20e-6)
+    assert len(lower) > 0 and min(lower) > 0
+    assert len(upper) > 0 and max(upper) < 0
+    info = {"dir": str(run), **__import__("json").loads((run / "run.json").read_text())}
+    bending_pictures.side_view(run / "side.png", snaps, run_info=info)
+    assert (run / "side.png").stat().st_size > 20000

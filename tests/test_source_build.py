@@ -130,9 +130,9 @@ def _reusable_src_build():
 def source_exe():
     """Build LIGGGHTS from source with the style files (or reuse, see above)."""
     if not shutil.which("mpicxx"):
-        pytest.skip("mpicxx not found (apt-get install g++ libopenmpi-dev openmpi-bin make)")
+        pytest.fail("mpicxx not found (apt-get install g++ libopenmpi-dev openmpi-bin make)")
     if not _style_files():
-        pytest.skip("no style files in src_plugin/ yet")
+        pytest.fail("no style files in src_plugin/ yet")
     if not _reusable_src_build():
         cmd = ["bash", str(SCRIPT), "--build-dir", str(SRC_BUILD_DIR), "--jobs", JOBS]
         if TARBALL.is_file():
@@ -160,7 +160,7 @@ def driver_exe():
     (an existing driver is used as it is: the other deck tests keep it current)."""
     if not DRIVER.exists():
         if not shutil.which("cmake"):
-            pytest.skip("cmake not found; cannot build the plugin driver")
+            pytest.fail("cmake not found; cannot build the plugin driver")
         cmds = [] if (BUILD / "CMakeCache.txt").exists() else \
             [["cmake", "-S", str(ROOT), "-B", str(BUILD)]]
         cmds.append(["cmake", "--build", str(BUILD), "-j", JOBS])
@@ -193,7 +193,7 @@ def run_stretch(exe, workdir):
 def test_source_executable_has_the_styles(source_exe):
     nm = shutil.which("nm")
     if nm is None:
-        pytest.skip("nm not available")
+        pytest.fail("nm not available")
     syms = subprocess.run([nm, "-C", str(source_exe.resolve())], capture_output=True,
                           text=True, errors="replace", check=True).stdout
     assert "BondMusenElastic::" in syms
