@@ -135,7 +135,7 @@ def side_view(path, snaps, run_info=None, levels=3):
     plt.close(fig)
 
 
-def modulus_vs_copper(path, sim, experiment=None):
+def modulus_vs_copper(path, sim, experiment=None, label="DEM (musen/elastic)"):
     """E versus copper content (seed's Fig. 4): sim = list of (vol%, E_Pa);
     experiment: optional list of (vol%, E_Pa, error_Pa)."""
     import matplotlib
@@ -143,7 +143,7 @@ def modulus_vs_copper(path, sim, experiment=None):
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(5.5, 4), dpi=130)
     s = np.array(sorted(sim))
-    ax.plot(s[:, 0], s[:, 1] / 1e9, "o-", color="C0", label="DEM (musen/elastic)")
+    ax.plot(s[:, 0], s[:, 1] / 1e9, "o-", color="C0", label=label)
     if experiment is not None and len(experiment):
         e = np.array(sorted(experiment))
         ax.errorbar(e[:, 0], e[:, 1] / 1e9, yerr=(e[:, 2] / 1e9 if e.shape[1] > 2 else None),
