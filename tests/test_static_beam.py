@@ -73,3 +73,19 @@ def test_slender_lattice_beam_four_point_bending_matches_euler_bernoulli():
     # the supports hold one row each, and the rollers balance
     assert res["rollers_rows"] == [ny] * 4
     assert abs(res["F_lower"] - res["F"]) < 1e-6 * res["F"]
+
+
+def test_calibration_premise_modulus_linear_in_bond_modulus():
+    """predict_compositions calibrates E_b by scaling: the linear network's
+    modulus must be exactly proportional to E_b (at fixed nu_b, D_b), and
+    rise with the bond diameter (a real dependence, so the test can fail)."""
+    idx, x, bonds = make_lattice_bar.lattice_bar(40, 3, 4, A_LAT)
+    rng = np.random.default_rng(5)
+    x = x + rng.uniform(-2e-6, 2e-6, x.shape)
+    r = rng.uniform(13e-6, 16e-6, len(x))
+    span = 1.3e-3
+    e1 = static_beam.four_point_bending(x, r, bonds, 6e9, NU, DB, span)["E_load"]
+    e2 = static_beam.four_point_bending(x, r, bonds, 9e9, NU, DB, span)["E_load"]
+    e3 = static_beam.four_point_bending(x, r, bonds, 6e9, NU, 1.2 * DB, span)["E_load"]
+    assert abs(e2 / e1 - 1.5) < 1e-9
+    assert e3 > 1.2 * e1
