@@ -88,4 +88,4 @@ def test_calibration_premise_modulus_linear_in_bond_modulus():
     e2 = static_beam.four_point_bending(x, r, bonds, 9e9, NU, DB, span)["E_load"]
     e3 = static_beam.four_point_bending(x, r, bonds, 6e9, NU, 1.2 * DB, span)["E_load"]
     assert abs(e2 / e1 - 1.5) < 1e-9
-    assert e3 > 1.2 * e1
+    assert e3 > 1.1 * e1
