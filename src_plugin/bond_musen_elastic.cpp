@@ -223,7 +223,7 @@ const BondMusenElastic::LocalBond *BondMusenElastic::local_bonds()
    first use of a bond: L0 at the current configuration (kept in history)
 ------------------------------------------------------------------------- */
 
-bool BondMusenElastic::init_bond(const LocalBond &b, double *hist)
+void BondMusenElastic::init_bond(const LocalBond &b, double *hist)
 {
   double **x = atom->x;
   double *radius = atom->radius;
@@ -247,7 +247,6 @@ bool BondMusenElastic::init_bond(const LocalBond &b, double *hist)
             atom->tag[b.i],atom->tag[b.j],L0);
     bpm_error_one(lmp,FLERR,str);
   }
-  return true;
 }
 
 /* ---------------------------------------------------------------------- */

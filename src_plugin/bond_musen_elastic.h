@@ -62,7 +62,7 @@ class BondMusenElastic : public Bond {
   void allocate();
   void find_or_create_history_fix();
   void build_local_list();
-  bool init_bond(const LocalBond &, double *hist);
+  void init_bond(const LocalBond &, double *hist);   // L0 at first use, checked
 };
 
 }
