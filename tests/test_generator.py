@@ -240,3 +240,23 @@ def test_checks_catch_corrupted_beams(beam655):
     squeezed[j] = x[i] + 0.9 * (x[j] - x[i])                     # a 10 % overlap
     corrupted(positions=squeezed)
     corrupted(radii=good["radii"] * 1.02)                        # fraction 4 % high
+
+
+def test_flat_faces_keep_particles_inside_top_and_bottom(beam655):
+    """--flat-faces: walls at z = 0 and h, so rollers meet a flat row; the
+    default cut packing protrudes by up to a radius (the test can fail)."""
+    prm = params("65.5")
+    prm.setdefault("generator", {})["flat_faces"] = True
+    flat = gb.generate(prm, seed=1, scale=SCALE)
+    h = flat["box"][2][1] if np.ndim(flat["box"][2]) else flat["box"][2]
+    for res, inside in ((flat, True), (beam655, False)):
+        z, r = res["positions"][:, 2], res["radii"]
+        lo, hi = np.min(z - r), np.max(z + r) - h
+        tol = 0.1 * 2 * r.min()
+        if inside:
+            assert lo > -tol and hi < tol, (lo, hi)
+        else:
+            assert lo < -0.5 * r.min() or hi > 0.5 * r.min()
+    s = flat["summary"]
+    assert abs(s["copper_vol_fraction"] - 0.655) < 0.005
+    assert abs(s["mean_coordination"] - 6.0) < 0.1 and s["connectivity"]["components"] == 1

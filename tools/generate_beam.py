@@ -154,9 +154,13 @@ class _OverlapEnergy:
     |x_i - x_j|, w = 2 min(r_i, r_j) (so the energy is in relative overlaps
     of the smaller sphere), k = 2 or 4."""
 
-    def __init__(self, r, box, skin, outer_skin):
+    def __init__(self, r, box, skin, outer_skin, wall_height=None):
         self.r = r
         self.box = np.asarray(box, float)
+        # flat faces: walls at z = 0 and z = wall_height, overlap energy
+        # (delta/2r)^k/k against each (the z period of the box is then larger
+        # than the interaction range, so no pair meets across it)
+        self.wall_height = wall_height
         self.skin = skin
         self.outer_skin = outer_skin
         self.ref = None
@@ -223,13 +227,22 @@ class _OverlapEnergy:
         e = np.sum(u ** k) / k
         c = -(u ** (k - 1)) / self.w / np.maximum(d, 1e-12)
         g = self.B @ (c[:, None] * dx)
+        if self.wall_height is not None:
+            z, w = x[:, 2], 2 * self.r
+            ulo = np.maximum(s * self.r - z, 0.0) / w
+            uhi = np.maximum(z + s * self.r - self.wall_height, 0.0) / w
+            e += np.sum(ulo ** k + uhi ** k) / k
+            g[:, 2] += (uhi ** (k - 1) - ulo ** (k - 1)) / w
         return float(e), g.ravel()
 
 
 def pack_periodic(r, box, rng, stages=(0.50, 0.58, 0.62), stage_iter=150,
-                  final_iter=800, margin=1e-3, quartic_iter=800, peak_power=4, log=None):
+                  final_iter=800, margin=1e-3, quartic_iter=800, peak_power=4, log=None,
+                  flat_z=False):
     """Positions (N,3) in [0, box) of spheres with radii r (same length unit
-    as box), packed in the periodic box; returns (x, info)."""
+    as box), packed in the periodic box; returns (x, info). flat_z: walls at
+    z = 0 and z = box[2] instead of the z period (flat top and bottom faces,
+    the particles inside them)."""
     box = np.asarray(box, float)
     r = np.asarray(r, float)
     phi = np.sum(4 / 3 * np.pi * r ** 3) / np.prod(box)
@@ -237,7 +250,13 @@ def pack_periodic(r, box, rng, stages=(0.50, 0.58, 0.62), stage_iter=150,
         raise ValueError("box side %.3g too small for periodic packing of spheres "
                          "up to %.3g across (use a larger --scale)" % (box.min(), 2 * r.max()))
     x = rng.random((len(r), 3)) * box
-    en = _OverlapEnergy(r, box, skin=0.15 * r.mean(), outer_skin=0.8 * r.mean())
+    pbox, height = box, None
+    if flat_z:
+        height = box[2]
+        pbox = np.array([box[0], box[1], box[2] + 6 * r.max()])
+        x[:, 2] = r + rng.random(len(r)) * (height - 2 * r)
+    en = _OverlapEnergy(r, pbox, skin=0.15 * r.mean(), outer_skin=0.8 * r.mean(),
+                        wall_height=height)
     info = {"stages": []}
     seq = [(p, stage_iter, 2) for p in stages if p < phi]
     seq += [(phi * (1 + margin) ** 3, final_iter, 2)]
@@ -267,7 +286,7 @@ def pack_periodic(r, box, rng, stages=(0.50, 0.58, 0.62), stage_iter=150,
             log(f"  quartic stage: E4={res.fun:.3e} after {res.nit} iterations "
                 f"({time.perf_counter() - t0:.1f} s)")
     info.update(builds=en.builds, outer_builds=en.outer_builds, evals=en.evals)
-    return np.mod(x, box), info
+    return np.mod(x, pbox), info
 
 
 # --------------------------------------------------------------------------
@@ -381,7 +400,8 @@ def generate(params, seed=None, scale=1.0, log=None):
         final_iter=int(gen.get("final_iterations", 800)),
         margin=float(gen.get("radius_margin", 1e-3)),
         quartic_iter=int(gen.get("quartic_iterations", 800)),
-        peak_power=int(gen.get("peak_power", 4)), log=log)
+        peak_power=int(gen.get("peak_power", 4)), log=log,
+        flat_z=bool(gen.get("flat_faces", False)))
     t_pack = time.perf_counter() - t0
     # sort along the beam (locality for LIGGGHTS; ids grow with x)
     order = np.lexsort((x_um[:, 2], x_um[:, 1], x_um[:, 0]))
@@ -575,9 +595,15 @@ def main(argv=None):
                          "particle sizes are kept")
     ap.add_argument("--extra-bonds-per-atom", type=int, default=0,
                     help="'extra bond per atom' header entry of the data file")
+    ap.add_argument("--flat-faces", action="store_true",
+                    help="flat top and bottom faces (walls at z = 0 and h in the packing; "
+                         "rollers then touch a row of particles); default: the periodic "
+                         "packing cut at the faces")
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args(argv)
     params = load_params(a.params)
+    if a.flat_faces:
+        params.setdefault("generator", {})["flat_faces"] = True
     log = None if a.quiet else (lambda m: print(m, flush=True))
     t0 = time.perf_counter()
     res = generate(params, seed=a.seed, scale=a.scale if len(a.scale) == 3 else a.scale[0],
