@@ -50,6 +50,13 @@ def driver():
     return DRIVER
 
 
+def bonded_run_setup(coeff, dt, style="musen/elastic"):
+    """Deck lines of a bonded run without contacts: bond style and
+    coefficients, no pair style, nve/sphere integration, time step."""
+    return (f"bond_style      {style}\nbond_coeff      {coeff}\npair_style      none\n"
+            f"fix             integ all nve/sphere\ntimestep        {dt}\n")
+
+
 def deck_head(data, boundary="f f f", cutoff=1e-4, skin=2e-5, processors=""):
     return DECK_HEAD.format(boundary=boundary, cutoff=cutoff, skin=skin,
                             processors=processors, data=data)

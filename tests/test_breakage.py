@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import deck_head, run_deck
+from conftest import bonded_run_setup, deck_head, run_deck
 from liggghts_data import write_data
 
 R, LC, DB = 15e-6, 40e-6, 20e-6
@@ -149,12 +149,7 @@ def test_broken_bond_leaves_topology(driver, tmp_path, np_):
                velocities=[(20.0, 0, 0), (-20.0, 0, 0)])
     procs = "processors      2 1 1" if np_ == 2 else ""
     deck = deck_head("pair.data", processors=procs) + f"""
-bond_style      musen/elastic
-bond_coeff      1 {E} {NU} {SN} {ST} {DB}
-pair_style      none
-fix             integ all nve/sphere
-timestep        {DT}
-compute         b all bond/musen
+{bonded_run_setup(f"1 {E} {NU} {SN} {ST} {DB}", DT)}compute         b all bond/musen
 thermo_style    custom step atoms c_b[1] c_b[2]
 thermo          1000
 run             20000

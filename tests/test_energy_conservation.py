@@ -3,7 +3,7 @@ energy; the bond energy of the style (thermo) equals the closed-form sum."""
 import numpy as np
 
 from bonded_samples import BOND_COEFF, lattice_cluster
-from conftest import deck_head, run_deck
+from conftest import bonded_run_setup, deck_head, run_deck
 
 NSTEPS = 100000
 DT = 2e-10
@@ -12,12 +12,7 @@ DT = 2e-10
 def test_cluster_energy_conserved(driver, tmp_path):
     _, bonds = lattice_cluster(tmp_path / "cluster.data")
     deck = deck_head("cluster.data") + f"""
-bond_style      musen/elastic
-bond_coeff      {BOND_COEFF}
-pair_style      none
-fix             integ all nve/sphere
-timestep        {DT}
-compute         b all bond/musen
+{bonded_run_setup(BOND_COEFF, DT)}compute         b all bond/musen
 compute         rot all erotate/sphere
 thermo_style    custom step ke c_rot c_b[1] c_b[3]
 thermo_modify   format float %.15g

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bonded_samples import BOND_COEFF, SPACING, chain, lattice_cluster
-from conftest import deck_head, read_dump, run_deck
+from conftest import bonded_run_setup, deck_head, read_dump, run_deck
 
 DT = 1e-9
 
@@ -23,12 +23,7 @@ dump_modify     fin sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g"
 
 def chain_deck(data, nsteps, processors=""):
     return deck_head(data, boundary="p f f", processors=processors) + f"""
-bond_style      musen/elastic
-bond_coeff      {BOND_COEFF}
-pair_style      none
-fix             integ all nve/sphere
-timestep        {DT}
-compute         b all bond/musen
+{bonded_run_setup(BOND_COEFF, DT)}compute         b all bond/musen
 thermo_style    custom step atoms c_b[1] c_b[2]
 thermo          1000
 """ + DUMP.format(every=nsteps) + f"run {nsteps}\n"

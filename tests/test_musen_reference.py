@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bonded_samples import R, RHO, SPACING
-from conftest import copper_mass, deck_head, read_dump, run_deck
+from conftest import bonded_run_setup, copper_mass, deck_head, read_dump, run_deck
 from liggghts_data import write_data
 
 import musen_reference
@@ -33,12 +33,7 @@ def liggghts_positions(sample, tmp_path_factory):
     write_data(tmp / "s.data", x, 2 * R, RHO, bonds, box=((-2e-4, 2e-4),) * 3,
                velocities=v, omegas=w)
     deck = deck_head("s.data") + f"""
-bond_style      musen/elastic length center rotation musen
-bond_coeff      1 {E} {NU} 1e15 1e15 {DB}
-pair_style      none
-fix             integ all nve/sphere
-timestep        {DT}
-dump            d all custom {NSTEPS} final.dump id x y z
+{bonded_run_setup(f"1 {E} {NU} 1e15 1e15 {DB}", DT, style="musen/elastic length center rotation musen")}dump            d all custom {NSTEPS} final.dump id x y z
 dump_modify     d sort id format "%d %.17g %.17g %.17g"
 run             {NSTEPS}
 """

@@ -3,7 +3,7 @@ eigenfrequencies of the 12-DOF linearised bond stiffness (seed eqs. 1-4)."""
 import numpy as np
 import pytest
 
-from conftest import copper_mass, deck_head, read_dump, run_deck
+from conftest import bonded_run_setup, copper_mass, deck_head, read_dump, run_deck
 from liggghts_data import write_data
 
 R = 15e-6          # particle radius
@@ -113,12 +113,7 @@ def test_two_particle_period(driver, tmp_path, mode):
                diameters=2 * R, densities=RHO, bonds=[(0, 1)],
                box=((-1e-4, 1e-4),) * 3, velocities=[v1, v2], omegas=[w1, w2])
     deck = deck_head("pair.data") + f"""
-bond_style      musen/elastic
-bond_coeff      1 {E} {NU} 1e12 1e12 {DB}
-pair_style      none
-fix             integ all nve/sphere
-timestep        {DT}
-dump            d all custom 1 traj.dump id vx vy omegax omegaz
+{bonded_run_setup(f"1 {E} {NU} 1e12 1e12 {DB}", DT)}dump            d all custom 1 traj.dump id vx vy omegax omegaz
 dump_modify     d sort id
 run             {NSTEPS}
 """

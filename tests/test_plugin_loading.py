@@ -6,16 +6,11 @@ import sys
 
 import numpy as np
 
-from conftest import BUILD, PLUGIN, deck_head, read_dump, run_deck
+from conftest import BUILD, PLUGIN, bonded_run_setup, deck_head, read_dump, run_deck
 from liggghts_data import write_data
 
-DECK = deck_head("pair.data") + """
-bond_style      musen/elastic
-bond_coeff      1 6e9 0.3 150e6 150e6 20e-6
-pair_style      none
-fix             integ all nve/sphere
-timestep        1e-9
-compute         b all bond/musen
+DECK = deck_head("pair.data") + f"""
+{bonded_run_setup("1 6e9 0.3 150e6 150e6 20e-6", "1e-9")}compute         b all bond/musen
 thermo_style    custom step c_b[1] c_b[3]
 thermo          100
 dump            d all custom 500 final.dump id x y z
