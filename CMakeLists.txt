@@ -7,6 +7,13 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+# The bond loop (bpm_bond_batch.h) vectorises only when sqrt needs no errno
+# handling; -march=native lets it use the machine's widest vectors.
+option(BPM_NATIVE "compile for the build machine's CPU (-march=native)" ON)
+set(BPM_FAST_FLAGS -fno-math-errno)
+if(BPM_NATIVE)
+  list(APPEND BPM_FAST_FLAGS -march=native)
+endif()
 
 find_package(MPI REQUIRED COMPONENTS CXX)
 
@@ -24,7 +31,8 @@ file(GLOB BPM_STYLE_SOURCES ${CMAKE_SOURCE_DIR}/src_plugin/*.cpp)
 add_library(liggghts_bpm SHARED ${BPM_STYLE_SOURCES} src_plugin/plugin/bpm_plugin.cpp)
 target_include_directories(liggghts_bpm PUBLIC src_plugin src_plugin/plugin ${LIGGGHTS_INCLUDE_DIR})
 target_link_libraries(liggghts_bpm PUBLIC ${LIGGGHTS_LIBRARY} MPI::MPI_CXX ${CMAKE_DL_LIBS})
-target_compile_options(liggghts_bpm PRIVATE -Wall -Wno-unused-result -Wno-deprecated-declarations)
+target_compile_options(liggghts_bpm PRIVATE -Wall -Wno-unused-result -Wno-deprecated-declarations
+                       ${BPM_FAST_FLAGS})
 
 # the driver: plugin linked before libliggghts so its definitions come first
 add_executable(liggghts-bpm src_plugin/plugin/liggghts_bpm_main.cpp)
@@ -44,6 +52,7 @@ if(GTest_FOUND)
   add_executable(test_bond_kernel tests/kernel/test_bond_kernel.cpp)
   target_include_directories(test_bond_kernel PRIVATE src_plugin)
   target_link_libraries(test_bond_kernel PRIVATE GTest::gtest_main)
+  target_compile_options(test_bond_kernel PRIVATE ${BPM_FAST_FLAGS})
   add_test(NAME bond_kernel COMMAND test_bond_kernel)
 else()
   message(WARNING "GoogleTest not found: kernel unit tests not built "

@@ -21,12 +21,13 @@
 using namespace LAMMPS_NS;
 
 static const char HISTORY_FIX_ID[] = "BPM_BOND_HISTORY";
+static const int PREFETCH_AHEAD = 8;   // bonds ahead whose history rows are prefetched
 
 /* ---------------------------------------------------------------------- */
 
 BondMusenElastic::BondMusenElastic(LAMMPS *lmp) : Bond(lmp),
   params(NULL), fix_history(NULL), list(NULL), nlist(0),
-  maxlist(0), list_ncalls(-1)
+  maxlist(0), list_ncalls(-1), list_layout(-1)
 {
   options.length_mode = BPM::LENGTH_SURFACE;
   options.rotation_mode = BPM::ROTATION_OBJECTIVE;
@@ -176,8 +177,14 @@ void BondMusenElastic::find_or_create_history_fix()
 }
 
 /* ----------------------------------------------------------------------
-   local bond list (owner, partner image, slot), rebuilt after reneighboring
+   local bond list (owner, partner image, slot, history row), rebuilt after
+   reneighboring or when the history rows move
 ------------------------------------------------------------------------- */
+
+bool BondMusenElastic::list_stale() const
+{
+  return list_ncalls != neighbor->ncalls || list_layout != fix_history->layout_version;
+}
 
 void BondMusenElastic::build_local_list()
 {
@@ -185,6 +192,11 @@ void BondMusenElastic::build_local_list()
   int *num_bond = atom->num_bond;
   int **bond_atom = atom->bond_atom;
   int **bond_type = atom->bond_type;
+
+  // every local bond needs its history row (bonds added since the last
+  // reneighboring, e.g. by read_data before the first run)
+  for (int i = 0; i < nlocal; i++)
+    if (fix_history->rows_of(i) < num_bond[i]) { fix_history->compact(); break; }
 
   nlist = 0;
   for (int i = 0; i < nlocal; i++)
@@ -202,20 +214,21 @@ void BondMusenElastic::build_local_list()
                                               "bond:musen_list");
       }
       LocalBond &b = list[nlist++];
-      b.i = i; b.j = j; b.slot = m; b.type = bond_type[i][m];
+      b.i = i; b.j = j; b.slot = m; b.type = bond_type[i][m]; b.row = fix_history->row(i,m);
     }
   list_ncalls = neighbor->ncalls;
+  list_layout = fix_history->layout_version;
 }
 
 int BondMusenElastic::local_bond_count()
 {
-  if (list_ncalls != neighbor->ncalls) build_local_list();
+  if (list_stale()) build_local_list();
   return nlist;
 }
 
 const BondMusenElastic::LocalBond *BondMusenElastic::local_bonds()
 {
-  if (list_ncalls != neighbor->ncalls) build_local_list();
+  if (list_stale()) build_local_list();
   return list;
 }
 
@@ -256,23 +269,52 @@ void BondMusenElastic::compute(int eflag, int vflag)
   if (eflag || vflag) ev_setup(eflag,vflag);
   else evflag = eflag_global = vflag_global = eflag_atom = vflag_atom = 0;
 
-  if (list_ncalls != neighbor->ncalls) build_local_list();
+  if (list_stale()) build_local_list();
 
   // increments once per timestep, never in setup (velocity Verlet's setup
   // force call happens at a step already incremented, or at the start)
   const bool increment = !update->setupflag &&
                          update->ntimestep != fix_history->last_increment_step;
-  const double dt = update->dt;
-
-  double **x = atom->x, **v = atom->v, **f = atom->f;
-  double **omega = atom->omega, **torque = atom->torque;
-  double *radius = atom->radius, *rmass = atom->rmass;
-
   const unsigned want = eflag_global ? BPM::WANT_ENERGY : 0;
+  if (increment && options.rotation_mode == BPM::ROTATION_OBJECTIVE) compute_batched(want);
+  else compute_scalar(increment,want);
+  if (increment) fix_history->last_increment_step = update->ntimestep;
+}
+
+// forces of one bond onto its atoms, energy and virial tallies
+inline void BondMusenElastic::accumulate(const LocalBond &b, const double *F,
+                                         const double *Ti, const double *Tj,
+                                         double energy_bond, const double *d)
+{
+  double **f = atom->f, **torque = atom->torque;
+  const int i = b.i, j = b.j;
+  f[i][0] += F[0]; f[i][1] += F[1]; f[i][2] += F[2];
+  f[j][0] -= F[0]; f[j][1] -= F[1]; f[j][2] -= F[2];
+  torque[i][0] += Ti[0]; torque[i][1] += Ti[1]; torque[i][2] += Ti[2];
+  torque[j][0] += Tj[0]; torque[j][1] += Tj[1]; torque[j][2] += Tj[2];
+  if (evflag) {
+    if (eflag_global) energy += energy_bond;
+    if (vflag_global) {
+      virial[0] += d[0]*F[0];
+      virial[1] += d[1]*F[1];
+      virial[2] += d[2]*F[2];
+      virial[3] += d[0]*F[1];
+      virial[4] += d[0]*F[2];
+      virial[5] += d[1]*F[2];
+    }
+  }
+}
+
+// one bond at a time through BPM::update_bond (setup calls, rotation musen)
+void BondMusenElastic::compute_scalar(bool increment, unsigned want)
+{
+  double **x = atom->x, **v = atom->v, **omega = atom->omega;
+  double *radius = atom->radius, *rmass = atom->rmass;
+  const double dt = update->dt;
   BPM::BondResult r;
   for (int n = 0; n < nlist; n++) {
     const LocalBond &b = list[n];
-    double *hist = fix_history->slot(b.i,b.slot);
+    double *hist = fix_history->row_ptr(b.row);
     if (BPM::history_broken(hist)) continue;
     const int i = b.i, j = b.j;
     bool fresh = false;
@@ -282,30 +324,70 @@ void BondMusenElastic::compute(int eflag, int vflag)
     const BPM::ParticleState pi = {x[i],v[i],omega[i],radius[i],rmass[i]};
     const BPM::ParticleState pj = {x[j],v[j],omega[j],radius[j],rmass[j]};
     if (!BPM::update_bond(params[b.type],options,pi,pj,d,dt,increment && !fresh,
-                          hist,r,want)) {
+                          hist,r,want))
       continue;
-    }
-
-    f[i][0] += r.force[0]; f[i][1] += r.force[1]; f[i][2] += r.force[2];
-    f[j][0] -= r.force[0]; f[j][1] -= r.force[1]; f[j][2] -= r.force[2];
-    for (int k = 0; k < 3; k++) {
-      torque[i][k] += r.torque_i[k];
-      torque[j][k] += r.torque_j[k];
-    }
-
-    if (evflag) {
-      if (eflag_global) energy += r.energy;
-      if (vflag_global) {
-        virial[0] += d[0]*r.force[0];
-        virial[1] += d[1]*r.force[1];
-        virial[2] += d[2]*r.force[2];
-        virial[3] += d[0]*r.force[1];
-        virial[4] += d[0]*r.force[2];
-        virial[5] += d[1]*r.force[2];
-      }
-    }
+    accumulate(b,r.force,r.torque_i,r.torque_j,r.energy,d);
   }
-  if (increment) fix_history->last_increment_step = update->ntimestep;
+}
+
+// the incrementing step in batches of BPM::BATCH_SIZE bonds (bpm_bond_batch.h);
+// a bond used for the first time takes L0 and is evaluated without increment
+void BondMusenElastic::compute_batched(unsigned want)
+{
+  double **x = atom->x, **v = atom->v, **omega = atom->omega;
+  double *radius = atom->radius, *rmass = atom->rmass;
+  const double dt = update->dt;
+  const bool damping = options.damping > 0.0;
+  BPM::BondBatch batch;
+  int which[BPM::BATCH_SIZE];
+  BPM::BondResult r;
+  int nb = 0;
+  for (int n = 0; n <= nlist; n++) {
+    if (n < nlist) {
+      const LocalBond &b = list[n];
+      double *hist = fix_history->row_ptr(b.row);
+      if (n + PREFETCH_AHEAD < nlist) {       // rows stream in order: fetch ahead
+        const double *ahead = fix_history->row_ptr(list[n + PREFETCH_AHEAD].row);
+        __builtin_prefetch(ahead, 1);
+        __builtin_prefetch(ahead + BPM::HISTORY_SIZE - 1, 1);
+      }
+      if (BPM::history_broken(hist)) continue;
+      const int i = b.i, j = b.j;
+      if (!BPM::history_initialised(hist)) {
+        init_bond(b,hist);
+        const double d[3] = {x[i][0]-x[j][0], x[i][1]-x[j][1], x[i][2]-x[j][2]};
+        const BPM::ParticleState pi = {x[i],v[i],omega[i],radius[i],rmass[i]};
+        const BPM::ParticleState pj = {x[j],v[j],omega[j],radius[j],rmass[j]};
+        if (BPM::update_bond(params[b.type],options,pi,pj,d,dt,false,hist,r,want))
+          accumulate(b,r.force,r.torque_i,r.torque_j,r.energy,d);
+        continue;
+      }
+      for (int a = 0; a < 3; a++) {
+        batch.d[a][nb] = x[i][a] - x[j][a];
+        batch.dv[a][nb] = v[i][a] - v[j][a];
+        batch.wi[a][nb] = omega[i][a];
+        batch.wj[a][nb] = omega[j][a];
+      }
+      batch.load(nb,params[b.type],radius[i],radius[j],hist);
+      if (damping) { batch.mi[nb] = rmass[i]; batch.mj[nb] = rmass[j]; }
+      which[nb++] = n;
+      if (nb < BPM::BATCH_SIZE) continue;
+    }
+    if (nb == 0) break;
+    batch.n = nb;
+    BPM::update_batch(batch,options,dt,want);
+    for (int k = 0; k < nb; k++) {
+      const LocalBond &b = list[which[k]];
+      batch.store(k,fix_history->row_ptr(b.row));
+      if (batch.broke[k]) continue;
+      const double F[3] = {batch.F[0][k],batch.F[1][k],batch.F[2][k]};
+      const double Ti[3] = {batch.Ti[0][k],batch.Ti[1][k],batch.Ti[2][k]};
+      const double Tj[3] = {batch.Tj[0][k],batch.Tj[1][k],batch.Tj[2][k]};
+      const double d[3] = {batch.d[0][k],batch.d[1][k],batch.d[2][k]};
+      accumulate(b,F,Ti,Tj,(want & BPM::WANT_ENERGY) ? batch.energy[k] : 0.0,d);
+    }
+    nb = 0;
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -314,7 +396,8 @@ void BondMusenElastic::compute(int eflag, int vflag)
 
 bool BondMusenElastic::evaluate(const LocalBond &b, BPM::BondResult &r, bool &broken)
 {
-  double *hist = fix_history->slot(b.i,b.slot);
+  if (list_stale()) build_local_list();
+  double *hist = fix_history->row_ptr(b.row);
   broken = BPM::history_broken(hist);
   if (broken || !BPM::history_initialised(hist)) {
     for (int k = 0; k < 3; k++) r.force[k] = r.torque_i[k] = r.torque_j[k] = 0.0;

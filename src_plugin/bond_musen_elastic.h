@@ -18,6 +18,7 @@ BondStyle(musen/elastic,BondMusenElastic)
 
 #include "bond.h"
 #include "bpm_bond_kernel.h"
+#include "bpm_bond_batch.h"
 #include <cstdio>
 
 namespace LAMMPS_NS {
@@ -37,8 +38,9 @@ class BondMusenElastic : public Bond {
   virtual double single(int, double, int, int, double &);
   virtual double memory_usage();
 
-  // one local bond: owner i (local), partner j (local or ghost), slot m of i
-  struct LocalBond { int i, j, slot, type; };
+  // one local bond: owner i (local), partner j (local or ghost), slot m of i,
+  // its row in the history pool
+  struct LocalBond { int i, j, slot, type, row; };
 
   // walk the local bonds; used by compute bond/musen and bond/musen/local
   int local_bond_count();
@@ -57,7 +59,12 @@ class BondMusenElastic : public Bond {
   class FixBondHistoryMusen *fix_history;
   LocalBond *list;
   int nlist, maxlist;
-  bigint list_ncalls;
+  bigint list_ncalls, list_layout;
+  bool list_stale() const;
+  void compute_scalar(bool increment, unsigned want);   // reference path
+  void compute_batched(unsigned want);                  // increments, rotation objective
+  void accumulate(const LocalBond &b, const double *F, const double *Ti,
+                  const double *Tj, double energy_bond, const double *d);
 
   void allocate();
   void find_or_create_history_fix();

@@ -114,7 +114,9 @@ inline double bond_length(int length_mode, double center_distance,
                           double ri, double rj, double Rb)
 {
   if (length_mode == LENGTH_CENTER) return center_distance;
-  const double ci = ri*ri - Rb*Rb, cj = rj*rj - Rb*Rb;
+  // (r - R)(r + R), not r^2 - R^2: exactly 0 when the bond is as wide as the
+  // particle, even where the compiler fuses r*r - R*R into an FMA
+  const double ci = (ri - Rb)*(ri + Rb), cj = (rj - Rb)*(rj + Rb);
   return center_distance - std::sqrt(ci > 0.0 ? ci : 0.0)
                          - std::sqrt(cj > 0.0 ? cj : 0.0);
 }

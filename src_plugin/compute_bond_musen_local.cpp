@@ -55,7 +55,7 @@ void ComputeBondMusenLocal::compute_local()
     const BondMusenElastic::LocalBond &b = list[k];
     bool broken;
     bond->evaluate(b,r,broken);
-    const double *h = bond->history_fix()->slot(b.i,b.slot);
+    const double *h = bond->history_fix()->row_ptr(b.row);
     double *row = array[k];
     row[0] = tag[b.i];
     row[1] = tag[b.j];

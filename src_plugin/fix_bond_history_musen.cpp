@@ -20,8 +20,9 @@ using namespace FixConst;
 /* ---------------------------------------------------------------------- */
 
 FixBondHistoryMusen::FixBondHistoryMusen(LAMMPS *lmp, int narg, char **arg) :
-  Fix(lmp, narg, arg), history(NULL), slots_per_atom(0),
-  last_increment_step(-1), nbroken_removed(0), nmax(0)
+  Fix(lmp, narg, arg), layout_version(0), slots_per_atom(0),
+  last_increment_step(-1), nbroken_removed(0), nmax(0), first_row(NULL),
+  nrows_atom(NULL), pool(NULL), nrows(0), maxrows(0)
 {
   if (narg != 3) error->all(FLERR,"Illegal fix bond/history/musen command: "
                             "it takes no arguments (created by bond_style musen/elastic)");
@@ -42,7 +43,9 @@ FixBondHistoryMusen::~FixBondHistoryMusen()
 {
   atom->delete_callback(id,0);
   atom->delete_callback(id,1);
-  memory->destroy(history);
+  memory->destroy(first_row);
+  memory->destroy(nrows_atom);
+  memory->sfree(pool);
 }
 
 int FixBondHistoryMusen::setmask()
@@ -103,12 +106,14 @@ void FixBondHistoryMusen::check_bond_partners(bool check_length)
 void FixBondHistoryMusen::setup_pre_neighbor()
 {
   remove_broken_bonds();
+  compact();
   check_bond_partners(true);
 }
 
 void FixBondHistoryMusen::pre_neighbor()
 {
   remove_broken_bonds();
+  compact();
   check_bond_partners(false);
 }
 
@@ -127,14 +132,16 @@ void FixBondHistoryMusen::remove_broken_bonds()
   bigint removed = 0;
   for (int i = 0; i < nlocal; i++)
     for (int m = num_bond[i] - 1; m >= 0; m--) {
-      if (!BPM::history_broken(slot(i,m))) continue;
+      if (m >= nrows_atom[i] || !BPM::history_broken(slot(i,m))) continue;
       const int last = num_bond[i] - 1;
       if (m != last) {
         bond_atom[i][m] = bond_atom[i][last];
         bond_type[i][m] = bond_type[i][last];
-        memcpy(slot(i,m),slot(i,last),sizeof(double)*BPM::HISTORY_SIZE);
+        if (last < nrows_atom[i])
+          memcpy(slot(i,m),slot(i,last),sizeof(double)*BPM::HISTORY_SIZE);
+        else reset_slot(i,m);
       }
-      reset_slot(i,last);
+      if (last < nrows_atom[i]) reset_slot(i,last);
       num_bond[i]--;
       removed++;
     }
@@ -145,43 +152,112 @@ void FixBondHistoryMusen::remove_broken_bonds()
   nbroken_removed += removed_all;
 }
 
+/* ----------------------------------------------------------------------
+   the row pool: atom i's bonds are rows first_row[i] .. first_row[i] +
+   nrows_atom[i] - 1; migrated-in atoms and outgrown blocks get new rows at
+   the end, compact() rebuilds the pool in local atom order
+------------------------------------------------------------------------- */
+
+int FixBondHistoryMusen::new_block(int n)
+{
+  if (n <= 0) return -1;
+  if (nrows + n > maxrows) {
+    bigint want = (bigint) (nrows + n) + (nrows + n)/4 + 1024;
+    if (want > MAXSMALLINT/BPM::HISTORY_SIZE)
+      bpm_error_one(lmp,FLERR,"Fix bond/history/musen: too many bonds on one proc");
+    maxrows = (int) want;
+    pool = (double *) memory->srealloc(pool,(bigint) maxrows*BPM::HISTORY_SIZE*sizeof(double),
+                                       "bond/history/musen:pool");
+    layout_version++;
+  }
+  const int first = nrows;
+  memset(row_ptr(first),0,sizeof(double)*n*BPM::HISTORY_SIZE);
+  nrows += n;
+  return first;
+}
+
+void FixBondHistoryMusen::ensure_rows(int i, int n)
+{
+  if (nrows_atom[i] >= n) return;
+  const int old_first = first_row[i], old_n = nrows_atom[i];
+  const int first = new_block(n);           // may move the pool
+  if (old_n > 0)
+    memcpy(row_ptr(first),row_ptr(old_first),sizeof(double)*old_n*BPM::HISTORY_SIZE);
+  first_row[i] = first;
+  nrows_atom[i] = n;
+  layout_version++;
+}
+
+void FixBondHistoryMusen::compact()
+{
+  const int nlocal = atom->nlocal;
+  int *num_bond = atom->num_bond;
+  bigint total = 0;
+  for (int i = 0; i < nlocal; i++) total += num_bond[i];
+  if (total > MAXSMALLINT/BPM::HISTORY_SIZE)
+    bpm_error_one(lmp,FLERR,"Fix bond/history/musen: too many bonds on one proc");
+  const int ntotal = (int) total;
+  const int newmax = ntotal + ntotal/16 + 256;
+  double *fresh = (double *) memory->smalloc((bigint) newmax*BPM::HISTORY_SIZE*sizeof(double),
+                                             "bond/history/musen:pool");
+  int r = 0;
+  for (int i = 0; i < nlocal; i++) {
+    const int n = num_bond[i];
+    const int keep = n < nrows_atom[i] ? n : nrows_atom[i];
+    double *dst = fresh + (bigint) r*BPM::HISTORY_SIZE;
+    if (keep > 0) memcpy(dst,row_ptr(first_row[i]),sizeof(double)*keep*BPM::HISTORY_SIZE);
+    if (n > keep) memset(dst + keep*BPM::HISTORY_SIZE,0,sizeof(double)*(n-keep)*BPM::HISTORY_SIZE);
+    first_row[i] = n > 0 ? r : -1;
+    nrows_atom[i] = n;
+    r += n;
+  }
+  memory->sfree(pool);
+  pool = fresh;
+  nrows = r;
+  maxrows = newmax;
+  layout_version++;
+}
+
 /* ---------------------------------------------------------------------- */
 
 void FixBondHistoryMusen::grow_arrays(int nmax_new)
 {
-  const int n = slots_per_atom*BPM::HISTORY_SIZE;
-  memory->grow(history,nmax_new,n,"bond/history/musen:history");
-  for (int i = nmax; i < nmax_new; i++)
-    for (int k = 0; k < n; k++) history[i][k] = 0.0;
+  memory->grow(first_row,nmax_new,"bond/history/musen:first_row");
+  memory->grow(nrows_atom,nmax_new,"bond/history/musen:nrows_atom");
+  for (int i = nmax; i < nmax_new; i++) { first_row[i] = -1; nrows_atom[i] = 0; }
   if (nmax_new > nmax) nmax = nmax_new;
 }
 
+// atom i's data moves to j (atom deletion, sorting): the block goes with it
 void FixBondHistoryMusen::copy_arrays(int i, int j, int /*delflag*/)
 {
-  memcpy(history[j],history[i],sizeof(double)*slots_per_atom*BPM::HISTORY_SIZE);
+  first_row[j] = first_row[i];
+  nrows_atom[j] = nrows_atom[i];
 }
 
 void FixBondHistoryMusen::set_arrays(int i)
 {
-  memset(history[i],0,sizeof(double)*slots_per_atom*BPM::HISTORY_SIZE);
+  first_row[i] = -1;
+  nrows_atom[i] = 0;
 }
 
 void FixBondHistoryMusen::reset_slot(int i, int m)
 {
+  ensure_rows(i,m+1);
   memset(slot(i,m),0,sizeof(double)*BPM::HISTORY_SIZE);
 }
 
 /* ----------------------------------------------------------------------
-   exchange and restart carry the used slots only: [count, slots...]
+   exchange and restart carry the used rows only: [count, rows...]
 ------------------------------------------------------------------------- */
 
 int FixBondHistoryMusen::pack_exchange(int i, double *buf)
 {
   int nslots = atom->num_bond[i];
-  if (nslots > slots_per_atom) nslots = slots_per_atom;
+  if (nslots > nrows_atom[i]) nslots = nrows_atom[i];
   const int n = nslots*BPM::HISTORY_SIZE;
   buf[0] = nslots;
-  memcpy(&buf[1],history[i],sizeof(double)*n);
+  if (n > 0) memcpy(&buf[1],slot(i,0),sizeof(double)*n);
   return n + 1;
 }
 
@@ -189,19 +265,20 @@ int FixBondHistoryMusen::unpack_exchange(int nlocal, double *buf)
 {
   const int nslots = static_cast<int>(buf[0]);
   const int n = nslots*BPM::HISTORY_SIZE;
-  set_arrays(nlocal);
-  memcpy(history[nlocal],&buf[1],sizeof(double)*n);
+  first_row[nlocal] = new_block(nslots);
+  nrows_atom[nlocal] = nslots;
+  if (n > 0) memcpy(slot(nlocal,0),&buf[1],sizeof(double)*n);
   return n + 1;
 }
 
 int FixBondHistoryMusen::pack_restart(int i, double *buf)
 {
   int nslots = atom->num_bond[i];
-  if (nslots > slots_per_atom) nslots = slots_per_atom;
+  if (nslots > nrows_atom[i]) nslots = nrows_atom[i];
   const int n = nslots*BPM::HISTORY_SIZE;
   buf[0] = n + 2;        // LAMMPS convention: first value = size of this block
   buf[1] = nslots;
-  memcpy(&buf[2],history[i],sizeof(double)*n);
+  if (n > 0) memcpy(&buf[2],slot(i,0),sizeof(double)*n);
   return n + 2;
 }
 
@@ -215,14 +292,16 @@ void FixBondHistoryMusen::unpack_restart(int nlocal, int nth)
   if (nslots > slots_per_atom)
     bpm_error_one(lmp,FLERR,"Fix bond/history/musen: restart file has more bond slots "
                "per atom than this run ('extra bond per atom' changed?)");
-  set_arrays(nlocal);
-  memcpy(history[nlocal],&extra[nlocal][m],sizeof(double)*nslots*BPM::HISTORY_SIZE);
+  first_row[nlocal] = new_block(nslots);
+  nrows_atom[nlocal] = nslots;
+  if (nslots > 0)
+    memcpy(slot(nlocal,0),&extra[nlocal][m],sizeof(double)*nslots*BPM::HISTORY_SIZE);
 }
 
 int FixBondHistoryMusen::size_restart(int i)
 {
   int nslots = atom->num_bond[i];
-  if (nslots > slots_per_atom) nslots = slots_per_atom;
+  if (nslots > nrows_atom[i]) nslots = nrows_atom[i];
   return nslots*BPM::HISTORY_SIZE + 2;
 }
 
@@ -256,5 +335,6 @@ void FixBondHistoryMusen::restart(char *buf)
 
 double FixBondHistoryMusen::memory_usage()
 {
-  return static_cast<double>(nmax)*slots_per_atom*BPM::HISTORY_SIZE*sizeof(double);
+  return static_cast<double>(maxrows)*BPM::HISTORY_SIZE*sizeof(double) +
+    static_cast<double>(nmax)*2*sizeof(int);
 }

@@ -2,8 +2,11 @@
    liggghts-bpm: per-bond history of bond_style musen/elastic
 
    Companion fix created by the bond style (ID BPM_BOND_HISTORY). It keeps
-   BPM::HISTORY_SIZE doubles per bond slot of each owning atom, and grows,
-   copies, migrates (exchange) and restarts them with the atom.
+   BPM::HISTORY_SIZE doubles per bond of each owning atom (rows of one pool,
+   a block of num_bond rows per owned atom; ghosts hold none), and copies,
+   migrates (exchange) and restarts them with the atom. At every
+   reneighboring the pool is rebuilt in the order of the local bond list, so
+   the bond loop reads it sequentially.
 ------------------------------------------------------------------------- */
 
 #ifdef FIX_CLASS
@@ -43,22 +46,36 @@ class FixBondHistoryMusen : public Fix {
   void restart(char *);
   double memory_usage();
 
-  // history of bond slot m of local atom i
-  double *slot(int i, int m) { return history[i] + m*BPM::HISTORY_SIZE; }
+  // history of bond slot m of local atom i (m < rows_of(i))
+  double *slot(int i, int m) { return pool + (bigint) (first_row[i] + m)*BPM::HISTORY_SIZE; }
+  int row(int i, int m) const { return first_row[i] + m; }
+  double *row_ptr(int r) { return pool + (bigint) r*BPM::HISTORY_SIZE; }
+  int rows_of(int i) const { return nrows_atom[i]; }
   // reset one slot so the bond is initialised (L0 taken) at its next use
+  // (gives atom i rows up to m if it has fewer)
   void reset_slot(int i, int m);
+  // rows for every bond of every local atom, in local atom order (done at
+  // each reneighboring; also by the bond style before it builds its list)
+  void compact();
+  // changes whenever rows move (compact, a block outgrown, pool regrown)
+  bigint layout_version;
   // error if a bond partner is no ghost, or (check_length) a bond is longer
   // than the communication cutoff
   void check_bond_partners(bool check_length);
 
-  double **history;         // [nmax][slots*HISTORY_SIZE]
-  int slots_per_atom;       // atom->bond_per_atom at creation
+  int slots_per_atom;       // atom->bond_per_atom at creation (restart check)
   bigint last_increment_step; // step whose increments are in the history
   bigint nbroken_removed;     // broken bonds already removed from the topology
   void remove_broken_bonds();
 
  private:
   int nmax;
+  int *first_row;           // [nmax] first pool row of the atom's block, -1 none
+  int *nrows_atom;          // [nmax] rows in the atom's block
+  double *pool;             // [maxrows][HISTORY_SIZE]
+  int nrows, maxrows;       // rows in use / allocated
+  int new_block(int n);     // n zeroed rows at the end of the pool
+  void ensure_rows(int i, int n);
 };
 
 }

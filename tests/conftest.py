@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-BUILD = ROOT / "build"
+# LIGGGHTS_BPM_BUILD: test another build folder (default build/)
+BUILD = Path(os.environ.get("LIGGGHTS_BPM_BUILD", str(ROOT / "build"))).resolve()
 DRIVER = BUILD / "liggghts-bpm"
 PLUGIN = BUILD / "libliggghts_bpm.so"
 sys.path.insert(0, str(ROOT / "tools"))

@@ -15,6 +15,7 @@
 #include <random>
 
 #include "bpm_bond_kernel.h"
+#include "bpm_bond_batch.h"
 
 using namespace BPM;
 
@@ -118,15 +119,83 @@ struct Bond {
     const double d[3] = {a.x[0]-b.x[0], a.x[1]-b.x[1], a.x[2]-b.x[2]};
     return init_history(h, o.length_mode, d, a.r, b.r, t);
   }
+  // the scalar kernel; every incrementing objective update is also run
+  // through the batched kernel of the bond loop, which must agree
   bool update(const Particle &a, const Particle &b, double dt, bool inc, BondResult &r)
   {
     const double d[3] = {a.x[0]-b.x[0], a.x[1]-b.x[1], a.x[2]-b.x[2]};
-    return update_bond(t, o, a.state(), b.state(), d, dt, inc, h, r);
+    const bool batch_applies = inc && o.rotation_mode == ROTATION_OBJECTIVE &&
+                               history_initialised(h) && !history_broken(h);
+    double hb[HISTORY_SIZE];
+    for (int k = 0; k < HISTORY_SIZE; k++) hb[k] = h[k];
+    const bool ok = update_bond(t, o, a.state(), b.state(), d, dt, inc, h, r);
+    if (batch_applies) check_batch_agrees(a, b, d, dt, hb, ok, r);
+    return ok;
   }
+  void check_batch_agrees(const Particle &a, const Particle &b, const double *d, double dt,
+                          double *hb, bool ok, const BondResult &r);
   double *Ft() { return h + H_FT; }
   double *Mt() { return h + H_MT; }
   double *Mn() { return h + H_MN; }
 };
+
+// bond in column `col` of a batch whose other columns hold an unrelated bond
+void run_in_batch(const BondType &t, const BondOptions &o, const Particle &a, const Particle &b,
+                  const double *d, double dt, double *h, int col, int nfill, BondBatch &B)
+{
+  B.n = nfill;
+  for (int k = 0; k < nfill; k++) {
+    for (int m = 0; m < 3; m++) {
+      B.d[m][k] = k == col ? d[m] : (m == 0 ? 2.5e-5 : 1e-7*m);
+      B.dv[m][k] = k == col ? a.v[m] - b.v[m] : 1e-3*(m + 1);
+      B.wi[m][k] = k == col ? a.w[m] : 10.0*m;
+      B.wj[m][k] = k == col ? b.w[m] : -3.0*m;
+    }
+    double hk[HISTORY_SIZE];
+    const double dk[3] = {2.5e-5, 0.0, 0.0};
+    init_history(hk, o.length_mode, dk, 10e-6, 12e-6, t);
+    B.load(k, t, k == col ? a.r : 10e-6, k == col ? b.r : 12e-6, k == col ? h : hk);
+    B.mi[k] = k == col ? a.m : 1e-11; B.mj[k] = k == col ? b.m : 2e-11;
+  }
+  update_batch(B, o, dt, WANT_ALL);
+  B.store(col, h);
+}
+
+// |got - want| within 1e-10 of the vector's size, or of a floor of ~30 ulps of
+// the bond length in force (moment) units
+void expect_vec_agree(const double *got, const double *want, double floor, const char *what)
+{
+  const double scale = 1e-10*(std::sqrt(vdot(got, got)) + std::sqrt(vdot(want, want))) + floor;
+  for (int c = 0; c < 3; c++) EXPECT_NEAR(got[c], want[c], scale) << what << " component " << c;
+}
+
+void Bond::check_batch_agrees(const Particle &a, const Particle &b, const double *d, double dt,
+                              double *hb, bool ok, const BondResult &r)
+{
+  static int call = 0;
+  const int col = call % BATCH_SIZE, nfill = 1 + (call*7) % BATCH_SIZE > col ?
+                  1 + (call*7) % BATCH_SIZE : col + 1;
+  call++;
+  BondBatch B;
+  run_in_batch(t, o, a, b, d, dt, hb, col, nfill, B);
+  const BondSection s = bond_section(t.diameter, a.r, b.r);
+  const double Ffloor = 1e-14*t.E*s.A, Mfloor = Ffloor*s.R;
+  EXPECT_EQ(B.broke[col] != 0, !ok) << "breakage decision";
+  EXPECT_EQ(history_broken(hb), history_broken(h));
+  expect_vec_agree(hb + H_FT, h + H_FT, Ffloor, "history F_t");
+  expect_vec_agree(hb + H_MT, h + H_MT, Mfloor, "history M_t");
+  expect_vec_agree(hb + H_MN, h + H_MN, Mfloor, "history M_n");
+  for (int m = 0; m < 3; m++) EXPECT_EQ(hb[H_DPREV+m], h[H_DPREV+m]);
+  EXPECT_EQ(hb[H_L0], h[H_L0]);
+  if (!ok) return;
+  const double F[3] = {B.F[0][col], B.F[1][col], B.F[2][col]};
+  const double Ti[3] = {B.Ti[0][col], B.Ti[1][col], B.Ti[2][col]};
+  const double Tj[3] = {B.Tj[0][col], B.Tj[1][col], B.Tj[2][col]};
+  expect_vec_agree(F, r.force, Ffloor, "force");
+  expect_vec_agree(Ti, r.torque_i, Mfloor, "torque_i");
+  expect_vec_agree(Tj, r.torque_j, Mfloor, "torque_j");
+  EXPECT_NEAR(B.energy[col], r.energy, 1e-10*std::fabs(r.energy) + Ffloor*1e-20);
+}
 
 // pair along +x: j at the origin, i at (Lc, 0, 0): d = (Lc, 0, 0), n = +x
 void place_along_x(Particle &pi, Particle &pj, double Lc)
@@ -1118,4 +1187,126 @@ TEST(Damping, StretchedAndDampedStressesUnchanged)
   EXPECT_REL(r.normal_force, kn*delta, 1e-9);
   EXPECT_REL(r.force[0], -(kn*delta + cn*vn), 1e-9);
   EXPECT_REL(r.energy, 0.5*kn*delta*delta, 1e-8);
+}
+
+// =====================================================================
+// the batched kernel of the bond loop against the scalar kernel
+// =====================================================================
+
+// full batches of unrelated random bonds (two types, polydisperse, some
+// breaking, damping, a flipped bond, large spin angles): bond by bond equal
+// to BPM::update_bond within rounding, over many steps of random kinematics
+TEST(Batch, RandomBondsAgreeWithScalarKernel)
+{
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), pos(0.0, 1.0);
+  for (int damping = 0; damping < 2; damping++)
+    for (int mode = 0; mode < 2; mode++) {
+      const BondOptions o = make_opt(mode == 0 ? LENGTH_SURFACE : LENGTH_CENTER,
+                                     ROTATION_OBJECTIVE, true, damping ? 0.3 : 0.0);
+      const BondType types[2] = {make_type(3e6, 2e6), make_type(STRONG, STRONG, 12e-6, 2e9, 0.25)};
+      const int nb = BATCH_SIZE - 3;          // a partly filled batch
+      Particle P[2*BATCH_SIZE] = {
+        Particle(8e-6), Particle(15e-6), Particle(11e-6), Particle(20e-6), Particle(6e-6),
+        Particle(9e-6), Particle(13e-6), Particle(18e-6), Particle(7e-6), Particle(16e-6),
+        Particle(10e-6), Particle(12e-6), Particle(14e-6), Particle(19e-6), Particle(8.5e-6),
+        Particle(17e-6), Particle(9.5e-6), Particle(11.5e-6), Particle(13.5e-6), Particle(15.5e-6),
+        Particle(6.5e-6), Particle(7.5e-6), Particle(20e-6), Particle(10.5e-6), Particle(12.5e-6),
+        Particle(14.5e-6), Particle(16.5e-6), Particle(18.5e-6), Particle(19.5e-6), Particle(9e-6),
+        Particle(11e-6), Particle(13e-6)};
+      double H[BATCH_SIZE][HISTORY_SIZE], Hs[BATCH_SIZE][HISTORY_SIZE];
+      for (int k = 0; k < nb; k++) {
+        Particle &a = P[2*k], &b = P[2*k+1];
+        const double gap = 1.02*(a.r + b.r) + 4e-6*pos(rng);
+        double dir[3] = {u(rng), u(rng), u(rng)};
+        normalize(dir);
+        for (int m = 0; m < 3; m++) { b.x[m] = 1e-4*u(rng); a.x[m] = b.x[m] + gap*dir[m]; }
+        const double d[3] = {a.x[0]-b.x[0], a.x[1]-b.x[1], a.x[2]-b.x[2]};
+        init_history(H[k], o.length_mode, d, a.r, b.r, types[k % 2]);
+        for (int m = 0; m < HISTORY_SIZE; m++) Hs[k][m] = H[k][m];
+      }
+      int broke = 0, large_spin = 0;
+      for (int step = 0; step < 400; step++) {
+        BondBatch B;
+        B.n = nb;
+        for (int k = 0; k < nb; k++) {
+          Particle &a = P[2*k], &b = P[2*k+1];
+          const bool wild = (k == 3 && step % 50 == 7);     // spin angles ~ 1 rad (std::cos/sin path)
+          for (int m = 0; m < 3; m++) {
+            a.v[m] = 0.05*u(rng) + (k % 2 == 0 ? 0.02 : 0.0); b.v[m] = 0.05*u(rng);
+            a.w[m] = (wild ? 4e9 : 2e4)*u(rng); b.w[m] = 2e4*u(rng);
+          }
+          if (wild) large_spin++;
+          if (k == 5 && step == 200) {                       // the bond flips
+            for (int m = 0; m < 3; m++) a.x[m] = 2*b.x[m] - a.x[m];
+          }
+          for (int m = 0; m < 3; m++) { a.x[m] += 1e-9*a.v[m]; b.x[m] += 1e-9*b.v[m]; }
+          for (int m = 0; m < 3; m++) {
+            B.d[m][k] = a.x[m] - b.x[m]; B.dv[m][k] = a.v[m] - b.v[m];
+            B.wi[m][k] = a.w[m]; B.wj[m][k] = b.w[m];
+          }
+          B.load(k, types[k % 2], a.r, b.r, H[k]);
+          B.mi[k] = a.m; B.mj[k] = b.m;
+        }
+        update_batch(B, o, 1e-9, WANT_ALL);
+        for (int k = 0; k < nb; k++) {
+          Particle &a = P[2*k], &b = P[2*k+1];
+          if (history_broken(Hs[k])) continue;
+          const double d[3] = {a.x[0]-b.x[0], a.x[1]-b.x[1], a.x[2]-b.x[2]};
+          BondResult r;
+          const bool ok = update_bond(types[k % 2], o, a.state(), b.state(), d, 1e-9, true, Hs[k], r);
+          B.store(k, H[k]);
+          ASSERT_EQ(B.broke[k] != 0, !ok) << "bond " << k << " step " << step;
+          if (!ok) { broke++; continue; }
+          const BondSection s = bond_section(types[k % 2].diameter, a.r, b.r);
+          const double Ff = 1e-14*types[k % 2].E*s.A, Mf = Ff*s.R;
+          const double F[3] = {B.F[0][k], B.F[1][k], B.F[2][k]};
+          const double Ti[3] = {B.Ti[0][k], B.Ti[1][k], B.Ti[2][k]};
+          const double Tj[3] = {B.Tj[0][k], B.Tj[1][k], B.Tj[2][k]};
+          expect_vec_agree(F, r.force, Ff, "force");
+          expect_vec_agree(Ti, r.torque_i, Mf, "torque_i");
+          expect_vec_agree(Tj, r.torque_j, Mf, "torque_j");
+          expect_vec_agree(H[k] + H_FT, Hs[k] + H_FT, Ff, "F_t");
+          expect_vec_agree(H[k] + H_MT, Hs[k] + H_MT, Mf, "M_t");
+          expect_vec_agree(H[k] + H_MN, Hs[k] + H_MN, Mf, "M_n");
+          EXPECT_NEAR(B.energy[k], r.energy, 1e-10*std::fabs(r.energy) + 1e-300);
+          // keep the two histories identical so rounding does not accumulate
+          for (int m = 0; m < HISTORY_SIZE; m++) H[k][m] = Hs[k][m];
+        }
+        if (HasFailure()) return;
+      }
+      EXPECT_GT(broke, 0) << "no bond broke: the breakage branch was not exercised";
+      EXPECT_GT(large_spin, 0);
+    }
+}
+
+// a bond that sits still in every column position of a partly filled batch
+// gives the same numbers whatever fills the other columns
+TEST(Batch, ColumnAndFillDoNotMatter)
+{
+  Particle pi(12e-6), pj(9e-6);
+  set3(pi.x, 24e-6, 3e-6, -2e-6);
+  set3(pi.v, 0.01, -0.02, 0.03); set3(pi.w, 100.0, -50.0, 20.0); set3(pj.w, -30.0, 10.0, 5.0);
+  const BondType t = make_type();
+  const BondOptions o = make_opt(LENGTH_SURFACE);
+  const double d[3] = {pi.x[0]-pj.x[0], pi.x[1]-pj.x[1], pi.x[2]-pj.x[2]};
+  double h0[HISTORY_SIZE];
+  init_history(h0, o.length_mode, d, pi.r, pj.r, t);
+  h0[H_FT+1] = 1e-4; h0[H_MT+2] = 2e-10;
+  double ref[HISTORY_SIZE];
+  double Fref[3] = {0, 0, 0};
+  for (int col = 0; col < BATCH_SIZE; col++)
+    for (int fill = col + 1; fill <= BATCH_SIZE; fill += 5) {
+      double h[HISTORY_SIZE];
+      for (int k = 0; k < HISTORY_SIZE; k++) h[k] = h0[k];
+      BondBatch B;
+      run_in_batch(t, o, pi, pj, d, DT, h, col, fill, B);
+      if (col == 0 && fill == 1) {
+        for (int k = 0; k < HISTORY_SIZE; k++) ref[k] = h[k];
+        for (int m = 0; m < 3; m++) Fref[m] = B.F[m][col];
+        continue;
+      }
+      for (int k = 0; k < HISTORY_SIZE; k++) EXPECT_EQ(h[k], ref[k]) << col << " " << fill;
+      for (int m = 0; m < 3; m++) EXPECT_EQ(B.F[m][col], Fref[m]);
+    }
 }
