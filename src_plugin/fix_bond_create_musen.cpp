@@ -2,7 +2,7 @@
    liggghts-bpm: fix bond/create/musen (see fix_bond_create_musen.h)
 
    fix ID group bond/create/musen btype T gap GMIN GMAX
-       [coordination Z] [diameter min D_b | diameter ratio R]
+       [coordination Z] [diameter min D_b | diameter ratio R] [connect yes|no]
 ------------------------------------------------------------------------- */
 
 #include "fix_bond_create_musen.h"
@@ -24,6 +24,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <utility>
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
@@ -67,6 +68,47 @@ uint64_t pair_id(int ti, int tj)
   return ((uint64_t) (uint32_t) ti << 32) | (uint64_t) (uint32_t) tj;
 }
 
+int pair_first(uint64_t p) { return (int) (p >> 32); }
+int pair_second(uint64_t p) { return (int) (p & 0xffffffffu); }
+
+// union-find over atom IDs (replicated on every rank)
+struct UnionFind {
+  std::vector<int> parent, size;
+  explicit UnionFind(int n) : parent(n), size(n,1)
+  {
+    for (int k = 0; k < n; k++) parent[k] = k;
+  }
+  int find(int a)
+  {
+    while (parent[a] != a) { parent[a] = parent[parent[a]]; a = parent[a]; }
+    return a;
+  }
+  bool unite(int a, int b)
+  {
+    a = find(a); b = find(b);
+    if (a == b) return false;
+    if (size[a] < size[b]) std::swap(a,b);
+    parent[b] = a;
+    size[a] += size[b];
+    return true;
+  }
+};
+
+// every rank's values, concatenated in rank order
+void allgather_u64(const std::vector<uint64_t> &mine, std::vector<uint64_t> &all,
+                   MPI_Comm world, int nprocs)
+{
+  int n = (int) mine.size();
+  std::vector<int> counts(nprocs), displs(nprocs);
+  MPI_Allgather(&n,1,MPI_INT,&counts[0],1,MPI_INT,world);
+  int ntot = 0;
+  for (int p = 0; p < nprocs; p++) { displs[p] = ntot; ntot += counts[p]; }
+  all.assign(ntot > 0 ? ntot : 1,0);
+  MPI_Allgatherv(n > 0 ? const_cast<uint64_t *>(&mine[0]) : NULL,n,MPI_UINT64_T,
+                 &all[0],&counts[0],&displs[0],MPI_UINT64_T,world);
+  all.resize(ntot);
+}
+
 }
 
 /* ---------------------------------------------------------------------- */
@@ -74,8 +116,9 @@ uint64_t pair_id(int ti, int tj)
 FixBondCreateMusen::FixBondCreateMusen(LAMMPS *lmp, int narg, char **arg) :
   Fix(lmp, narg, arg), btype(0), gap_min(0.0), gap_max(0.0),
   coordination_flag(false), coordination_target(0.0),
-  diameter_mode(DIAMETER_NONE), diameter_value(0.0), done(false),
-  ncandidates(0), slots_used(0), coord(NULL)
+  diameter_mode(DIAMETER_NONE), diameter_value(0.0), connect_flag(false),
+  done(false), ncandidates(0), slots_used(0), njoin(0), nparts(0),
+  largest_part(0), nisolated_greedy(0), nparts_greedy(0), coord(NULL)
 {
   if (atom->molecular == 0 || !atom->avec->bonds_allow)
     error->all(FLERR,"Fix bond/create/musen requires an atom style with bonds: "
@@ -129,9 +172,16 @@ FixBondCreateMusen::FixBondCreateMusen(LAMMPS *lmp, int narg, char **arg) :
                    "'min D_b' or 'ratio R'");
       }
       iarg += 3;
+    } else if (strcmp(key,"connect") == 0) {
+      if (iarg + 2 > narg)
+        error->all(FLERR,"Fix bond/create/musen: keyword 'connect' needs a value: yes or no");
+      if (strcmp(arg[iarg+1],"yes") == 0) connect_flag = true;
+      else if (strcmp(arg[iarg+1],"no") == 0) connect_flag = false;
+      else error->all(FLERR,"Fix bond/create/musen: 'connect' must be followed by yes or no");
+      iarg += 2;
     } else {
       sprintf(str,"Fix bond/create/musen: unknown keyword '%s' "
-              "(expected btype, gap, coordination or diameter)",key);
+              "(expected btype, gap, coordination, diameter or connect)",key);
       error->all(FLERR,str);
     }
   }
@@ -149,11 +199,11 @@ FixBondCreateMusen::FixBondCreateMusen(LAMMPS *lmp, int narg, char **arg) :
   }
 
   vector_flag = 1;
-  size_vector = 2;
+  size_vector = 5;
   global_freq = 1;
   extvector = 0;
   comm_reverse = 1;
-  stats[0] = stats[1] = 0.0;
+  for (int k = 0; k < 5; k++) stats[k] = 0.0;
 }
 
 FixBondCreateMusen::~FixBondCreateMusen()
@@ -405,6 +455,154 @@ void FixBondCreateMusen::select_by_coordination(std::vector<Candidate> &cand,
 }
 
 /* ----------------------------------------------------------------------
+   connectivity of the group through its bonds (the existing ones between
+   group atoms plus the selected candidates), on every rank from the
+   gathered pairs. With 'connect yes' first the minimum spanning tree of the
+   candidate network in the global order (gap, ID_i, ID_j), i.e. Kruskal's
+   algorithm in the order the selection takes the pairs (as
+   tools/generate_beam.py does): its edges that are not among the ntarget
+   smallest gaps ("joining bonds") are added and as many of the largest-gap
+   selected pairs outside the tree are dropped, so the bond count stays
+   ntarget (unless the tree alone needs more). Every atom of the group then
+   belongs to one connected network; if the candidates cannot connect it,
+   an error says how many parts and unbondable atoms there are.
+------------------------------------------------------------------------- */
+
+void FixBondCreateMusen::connect_and_count(std::vector<Candidate> &cand, bigint ntarget,
+                                           bigint natoms)
+{
+  const int nlocal = atom->nlocal;
+  const int *tag = atom->tag;
+  const int *mask = atom->mask;
+  const int nprocs = comm->nprocs;
+
+  int maxtag_local = 0, maxtag = 0;
+  for (int i = 0; i < nlocal; i++) if (tag[i] > maxtag_local) maxtag_local = tag[i];
+  MPI_Allreduce(&maxtag_local,&maxtag,1,MPI_INT,MPI_MAX,world);
+  const int ntags = maxtag + 1;
+
+  // existing bonds between atoms of the group
+  std::vector<uint64_t> mine, existing;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    for (int m = 0; m < atom->num_bond[i]; m++) {
+      const int tj = atom->bond_atom[i][m];
+      const int j = atom->map(tj);
+      if (j >= 0 && (mask[j] & groupbit)) mine.push_back(pair_id(tag[i],tj));
+    }
+  }
+  allgather_u64(mine,existing,world,nprocs);
+  UnionFind pre(ntags);
+  bigint unions_pre = 0;
+  for (size_t k = 0; k < existing.size(); k++)
+    if (pre.unite(pair_first(existing[k]),pair_second(existing[k]))) unions_pre++;
+
+  std::vector<uint64_t> chosen;   // sorted pair IDs to select (connect)
+  char str[1024];
+
+  if (connect_flag) {
+    // all candidates in the global order (gap key, ID_i, ID_j)
+    mine.clear();
+    for (size_t k = 0; k < cand.size(); k++) {
+      mine.push_back(cand[k].key);
+      mine.push_back(pair_id(cand[k].tag_i,cand[k].tag_j));
+    }
+    std::vector<uint64_t> flat;
+    allgather_u64(mine,flat,world,nprocs);
+    const size_t nall = flat.size()/2;
+    std::vector<std::pair<uint64_t,uint64_t> > all(nall);
+    for (size_t k = 0; k < nall; k++) all[k] = std::make_pair(flat[2*k],flat[2*k+1]);
+    std::vector<uint64_t>().swap(flat);
+    std::sort(all.begin(),all.end());
+    const size_t ngreedy = std::min((size_t) (ntarget > 0 ? ntarget : 0),nall);
+
+    // the smallest-gap selection alone: atoms without a bond, parts
+    std::vector<int> degree(ntags,0);
+    for (size_t k = 0; k < existing.size(); k++) {
+      degree[pair_first(existing[k])]++;
+      degree[pair_second(existing[k])]++;
+    }
+    UnionFind greedy = pre;
+    bigint unions_greedy = unions_pre;
+    for (size_t k = 0; k < ngreedy; k++) {
+      const int a = pair_first(all[k].second), b = pair_second(all[k].second);
+      degree[a]++; degree[b]++;
+      if (greedy.unite(a,b)) unions_greedy++;
+    }
+    bigint iso = 0;
+    for (int i = 0; i < nlocal; i++)
+      if ((mask[i] & groupbit) && degree[tag[i]] == 0) iso++;
+    MPI_Allreduce(&iso,&nisolated_greedy,1,MPI_LMP_BIGINT,MPI_SUM,world);
+    nparts_greedy = natoms - unions_greedy;
+
+    // Kruskal in the same order
+    UnionFind tree = pre;
+    bigint unions_tree = unions_pre;
+    std::vector<char> in_tree(nall,0);
+    for (size_t k = 0; k < nall; k++)
+      if (tree.unite(pair_first(all[k].second),pair_second(all[k].second))) {
+        in_tree[k] = 1;
+        unions_tree++;
+      }
+    const bigint parts_all = natoms - unions_tree;
+    if (parts_all > 1) {
+      bigint single = 0, largest = 0;
+      for (int i = 0; i < nlocal; i++) {
+        if (!(mask[i] & groupbit)) continue;
+        const int s = tree.size[tree.find(tag[i])];
+        if (s == 1) single++;
+        if (s > largest) largest = s;
+      }
+      bigint single_all = 0, largest_all = 0;
+      MPI_Allreduce(&single,&single_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
+      MPI_Allreduce(&largest,&largest_all,1,MPI_LMP_BIGINT,MPI_MAX,world);
+      sprintf(str,"Fix bond/create/musen: 'connect yes': the pairs with a surface gap "
+              "in [%g, %g] do not connect the " BIGINT_FORMAT " atoms of the group: they "
+              "form " BIGINT_FORMAT " separate parts (the largest with " BIGINT_FORMAT
+              " atoms), " BIGINT_FORMAT " atoms have no partner in the window; raise "
+              "GMAX (the ghost cutoff must stay >= 2 r_max + GMAX) or delete the atoms "
+              "that cannot be bonded",gap_min,gap_max,natoms,parts_all,largest_all,
+              single_all);
+      error->all(FLERR,str);
+    }
+
+    // tree edges outside the smallest gaps replace the largest-gap others
+    std::vector<char> take(nall,0);
+    bigint nj = 0;
+    for (size_t k = 0; k < nall; k++) {
+      take[k] = (k < ngreedy) || in_tree[k];
+      if (k >= ngreedy && in_tree[k]) nj++;
+    }
+    bigint dropped = 0;
+    for (size_t k = ngreedy; k > 0 && dropped < nj; k--)
+      if (!in_tree[k-1]) { take[k-1] = 0; dropped++; }
+    njoin = nj;
+    for (size_t k = 0; k < nall; k++) if (take[k]) chosen.push_back(all[k].second);
+    std::sort(chosen.begin(),chosen.end());
+    for (size_t k = 0; k < cand.size(); k++)
+      cand[k].selected = std::binary_search(chosen.begin(),chosen.end(),
+                                            pair_id(cand[k].tag_i,cand[k].tag_j));
+  }
+
+  // the final bond set: parts and the largest part
+  mine.clear();
+  for (size_t k = 0; k < cand.size(); k++)
+    if (cand[k].selected) mine.push_back(pair_id(cand[k].tag_i,cand[k].tag_j));
+  std::vector<uint64_t> sel;
+  allgather_u64(mine,sel,world,nprocs);
+  UnionFind fin = pre;
+  bigint unions = unions_pre;
+  for (size_t k = 0; k < sel.size(); k++)
+    if (fin.unite(pair_first(sel[k]),pair_second(sel[k]))) unions++;
+  nparts = natoms - unions;
+  bigint largest = 0;
+  for (int i = 0; i < nlocal; i++)
+    if ((mask[i] & groupbit) && fin.size[fin.find(tag[i])] > largest)
+      largest = fin.size[fin.find(tag[i])];
+  MPI_Allreduce(&largest,&largest_part,1,MPI_LMP_BIGINT,MPI_MAX,world);
+}
+
+/* ----------------------------------------------------------------------
    distinct radii of the group (all ranks), for 'diameter ratio'
 ------------------------------------------------------------------------- */
 
@@ -555,8 +753,9 @@ void FixBondCreateMusen::create_bonds()
   bigint nc = cand.size(), nc_all = 0;
   MPI_Allreduce(&nc,&nc_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
 
+  bigint ntarget = nc_all;
   if (coordination_flag) {
-    bigint ntarget = (bigint) ceil(0.5*coordination_target*(double) natoms - 1.0e-9);
+    ntarget = (bigint) ceil(0.5*coordination_target*(double) natoms - 1.0e-9);
     if (ntarget > nc_all) {
       const double zmax = natoms > 0 ? 2.0*nc_all/(double) natoms : 0.0;
       sprintf(str,"Fix bond/create/musen: target coordination %g is not reachable "
@@ -570,6 +769,7 @@ void FixBondCreateMusen::create_bonds()
   } else {
     for (size_t k = 0; k < cand.size(); k++) cand[k].selected = true;
   }
+  connect_and_count(cand,ntarget,natoms);
 
   // free slots on the owners (first atoms)
   int *num_bond = atom->num_bond;
@@ -629,6 +829,8 @@ void FixBondCreateMusen::create_bonds()
 
   stats[0] = (double) created_all;
   stats[1] = natoms > 0 ? 2.0*created_all/(double) natoms : 0.0;
+  stats[3] = (double) njoin;
+  stats[4] = (double) nparts;
 
   ncandidates = nc_all;
   report(cand,natoms,created_all,MPI_Wtime() - t0);
@@ -665,6 +867,7 @@ void FixBondCreateMusen::report(const std::vector<Candidate> &cand, bigint natom
     if ((mask[i] & groupbit) && (int) coord[i] > cmax_local) cmax_local = (int) coord[i];
   int cmax = 0;
   MPI_Allreduce(&cmax_local,&cmax,1,MPI_INT,MPI_MAX,world);
+  stats[2] = (double) cmax;
   std::vector<bigint> h(cmax + 1,0), hall(cmax + 1,0);
   for (int i = 0; i < nlocal; i++)
     if (mask[i] & groupbit) h[(int) coord[i]]++;
@@ -705,6 +908,21 @@ void FixBondCreateMusen::report(const std::vector<Candidate> &cand, bigint natom
   if (ncreated > 0) sprintf(line,"  surface gap of the bonded pairs: min %g, max %g "
                             "(window [%g, %g])\n",gmin,gmax,gap_min,gap_max);
   else sprintf(line,"  no pair in the gap window [%g, %g]\n",gap_min,gap_max);
+  text += line;
+  if (connect_flag) {
+    sprintf(line,"  connect yes: " BIGINT_FORMAT " bonds of the spanning tree were not "
+            "among the smallest gaps and replace the largest-gap ones (the smallest "
+            "gaps alone: " BIGINT_FORMAT " atoms without a bond, " BIGINT_FORMAT
+            " connected parts)\n",njoin,nisolated_greedy,nparts_greedy);
+    text += line;
+  }
+  if (nparts == 1)
+    sprintf(line,"  bonded network: 1 connected part, all " BIGINT_FORMAT " atoms of "
+            "the group\n",natoms);
+  else
+    sprintf(line,"  bonded network: " BIGINT_FORMAT " connected parts, the largest "
+            "with " BIGINT_FORMAT " of the " BIGINT_FORMAT " atoms (bonds made here and "
+            "existing ones)\n",nparts,largest_part,natoms);
   text += line;
   if (screen) fputs(text.c_str(),screen);
   if (logfile) fputs(text.c_str(),logfile);

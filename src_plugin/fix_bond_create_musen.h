@@ -10,7 +10,9 @@
    Each bond is stored once, on its owner (newton_bond on): the smaller
    particle, for equal radii the lower or higher ID by the parity of
    ID_i + ID_j; its bond/history/musen slot is reset so L0 is taken at the
-   first use.
+   first use. 'connect yes' adds the minimum spanning tree of the candidate
+   network (in the order of increasing gap), so the bonds join every atom
+   of the group into one connected network.
 ------------------------------------------------------------------------- */
 
 #ifdef FIX_CLASS
@@ -59,11 +61,21 @@ class FixBondCreateMusen : public Fix {
   double coordination_target;
   int diameter_mode;          // 0 none, 1 min D_b, 2 ratio
   double diameter_value;
+  bool connect_flag;          // 'connect yes': spanning tree of the candidates
   bool done;
   bigint ncandidates;         // pairs in the gap window (all ranks)
   int slots_used;             // most bond slots used on one atom
 
-  double stats[2];            // [0] bonds created, [1] mean coordination
+  // connectivity (all ranks): see connect_and_count()
+  bigint njoin;               // tree bonds not among the smallest gaps
+  bigint nparts;              // connected parts of the group after bonding
+  bigint largest_part;        // atoms in the largest part
+  bigint nisolated_greedy;    // 'connect yes': atoms without a bond in the
+  bigint nparts_greedy;       //   smallest-gap selection, and its parts
+
+  double stats[5];            // [0] bonds created, [1] mean coordination,
+                              // [2] most new bonds on one atom, [3] joining
+                              // bonds, [4] connected parts
   double *coord;              // per-atom (local + ghost) count of new bonds
 
   void create_bonds();
@@ -71,6 +83,7 @@ class FixBondCreateMusen : public Fix {
   bool already_bonded(int i, int j) const;
   bool owns(int i, int j) const;
   void select_by_coordination(std::vector<Candidate> &, bigint ntarget);
+  void connect_and_count(std::vector<Candidate> &, bigint ntarget, bigint natoms);
   std::vector<double> size_classes;   // distinct radii ('diameter ratio')
   void find_size_classes();
   int type_for_pair(int i, int j) const;

@@ -1,8 +1,9 @@
 """fix bond/create/musen: bonds between neighbouring particles made in the
 deck. Target coordination, gap window, no duplicates, the exact bond set of
 a global smallest-gap selection, the same bonds on 1 and 2 MPI ranks (also
-across periodic boundaries), bonds that carry the load of the bond style,
-diameter rules, bad input, and the in-deck generation example.
+across periodic boundaries), 'connect yes' (spanning tree: every atom
+bonded into one network, exact set), bonds that carry the load of the bond
+style, diameter rules, bad input, and the in-deck generation example.
 
 BPM_DRIVER=path runs the decks with another build of the driver (default:
 build/liggghts-bpm, built once)."""
@@ -278,6 +279,150 @@ write_data      out.data
 
 
 # ---------------------------------------------------------------------------
+# connect yes: spanning tree of the candidates, every atom in one network
+
+
+def connect_reference(ref, n, nb):
+    """The fix's 'connect yes' selection from the gap-ordered candidates
+    (gap, owner, partner): Kruskal's spanning tree in that order, its edges
+    beyond the nb smallest gaps replace the largest-gap others."""
+    parent = list(range(n + 1))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    in_tree = []
+    for _, a, b in ref:
+        ra, rb = find(a), find(b)
+        in_tree.append(ra != rb)
+        if ra != rb:
+            parent[rb] = ra
+    take = [k < nb or t for k, t in enumerate(in_tree)]
+    njoin = sum(1 for k, t in enumerate(in_tree) if k >= nb and t)
+    dropped = 0
+    for k in range(min(nb, len(ref)) - 1, -1, -1):
+        if dropped == njoin:
+            break
+        if not in_tree[k]:
+            take[k] = False
+            dropped += 1
+    return {(a, b) for (_, a, b), t in zip(ref, take) if t}, njoin
+
+
+def parts(pairs, n):
+    """Connected parts of atoms 1..n joined by pairs."""
+    parent = list(range(n + 1))
+
+    def find(a):
+        while parent[a] != a:
+            a = parent[a]
+        return a
+
+    for a, b in pairs:
+        parent[find(a)] = find(b)
+    return len({find(a) for a in range(1, n + 1)})
+
+
+def loose_sample(seed=5):
+    """Jittered lattice in which every 7th atom is shrunk: its gaps to all
+    neighbours (about 3 um) are larger than those of the others (about
+    1.6 um), so the smallest gaps leave it without a bond."""
+    x, r, box = fcc(n=(3, 3, 4), seed=seed)
+    shrunk = np.arange(0, len(x), 7)
+    r = r.copy()
+    r[shrunk] = 0.8 * R0
+    return x, r, box, shrunk
+
+
+@pytest.mark.parametrize("np_", [1, 2])
+def test_connect_bonds_every_atom_into_one_network(exe, tmp_path, np_):
+    x, r, box, shrunk = loose_sample()
+    n, z_target = len(x), 4.0
+    nb = math.ceil(z_target * n / 2)
+    ref = reference_pairs(x, r, GMIN, GMAX)
+    greedy = {(a, b) for _, a, b in ref[:nb]}
+    coord_greedy = np.bincount(np.array(list(greedy)).ravel(), minlength=n + 1)[1:]
+    isolated = int(np.sum(coord_greedy == 0))
+    assert isolated >= 10 and parts(greedy, n) > isolated     # the case to fix
+    write_sample(tmp_path / "s.data", x, r, box)
+    head = deck_head("s.data", cutoff=6e-5, skin=2e-6,
+                     processors="processors 1 1 2" if np_ == 2 else "")
+    deck = bond_deck("s.data", f"btype 1 gap {GMIN} {GMAX} coordination {z_target} "
+                     "connect yes", head=head).replace(
+        "f_bc[1] f_bc[2]", "f_bc[1] f_bc[2] f_bc[3] f_bc[4] f_bc[5]")
+    res = run_deck(tmp_path, deck, np_=np_, executable=exe)
+    _, pairs_ = bond_set(tmp_path / "out.data", ordered=True)
+    expect, njoin = connect_reference(ref, n, nb)
+    # the same count (mean coordination), every atom bonded, one network,
+    # exactly the reference set
+    assert len(pairs_) == nb == len(expect)
+    assert set(pairs_) == expect
+    coord = np.bincount(np.array(pairs_).ravel(), minlength=n + 1)[1:]
+    assert coord.min() >= 1 and parts(pairs_, n) == 1
+    assert njoin >= isolated
+    m = re.search(r"connect yes: (\d+) bonds of the spanning tree were not among the "
+                  r"smallest gaps .* alone: (\d+) atoms without a bond, (\d+) connected parts",
+                  res.output)
+    assert m and (int(m.group(1)), int(m.group(2)), int(m.group(3))) == \
+        (njoin, isolated, parts(greedy, n))
+    assert f"bonded network: 1 connected part, all {n} atoms" in res.output
+    th = res.thermo()
+    assert th["bc[1]"][-1] == nb and th["bc[3]"][-1] == coord.max()
+    assert th["bc[4]"][-1] == njoin and th["bc[5]"][-1] == 1
+
+
+def test_without_connect_the_report_counts_the_parts(exe, tmp_path):
+    x, r, box, _ = loose_sample()
+    n, nb = len(x), math.ceil(4.0 * len(x) / 2)
+    ref = reference_pairs(x, r, GMIN, GMAX)
+    greedy = {(a, b) for _, a, b in ref[:nb]}
+    write_sample(tmp_path / "s.data", x, r, box)
+    deck = bond_deck("s.data", f"btype 1 gap {GMIN} {GMAX} coordination 4").replace(
+        "f_bc[1] f_bc[2]", "f_bc[1] f_bc[2] f_bc[3] f_bc[4] f_bc[5]")
+    res = run_deck(tmp_path, deck, executable=exe)
+    _, pairs_ = bond_set(tmp_path / "out.data", ordered=True)
+    assert set(pairs_) == greedy
+    k = parts(greedy, n)
+    assert f"bonded network: {k} connected parts" in res.output
+    th = res.thermo()
+    assert th["bc[4]"][-1] == 0 and th["bc[5]"][-1] == k
+
+
+def test_connect_counts_existing_bonds(exe, tmp_path):
+    """Bonds from the data file join parts too: a pair bonded in the data
+    file needs no tree bond of this fix."""
+    x, r, box, shrunk = loose_sample()
+    n, nb = len(x), math.ceil(4.0 * len(x) / 2)
+    ref = reference_pairs(x, r, GMIN, GMAX)
+    # the closest pair of the first shrunk atom, given in the data file
+    g, a, b = next(p for p in ref if shrunk[0] + 1 in p[1:])
+    write_data(tmp_path / "s.data", x, 2 * r, 8930.0, [(a - 1, b - 1)], box=box,
+               extra_bonds_per_atom=14)
+    res = run_deck(tmp_path, bond_deck("s.data", f"btype 1 gap {GMIN} {GMAX} "
+                                       "coordination 4 connect yes"), executable=exe)
+    _, pairs_ = bond_set(tmp_path / "out.data")
+    assert parts(pairs_, n) == 1 and len(pairs_) == nb + 1
+    assert f"bonded network: 1 connected part, all {n} atoms" in res.output
+
+
+def test_connect_error_when_the_window_cannot_connect(exe, tmp_path):
+    x, r, box = fcc(n=(2, 2, 4))
+    x = np.vstack([x, x.max(0) + [0, 0, 2.5 * R0]])      # one atom 5 um beyond the rest
+    r = np.append(r, 0.5 * R0)
+    box = [(lo, max(hi, x[:, k].max() + 3 * R0)) for k, (lo, hi) in enumerate(box)]
+    res = expect_error(exe, tmp_path, bond_deck("s.data", f"btype 1 gap {GMIN} {GMAX} "
+                                                "coordination 3 connect yes"),
+                       "'connect yes': the pairs with a surface gap in [-1e-06, 4e-06] "
+                       "do not connect the 65 atoms", sample=(x, r, box))
+    m = re.search(r"form (\d+) separate parts \(the largest with (\d+) atoms\), (\d+) atoms "
+                  r"have no partner in the window; raise GMAX", res.output)
+    assert m and (int(m.group(1)), int(m.group(2)), int(m.group(3))) == (2, len(x) - 1, 1)
+
+
+# ---------------------------------------------------------------------------
 # the created bonds carry load
 
 
@@ -414,6 +559,8 @@ BAD_ARGS = {
     "gap_one_value": ("btype 1 gap 1e-6", "'gap' needs two values"),
     "coordination_zero": (f"btype 1 gap {GMIN} {GMAX} coordination 0",
                           "'coordination' must be > 0"),
+    "connect_value": (f"{GOOD} connect maybe", "'connect' must be followed by yes or no"),
+    "connect_missing": (f"{GOOD} connect", "keyword 'connect' needs a value"),
     "diameter_word": (f"{GOOD} diameter max 1e-5", "'min D_b' or 'ratio R'"),
     "diameter_ratio_large": (f"{GOOD} diameter ratio 2.5", "needs 0 < R <= 2"),
     "diameter_ratio_types": (f"{GOOD} diameter ratio 1.0",
@@ -504,9 +651,12 @@ def test_in_deck_generation_of_a_tiny_beam(exe, tmp_path):
     # all four size fractions are there
     sizes = np.unique(np.round(2 * d["radii"] * 1e6))
     assert list(sizes) == [20, 26, 32, 40]
-    # bonds inside the gap window of the deck (-2 um .. 5 um), no duplicates
+    # bonds inside the gap window of the deck (-2 um .. 10 um), no duplicates,
+    # every particle bonded into one network (connect yes)
     b = d["bonds"]
     gap = (np.linalg.norm(d["positions"][b[:, 0]] - d["positions"][b[:, 1]], axis=1)
            - d["radii"][b[:, 0]] - d["radii"][b[:, 1]])
-    assert gap.min() >= -2e-6 and gap.max() <= 5e-6
+    assert gap.min() >= -2e-6 and gap.max() <= 10e-6
     assert len({tuple(p) for p in np.sort(b, axis=1)}) == len(b)
+    assert np.bincount(b.ravel(), minlength=n).min() >= 1
+    assert "bonded network: 1 connected part" in res.output

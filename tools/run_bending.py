@@ -29,26 +29,9 @@ DECK_DIR = ROOT / "examples" / "four_point_bending"
 
 
 def setup_geometry(dat, span, roller_radius, load_offset=None):
-    """Roller axes (x, z) and the rows they touch first."""
-    x, r = dat["positions"], dat["radii"]
-    xc = 0.5 * ((x[:, 0] - r).min() + (x[:, 0] + r).max())
-    zlo, zhi = (x[:, 2] - r).min(), (x[:, 2] + r).max()
-    load_x = span / 4 if load_offset is None else load_offset
-    y_bin = 2 * np.mean(r)
-    geo = {}
-    for name, X0, below in (("sup1", xc - span / 2, True), ("sup2", xc + span / 2, True),
-                            ("load1", xc - load_x, False), ("load2", xc + load_x, False)):
-        Z0 = zlo - roller_radius if below else zhi + roller_radius
-        gap = np.hypot(x[:, 0] - X0, x[:, 2] - Z0) - roller_radius - r
-        # move the roller onto the first particle it would touch
-        Z0 += gap.min() if below else -gap.min()
-        rows = static_beam.roller_row(x, r, X0, Z0, roller_radius, y_bin)
-        geo[name] = dict(x=X0, z=Z0, rows=rows)
-    dist = np.abs(x[:, 0] - xc)
-    geo["mid"] = np.where(dist < dist.min() + np.mean(r))[0]
-    geo["xc"], geo["b"] = xc, (x[:, 1] + r).max() - (x[:, 1] - r).min()
-    geo["h"] = zhi - zlo
-    return geo
+    """Roller axes (x, z) and the rows they touch first (static_beam.roller_geometry)."""
+    return static_beam.roller_geometry(dat["positions"], dat["radii"], span, roller_radius,
+                                       load_offset)
 
 
 def stable_timestep(dat, E_b, D_b, length_mode="surface", safety=0.3):
@@ -97,7 +80,7 @@ def main(argv=None):
     p.add_argument("--out", default="out/bending")
     p.add_argument("--span", type=float, default=3.6e-3)
     p.add_argument("--roller-radius", type=float, default=0.25e-3)
-    p.add_argument("--bond", nargs=4, type=float, default=(6e9, 0.3, 150e6, 30e-6),
+    p.add_argument("--bond", nargs=4, type=float, default=(6e9, 0.3, 150e6, 20e-6),
                    metavar=("E_b", "nu_b", "sigma", "D_b"))
     p.add_argument("--vload", type=float, default=0.01, help="upper roller speed (m/s)")
     p.add_argument("--deflection", type=float, default=None,
@@ -115,6 +98,20 @@ def main(argv=None):
                    help="bond types (length classes) for the harmonic model")
     p.add_argument("--viscous", type=float, default=0.5,
                    help="background damping ratio of the first bending mode (fix viscous); 0: off")
+    p.add_argument("--anchor", action="store_true",
+                   help="hold the static solver's anchor particles (x, y of one near the "
+                        "centre, y of one near an end) in the DEM too: the frictionless "
+                        "rollers leave x, y sliding and turning about z free (in.anchor_xy)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="run exactly this many steps (benchmarks; default: from --deflection)")
+    p.add_argument("--no-static", action="store_true",
+                   help="skip the static reference solutions (benchmarks): background "
+                        "damping from --E-estimate, no static_E_* in the result")
+    p.add_argument("--E-estimate", type=float, default=5e9,
+                   help="beam modulus for the background damping with --no-static (Pa)")
+    p.add_argument("--prepare-only", action="store_true",
+                   help="write the run directory (data, decks, run.json with the "
+                        "mpirun command) and stop")
     p.add_argument("--np", type=int, default=2)
     p.add_argument("--dt", type=float, default=None)
     p.add_argument("--points", type=int, default=400, help="curve points")
@@ -146,10 +143,16 @@ def main(argv=None):
                bonds, dat["box"], types=types, n_atom_types=4, bond_types=btypes,
                n_bond_types=nbt,
                title="beam for four-point bending: types 2 lower rows, 3 upper rows, 4 midspan")
-    # reference: the quasi-static linear solution (one row per roller)
-    static = static_beam.four_point_bending(dat["positions"], dat["radii"], dat["bonds"],
-                                            E_b, nu_b, D_b, a.span,
-                                            roller_radius=a.roller_radius)
+    # reference: the quasi-static linear solution with one rigid row per
+    # roller (also sets the background damping and the section slabs)
+    if a.no_static:
+        xs = [geo["xc"] - a.span / 4, geo["xc"], geo["xc"] + a.span / 4]   # as four_point_bending
+        static = dict(E_load=a.E_estimate, E_mid=None, E_zone=None, b=geo["b"], h=geo["h"],
+                      section_x=xs)
+    else:
+        static = static_beam.four_point_bending(dat["positions"], dat["radii"], dat["bonds"],
+                                                E_b, nu_b, D_b, a.span,
+                                                roller_radius=a.roller_radius)
     mass = dat["densities"] * 4 / 3 * np.pi * dat["radii"] ** 3
     length = (dat["positions"][:, 0] + dat["radii"]).max() - \
         (dat["positions"][:, 0] - dat["radii"]).min()
@@ -159,8 +162,26 @@ def main(argv=None):
     dt, longest = stable_timestep(dat, E_b, D_b)
     dt = a.dt or dt
     deflection = a.deflection or 0.005 * a.span
-    nsteps = int(math.ceil(deflection / (a.vload * dt)))
+    nsteps = a.steps or int(math.ceil(deflection / (a.vload * dt)))
     every = max(1, nsteps // a.points)
+    # reference with the DEM's own supports: the same rollers, frictionless
+    # Hertz contacts with every particle, the same roller travel (up to the
+    # last curve point) and the same fit (static_beam.four_point_bending_hertz)
+    if a.no_static:
+        if a.anchor:
+            raise SystemExit("--anchor needs the static solution (drop --no-static)")
+        hertz = dict(E_load=None, E_mid=None, E_zone=None, E_roller=None,
+                     anchor_reaction_rel=0.0, anchors=[0, 0])
+    else:
+        hertz = static_beam.four_point_bending(
+            dat["positions"], dat["radii"], dat["bonds"], E_b, nu_b, D_b, a.span,
+            roller_radius=a.roller_radius, supports="hertz",
+            travel=(nsteps // every) * every * a.vload * dt, section_x=static["section_x"])
+    if hertz["anchor_reaction_rel"] > 0.02 and not a.anchor and not a.quiet:
+        print(f"note: the static solution needs an x/y anchor force of "
+              f"{100 * hertz['anchor_reaction_rel']:.1f} % of the load (contact normals "
+              f"tilted by the rough faces); without --anchor the DEM beam slides, held "
+              f"back only by fix viscous", flush=True)
     for f in DECK_DIR.glob("in.*"):
         shutil.copy(f, out / f.name)
     var = dict(data="beam.data", Eb=E_b, nub=nu_b, sigma=sigma, Db=D_b, damping=a.damping,
@@ -173,13 +194,22 @@ def main(argv=None):
                **section_vars(dat, static["section_x"]),
                model=a.model, pairstyle=pair, ced=a.cohesion_energy_density,
                output="dumps" if a.dumps else "none",
-               dumpevery=max(1, nsteps // max(a.dumps, 1)))
+               dumpevery=max(1, nsteps // max(a.dumps, 1)),
+               anchor="xy" if a.anchor else "none",
+               anc1=hertz["anchors"][0] + 1, anc2=hertz["anchors"][1] + 1)
     run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
                           for k, v in var.items()},
                     span=a.span, b=geo["b"], h=geo["h"], particles=len(types),
                     bonds=len(dat["bonds"]), np=a.np, model=a.model,
-                    static_E_load=static["E_load"], static_E_mid=static["E_mid"],
-                    static_E_zone=static["E_zone"], section_x=static["section_x"],
+                    static_E_load=hertz["E_load"], static_E_mid=hertz["E_mid"],
+                    static_E_zone=hertz["E_zone"], static_E_roller=hertz["E_roller"],
+                    static_supports="hertz", anchor=bool(a.anchor),
+                    static_hertz=None if a.no_static else {k: hertz[k] for k in (
+                        "F", "travel", "steps", "active_contacts", "contact_set", "solves",
+                        "newton_iterations", "anchors", "anchor_reaction_rel", "seconds",
+                        "linear_range_found", "fit_points")},
+                    static_rows_E_load=static["E_load"], static_rows_E_mid=static["E_mid"],
+                    static_rows_E_zone=static["E_zone"], section_x=static["section_x"],
                     omega1_estimate=omega1, viscous_zeta=a.viscous,
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
@@ -189,6 +219,11 @@ def main(argv=None):
            a.executable, "-in", "in.4pb", "-log", "log.liggghts"]
     for k, v in var.items():
         cmd += ["-var", k, repr(v) if isinstance(v, float) else str(v)]
+    if a.prepare_only:
+        run_info["command"] = cmd[cmd.index(a.executable):]
+        run_info["nsteps"], run_info["dt"] = nsteps, dt
+        (out / "run.json").write_text(json.dumps(run_info, indent=2))
+        return run_info
     if not a.quiet:
         print(f"four-point bending: {len(types)} particles, {len(dat['bonds'])} bonds, "
               f"dt = {dt:.3e} s, {nsteps} steps to {deflection * 1e6:.2f} um at "

@@ -1,0 +1,59 @@
+"""Dynamic four-point bending of a generated (random, polydisperse) beam
+against the static solver with the DEM's own supports: rigid rollers in
+frictionless Hertz contact with every particle (static_beam,
+supports="hertz"). The rigid-row supports of the linear solver are far off
+on such beams (a roller touches one or two particles, not a row)."""
+import json
+
+import pytest
+
+import generate_beam
+import run_bending
+from conftest import ROOT
+
+SEED = 1
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory, driver):
+    d = tmp_path_factory.mktemp("random_beam")
+    # ~1,000 particles, flat top and bottom faces; generation takes seconds
+    s = generate_beam.main(["--params", str(ROOT / "inputs" / "sample_65.5.json"),
+                            "--scale", "0.25", "0.5", "0.5", "--flat-faces",
+                            "--seed", str(SEED), "--out", str(d / "beam.data"),
+                            "--summary", str(d / "beam.json"), "--quiet"])
+    bt = s["bond_types"][0]["bond_coeff"].split()
+    E_b, nu_b, sigma, D_b = bt[2], bt[3], bt[4], bt[6]
+    span = s["bending_scaled"]["support_span"]
+    # the frictionless rollers leave sliding in x and y and turning about z to
+    # the background drag only; --anchor holds the same particles the static
+    # solver holds (its anchor force is a few % of the load on this beam)
+    res = run_bending.main(["--data", str(d / "beam.data"), "--out", str(d / "run"),
+                            "--span", repr(span), "--bond", E_b, nu_b, sigma, D_b,
+                            "--deflection", "1e-6", "--damping", "0.1",
+                            "--roller-damping", "0.5", "--viscous", "0.7", "--anchor",
+                            "--np", "2", "--quiet"])
+    res["run_info"] = json.loads((d / "run" / "run.json").read_text())
+    return res
+
+
+def test_dem_matches_static_with_hertz_supports(result):
+    r = result
+    info = r["run_info"]
+    print(f"{info['particles']} particles: DEM E_beam {r['E_beam'] / 1e9:.4f} GPa, E_zone "
+          f"{r['E_zone'] / 1e9:.4f}, E_mid {r['E_mid'] / 1e9:.4f}, E_roller {r['E_roller'] / 1e9:.4f}; "
+          f"static Hertz {r['static_E_load'] / 1e9:.4f} / {r['static_E_zone'] / 1e9:.4f} / "
+          f"{r['static_E_mid'] / 1e9:.4f} / {r['static_E_roller'] / 1e9:.4f}; rigid rows "
+          f"{r['static_rows_E_load'] / 1e9:.4f} / {r['static_rows_E_zone'] / 1e9:.4f}; "
+          f"kinetic {r['kinetic_fraction']:.2e}, force balance {r['force_balance']:.2e}, "
+          f"{r['wall_seconds']:.0f} s")
+    assert info["static_supports"] == "hertz" and info["anchor"]
+    assert r["quasi_static"]
+    assert r["linear_range_found"] and info["static_hertz"]["linear_range_found"]
+    assert abs(r["E_beam"] / r["static_E_load"] - 1) < 0.03
+    assert abs(r["E_zone"] / r["static_E_zone"] - 1) < 0.03
+    assert abs(r["E_mid"] / r["static_E_mid"] - 1) < 0.03
+    # the roller travel includes the Hertz indentation: same in both
+    assert abs(r["E_roller"] / r["static_E_roller"] - 1) < 0.03
+    # and the rigid-row idealisation is not a usable reference here
+    assert r["static_rows_E_load"] > 1.3 * r["static_E_load"]

@@ -1,0 +1,130 @@
+"""The static solver's elastic roller supports (static_beam: Hertz contacts
+of rigid rollers with every particle, as fix bend/roller) against finite
+differences, closed-form Hertz and the rigid-row supports."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import make_lattice_bar
+import static_beam
+
+R_ROLL = 0.25e-3
+E_P, NU_P, E_R, NU_R = 1.2e11, 0.34, 200e9, 0.3       # the deck's copper and steel
+
+
+def closed_form_c(r):
+    """4/3 E* sqrt(R_e) of doc/fix_bend_roller.txt, written out again."""
+    Estar = 1.0 / ((1 - NU_P ** 2) / E_P + (1 - NU_R ** 2) / E_R)
+    Re = np.sqrt(r * (1.0 / (1.0 / r + 1.0 / R_ROLL)))
+    return 4.0 / 3.0 * Estar * np.sqrt(Re)
+
+
+def test_hertz_coefficient_is_the_fix_law():
+    r = np.array([10e-6, 13e-6, 20e-6])
+    assert np.allclose(static_beam.hertz_coefficient(r, R_ROLL, E_P, NU_P, E_R, NU_R),
+                       closed_form_c(r), rtol=1e-14)
+
+
+def test_contact_tangent_is_the_force_derivative():
+    """K = -df/du (central differences) and f = -dU/du, for particles at
+    several angles around the roller, overlaps 1e-4..1e-2 r; also the
+    energy's Hessian."""
+    rng = np.random.default_rng(7)
+    M = 12
+    r = rng.uniform(10e-6, 20e-6, M)
+    ang = rng.uniform(-0.6, 0.6, M) + np.where(np.arange(M) % 2, 0.5 * np.pi, -0.5 * np.pi)
+    delta = r * 10 ** rng.uniform(-4, -2, M)
+    axis = np.array([1e-3, 2e-4])
+    dist = R_ROLL + r - delta
+    p = axis + dist[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    c = static_beam.hertz_coefficient(r, R_ROLL)
+    ct = static_beam.roller_contact(p, r, axis, R_ROLL, c)
+    assert np.allclose(ct["delta"], delta, rtol=1e-6)
+    assert np.allclose(ct["Fn"], c * delta ** 1.5, rtol=1e-6)
+    h = 1e-3 * delta.min()
+    for k in range(2):
+        e = np.zeros(2)
+        e[k] = h
+        cp = static_beam.roller_contact(p + e, r, axis, R_ROLL, c)
+        cm = static_beam.roller_contact(p - e, r, axis, R_ROLL, c)
+        dfdu = (cp["f"] - cm["f"]) / (2 * h)
+        assert np.allclose(ct["K"][:, :, k], -dfdu, rtol=1e-5, atol=1e-7 * np.abs(ct["K"]).max())
+        dUdu = (cp["energy"] - cm["energy"]) / (2 * h)
+        assert np.allclose(ct["f"][:, k], -dUdu, rtol=1e-5, atol=1e-9 * np.abs(ct["f"]).max())
+    # symmetric (a conservative contact) with the normal stiffness 3/2 c sqrt(delta)
+    assert np.allclose(ct["K"], np.transpose(ct["K"], (0, 2, 1)), rtol=1e-12, atol=0)
+    n = ct["n"]
+    kn = np.einsum("mi,mij,mj->m", n, ct["K"], n)
+    assert np.allclose(kn, 1.5 * c * np.sqrt(delta), rtol=1e-6)
+    # no force, no stiffness once the particle leaves the roller
+    off = static_beam.roller_contact(axis + (R_ROLL + r + 1e-9)[:, None] * n, r, axis, R_ROLL, c)
+    assert np.all(off["Fn"] == 0) and np.all(off["K"] == 0) and np.all(off["energy"] == 0)
+
+
+def test_sphere_between_two_rollers_is_closed_form_hertz():
+    """One free sphere (x, z) between a fixed roller below and one above that
+    moves down by d: both overlaps d/2, the load c (d/2)^1.5 of closed-form
+    Hertz, the sphere moves by d/2. (A soft spring holds x: squeezed between two
+    frictionless cylinders the sphere would escape sideways.)"""
+    r = 13e-6
+    x = np.array([[0.0, 0.0, 0.0]])
+    K = sp.csr_matrix(([1e3], ([0], [0])), shape=(6, 6))
+    rollers = [dict(x=0.0, z=-(R_ROLL + r), dir=(0.0, 0.0)),
+               dict(x=0.0, z=R_ROLL + r, dir=(0.0, -1.0))]
+    c = static_beam.hertz_coefficient(np.array([r]), R_ROLL)
+    model = static_beam.HertzSupports(K, x, np.array([r]), rollers, R_ROLL, c,
+                                      fixed=[1, 3, 4, 5], base=[0],
+                                      outputs=[(np.array([0]), 2)], k0=1e5)
+    for d in (1e-9, 1e-8, 1e-7, 4e-7):
+        sol = model.solve(d)
+        F = sol["contacts"]["Fn"]
+        assert np.allclose(F, closed_form_c(r) * (d / 2) ** 1.5, rtol=1e-8)
+        assert abs(sol["outputs"][0] + d / 2) < 1e-9 * d
+        assert abs(sol["v"][0]) < 1e-12 * d
+
+
+@pytest.fixture(scope="module")
+def lattice():
+    # 41 columns: the centre and the four rollers (span 32 a) lie over columns
+    a = 40e-6
+    idx, x, bonds = make_lattice_bar.lattice_bar(41, 3, 4, a)
+    return x, np.full(len(x), 15e-6), bonds, 32 * a
+
+
+def test_lattice_hertz_supports_approach_rigid_rows(lattice):
+    """On a lattice beam each roller touches one row; as the contact modulus
+    grows, the Hertz supports become the rigid-row supports: E from the row
+    deflections and (contact compliance included) from the roller travel
+    converge to the rigid-row E."""
+    x, r, bonds, span = lattice
+    E, NU, DB = 6e9, 0.3, 20e-6
+    rows = static_beam.four_point_bending(x, r, bonds, E, NU, DB, span)
+    errs_roll, errs_load = [], []
+    for scale in (1, 1e2, 1e4):
+        hz = static_beam.four_point_bending(x, r, bonds, E, NU, DB, span, supports="hertz",
+                                            travel=2e-7, steps=30, E_particle=E_P * scale,
+                                            E_roller=E_R * scale)
+        assert hz["rollers_rows"] == rows["rollers_rows"] == [3] * 4
+        assert hz["active_contacts"] == [3] * 4            # the rows, nothing else
+        assert hz["contact_set"] == 12
+        assert abs(hz["F_lower"] / hz["F"] - 1) < 1e-6
+        assert hz["anchor_reaction_rel"] < 1e-6             # symmetric: anchors carry nothing
+        errs_roll.append(abs(hz["E_roller"] / rows["E_load"] - 1))
+        errs_load.append(abs(hz["E_load"] / rows["E_load"] - 1))
+        print(f"contact modulus x{scale:g}: E_roller/E_rows = {hz['E_roller'] / rows['E_load']:.5f}, "
+              f"E_load/E_rows = {hz['E_load'] / rows['E_load']:.5f}, "
+              f"E_zone/E_rows,zone = {hz['E_zone'] / rows['E_zone']:.5f}")
+    assert errs_roll[0] > 0.03                              # real copper on steel: soft contact
+    assert errs_roll[0] > errs_roll[1] > errs_roll[2]
+    assert errs_roll[2] < 2e-3 and errs_load[2] < 2e-3
+    assert errs_load[0] < 0.03                              # row deflection: hardly any contact effect
+
+
+def test_rigid_row_default_unchanged(lattice):
+    """supports='rows' is the default and rejects Hertz-only arguments."""
+    x, r, bonds, span = lattice
+    a = static_beam.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span)
+    b = static_beam.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="rows")
+    assert a["E_load"] == b["E_load"]
+    with pytest.raises(ValueError):
+        static_beam.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, travel=1e-7)
