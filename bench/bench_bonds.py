@@ -457,37 +457,40 @@ def build_report(sample, runs, args, minfo, started, binfo, prof_top):
             x = r["bond_updates_core"]
             checks.append((f"bond compute >= 23 M bond-updates/s per core, ({r['tag']}) np {r['np']}",
                            x / 1e6, x >= 23e6))
-    # history memory
-    slots = next((r["max_bonds_per_atom"] for r in runs if r["max_bonds_per_atom"]), None)
+    # history memory: fix bond/history/musen keeps one 14-double row per bond
+    # of the owned atoms in a pool (compacted at reneighboring, 1/16 + 256
+    # spare rows) plus two ints per atom (nmax rows); musen/elastic's local
+    # bond list is 20 B per bond, allocated in chunks of 4096
     mem_lines = []
-    if slots:
-        lower = slots * HISTORY_BYTES * N / M
+    pool = HISTORY_BYTES * (1 + 1 / 16) + 256 * HISTORY_BYTES / M + 8 * N / M
+    list_b = 20 * math.ceil(M / 4096) * 4096 / M
+    mem_lines.append(
+        f"bond history: {HISTORY_BYTES} B per bond (14 doubles), one row per bond of the "
+        f"owned atoms in a pool with 1/16 + 256 spare rows, plus 8 B per atom "
+        f"(bonds per atom = {M / N:.3f}) -> {pool:.0f} B per bond at np 1; musen's local "
+        f"bond list adds {list_b:.1f} B per bond (20 B, in chunks of 4096)")
+    measured = None
+    for np_ in args.np:
+        a, b = by.get(("harmonic_none", np_)), by.get(("musen_none", np_))
+        if not (a and b and a["mem_mb"] is not None and b["mem_mb"] is not None):
+            continue
+        dmb = b["mem_mb"] - a["mem_mb"]
+        per = dmb * 1024 * 1024 * np_ / M
+        if np_ == 1:
+            measured = per - list_b
         mem_lines.append(
-            f"bond history: {HISTORY_BYTES} B per bond slot (14 doubles); the fix allocates "
-            f"`bond_per_atom` = {slots} slots for every atom (local + ghost, `nmax` rows), "
-            f"bonds per atom = {M / N:.3f} (owned: mean {sample['mean_bonds_owned_per_atom']:.2f}, "
-            f"max {sample['max_bonds_owned_per_atom']}) -> at least "
-            f"{slots} x 112 x N / bonds = **{lower:.0f} B per bond** (with nmax = N); "
-            f"musen's local bond list adds 16 B per bond (rounded up to 4096 entries)")
-        for np_ in args.np:
-            a, b = by.get(("harmonic_none", np_)), by.get(("musen_none", np_))
-            if not (a and b and a["mem_mb"] is not None and b["mem_mb"] is not None):
-                continue
-            dmb = b["mem_mb"] - a["mem_mb"]
-            per = dmb * 1024 * 1024 * np_ / M
-            mem_lines.append(
-                f"np {np_}: 'Memory usage per processor' (c) musen_none - (d) harmonic_none = "
-                f"{dmb:.2f} MB per proc = history fix + musen's local bond list -> {per:.0f} B "
-                "per bond" + (" (x np; includes the ghost rows of the history)" if np_ > 1
-                              else f" = {lower:.0f} history + {per - lower:.0f} list"))
-        a, b = by.get(("harmonic_gran", 1)), by.get(("musen_gran", 1))
-        if a and b and a["mem_mb"] is not None and b["mem_mb"] is not None:
-            mem_lines.append(
-                f"(for reference, (b) - (a) at np 1 is {b['mem_mb'] - a['mem_mb']:.2f} MB, "
-                "more than (c) - (d); the surplus is not bond history: at np 2 the two "
-                "differences are equal)")
-        checks.append(("bond history <= 200 B per bond (14 doubles x bond_per_atom slots x "
-                       "atoms / bonds, np 1; the memory line agrees)", lower, lower <= 200))
+            f"np {np_}: 'Memory usage per processor' (c) musen_none - (d) harmonic_none = "
+            f"{dmb:.2f} MB per proc = history fix + local bond list -> {per:.0f} B per bond"
+            + (f" = {per - list_b:.0f} history + {list_b:.0f} list" if np_ == 1 else
+               " (x np; ghosts hold no history rows)"))
+    a, b = by.get(("harmonic_gran", 1)), by.get(("musen_gran", 1))
+    if a and b and a["mem_mb"] is not None and b["mem_mb"] is not None:
+        mem_lines.append(
+            f"(for reference, (b) - (a) at np 1 is {b['mem_mb'] - a['mem_mb']:.2f} MB)")
+    hist = measured if measured is not None else pool
+    checks.append(("bond history <= 200 B per bond ('Memory usage per processor' (c) - (d) "
+                   "at np 1 minus the bond list; the pool formula gives "
+                   f"{pool:.0f} B)", hist, hist <= 200))
 
     out = []
     out.append("# Bond benchmark results (issue 5)\n")
@@ -565,7 +568,7 @@ def build_report(sample, runs, args, minfo, started, binfo, prof_top):
         out.append(f"| {name} | {val:.3f} | {'PASS' if ok else 'FAIL'} |")
     out.append("")
     if prof_top:
-        out.append("## Profile of (c), np 1 (top 10, see profile_before.txt)\n")
+        out.append(f"## Profile of (c), np 1 (top 10, see {Path(args.profile_out).name})\n")
         out.append("```")
         out.extend(prof_top[:10])
         out.append("```\n")
