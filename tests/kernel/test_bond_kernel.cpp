@@ -169,6 +169,19 @@ void expect_vec_agree(const double *got, const double *want, double floor, const
   for (int c = 0; c < 3; c++) EXPECT_NEAR(got[c], want[c], scale) << what << " component " << c;
 }
 
+// forces, torques and energy of batch column `col` against the scalar result
+void expect_outputs_agree(const BondBatch &B, int col, const BondResult &r,
+                          double Ffloor, double Mfloor)
+{
+  const double F[3] = {B.F[0][col], B.F[1][col], B.F[2][col]};
+  const double Ti[3] = {B.Ti[0][col], B.Ti[1][col], B.Ti[2][col]};
+  const double Tj[3] = {B.Tj[0][col], B.Tj[1][col], B.Tj[2][col]};
+  expect_vec_agree(F, r.force, Ffloor, "force");
+  expect_vec_agree(Ti, r.torque_i, Mfloor, "torque_i");
+  expect_vec_agree(Tj, r.torque_j, Mfloor, "torque_j");
+  EXPECT_NEAR(B.energy[col], r.energy, 1e-10*std::fabs(r.energy) + 1e-300);
+}
+
 void Bond::check_batch_agrees(const Particle &a, const Particle &b, const double *d, double dt,
                               double *hb, bool ok, const BondResult &r)
 {
@@ -187,14 +200,7 @@ void Bond::check_batch_agrees(const Particle &a, const Particle &b, const double
   expect_vec_agree(hb + H_MN, h + H_MN, Mfloor, "history M_n");
   for (int m = 0; m < 3; m++) EXPECT_EQ(hb[H_DPREV+m], h[H_DPREV+m]);
   EXPECT_EQ(hb[H_L0], h[H_L0]);
-  if (!ok) return;
-  const double F[3] = {B.F[0][col], B.F[1][col], B.F[2][col]};
-  const double Ti[3] = {B.Ti[0][col], B.Ti[1][col], B.Ti[2][col]};
-  const double Tj[3] = {B.Tj[0][col], B.Tj[1][col], B.Tj[2][col]};
-  expect_vec_agree(F, r.force, Ffloor, "force");
-  expect_vec_agree(Ti, r.torque_i, Mfloor, "torque_i");
-  expect_vec_agree(Tj, r.torque_j, Mfloor, "torque_j");
-  EXPECT_NEAR(B.energy[col], r.energy, 1e-10*std::fabs(r.energy) + Ffloor*1e-20);
+  if (ok) expect_outputs_agree(B, col, r, Ffloor, Mfloor);
 }
 
 // pair along +x: j at the origin, i at (Lc, 0, 0): d = (Lc, 0, 0), n = +x
@@ -1260,16 +1266,10 @@ TEST(Batch, RandomBondsAgreeWithScalarKernel)
           if (!ok) { broke++; continue; }
           const BondSection s = bond_section(types[k % 2].diameter, a.r, b.r);
           const double Ff = 1e-14*types[k % 2].E*s.A, Mf = Ff*s.R;
-          const double F[3] = {B.F[0][k], B.F[1][k], B.F[2][k]};
-          const double Ti[3] = {B.Ti[0][k], B.Ti[1][k], B.Ti[2][k]};
-          const double Tj[3] = {B.Tj[0][k], B.Tj[1][k], B.Tj[2][k]};
-          expect_vec_agree(F, r.force, Ff, "force");
-          expect_vec_agree(Ti, r.torque_i, Mf, "torque_i");
-          expect_vec_agree(Tj, r.torque_j, Mf, "torque_j");
+          expect_outputs_agree(B, k, r, Ff, Mf);
           expect_vec_agree(H[k] + H_FT, Hs[k] + H_FT, Ff, "F_t");
           expect_vec_agree(H[k] + H_MT, Hs[k] + H_MT, Mf, "M_t");
           expect_vec_agree(H[k] + H_MN, Hs[k] + H_MN, Mf, "M_n");
-          EXPECT_NEAR(B.energy[k], r.energy, 1e-10*std::fabs(r.energy) + 1e-300);
           // keep the two histories identical so rounding does not accumulate
           for (int m = 0; m < HISTORY_SIZE; m++) H[k][m] = Hs[k][m];
         }
