@@ -305,28 +305,32 @@ inline void BondMusenElastic::accumulate(const LocalBond &b, const double *F,
   }
 }
 
-// one bond at a time through BPM::update_bond (setup calls, rotation musen)
-void BondMusenElastic::compute_scalar(bool increment, unsigned want)
+// one bond through the scalar kernel BPM::update_bond; d = x_i - x_j on return
+bool BondMusenElastic::scalar_update(const LocalBond &b, double *hist, bool increment,
+                                     unsigned want, BPM::BondResult &r, double *d)
 {
   double **x = atom->x, **v = atom->v, **omega = atom->omega;
   double *radius = atom->radius, *rmass = atom->rmass;
-  const double dt = update->dt;
+  const int i = b.i, j = b.j;
+  for (int k = 0; k < 3; k++) d[k] = x[i][k] - x[j][k];
+  const BPM::ParticleState pi = {x[i],v[i],omega[i],radius[i],rmass[i]};
+  const BPM::ParticleState pj = {x[j],v[j],omega[j],radius[j],rmass[j]};
+  return BPM::update_bond(params[b.type],options,pi,pj,d,update->dt,increment,hist,r,want);
+}
+
+// every bond through the scalar kernel (setup calls, rotation musen)
+void BondMusenElastic::compute_scalar(bool increment, unsigned want)
+{
   BPM::BondResult r;
+  double d[3];
   for (int n = 0; n < nlist; n++) {
     const LocalBond &b = list[n];
     double *hist = fix_history->row_ptr(b.row);
     if (BPM::history_broken(hist)) continue;
-    const int i = b.i, j = b.j;
     bool fresh = false;
     if (!BPM::history_initialised(hist)) { init_bond(b,hist); fresh = true; }
-
-    const double d[3] = {x[i][0]-x[j][0], x[i][1]-x[j][1], x[i][2]-x[j][2]};
-    const BPM::ParticleState pi = {x[i],v[i],omega[i],radius[i],rmass[i]};
-    const BPM::ParticleState pj = {x[j],v[j],omega[j],radius[j],rmass[j]};
-    if (!BPM::update_bond(params[b.type],options,pi,pj,d,dt,increment && !fresh,
-                          hist,r,want))
-      continue;
-    accumulate(b,r.force,r.torque_i,r.torque_j,r.energy,d);
+    if (scalar_update(b,hist,increment && !fresh,want,r,d))
+      accumulate(b,r.force,r.torque_i,r.torque_j,r.energy,d);
   }
 }
 
@@ -355,10 +359,8 @@ void BondMusenElastic::compute_batched(unsigned want)
       const int i = b.i, j = b.j;
       if (!BPM::history_initialised(hist)) {
         init_bond(b,hist);
-        const double d[3] = {x[i][0]-x[j][0], x[i][1]-x[j][1], x[i][2]-x[j][2]};
-        const BPM::ParticleState pi = {x[i],v[i],omega[i],radius[i],rmass[i]};
-        const BPM::ParticleState pj = {x[j],v[j],omega[j],radius[j],rmass[j]};
-        if (BPM::update_bond(params[b.type],options,pi,pj,d,dt,false,hist,r,want))
+        double d[3];
+        if (scalar_update(b,hist,false,want,r,d))
           accumulate(b,r.force,r.torque_i,r.torque_j,r.energy,d);
         continue;
       }
@@ -396,7 +398,6 @@ void BondMusenElastic::compute_batched(unsigned want)
 
 bool BondMusenElastic::evaluate(const LocalBond &b, BPM::BondResult &r, bool &broken)
 {
-  if (list_stale()) build_local_list();
   double *hist = fix_history->row_ptr(b.row);
   broken = BPM::history_broken(hist);
   if (broken || !BPM::history_initialised(hist)) {
@@ -406,13 +407,8 @@ bool BondMusenElastic::evaluate(const LocalBond &b, BPM::BondResult &r, bool &br
     r.broke = false;
     return false;
   }
-  double **x = atom->x, **v = atom->v, **omega = atom->omega;
-  double *radius = atom->radius, *rmass = atom->rmass;
-  const int i = b.i, j = b.j;
-  const double d[3] = {x[i][0]-x[j][0], x[i][1]-x[j][1], x[i][2]-x[j][2]};
-  const BPM::ParticleState pi = {x[i],v[i],omega[i],radius[i],rmass[i]};
-  const BPM::ParticleState pj = {x[j],v[j],omega[j],radius[j],rmass[j]};
-  return BPM::update_bond(params[b.type],options,pi,pj,d,update->dt,false,hist,r);
+  double d[3];
+  return scalar_update(b,hist,false,BPM::WANT_ALL,r,d);
 }
 
 /* ---------------------------------------------------------------------- */

@@ -61,6 +61,8 @@ class BondMusenElastic : public Bond {
   int nlist, maxlist;
   bigint list_ncalls, list_layout;
   bool list_stale() const;
+  bool scalar_update(const LocalBond &b, double *hist, bool increment, unsigned want,
+                     BPM::BondResult &r, double *d);
   void compute_scalar(bool increment, unsigned want);   // reference path
   void compute_batched(unsigned want);                  // increments, rotation objective
   void accumulate(const LocalBond &b, const double *F, const double *Ti,

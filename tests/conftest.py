@@ -51,6 +51,15 @@ def driver():
     return DRIVER
 
 
+@pytest.fixture(scope="session")
+def exe(request):
+    """The driver the deck tests run: $BPM_DRIVER (another build of it),
+    else the default build (built once)."""
+    if os.environ.get("BPM_DRIVER"):
+        return Path(os.environ["BPM_DRIVER"])
+    return request.getfixturevalue("driver")
+
+
 def bonded_run_setup(coeff, dt, style="musen/elastic"):
     """Deck lines of a bonded run without contacts: bond style and
     coefficients, no pair style, nve/sphere integration, time step."""

@@ -5,7 +5,6 @@ R_e = sqrt(R' R''), Hertz impact time, Mindlin tangential stiffness,
 Coulomb limit), never the code's own output. Set BPM_DRIVER to run the
 decks with another build of the driver (default: build/liggghts-bpm).
 """
-import os
 
 import numpy as np
 import pytest
@@ -40,15 +39,6 @@ def k_t(delta):
 
 
 # ---------------------------------------------------------------- helpers
-@pytest.fixture
-def exe(request):
-    """The driver to run: $BPM_DRIVER, else the default build (built once)."""
-    path = os.environ.get("BPM_DRIVER")
-    if path:
-        return path
-    return request.getfixturevalue("driver")
-
-
 def perp_dims(axis):
     return [k for k in range(3) if k != axis]
 

@@ -8,9 +8,7 @@ style, diameter rules, bad input, and the in-deck generation example.
 BPM_DRIVER=path runs the decks with another build of the driver (default:
 build/liggghts-bpm, built once)."""
 import math
-import os
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,14 +21,6 @@ DB = 15e-6
 E, NU = 6e9, 0.3
 COEFF = f"1 {E} {NU} 150e6 150e6 {DB}"
 GMIN, GMAX = -1e-6, 4e-6
-
-
-@pytest.fixture(scope="module")
-def exe(request):
-    """The driver to run: $BPM_DRIVER, else the default build (built once)."""
-    if os.environ.get("BPM_DRIVER"):
-        return Path(os.environ["BPM_DRIVER"])
-    return request.getfixturevalue("driver")
 
 
 # ---------------------------------------------------------------------------

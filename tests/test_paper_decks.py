@@ -20,10 +20,8 @@ generator's periodic packing needs sides of at least 2 (d_max + 0.2 r_mean)
 driver."""
 import json
 import math
-import os
 import re
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,13 +47,6 @@ SEEDS = {1: (1000003, 1000033, 1000037, 1000039, 1000081),
          2: (2000003, 2000029, 2000039, 2000081, 2000083),
          3: (3000017, 3000029, 3000047, 3000061, 3000073)}
 NDEM = 3000                                         # bending steps of the end-to-end run
-
-
-@pytest.fixture(scope="module")
-def exe(request):
-    if os.environ.get("BPM_DRIVER"):
-        return Path(os.environ["BPM_DRIVER"])
-    return request.getfixturevalue("driver")
 
 
 def run_paper(exe, cwd, variables, deck=DECK, np_=2, timeout=900):
