@@ -5,7 +5,7 @@
 ------------------------------------------------------------------------- */
 
 #include "bond_musen_elastic.h"
-#include "fix_bond_history_musen.h"
+#include "fix_bond_history_bpm.h"
 #include "compute_bond_musen.h"
 #include "compute_bond_musen_local.h"
 #include "fix_bend_roller.h"

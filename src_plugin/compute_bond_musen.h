@@ -24,11 +24,8 @@ class ComputeBondMusen : public Compute {
   void compute_vector();
 
  private:
-  class BondMusenElastic *bond;
+  class BondBPM *bond;
 };
-
-// the active bond style as musen/elastic, or an error naming the caller
-class BondMusenElastic *bond_musen_elastic_or_error(class LAMMPS *, const char *who);
 
 }
 

@@ -3,9 +3,7 @@
 ------------------------------------------------------------------------- */
 
 #include "compute_bond_musen_local.h"
-#include "compute_bond_musen.h"
-#include "bond_musen_elastic.h"
-#include "fix_bond_history_musen.h"
+#include "bond_bpm.h"
 #include "atom.h"
 #include "error.h"
 #include "memory.h"
@@ -33,14 +31,14 @@ ComputeBondMusenLocal::~ComputeBondMusenLocal()
 
 void ComputeBondMusenLocal::init()
 {
-  bond = bond_musen_elastic_or_error(lmp,"bond/musen/local");
+  bond = bpm_bond_style_or_error(lmp,"Compute bond/musen/local");
 }
 
 void ComputeBondMusenLocal::compute_local()
 {
   invoked_local = update->ntimestep;
   const int n = bond->local_bond_count();
-  const BondMusenElastic::LocalBond *list = bond->local_bonds();
+  const BondBPM::LocalBond *list = bond->local_bonds();
   if (n > nmax) {
     nmax = n;
     memory->destroy(array);
@@ -50,25 +48,27 @@ void ComputeBondMusenLocal::compute_local()
   size_local_rows = n;
 
   int *tag = atom->tag;
-  BPM::BondResult r;
-  for (int k = 0; k < n; k++) {
-    const BondMusenElastic::LocalBond &b = list[k];
-    bool broken;
-    bond->evaluate(b,r,broken);
-    const double *h = bond->history_fix()->row_ptr(b.row);
-    double *row = array[k];
-    row[0] = tag[b.i];
-    row[1] = tag[b.j];
-    row[2] = b.type;
-    row[3] = broken ? 0.0 : r.strain;
-    row[4] = r.normal_force;
-    row[5] = BPM::norm3(h + BPM::H_FT);
-    row[6] = BPM::norm3(h + BPM::H_MN);
-    row[7] = BPM::norm3(h + BPM::H_MT);
-    row[8] = r.sigma;
-    row[9] = r.tau;
-    row[10] = broken ? 1.0 : 0.0;
-    if (broken) row[5] = row[6] = row[7] = 0.0;
+  const int CHUNK = 256;
+  BondReport r[CHUNK];
+  for (int first = 0; first < n; first += CHUNK) {
+    const int m = n - first < CHUNK ? n - first : CHUNK;
+    bond->report_bonds(list + first,m,r);
+    for (int k = 0; k < m; k++) {
+      const BondBPM::LocalBond &b = list[first + k];
+      const BondReport &q = r[k];
+      double *row = array[first + k];
+      row[0] = tag[b.i];
+      row[1] = tag[b.j];
+      row[2] = b.type;
+      row[3] = q.broken ? 0.0 : q.stretch;
+      row[4] = q.normal_force;
+      row[5] = q.Ft_abs;
+      row[6] = q.Mn_abs;
+      row[7] = q.Mt_abs;
+      row[8] = q.sigma;
+      row[9] = q.tau;
+      row[10] = q.broken ? 1.0 : 0.0;
+    }
   }
 }
 

@@ -28,7 +28,7 @@ class ComputeBondMusenLocal : public Compute {
   enum { NCOLUMNS = 11 };
 
  private:
-  class BondMusenElastic *bond;
+  class BondBPM *bond;
   int nmax;
   double **array;
 };

@@ -31,19 +31,16 @@ const int RESTART_GLOBAL_SIZE = 6;
 double FixBendRoller::read_value(int narg, char **arg, int iarg,
                                  const char *keyword, int k, int need)
 {
-  char str[512];
   if (iarg + need >= narg) {
-    snprintf(str,sizeof(str),"Fix bend/roller: keyword '%s' needs %d value%s",
+    bpm_error_all(lmp,FLERR,"Fix bend/roller: keyword '%s' needs %d value%s",
              keyword,need,need == 1 ? "" : "s");
-    error->all(FLERR,str);
   }
   const char *s = arg[iarg + k];
   char *end = NULL;
   const double v = strtod(s,&end);
   if (end == s || *end != '\0' || !std::isfinite(v)) {
-    snprintf(str,sizeof(str),"Fix bend/roller: keyword '%s' expects a number, "
+    bpm_error_all(lmp,FLERR,"Fix bend/roller: keyword '%s' expects a number, "
              "got '%s'",keyword,s);
-    error->all(FLERR,str);
   }
   return v;
 }
@@ -54,7 +51,6 @@ FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
   ntypes_alloc(0), last_move_step(0), last_increment_step(-1), force_flag(0),
   shear(NULL), nmax(0)
 {
-  char str[512];
   const char *usage = "fix ID group bend/roller axis x|y|z C1 V1 C2 V2 radius R "
     "[velocity VX VY VZ] [youngs E poisson NU] [particle_youngs E particle_poisson NU] "
     "[friction MU] [damping BETA]";
@@ -65,33 +61,29 @@ FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
 
   // fixed part: axis A  C1 V1  C2 V2  radius R
   if (narg < 11 || strcmp(arg[3],"axis") != 0) {
-    snprintf(str,sizeof(str),"Fix bend/roller: missing values; syntax: %s",usage);
-    error->all(FLERR,str);
+    bpm_error_all(lmp,FLERR,"Fix bend/roller: missing values; syntax: %s",usage);
   }
   if (strcmp(arg[4],"x") == 0) axis = 0;
   else if (strcmp(arg[4],"y") == 0) axis = 1;
   else if (strcmp(arg[4],"z") == 0) axis = 2;
   else {
-    snprintf(str,sizeof(str),"Fix bend/roller: 'axis' must be x, y or z, got '%s'",arg[4]);
-    error->all(FLERR,str);
+    bpm_error_all(lmp,FLERR,"Fix bend/roller: 'axis' must be x, y or z, got '%s'",arg[4]);
   }
   perp[0] = axis == 0 ? 1 : 0;
   perp[1] = axis == 2 ? 1 : 2;
   for (int k = 0; k < 2; k++) {
     const char *name = arg[5 + 2*k];
     if (strcmp(name,DIM_NAME[perp[k]]) != 0) {
-      snprintf(str,sizeof(str),"Fix bend/roller: for axis %s the roller position "
+      bpm_error_all(lmp,FLERR,"Fix bend/roller: for axis %s the roller position "
                "is given as '%s %s0 %s %s0', expected '%s' but got '%s'",
                DIM_NAME[axis],DIM_NAME[perp[0]],DIM_NAME[perp[0]],
                DIM_NAME[perp[1]],DIM_NAME[perp[1]],DIM_NAME[perp[k]],name);
-      error->all(FLERR,str);
     }
     c0[k] = read_value(narg,arg,5 + 2*k,name,1,1);
   }
   if (strcmp(arg[9],"radius") != 0) {
-    snprintf(str,sizeof(str),"Fix bend/roller: expected 'radius R' after the "
+    bpm_error_all(lmp,FLERR,"Fix bend/roller: expected 'radius R' after the "
              "roller position, got '%s'",arg[9]);
-    error->all(FLERR,str);
   }
   radius = read_value(narg,arg,9,"radius",1,1);
   if (radius <= 0.0) error->all(FLERR,"Fix bend/roller: radius must be > 0");
@@ -128,9 +120,8 @@ FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
       beta = read_value(narg,arg,iarg,kw,1,1);
       iarg += 2;
     } else {
-      snprintf(str,sizeof(str),"Fix bend/roller: unknown keyword '%s'; syntax: %s",
+      bpm_error_all(lmp,FLERR,"Fix bend/roller: unknown keyword '%s'; syntax: %s",
                kw,usage);
-      error->all(FLERR,str);
     }
   }
   if (have_youngs != have_poisson)
@@ -236,14 +227,12 @@ void FixBendRoller::init()
   }
   for (int t = 1; t <= ntypes; t++) {
     if (!(E_p[t] > 0.0)) {
-      snprintf(str,sizeof(str),"Fix bend/roller: particle Young's modulus of "
+      bpm_error_all(lmp,FLERR,"Fix bend/roller: particle Young's modulus of "
                "atom type %d must be > 0 (got %g)",t,E_p[t]);
-      error->all(FLERR,str);
     }
     if (!(nu_p[t] > -1.0 && nu_p[t] < 0.5)) {
-      snprintf(str,sizeof(str),"Fix bend/roller: particle Poisson's ratio of "
+      bpm_error_all(lmp,FLERR,"Fix bend/roller: particle Poisson's ratio of "
                "atom type %d must lie in (-1, 0.5) (got %g)",t,nu_p[t]);
-      error->all(FLERR,str);
     }
   }
 }
@@ -310,10 +299,8 @@ void FixBendRoller::apply(bool increment)
       continue;
     }
     if (dist <= 1.0e-12*radius) {
-      char str[256];
-      snprintf(str,sizeof(str),"Fix bend/roller: center of atom %d lies on the "
-               "roller axis (step " BIGINT_FORMAT ")",atom->tag[i],step);
-      bpm_error_one(lmp,FLERR,str);
+      bpm_error_one(lmp,FLERR,"Fix bend/roller: center of atom %d lies on the "
+                    "roller axis (step " BIGINT_FORMAT ")",atom->tag[i],step);
     }
     const double n[3] = {d[0]/dist,d[1]/dist,d[2]/dist};   // axis -> particle
 

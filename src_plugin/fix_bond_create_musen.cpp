@@ -6,8 +6,8 @@
 ------------------------------------------------------------------------- */
 
 #include "fix_bond_create_musen.h"
-#include "bond_musen_elastic.h"
-#include "fix_bond_history_musen.h"
+#include "bond_bpm.h"
+#include "bpm_error.h"
 #include "atom.h"
 #include "atom_vec.h"
 #include "bond.h"
@@ -30,8 +30,6 @@ using namespace LAMMPS_NS;
 using namespace FixConst;
 
 namespace {
-
-const char HISTORY_FIX_ID[] = "BPM_BOND_HISTORY";
 
 enum { DIAMETER_NONE = 0, DIAMETER_MIN = 1, DIAMETER_RATIO = 2 };
 
@@ -128,7 +126,6 @@ FixBondCreateMusen::FixBondCreateMusen(LAMMPS *lmp, int narg, char **arg) :
                "use atom_style hybrid sphere molecular");
 
   bool have_btype = false, have_gap = false;
-  char str[512];
   int iarg = 3;
   while (iarg < narg) {
     const char *key = arg[iarg];
@@ -180,22 +177,19 @@ FixBondCreateMusen::FixBondCreateMusen(LAMMPS *lmp, int narg, char **arg) :
       else error->all(FLERR,"Fix bond/create/musen: 'connect' must be followed by yes or no");
       iarg += 2;
     } else {
-      sprintf(str,"Fix bond/create/musen: unknown keyword '%s' "
+      bpm_error_all(lmp,FLERR,"Fix bond/create/musen: unknown keyword '%s' "
               "(expected btype, gap, coordination, diameter or connect)",key);
-      error->all(FLERR,str);
     }
   }
   if (!have_btype) error->all(FLERR,"Fix bond/create/musen: keyword 'btype T' is required");
   if (!have_gap) error->all(FLERR,"Fix bond/create/musen: keyword 'gap GMIN GMAX' is required");
   if (btype < 1 || btype > atom->nbondtypes) {
-    sprintf(str,"Fix bond/create/musen: bond type %d is out of range: the data file "
+    bpm_error_all(lmp,FLERR,"Fix bond/create/musen: bond type %d is out of range: the data file "
             "declares %d bond types",btype,atom->nbondtypes);
-    error->all(FLERR,str);
   }
   if (gap_min > gap_max) {
-    sprintf(str,"Fix bond/create/musen: GMIN = %g is larger than GMAX = %g",
+    bpm_error_all(lmp,FLERR,"Fix bond/create/musen: GMIN = %g is larger than GMAX = %g",
             gap_min,gap_max);
-    error->all(FLERR,str);
   }
 
   vector_flag = 1;
@@ -498,7 +492,6 @@ void FixBondCreateMusen::connect_and_count(std::vector<Candidate> &cand, bigint 
     if (pre.unite(pair_first(existing[k]),pair_second(existing[k]))) unions_pre++;
 
   std::vector<uint64_t> chosen;   // sorted pair IDs to select (connect)
-  char str[1024];
 
   if (connect_flag) {
     // all candidates in the global order (gap key, ID_i, ID_j)
@@ -556,14 +549,13 @@ void FixBondCreateMusen::connect_and_count(std::vector<Candidate> &cand, bigint 
       bigint single_all = 0, largest_all = 0;
       MPI_Allreduce(&single,&single_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
       MPI_Allreduce(&largest,&largest_all,1,MPI_LMP_BIGINT,MPI_MAX,world);
-      sprintf(str,"Fix bond/create/musen: 'connect yes': the pairs with a surface gap "
+      bpm_error_all(lmp,FLERR,"Fix bond/create/musen: 'connect yes': the pairs with a surface gap "
               "in [%g, %g] do not connect the " BIGINT_FORMAT " atoms of the group: they "
               "form " BIGINT_FORMAT " separate parts (the largest with " BIGINT_FORMAT
               " atoms), " BIGINT_FORMAT " atoms have no partner in the window; raise "
               "GMAX (the ghost cutoff must stay >= 2 r_max + GMAX) or delete the atoms "
               "that cannot be bonded",gap_min,gap_max,natoms,parts_all,largest_all,
               single_all);
-      error->all(FLERR,str);
     }
 
     // tree edges outside the smallest gaps replace the largest-gap others
@@ -640,21 +632,18 @@ void FixBondCreateMusen::find_size_classes()
     size_classes = all;
     if ((int) size_classes.size() > MAXCLASSES) too_many_all = 1;
   }
-  char str[512];
   if (too_many_all) {
-    sprintf(str,"Fix bond/create/musen: 'diameter ratio' makes one bond type per "
+    bpm_error_all(lmp,FLERR,"Fix bond/create/musen: 'diameter ratio' makes one bond type per "
             "particle size, but the group has more than %d different radii; use "
             "'diameter min D_b'",MAXCLASSES);
-    error->all(FLERR,str);
   }
   const int ntypes = (int) size_classes.size();
   if (btype + ntypes - 1 > atom->nbondtypes) {
-    sprintf(str,"Fix bond/create/musen: 'diameter ratio' needs one bond type per "
+    bpm_error_all(lmp,FLERR,"Fix bond/create/musen: 'diameter ratio' needs one bond type per "
             "particle size of the group (%d sizes: bond types %d..%d), but the data "
             "file declares %d bond types; declare %d bond types (the coefficients "
             "of type %d are copied to the others)",ntypes,btype,btype + ntypes - 1,
             atom->nbondtypes,btype + ntypes - 1,btype);
-    error->all(FLERR,str);
   }
 }
 
@@ -680,11 +669,10 @@ int FixBondCreateMusen::type_for_pair(int i, int j) const
 void FixBondCreateMusen::apply_diameter_rule()
 {
   if (diameter_mode == DIAMETER_NONE) return;
-  BondMusenElastic *b = dynamic_cast<BondMusenElastic *>(force->bond);
+  BondBPM *b = dynamic_cast<BondBPM *>(force->bond);
   if (!b)
     error->all(FLERR,"Fix bond/create/musen: keyword 'diameter' requires "
-               "bond_style musen/elastic");
-  const BPM::BondType p = b->bond_type_params(btype);
+               "bond_style musen/elastic or musen/viscoelastic (a liggghts-bpm bond style)");
   const int ntypes = diameter_mode == DIAMETER_RATIO ? (int) size_classes.size() : 1;
   std::string text;
   char line[256];
@@ -692,19 +680,11 @@ void FixBondCreateMusen::apply_diameter_rule()
     const int t = btype + k;
     const double D = diameter_mode == DIAMETER_RATIO ?
       diameter_value*size_classes[k] : diameter_value;
-    char s[6][64];
-    sprintf(s[0],"%d",t);
-    sprintf(s[1],"%.17g",p.E);
-    sprintf(s[2],"%.17g",p.nu);
-    sprintf(s[3],"%.17g",p.sigma_n);
-    sprintf(s[4],"%.17g",p.sigma_t);
-    sprintf(s[5],"%.17g",D);
-    char *args[6] = {s[0],s[1],s[2],s[3],s[4],s[5]};
-    b->coeff(6,args);
+    b->set_bond_diameter(t,D,btype);
     if (diameter_mode == DIAMETER_RATIO)
-      sprintf(line,"  bond type %d: smaller particle r = %g, D_b = %g\n",t,
-              size_classes[k],D);
-    else sprintf(line,"  bond type %d: D_b = %g\n",t,D);
+      bpm_format_line(line,sizeof(line),"  bond type %d: smaller particle r = %g, D_b = %g\n",
+                      t,size_classes[k],D);
+    else bpm_format_line(line,sizeof(line),"  bond type %d: D_b = %g\n",t,D);
     text += line;
   }
   if (comm->me == 0) {
@@ -719,7 +699,6 @@ void FixBondCreateMusen::apply_diameter_rule()
 void FixBondCreateMusen::create_bonds()
 {
   const double t0 = MPI_Wtime();
-  char str[1024];
   const int nlocal = atom->nlocal;
   double *radius = atom->radius;
   int *mask = atom->mask;
@@ -739,11 +718,10 @@ void FixBondCreateMusen::create_bonds()
   if (comm->cutghost[2] < cutghost) cutghost = comm->cutghost[2];
   const double longest = 2.0*rmax + gap_max;
   if (natoms > 1 && longest > cutghost) {
-    sprintf(str,"Fix bond/create/musen: the ghost cutoff (%g) is shorter than "
+    bpm_error_all(lmp,FLERR,"Fix bond/create/musen: the ghost cutoff (%g) is shorter than "
             "2 r_max + GMAX = %g, the longest center distance of a bond it may "
             "create: partners on other MPI ranks would be missed; use 'communicate "
             "single cutoff X vel yes' with X >= %g",cutghost,longest,longest);
-    error->all(FLERR,str);
   }
 
   if (diameter_mode == DIAMETER_RATIO) find_size_classes();
@@ -758,12 +736,11 @@ void FixBondCreateMusen::create_bonds()
     ntarget = (bigint) ceil(0.5*coordination_target*(double) natoms - 1.0e-9);
     if (ntarget > nc_all) {
       const double zmax = natoms > 0 ? 2.0*nc_all/(double) natoms : 0.0;
-      sprintf(str,"Fix bond/create/musen: target coordination %g is not reachable "
+      bpm_error_all(lmp,FLERR,"Fix bond/create/musen: target coordination %g is not reachable "
               "with gaps in [%g, %g]: the window holds " BIGINT_FORMAT " pairs of the "
               BIGINT_FORMAT " atoms, i.e. a mean coordination of at most %g; raise "
               "GMAX (or lower the target)",coordination_target,gap_min,gap_max,
               nc_all,natoms,zmax);
-      error->all(FLERR,str);
     }
     select_by_coordination(cand,ntarget);
   } else {
@@ -781,33 +758,20 @@ void FixBondCreateMusen::create_bonds()
   int need = 0;
   MPI_Allreduce(&need_local,&need,1,MPI_INT,MPI_MAX,world);
   if (need > atom->bond_per_atom) {
-    sprintf(str,"Fix bond/create/musen: no free bond slots: an atom needs %d bond "
+    bpm_error_all(lmp,FLERR,"Fix bond/create/musen: no free bond slots: an atom needs %d bond "
             "slots (it stores its bonds to larger neighbours and half of those to "
             "equal ones), %d per atom are "
             "reserved; reserve them with 'N extra bond per atom' in the header of the "
             "data file read by read_data (LIGGGHTS 3.8's create_box cannot reserve "
             "bond slots: a deck that inserts its particles first reads a data file "
             "with 0 atoms and that header line)",need,atom->bond_per_atom);
-    error->all(FLERR,str);
   }
   slots_used = need;
 
   apply_diameter_rule();
 
-  // history slots of musen/elastic, reset so L0 is taken at the first use
-  FixBondHistoryMusen *hist = NULL;
-  BondMusenElastic *bme = dynamic_cast<BondMusenElastic *>(force->bond);
-  if (bme) {
-    int ifix = modify->find_fix(HISTORY_FIX_ID);
-    if (ifix >= 0 && strcmp(modify->fix[ifix]->style,"bond/history/musen") == 0)
-      hist = static_cast<FixBondHistoryMusen *>(modify->fix[ifix]);
-    if (!hist)
-      error->all(FLERR,"Fix bond/create/musen: bond_style musen/elastic has no "
-                 "history fix (was the bond style initialised?)");
-    if (hist->slots_per_atom < atom->bond_per_atom)
-      error->all(FLERR,"Fix bond/create/musen: the bond history holds fewer slots "
-                 "per atom than atom->bond_per_atom");
-  }
+  // history slots of a liggghts-bpm bond style, reset so L0 is taken at the first use
+  BondBPM *bpm = dynamic_cast<BondBPM *>(force->bond);
 
   int **bond_atom = atom->bond_atom;
   int **bond_type = atom->bond_type;
@@ -819,13 +783,13 @@ void FixBondCreateMusen::create_bonds()
     bond_atom[i][m] = cand[k].tag_j;
     bond_type[i][m] = type_for_pair(i,cand[k].j);
     num_bond[i]++;
-    if (hist) hist->reset_slot(i,m);
+    if (bpm) bpm->reset_bond_history(i,m);
     created++;
   }
   bigint created_all = 0;
   MPI_Allreduce(&created,&created_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
   atom->nbonds += created_all;
-  if (bme) bme->topology_changed();
+  if (bpm) bpm->topology_changed();
 
   stats[0] = (double) created_all;
   stats[1] = natoms > 0 ? 2.0*created_all/(double) natoms : 0.0;
@@ -880,47 +844,47 @@ void FixBondCreateMusen::report(const std::vector<Candidate> &cand, bigint natom
   char line[512];
   char types[64];
   if (diameter_mode == DIAMETER_RATIO && size_classes.size() > 1)
-    sprintf(types,"types %d..%d",btype,btype + (int) size_classes.size() - 1);
-  else sprintf(types,"type %d",btype);
-  sprintf(line,"fix bond/create/musen: " BIGINT_FORMAT " bonds of %s created "
+    snprintf(types,sizeof(types),"types %d..%d",btype,btype + (int) size_classes.size() - 1);
+  else snprintf(types,sizeof(types),"type %d",btype);
+  snprintf(line,sizeof(line),"fix bond/create/musen: " BIGINT_FORMAT " bonds of %s created "
           "between " BIGINT_FORMAT " atoms of group %s (%.3f s)\n",ncreated,types,
           natoms,group->names[igroup],seconds);
   text += line;
-  sprintf(line,"  " BIGINT_FORMAT " candidate pairs (not yet bonded) with a surface gap "
+  snprintf(line,sizeof(line),"  " BIGINT_FORMAT " candidate pairs (not yet bonded) with a surface gap "
           "in [%g, %g]\n",
           ncandidates,gap_min,gap_max);
   text += line;
-  sprintf(line,"  bond slots: at most %d used on one atom, %d per atom reserved\n",
+  snprintf(line,sizeof(line),"  bond slots: at most %d used on one atom, %d per atom reserved\n",
           slots_used,atom->bond_per_atom);
   text += line;
-  sprintf(line,"  mean coordination %.4f",stats[1]);
+  snprintf(line,sizeof(line),"  mean coordination %.4f",stats[1]);
   text += line;
   if (coordination_flag) {
-    sprintf(line," (target %g)",coordination_target);
+    snprintf(line,sizeof(line)," (target %g)",coordination_target);
     text += line;
   }
   text += "\n  coordination histogram (bonds per atom: atoms):";
   for (int c = 0; c <= cmax; c++) {
-    sprintf(line," %d:" BIGINT_FORMAT,c,hall[c]);
+    snprintf(line,sizeof(line)," %d:" BIGINT_FORMAT,c,hall[c]);
     text += line;
   }
   text += "\n";
-  if (ncreated > 0) sprintf(line,"  surface gap of the bonded pairs: min %g, max %g "
+  if (ncreated > 0) snprintf(line,sizeof(line),"  surface gap of the bonded pairs: min %g, max %g "
                             "(window [%g, %g])\n",gmin,gmax,gap_min,gap_max);
-  else sprintf(line,"  no pair in the gap window [%g, %g]\n",gap_min,gap_max);
+  else snprintf(line,sizeof(line),"  no pair in the gap window [%g, %g]\n",gap_min,gap_max);
   text += line;
   if (connect_flag) {
-    sprintf(line,"  connect yes: " BIGINT_FORMAT " bonds of the spanning tree were not "
+    snprintf(line,sizeof(line),"  connect yes: " BIGINT_FORMAT " bonds of the spanning tree were not "
             "among the smallest gaps and replace the largest-gap ones (the smallest "
             "gaps alone: " BIGINT_FORMAT " atoms without a bond, " BIGINT_FORMAT
             " connected parts)\n",njoin,nisolated_greedy,nparts_greedy);
     text += line;
   }
   if (nparts == 1)
-    sprintf(line,"  bonded network: 1 connected part, all " BIGINT_FORMAT " atoms of "
+    snprintf(line,sizeof(line),"  bonded network: 1 connected part, all " BIGINT_FORMAT " atoms of "
             "the group\n",natoms);
   else
-    sprintf(line,"  bonded network: " BIGINT_FORMAT " connected parts, the largest "
+    snprintf(line,sizeof(line),"  bonded network: " BIGINT_FORMAT " connected parts, the largest "
             "with " BIGINT_FORMAT " of the " BIGINT_FORMAT " atoms (bonds made here and "
             "existing ones)\n",nparts,largest_part,natoms);
   text += line;

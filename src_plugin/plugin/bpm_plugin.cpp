@@ -19,6 +19,8 @@
 #include "modify.h"
 #include "error.h"
 #include "bond.h"
+#include "bpm_error.h"
+#include <string>
 #include <dlfcn.h>
 #include <cstdio>
 #include <cstdlib>
@@ -124,10 +126,11 @@ Bond *Force::new_bond(const char *style, const char *suffix, int &sflag)
       return bond_styles[k].create(lmp);
     }
   if (strncmp(style, "musen/", 6) == 0) {
-    char str[512];
-    snprintf(str, sizeof(str), "Invalid bond style '%s': liggghts-bpm %s "
-             "provides bond_style musen/elastic", style, BPM_VERSION);
-    error->all(FLERR, str);
+    std::string names;
+    for (int k = 0; k < n_bond_styles; k++)
+      names += std::string(k ? ", " : "") + bond_styles[k].name;
+    bpm_error_all(lmp, FLERR, "Invalid bond style '%s': liggghts-bpm %s provides "
+                  "bond_style %s", style, BPM_VERSION, names.c_str());
   }
   static NewBondFn orig = (NewBondFn) original(NEW_BOND_SYMBOL);
   return orig(this, style, suffix, sflag);

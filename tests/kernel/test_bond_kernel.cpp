@@ -119,21 +119,21 @@ struct Bond {
     const double d[3] = {a.x[0]-b.x[0], a.x[1]-b.x[1], a.x[2]-b.x[2]};
     return init_history(h, o.length_mode, d, a.r, b.r, t);
   }
-  // the scalar kernel; every incrementing objective update is also run
-  // through the batched kernel of the bond loop, which must agree
+  // the scalar kernel (the test oracle); every update of a live bond, with
+  // or without increment, in both rotation modes, is also run through the
+  // batched production kernel of the bond loop, which must agree
   bool update(const Particle &a, const Particle &b, double dt, bool inc, BondResult &r)
   {
     const double d[3] = {a.x[0]-b.x[0], a.x[1]-b.x[1], a.x[2]-b.x[2]};
-    const bool batch_applies = inc && o.rotation_mode == ROTATION_OBJECTIVE &&
-                               history_initialised(h) && !history_broken(h);
+    const bool batch_applies = history_initialised(h) && !history_broken(h);
     double hb[HISTORY_SIZE];
     for (int k = 0; k < HISTORY_SIZE; k++) hb[k] = h[k];
     const bool ok = update_bond(t, o, a.state(), b.state(), d, dt, inc, h, r);
-    if (batch_applies) check_batch_agrees(a, b, d, dt, hb, ok, r);
+    if (batch_applies) check_batch_agrees(a, b, d, dt, inc, hb, ok, r);
     return ok;
   }
   void check_batch_agrees(const Particle &a, const Particle &b, const double *d, double dt,
-                          double *hb, bool ok, const BondResult &r);
+                          bool inc, double *hb, bool ok, const BondResult &r);
   double *Ft() { return h + H_FT; }
   double *Mt() { return h + H_MT; }
   double *Mn() { return h + H_MN; }
@@ -141,7 +141,8 @@ struct Bond {
 
 // bond in column `col` of a batch whose other columns hold an unrelated bond
 void run_in_batch(const BondType &t, const BondOptions &o, const Particle &a, const Particle &b,
-                  const double *d, double dt, double *h, int col, int nfill, BondBatch &B)
+                  const double *d, double dt, double *h, int col, int nfill, BondBatch &B,
+                  bool inc = true)
 {
   B.n = nfill;
   for (int k = 0; k < nfill; k++) {
@@ -157,7 +158,7 @@ void run_in_batch(const BondType &t, const BondOptions &o, const Particle &a, co
     B.load(k, t, k == col ? a.r : 10e-6, k == col ? b.r : 12e-6, k == col ? h : hk);
     B.mi[k] = k == col ? a.m : 1e-11; B.mj[k] = k == col ? b.m : 2e-11;
   }
-  update_batch(B, o, dt, WANT_ALL);
+  update_batch(B, o, dt, WANT_ALL, inc);
   B.store(col, h);
 }
 
@@ -183,14 +184,14 @@ void expect_outputs_agree(const BondBatch &B, int col, const BondResult &r,
 }
 
 void Bond::check_batch_agrees(const Particle &a, const Particle &b, const double *d, double dt,
-                              double *hb, bool ok, const BondResult &r)
+                              bool inc, double *hb, bool ok, const BondResult &r)
 {
   static int call = 0;
   const int col = call % BATCH_SIZE, nfill = 1 + (call*7) % BATCH_SIZE > col ?
                   1 + (call*7) % BATCH_SIZE : col + 1;
   call++;
   BondBatch B;
-  run_in_batch(t, o, a, b, d, dt, hb, col, nfill, B);
+  run_in_batch(t, o, a, b, d, dt, hb, col, nfill, B, inc);
   const BondSection s = bond_section(t.diameter, a.r, b.r);
   const double Ffloor = 1e-14*t.E*s.A, Mfloor = Ffloor*s.R;
   EXPECT_EQ(B.broke[col] != 0, !ok) << "breakage decision";
@@ -201,6 +202,12 @@ void Bond::check_batch_agrees(const Particle &a, const Particle &b, const double
   for (int m = 0; m < 3; m++) EXPECT_EQ(hb[H_DPREV+m], h[H_DPREV+m]);
   EXPECT_EQ(hb[H_L0], h[H_L0]);
   if (ok) expect_outputs_agree(B, col, r, Ffloor, Mfloor);
+  if (ok) {   // the reported quantities (computes, single())
+    EXPECT_NEAR(B.sigma[col], r.sigma, 1e-10*std::fabs(r.sigma) + 1e-14*t.E);
+    EXPECT_NEAR(B.tau[col], r.tau, 1e-10*std::fabs(r.tau) + 1e-14*t.E);
+    EXPECT_NEAR(B.normal_force[col], r.normal_force, 1e-10*std::fabs(r.normal_force) + Ffloor);
+    EXPECT_NEAR(B.stretch[col], r.strain, 1e-14);
+  }
 }
 
 // pair along +x: j at the origin, i at (Lc, 0, 0): d = (Lc, 0, 0), n = +x

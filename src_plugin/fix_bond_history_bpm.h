@@ -1,8 +1,12 @@
 /* ----------------------------------------------------------------------
-   liggghts-bpm: per-bond history of bond_style musen/elastic
+   liggghts-bpm: per-bond history of the plugin's bond styles (BondBPM)
 
-   Companion fix created by the bond style (ID BPM_BOND_HISTORY). It keeps
-   BPM::HISTORY_SIZE doubles per bond of each owning atom (rows of one pool,
+     fix BPM_BOND_HISTORY all bond/history/bpm WIDTH BROKEN_COLUMN
+
+   Companion fix created by the bond style (ID FixBondHistoryBPM::ID). It
+   keeps WIDTH doubles per bond of each owning atom, the row layout of the
+   bond law (column 0: L0, > 0 once the bond is used; BROKEN_COLUMN != 0
+   once it broke), as rows of one pool,
    a block of num_bond rows per owned atom; ghosts hold none), and copies,
    migrates (exchange) and restarts them with the atom. At every
    reneighboring the pool is rebuilt in the order of the local bond list, so
@@ -11,22 +15,24 @@
 
 #ifdef FIX_CLASS
 
-FixStyle(bond/history/musen,FixBondHistoryMusen)
+FixStyle(bond/history/bpm,FixBondHistoryBPM)
 
 #else
 
-#ifndef LMP_FIX_BOND_HISTORY_MUSEN_H
-#define LMP_FIX_BOND_HISTORY_MUSEN_H
+#ifndef LMP_FIX_BOND_HISTORY_BPM_H
+#define LMP_FIX_BOND_HISTORY_BPM_H
 
 #include "fix.h"
-#include "bpm_bond_kernel.h"
 
 namespace LAMMPS_NS {
 
-class FixBondHistoryMusen : public Fix {
+class FixBondHistoryBPM : public Fix {
  public:
-  FixBondHistoryMusen(class LAMMPS *, int, char **);
-  ~FixBondHistoryMusen();
+  static const char ID[];            // "BPM_BOND_HISTORY", the one definition
+  static const int RESTART_VERSION;  // of the global and per-atom restart blocks
+
+  FixBondHistoryBPM(class LAMMPS *, int, char **);
+  ~FixBondHistoryBPM();
   int setmask();
   void setup_pre_neighbor();
   void pre_neighbor();
@@ -47,9 +53,9 @@ class FixBondHistoryMusen : public Fix {
   double memory_usage();
 
   // history of bond slot m of local atom i (m < rows_of(i))
-  double *slot(int i, int m) { return pool + (bigint) (first_row[i] + m)*BPM::HISTORY_SIZE; }
+  double *slot(int i, int m) { return pool + (bigint) (first_row[i] + m)*width; }
   int row(int i, int m) const { return first_row[i] + m; }
-  double *row_ptr(int r) { return pool + (bigint) r*BPM::HISTORY_SIZE; }
+  double *row_ptr(int r) { return pool + (bigint) r*width; }
   int rows_of(int i) const { return nrows_atom[i]; }
   // reset one slot so the bond is initialised (L0 taken) at its next use
   // (gives atom i rows up to m if it has fewer)
@@ -63,6 +69,9 @@ class FixBondHistoryMusen : public Fix {
   // than the communication cutoff
   void check_bond_partners(bool check_length);
 
+  int width;                // doubles per bond (the bond law's row)
+  int broken_column;        // column of the broken flag
+  bool broken(const double *h) const { return h[broken_column] != 0.0; }
   int slots_per_atom;       // atom->bond_per_atom at creation (restart check)
   bigint last_increment_step; // step whose increments are in the history
   bigint nbroken_removed;     // broken bonds already removed from the topology

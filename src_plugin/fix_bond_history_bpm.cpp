@@ -1,13 +1,15 @@
 /* ----------------------------------------------------------------------
-   liggghts-bpm: per-bond history of bond_style musen/elastic
+   liggghts-bpm: per-bond history of the plugin's bond styles
+   (see fix_bond_history_bpm.h)
 ------------------------------------------------------------------------- */
 
-#include "fix_bond_history_musen.h"
+#include "fix_bond_history_bpm.h"
 #include "atom.h"
 #include "bpm_error.h"
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
+#include "force.h"
 #include "memory.h"
 #include "update.h"
 #include <cstdio>
@@ -19,15 +21,28 @@ using namespace FixConst;
 
 /* ---------------------------------------------------------------------- */
 
-FixBondHistoryMusen::FixBondHistoryMusen(LAMMPS *lmp, int narg, char **arg) :
-  Fix(lmp, narg, arg), layout_version(0), slots_per_atom(0),
+const char FixBondHistoryBPM::ID[] = "BPM_BOND_HISTORY";
+const int FixBondHistoryBPM::RESTART_VERSION = 2;
+
+// the global restart block starts with this tag (below -1, which the old,
+// unversioned block began with: its last increment step, >= -1)
+static double version_tag(int version) { return -1000.0 - version; }
+
+FixBondHistoryBPM::FixBondHistoryBPM(LAMMPS *lmp, int narg, char **arg) :
+  Fix(lmp, narg, arg), layout_version(0), width(0), broken_column(0), slots_per_atom(0),
   last_increment_step(-1), nbroken_removed(0), nmax(0), first_row(NULL),
   nrows_atom(NULL), pool(NULL), nrows(0), maxrows(0)
 {
-  if (narg != 3) error->all(FLERR,"Illegal fix bond/history/musen command: "
-                            "it takes no arguments (created by bond_style musen/elastic)");
+  if (narg != 5) error->all(FLERR,"Illegal fix bond/history/bpm command: it takes the "
+                            "row width and the broken flag's column (it is created by "
+                            "the bond style)");
+  width = force->inumeric(FLERR,arg[3]);
+  broken_column = force->inumeric(FLERR,arg[4]);
+  if (width < 2 || width > 1024 || broken_column < 1 || broken_column >= width)
+    bpm_error_all(lmp,FLERR,"Fix bond/history/bpm: row width %d / broken column %d out "
+                  "of range (width 2..1024, column 1..width-1)",width,broken_column);
   if (atom->molecular == 0)
-    error->all(FLERR,"Fix bond/history/musen requires an atom style with bonds");
+    error->all(FLERR,"Fix bond/history/bpm requires an atom style with bonds");
   slots_per_atom = atom->bond_per_atom;
   if (slots_per_atom < 1) slots_per_atom = 1;
 
@@ -39,7 +54,7 @@ FixBondHistoryMusen::FixBondHistoryMusen(LAMMPS *lmp, int narg, char **arg) :
   atom->add_callback(1);
 }
 
-FixBondHistoryMusen::~FixBondHistoryMusen()
+FixBondHistoryBPM::~FixBondHistoryBPM()
 {
   atom->delete_callback(id,0);
   atom->delete_callback(id,1);
@@ -48,7 +63,7 @@ FixBondHistoryMusen::~FixBondHistoryMusen()
   memory->sfree(pool);
 }
 
-int FixBondHistoryMusen::setmask()
+int FixBondHistoryBPM::setmask()
 {
   int mask = 0;
   mask |= PRE_NEIGHBOR;
@@ -61,7 +76,7 @@ int FixBondHistoryMusen::setmask()
    for them: give a message that names the communication cutoff
 ------------------------------------------------------------------------- */
 
-void FixBondHistoryMusen::check_bond_partners(bool check_length)
+void FixBondHistoryBPM::check_bond_partners(bool check_length)
 {
   const int nlocal = atom->nlocal;
   int *num_bond = atom->num_bond;
@@ -75,14 +90,12 @@ void FixBondHistoryMusen::check_bond_partners(bool check_length)
       if (bond_type[i][m] <= 0) continue;
       int j = atom->map(bond_atom[i][m]);
       if (j < 0) {
-        char str[512];
-        sprintf(str,"Bond style musen/elastic: atom %d of the bond %d-%d is not "
-                "known on proc %d at step " BIGINT_FORMAT ": the communication "
-                "cutoff (%g) is shorter than this bond; use 'communicate single "
-                "cutoff X vel yes' with X above the longest bond's center distance",
-                bond_atom[i][m],atom->tag[i],bond_atom[i][m],comm->me,
-                update->ntimestep,cutghost);
-        bpm_error_one(lmp,FLERR,str);
+        bpm_error_one(lmp,FLERR,"Bond style %s: atom %d of the bond %d-%d is not "
+                      "known on proc %d at step " BIGINT_FORMAT ": the communication "
+                      "cutoff (%g) is shorter than this bond; use 'communicate single "
+                      "cutoff X vel yes' with X above the longest bond's center distance",
+                      force->bond_style,bond_atom[i][m],atom->tag[i],bond_atom[i][m],
+                      comm->me,update->ntimestep,cutghost);
       }
       if (!check_length) continue;
       j = domain->closest_image(i,j);
@@ -94,23 +107,22 @@ void FixBondHistoryMusen::check_bond_partners(bool check_length)
   double longest_all;
   MPI_Allreduce(&longest,&longest_all,1,MPI_DOUBLE,MPI_MAX,world);
   if (longest_all > cutghost) {
-    char str[512];
-    sprintf(str,"Bond style musen/elastic: the communication cutoff (%g) is "
-            "shorter than the longest bond (center distance %g): bond partners "
-            "would be missing on other MPI ranks; use 'communicate single cutoff "
-            "X vel yes' with X > %g",cutghost,longest_all,longest_all);
-    error->all(FLERR,str);
+    bpm_error_all(lmp,FLERR,"Bond style %s: the communication cutoff (%g) is "
+                  "shorter than the longest bond (center distance %g): bond partners "
+                  "would be missing on other MPI ranks; use 'communicate single cutoff "
+                  "X vel yes' with X > %g",force->bond_style,cutghost,longest_all,
+                  longest_all);
   }
 }
 
-void FixBondHistoryMusen::setup_pre_neighbor()
+void FixBondHistoryBPM::setup_pre_neighbor()
 {
   remove_broken_bonds();
   compact();
   check_bond_partners(true);
 }
 
-void FixBondHistoryMusen::pre_neighbor()
+void FixBondHistoryBPM::pre_neighbor()
 {
   remove_broken_bonds();
   compact();
@@ -123,7 +135,7 @@ void FixBondHistoryMusen::pre_neighbor()
    moves into the broken one, with its history. Bond types are never negated.
 ------------------------------------------------------------------------- */
 
-void FixBondHistoryMusen::remove_broken_bonds()
+void FixBondHistoryBPM::remove_broken_bonds()
 {
   const int nlocal = atom->nlocal;
   int *num_bond = atom->num_bond;
@@ -132,13 +144,13 @@ void FixBondHistoryMusen::remove_broken_bonds()
   bigint removed = 0;
   for (int i = 0; i < nlocal; i++)
     for (int m = num_bond[i] - 1; m >= 0; m--) {
-      if (m >= nrows_atom[i] || !BPM::history_broken(slot(i,m))) continue;
+      if (m >= nrows_atom[i] || !broken(slot(i,m))) continue;
       const int last = num_bond[i] - 1;
       if (m != last) {
         bond_atom[i][m] = bond_atom[i][last];
         bond_type[i][m] = bond_type[i][last];
         if (last < nrows_atom[i])
-          memcpy(slot(i,m),slot(i,last),sizeof(double)*BPM::HISTORY_SIZE);
+          memcpy(slot(i,m),slot(i,last),sizeof(double)*width);
         else reset_slot(i,m);
       }
       if (last < nrows_atom[i]) reset_slot(i,last);
@@ -158,55 +170,55 @@ void FixBondHistoryMusen::remove_broken_bonds()
    the end, compact() rebuilds the pool in local atom order
 ------------------------------------------------------------------------- */
 
-int FixBondHistoryMusen::new_block(int n)
+int FixBondHistoryBPM::new_block(int n)
 {
   if (n <= 0) return -1;
   if (nrows + n > maxrows) {
     bigint want = (bigint) (nrows + n) + (nrows + n)/4 + 1024;
-    if (want > MAXSMALLINT/BPM::HISTORY_SIZE)
-      bpm_error_one(lmp,FLERR,"Fix bond/history/musen: too many bonds on one proc");
+    if (want > MAXSMALLINT/width)
+      bpm_error_one(lmp,FLERR,"Fix bond/history/bpm: too many bonds on one proc");
     maxrows = (int) want;
-    pool = (double *) memory->srealloc(pool,(bigint) maxrows*BPM::HISTORY_SIZE*sizeof(double),
-                                       "bond/history/musen:pool");
+    pool = (double *) memory->srealloc(pool,(bigint) maxrows*width*sizeof(double),
+                                       "bond/history/bpm:pool");
     layout_version++;
   }
   const int first = nrows;
-  memset(row_ptr(first),0,sizeof(double)*n*BPM::HISTORY_SIZE);
+  memset(row_ptr(first),0,sizeof(double)*n*width);
   nrows += n;
   return first;
 }
 
-void FixBondHistoryMusen::ensure_rows(int i, int n)
+void FixBondHistoryBPM::ensure_rows(int i, int n)
 {
   if (nrows_atom[i] >= n) return;
   const int old_first = first_row[i], old_n = nrows_atom[i];
   const int first = new_block(n);           // may move the pool
   if (old_n > 0)
-    memcpy(row_ptr(first),row_ptr(old_first),sizeof(double)*old_n*BPM::HISTORY_SIZE);
+    memcpy(row_ptr(first),row_ptr(old_first),sizeof(double)*old_n*width);
   first_row[i] = first;
   nrows_atom[i] = n;
   layout_version++;
 }
 
-void FixBondHistoryMusen::compact()
+void FixBondHistoryBPM::compact()
 {
   const int nlocal = atom->nlocal;
   int *num_bond = atom->num_bond;
   bigint total = 0;
   for (int i = 0; i < nlocal; i++) total += num_bond[i];
-  if (total > MAXSMALLINT/BPM::HISTORY_SIZE)
-    bpm_error_one(lmp,FLERR,"Fix bond/history/musen: too many bonds on one proc");
+  if (total > MAXSMALLINT/width)
+    bpm_error_one(lmp,FLERR,"Fix bond/history/bpm: too many bonds on one proc");
   const int ntotal = (int) total;
   const int newmax = ntotal + ntotal/16 + 256;
-  double *fresh = (double *) memory->smalloc((bigint) newmax*BPM::HISTORY_SIZE*sizeof(double),
-                                             "bond/history/musen:pool");
+  double *fresh = (double *) memory->smalloc((bigint) newmax*width*sizeof(double),
+                                             "bond/history/bpm:pool");
   int r = 0;
   for (int i = 0; i < nlocal; i++) {
     const int n = num_bond[i];
     const int keep = n < nrows_atom[i] ? n : nrows_atom[i];
-    double *dst = fresh + (bigint) r*BPM::HISTORY_SIZE;
-    if (keep > 0) memcpy(dst,row_ptr(first_row[i]),sizeof(double)*keep*BPM::HISTORY_SIZE);
-    if (n > keep) memset(dst + keep*BPM::HISTORY_SIZE,0,sizeof(double)*(n-keep)*BPM::HISTORY_SIZE);
+    double *dst = fresh + (bigint) r*width;
+    if (keep > 0) memcpy(dst,row_ptr(first_row[i]),sizeof(double)*keep*width);
+    if (n > keep) memset(dst + keep*width,0,sizeof(double)*(n-keep)*width);
     first_row[i] = n > 0 ? r : -1;
     nrows_atom[i] = n;
     r += n;
@@ -220,94 +232,99 @@ void FixBondHistoryMusen::compact()
 
 /* ---------------------------------------------------------------------- */
 
-void FixBondHistoryMusen::grow_arrays(int nmax_new)
+void FixBondHistoryBPM::grow_arrays(int nmax_new)
 {
-  memory->grow(first_row,nmax_new,"bond/history/musen:first_row");
-  memory->grow(nrows_atom,nmax_new,"bond/history/musen:nrows_atom");
+  memory->grow(first_row,nmax_new,"bond/history/bpm:first_row");
+  memory->grow(nrows_atom,nmax_new,"bond/history/bpm:nrows_atom");
   for (int i = nmax; i < nmax_new; i++) { first_row[i] = -1; nrows_atom[i] = 0; }
   if (nmax_new > nmax) nmax = nmax_new;
 }
 
 // atom i's data moves to j (atom deletion, sorting): the block goes with it
-void FixBondHistoryMusen::copy_arrays(int i, int j, int /*delflag*/)
+void FixBondHistoryBPM::copy_arrays(int i, int j, int /*delflag*/)
 {
   first_row[j] = first_row[i];
   nrows_atom[j] = nrows_atom[i];
 }
 
-void FixBondHistoryMusen::set_arrays(int i)
+void FixBondHistoryBPM::set_arrays(int i)
 {
   first_row[i] = -1;
   nrows_atom[i] = 0;
 }
 
-void FixBondHistoryMusen::reset_slot(int i, int m)
+void FixBondHistoryBPM::reset_slot(int i, int m)
 {
   ensure_rows(i,m+1);
-  memset(slot(i,m),0,sizeof(double)*BPM::HISTORY_SIZE);
+  memset(slot(i,m),0,sizeof(double)*width);
 }
 
 /* ----------------------------------------------------------------------
    exchange and restart carry the used rows only: [count, rows...]
 ------------------------------------------------------------------------- */
 
-int FixBondHistoryMusen::pack_exchange(int i, double *buf)
+int FixBondHistoryBPM::pack_exchange(int i, double *buf)
 {
   int nslots = atom->num_bond[i];
   if (nslots > nrows_atom[i]) nslots = nrows_atom[i];
-  const int n = nslots*BPM::HISTORY_SIZE;
+  const int n = nslots*width;
   buf[0] = nslots;
   if (n > 0) memcpy(&buf[1],slot(i,0),sizeof(double)*n);
   return n + 1;
 }
 
-int FixBondHistoryMusen::unpack_exchange(int nlocal, double *buf)
+int FixBondHistoryBPM::unpack_exchange(int nlocal, double *buf)
 {
   const int nslots = static_cast<int>(buf[0]);
-  const int n = nslots*BPM::HISTORY_SIZE;
+  const int n = nslots*width;
   first_row[nlocal] = new_block(nslots);
   nrows_atom[nlocal] = nslots;
   if (n > 0) memcpy(slot(nlocal,0),&buf[1],sizeof(double)*n);
   return n + 1;
 }
 
-int FixBondHistoryMusen::pack_restart(int i, double *buf)
+int FixBondHistoryBPM::pack_restart(int i, double *buf)
 {
   int nslots = atom->num_bond[i];
   if (nslots > nrows_atom[i]) nslots = nrows_atom[i];
-  const int n = nslots*BPM::HISTORY_SIZE;
+  const int n = nslots*width;
   buf[0] = n + 2;        // LAMMPS convention: first value = size of this block
   buf[1] = nslots;
   if (n > 0) memcpy(&buf[2],slot(i,0),sizeof(double)*n);
   return n + 2;
 }
 
-void FixBondHistoryMusen::unpack_restart(int nlocal, int nth)
+void FixBondHistoryBPM::unpack_restart(int nlocal, int nth)
 {
   double **extra = atom->extra;
   int m = 0;
   for (int i = 0; i < nth; i++) m += static_cast<int>(extra[nlocal][m]);
+  const int size = static_cast<int>(extra[nlocal][m]);
   m++;
   int nslots = static_cast<int>(extra[nlocal][m++]);
   if (nslots > slots_per_atom)
-    bpm_error_one(lmp,FLERR,"Fix bond/history/musen: restart file has more bond slots "
+    bpm_error_one(lmp,FLERR,"Fix bond/history/bpm: restart file has more bond slots "
                "per atom than this run ('extra bond per atom' changed?)");
+  if (size != nslots*width + 2)
+    bpm_error_one(lmp,FLERR,"Fix bond/history/bpm: a per-atom block of the restart "
+                  "file holds %d values for %d bonds, expected %d (rows of %d doubles)",
+                  size - 2,nslots,nslots*width,width);
   first_row[nlocal] = new_block(nslots);
   nrows_atom[nlocal] = nslots;
   if (nslots > 0)
-    memcpy(slot(nlocal,0),&extra[nlocal][m],sizeof(double)*nslots*BPM::HISTORY_SIZE);
+    memcpy(slot(nlocal,0),&extra[nlocal][m],sizeof(double)*nslots*width);
 }
 
-int FixBondHistoryMusen::size_restart(int i)
+int FixBondHistoryBPM::size_restart(int i)
 {
   int nslots = atom->num_bond[i];
   if (nslots > nrows_atom[i]) nslots = nrows_atom[i];
-  return nslots*BPM::HISTORY_SIZE + 2;
+  return nslots*width + 2;
 }
 
-int FixBondHistoryMusen::maxsize_restart()
+int FixBondHistoryBPM::maxsize_restart()
 {
-  return slots_per_atom*BPM::HISTORY_SIZE + 2;
+  return slots_per_atom*width + 2;
 }
 
 /* ----------------------------------------------------------------------
@@ -315,26 +332,41 @@ int FixBondHistoryMusen::maxsize_restart()
    run (or a restarted one) never increments the same step twice
 ------------------------------------------------------------------------- */
 
-void FixBondHistoryMusen::write_restart(FILE *fp)
+void FixBondHistoryBPM::write_restart(FILE *fp)
 {
   if (comm->me != 0) return;
-  double list[3] = {static_cast<double>(last_increment_step),
+  double list[6] = {version_tag(RESTART_VERSION),
+                    static_cast<double>(width),
+                    static_cast<double>(broken_column),
+                    static_cast<double>(last_increment_step),
                     static_cast<double>(slots_per_atom),
                     static_cast<double>(nbroken_removed)};
-  int size = 3*sizeof(double);
+  int size = 6*sizeof(double);
   fwrite(&size,sizeof(int),1,fp);
-  fwrite(list,sizeof(double),3,fp);
+  fwrite(list,sizeof(double),6,fp);
 }
 
-void FixBondHistoryMusen::restart(char *buf)
+void FixBondHistoryBPM::restart(char *buf)
 {
   double *list = (double *) buf;
-  last_increment_step = static_cast<bigint>(list[0]);
-  nbroken_removed = static_cast<bigint>(list[2]);
+  if (list[0] != version_tag(RESTART_VERSION))
+    bpm_error_all(lmp,FLERR,"Fix bond/history/bpm: the restart file's bond history "
+                  "has no version %d block (found %s): it was written by an older "
+                  "liggghts-bpm; rerun the deck that wrote it with this version",
+                  RESTART_VERSION,list[0] >= -1.0 ? "an unversioned block" :
+                  "an unknown version");
+  const int w = static_cast<int>(list[1]), col = static_cast<int>(list[2]);
+  if (w != width || col != broken_column)
+    bpm_error_all(lmp,FLERR,"Fix bond/history/bpm: the restart file's bond history "
+                  "has rows of %d doubles (broken flag in column %d), bond style %s "
+                  "expects %d (column %d): the restart was written with another bond "
+                  "law",w,col,force->bond_style,width,broken_column);
+  last_increment_step = static_cast<bigint>(list[3]);
+  nbroken_removed = static_cast<bigint>(list[5]);
 }
 
-double FixBondHistoryMusen::memory_usage()
+double FixBondHistoryBPM::memory_usage()
 {
-  return static_cast<double>(maxrows)*BPM::HISTORY_SIZE*sizeof(double) +
+  return static_cast<double>(maxrows)*width*sizeof(double) +
     static_cast<double>(nmax)*2*sizeof(int);
 }

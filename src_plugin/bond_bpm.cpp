@@ -1,0 +1,473 @@
+/* ----------------------------------------------------------------------
+   liggghts-bpm: BondBPM, the law-neutral base of the bond styles
+   (see bond_bpm.h)
+------------------------------------------------------------------------- */
+
+#include "bond_bpm.h"
+#include "fix_bond_history_bpm.h"
+#include "atom.h"
+#include "bpm_error.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "force.h"
+#include "lammps.h"
+#include "memory.h"
+#include "modify.h"
+#include "neighbor.h"
+#include "update.h"
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+using namespace LAMMPS_NS;
+
+// first int of the bond style's restart block (the unversioned block of
+// liggghts-bpm 0.1 began with the length mode, 0 or 1)
+static const int BOND_RESTART_VERSION = 0x42504d02;   // "BPM" 2
+
+/* ---------------------------------------------------------------------- */
+
+BondBPM::BondBPM(LAMMPS *lmp) : Bond(lmp),
+  coeffs(NULL), fix_history(NULL), list(NULL), nlist(0),
+  maxlist(0), list_ncalls(-1), list_layout(-1)
+{
+  options.length_mode = BPM::LENGTH_SURFACE;
+  options.rotation_mode = BPM::ROTATION_OBJECTIVE;
+  options.breakable = true;
+  options.damping = 0.0;
+}
+
+BondBPM::~BondBPM()
+{
+  if (allocated) {
+    memory->destroy(setflag);
+    delete [] coeffs;
+  }
+  memory->sfree(list);
+}
+
+void BondBPM::allocate()
+{
+  allocated = 1;
+  const int n = atom->nbondtypes;
+  coeffs = new double[n+1][MAXCOEFF];
+  memset(coeffs,0,sizeof(double)*MAXCOEFF*(n+1));
+  memory->create(setflag,n+1,"bond:setflag");
+  for (int i = 1; i <= n; i++) setflag[i] = 0;
+}
+
+/* ----------------------------------------------------------------------
+   bond_style NAME [length surface|center] [rotation objective|musen]
+                   [break yes|no] [damping BETA]
+------------------------------------------------------------------------- */
+
+void BondBPM::settings(int narg, char **arg)
+{
+  const char *name = law().name;
+  int iarg = 0;
+  while (iarg < narg) {
+    if (iarg + 1 >= narg)
+      bpm_error_all(lmp,FLERR,"Bond style %s: keyword '%s' needs a value",name,arg[iarg]);
+    const char *key = arg[iarg], *val = arg[iarg+1];
+    if (strcmp(key,"length") == 0) {
+      if (strcmp(val,"surface") == 0) options.length_mode = BPM::LENGTH_SURFACE;
+      else if (strcmp(val,"center") == 0) options.length_mode = BPM::LENGTH_CENTER;
+      else bpm_error_all(lmp,FLERR,"Bond style %s: 'length' must be 'surface' or 'center'",
+                         name);
+    } else if (strcmp(key,"rotation") == 0) {
+      if (strcmp(val,"objective") == 0) options.rotation_mode = BPM::ROTATION_OBJECTIVE;
+      else if (strcmp(val,"musen") == 0) options.rotation_mode = BPM::ROTATION_MUSEN;
+      else bpm_error_all(lmp,FLERR,"Bond style %s: 'rotation' must be 'objective' or "
+                         "'musen'",name);
+    } else if (strcmp(key,"break") == 0) {
+      if (strcmp(val,"yes") == 0) options.breakable = true;
+      else if (strcmp(val,"no") == 0) options.breakable = false;
+      else bpm_error_all(lmp,FLERR,"Bond style %s: 'break' must be 'yes' or 'no'",name);
+    } else if (strcmp(key,"damping") == 0) {
+      options.damping = force->numeric(FLERR,val);
+      if (!(options.damping >= 0.0))
+        bpm_error_all(lmp,FLERR,"Bond style %s: 'damping' must be >= 0",name);
+    } else {
+      bpm_error_all(lmp,FLERR,"Bond style %s: unknown keyword '%s' "
+                    "(expected length, rotation, break or damping)",name,key);
+    }
+    iarg += 2;
+  }
+}
+
+/* ----------------------------------------------------------------------
+   bond_coeff N c_1 .. c_ncoeff (the law's coefficients)
+------------------------------------------------------------------------- */
+
+void BondBPM::coeff(int narg, char **arg)
+{
+  const BondLaw &L = law();
+  if (narg != L.ncoeff + 1)
+    bpm_error_all(lmp,FLERR,"Bond coeff for %s needs %d values: N %s",L.name,
+                  L.ncoeff + 1,L.coeff_usage);
+  if (!allocated) allocate();
+
+  int ilo,ihi;
+  force->bounds(arg[0],atom->nbondtypes,ilo,ihi);
+  double c[MAXCOEFF];
+  for (int k = 0; k < L.ncoeff; k++) c[k] = force->numeric(FLERR,arg[k+1]);
+  check_coeff(c);
+
+  int count = 0;
+  for (int i = ilo; i <= ihi; i++) {
+    for (int k = 0; k < L.ncoeff; k++) coeffs[i][k] = c[k];
+    set_type(i,c);
+    setflag[i] = 1;
+    count++;
+  }
+  if (count == 0) error->all(FLERR,"Incorrect args for bond coefficients");
+}
+
+double BondBPM::bond_diameter(int type) const
+{
+  return coeffs[type][law().diameter_coeff];
+}
+
+void BondBPM::set_bond_diameter(int type, double D, int from)
+{
+  const BondLaw &L = law();
+  if (!allocated || type < 1 || type > atom->nbondtypes || from < 1 ||
+      from > atom->nbondtypes || !setflag[from])
+    bpm_error_all(lmp,FLERR,"Bond style %s: cannot set the diameter of bond type %d "
+                  "from type %d (coefficients not set?)",L.name,type,from);
+  double c[MAXCOEFF];
+  for (int k = 0; k < L.ncoeff; k++) c[k] = coeffs[from][k];
+  c[L.diameter_coeff] = D;
+  check_coeff(c);
+  for (int k = 0; k < L.ncoeff; k++) coeffs[type][k] = c[k];
+  set_type(type,c);
+  setflag[type] = 1;
+}
+
+/* ---------------------------------------------------------------------- */
+
+void BondBPM::init_style()
+{
+  const char *name = law().name;
+  if (!atom->molecular || !atom->radius_flag || !atom->rmass_flag ||
+      !atom->omega_flag || !atom->torque_flag)
+    bpm_error_all(lmp,FLERR,"Bond style %s requires atom_style hybrid sphere "
+                  "molecular (atoms with radius, mass, omega, torque and bonds)",name);
+  if (!force->newton_bond)
+    bpm_error_all(lmp,FLERR,"Bond style %s requires newton_bond on: use 'newton off on'",
+                  name);
+  if (!comm->ghost_velocity)
+    bpm_error_all(lmp,FLERR,"Bond style %s needs ghost velocities and spins: "
+                  "use 'communicate single vel yes'",name);
+  if (atom->map_style == 0)
+    bpm_error_all(lmp,FLERR,"Bond style %s requires an atom map: "
+                  "use 'atom_modify map array'",name);
+  find_or_create_history_fix();
+}
+
+void BondBPM::find_or_create_history_fix()
+{
+  const BondLaw &L = law();
+  const int broken_column = BPM::H_BROKEN;   // every law's row starts with the elastic row
+  int ifix = modify->find_fix(FixBondHistoryBPM::ID);
+  if (ifix < 0) {
+    char width[16], column[16];
+    snprintf(width,sizeof(width),"%d",L.history_width);
+    snprintf(column,sizeof(column),"%d",broken_column);
+    char *fixarg[5];
+    fixarg[0] = (char *) FixBondHistoryBPM::ID;
+    fixarg[1] = (char *) "all";
+    fixarg[2] = (char *) "bond/history/bpm";
+    fixarg[3] = width;
+    fixarg[4] = column;
+    modify->add_fix(5,fixarg);
+    ifix = modify->find_fix(FixBondHistoryBPM::ID);
+  }
+  if (ifix < 0 || strcmp(modify->fix[ifix]->style,"bond/history/bpm") != 0)
+    bpm_error_all(lmp,FLERR,"Bond style %s could not create its history fix "
+                  "(fix style bond/history/bpm not registered?)",L.name);
+  fix_history = static_cast<FixBondHistoryBPM *>(modify->fix[ifix]);
+  if (fix_history->width != L.history_width || fix_history->broken_column != broken_column)
+    bpm_error_all(lmp,FLERR,"Bond style %s needs history rows of %d doubles (%s), but "
+                  "its history fix %s holds rows of %d: the bond style changed after "
+                  "bonds were used; start from a data file instead",L.name,
+                  L.history_width,L.history_layout,FixBondHistoryBPM::ID,
+                  fix_history->width);
+  if (fix_history->slots_per_atom < atom->bond_per_atom)
+    bpm_error_all(lmp,FLERR,"Bond style %s: more bond slots per atom than its history "
+                  "fix holds",L.name);
+  list_ncalls = -1;
+}
+
+/* ----------------------------------------------------------------------
+   local bond list (owner, partner image, slot, history row), rebuilt after
+   reneighboring or when the history rows move
+------------------------------------------------------------------------- */
+
+bool BondBPM::list_stale() const
+{
+  return list_ncalls != neighbor->ncalls || list_layout != fix_history->layout_version;
+}
+
+void BondBPM::build_local_list()
+{
+  const int nlocal = atom->nlocal;
+  int *num_bond = atom->num_bond;
+  int **bond_atom = atom->bond_atom;
+  int **bond_type = atom->bond_type;
+
+  // every local bond needs its history row (bonds added since the last
+  // reneighboring, e.g. by read_data before the first run)
+  for (int i = 0; i < nlocal; i++)
+    if (fix_history->rows_of(i) < num_bond[i]) { fix_history->compact(); break; }
+
+  nlist = 0;
+  for (int i = 0; i < nlocal; i++)
+    for (int m = 0; m < num_bond[i]; m++) {
+      if (bond_type[i][m] <= 0) continue;
+      int j = atom->map(bond_atom[i][m]);
+      if (j < 0) {
+        fix_history->check_bond_partners(false);   // errors with the cutoff message
+        bpm_error_one(lmp,FLERR,"Bond style %s: bond partner missing",law().name);
+      }
+      j = domain->closest_image(i,j);
+      if (nlist == maxlist) {
+        maxlist += 4096;
+        list = (LocalBond *) memory->srealloc(list,maxlist*sizeof(LocalBond),
+                                              "bond:bpm_list");
+      }
+      LocalBond &b = list[nlist++];
+      b.i = i; b.j = j; b.slot = m; b.type = bond_type[i][m]; b.row = fix_history->row(i,m);
+    }
+  list_ncalls = neighbor->ncalls;
+  list_layout = fix_history->layout_version;
+}
+
+int BondBPM::local_bond_count()
+{
+  if (list_stale()) build_local_list();
+  return nlist;
+}
+
+const BondBPM::LocalBond *BondBPM::local_bonds()
+{
+  if (list_stale()) build_local_list();
+  return list;
+}
+
+void BondBPM::reset_bond_history(int i, int m)
+{
+  if (!fix_history) find_or_create_history_fix();
+  fix_history->reset_slot(i,m);
+}
+
+bigint BondBPM::broken_bonds_removed() const
+{
+  return fix_history ? fix_history->nbroken_removed : 0;
+}
+
+void BondBPM::count_bonds(double &intact, double &broken, double &energy)
+{
+  intact = broken = energy = 0.0;
+  const int n = local_bond_count();
+  const int CHUNK = 256;
+  BondReport r[CHUNK];
+  for (int first = 0; first < n; first += CHUNK) {
+    const int m = n - first < CHUNK ? n - first : CHUNK;
+    report_bonds(list + first,m,r);
+    for (int k = 0; k < m; k++) {
+      if (r[k].broken) broken += 1.0;
+      else intact += 1.0;
+      energy += r[k].energy;
+    }
+  }
+}
+
+/* ----------------------------------------------------------------------
+   first use of a bond: L0 at the current configuration (kept in history)
+------------------------------------------------------------------------- */
+
+void BondBPM::init_bond(const LocalBond &b, double *hist)
+{
+  double **x = atom->x;
+  double *radius = atom->radius;
+  const double ri = radius[b.i], rj = radius[b.j];
+  const double D = bond_diameter(b.type);
+  const double d[3] = {x[b.i][0]-x[b.j][0], x[b.i][1]-x[b.j][1], x[b.i][2]-x[b.j][2]};
+  if (options.length_mode == BPM::LENGTH_SURFACE && D > 2.0*ri && D > 2.0*rj)
+    bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d (type %d) has diameter "
+                  "D_b = %g larger than both particles (d = %g, %g): in 'length "
+                  "surface' the bond length sqrt(r^2 - R_b^2) would be undefined",
+                  law().name,atom->tag[b.i],atom->tag[b.j],b.type,D,2.0*ri,2.0*rj);
+  const double L0 = init_row(hist,d,ri,rj,b.type);
+  if (!(L0 > 0.0))
+    bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d has initial length "
+                  "L0 = %g <= 0 (particles overlap more than 'length surface' allows; "
+                  "use 'length center' or separate them)",
+                  law().name,atom->tag[b.i],atom->tag[b.j],L0);
+}
+
+/* ---------------------------------------------------------------------- */
+
+void BondBPM::compute(int eflag, int vflag)
+{
+  if (eflag || vflag) ev_setup(eflag,vflag);
+  else evflag = eflag_global = vflag_global = eflag_atom = vflag_atom = 0;
+
+  if (list_stale()) build_local_list();
+
+  // increments once per timestep, never in setup (velocity Verlet's setup
+  // force call happens at a step already incremented, or at the start)
+  const bool increment = !update->setupflag &&
+                         update->ntimestep != fix_history->last_increment_step;
+  const unsigned want = eflag_global ? BPM::WANT_ENERGY : 0;
+  compute_bonds(increment,want);
+  if (increment) fix_history->last_increment_step = update->ntimestep;
+}
+
+// forces of one bond onto its atoms, energy and virial tallies
+void BondBPM::accumulate(const LocalBond &b, const double *F, const double *Ti,
+                         const double *Tj, double energy_bond, const double *d)
+{
+  double **f = atom->f, **torque = atom->torque;
+  const int i = b.i, j = b.j;
+  f[i][0] += F[0]; f[i][1] += F[1]; f[i][2] += F[2];
+  f[j][0] -= F[0]; f[j][1] -= F[1]; f[j][2] -= F[2];
+  torque[i][0] += Ti[0]; torque[i][1] += Ti[1]; torque[i][2] += Ti[2];
+  torque[j][0] += Tj[0]; torque[j][1] += Tj[1]; torque[j][2] += Tj[2];
+  if (evflag) {
+    if (eflag_global) energy += energy_bond;
+    if (vflag_global) {
+      virial[0] += d[0]*F[0];
+      virial[1] += d[1]*F[1];
+      virial[2] += d[2]*F[2];
+      virial[3] += d[0]*F[1];
+      virial[4] += d[0]*F[2];
+      virial[5] += d[1]*F[2];
+    }
+  }
+}
+
+/* ---------------------------------------------------------------------- */
+
+double BondBPM::equilibrium_distance(int /*type*/)
+{
+  return 0.0;  // depends on the bonded particles: L0 is taken per bond
+}
+
+// [version, ncoeff, length, rotation, break] [damping] [coefficients per type]
+void BondBPM::write_restart(FILE *fp)
+{
+  const int ncoeff = law().ncoeff;
+  int head[5] = {BOND_RESTART_VERSION,ncoeff,options.length_mode,options.rotation_mode,
+                 options.breakable ? 1 : 0};
+  fwrite(head,sizeof(int),5,fp);
+  fwrite(&options.damping,sizeof(double),1,fp);
+  for (int i = 1; i <= atom->nbondtypes; i++) fwrite(coeffs[i],sizeof(double),ncoeff,fp);
+}
+
+void BondBPM::read_restart(FILE *fp)
+{
+  const BondLaw &L = law();
+  allocate();
+  int head[5] = {0,0,0,0,0};
+  if (comm->me == 0 && fread(head,sizeof(int),2,fp) != 2)
+    bpm_error_one(lmp,FLERR,"Bond style %s: restart file is truncated",L.name);
+  MPI_Bcast(head,2,MPI_INT,0,world);
+  if (head[0] != BOND_RESTART_VERSION)
+    bpm_error_all(lmp,FLERR,"Bond style %s: the restart file's bond block has no "
+                  "version tag (found %d, expected %d): it was written by an older "
+                  "liggghts-bpm; rerun the deck that wrote it with this version",
+                  L.name,head[0],BOND_RESTART_VERSION);
+  if (head[1] != L.ncoeff)
+    bpm_error_all(lmp,FLERR,"Bond style %s: the restart file holds %d coefficients "
+                  "per bond type, this law has %d (%s)",L.name,head[1],L.ncoeff,
+                  L.coeff_usage);
+  const int n = atom->nbondtypes, nc = L.ncoeff;
+  double damping = 0.0;
+  double *p = new double[nc*n + 1];
+  if (comm->me == 0) {
+    if (fread(head + 2,sizeof(int),3,fp) != 3 || fread(&damping,sizeof(double),1,fp) != 1 ||
+        fread(p,sizeof(double),nc*n,fp) != (size_t) nc*n)
+      bpm_error_one(lmp,FLERR,"Bond style %s: restart file is truncated",L.name);
+  }
+  MPI_Bcast(head,5,MPI_INT,0,world);
+  MPI_Bcast(&damping,1,MPI_DOUBLE,0,world);
+  MPI_Bcast(p,nc*n,MPI_DOUBLE,0,world);
+  options.length_mode = head[2];
+  options.rotation_mode = head[3];
+  options.breakable = head[4] != 0;
+  options.damping = damping;
+  for (int i = 1; i <= n; i++) {
+    for (int k = 0; k < nc; k++) coeffs[i][k] = p[nc*(i-1) + k];
+    set_type(i,coeffs[i]);
+    setflag[i] = 1;
+  }
+  delete [] p;
+}
+
+void BondBPM::write_data(FILE *fp)
+{
+  const int nc = law().ncoeff;
+  for (int i = 1; i <= atom->nbondtypes; i++) {
+    fprintf(fp,"%d",i);
+    for (int k = 0; k < nc; k++) fprintf(fp," %g",coeffs[i][k]);
+    fprintf(fp,"\n");
+  }
+}
+
+/* ----------------------------------------------------------------------
+   energy of the bond between local atoms i and j (compute bond/local);
+   fbond is the normal force magnitude over the center distance. The bond
+   is looked up among the slots of its owner (either atom).
+------------------------------------------------------------------------- */
+
+bool BondBPM::find_bond(int i, int j, LocalBond &b)
+{
+  const int *tag = atom->tag;
+  for (int pass = 0; pass < 2; pass++) {
+    const int owner = pass == 0 ? i : j, other = pass == 0 ? j : i;
+    if (owner < 0 || owner >= atom->nlocal) continue;
+    const int nrows = fix_history->rows_of(owner);
+    for (int m = 0; m < atom->num_bond[owner] && m < nrows; m++) {
+      if (atom->bond_atom[owner][m] != tag[other] || atom->bond_type[owner][m] <= 0) continue;
+      b.i = owner;
+      b.j = domain->closest_image(owner,other);
+      b.slot = m;
+      b.type = atom->bond_type[owner][m];
+      b.row = fix_history->row(owner,m);
+      return true;
+    }
+  }
+  return false;
+}
+
+double BondBPM::single(int /*type*/, double rsq, int i, int j, double &fbond)
+{
+  fbond = 0.0;
+  if (!fix_history) return 0.0;
+  LocalBond b;
+  if (!find_bond(i,j,b)) return 0.0;
+  BondReport r;
+  report_bonds(&b,1,&r);
+  if (r.broken) return 0.0;
+  fbond = -r.normal_force/std::sqrt(rsq);
+  return r.energy;
+}
+
+double BondBPM::memory_usage()
+{
+  return Bond::memory_usage() + maxlist*sizeof(LocalBond);
+}
+
+/* ---------------------------------------------------------------------- */
+
+BondBPM *LAMMPS_NS::bpm_bond_style_or_error(LAMMPS *lmp, const char *who)
+{
+  BondBPM *b = dynamic_cast<BondBPM *>(lmp->force->bond);
+  if (!b)
+    bpm_error_all(lmp,FLERR,"%s requires a liggghts-bpm bond style "
+                  "(bond_style musen/elastic or musen/viscoelastic)",who);
+  return b;
+}

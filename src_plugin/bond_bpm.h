@@ -1,0 +1,261 @@
+/* ----------------------------------------------------------------------
+   liggghts-bpm: BondBPM, the law-neutral base of the plugin's bond styles
+
+   It owns what every bonded-particle law shares: the local bond list,
+   force/torque accumulation, the history fix (fix bond/history/bpm, one
+   row per bond whose width the law decides), the first use of a bond (L0),
+   breakage bookkeeping, the style options (length, rotation, break,
+   damping), restart and write_data of the coefficients, and what computes
+   and fixes ask of a bond (its reported quantities, its diameter).
+
+   A bond law (bond_musen_elastic.h, bond_musen_viscoelastic.h) supplies a
+   BondLaw description (coefficient names and usage, the index of D_b, the
+   history width and layout), checks and converts its coefficients, starts
+   a history row, and runs its batched kernel through run_batches() /
+   report_batches() below, templates that call the kernel once per batch of
+   BPM::BATCH_SIZE bonds (no virtual call per bond).
+------------------------------------------------------------------------- */
+
+#ifndef LMP_BOND_BPM_H
+#define LMP_BOND_BPM_H
+
+#include "bond.h"
+#include "bpm_bond_batch.h"
+#include "fix_bond_history_bpm.h"
+#include "atom.h"
+#include "update.h"
+#include <cstdio>
+
+namespace LAMMPS_NS {
+
+// a bond's quantities as computes report them (total loads of all arms)
+struct BondReport {
+  double stretch;       // L/L0 (1 for a bond not used yet)
+  double normal_force;  // > 0 in tension
+  double Ft_abs, Mn_abs, Mt_abs;  // |F_t|, |M_n| (torsion), |M_t| (bending)
+  double sigma, tau;    // breakage stresses
+  double energy;        // elastic energy stored in the bond
+  bool broken;
+};
+
+// what a bond law declares about itself
+struct BondLaw {
+  const char *name;               // style name, e.g. "musen/elastic"
+  int ncoeff;                     // bond_coeff values after the type
+  const char *coeff_usage;        // "E_b nu_b sigma_n sigma_t D_b"
+  int diameter_coeff;             // index of D_b among the coefficients
+  int history_width;              // doubles per bond in fix bond/history/bpm
+  const char *history_layout;     // names of the row's columns (documentation, errors)
+};
+
+class BondBPM : public Bond {
+ public:
+  enum { MAXCOEFF = 16 };
+
+  BondBPM(class LAMMPS *);
+  virtual ~BondBPM();
+  virtual void compute(int, int);
+  virtual void settings(int, char **);
+  virtual void coeff(int, char **);
+  virtual void init_style();
+  virtual double equilibrium_distance(int);
+  virtual void write_restart(FILE *);
+  virtual void read_restart(FILE *);
+  virtual void write_data(FILE *);
+  virtual double single(int, double, int, int, double &);
+  virtual double memory_usage();
+
+  // one local bond: owner i (local), partner j (local or ghost), slot m of i,
+  // its row in the history pool
+  struct LocalBond { int i, j, slot, type, row; };
+
+  // ---- what computes and fixes ask of a bond style
+  virtual const BondLaw &law() const = 0;
+  int local_bond_count();
+  const LocalBond *local_bonds();
+  // quantities of n local bonds from the history as it is (no increment)
+  virtual void report_bonds(const LocalBond *bonds, int n, BondReport *out) = 0;
+  // local intact and broken bonds of the list, their elastic energy
+  void count_bonds(double &intact, double &broken, double &energy);
+  // broken bonds already removed from the topology (all ranks)
+  bigint broken_bonds_removed() const;
+  // bond diameter D_b of a type; set it (re-checked), copying the other
+  // coefficients from type `from` when it differs
+  double bond_diameter(int type) const;
+  void set_bond_diameter(int type, double D, int from);
+  // a bond slot got a new bond: its L0 is taken at its first use
+  void reset_bond_history(int i, int m);
+  // the caller changed the bond topology: rebuild the local list
+  void topology_changed() { list_ncalls = -1; }
+
+ protected:
+  // ---- what a bond law supplies
+  // error->all naming the problem if the coefficients of one type are invalid
+  virtual void check_coeff(const double *c) = 0;
+  // the law's per-type constants from its coefficients
+  virtual void set_type(int type, const double *c) = 0;
+  // start a history row at bond vector d = x_i - x_j; returns L0
+  virtual double init_row(double *h, const double *d, double ri, double rj, int type) = 0;
+  // every bond of the list through the law's kernel
+  virtual void compute_bonds(bool increment, unsigned want) = 0;
+
+  // ---- shared by the laws
+  BPM::BondOptions options;
+  double (*coeffs)[MAXCOEFF];   // [ntypes+1] the bond_coeff values
+  class FixBondHistoryBPM *fix_history;
+  LocalBond *list;
+  int nlist, maxlist;
+  bigint list_ncalls, list_layout;
+
+  bool list_stale() const;
+  void build_local_list();
+  void allocate();
+  void find_or_create_history_fix();
+  void init_bond(const LocalBond &, double *hist);   // L0 at first use, checked
+  void accumulate(const LocalBond &b, const double *F, const double *Ti,
+                  const double *Tj, double energy_bond, const double *d);
+  bool find_bond(int i, int j, LocalBond &b);
+
+  template <class Batch> void load_lane(Batch &batch, int k, const LocalBond &b);
+  template <class Batch, class Type,
+            void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
+  void run_batches(const Type *types, bool increment, unsigned want);
+  template <class Batch, class Type,
+            void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
+  void flush(Batch &batch, const Type *types, int &nb, const int *which, bool increment,
+             unsigned want);
+  template <class Batch, class Type,
+            void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
+  void report_batches(const Type *types, const LocalBond *bonds, int n, BondReport *out);
+};
+
+/* ----------------------------------------------------------------------
+   the batched bond loop of every law (templates: one kernel call per batch)
+------------------------------------------------------------------------- */
+
+// bond b's kinematics, type and history into lane k
+template <class Batch>
+inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b)
+{
+  double **x = atom->x, **v = atom->v, **omega = atom->omega;
+  const int i = b.i, j = b.j;
+  for (int a = 0; a < 3; a++) {
+    batch.d[a][k] = x[i][a] - x[j][a];
+    batch.dv[a][k] = v[i][a] - v[j][a];
+    batch.wi[a][k] = omega[i][a];
+    batch.wj[a][k] = omega[j][a];
+  }
+  if (options.damping > 0.0) { batch.mi[k] = atom->rmass[i]; batch.mj[k] = atom->rmass[j]; }
+}
+
+template <class Batch, class Type,
+          void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
+inline void BondBPM::flush(Batch &batch, const Type * /*types*/, int &nb, const int *which,
+                           bool increment, unsigned want)
+{
+  if (nb == 0) return;
+  batch.n = nb;
+  KERNEL(batch,options,update->dt,want,increment);
+  for (int k = 0; k < nb; k++) {
+    const LocalBond &b = list[which[k]];
+    if (increment) batch.store(k,fix_history->row_ptr(b.row));
+    if (batch.broke[k]) continue;
+    const double F[3] = {batch.F[0][k],batch.F[1][k],batch.F[2][k]};
+    const double Ti[3] = {batch.Ti[0][k],batch.Ti[1][k],batch.Ti[2][k]};
+    const double Tj[3] = {batch.Tj[0][k],batch.Tj[1][k],batch.Tj[2][k]};
+    const double d[3] = {batch.d[0][k],batch.d[1][k],batch.d[2][k]};
+    accumulate(b,F,Ti,Tj,(want & BPM::WANT_ENERGY) ? batch.energy[k] : 0.0,d);
+  }
+  nb = 0;
+}
+
+// every live bond of the list; a bond used for the first time takes L0 and
+// is evaluated without increment (in a batch of its own)
+template <class Batch, class Type,
+          void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
+void BondBPM::run_batches(const Type *types, bool increment, unsigned want)
+{
+  static const int PREFETCH_AHEAD = 8;   // bonds ahead whose history rows are prefetched
+  const int width = fix_history->width;
+  double *radius = atom->radius;
+  Batch batch, fresh;
+  int which[BPM::BATCH_SIZE], which_fresh[BPM::BATCH_SIZE];
+  int nb = 0, nf = 0;
+  for (int n = 0; n < nlist; n++) {
+    const LocalBond &b = list[n];
+    double *hist = fix_history->row_ptr(b.row);
+    if (n + PREFETCH_AHEAD < nlist) {       // rows stream in order: fetch ahead
+      const double *ahead = fix_history->row_ptr(list[n + PREFETCH_AHEAD].row);
+      __builtin_prefetch(ahead, 1);
+      __builtin_prefetch(ahead + width - 1, 1);
+    }
+    if (BPM::history_broken(hist)) continue;
+    if (!BPM::history_initialised(hist)) {
+      init_bond(b,hist);
+      if (increment) {
+        load_lane(fresh,nf,b);
+        fresh.load(nf,types[b.type],radius[b.i],radius[b.j],hist);
+        which_fresh[nf++] = n;
+        if (nf == BPM::BATCH_SIZE)
+          flush<Batch,Type,KERNEL>(fresh,types,nf,which_fresh,false,want);
+        continue;
+      }
+    }
+    load_lane(batch,nb,b);
+    batch.load(nb,types[b.type],radius[b.i],radius[b.j],hist);
+    which[nb++] = n;
+    if (nb == BPM::BATCH_SIZE) flush<Batch,Type,KERNEL>(batch,types,nb,which,increment,want);
+  }
+  flush<Batch,Type,KERNEL>(batch,types,nb,which,increment,want);
+  flush<Batch,Type,KERNEL>(fresh,types,nf,which_fresh,false,want);
+}
+
+// reported quantities of n bonds (computes, single()): the kernel without
+// increment, history unchanged
+template <class Batch, class Type,
+          void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
+void BondBPM::report_batches(const Type *types, const LocalBond *bonds, int n,
+                             BondReport *out)
+{
+  double *radius = atom->radius;
+  Batch batch;
+  int which[BPM::BATCH_SIZE];
+  int nb = 0;
+  for (int m = 0; m <= n; m++) {
+    if (m < n) {
+      const LocalBond &b = bonds[m];
+      const double *hist = fix_history->row_ptr(b.row);
+      BondReport &r = out[m];
+      r.broken = BPM::history_broken(hist);
+      if (r.broken || !BPM::history_initialised(hist)) {
+        r.stretch = 1.0;
+        r.normal_force = r.Ft_abs = r.Mn_abs = r.Mt_abs = 0.0;
+        r.sigma = r.tau = r.energy = 0.0;
+        continue;
+      }
+      load_lane(batch,nb,b);
+      batch.load(nb,types[b.type],radius[b.i],radius[b.j],hist);
+      which[nb++] = m;
+      if (nb < BPM::BATCH_SIZE) continue;
+    }
+    if (nb == 0) break;
+    batch.n = nb;
+    KERNEL(batch,options,update->dt,BPM::WANT_ALL,false);
+    for (int k = 0; k < nb; k++) {
+      BondReport &r = out[which[k]];
+      r.stretch = batch.stretch[k];
+      r.normal_force = batch.normal_force[k];
+      r.Ft_abs = batch.Ft_abs[k]; r.Mn_abs = batch.Mn_abs[k]; r.Mt_abs = batch.Mt_abs[k];
+      r.sigma = batch.sigma[k]; r.tau = batch.tau[k];
+      r.energy = batch.energy[k];
+    }
+    nb = 0;
+  }
+}
+
+// the active bond style as a liggghts-bpm style, or an error naming the caller
+BondBPM *bpm_bond_style_or_error(class LAMMPS *, const char *who);
+
+}
+
+#endif
