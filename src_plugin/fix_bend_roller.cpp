@@ -6,6 +6,7 @@
 #include "fix_bend_roller.h"
 #include "atom.h"
 #include "bpm_error.h"
+#include "bpm_roller_contact.h"
 #include "comm.h"
 #include "domain.h"
 #include "error.h"
@@ -266,7 +267,10 @@ void FixBendRoller::apply(bool increment)
 
   const double p0 = c0[0] + disp[perp[0]];
   const double p1 = c0[1] + disp[perp[1]];
-  const double G_r = E_r/(2.0*(1.0 + nu_r));
+  BPM::RollerContactLaw law;
+  law.roller_radius = radius;
+  law.E_r = E_r; law.nu_r = nu_r;
+  law.mu = mu; law.beta = beta;
 
   double **x = atom->x;
   double **v = atom->v;
@@ -291,86 +295,20 @@ void FixBendRoller::apply(bool increment)
     domain->minimum_image(d);
     d[axis] = 0.0;
     const double dist = sqrt(d[0]*d[0] + d[1]*d[1] + d[2]*d[2]);
-    const double r = rad[i];
-    const double delta = r + radius - dist;
-    double *s = shear[i];
-    if (delta <= 0.0) {
-      s[0] = s[1] = s[2] = 0.0;
-      continue;
-    }
-    if (dist <= 1.0e-12*radius) {
+    if (rad[i] + radius - dist > 0.0 && dist <= 1.0e-12*radius)
       bpm_error_one(lmp,FLERR,"Fix bend/roller: center of atom %d lies on the "
                     "roller axis (step " BIGINT_FORMAT ")",atom->tag[i],step);
-    }
-    const double n[3] = {d[0]/dist,d[1]/dist,d[2]/dist};   // axis -> particle
-
     const int t = type[i];
-    const double Ep = E_p[t], nup = nu_p[t];
-    const double Estar = 1.0/((1.0 - nup*nup)/Ep + (1.0 - nu_r*nu_r)/E_r);
-    const double Rpp = r*radius/(r + radius);
-    const double Re = sqrt(r*Rpp);
-    const double sqrtRd = sqrt(Re*delta);
-    const double Fn_el = 4.0/3.0*Estar*sqrtRd*delta;
-    const double cri = r - 0.5*delta;         // center -> contact point
-
-    // velocity of the particle's contact point relative to the roller
-    double vc[3] = {v[i][0] - vel[0],v[i][1] - vel[1],v[i][2] - vel[2]};
-    if (omega) {
-      // omega x (-cri n)
-      vc[0] -= cri*(omega[i][1]*n[2] - omega[i][2]*n[1]);
-      vc[1] -= cri*(omega[i][2]*n[0] - omega[i][0]*n[2]);
-      vc[2] -= cri*(omega[i][0]*n[1] - omega[i][1]*n[0]);
-    }
-    const double vn = vc[0]*n[0] + vc[1]*n[1] + vc[2]*n[2];
-
-    double Fn = Fn_el;
-    if (beta > 0.0) {
-      const double m = rmass ? rmass[i] : mass[t];
-      const double kn = 2.0*Estar*sqrtRd;
-      Fn -= beta*2.0*sqrt(kn*m)*vn;
-      if (Fn < 0.0) Fn = 0.0;
-    }
-    double F[3] = {Fn*n[0],Fn*n[1],Fn*n[2]};
-
-    if (mu > 0.0) {
-      if (do_inc) {
-        // keep the spring in the tangent plane, then add v_t dt
-        const double sn = s[0]*n[0] + s[1]*n[1] + s[2]*n[2];
-        const double old2 = s[0]*s[0] + s[1]*s[1] + s[2]*s[2];
-        for (int k = 0; k < 3; k++) s[k] -= sn*n[k];
-        const double new2 = s[0]*s[0] + s[1]*s[1] + s[2]*s[2];
-        if (new2 > 0.0) {
-          const double scale = sqrt(old2/new2);
-          for (int k = 0; k < 3; k++) s[k] *= scale;
-        }
-        for (int k = 0; k < 3; k++) s[k] += (vc[k] - vn*n[k])*dt;
-      }
-      const double Gp = Ep/(2.0*(1.0 + nup));
-      const double Gstar = 1.0/((2.0 - nup)/Gp + (2.0 - nu_r)/G_r);
-      const double kt = 8.0*Gstar*sqrtRd;
-      double Ft[3] = {-kt*s[0],-kt*s[1],-kt*s[2]};
-      const double Ftmag = sqrt(Ft[0]*Ft[0] + Ft[1]*Ft[1] + Ft[2]*Ft[2]);
-      const double cap = mu*Fn;
-      if (Ftmag > cap) {
-        const double scale = cap/Ftmag;
-        for (int k = 0; k < 3; k++) {
-          Ft[k] *= scale;
-          s[k] = -Ft[k]/kt;
-        }
-      }
-      for (int k = 0; k < 3; k++) F[k] += Ft[k];
-      // torque of the tangential force about the center: (-cri n) x Ft
-      torque[i][0] -= cri*(n[1]*Ft[2] - n[2]*Ft[1]);
-      torque[i][1] -= cri*(n[2]*Ft[0] - n[0]*Ft[2]);
-      torque[i][2] -= cri*(n[0]*Ft[1] - n[1]*Ft[0]);
-    } else {
-      s[0] = s[1] = s[2] = 0.0;
-    }
-
+    const double vrel[3] = {v[i][0] - vel[0],v[i][1] - vel[1],v[i][2] - vel[2]};
+    const BPM::RollerContactResult c =
+      BPM::roller_contact(law,d,rad[i],E_p[t],nu_p[t],rmass ? rmass[i] : mass[t],vrel,
+                          omega ? omega[i] : NULL,dt,do_inc,shear[i]);
+    if (!c.touching) continue;
     for (int k = 0; k < 3; k++) {
-      f[i][k] += F[k];
-      force_local[k] -= F[k];
+      f[i][k] += c.F[k];
+      force_local[k] -= c.F[k];
     }
+    if (mu > 0.0) for (int k = 0; k < 3; k++) torque[i][k] += c.T[k];
     force_local[3] += 1.0;
   }
 }

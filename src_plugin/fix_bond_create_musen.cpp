@@ -33,64 +33,11 @@ namespace {
 
 enum { DIAMETER_NONE = 0, DIAMETER_MIN = 1, DIAMETER_RATIO = 2 };
 
-// doubles as unsigned integers in the same order (no NaNs here)
-uint64_t ordered_key(double g)
-{
-  uint64_t b;
-  memcpy(&b,&g,sizeof(b));
-  const uint64_t sign = (uint64_t) 1 << 63;
-  return (b & sign) ? ~b : (b | sign);
-}
-
-typedef FixBondCreateMusen::Candidate Candidate;
-
-bool by_pair_then_key(const Candidate &a, const Candidate &b)
-{
-  if (a.tag_i != b.tag_i) return a.tag_i < b.tag_i;
-  if (a.tag_j != b.tag_j) return a.tag_j < b.tag_j;
-  return a.key < b.key;
-}
-
-bool by_key_then_pair(const Candidate &a, const Candidate &b)
-{
-  if (a.key != b.key) return a.key < b.key;
-  if (a.tag_i != b.tag_i) return a.tag_i < b.tag_i;
-  return a.tag_j < b.tag_j;
-}
-
-bool key_less(const Candidate &a, uint64_t k) { return a.key < k; }
-bool less_key(uint64_t k, const Candidate &a) { return k < a.key; }
-
-uint64_t pair_id(int ti, int tj)
-{
-  return ((uint64_t) (uint32_t) ti << 32) | (uint64_t) (uint32_t) tj;
-}
-
-int pair_first(uint64_t p) { return (int) (p >> 32); }
-int pair_second(uint64_t p) { return (int) (p & 0xffffffffu); }
-
-// union-find over atom IDs (replicated on every rank)
-struct UnionFind {
-  std::vector<int> parent, size;
-  explicit UnionFind(int n) : parent(n), size(n,1)
-  {
-    for (int k = 0; k < n; k++) parent[k] = k;
-  }
-  int find(int a)
-  {
-    while (parent[a] != a) { parent[a] = parent[parent[a]]; a = parent[a]; }
-    return a;
-  }
-  bool unite(int a, int b)
-  {
-    a = find(a); b = find(b);
-    if (a == b) return false;
-    if (size[a] < size[b]) std::swap(a,b);
-    parent[b] = a;
-    size[a] += size[b];
-    return true;
-  }
-};
+using BPM::ordered_key;
+using BPM::pair_id;
+using BPM::pair_first;
+using BPM::pair_second;
+using BPM::UnionFind;
 
 // every rank's values, concatenated in rank order
 void allgather_u64(const std::vector<uint64_t> &mine, std::vector<uint64_t> &all,
@@ -298,105 +245,23 @@ bool FixBondCreateMusen::owns(int i, int j) const
 
 void FixBondCreateMusen::find_candidates(std::vector<Candidate> &cand, double rmax)
 {
-  cand.clear();
-  const int nlocal = atom->nlocal;
-  const int nall = nlocal + atom->nghost;
-  double **x = atom->x;
-  double *radius = atom->radius;
-  int *mask = atom->mask;
-  int *tag = atom->tag;
-
-  double lo[3] = {1e300,1e300,1e300}, hi[3] = {-1e300,-1e300,-1e300};
-  int nin = 0;
-  for (int i = 0; i < nall; i++) {
-    if (!(mask[i] & groupbit)) continue;
-    nin++;
-    for (int d = 0; d < 3; d++) {
-      if (x[i][d] < lo[d]) lo[d] = x[i][d];
-      if (x[i][d] > hi[d]) hi[d] = x[i][d];
-    }
-  }
-  if (nin < 2) return;
-
-  double cut = 2.0*rmax + gap_max;
-  if (!(cut > 0.0)) return;        // no pair can have such a gap
-  double size[3];
-  int nc[3];
-  const double limit = 8.0*nin + 1000.0;
-  for (int pass = 0; pass < 60; pass++) {
-    double total = 1.0;
-    for (int d = 0; d < 3; d++) {
-      const double ext = hi[d] - lo[d];
-      double n = floor(ext/cut);
-      if (n < 1.0) n = 1.0;
-      if (n > 1.0e6) n = 1.0e6;
-      nc[d] = (int) n;
-      size[d] = (ext > 0.0) ? ext/nc[d] : cut;
-      if (size[d] < cut) size[d] = cut;
-      total *= nc[d];
-    }
-    if (total <= limit) break;
-    cut *= 1.5;                    // sparse set of atoms: coarser cells
-  }
-  const int ncells = nc[0]*nc[1]*nc[2];
-  std::vector<int> head(ncells,-1), next(nall,-1), cellof(nall,-1);
-  for (int i = 0; i < nall; i++) {
-    if (!(mask[i] & groupbit)) continue;
-    int c[3];
-    for (int d = 0; d < 3; d++) {
-      c[d] = (int) ((x[i][d] - lo[d])/size[d]);
-      if (c[d] < 0) c[d] = 0;
-      if (c[d] >= nc[d]) c[d] = nc[d] - 1;
-    }
-    const int id = (c[2]*nc[1] + c[1])*nc[0] + c[0];
-    cellof[i] = id;
-    next[i] = head[id];
-    head[id] = i;
-  }
-
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
-    const int id = cellof[i];
-    const int cx = id % nc[0], cy = (id/nc[0]) % nc[1], cz = id/(nc[0]*nc[1]);
-    for (int dz = -1; dz <= 1; dz++) {
-      const int z = cz + dz;
-      if (z < 0 || z >= nc[2]) continue;
-      for (int dy = -1; dy <= 1; dy++) {
-        const int y = cy + dy;
-        if (y < 0 || y >= nc[1]) continue;
-        for (int dx = -1; dx <= 1; dx++) {
-          const int xx = cx + dx;
-          if (xx < 0 || xx >= nc[0]) continue;
-          for (int j = head[(z*nc[1] + y)*nc[0] + xx]; j >= 0; j = next[j]) {
-            if (!owns(i,j)) continue;        // the owner decides (and stores it)
-            const double dxv = x[i][0] - x[j][0];
-            const double dyv = x[i][1] - x[j][1];
-            const double dzv = x[i][2] - x[j][2];
-            const double gap = sqrt(dxv*dxv + dyv*dyv + dzv*dzv) - radius[i] - radius[j];
-            if (gap < gap_min || gap > gap_max) continue;
-            if (already_bonded(i,j)) continue;
-            Candidate c;
-            c.gap = gap; c.key = ordered_key(gap);
-            c.tag_i = tag[i]; c.tag_j = tag[j];
-            c.i = i; c.j = j;
-            c.selected = false;
-            cand.push_back(c);
-          }
-        }
-      }
-    }
-  }
-
-  // several images of the same partner (small periodic boxes): the closest
-  std::sort(cand.begin(),cand.end(),by_pair_then_key);
-  size_t n = 0;
-  for (size_t k = 0; k < cand.size(); k++) {
-    if (n > 0 && cand[n-1].tag_i == cand[k].tag_i && cand[n-1].tag_j == cand[k].tag_j)
-      continue;
-    cand[n++] = cand[k];
-  }
-  cand.resize(n);
-  std::sort(cand.begin(),cand.end(),by_key_then_pair);
+  const int nall = atom->nlocal + atom->nghost;
+  std::vector<char> in_group(nall > 0 ? nall : 1);
+  for (int i = 0; i < nall; i++) in_group[i] = (atom->mask[i] & groupbit) ? 1 : 0;
+  BPM::PairSearchAtoms atoms;
+  atoms.n_all = nall;
+  atoms.n_owned = atom->nlocal;
+  atoms.x = atom->x;
+  atoms.radius = atom->radius;
+  atoms.in_group = &in_group[0];
+  atoms.tag = atom->tag;
+  // the owner decides (and stores the bond); pairs bonded already are skipped
+  struct Rule {
+    const FixBondCreateMusen *fix;
+    bool owns(int i, int j) const { return fix->owns(i,j); }
+    bool allowed(int i, int j) const { return !fix->already_bonded(i,j); }
+  } rule = {this};
+  BPM::find_gap_pairs(atoms,rmax,gap_min,gap_max,rule,cand);
 }
 
 /* ----------------------------------------------------------------------
@@ -409,19 +274,21 @@ void FixBondCreateMusen::select_by_coordination(std::vector<Candidate> &cand,
                                                 bigint ntarget)
 {
   if (ntarget <= 0) return;
-  uint64_t lo = ordered_key(gap_min) - 1;     // count(key <= lo) = 0
-  uint64_t hi = ordered_key(gap_max);         // count(key <= hi) = all >= ntarget
-  while (hi - lo > 1) {
-    const uint64_t mid = lo + (hi - lo)/2;
-    bigint c = std::upper_bound(cand.begin(),cand.end(),mid,less_key) - cand.begin();
-    bigint call = 0;
-    MPI_Allreduce(&c,&call,1,MPI_LMP_BIGINT,MPI_SUM,world);
-    if (call >= ntarget) hi = mid;
-    else lo = mid;
-  }
-  const uint64_t K = hi;
-  const size_t first_tie = std::lower_bound(cand.begin(),cand.end(),K,key_less) - cand.begin();
-  const size_t end_tie = std::upper_bound(cand.begin(),cand.end(),K,less_key) - cand.begin();
+  // global count of the candidates with a gap key <= K
+  struct GlobalCount {
+    const std::vector<Candidate> *cand;
+    MPI_Comm world;
+    long long operator()(uint64_t K) const {
+      bigint c = BPM::count_keys_upto(*cand,K), call = 0;
+      MPI_Allreduce(&c,&call,1,MPI_LMP_BIGINT,MPI_SUM,world);
+      return call;
+    }
+  } count = {&cand,world};
+  // count(key <= ordered_key(gap_min) - 1) = 0, count(key <= ordered_key(gap_max)) >= ntarget
+  const uint64_t K = BPM::smallest_key_reaching(ordered_key(gap_min) - 1,ordered_key(gap_max),
+                                                ntarget,count);
+  const size_t first_tie = std::lower_bound(cand.begin(),cand.end(),K,BPM::key_less) - cand.begin();
+  const size_t end_tie = std::upper_bound(cand.begin(),cand.end(),K,BPM::less_key) - cand.begin();
   bigint nless = first_tie, nless_all = 0;
   MPI_Allreduce(&nless,&nless_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
   const bigint need = ntarget - nless_all;
@@ -530,13 +397,8 @@ void FixBondCreateMusen::connect_and_count(std::vector<Candidate> &cand, bigint 
 
     // Kruskal in the same order
     UnionFind tree = pre;
-    bigint unions_tree = unions_pre;
-    std::vector<char> in_tree(nall,0);
-    for (size_t k = 0; k < nall; k++)
-      if (tree.unite(pair_first(all[k].second),pair_second(all[k].second))) {
-        in_tree[k] = 1;
-        unions_tree++;
-      }
+    std::vector<char> in_tree;
+    const bigint unions_tree = unions_pre + BPM::spanning_forest(all,tree,in_tree);
     const bigint parts_all = natoms - unions_tree;
     if (parts_all > 1) {
       bigint single = 0, largest = 0;
@@ -559,16 +421,8 @@ void FixBondCreateMusen::connect_and_count(std::vector<Candidate> &cand, bigint 
     }
 
     // tree edges outside the smallest gaps replace the largest-gap others
-    std::vector<char> take(nall,0);
-    bigint nj = 0;
-    for (size_t k = 0; k < nall; k++) {
-      take[k] = (k < ngreedy) || in_tree[k];
-      if (k >= ngreedy && in_tree[k]) nj++;
-    }
-    bigint dropped = 0;
-    for (size_t k = ngreedy; k > 0 && dropped < nj; k--)
-      if (!in_tree[k-1]) { take[k-1] = 0; dropped++; }
-    njoin = nj;
+    std::vector<char> take;
+    njoin = BPM::connected_selection(in_tree,ngreedy,take);
     for (size_t k = 0; k < nall; k++) if (take[k]) chosen.push_back(all[k].second);
     std::sort(chosen.begin(),chosen.end());
     for (size_t k = 0; k < cand.size(); k++)

@@ -26,6 +26,7 @@ FixStyle(bond/create/musen,FixBondCreateMusen)
 
 #include "fix.h"
 #include "lmptype.h"
+#include "bpm_bond_select.h"
 #include <stdint.h>
 #include <vector>
 
@@ -46,13 +47,7 @@ class FixBondCreateMusen : public Fix {
   void unpack_reverse_comm(int, int *, double *);
 
   // one candidate pair: i local and its owner (see owns()), j local or ghost
-  struct Candidate {
-    double gap;
-    uint64_t key;     // gap as an ordered integer (exact comparisons)
-    int tag_i, tag_j;
-    int i, j;
-    bool selected;
-  };
+  typedef BPM::PairCandidate Candidate;
 
  private:
   int btype;
