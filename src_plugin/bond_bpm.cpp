@@ -326,29 +326,6 @@ void BondBPM::compute(int eflag, int vflag)
   if (increment) fix_history->last_increment_step = update->ntimestep;
 }
 
-// forces of one bond onto its atoms, energy and virial tallies
-void BondBPM::accumulate(const LocalBond &b, const double *F, const double *Ti,
-                         const double *Tj, double energy_bond, const double *d)
-{
-  double **f = atom->f, **torque = atom->torque;
-  const int i = b.i, j = b.j;
-  f[i][0] += F[0]; f[i][1] += F[1]; f[i][2] += F[2];
-  f[j][0] -= F[0]; f[j][1] -= F[1]; f[j][2] -= F[2];
-  torque[i][0] += Ti[0]; torque[i][1] += Ti[1]; torque[i][2] += Ti[2];
-  torque[j][0] += Tj[0]; torque[j][1] += Tj[1]; torque[j][2] += Tj[2];
-  if (evflag) {
-    if (eflag_global) energy += energy_bond;
-    if (vflag_global) {
-      virial[0] += d[0]*F[0];
-      virial[1] += d[1]*F[1];
-      virial[2] += d[2]*F[2];
-      virial[3] += d[0]*F[1];
-      virial[4] += d[0]*F[2];
-      virial[5] += d[1]*F[2];
-    }
-  }
-}
-
 /* ---------------------------------------------------------------------- */
 
 double BondBPM::equilibrium_distance(int /*type*/)
@@ -463,11 +440,16 @@ double BondBPM::memory_usage()
 
 /* ---------------------------------------------------------------------- */
 
+BondBPM *LAMMPS_NS::bpm_bond_style(LAMMPS *lmp)
+{
+  return dynamic_cast<BondBPM *>(lmp->force->bond);
+}
+
 BondBPM *LAMMPS_NS::bpm_bond_style_or_error(LAMMPS *lmp, const char *who)
 {
-  BondBPM *b = dynamic_cast<BondBPM *>(lmp->force->bond);
+  BondBPM *b = bpm_bond_style(lmp);
   if (!b)
-    bpm_error_all(lmp,FLERR,"%s requires a liggghts-bpm bond style "
-                  "(bond_style musen/elastic or musen/viscoelastic)",who);
+    bpm_error_all(lmp,FLERR,"%s requires bond_style musen/elastic or another "
+                  "liggghts-bpm bond style",who);
   return b;
 }

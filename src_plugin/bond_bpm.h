@@ -133,6 +133,29 @@ class BondBPM : public Bond {
    the batched bond loop of every law (templates: one kernel call per batch)
 ------------------------------------------------------------------------- */
 
+// forces of one bond onto its atoms, energy and virial tallies
+inline void BondBPM::accumulate(const LocalBond &b, const double *F, const double *Ti,
+                         const double *Tj, double energy_bond, const double *d)
+{
+  double **f = atom->f, **torque = atom->torque;
+  const int i = b.i, j = b.j;
+  f[i][0] += F[0]; f[i][1] += F[1]; f[i][2] += F[2];
+  f[j][0] -= F[0]; f[j][1] -= F[1]; f[j][2] -= F[2];
+  torque[i][0] += Ti[0]; torque[i][1] += Ti[1]; torque[i][2] += Ti[2];
+  torque[j][0] += Tj[0]; torque[j][1] += Tj[1]; torque[j][2] += Tj[2];
+  if (evflag) {
+    if (eflag_global) energy += energy_bond;
+    if (vflag_global) {
+      virial[0] += d[0]*F[0];
+      virial[1] += d[1]*F[1];
+      virial[2] += d[2]*F[2];
+      virial[3] += d[0]*F[1];
+      virial[4] += d[0]*F[2];
+      virial[5] += d[1]*F[2];
+    }
+  }
+}
+
 // bond b's kinematics, type and history into lane k
 template <class Batch>
 inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b)
@@ -253,7 +276,9 @@ void BondBPM::report_batches(const Type *types, const LocalBond *bonds, int n,
   }
 }
 
-// the active bond style as a liggghts-bpm style, or an error naming the caller
+// the active bond style as a liggghts-bpm style (NULL if it is none), or
+// an error naming the caller
+BondBPM *bpm_bond_style(class LAMMPS *);
 BondBPM *bpm_bond_style_or_error(class LAMMPS *, const char *who);
 
 }

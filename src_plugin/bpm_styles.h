@@ -6,6 +6,7 @@
 
 #include "bond_musen_elastic.h"
 #include "bond_musen_viscoelastic.h"
+#include "bond_musen_kelvin.h"
 #include "fix_bond_history_bpm.h"
 #include "compute_bond_musen.h"
 #include "compute_bond_musen_local.h"

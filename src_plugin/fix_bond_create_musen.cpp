@@ -512,7 +512,7 @@ int FixBondCreateMusen::type_for_pair(int i, int j) const
 }
 
 /* ----------------------------------------------------------------------
-   diameter rule, through the bond coefficients (musen/elastic uses
+   diameter rule, through the bond style's D_b per type (the laws use
    D = min(D_b, 2 r_i, 2 r_j) with one D_b per bond type):
      min D_b:   D_b of type T
      ratio R:   type T + k for the bonds whose smaller particle has the k-th
@@ -523,10 +523,10 @@ int FixBondCreateMusen::type_for_pair(int i, int j) const
 void FixBondCreateMusen::apply_diameter_rule()
 {
   if (diameter_mode == DIAMETER_NONE) return;
-  BondBPM *b = dynamic_cast<BondBPM *>(force->bond);
+  BondBPM *b = bpm_bond_style(lmp);
   if (!b)
     error->all(FLERR,"Fix bond/create/musen: keyword 'diameter' requires "
-               "bond_style musen/elastic or musen/viscoelastic (a liggghts-bpm bond style)");
+               "bond_style musen/elastic or another liggghts-bpm bond style");
   const int ntypes = diameter_mode == DIAMETER_RATIO ? (int) size_classes.size() : 1;
   std::string text;
   char line[256];
@@ -625,7 +625,7 @@ void FixBondCreateMusen::create_bonds()
   apply_diameter_rule();
 
   // history slots of a liggghts-bpm bond style, reset so L0 is taken at the first use
-  BondBPM *bpm = dynamic_cast<BondBPM *>(force->bond);
+  BondBPM *bpm = bpm_bond_style(lmp);
 
   int **bond_atom = atom->bond_atom;
   int **bond_type = atom->bond_type;

@@ -1,8 +1,10 @@
-"""Deck tests of the second bond law, bond_style musen/viscoelastic (a
-standard linear solid per mode, doc/bond_musen_viscoelastic.txt), run
-through LIGGGHTS: its elastic limit equals musen/elastic bit for bit, a
-stretched pair relaxes as the closed-form SLS, np 1 = np 2, and a restart
-carries its wider history row (and refuses a row of another law)."""
+"""Deck tests of the further bond laws, bond_style musen/viscoelastic (a
+standard linear solid per mode, doc/bond_musen_viscoelastic.txt) and
+musen/kelvin (Kelvin-Voigt, doc/bond_musen_kelvin.txt), run through
+LIGGGHTS: their elastic limits equal musen/elastic bit for bit, a stretched
+pair relaxes as the closed-form SLS (np 1 = np 2), a restart carries the
+wider history row (and refuses a row of another law), and a Kelvin-Voigt
+pair stretched at a constant rate carries the dashpot force."""
 import numpy as np
 import pytest
 
@@ -26,13 +28,15 @@ def final_state(path):
     return arr[:, 1:]
 
 
-def test_ratio_zero_is_musen_elastic_bit_for_bit(driver, tmp_path):
+@pytest.mark.parametrize("law, extra", [("musen/viscoelastic", " 1e-7 0"),
+                                        ("musen/kelvin", " 0")])
+def test_elastic_limit_is_musen_elastic_bit_for_bit(driver, tmp_path, law, extra):
     """A spinning, vibrating cluster: musen/viscoelastic with ratio 0 (no
-    Maxwell arm) gives the trajectory of musen/elastic to the last bit."""
+    Maxwell arm) and musen/kelvin with t_d = 0 (no dashpot) give the
+    trajectory of musen/elastic to the last bit."""
     lattice_cluster(tmp_path / "cluster.data", v_rms=5e-2, w_rms=500.0)
     out = {}
-    for style, coeff in (("musen/elastic", BOND_COEFF),
-                         ("musen/viscoelastic", BOND_COEFF + " 1e-7 0")):
+    for style, coeff in (("musen/elastic", BOND_COEFF), (law, BOND_COEFF + extra)):
         d = tmp_path / style.replace("/", "_")
         d.mkdir()
         (d / "cluster.data").write_text((tmp_path / "cluster.data").read_text())
@@ -43,7 +47,7 @@ run             2000
 """
         run_deck(d, deck)
         out[style] = final_state(d / "final.dump")
-    assert np.array_equal(out["musen/elastic"], out["musen/viscoelastic"])
+    assert np.array_equal(out["musen/elastic"], out[law])
 
 
 def pair_data(path):
@@ -174,3 +178,28 @@ def test_bad_viscoelastic_coefficients(driver, tmp_path, coeff, message):
         "run 1\n"
     res = run_deck(tmp_path, deck, check=False)
     assert res.returncode != 0 and message in res.output, res.output[-2000:]
+
+
+def test_kelvin_pair_at_constant_rate_carries_the_dashpot_force(driver, tmp_path):
+    """musen/kelvin: stretched at the constant rate 2V/L0, the tension is
+    E A (eps + t_d d eps/dt) (thermo-free: compute bond/musen/local)."""
+    t_d = 30 * DT
+    pair_data(tmp_path / "pair.data")
+    deck = deck_head("pair.data") + f"""
+bond_style      musen/kelvin
+bond_coeff      1 {E} {NU} 1e12 1e12 {DB} {t_d}
+pair_style      none
+{STRETCH}fix             m1 a1 move linear {V} 0 0
+fix             m2 a2 move linear {-V} 0 0
+dump            dl all local 50 bonds.dump c_bl[1] c_bl[2] c_bl[5] c_bl[9]
+dump_modify     dl format "%g %g %.17g %.17g"
+run             {N_RAMP}
+"""
+    run_deck(tmp_path, deck)
+    f = bond_normal_forces(tmp_path / "bonds.dump")
+    rate = 2 * V / L0
+    expected = E * A * (rate * f[:, 0] * DT + t_d * rate)
+    assert f[0, 0] == 0 and f[-1, 0] == N_RAMP
+    # from step 1 on (at the setup of step 0 the velocities are not set yet)
+    assert np.all(np.abs(f[1:, 1] - expected[1:]) < 1e-8 * expected[-1])
+    assert f[1, 1] > 1.5 * E * A * rate * f[1, 0] * DT      # the dashpot is there
