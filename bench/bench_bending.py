@@ -3,15 +3,15 @@
 
 Generates the calibration beam of the paper at full scale (inputs/sample_65.5.json,
 flat faces, seed 1: ~15,900 polydisperse copper spheres, ~47,800 musen/elastic
-bonds), prepares the bending deck exactly as tools/run_bending.py does for a
+bonds), prepares the bending deck exactly as `bpm bend` does for a
 real run (four bend/roller rollers at 10 mm/s, the stable time step of the
 bonds, background damping, curve output), runs a fixed number of steps at
 mpirun -np 1 and -np 2, and reports particle-steps/s, bond-updates/s, LIGGGHTS's
 timing breakdown and memory, plus the projected wall time of the whole bending
 run to failure (roller travel `--failure-travel`, default 2 % of the span,
-from the demo runs of tools/paper_study.py).
+from the demo runs of `bpm study`).
 
-    /usr/bin/python3 bench/bench_bending.py [--steps 4000] [--np 1 2]
+    PYTHONPATH=tools PYTHONPATH=tools /usr/bin/python3 bench/bench_bending.py [--steps 4000] [--np 1 2]
 
 Writes bench/results_bending.md (and the section of bench/README.md between the
 BENDING markers). Like bench_bonds.py it waits for a quiet machine before each
@@ -25,17 +25,15 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
-sys.path.insert(0, str(ROOT / "tools"))
-sys.path.insert(0, str(BENCH))
-import bench_bonds as bb  # noqa: E402
-import generate_beam  # noqa: E402
-import run_bending  # noqa: E402
+import bench_bonds as bb  # noqa: E402  (bench/ is the script's own directory)
+
+from liggghts_bpm import bending, generator  # noqa: E402  (PYTHONPATH=tools, as bench_bonds)
+from liggghts_bpm.launcher import mpirun_command  # noqa: E402
 
 MARK_BEGIN = "<!-- BENDING-RESULTS-BEGIN -->"
 MARK_END = "<!-- BENDING-RESULTS-END -->"
@@ -72,25 +70,24 @@ def main(argv=None):
     data = out / f"beam_{Path(a.sample).stem}_s{a.seed}.data"
     summ_path = data.with_suffix(".json")
     if not data.exists():
-        params = generate_beam.load_params(ROOT / "inputs" / a.sample)
+        params = generator.load_params(ROOT / "inputs" / a.sample)
         params.setdefault("generator", {})["flat_faces"] = True
         t0 = time.time()
-        g = generate_beam.generate(params, seed=a.seed)
-        generate_beam.write_outputs(g, data, summ_path)
+        g = generator.generate(params, seed=a.seed)
+        generator.write_outputs(g, data, summ_path)
         log(f"generated {data.name} in {time.time() - t0:.0f} s")
     summary = json.loads(summ_path.read_text())
 
     runs = []
     for np_ in a.np:
         rdir = out / f"np{np_}"
-        info = run_bending.main(["--data", str(data), "--out", str(rdir), "--steps",
-                                 str(a.steps), "--no-static", "--prepare-only", "--np",
-                                 str(np_), "--executable", str(bindir / "liggghts-bpm"),
-                                 "--quiet"])
+        info = bending.run(bending.BendingOptions(
+            data=str(data), out=str(rdir), summary=str(summ_path), steps=a.steps,
+            no_static=True, prepare_only=True, np=np_,
+            executable=str(bindir / "liggghts-bpm"), quiet=True))
         waited, busy = bb.wait_quiet(a.quiet_cores, a.wait_timeout, log)
-        cmd = ["/usr/bin/time", "-v", "-o", str(rdir / "time.txt"), "mpirun",
-               "--allow-run-as-root", "--oversubscribe", "-np", str(np_), "-x",
-               "LD_LIBRARY_PATH"] + info["command"] + ["-screen", "none"]
+        cmd = ["/usr/bin/time", "-v", "-o", str(rdir / "time.txt")] + mpirun_command(
+            np_, info["command"] + ["-screen", "none"], export=["LD_LIBRARY_PATH"])
         b0, _ = bb.cpu_jiffies()
         t0 = time.time()
         with open(rdir / "stdout.txt", "w") as so:
@@ -135,12 +132,12 @@ def build_report(a, summary, runs, started):
         f"Machine: {m['model']}, {m['cpus']} CPUs ({m['threads_per_core']} thread/core), "
         f"{m['mem_total']}, Linux {m['kernel']}  ",
         f"Commit: {bb._git('rev-parse', '--short', 'HEAD')}  ",
-        f"Command: `/usr/bin/python3 bench/bench_bending.py --steps {a.steps} --np "
+        f"Command: `PYTHONPATH=tools /usr/bin/python3 bench/bench_bending.py --steps {a.steps} --np "
         f"{' '.join(map(str, a.np))}`", "",
         f"Sample: {a.sample} at full scale (flat faces, seed {a.seed}): "
         f"{summary['particles']} particles, {summary['bonds']} bonds, "
         f"phi_Cu {summary['copper_vol_fraction']:.4f}, Z {summary['mean_coordination']:.3f}. "
-        f"Deck: examples/four_point_bending/in.4pb as prepared by tools/run_bending.py "
+        f"Deck: examples/four_point_bending/in.4pb as prepared by tools/bpm bend "
         f"(musen/elastic, pair none, 4 x fix bend/roller, fix viscous, curve output), "
         f"dt = {r0['dt']:.3e} s, {a.steps} steps.", "",
         "| np | loop (s) | Pair | Bond | Neigh | Comm | Modify | Other | particle-steps/s "
@@ -159,7 +156,7 @@ def build_report(a, summary, runs, started):
               f"Projection: a run to failure needs a roller travel of about "
               f"{100 * a.failure_travel:g} % of the span = {r0['steps_to_failure']:.3g} steps "
               f"at 10 mm/s with this time step; projected time = steps x loop time per step. "
-              f"(The demo calibration beam of tools/paper_study.py, span 1.26 mm, h 0.121 mm, "
+              f"(The demo calibration beam of tools/bpm study, span 1.26 mm, h 0.121 mm, "
               f"peaks at 16.3 um of travel; at a fixed failure strain the travel scales with "
               f"L^2/h, which gives 68 um = 1.9 % of the 3.6 mm span here, and the static "
               f"solver puts the first bond failures of the constant-moment zone at 58-111 um, "

@@ -1,7 +1,7 @@
 """Small bonded samples for the deck tests (written with tools/liggghts_data)."""
 import numpy as np
 
-from liggghts_data import write_data
+from liggghts_bpm.io import write_data
 
 R = 15e-6
 SPACING = 40e-6

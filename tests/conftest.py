@@ -16,9 +16,12 @@ ROOT = Path(__file__).resolve().parents[1]
 BUILD = Path(os.environ.get("LIGGGHTS_BPM_BUILD", str(ROOT / "build"))).resolve()
 DRIVER = BUILD / "liggghts-bpm"
 PLUGIN = BUILD / "libliggghts_bpm.so"
-sys.path.insert(0, str(ROOT / "tools"))
+sys.path.insert(0, str(ROOT / "tools"))    # the one path entry: the liggghts_bpm package
 
-MPIRUN = ["mpirun", "--allow-run-as-root", "--oversubscribe", "--bind-to", "none"]
+from liggghts_bpm.io import parse_thermo, read_dump_snapshots  # noqa: E402
+from liggghts_bpm.launcher import MPIRUN as _MPIRUN  # noqa: E402
+
+MPIRUN = [*_MPIRUN, "--bind-to", "none"]
 
 # common head of the bonded-sphere decks
 DECK_HEAD = """\
@@ -102,52 +105,9 @@ def run_deck(cwd, deck, np_=1, executable=None, check=True, timeout=900,
     return r
 
 
-def parse_thermo(text):
-    """Parse the last thermo block (header 'Step ...' until 'Loop time')."""
-    lines = text.splitlines()
-    blocks = []
-    for k, line in enumerate(lines):
-        if line.strip().startswith("Step "):
-            cols = line.split()
-            rows = []
-            for row in lines[k + 1:]:
-                if row.startswith("Loop time"):
-                    break
-                parts = row.split()
-                if len(parts) != len(cols):
-                    continue
-                try:
-                    rows.append([float(p) for p in parts])
-                except ValueError:
-                    continue
-            blocks.append((cols, np.array(rows)))
-    if not blocks:
-        raise AssertionError("no thermo output found")
-    cols, data = blocks[-1]
-    return {c: data[:, i] for i, c in enumerate(cols)}
-
-
 def read_dump(path):
     """Read a LAMMPS text dump: list of (step, columns, array) per snapshot."""
-    snaps = []
-    with open(path) as f:
-        lines = f.read().splitlines()
-    k = 0
-    while k < len(lines):
-        if lines[k].startswith("ITEM: TIMESTEP"):
-            step = int(lines[k + 1])
-            n = int(lines[k + 3])
-            j = k + 4
-            while not lines[j].startswith("ITEM: ATOMS"):
-                j += 1
-            cols = lines[j].split()[2:]
-            arr = np.array([[float(v) for v in lines[j + 1 + m].split()]
-                            for m in range(n)])
-            snaps.append((step, cols, arr))
-            k = j + 1 + n
-        else:
-            k += 1
-    return snaps
+    return read_dump_snapshots(path)
 
 
 def copper_mass(radius, density=8930.0):

@@ -2,7 +2,7 @@
 import pytest
 
 from conftest import deck_head, run_deck
-from liggghts_data import write_data
+from liggghts_bpm.io import write_data
 
 GOOD_COEFF = "1 6e9 0.3 150e6 150e6 20e-6"
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import copper_mass, deck_head, read_dump, run_deck
-from liggghts_data import write_data
+from liggghts_bpm.io import write_data
 
 # copper sphere, steel roller
 R_P, E_P, NU_P, RHO = 15e-6, 120e9, 0.34, 8930.0

@@ -4,20 +4,18 @@ import json
 
 import pytest
 
-import bending_pictures
-import make_lattice_bar
-import run_bending
+from liggghts_bpm import bending, lattice
+from liggghts_bpm import pictures as bending_pictures
+from liggghts_bpm.params import BondParams
 
-ARGS = ["--span", "1.3e-3", "--bond", "6e9", "0.3", "1e12", "20e-6", "--vload", "0.01",
-        "--deflection", "1e-6", "--damping", "0.1", "--roller-damping", "0.5",
-        "--viscous", "0.7", "--quiet"]
+OPTIONS = dict(span=1.3e-3, bond=BondParams(6e9, 0.3, 1e12, 1e12, 20e-6), vload=0.01,
+               deflection=1e-6, damping=0.1, roller_damping=0.5, viscous=0.7, quiet=True)
 
 
 @pytest.fixture(scope="module")
 def beam(tmp_path_factory):
     d = tmp_path_factory.mktemp("bend")
-    make_lattice_bar.main(["--shape", "40", "3", "4", "--out", str(d / "beam.data"),
-                           "--summary", str(d / "beam.json")])
+    lattice.make_bar(lattice.LatticeBar(shape=(40, 3, 4)), d / "beam.data", d / "beam.json")
     return d
 
 
@@ -25,9 +23,9 @@ def beam(tmp_path_factory):
 def runs(beam, driver):
     out = {}
     for np_ in (1, 2):
-        extra = ["--dumps", "2"] if np_ == 2 else []
-        out[np_] = run_bending.main(["--data", str(beam / "beam.data"), "--out",
-                                     str(beam / f"np{np_}"), "--np", str(np_), *ARGS, *extra])
+        out[np_] = bending.run(bending.BendingOptions(
+            data=str(beam / "beam.data"), out=str(beam / f"np{np_}"), np=np_,
+            dumps=2 if np_ == 2 else 0, **OPTIONS))
     return out
 
 

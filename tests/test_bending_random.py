@@ -1,15 +1,15 @@
 """Dynamic four-point bending of a generated (random, polydisperse) beam
 against the static solver with the DEM's own supports: rigid rollers in
-frictionless Hertz contact with every particle (static_beam,
+frictionless Hertz contact with every particle (liggghts_bpm.static,
 supports="hertz"). The rigid-row supports of the linear solver are far off
 on such beams (a roller touches one or two particles, not a row)."""
 import json
 
 import pytest
 
-import generate_beam
-import run_bending
 from conftest import ROOT
+from liggghts_bpm import bending, generator
+from liggghts_bpm.params import BondParams
 
 SEED = 1
 
@@ -18,21 +18,21 @@ SEED = 1
 def result(tmp_path_factory, driver):
     d = tmp_path_factory.mktemp("random_beam")
     # ~1,000 particles, flat top and bottom faces; generation takes seconds
-    s = generate_beam.main(["--params", str(ROOT / "inputs" / "sample_65.5.json"),
-                            "--scale", "0.25", "0.5", "0.5", "--flat-faces",
-                            "--seed", str(SEED), "--out", str(d / "beam.data"),
-                            "--summary", str(d / "beam.json"), "--quiet"])
+    params = generator.load_params(ROOT / "inputs" / "sample_65.5.json")
+    params.setdefault("generator", {})["flat_faces"] = True
+    g = generator.generate(params, seed=SEED, scale=[0.25, 0.5, 0.5])
+    generator.write_outputs(g, d / "beam.data", d / "beam.json")
+    s = g["summary"]
     bt = s["bond_types"][0]["bond_coeff"].split()
-    E_b, nu_b, sigma, D_b = bt[2], bt[3], bt[4], bt[6]
+    bond = BondParams.from_coeff(bt[2:7])
     span = s["bending_scaled"]["support_span"]
     # the frictionless rollers leave sliding in x and y and turning about z to
     # the background drag only; --anchor holds the same particles the static
     # solver holds (its anchor force is a few % of the load on this beam)
-    res = run_bending.main(["--data", str(d / "beam.data"), "--out", str(d / "run"),
-                            "--span", repr(span), "--bond", E_b, nu_b, sigma, D_b,
-                            "--deflection", "1e-6", "--damping", "0.1",
-                            "--roller-damping", "0.5", "--viscous", "0.7", "--anchor",
-                            "--np", "2", "--quiet"])
+    res = bending.run(bending.BendingOptions(
+        data=str(d / "beam.data"), out=str(d / "run"), span=span, bond=bond,
+        deflection=1e-6, damping=0.1, roller_damping=0.5, viscous=0.7, anchor=True,
+        np=2, quiet=True))
     res["run_info"] = json.loads((d / "run" / "run.json").read_text())
     return res
 

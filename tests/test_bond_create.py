@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import DRIVER, ROOT, deck_head, run_deck
-from liggghts_data import read_data, write_data
+from liggghts_bpm.io import read_data, write_data
 
 R0 = 10e-6
 DB = 15e-6

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import bonded_run_setup, deck_head, run_deck
-from liggghts_data import write_data
+from liggghts_bpm.io import write_data
 
 R, LC, DB = 15e-6, 40e-6, 20e-6
 E, NU = 6e9, 0.3

@@ -1,10 +1,9 @@
-"""Beam generator invariants (tools/generate_beam.py) on scaled-down beams.
+"""Beam generator invariants (liggghts_bpm.generator, `bpm generate`) on scaled-down beams.
 
 The checks recompute everything from the returned arrays (positions, radii,
 bonds), not from the generator's own summary."""
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,9 +12,9 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from liggghts_bpm import generator as gb
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-import generate_beam as gb  # noqa: E402
 
 INPUTS = ROOT / "inputs"
 SCALE = 0.5          # ~2,000 particles: 2.1 mm x 128 um x 118 um
@@ -181,7 +180,7 @@ def cli_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cli")
     data, summ = tmp / "beam.data", tmp / "beam.json"
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "tools/generate_beam.py"), "--params",
+        [str(ROOT / "tools/bpm"), "generate", "--params",
          str(INPUTS / "sample_65.5.json"), "--out", str(data), "--summary", str(summ),
          "--seed", "1", "--scale", str(SCALE), "--extra-bonds-per-atom", "2", "--quiet"],
         capture_output=True, text=True)

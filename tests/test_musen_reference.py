@@ -8,9 +8,9 @@ import pytest
 
 from bonded_samples import R, RHO, SPACING
 from conftest import bonded_run_setup, copper_mass, deck_head, read_dump, run_deck
-from liggghts_data import write_data
+from liggghts_bpm.io import write_data
 
-import musen_reference
+from liggghts_bpm import musen_reference
 
 E, NU, DB, DT, NSTEPS = 6e9, 0.3, 20e-6, 1e-9, 3000
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import bonded_run_setup, copper_mass, deck_head, read_dump, run_deck
-from liggghts_data import write_data
+from liggghts_bpm.io import write_data
 
 R = 15e-6          # particle radius
 LC = 40e-6         # center distance

@@ -3,11 +3,11 @@ in one LIGGGHTS run, on 2 MPI ranks.
 
 * the in-deck packing of a small beam reaches its copper fraction, every
   particle is bonded into one network (fix bond/create/musen connect yes);
-* beams generated in the deck and by tools/generate_beam.py (same PSD,
+* beams generated in the deck and by `bpm generate` (same PSD,
   fraction, coordination, three seeds each) have moduli (quasi-static
-  linear solver, tools/static_beam.py) that agree within their scatter;
+  linear solver, liggghts_bpm.static) that agree within their scatter;
 * the loading stage runs end to end in the deck (rollers placed on the
-  generated beam, curve file and run.json that tools/analyse_bending.py
+  generated beam, curve file and run.json that `bpm analyse`
   reads), also with 'source python' on a generator file;
 * bad input stops with a clear error.
 
@@ -30,16 +30,14 @@ from scipy.sparse.csgraph import connected_components
 
 from conftest import MPIRUN, ROOT
 
-from liggghts_data import read_data
-import analyse_bending
-import generate_beam
-import static_beam
+from liggghts_bpm.io import read_data
+from liggghts_bpm import bending, generator, static
 
 DECK = ROOT / "examples" / "paper" / "in.sample_65.5"
 PHI = 0.655
 TABLE1 = (4.27e-3, 2.56e-4, 2.35e-4)
 BEAM = (0.8e-3, 0.17e-3, 0.17e-3)                   # L, b, h (m)
-SCALE = [a / b for a, b in zip(BEAM, TABLE1)]       # tools/generate_beam.py --scale SX SY SZ
+SCALE = [a / b for a, b in zip(BEAM, TABLE1)]       # bpm generate --scale SX SY SZ
 SPAN = 3.6e-3 * BEAM[0] / TABLE1[0]                 # the deck's span for this length
 EB, NUB, DB = 6e9, 0.3, 20e-6
 # insertion seeds of in.generate_beam (primes > 10000): seedA seed1..seed4
@@ -81,7 +79,7 @@ def summary(output):
 
 def moduli(path):
     d = read_data(path)
-    r = static_beam.four_point_bending(d["positions"], d["radii"], d["bonds"], EB, NUB, DB,
+    r = static.four_point_bending(d["positions"], d["radii"], d["bonds"], EB, NUB, DB,
                                        SPAN)
     return r["E_load"], r["E_zone"]
 
@@ -102,13 +100,13 @@ def deck_beams(exe, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def python_beams(tmp_path_factory):
-    params = generate_beam.load_params(ROOT / "inputs" / "sample_65.5.json")
+    params = generator.load_params(ROOT / "inputs" / "sample_65.5.json")
     d = tmp_path_factory.mktemp("python")
     out = []
     for seed in SEEDS:
-        res = generate_beam.generate(params, seed=seed, scale=SCALE)
+        res = generator.generate(params, seed=seed, scale=SCALE)
         path = d / f"beam{seed}.data"
-        generate_beam.write_outputs(res, path)
+        generator.write_outputs(res, path)
         out.append(dict(data=path, summary=res["summary"]))
     return out
 
@@ -170,14 +168,14 @@ def check_bending_run(run_dir, nsteps, particles):
     assert 0.5 * (v["xl1"] + v["xl2"]) == pytest.approx(info["section_x"][1], rel=1e-9)
     assert all(info["rows"][k] > 0 for k in ("sup1", "sup2", "load1", "load2"))
     assert 0 < v["dt"] <= 1.5e-9
-    _, c = analyse_bending.load(run_dir)
+    _, c = bending.load(run_dir)
     last = (nsteps // v["every"]) * v["every"]
     assert len(c["step"]) == nsteps // v["every"] and c["step"][-1] == last
     # the rollers start just touching (load from the first output on), move
     # down at vload; the beam carries load on the upper and the lower rollers
     assert c["droll"][-1] == pytest.approx(last * v["dt"] * v["vload"], rel=1e-6)
     assert 0 < c["F"][0] < c["F"][-1] and c["Fsup"].max() > 0 and c["broken"][-1] == 0
-    res = analyse_bending.analyse(run_dir)
+    res = bending.analyse(run_dir)
     assert np.isfinite(res["E_zone"]) and res["particles"] == particles
     return info, c
 

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from conftest import BUILD, PLUGIN, bonded_run_setup, deck_head, read_dump, run_deck
-from liggghts_data import write_data
+from liggghts_bpm.io import write_data
 
 DECK = deck_head("pair.data") + f"""
 {bonded_run_setup("1 6e9 0.3 150e6 150e6 20e-6", "1e-9")}compute         b all bond/musen

@@ -1,9 +1,8 @@
-"""The quasi-static linear solver (tools/static_beam.py) against closed forms."""
+"""The quasi-static linear solver (liggghts_bpm.static) against closed forms."""
 import numpy as np
 import pytest
 
-import make_lattice_bar
-import static_beam
+from liggghts_bpm import bondlaw, lattice, static
 from test_pair_oscillation import LC, R, DB, E, NU, linearised_stiffness
 
 A_LAT = 40e-6
@@ -13,17 +12,17 @@ def test_bond_block_equals_linearised_bond_law():
     """Same 12x12 matrix as the independent finite-difference linearisation
     of the bond law used in the oscillation tests."""
     x = np.array([[LC / 2, 0, 0], [-LC / 2, 0, 0]])
-    K = static_beam.bond_blocks(x, np.full(2, R), np.array([[0, 1]]), E, NU, DB)[0]
+    K = bondlaw.bond_blocks(x, np.full(2, R), np.array([[0, 1]]), E, NU, DB)[0]
     ref = linearised_stiffness()
     assert np.allclose(K, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
 def test_rigid_body_modes_carry_no_force():
     rng = np.random.default_rng(3)
-    idx, x, bonds = make_lattice_bar.lattice_bar(4, 3, 3, A_LAT)
+    idx, x, bonds = lattice.lattice_bar(4, 3, 3, A_LAT)
     x = x + rng.uniform(-2e-6, 2e-6, x.shape)
     r = rng.uniform(14e-6, 16e-6, len(x))
-    K = static_beam.assemble(x, r, bonds, E, NU, DB)
+    K = static.assemble(x, r, bonds, E, NU, DB)
     scale = np.abs(K).max() * A_LAT
     for k in range(3):
         u = np.zeros((len(x), 6))
@@ -42,10 +41,10 @@ def test_rigid_body_modes_carry_no_force():
 
 
 def test_lattice_tension_modulus_is_kn_over_a():
-    idx, x, bonds = make_lattice_bar.lattice_bar(30, 4, 4, A_LAT)
-    res = static_beam.tension(x, np.full(len(x), R), bonds, E, NU, DB,
+    idx, x, bonds = lattice.lattice_bar(30, 4, 4, A_LAT)
+    res = static.tension(x, np.full(len(x), R), bonds, E, NU, DB,
                               area=16 * A_LAT ** 2)
-    E_lat, _, _ = make_lattice_bar.closed_form_modulus(E, DB, R, A_LAT)
+    E_lat, _, _ = lattice.closed_form_modulus(E, DB, R, A_LAT)
     assert abs(res["E"] / E_lat - 1) < 1e-9
 
 
@@ -55,11 +54,11 @@ def test_slender_lattice_beam_four_point_bending_matches_euler_bernoulli():
     modulus (measured in tension) with the lattice's own second moment of
     area, I = sum over chains a^2 z^2, within 3 %."""
     nx, ny, nz = 190, 3, 6
-    idx, x, bonds = make_lattice_bar.lattice_bar(nx, ny, nz, A_LAT)
+    idx, x, bonds = lattice.lattice_bar(nx, ny, nz, A_LAT)
     r = np.full(len(x), R)
-    E_lat = static_beam.tension(x, r, bonds, E, NU, DB, area=ny * nz * A_LAT ** 2)["E"]
+    E_lat = static.tension(x, r, bonds, E, NU, DB, area=ny * nz * A_LAT ** 2)["E"]
     span = 30 * nz * A_LAT
-    res = static_beam.four_point_bending(x, r, bonds, E, NU, DB, span=span)
+    res = static.four_point_bending(x, r, bonds, E, NU, DB, span=span)
     b, h = ny * A_LAT, nz * A_LAT
     z = (np.arange(nz) - (nz - 1) / 2) * A_LAT
     I_lattice = ny * A_LAT ** 2 * np.sum(z ** 2)
@@ -79,13 +78,13 @@ def test_calibration_premise_modulus_linear_in_bond_modulus():
     """predict_compositions calibrates E_b by scaling: the linear network's
     modulus must be exactly proportional to E_b (at fixed nu_b, D_b), and
     rise with the bond diameter (a real dependence, so the test can fail)."""
-    idx, x, bonds = make_lattice_bar.lattice_bar(40, 3, 4, A_LAT)
+    idx, x, bonds = lattice.lattice_bar(40, 3, 4, A_LAT)
     rng = np.random.default_rng(5)
     x = x + rng.uniform(-2e-6, 2e-6, x.shape)
     r = rng.uniform(13e-6, 16e-6, len(x))
     span = 1.3e-3
-    e1 = static_beam.four_point_bending(x, r, bonds, 6e9, NU, DB, span)["E_load"]
-    e2 = static_beam.four_point_bending(x, r, bonds, 9e9, NU, DB, span)["E_load"]
-    e3 = static_beam.four_point_bending(x, r, bonds, 6e9, NU, 1.2 * DB, span)["E_load"]
+    e1 = static.four_point_bending(x, r, bonds, 6e9, NU, DB, span)["E_load"]
+    e2 = static.four_point_bending(x, r, bonds, 9e9, NU, DB, span)["E_load"]
+    e3 = static.four_point_bending(x, r, bonds, 6e9, NU, 1.2 * DB, span)["E_load"]
     assert abs(e2 / e1 - 1.5) < 1e-9
     assert e3 > 1.1 * e1

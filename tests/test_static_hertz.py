@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-import make_lattice_bar
-import static_beam
+from liggghts_bpm import static
+from liggghts_bpm.lattice import lattice_bar
 
 R_ROLL = 0.25e-3
 E_P, NU_P, E_R, NU_R = 1.2e11, 0.34, 200e9, 0.3       # the deck's copper and steel
@@ -21,7 +21,7 @@ def closed_form_c(r):
 
 def test_hertz_coefficient_is_the_fix_law():
     r = np.array([10e-6, 13e-6, 20e-6])
-    assert np.allclose(static_beam.hertz_coefficient(r, R_ROLL, E_P, NU_P, E_R, NU_R),
+    assert np.allclose(static.hertz_coefficient(r, R_ROLL, E_P, NU_P, E_R, NU_R),
                        closed_form_c(r), rtol=1e-14)
 
 
@@ -37,16 +37,16 @@ def test_contact_tangent_is_the_force_derivative():
     axis = np.array([1e-3, 2e-4])
     dist = R_ROLL + r - delta
     p = axis + dist[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    c = static_beam.hertz_coefficient(r, R_ROLL)
-    ct = static_beam.roller_contact(p, r, axis, R_ROLL, c)
+    c = static.hertz_coefficient(r, R_ROLL)
+    ct = static.roller_contact(p, r, axis, R_ROLL, c)
     assert np.allclose(ct["delta"], delta, rtol=1e-6)
     assert np.allclose(ct["Fn"], c * delta ** 1.5, rtol=1e-6)
     h = 1e-3 * delta.min()
     for k in range(2):
         e = np.zeros(2)
         e[k] = h
-        cp = static_beam.roller_contact(p + e, r, axis, R_ROLL, c)
-        cm = static_beam.roller_contact(p - e, r, axis, R_ROLL, c)
+        cp = static.roller_contact(p + e, r, axis, R_ROLL, c)
+        cm = static.roller_contact(p - e, r, axis, R_ROLL, c)
         dfdu = (cp["f"] - cm["f"]) / (2 * h)
         assert np.allclose(ct["K"][:, :, k], -dfdu, rtol=1e-5, atol=1e-7 * np.abs(ct["K"]).max())
         dUdu = (cp["energy"] - cm["energy"]) / (2 * h)
@@ -57,7 +57,7 @@ def test_contact_tangent_is_the_force_derivative():
     kn = np.einsum("mi,mij,mj->m", n, ct["K"], n)
     assert np.allclose(kn, 1.5 * c * np.sqrt(delta), rtol=1e-6)
     # no force, no stiffness once the particle leaves the roller
-    off = static_beam.roller_contact(axis + (R_ROLL + r + 1e-9)[:, None] * n, r, axis, R_ROLL, c)
+    off = static.roller_contact(axis + (R_ROLL + r + 1e-9)[:, None] * n, r, axis, R_ROLL, c)
     assert np.all(off["Fn"] == 0) and np.all(off["K"] == 0) and np.all(off["energy"] == 0)
 
 
@@ -71,8 +71,8 @@ def test_sphere_between_two_rollers_is_closed_form_hertz():
     K = sp.csr_matrix(([1e3], ([0], [0])), shape=(6, 6))
     rollers = [dict(x=0.0, z=-(R_ROLL + r), dir=(0.0, 0.0)),
                dict(x=0.0, z=R_ROLL + r, dir=(0.0, -1.0))]
-    c = static_beam.hertz_coefficient(np.array([r]), R_ROLL)
-    model = static_beam.HertzSupports(K, x, np.array([r]), rollers, R_ROLL, c,
+    c = static.hertz_coefficient(np.array([r]), R_ROLL)
+    model = static.HertzSupports(K, x, np.array([r]), rollers, R_ROLL, c,
                                       fixed=[1, 3, 4, 5], base=[0],
                                       outputs=[(np.array([0]), 2)], k0=1e5)
     for d in (1e-9, 1e-8, 1e-7, 4e-7):
@@ -87,7 +87,7 @@ def test_sphere_between_two_rollers_is_closed_form_hertz():
 def lattice():
     # 41 columns: the centre and the four rollers (span 32 a) lie over columns
     a = 40e-6
-    idx, x, bonds = make_lattice_bar.lattice_bar(41, 3, 4, a)
+    idx, x, bonds = lattice_bar(41, 3, 4, a)
     return x, np.full(len(x), 15e-6), bonds, 32 * a
 
 
@@ -98,10 +98,10 @@ def test_lattice_hertz_supports_approach_rigid_rows(lattice):
     converge to the rigid-row E."""
     x, r, bonds, span = lattice
     E, NU, DB = 6e9, 0.3, 20e-6
-    rows = static_beam.four_point_bending(x, r, bonds, E, NU, DB, span)
+    rows = static.four_point_bending(x, r, bonds, E, NU, DB, span)
     errs_roll, errs_load = [], []
     for scale in (1, 1e2, 1e4):
-        hz = static_beam.four_point_bending(x, r, bonds, E, NU, DB, span, supports="hertz",
+        hz = static.four_point_bending(x, r, bonds, E, NU, DB, span, supports="hertz",
                                             travel=2e-7, steps=30, E_particle=E_P * scale,
                                             E_roller=E_R * scale)
         assert hz["rollers_rows"] == rows["rollers_rows"] == [3] * 4
@@ -123,8 +123,8 @@ def test_lattice_hertz_supports_approach_rigid_rows(lattice):
 def test_rigid_row_default_unchanged(lattice):
     """supports='rows' is the default and rejects Hertz-only arguments."""
     x, r, bonds, span = lattice
-    a = static_beam.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span)
-    b = static_beam.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="rows")
+    a = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span)
+    b = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="rows")
     assert a["E_load"] == b["E_load"]
     with pytest.raises(ValueError):
-        static_beam.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, travel=1e-7)
+        static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, travel=1e-7)

@@ -5,20 +5,19 @@ import subprocess
 
 from conftest import MPIRUN, DRIVER, ROOT
 
-import analyse_tension_bar
-import make_lattice_bar
+from liggghts_bpm import lattice
 
 
 def test_lattice_bar_modulus_and_strength(driver, tmp_path):
-    make_lattice_bar.main(["--shape", "10", "3", "3", "--out", str(tmp_path / "bar.data"),
-                           "--summary", str(tmp_path / "bar.json")])
+    lattice.make_bar(lattice.LatticeBar(shape=(10, 3, 3)), tmp_path / "bar.data",
+                     tmp_path / "bar.json")
     proc = subprocess.run(
         [*MPIRUN, "-np", "2", str(DRIVER), "-in",
          str(ROOT / "examples/tension_bar/in.tension_bar"), "-var", "data", "bar.data",
          "-var", "nsteps", "50000", "-log", "log.liggghts"],
         cwd=tmp_path, capture_output=True, text=True, errors="replace")
     assert proc.returncode == 0 and "ERROR" not in proc.stdout, proc.stdout[-3000:]
-    r = analyse_tension_bar.analyse(tmp_path / "curve.txt", tmp_path / "bar.json",
+    r = lattice.analyse(tmp_path / "curve.txt", tmp_path / "bar.json",
                                     plot=tmp_path / "bar.png")
     print(r)
     assert abs(r["E_rel_diff"]) < 0.01

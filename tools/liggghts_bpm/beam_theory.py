@@ -1,0 +1,85 @@
+"""Beam-theory reductions of four-point bending (Euler-Bernoulli): the
+seed's eq. (6) and its generalisation to any load position, the midspan and
+constant-moment-zone forms, the flexural strength, and the straight-line
+fits of a load-deflection curve (fit_range, curve_moduli) shared by the DEM
+analysis and the static solver with Hertz supports."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def modulus_from_load_points(F, d, L, a, b, h):
+    """Four-point bending, total load F on two load points a from each support
+    (span L), load-point deflection d: E = F a^2 (3L - 4a)/(b h^3 d); with
+    a = L/4 this is the seed's eq. (6), E = F L^3/(8 b h^3 d)."""
+    return F * a ** 2 * (3 * L - 4 * a) / (b * h ** 3 * d)
+
+
+def modulus_from_midspan(F, delta_mid, L, a, b, h):
+    """Same from the midspan deflection: E = F a (3L^2 - 4a^2)/(4 b h^3 delta);
+    a = L/4 gives E = 11 F L^3/(64 b h^3 delta)."""
+    return F * a * (3 * L ** 2 - 4 * a ** 2) / (4 * b * h ** 3 * delta_mid)
+
+
+def modulus_from_moment_zone(F, delta_rel, a, l, b, h):
+    """Between the load points the moment is constant, M = F a/2; the
+    midspan deflects relative to the two load-point cross-sections by
+    delta_rel = M l^2/(8 E I) (l = distance of the load points), so
+    E = 3 F a l^2/(4 b h^3 delta_rel). Insensitive to how the rollers
+    contact the beam."""
+    return 3 * F * a * l ** 2 / (4 * b * h ** 3 * delta_rel)
+
+
+def flexural_strength(F_max, L, a, b, h):
+    """Max bending stress 3 F a/(b h^2); a = L/4 gives 3 F L/(4 b h^2)."""
+    return 3 * F_max * a / (b * h ** 2)
+
+
+def fit_range(F, lo=0.15, hi=0.6):
+    """Points in the linear part: after the start-up transient (F above lo of
+    the pre-failure peak) and before damage (below hi of the peak), up to the
+    peak."""
+    k_peak = int(np.argmax(F))
+    sel = np.zeros(len(F), bool)
+    sel[:k_peak + 1] = True
+    peak = F[k_peak]
+    return sel & (F >= lo * peak) & (F <= hi * peak)
+
+
+def curve_moduli(c, x_rows, x_rollers, b, h, lo=0.15, hi=0.6):
+    """Moduli from a load-deflection curve c (columns of COLS: droll, F, zl,
+    zu, zm, zs1-zs3) by straight-line fits over the linear part (fit_range).
+    x_rows: mean x of the particle rows under sup1, sup2, load1, load2;
+    x_rollers: the roller axes (same keys). Shared by the DEM analysis and
+    the static solver with Hertz supports (static.four_point_bending_hertz), so both curves are
+    reduced in the same way."""
+    xr, xl = x_rows, x_rollers
+    L_rows = xr["sup2"] - xr["sup1"]
+    a_rows = 0.5 * ((xr["load1"] - xr["sup1"]) + (xr["sup2"] - xr["load2"]))
+    L_roll = xl["sup2"] - xl["sup1"]
+    a_roll = 0.5 * ((xl["load1"] - xl["sup1"]) + (xl["sup2"] - xl["load2"]))
+    d_beam = (c["zl"] - c["zl"][0]) - (c["zu"] - c["zu"][0])
+    d_mid = (c["zl"] - c["zl"][0]) - (c["zm"] - c["zm"][0])
+    F = c["F"]
+    sel = fit_range(F, lo, hi)
+    linear = True
+    if sel.sum() < 4:
+        # no linear rise (e.g. a mechanism that carries no load): fit the second half
+        linear = False
+        sel = np.zeros(len(F), bool)
+        sel[len(F) // 2:] = True
+    slope_beam = np.polyfit(d_beam[sel], F[sel], 1)[0]
+    slope_roll = np.polyfit(c["droll"][sel], F[sel], 1)[0]
+    slope_mid = np.polyfit(d_mid[sel], F[sel], 1)[0]
+    # constant-moment zone: midspan section relative to the load-line sections
+    d_zone = 0.5 * ((c["zs1"] - c["zs1"][0]) + (c["zs3"] - c["zs3"][0])) - (c["zs2"] - c["zs2"][0])
+    slope_zone = np.polyfit(d_zone[sel], F[sel], 1)[0]
+    return dict(
+        E_beam=modulus_from_load_points(slope_beam, 1.0, L_rows, a_rows, b, h),
+        E_roller=modulus_from_load_points(slope_roll, 1.0, L_roll, a_roll, b, h),
+        E_mid=modulus_from_midspan(slope_mid, 1.0, L_rows, a_rows, b, h),
+        E_zone=modulus_from_moment_zone(slope_zone, 1.0, a_rows, xr["load2"] - xr["load1"], b, h),
+        sel=sel, linear=linear, d_beam=d_beam, slope_beam=slope_beam,
+        L_roll=L_roll, a_roll=a_roll)
+
+

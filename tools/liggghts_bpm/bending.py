@@ -1,0 +1,391 @@
+"""Four-point bending of a bonded beam with LIGGGHTS, and its analysis.
+
+run(BendingOptions): from a data file (liggghts_bpm.generator or any bonded
+packing) places the four rollers (support span L, load points L/4 from each
+support unless the beam's geometry says otherwise, rollers just touching the
+beam), marks the particles under the rollers and at midspan by atom type,
+picks a stable time step, computes the static references (rigid rows and
+Hertz rollers), runs examples/four_point_bending/in.4pb with mpirun
+(launcher: progress and ETA on stderr) and analyses the curve (analyse).
+
+The span and roller positions come from BendingOptions.span (explicit), else
+from the beam itself: the data file's bpm-geometry title (generator), else
+BendingOptions.geometry / the generator's summary JSON; without any of them
+run() stops with a clear error (no silent fallback to Table 1).
+
+analyse(run_dir): modulus, strength and quasi-static checks of a run
+(curve.txt + run.json); load-deflection plot; report(res) prints them.
+"""
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import static as static_solver
+from .beam_theory import curve_moduli, flexural_strength
+from .bondlaw import normal_stiffness, stable_timestep  # noqa: F401
+from .io import read_curve, read_data, write_data
+from .launcher import DEFAULT_EXECUTABLE, liggghts_command, mpirun_command, progress_printer
+from .launcher import run as launch
+from .params import TABLE1, TABLE3, BeamGeometry, BondParams
+
+ROOT = Path(__file__).resolve().parents[2]
+DECK_DIR = ROOT / "examples" / "four_point_bending"
+
+COLS = ["step", "droll", "F", "Fsup", "zl", "zu", "zm", "kin", "ebond", "broken",
+        "zs1", "zs2", "zs3"]
+
+
+@dataclass
+class BendingOptions:
+    """What a DEM four-point bending run needs (the `bpm bend` options)."""
+    data: str
+    out: str = "out/bending"
+    span: float | None = None          # None: the beam's own geometry (see module doc)
+    geometry: BeamGeometry | None = None
+    summary: str | None = None         # generator summary JSON with bending_geometry
+    roller_radius: float | None = None  # None: inputs/table1_beam.json
+    bond: BondParams = field(default_factory=lambda: TABLE3)
+    vload: float | None = None          # None: Table 1's upper roller velocity
+    deflection: float | None = None     # None: 0.5 % of the span
+    damping: float = 0.05
+    roller_damping: float = 0.3
+    model: str = "musen"
+    pair: str | None = None
+    cohesion_energy_density: float = 1e6
+    harmonic_types: int = 64
+    viscous: float = 0.5
+    anchor: bool = False
+    steps: int | None = None
+    no_static: bool = False
+    E_estimate: float = 5e9
+    prepare_only: bool = False
+    np: int = 2
+    dt: float | None = None
+    points: int = 400
+    dumps: int = 0
+    executable: str = str(DEFAULT_EXECUTABLE)
+    quiet: bool = False
+    timeout: float | None = None
+
+
+class MissingGeometry(ValueError):
+    """A beam without its bending set-up and no explicit span."""
+
+
+def beam_geometry(dat, geometry=None, summary=None, where="the beam"):
+    """The bending set-up that travels with a beam: `geometry` if given, else
+    the data file's bpm-geometry title, else the generator summary's
+    bending_geometry; None if there is none."""
+    if geometry is not None:
+        return geometry
+    if dat.get("geometry"):
+        return BeamGeometry.from_dict(dat["geometry"], source="data file")
+    if summary:
+        s = json.loads(Path(summary).read_text())
+        if s.get("bending_geometry"):
+            return BeamGeometry.from_dict(s["bending_geometry"], source=str(summary))
+        raise MissingGeometry(f"{summary} has no 'bending_geometry' (support span and "
+                              f"roller positions): regenerate the beam with `bpm generate`, "
+                              f"or give --span")
+    return None
+
+
+def resolve_setup(dat, span=None, geometry=None, summary=None, where="the beam"):
+    """(span, centre, load offset, geometry) of a beam: an explicit span
+    (rollers symmetric about the particles' extent, load points at L/4),
+    else the beam's own geometry; else MissingGeometry."""
+    if span is not None:
+        if span <= 0:
+            raise ValueError(f"span must be positive, got {span}")
+        return span, None, None, None
+    g = beam_geometry(dat, geometry, summary, where)
+    if g is None:
+        raise MissingGeometry(
+            f"{where} carries no bending geometry (support span, roller positions): "
+            f"its data file has no bpm-geometry title line and no generator summary was "
+            f"given; give --span (and --summary beam.json for the roller positions), or "
+            f"regenerate it with `bpm generate`. Table 1's full-scale 3.6 mm span is not "
+            f"used silently.")
+    return g.support_span, g.center, g.load_offset, g
+
+
+def beam_setup(dat, o):
+    span, center, load_offset, _ = resolve_setup(dat, o.span, o.geometry, o.summary, o.data)
+    return span, center, load_offset
+
+
+def geometry_source(dat, o):
+    if o.span is not None:
+        return "explicit span"
+    return beam_geometry(dat, o.geometry, o.summary).source
+
+
+def setup_geometry(dat, span, roller_radius, load_offset=None, center=None):
+    """Roller axes (x, z) and the rows they touch first (static.roller_geometry)."""
+    return static_solver.roller_geometry(dat["positions"], dat["radii"], span, roller_radius,
+                                  load_offset, center)
+
+
+def section_vars(dat, xs):
+    out = {}
+    for k, X in enumerate(xs, start=1):
+        w = static_solver.section_halfwidth(dat["positions"], dat["radii"], X)
+        out[f"xs{k}lo"], out[f"xs{k}hi"] = X - w, X + w
+    return out
+
+
+def harmonic_types(dat, E_b, D_b, ntypes):
+    """Stock bond_style harmonic, E = K (r - r0)^2: bonds grouped into length
+    classes (quantiles of the center distance), K = k_n/2 with the class's mean
+    k_n = E_b A/L0 of musen/elastic, r0 = the class's mean bonded distance (the
+    residual pre-stress is the spread within a class)."""
+    x, r, bonds = dat["positions"], dat["radii"], dat["bonds"]
+    d, kn = normal_stiffness(x, r, bonds, E_b, D_b, "surface")
+    Lc = np.linalg.norm(d, axis=1)
+    edges = np.quantile(Lc, np.linspace(0, 1, ntypes + 1))
+    cls = np.clip(np.searchsorted(edges, Lc, side="right") - 1, 0, ntypes - 1)
+    used = np.unique(cls)
+    remap = {c: k for k, c in enumerate(used)}
+    btypes = np.array([remap[c] + 1 for c in cls])
+    coeffs = [(0.5 * kn[cls == c].mean(), Lc[cls == c].mean()) for c in used]
+    return btypes, coeffs
+
+
+def run(o: BendingOptions, log=None):
+    """Prepare and run one DEM four-point bending test; returns analyse()'s
+    result (or, with prepare_only, the run information). log: a callable
+    for messages (default: stderr unless o.quiet)."""
+    if log is None:
+        log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    out = Path(o.out)
+    out.mkdir(parents=True, exist_ok=True)
+    dat = read_data(o.data)
+    bond = o.bond
+    E_b, nu_b, D_b = bond.E_b, bond.nu_b, bond.D_b
+    span, center, load_offset = beam_setup(dat, o)
+    roller_radius = o.roller_radius or TABLE1.roller_radius
+    vload = o.vload or TABLE1.upper_roller_velocity
+    geo = setup_geometry(dat, span, roller_radius, load_offset, center)
+    load_x = load_offset if load_offset is not None else span / 4
+    types = np.ones(len(dat["radii"]), dtype=int)
+    types[geo["mid"]] = 4
+    for name, t in (("sup1", 2), ("sup2", 2), ("load1", 3), ("load2", 3)):
+        types[geo[name]["rows"]] = t
+    pair = o.pair or {"musen": "none", "harmonic": "gran", "cohesion": "gran_cohesion"}[o.model]
+    bonds, btypes, nbt = dat["bonds"], None, None
+    if o.model == "harmonic":
+        btypes, coeffs = harmonic_types(dat, E_b, D_b, o.harmonic_types)
+        nbt = len(coeffs)
+        (out / "harmonic_coeffs.in").write_text(
+            "".join(f"bond_coeff {k + 1} {K!r} {r0!r}\n" for k, (K, r0) in enumerate(coeffs)))
+    elif o.model == "cohesion":
+        bonds = np.zeros((0, 2), dtype=int)
+    write_data(out / "beam.data", dat["positions"], 2 * dat["radii"], dat["densities"],
+               bonds, dat["box"], types=types, n_atom_types=4, bond_types=btypes,
+               n_bond_types=nbt,
+               title="beam for four-point bending: types 2 lower rows, 3 upper rows, 4 midspan")
+    # reference: the quasi-static linear solution with one rigid row per
+    # roller (also sets the background damping and the section slabs)
+    if o.no_static:
+        xs = [geo["xc"] - load_x, geo["xc"], geo["xc"] + load_x]   # as four_point_bending
+        static = dict(E_load=o.E_estimate, E_mid=None, E_zone=None, b=geo["b"], h=geo["h"],
+                      section_x=xs)
+    else:
+        static = static_solver.four_point_bending(dat["positions"], dat["radii"], dat["bonds"],
+                                                E_b, nu_b, D_b, span,
+                                                roller_radius=roller_radius, center=center,
+                                                load_offset=load_offset)
+    mass = dat["densities"] * 4 / 3 * np.pi * dat["radii"] ** 3
+    length = (dat["positions"][:, 0] + dat["radii"]).max() - \
+        (dat["positions"][:, 0] - dat["radii"]).min()
+    EI = static["E_load"] * static["b"] * static["h"] ** 3 / 12
+    omega1 = (math.pi / span) ** 2 * math.sqrt(EI / (mass.sum() / length))
+    gamma = 2 * o.viscous * omega1 * mass.mean()      # fix viscous: F = -gamma v
+    dt, longest = stable_timestep(dat, E_b, D_b)
+    dt = o.dt or dt
+    deflection = o.deflection or 0.005 * span
+    nsteps = o.steps or int(math.ceil(deflection / (vload * dt)))
+    every = max(1, nsteps // o.points)
+    # reference with the DEM's own supports: the same rollers, frictionless
+    # Hertz contacts with every particle, the same roller travel (up to the
+    # last curve point) and the same fit (static_solver.four_point_bending_hertz)
+    if o.no_static:
+        if o.anchor:
+            raise ValueError("--anchor needs the static solution (drop --no-static)")
+        hertz = dict(E_load=None, E_mid=None, E_zone=None, E_roller=None,
+                     anchor_reaction_rel=0.0, anchors=[0, 0])
+    else:
+        hertz = static_solver.four_point_bending(
+            dat["positions"], dat["radii"], dat["bonds"], E_b, nu_b, D_b, span,
+            roller_radius=roller_radius, supports="hertz", center=center,
+            load_offset=load_offset,
+            travel=(nsteps // every) * every * vload * dt, section_x=static["section_x"])
+    if hertz["anchor_reaction_rel"] > 0.02 and not o.anchor and not o.quiet:
+        log(f"note: the static solution needs an x/y anchor force of "
+              f"{100 * hertz['anchor_reaction_rel']:.1f} % of the load (contact normals "
+              f"tilted by the rough faces); without --anchor the DEM beam slides, held "
+              f"back only by fix viscous")
+    for f in DECK_DIR.glob("in.*"):
+        shutil.copy(f, out / f.name)
+    var = dict(data="beam.data", Eb=E_b, nub=nu_b, sigma=bond.sigma_n, sigmat=bond.sigma_t,
+               Db=D_b, damping=o.damping,
+               rdamping=o.roller_damping, gamma=gamma,
+               cutoff=max(1.2 * longest, 4 * np.mean(dat["radii"])), dt=dt, nsteps=nsteps,
+               every=every, vload=vload, rroller=roller_radius,
+               xl1=geo["sup1"]["x"], xl2=geo["sup2"]["x"], xu1=geo["load1"]["x"],
+               xu2=geo["load2"]["x"], zl1=geo["sup1"]["z"], zl2=geo["sup2"]["z"],
+               zu1=geo["load1"]["z"], zu2=geo["load2"]["z"],
+               **section_vars(dat, static["section_x"]),
+               model=o.model, pairstyle=pair, ced=o.cohesion_energy_density,
+               output="dumps" if o.dumps else "none",
+               dumpevery=max(1, nsteps // max(o.dumps, 1)),
+               anchor="xy" if o.anchor else "none",
+               anc1=hertz["anchors"][0] + 1, anc2=hertz["anchors"][1] + 1)
+    run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
+                          for k, v in var.items()},
+                    span=span, geometry_source=geometry_source(dat, o), b=geo["b"], h=geo["h"], particles=len(types),
+                    bonds=len(dat["bonds"]), np=o.np, model=o.model,
+                    static_E_load=hertz["E_load"], static_E_mid=hertz["E_mid"],
+                    static_E_zone=hertz["E_zone"], static_E_roller=hertz["E_roller"],
+                    static_supports="hertz", anchor=bool(o.anchor),
+                    static_hertz=None if o.no_static else {k: hertz[k] for k in (
+                        "F", "travel", "steps", "active_contacts", "contact_set", "solves",
+                        "newton_iterations", "anchors", "anchor_reaction_rel", "seconds",
+                        "linear_range_found", "fit_points")},
+                    static_rows_E_load=static["E_load"], static_rows_E_mid=static["E_mid"],
+                    static_rows_E_zone=static["E_zone"], section_x=static["section_x"],
+                    omega1_estimate=omega1, viscous_zeta=o.viscous,
+                    rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
+                    x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
+                            for k in ("sup1", "sup2", "load1", "load2")})
+    (out / "run.json").write_text(json.dumps(run_info, indent=2))
+    command = liggghts_command(o.executable, "in.4pb", var)
+    cmd = mpirun_command(o.np, command)
+    if o.prepare_only:
+        run_info["command"] = command
+        run_info["nsteps"], run_info["dt"] = nsteps, dt
+        (out / "run.json").write_text(json.dumps(run_info, indent=2))
+        return run_info
+    log(f"four-point bending: {len(types)} particles, {len(dat['bonds'])} bonds, "
+        f"dt = {dt:.3e} s, {nsteps} steps to {deflection * 1e6:.2f} um at "
+        f"{vload * 1e3:g} mm/s on {o.np} ranks")
+    show = None if o.quiet else progress_printer(
+        lambda ev: f"roller {ev.row[2] * 1e6:7.3f} um, F {ev.row[3] * 1e3:8.4f} mN, "
+                   f"broken {int(ev.row[6])}")
+    try:
+        done = launch(cmd, out, timeout=o.timeout, thermo_columns=8, nsteps=nsteps, eta_column=1,
+                      on_progress=show)
+    finally:
+        if show:
+            sys.stderr.write("\n")
+    run_info["wall_seconds"] = done.wall_seconds
+    (out / "run.json").write_text(json.dumps(run_info, indent=2))
+    return analyse(out, plot=True)
+
+
+
+def load(run_dir):
+    run_dir = Path(run_dir)
+    info = json.loads((run_dir / "run.json").read_text())
+    return info, read_curve(run_dir / "curve.txt", COLS)
+
+
+def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
+    info, c = load(run_dir)
+    xr = info["x_rows"]
+    v = info["vars"]
+    b, h = info["b"], info["h"]
+    m = curve_moduli(c, xr, dict(sup1=v["xl1"], sup2=v["xl2"], load1=v["xu1"], load2=v["xu2"]),
+                     b, h, lo, hi)
+    sel, linear, d_beam, slope_beam = m["sel"], m["linear"], m["d_beam"], m["slope_beam"]
+    L_roll, a_roll = m["L_roll"], m["a_roll"]
+    F = c["F"]
+    xs = info["section_x"]
+    k_end = np.where(sel)[0][-1]
+    F_max = F.max()
+    broke = c["broken"][-1] > 0 and F[-1] < 0.7 * F_max
+    res = dict(
+        E_beam=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
+        F_max=F_max, failed=bool(broke),
+        strength=flexural_strength(F_max, L_roll, a_roll, b, h) if broke else None,
+        broken_bonds=int(c["broken"][-1]), bonds=info["bonds"],
+        # kinetic energy against the work the upper rollers have done so far
+        kinetic_fraction=float(c["kin"][k_end] / max(np.trapz(F[:k_end + 1], c["droll"][:k_end + 1]), 1e-300)),
+        # lower vs upper rollers: their load slopes agree when the beam is
+        # quasi-static (a constant offset is the background drag of fix viscous)
+        force_balance=float(abs(np.polyfit(d_beam[sel], c["Fsup"][sel], 1)[0] / slope_beam - 1)),
+        fit_points=int(sel.sum()), linear_range_found=linear, fit_F=(float(F[sel].min()), float(F[sel].max())),
+        L=L_roll, a=a_roll, b=b, h=h, particles=info["particles"],
+        vload=v["vload"], wall_seconds=info.get("wall_seconds"),
+        static_E_load=info.get("static_E_load"), static_E_mid=info.get("static_E_mid"),
+        static_E_zone=info.get("static_E_zone"), static_E_roller=info.get("static_E_roller"),
+        static_supports=info.get("static_supports", "rows"),
+        static_rows_E_load=info.get("static_rows_E_load", info.get("static_E_load")),
+        static_rows_E_mid=info.get("static_rows_E_mid", info.get("static_E_mid")),
+        static_rows_E_zone=info.get("static_rows_E_zone", info.get("static_E_zone")),
+        static_anchor_reaction_rel=(info.get("static_hertz") or {}).get("anchor_reaction_rel"),
+        anchor=info.get("anchor", False))
+    res["quasi_static"] = bool(linear and res["kinetic_fraction"] < 0.01
+                               and res["force_balance"] < 0.02)
+    (Path(run_dir) / "result.json").write_text(json.dumps(res, indent=2))
+    if plot:
+        plot_curve(Path(run_dir) / "load_deflection.png", c, d_beam, sel, res)
+    return res
+
+
+def plot_curve(path, c, d_beam, sel, res):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=130)
+    ax.plot(c["droll"] * 1e6, c["F"] * 1e3, color="0.55", lw=1.2,
+            label="vs roller displacement")
+    ax.plot(d_beam * 1e6, c["F"] * 1e3, color="C0", lw=1.8,
+            label="vs beam deflection at load rows")
+    ax.plot(d_beam[sel] * 1e6, c["F"][sel] * 1e3, color="C1", lw=4, alpha=0.5,
+            label=f"fit range: E = {res['E_beam'] / 1e9:.2f} GPa")
+    if res["failed"]:
+        ax.axhline(res["F_max"] * 1e3, color="C3", ls=":", lw=1,
+                   label=f"F_max: strength {res['strength'] / 1e6:.1f} MPa")
+    ax.set_xlabel("deflection (µm)")
+    ax.set_ylabel("total load on the upper rollers (mN)")
+    ax.set_title(f"Four-point bending, {res['particles']} particles, "
+                 f"{res['vload'] * 1e3:g} mm/s")
+    ax.legend(frameon=False, fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def report(res):
+    print(f"E (eq. 6, beam deflection at the load rows) = {res['E_beam'] / 1e9:.3f} GPa")
+    print(f"E (eq. 6, roller displacement, incl. contact) = {res['E_roller'] / 1e9:.3f} GPa")
+    print(f"E (midspan deflection)                      = {res['E_mid'] / 1e9:.3f} GPa")
+    print(f"E (constant-moment zone, sections)           = {res['E_zone'] / 1e9:.3f} GPa")
+    if res.get("static_E_load"):
+        what = {"hertz": "Hertz roller contacts", "rows": "one rigid row per roller"}.get(
+            res.get("static_supports", "rows"), res.get("static_supports"))
+        print(f"quasi-static solver ({what}): E (eq. 6 at the rows) = {res['static_E_load'] / 1e9:.3f} GPa "
+              f"(DEM/static {res['E_beam'] / res['static_E_load']:.4f}), E (moment zone) = "
+              f"{res['static_E_zone'] / 1e9:.3f} GPa (DEM/static {res['E_zone'] / res['static_E_zone']:.4f})")
+    if res.get("static_supports") == "hertz" and res.get("static_rows_E_load"):
+        print(f"  (one rigid row per roller: E (eq. 6) = {res['static_rows_E_load'] / 1e9:.3f} GPa, "
+              f"E (moment zone) = {res['static_rows_E_zone'] / 1e9:.3f} GPa; static anchor force "
+              f"{100 * (res.get('static_anchor_reaction_rel') or 0):.2f} % of the load"
+              f"{', held in the DEM too' if res.get('anchor') else ''})")
+    if res["failed"]:
+        print(f"flexural strength 3 F_max L/(4 b h^2) = {res['strength'] / 1e6:.2f} MPa "
+              f"(F_max {res['F_max'] * 1e3:.3f} mN, {res['broken_bonds']} bonds broken)")
+    else:
+        print(f"no failure in this run (F_max {res['F_max'] * 1e3:.3f} mN, "
+              f"{res['broken_bonds']} bonds broken)")
+    print(f"quasi-static: {'yes' if res['quasi_static'] else 'NO'} (kinetic energy/work of the rollers "
+          f"{res['kinetic_fraction']:.2e}, |dF_lower/dF_upper - 1| {res['force_balance']:.2e})")

@@ -1,0 +1,530 @@
+"""`tools/bpm`: the one command of liggghts-bpm's Python tools.
+
+    bpm generate | static | bend | analyse | pictures | study | predict |
+        lattice | tension | tension-analyse  [--help]
+
+Every subcommand parses its options into the package's data (dataclasses,
+dicts), calls one function of the package and prints. Progress and ETA of
+long work go to stderr; the human summary to stdout. Common options:
+--quiet (no progress, no summary) and --json FILE (the result as JSON; '-'
+prints it on stdout instead of the summary). Defaults come from inputs/*.json
+(Table 1 set-up, Table 2 materials, Table 3 bonds); a beam's span and
+rollers from the beam itself (generator geometry in the data file or its
+summary), never silently from Table 1.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .params import TABLE1, TABLE3, BondParams
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+# --------------------------------------------------------------------------
+# shared options and output
+
+class BondAction(argparse.Action):
+    """--bond E_b nu_b sigma_n sigma_t D_b (bond_coeff order) -> BondParams."""
+
+    def __call__(self, parser, ns, values, option_string=None):
+        try:
+            setattr(ns, self.dest, BondParams.from_coeff(values))
+        except ValueError as e:
+            parser.error(f"{option_string}: {e}")
+
+
+def add_bond(p, help_extra=""):
+    p.add_argument("--bond", "--bond-coeff", dest="bond", nargs=5, action=BondAction,
+                   default=TABLE3, metavar=("E_b", "nu_b", "sigma_n", "sigma_t", "D_b"),
+                   help="bond coefficients in bond_coeff order (Pa, -, Pa, Pa, m); default: "
+                        "inputs/table3_bonds.json (Table 3)" + help_extra)
+
+
+def add_output(p):
+    p.add_argument("--quiet", action="store_true", help="no progress and no summary")
+    p.add_argument("--json", metavar="FILE",
+                   help="write the result as JSON to FILE ('-': stdout, instead of the summary)")
+
+
+def log_for(a):
+    if a.quiet:
+        return lambda msg: None
+    return lambda msg: print(msg, file=sys.stderr, flush=True)
+
+
+def _plain(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    if hasattr(obj, "__dataclass_fields__"):
+        from dataclasses import asdict
+        return asdict(obj)
+    return str(obj)
+
+
+def emit(a, result, lines):
+    """The result: JSON (--json FILE or -) and/or the summary lines."""
+    if a.json:
+        text = json.dumps(result, indent=2, default=_plain)
+        if a.json == "-":
+            print(text)
+        else:
+            Path(a.json).write_text(text + "\n")
+    if not a.quiet and a.json != "-":
+        for ln in lines:
+            print(ln)
+    return 0
+
+
+def step_printer(what, every=1.0):
+    """A progress(k, n, elapsed) callback: 'what k/n, ETA' on stderr, at
+    most once per `every` seconds and at the end."""
+    from .launcher import format_eta
+    last = [-1e9]
+
+    def show(k, n, el):
+        if k < n and el - last[0] < every:
+            return
+        last[0] = el
+        eta = el * (n - k) / k if k else None
+        end = f"({el:.1f} s)\n" if k == n else ""
+        sys.stderr.write(f"\r  {what} {k}/{n}, ETA {format_eta(eta)}   {end}")
+        sys.stderr.flush()
+    return show
+
+
+def scale_arg(values):
+    return values if len(values) == 3 else values[0]
+
+
+# --------------------------------------------------------------------------
+# subcommands
+
+def cmd_generate(a):
+    from . import generator
+    params = generator.load_params(a.params)
+    if a.flat_faces:
+        params.setdefault("generator", {})["flat_faces"] = True
+    t0 = time.perf_counter()
+    res = generator.generate(params, seed=a.seed, scale=scale_arg(a.scale), log=log_for(a))
+    generator.write_outputs(res, a.out, None, a.extra_bonds_per_atom)
+    s = res["summary"]
+    s["timing_s"]["total"] = time.perf_counter() - t0
+    generator.write_outputs(res, None, a.summary)
+    ov = s["overlaps"]
+    g = s.get("bending_geometry") or {}
+    return emit(a, s, [
+        f"{s['name']}: {s['particles']} particles (Table 4 scaled: "
+        f"{s['table4_particles_scaled']}), phi_Cu {s['copper_vol_fraction']:.4f} "
+        f"(target {s['copper_vol_fraction_target']}, inside box "
+        f"{s['copper_vol_fraction_inside_box']:.4f}), {s['bonds']} bonds, "
+        f"Z = {s['mean_coordination']:.3f}, components {s['connectivity']['components']}, "
+        f"max overlap {100 * ov['max_rel']:.2f} % (mean {100 * ov['mean_rel_overlapping_pairs']:.3f} %), "
+        f"{s['timing_s']['total']:.1f} s",
+        (f"bending set-up of this beam: span {g['support_span'] * 1e3:.4g} mm, supports at "
+         f"x = {g['support_x'][0] * 1e3:.4g}, {g['support_x'][1] * 1e3:.4g} mm, load rollers at "
+         f"{g['load_x'][0] * 1e3:.4g}, {g['load_x'][1] * 1e3:.4g} mm (in the data file and the summary)")
+        if g else "no bending set-up in the parameters (no 'bending' block)"])
+
+
+def cmd_static(a):
+    from . import static
+    from .bending import resolve_setup
+    from .io import read_data
+    dat = read_data(a.data)
+    span, center, load_offset, geo = resolve_setup(dat, a.span, None, a.summary, a.data)
+    bond = a.bond
+    rr = a.roller_radius or (geo.roller_radius if geo else TABLE1.roller_radius)
+    extra = {}
+    if a.supports == "hertz":
+        extra = dict(travel=a.travel, steps=a.steps)
+        if not a.quiet:
+            extra["progress"] = step_printer("load step")
+    res = static.four_point_bending(dat["positions"], dat["radii"], dat["bonds"], bond.E_b,
+                                    bond.nu_b, bond.D_b, span, a.length, rr,
+                                    center=center, load_offset=load_offset,
+                                    supports=a.supports, **extra)
+    res["geometry_source"] = geo.source if geo else "explicit span"
+    at = (f"d = {res['deflection']:.1e} m" if a.supports == "rows" else
+          f"roller travel {res['travel']:.2e} m, {sum(res['active_contacts'])} contacts")
+    return emit(a, res, [
+        f"static 4PB ({a.supports}, span {span * 1e3:.4g} mm from {res['geometry_source']}): "
+        f"E (eq. 6, load points) = {res['E_load'] / 1e9:.3f} GPa, "
+        f"E (midspan) = {res['E_mid'] / 1e9:.3f} GPa, E (moment zone) = "
+        f"{res['E_zone'] / 1e9:.3f} GPa; F = {res['F']:.4e} N at "
+        f"{at}; {res['dofs']} DOF, {res['seconds']:.1f} s"])
+
+
+def bending_options(a):
+    from .bending import BendingOptions
+    keys = BendingOptions.__dataclass_fields__
+    return BendingOptions(**{k: getattr(a, k) for k in keys if hasattr(a, k)})
+
+
+def cmd_bend(a):
+    from . import bending
+    res = bending.run(bending_options(a), log=log_for(a))
+    if a.prepare_only:
+        return emit(a, res, [f"prepared {a.out}: {res['nsteps']} steps, dt {res['dt']:.3e} s; "
+                             f"command in {Path(a.out) / 'run.json'}"])
+    return emit(a, res, report_lines(res))
+
+
+def report_lines(res):
+    import contextlib
+    import io as _io
+    from .bending import report
+    buf = _io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        report(res)
+    return buf.getvalue().splitlines()
+
+
+def cmd_analyse(a):
+    from .bending import analyse
+    res = analyse(a.run_dir, plot=not a.no_plot, lo=a.fit[0], hi=a.fit[1])
+    return emit(a, res, report_lines(res))
+
+
+def cmd_pictures(a):
+    from .pictures import make_pictures
+    res = make_pictures(a.run_dir, levels=a.levels)
+    return emit(a, res, [f"wrote {res['snapshots']} VTK files and "
+                         f"{Path(res['side_view']).name} in {a.run_dir}"])
+
+
+def cmd_study(a):
+    from . import study
+    o = study.StudyOptions(out=a.out, scale=a.scale, seed=a.seed, bond=a.bond,
+                           deflection=a.deflection, failure_deflection=a.failure_deflection,
+                           check_strength=a.check_strength, fail_all=a.fail_all,
+                           target_E=a.target_E, target_strength=a.target_strength,
+                           predict=a.predict, samples=a.samples, experiment=a.experiment,
+                           anchor=a.anchor, np=a.np, quiet=a.quiet)
+    s = study.paper_study(o, log=log_for(a))
+    return emit(a, s, study.study_table(s) + [f"wrote {', '.join(s['files'])} "
+                                              f"({s['seconds']:.0f} s)"])
+
+
+def cmd_predict(a):
+    from . import study
+    o = study.PredictOptions(out=a.out, scale=a.scale, seed=a.seed, bond=a.bond,
+                             calibrate_to=a.calibrate_to, supports=a.supports,
+                             experiment=a.experiment, samples=a.samples, quiet=a.quiet)
+    s = study.predict_compositions(o, log=log_for(a))
+    return emit(a, s, study.predict_table(s) + [f"plot: {s['plot']}"])
+
+
+def lattice_options(a):
+    from .lattice import LatticeBar
+    return LatticeBar(shape=tuple(a.shape), spacing=a.spacing, radius=a.radius,
+                      density=a.density, E_b=a.E_b, D_b=a.D_b)
+
+
+def cmd_lattice(a):
+    from .lattice import make_bar
+    s = make_bar(lattice_options(a), a.out, a.bar_summary)
+    return emit(a, s, [f"wrote {a.out}: {s['particles']} particles, {s['bonds']} bonds; "
+                       f"closed-form lattice modulus {s['E_lattice_closed_form'] / 1e9:.4f} GPa"])
+
+
+def tension_lines(r, plot):
+    return ["=== liggghts-bpm tension-bar example ===",
+            f"lattice modulus: DEM {r['E_measured'] / 1e9:.4f} GPa, closed form "
+            f"{r['E_closed_form'] / 1e9:.4f} GPa ({100 * r['E_rel_diff']:+.2f} %)",
+            f"peak load: {r['F_peak'] * 1e3:.3f} mN, chains x sigma_n x A_b = "
+            f"{r['F_peak_expected'] * 1e3:.3f} mN ({100 * r['F_peak_rel_diff']:+.2f} %)",
+            f"bonds broken at the end: {r['broken_final']} of {r['bonds']}",
+            f"plot: {plot}"]
+
+
+def cmd_tension_analyse(a):
+    from .lattice import analyse
+    r = analyse(a.curve, a.bar_summary, sigma_n=a.sigma_n, plot=a.plot)
+    return emit(a, r, tension_lines(r, a.plot))
+
+
+def cmd_tension(a):
+    """The main job: lattice bar, examples/tension_bar/in.tension_bar under
+    mpirun (launcher, progress from the thermo CPULeft column), analysis."""
+    from . import launcher
+    from .lattice import analyse, make_bar
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    make_bar(lattice_options(a), out / "bar.data", out / "bar.json")
+    deck = ROOT / "examples" / "tension_bar" / "in.tension_bar"
+    variables = {"data": "bar.data"}
+    if a.nsteps:
+        variables["nsteps"] = a.nsteps
+    cmd = launcher.mpirun_command(a.np, launcher.liggghts_command(a.executable, deck, variables))
+    log_for(a)(f"running {deck.relative_to(ROOT)} on {a.np} MPI ranks in {out}")
+    show = None if a.quiet else launcher.progress_printer(
+        lambda ev: f"elongation {ev.row[4] * 1e6:.3f} um, force {ev.row[5] * 1e3:.3f} mN, "
+                   f"broken {int(ev.row[3])}")
+    try:
+        launcher.run(cmd, out, timeout=a.timeout, thermo_columns=6, eta_column=1,
+                     nsteps=a.nsteps or 100000, on_progress=show)
+    finally:
+        if show:
+            sys.stderr.write("\n")
+    plot = out / "tension_bar.png"
+    r = analyse(out / "curve.txt", out / "bar.json", sigma_n=a.sigma_n, plot=plot)
+    return emit(a, r, tension_lines(r, plot))
+
+
+# --------------------------------------------------------------------------
+# the parser
+
+def add_lattice_args(p):
+    from .lattice import LatticeBar
+    d = LatticeBar()
+    p.add_argument("--shape", type=int, nargs=3, default=d.shape, metavar=("NX", "NY", "NZ"))
+    p.add_argument("--spacing", type=float, default=d.spacing, help="lattice spacing (m)")
+    p.add_argument("--radius", type=float, default=d.radius, help="particle radius (m)")
+    p.add_argument("--density", type=float, default=d.density,
+                   help="particle density (kg/m^3), default copper, Table 2")
+    p.add_argument("--E-b", type=float, default=d.E_b, help="bond modulus (Pa), default Table 3")
+    p.add_argument("--D-b", type=float, default=d.D_b, help="bond diameter (m), default Table 3")
+
+
+def add_samples_args(p, out, bond_note):
+    """Options of the sample studies: output folder, samples, seed, bond,
+    measured points."""
+    from .study import SAMPLES
+    p.add_argument("--out", default=out)
+    p.add_argument("--samples", nargs="+", default=SAMPLES,
+                   help="sample files (inputs/ names or paths)")
+    p.add_argument("--seed", type=int, default=1, help="generator seed")
+    add_bond(p, bond_note)
+    p.add_argument("--experiment", default=None, help="CSV: vol_percent,E_Pa[,error_Pa]")
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="bpm", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+
+    p = sub.add_parser("generate", formatter_class=fmt,
+                       help="bonded polydisperse copper beam (data file + summary)",
+                       description="Generate a bonded copper beam from a sample file of inputs/ "
+                                   "(liggghts_bpm.generator); its bending set-up (Table 1 scaled "
+                                   "with the beam) goes into the data file and the summary.")
+    p.add_argument("--params", required=True, help="JSON parameter file (inputs/)")
+    p.add_argument("--out", help="LIGGGHTS data file to write")
+    p.add_argument("--summary", help="JSON summary to write")
+    p.add_argument("--seed", type=int, help="random seed (default: the file's, else 0)")
+    p.add_argument("--scale", type=float, nargs="+", default=[1.0],
+                   help="shrink length, width, height by S (one value or three); "
+                        "particle sizes are kept")
+    p.add_argument("--extra-bonds-per-atom", type=int, default=0,
+                   help="'extra bond per atom' header entry of the data file")
+    p.add_argument("--flat-faces", action="store_true",
+                   help="flat top and bottom faces (walls at z = 0 and h in the packing)")
+    add_output(p)
+    p.set_defaults(func=cmd_generate)
+
+    p = sub.add_parser("static", formatter_class=fmt,
+                       help="quasi-static linear four-point bending of a bonded beam",
+                       description="Quasi-static four-point bending of a data file's bonded "
+                                   "network (liggghts_bpm.static): rigid rows or the DEM's Hertz "
+                                   "rollers. Span and rollers: --span, else the beam's own "
+                                   "geometry (data file or --summary), else an error.")
+    p.add_argument("--data", required=True, help="LIGGGHTS data file")
+    p.add_argument("--summary", help="generator summary JSON (bending_geometry) of the beam")
+    add_bond(p)
+    p.add_argument("--length", choices=("surface", "center"), default="surface")
+    p.add_argument("--span", type=float, default=None,
+                   help="support span (m); rollers then centred on the particles, load points "
+                        "at L/4 (default: the beam's own geometry)")
+    p.add_argument("--roller-radius", type=float, default=None,
+                   help=f"roller radius (m), default the beam's or {TABLE1.roller_radius:g}")
+    p.add_argument("--supports", choices=("rows", "hertz"), default="rows",
+                   help="rigid rows (linear) or the DEM's Hertz roller contacts")
+    p.add_argument("--travel", type=float, default=None,
+                   help="hertz: upper roller travel (m), default 0.5 %% of the span")
+    p.add_argument("--steps", type=int, default=80, help="hertz: load steps")
+    add_output(p)
+    p.set_defaults(func=cmd_static)
+
+    p = sub.add_parser("bend", formatter_class=fmt,
+                       help="DEM four-point bending run (LIGGGHTS under mpirun) and its analysis",
+                       description="Run examples/four_point_bending/in.4pb on a bonded beam "
+                                   "(liggghts_bpm.bending.run): rollers placed on the beam, static "
+                                   "references, mpirun with progress/ETA, analysis.")
+    p.add_argument("--data", required=True)
+    p.add_argument("--out", default="out/bending")
+    p.add_argument("--summary", help="generator summary JSON (bending_geometry) of the beam")
+    p.add_argument("--span", type=float, default=None,
+                   help="support span (m); default the beam's own geometry")
+    p.add_argument("--roller-radius", type=float, default=None,
+                   help=f"default {TABLE1.roller_radius:g} m (inputs/table1_beam.json)")
+    add_bond(p)
+    p.add_argument("--vload", type=float, default=None,
+                   help=f"upper roller speed (m/s), default Table 1: {TABLE1.upper_roller_velocity:g}")
+    p.add_argument("--deflection", type=float, default=None,
+                   help="roller travel to simulate (m); default 0.5 %% of the span")
+    p.add_argument("--damping", type=float, default=0.05, help="bond damping BETA")
+    p.add_argument("--roller-damping", type=float, default=0.3,
+                   help="roller contact damping BETA (fix bend/roller damping)")
+    p.add_argument("--model", choices=("musen", "harmonic", "cohesion"), default="musen",
+                   help="musen/elastic bonds, or the stock alternatives: bond_style "
+                        "harmonic (central force), or no bonds with pair cohesion")
+    p.add_argument("--pair", choices=("none", "gran", "gran_cohesion"), default=None,
+                   help="default: none for musen, gran for harmonic, gran_cohesion for cohesion")
+    p.add_argument("--cohesion-energy-density", type=float, default=1e6)
+    p.add_argument("--harmonic-types", type=int, default=64,
+                   help="bond types (length classes) for the harmonic model")
+    p.add_argument("--viscous", type=float, default=0.5,
+                   help="background damping ratio of the first bending mode (fix viscous); 0: off")
+    p.add_argument("--anchor", action="store_true",
+                   help="hold the static solver's anchor particles (x, y of one near the "
+                        "centre, y of one near an end) in the DEM too (in.anchor_xy)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="run exactly this many steps (benchmarks; default: from --deflection)")
+    p.add_argument("--no-static", action="store_true",
+                   help="skip the static reference solutions (benchmarks)")
+    p.add_argument("--E-estimate", type=float, default=5e9,
+                   help="beam modulus for the background damping with --no-static (Pa)")
+    p.add_argument("--prepare-only", action="store_true",
+                   help="write the run directory (data, decks, run.json with the "
+                        "LIGGGHTS command) and stop")
+    p.add_argument("--np", type=int, default=2, help="MPI ranks")
+    p.add_argument("--dt", type=float, default=None, help="time step (default: stable estimate)")
+    p.add_argument("--points", type=int, default=400, help="curve points")
+    p.add_argument("--dumps", type=int, default=0,
+                   help="particle/bond dumps at this many load levels (pictures, VTK)")
+    p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
+    p.add_argument("--timeout", type=float, default=None, help="stop LIGGGHTS after this many s")
+    add_output(p)
+    p.set_defaults(func=cmd_bend)
+
+    p = sub.add_parser("analyse", formatter_class=fmt,
+                       help="modulus, strength and quasi-static checks of a bending run",
+                       description="Analyse a run directory of `bpm bend` (curve.txt, run.json): "
+                                   "writes result.json and load_deflection.png.")
+    p.add_argument("run_dir")
+    p.add_argument("--fit", type=float, nargs=2, default=(0.15, 0.6), metavar=("LO", "HI"),
+                   help="fit window as fractions of the pre-failure peak load")
+    p.add_argument("--no-plot", action="store_true")
+    add_output(p)
+    p.set_defaults(func=cmd_analyse)
+
+    p = sub.add_parser("pictures", formatter_class=fmt,
+                       help="VTK files and the Fig. 3-like side view of a run with dumps",
+                       description="VTK files of every dump and the side view with bonds "
+                                   "coloured by normal force (run `bpm bend --dumps N` first).")
+    p.add_argument("run_dir")
+    p.add_argument("--levels", type=int, default=3)
+    add_output(p)
+    p.set_defaults(func=cmd_pictures)
+
+    p = sub.add_parser("study", formatter_class=fmt,
+                       help="the paper's DEM study: five samples, calibration, prediction",
+                       description="Generate the five samples of inputs/ at a beam scale, bend "
+                                   "each with the DEM, calibrate at 65.5 vol% and predict "
+                                   "(liggghts_bpm.study.paper_study).")
+    add_samples_args(p, "out/paper_study", " (uncalibrated)")
+    p.add_argument("--scale", type=float, nargs="+", default=[0.35, 0.5, 0.5],
+                   help="beam scale (one value or x y z); the span scales with x")
+    p.add_argument("--deflection", type=float, default=0.005,
+                   help="roller travel as a fraction of the span (elastic runs)")
+    p.add_argument("--failure-deflection", type=float, default=0.02,
+                   help="roller travel of the calibration sample's run to failure, as a "
+                        "fraction of the span (0: none)")
+    p.add_argument("--check-strength", action="store_true",
+                   help="run the calibrated check at 65.5 %% to failure too")
+    p.add_argument("--fail-all", action="store_true", help="run every sample to failure")
+    p.add_argument("--target-E", type=float, default=None, help="modulus at 65.5 vol%% (Pa)")
+    p.add_argument("--target-strength", type=float, default=None,
+                   help="flexural strength at 65.5 vol%% (Pa)")
+    p.add_argument("--predict", choices=("dem", "scaled"), default="dem",
+                   help="calibrated predictions by new DEM runs, or scaled from the "
+                        "uncalibrated runs")
+    p.add_argument("--anchor", action="store_true", help="bend --anchor for every run")
+    p.add_argument("--np", type=int, default=2)
+    add_output(p)
+    p.set_defaults(func=cmd_study)
+
+    p = sub.add_parser("predict", formatter_class=fmt,
+                       help="static fast-path modulus at the paper's compositions",
+                       description="Generate each sample and solve its static four-point "
+                                   "bending (Hertz rollers by default); optionally calibrate E_b "
+                                   "(liggghts_bpm.study.predict_compositions).")
+    add_samples_args(p, "out/compositions", " (the strengths are not used)")
+    p.add_argument("--scale", type=float, default=1.0, help="beam scale")
+    p.add_argument("--calibrate-to", type=float, default=None,
+                   help="target modulus (Pa) at 65.5 vol%%: E_b is scaled to hit it")
+    p.add_argument("--supports", choices=("hertz", "rows"), default="hertz")
+    add_output(p)
+    p.set_defaults(func=cmd_predict)
+
+    p = sub.add_parser("lattice", formatter_class=fmt,
+                       help="simple-cubic bonded lattice bar (tension example) and its closed form",
+                       description="Write the tension example's lattice bar and its summary "
+                                   "(closed-form modulus; liggghts_bpm.lattice).")
+    add_lattice_args(p)
+    p.add_argument("--out", default="bar.data")
+    p.add_argument("--summary", dest="bar_summary", default="bar.json")
+    add_output(p)
+    p.set_defaults(func=cmd_lattice)
+
+    p = sub.add_parser("tension", formatter_class=fmt,
+                       help="the main job: lattice bar in tension under mpirun, analysed",
+                       description="Lattice bar, examples/tension_bar/in.tension_bar on --np "
+                                   "ranks, modulus and peak load against the closed forms.")
+    add_lattice_args(p)
+    p.add_argument("--out", default=str(ROOT / "out" / "tension_bar"))
+    p.add_argument("--np", type=int, default=2)
+    p.add_argument("--nsteps", type=int, default=None, help="deck steps (default: the deck's)")
+    p.add_argument("--sigma-n", type=float, default=TABLE3.sigma_n)
+    p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
+    p.add_argument("--timeout", type=float, default=None)
+    add_output(p)
+    p.set_defaults(func=cmd_tension)
+
+    p = sub.add_parser("tension-analyse", formatter_class=fmt,
+                       help="summary of a tension-bar run (curve.txt + bar.json)",
+                       description="Modulus vs the closed form, peak load vs the bond strength, "
+                                   "bonds broken; force-elongation plot.")
+    p.add_argument("--curve", default="curve.txt")
+    p.add_argument("--summary", dest="bar_summary", default="bar.json")
+    p.add_argument("--plot", default="tension_bar.png")
+    p.add_argument("--sigma-n", type=float, default=TABLE3.sigma_n,
+                   help="bond normal strength (Pa), default Table 3")
+    add_output(p)
+    p.set_defaults(func=cmd_tension_analyse)
+
+    try:        # the gap diagnosis' commands, when that sub-package is there
+        from .gap import cli as gap_cli
+    except ModuleNotFoundError as e:
+        if e.name not in (f"{__package__}.gap", f"{__package__}.gap.cli"):
+            raise                   # a broken gap module is an error, not a missing one
+        gap_cli = None
+    if gap_cli is not None:
+        gap_cli.register(sub)
+    return ap
+
+
+def main(argv=None):
+    """Parse argv (default sys.argv[1:]), run the subcommand; returns the exit
+    status. Expected failures (bad input, missing geometry, LIGGGHTS errors)
+    end with a one-line message, not a traceback."""
+    from .launcher import LaunchError
+    ap = build_parser()
+    a = ap.parse_args(argv)
+    try:
+        return a.func(a) or 0
+    except (ValueError, FileNotFoundError, LaunchError) as e:
+        print(f"bpm {a.command}: error: {e}", file=sys.stderr)
+        return 2

@@ -1,0 +1,144 @@
+"""The one way the tools start LIGGGHTS: the driver command line, mpirun
+(Open MPI: --allow-run-as-root --oversubscribe), the environment, a
+timeout, the output kept (a tail, or all of it in a file) and progress
+events parsed from the thermo lines as they arrive."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .io import thermo_row
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_EXECUTABLE = ROOT / "build" / "liggghts-bpm"
+MPIRUN = ("mpirun", "--allow-run-as-root", "--oversubscribe")
+
+
+class LaunchError(RuntimeError):
+    """LIGGGHTS failed (exit status, ERROR in its output, or timeout)."""
+
+
+def liggghts_command(executable, deck, variables=None, log="log.liggghts", screen=None):
+    """driver -in deck -log log [-screen screen] -var k v ... (floats as repr)."""
+    cmd = [str(executable), "-in", str(deck), "-log", str(log)]
+    if screen is not None:
+        cmd += ["-screen", str(screen)]
+    for k, v in (variables or {}).items():
+        cmd += ["-var", k, repr(v) if isinstance(v, float) else str(v)]
+    return cmd
+
+
+def mpirun_command(np_, command, export=(), bind_to_none=False):
+    """mpirun ... -np N [-x VAR ...] command (a list)."""
+    cmd = list(MPIRUN) + (["--bind-to", "none"] if bind_to_none else []) + ["-np", str(np_)]
+    for var in export:
+        cmd += ["-x", var]
+    return cmd + list(command)
+
+
+@dataclass
+class Progress:
+    """One thermo line of a running job: step of nsteps, the elapsed wall
+    time, the ETA (from LIGGGHTS' CPULeft column when given, else from the
+    rate so far) and the row's numbers."""
+    step: int
+    nsteps: int | None
+    elapsed: float
+    eta: float | None
+    row: list = field(default_factory=list)
+
+    @property
+    def fraction(self):
+        return self.step / self.nsteps if self.nsteps else None
+
+
+@dataclass
+class RunResult:
+    command: list
+    cwd: str
+    returncode: int
+    wall_seconds: float
+    tail: list
+    timed_out: bool = False
+
+    @property
+    def output(self):
+        return "".join(self.tail)
+
+    @property
+    def failed(self):
+        return self.timed_out or self.returncode != 0 or any("ERROR" in l for l in self.tail)
+
+
+def run(command, cwd, env=None, timeout=None, thermo_columns=None, nsteps=None,
+        eta_column=None, on_progress=None, tail_lines=60, output_file=None, check=True):
+    """Run `command` in cwd; env: variables added to os.environ. With
+    thermo_columns (the count of columns of the deck's thermo lines)
+    every thermo line becomes a Progress event for on_progress;
+    eta_column: the index of a CPULeft column. output_file: keep the whole
+    output there. check: raise LaunchError when it failed."""
+    e = dict(os.environ)
+    e.update(env or {})
+    t0 = time.time()
+    tail, timed_out = [], False
+    out = open(output_file, "w") if output_file else None
+    proc = subprocess.Popen(command, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, errors="replace", env=e)
+    try:
+        for line in proc.stdout:
+            if out:
+                out.write(line)
+            tail.append(line)
+            if len(tail) > tail_lines:
+                del tail[0]
+            if timeout and time.time() - t0 > timeout:
+                timed_out = True
+                proc.kill()
+                break
+            if on_progress and thermo_columns:
+                row = thermo_row(line, thermo_columns)
+                if row is None:
+                    continue
+                step, el = int(row[0]), time.time() - t0
+                if eta_column is not None:
+                    eta = row[eta_column]
+                elif nsteps and step > 0:
+                    eta = el * (nsteps - step) / step
+                else:
+                    eta = None
+                on_progress(Progress(step, nsteps, el, eta, row))
+        proc.wait(timeout=max(1.0, timeout - (time.time() - t0)) if timeout else None)
+    except subprocess.TimeoutExpired:
+        timed_out = True
+        proc.kill()
+        proc.wait()
+    finally:
+        if out:
+            out.close()
+    res = RunResult(list(command), str(cwd), proc.returncode, time.time() - t0, tail, timed_out)
+    if check and res.failed:
+        why = "timed out" if timed_out else f"exit status {proc.returncode}"
+        raise LaunchError(f"LIGGGHTS failed in {cwd} ({why}):\n{res.output[-4000:]}")
+    return res
+
+
+def format_eta(seconds):
+    return "--:--:--" if seconds is None else time.strftime("%H:%M:%S", time.gmtime(seconds))
+
+
+def progress_printer(describe=None, stream=None):
+    """An on_progress callback printing one updating line on stderr:
+    'step k/n (p %), ETA hh:mm:ss' and describe(event)."""
+    stream = stream or sys.stderr
+
+    def show(ev):
+        pct = f" ({100 * ev.fraction:5.1f} %)" if ev.fraction is not None else ""
+        extra = (", " + describe(ev)) if describe else ""
+        stream.write(f"\r  step {ev.step}/{ev.nsteps or '?'}{pct}, ETA {format_eta(ev.eta)}"
+                     f"{extra}   ")
+        stream.flush()
+    return show

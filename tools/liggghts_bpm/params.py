@@ -1,0 +1,209 @@
+"""Parameters of the seed paper, read from inputs/*.json: the one source of
+defaults of every tool.
+
+- Table 1 (inputs/table1_beam.json): beam size, support span, load span,
+  roller positions and velocity (BeamGeometry);
+- Table 2 (inputs/table2_materials.json): copper, steel supports, PVB bond
+  material (Materials);
+- Table 3 (inputs/table3_bonds.json): calibrated bond parameters E_b, nu_b,
+  sigma_n, sigma_t, D_b, coordination (BondParams).
+
+Values the paper does not give are marked in the files themselves
+(`_assumed`, `_roller_radius`, ...)."""
+from __future__ import annotations
+
+import copy
+import json
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+INPUTS = ROOT / "inputs"
+
+
+def _deep_merge(base, over):
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def load_params(path):
+    """Read a JSON parameter file; "include": [files] (relative to it) are
+    merged first, the file's own keys override them."""
+    path = Path(path)
+    raw = json.loads(path.read_text())
+    merged = {}
+    for inc in raw.pop("include", []):
+        merged = _deep_merge(merged, load_params(path.parent / inc))
+    merged = _deep_merge(merged, raw)
+    merged.setdefault("_files", [])
+    merged["_files"] = list(dict.fromkeys(merged["_files"] + [str(path)]))
+    return merged
+
+
+def sample_path(name):
+    """inputs/<name> for a bare sample file name, else the path itself."""
+    p = Path(name)
+    return p if p.exists() or p.is_absolute() or len(p.parts) > 1 else INPUTS / p
+
+
+@lru_cache(maxsize=None)
+def _table(name):
+    return load_params(INPUTS / name)
+
+
+@dataclass(frozen=True)
+class BondParams:
+    """The musen/elastic bond coefficients (Table 3), in bond_coeff order
+    E_b nu_b sigma_n sigma_t D_b, plus the generator's target coordination."""
+    E_b: float
+    nu_b: float
+    sigma_n: float
+    sigma_t: float
+    D_b: float
+    target_coordination: float = 6.0
+
+    def coeff(self):
+        """(E_b, nu_b, sigma_n, sigma_t, D_b): the bond_coeff arguments."""
+        return (self.E_b, self.nu_b, self.sigma_n, self.sigma_t, self.D_b)
+
+    def __str__(self):
+        return " ".join(f"{v:g}" for v in self.coeff())
+
+    def replace(self, **kw):
+        return BondParams(**{**asdict(self), **kw})
+
+    @classmethod
+    def from_coeff(cls, values, base=None):
+        """From the five bond_coeff numbers E_b nu_b sigma_n sigma_t D_b."""
+        vals = [float(v) for v in values]
+        if len(vals) != 5:
+            raise ValueError(f"bond: five values E_b nu_b sigma_n sigma_t D_b, got {len(vals)}")
+        E_b, nu_b, sn, st, D_b = vals
+        if E_b <= 0 or D_b <= 0 or sn <= 0 or st <= 0 or not -1 < nu_b < 0.5:
+            raise ValueError(f"bond: E_b, sigma_n, sigma_t, D_b must be positive and "
+                             f"-1 < nu_b < 0.5 (got {vals})")
+        base = base or table3_bonds()
+        return cls(E_b, nu_b, sn, st, D_b, base.target_coordination)
+
+
+@dataclass(frozen=True)
+class Material:
+    youngs_modulus: float
+    poisson: float
+    density: float | None = None
+
+
+@dataclass(frozen=True)
+class Materials:
+    copper: Material
+    steel_supports: Material
+    pvb_bond: Material
+
+
+@dataclass(frozen=True)
+class BeamGeometry:
+    """Beam box and the four-point bending set-up (Table 1, or a scaled
+    beam's own). x along the length, y width, z height; SI units. The
+    supports are centred on the beam at support_x, the upper rollers at
+    load_x."""
+    length: float
+    width: float
+    height: float
+    support_span: float
+    support_x: tuple
+    load_x: tuple
+    upper_roller_velocity: float
+    roller_radius: float
+    source: str = "Table 1"
+
+    @property
+    def center(self):
+        return 0.5 * (self.support_x[0] + self.support_x[1])
+
+    @property
+    def load_offset(self):
+        """Distance of each upper roller from the centre (L/4 for Table 1)."""
+        return 0.5 * (self.load_x[1] - self.load_x[0])
+
+    def to_dict(self):
+        d = asdict(self)
+        d["support_x"], d["load_x"] = list(self.support_x), list(self.load_x)
+        return d
+
+    @classmethod
+    def from_dict(cls, d, source=None):
+        need = ("support_span", "support_x", "load_x")
+        missing = [k for k in need if k not in d]
+        if missing:
+            raise ValueError(f"bending geometry lacks {', '.join(missing)}")
+        return cls(length=float(d.get("length", 0.0)), width=float(d.get("width", 0.0)),
+                   height=float(d.get("height", 0.0)), support_span=float(d["support_span"]),
+                   support_x=tuple(float(v) for v in d["support_x"]),
+                   load_x=tuple(float(v) for v in d["load_x"]),
+                   upper_roller_velocity=float(d.get("upper_roller_velocity")
+                                               or table1_beam().upper_roller_velocity),
+                   roller_radius=float(d.get("roller_radius") or table1_beam().roller_radius),
+                   source=source or d.get("source", "given"))
+
+
+def table1_beam():
+    """Table 1: the full-scale beam and bending set-up."""
+    t = _table("table1_beam.json")
+    b, g = t["beam"], t["bending"]
+    return BeamGeometry(length=b["length"], width=b["width"], height=b["height"],
+                        support_span=g["support_span"], support_x=tuple(g["support_x"]),
+                        load_x=tuple(g["load_x"]),
+                        upper_roller_velocity=g["upper_roller_velocity"],
+                        roller_radius=g["roller_radius"], source="Table 1")
+
+
+def scaled_geometry(params, scale):
+    """The bending set-up of a beam scaled by (sx, sy, sz): span and roller
+    positions scale with the length, centred on the scaled beam."""
+    beam, bend = params["beam"], params.get("bending", {})
+    sx, sy, sz = scale
+    length = beam["length"] * sx
+    span = bend["support_span"] * sx
+    xc = length / 2
+    # load rollers: as in Table 1, load_span/2 from the centre (L/4 from the supports)
+    half_load = 0.5 * bend.get("load_span", 0.5 * bend["support_span"]) * sx
+    t1 = table1_beam()
+    return BeamGeometry(length=length, width=beam["width"] * sy, height=beam["height"] * sz,
+                        support_span=span, support_x=(xc - span / 2, xc + span / 2),
+                        load_x=(xc - half_load, xc + half_load),
+                        upper_roller_velocity=bend.get("upper_roller_velocity",
+                                                       t1.upper_roller_velocity),
+                        roller_radius=bend.get("roller_radius", t1.roller_radius),
+                        source=f"Table 1 scaled by {list(scale)}")
+
+
+def table2_materials():
+    """Table 2: copper, steel supports, PVB bond material."""
+    m = _table("table2_materials.json")["materials"]
+    return Materials(
+        copper=Material(m["copper"]["youngs_modulus"], m["copper"]["poisson"],
+                        m["copper"]["density"]),
+        steel_supports=Material(m["steel_supports"]["youngs_modulus"],
+                                m["steel_supports"]["poisson"], m["steel_supports"]["density"]),
+        pvb_bond=Material(m["pvb_bond"]["youngs_modulus"], m["pvb_bond"]["poisson"]))
+
+
+def table3_bonds():
+    """Table 3: the calibrated bond parameters."""
+    b = _table("table3_bonds.json")["bonds"]
+    return BondParams(E_b=b["E_b"], nu_b=b["nu_b"], sigma_n=b["sigma_n"],
+                      sigma_t=b["sigma_t"], D_b=b["D_b"],
+                      target_coordination=b["target_coordination"])
+
+
+MATERIALS = table2_materials()
+COPPER = MATERIALS.copper
+STEEL = MATERIALS.steel_supports
+TABLE1 = table1_beam()
+TABLE3 = table3_bonds()

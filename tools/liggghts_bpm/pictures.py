@@ -1,0 +1,154 @@
+"""Pictures and VTK files of a four-point bending run (`bpm bend --dumps N`):
+side view of the beam with the bonds coloured by their normal force
+(compression blue, tension red) at three load levels (as the seed's Fig. 3),
+legacy-VTK files of particles and bonds for ParaView, and E versus copper
+content (Fig. 4)."""
+from __future__ import annotations
+
+import glob
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+from .io import BOND_COLS, read_bond_dump, read_curve, read_dump, read_particle_dump  # noqa: F401
+
+
+def snapshots(run_dir):
+    parts = {int(re.findall(r"(\d+)$", p)[0]): p
+             for p in glob.glob(str(Path(run_dir) / "dump.particles.*"))}
+    bonds = {int(re.findall(r"(\d+)$", p)[0]): p
+             for p in glob.glob(str(Path(run_dir) / "dump.bonds.*"))}
+    return [(s, parts[s], bonds[s]) for s in sorted(set(parts) & set(bonds))]
+
+
+def write_vtk(path, p, b):
+    """Legacy VTK polydata: particles as vertices (radius, id), bonds as lines
+    (normal force, sigma, tau, broken)."""
+    ids = p["id"].astype(int)
+    index = {i: k for k, i in enumerate(ids)}
+    pts = np.column_stack([p["x"], p["y"], p["z"]])
+    keep = [k for k in range(len(b["atom1"]))
+            if int(b["atom1"][k]) in index and int(b["atom2"][k]) in index]
+    n, m = len(pts), len(keep)
+    with open(path, "w") as f:
+        f.write("# vtk DataFile Version 3.0\nliggghts-bpm particles and bonds\nASCII\n"
+                "DATASET POLYDATA\n")
+        f.write(f"POINTS {n} double\n")
+        np.savetxt(f, pts, fmt="%.9g")
+        f.write(f"VERTICES {n} {2 * n}\n")
+        np.savetxt(f, np.column_stack([np.ones(n, int), np.arange(n)]), fmt="%d")
+        f.write(f"LINES {m} {3 * m}\n")
+        lines = np.array([[2, index[int(b["atom1"][k])], index[int(b["atom2"][k])]]
+                          for k in keep], dtype=int).reshape(-1, 3)
+        np.savetxt(f, lines, fmt="%d")
+        f.write(f"POINT_DATA {n}\nSCALARS radius double 1\nLOOKUP_TABLE default\n")
+        np.savetxt(f, p["radius"], fmt="%.9g")
+        f.write("SCALARS id int 1\nLOOKUP_TABLE default\n")
+        np.savetxt(f, ids, fmt="%d")
+        f.write(f"CELL_DATA {n + m}\n")
+        for name in ("Fn", "sigma", "tau", "broken"):
+            f.write(f"SCALARS {name} double 1\nLOOKUP_TABLE default\n")
+            np.savetxt(f, np.concatenate([np.zeros(n), b[name][keep]]), fmt="%.9g")
+
+
+def side_view(path, snaps, run_info=None, levels=3):
+    """Fig. 3-like panels: x-z projection, bonds coloured by F_n."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import TwoSlopeNorm
+    chosen = [snaps[int(round(k))] for k in np.linspace(1, len(snaps) - 1, levels)] \
+        if len(snaps) > levels else snaps
+    data = [(s, read_particle_dump(pp)[1], read_bond_dump(bb)[1]) for s, pp, bb in chosen]
+    fmax = max(np.abs(b["Fn"]).max() if len(b["Fn"]) else 0 for _, _, b in data) or 1.0
+    norm = TwoSlopeNorm(vmin=-fmax, vcenter=0.0, vmax=fmax)
+    p0 = data[0][1]
+    aspect = (np.ptp(p0["x"]) + 2 * p0["radius"].max()) / (np.ptp(p0["z"]) + 2 * p0["radius"].max())
+    panel = 10.0 / aspect + 0.55
+    fig, axes = plt.subplots(len(data), 1, figsize=(11.5, panel * len(data) + 0.5), dpi=130,
+                             sharex=True, squeeze=False, constrained_layout=True)
+    curve = None
+    if run_info is not None:
+        c = read_curve(Path(run_info["dir"]) / "curve.txt")
+        curve = dict(step=c[:, 0], F=c[:, 2], d=c[:, 1])
+    for ax, (step, p, b) in zip(axes[:, 0], data):
+        ids = p["id"].astype(int)
+        index = np.full(ids.max() + 1, -1)
+        index[ids] = np.arange(len(ids))
+        ok = (b["broken"] == 0)
+        i1 = index[b["atom1"][ok].astype(int)]
+        i2 = index[b["atom2"][ok].astype(int)]
+        seg = np.stack([np.column_stack([p["x"][i1], p["z"][i1]]),
+                        np.column_stack([p["x"][i2], p["z"][i2]])], axis=1) * 1e3
+        ax.scatter(p["x"] * 1e3, p["z"] * 1e3, s=(p["radius"] / p["radius"].max()) ** 2 * 2,
+                   color="0.8", lw=0, zorder=1)
+        order = np.argsort(np.abs(b["Fn"][ok]))
+        lc = LineCollection(seg[order], cmap="coolwarm", norm=norm, linewidths=0.8, zorder=2)
+        lc.set_array(b["Fn"][ok][order])
+        ax.add_collection(lc)
+        if run_info is not None and "vars" in run_info:
+            v = run_info["vars"]
+            zlim = (p["z"].min() - p["radius"].max(), p["z"].max() + p["radius"].max())
+            for X, Z in ((v["xl1"], v["zl1"]), (v["xl2"], v["zl2"]),
+                         (v["xu1"], v["zu1"]), (v["xu2"], v["zu2"])):
+                ax.add_patch(plt.Circle((X * 1e3, Z * 1e3), v["rroller"] * 1e3, fill=False,
+                                        color="0.35", lw=1.0, zorder=3))
+            ax.set_ylim(zlim[0] * 1e3 - 0.15 * np.ptp(zlim) * 1e3, zlim[1] * 1e3 + 0.15 * np.ptp(zlim) * 1e3)
+        title = f"step {step}"
+        if curve is not None:
+            k = int(np.argmin(np.abs(curve["step"] - step)))
+            title += f": load {curve['F'][k] * 1e3:.2f} mN, roller {curve['d'][k] * 1e6:.2f} µm"
+        title += f", broken bonds {int(b['broken'].sum())}"
+        ax.set_title(title, fontsize=9, loc="left")
+        ax.set_aspect("equal")
+        ax.set_ylabel("z (mm)")
+    axes[-1, 0].set_xlabel("x (mm)")
+    cb = fig.colorbar(lc, ax=axes[:, 0].tolist(), fraction=0.02, pad=0.01, aspect=30)
+    cb.set_label("bond normal force (N): compression < 0 < tension")
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def modulus_vs_copper(path, sim, experiment=None, label="DEM (musen/elastic)"):
+    """E versus copper content (seed's Fig. 4): sim = list of (vol%, E_Pa);
+    experiment: optional list of (vol%, E_Pa, error_Pa)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5.5, 4), dpi=130)
+    s = np.array(sorted(sim))
+    ax.plot(s[:, 0], s[:, 1] / 1e9, "o-", color="C0", label=label)
+    if experiment is not None and len(experiment):
+        e = np.array(sorted(experiment))
+        ax.errorbar(e[:, 0], e[:, 1] / 1e9, yerr=(e[:, 2] / 1e9 if e.shape[1] > 2 else None),
+                    fmt="s", color="k", capsize=3, label="experiment")
+    ax.set_xlabel("copper content (vol%)")
+    ax.set_ylabel("flexural modulus E (GPa)")
+    ax.grid(alpha=0.3)
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def make_pictures(run_dir, levels=3):
+    """VTK files of every dump snapshot and the Fig. 3-like side view of a
+    run directory; returns dict(snapshots, vtk, side_view) (paths)."""
+    run_dir = Path(run_dir)
+    snaps = snapshots(run_dir)
+    if not snaps:
+        raise FileNotFoundError(f"{run_dir}: no dump.particles.* / dump.bonds.* files "
+                                f"(run `bpm bend` with --dumps N)")
+    vtk = []
+    for s, pp, bb in snaps:
+        path = run_dir / f"beam_{s:09d}.vtk"
+        write_vtk(path, read_particle_dump(pp)[1], read_bond_dump(bb)[1])
+        vtk.append(str(path))
+    info = json.loads((run_dir / "run.json").read_text())
+    info["dir"] = str(run_dir)
+    side = run_dir / "side_view_bond_forces.png"
+    side_view(side, snaps, run_info=info, levels=levels)
+    return dict(snapshots=len(snaps), vtk=vtk, side_view=str(side))

@@ -1,0 +1,568 @@
+"""Quasi-static linear solver for a bonded-particle network (musen/elastic).
+
+Each bond's linearised law about the bonded configuration (seed eqs. 1-4,
+no geometric stiffness): with du = u_i - u_j, phi = th_i - th_j,
+  Delta = du + S (th_i + th_j)           S = [d/2]x (tangential slip at the midpoint)
+  F_i  = -k_n N du - k_t P Delta          N = n n^T, P = I - N
+  T_i  = -(k_b P + k_tor N) phi - S F_t
+  F_j  = -F_i,  T_j = (k_b P + k_tor N) phi - S F_t
+k_n = E A/L0, k_t = G A/L0, k_b = E I/L0, k_tor = G J/L0. The global stiffness
+(6 DOF per particle) is assembled sparse and solved with supports given as
+displacement constraints. Used as the fast path for E of a beam in four-point
+bending and to verify the dynamic DEM runs.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .beam_theory import (curve_moduli, flexural_strength, modulus_from_load_points,  # noqa: F401
+                          modulus_from_midspan, modulus_from_moment_zone)
+from .bondlaw import bond_blocks, bond_geometry, skew  # noqa: F401
+from .params import COPPER, STEEL, TABLE1
+
+
+def assemble(x, r, bonds, E, nu, Db, length_mode="surface"):
+    K = bond_blocks(x, r, bonds, E, nu, Db, length_mode)
+    i, j = bonds[:, 0], bonds[:, 1]
+    dof = np.concatenate([6 * i[:, None] + np.arange(6), 6 * j[:, None] + np.arange(6)], axis=1)
+    rows = np.repeat(dof, 12, axis=1).ravel()
+    cols = np.tile(dof, (1, 12)).ravel()
+    n = 6 * len(x)
+    return sp.csr_matrix((K.ravel(), (rows, cols)), shape=(n, n))
+
+
+def solve_constrained(K, fixed_dofs, fixed_values):
+    """Solve K u = f with u[fixed] prescribed and f = 0 elsewhere; returns
+    u and the reaction forces at the fixed DOFs."""
+    n = K.shape[0]
+    fixed_dofs = np.asarray(fixed_dofs)
+    free = np.setdiff1d(np.arange(n), fixed_dofs)
+    u = np.zeros(n)
+    u[fixed_dofs] = fixed_values
+    Kff = K[free][:, free].tocsc()
+    rhs = -K[free][:, fixed_dofs] @ u[fixed_dofs]
+    u[free] = spla.spsolve(Kff, rhs)   # COLAMD ordering (MMD is 100x slower here)
+    reactions = K[fixed_dofs] @ u
+    return u, reactions
+
+
+def section_halfwidth(x, r, X):
+    """Half-width of the cross-section slab at x = X: one mean radius, or up
+    to the column nearest to X on a lattice."""
+    return max(np.mean(r), np.abs(x[:, 0] - X).min() + 0.5 * np.mean(r))
+
+
+def section_members(x, r, X):
+    """Particles of the cross-section at x = X."""
+    return np.where(np.abs(x[:, 0] - X) < section_halfwidth(x, r, X))[0]
+
+
+def roller_row(x, r, X0, Z0, R, y_bin):
+    """Particles a roller (axis y at x=X0, z=Z0, radius R) touches first: in
+    each y-slice, the particle with the smallest gap to the roller surface."""
+    gap = np.hypot(x[:, 0] - X0, x[:, 2] - Z0) - R - r
+    ybin = np.floor((x[:, 1] - x[:, 1].min()) / y_bin).astype(int)
+    chosen = []
+    for b in np.unique(ybin):
+        members = np.where(ybin == b)[0]
+        chosen.append(members[np.argmin(gap[members])])
+    return np.array(chosen)
+
+
+def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
+                       roller_radius=TABLE1.roller_radius, deflection=1e-7, center=None,
+                       load_offset=None, supports="rows", **hertz):
+    """Linear 4PB: lower rollers at center +- span/2 under the beam, upper at
+    center +- load_offset (default span/4, i.e. L/4 from each support) on top.
+    Returns the modulus from eq. (6) and from the midspan deflection.
+
+    supports="rows" (default): each roller holds the z displacement of one
+    row of particles (the first particle it would touch in every y slice of
+    two mean radii), a linear problem. supports="hertz": the DEM's rollers,
+    frictionless Hertz contacts with every particle, nonlinear
+    (four_point_bending_hertz, which takes the keyword arguments in `hertz`;
+    `deflection` and `center` do not apply)."""
+    if supports == "hertz":
+        if center is not None:
+            hertz["center"] = center
+        return four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode,
+                                        roller_radius, load_offset, **hertz)
+    if supports != "rows" or hertz:
+        raise ValueError(f"supports={supports!r} (rows | hertz), extra arguments {list(hertz)}")
+    t0 = time.time()
+    xc = 0.5 * (x[:, 0].min() + x[:, 0].max()) if center is None else center
+    zlo, zhi = (x[:, 2] - r).min(), (x[:, 2] + r).max()
+    ylo, yhi = (x[:, 1] - r).min(), (x[:, 1] + r).max()
+    b, h = yhi - ylo, zhi - zlo
+    a = span / 4 if load_offset is None else span / 2 - load_offset
+    load_x = span / 2 - a
+    y_bin = 2 * np.mean(r)
+    lower = [roller_row(x, r, xc + s * span / 2, zlo - roller_radius, roller_radius, y_bin)
+             for s in (-1, 1)]
+    upper = [roller_row(x, r, xc + s * load_x, zhi + roller_radius, roller_radius, y_bin)
+             for s in (-1, 1)]
+    K = assemble(x, r, bonds, E, nu, Db, length_mode)
+    fixed, values = [], []
+    for rows in lower:
+        fixed += list(6 * rows + 2)
+        values += [0.0] * len(rows)
+    for rows in upper:
+        fixed += list(6 * rows + 2)
+        values += [-deflection] * len(rows)
+    # remove the rigid modes left (x, y translation; rotation about z)
+    p0, p1 = lower[0][0], lower[1][0]
+    fixed += [6 * p0 + 0, 6 * p0 + 1, 6 * p1 + 1]
+    values += [0.0, 0.0, 0.0]
+    u, reac = solve_constrained(K, fixed, values)
+    nup = sum(len(rw) for rw in upper)
+    F = -np.sum(reac[len(values) - 3 - nup:len(values) - 3])   # load on upper rollers
+    F_lower = np.sum(reac[:len(values) - 3 - nup])
+    dist = np.abs(x[:, 0] - xc)
+    mid = dist < dist.min() + 0.5 * np.mean(r)      # the particles nearest midspan
+    delta_mid = -np.mean(u[6 * np.where(mid)[0] + 2])
+    # the lines the rows actually sit on (discrete particles): effective span
+    # L and shear-span a; with a = L/4 these are eq. (6) and 11 F L^3/(64 b h^3 d)
+    xs = [np.mean(x[rw, 0]) for rw in lower + upper]
+    L_eff = xs[1] - xs[0]
+    a_eff = 0.5 * ((xs[2] - xs[0]) + (xs[1] - xs[3]))
+    E_load = modulus_from_load_points(F, deflection, L_eff, a_eff, b, h)
+    E_mid = modulus_from_midspan(F, delta_mid, L_eff, a_eff, b, h)
+    # constant-moment zone: whole cross-sections at midspan and at the load lines
+    uz = u[2::6]
+    secs = [section_members(x, r, X) for X in (xc - load_x, xc, xc + load_x)]
+    delta_rel = np.mean(uz[secs[0]]) / 2 + np.mean(uz[secs[2]]) / 2 - np.mean(uz[secs[1]])
+    l_load = xs[3] - xs[2]
+    E_zone = modulus_from_moment_zone(F, delta_rel, a_eff, l_load, b, h)
+    return dict(E_load=E_load, E_mid=E_mid, E_zone=E_zone, delta_rel=delta_rel,
+                section_x=[xc - load_x, xc, xc + load_x], L_eff=L_eff, a_eff=a_eff, F=F, F_lower=F_lower, deflection=deflection,
+                delta_mid=delta_mid, b=b, h=h, span=span, load_offset=load_x,
+                rollers_rows=[len(rw) for rw in lower + upper],
+                dofs=6 * len(x), bonds=len(bonds), seconds=time.time() - t0)
+
+
+def roller_geometry(x, r, span, roller_radius, load_offset=None, center=None):
+    """The DEM's roller set-up (liggghts_bpm.bending): support span L about
+    the centre of the particles' extent in x, load rollers at +-load_offset
+    (default L/4) from it; each roller (axis along y) is moved onto the
+    first particle it would touch, so the test starts with every roller
+    just touching one particle. Returns the roller axes (x, z), the rows
+    they touch first (roller_row), the midspan particles and b, h.
+    center: the supports' centre (default: the centre of the particles'
+    extent in x)."""
+    xc = 0.5 * ((x[:, 0] - r).min() + (x[:, 0] + r).max()) if center is None else center
+    zlo, zhi = (x[:, 2] - r).min(), (x[:, 2] + r).max()
+    load_x = span / 4 if load_offset is None else load_offset
+    y_bin = 2 * np.mean(r)
+    geo = {}
+    for name, X0, below in (("sup1", xc - span / 2, True), ("sup2", xc + span / 2, True),
+                            ("load1", xc - load_x, False), ("load2", xc + load_x, False)):
+        Z0 = zlo - roller_radius if below else zhi + roller_radius
+        gap = np.hypot(x[:, 0] - X0, x[:, 2] - Z0) - roller_radius - r
+        # move the roller onto the first particle it would touch
+        Z0 += gap.min() if below else -gap.min()
+        rows = roller_row(x, r, X0, Z0, roller_radius, y_bin)
+        geo[name] = dict(x=X0, z=Z0, rows=rows)
+    dist = np.abs(x[:, 0] - xc)
+    geo["mid"] = np.where(dist < dist.min() + np.mean(r))[0]
+    geo["xc"], geo["b"] = xc, (x[:, 1] + r).max() - (x[:, 1] - r).min()
+    geo["h"] = zhi - zlo
+    return geo
+
+
+# --- elastic (Hertz) roller supports -------------------------------------
+# The DEM's rollers (fix bend/roller, doc/fix_bend_roller.txt): a rigid
+# cylinder, axis along y through (X, Z), pushes particle i (centre x_i,
+# radius r) along n = (x_i - axis)/|x_i - axis| (perpendicular to the axis)
+# with F_n = 4/3 E* sqrt(R_e) delta^(3/2), delta = r + R - |x_i - axis|,
+# E* = 1/((1 - nu_p^2)/E_p + (1 - nu_r^2)/E_r), R_e = sqrt(r (1/r + 1/R)^-1).
+# The deck (examples/four_point_bending/in.4pb) uses no roller friction, so
+# the contact is frictionless, unilateral and conservative: potential
+# 8/15 E* sqrt(R_e) delta^(5/2), no torque (the force passes through the
+# centre), no y component.
+
+def hertz_coefficient(r, roller_radius, E_particle=COPPER.youngs_modulus,
+                      nu_particle=COPPER.poisson, E_roller=STEEL.youngs_modulus,
+                      nu_roller=STEEL.poisson):
+    """c in F_n = c delta^(3/2), as fix bend/roller computes it."""
+    Estar = 1.0 / ((1 - nu_particle ** 2) / E_particle + (1 - nu_roller ** 2) / E_roller)
+    Rpp = r * roller_radius / (r + roller_radius)
+    return 4.0 / 3.0 * Estar * np.sqrt(np.sqrt(r * Rpp))
+
+
+def roller_contact(pxz, r, axis_xz, roller_radius, c):
+    """Contacts of particles (centres' (x, z), (M,2)) with rollers (axes'
+    (x, z), (M,2) or (2,)): overlap delta, force on the particle f (M,2),
+    tangent stiffness K = -df/du (M,2,2) and the contact energy.
+    K = k_n n n^T - F_n/|d| (I - n n^T), k_n = 3/2 c delta^(1/2): the second
+    term is the rotation of the normal as the particle moves around the
+    roller."""
+    d = pxz - axis_xz
+    dist = np.linalg.norm(d, axis=1)
+    n = d / dist[:, None]
+    delta = r + roller_radius - dist
+    dp = np.maximum(delta, 0.0)
+    sq = np.sqrt(dp)
+    Fn = c * dp * sq
+    kn = 1.5 * c * sq
+    f = Fn[:, None] * n
+    nn = n[:, :, None] * n[:, None, :]
+    K = kn[:, None, None] * nn - (Fn / dist)[:, None, None] * (np.eye(2)[None] - nn)
+    energy = 0.4 * c * dp * dp * sq
+    return dict(delta=delta, Fn=Fn, f=f, K=K, energy=energy, n=n)
+
+
+class HertzSupports:
+    """Quasi-static equilibrium of a linear bonded network (stiffness K, 6
+    DOF per particle) on rigid rollers with unilateral, frictionless Hertz
+    contacts (roller_contact).
+
+    The bonds are linear and the contacts act on the (x, z) DOFs of a few
+    particles only, so the bond part is condensed onto those DOFs: one sparse
+    LU of K'' = K + k0 I_b (k0 on the x, z DOFs of the `base` particles,
+    which removes the rigid-body modes the rollers hold) and two solves per
+    contact particle give the compliance C_A of the contact set A and the
+    Schur complement S_A = C_A^-1 - k0 I_b. A load step is then a small
+    dense problem: minimise 1/2 v^T S_A v + sum 8/15 c delta^(5/2) over the
+    contact DOFs v (Newton, line search on the directional derivative;
+    contacts open and close with delta, an active set). The displacement of
+    every particle follows from the contact forces (u = K''^-1 E_A g), so
+    after each step every particle is checked against the rollers; one that
+    touches joins A (two more solves) and the step is repeated.
+
+    `fixed`: DOFs held at zero (the rigid-body modes the rollers leave
+    free). `rollers`: dicts x, z (axis at zero load) and dir (axis
+    displacement per unit load parameter d, (dx, dz)). `outputs`: (particle
+    indices, component) whose mean displacement is reported. The contact
+    set starts with each base particle paired with its nearest roller.
+    """
+
+    def __init__(self, K, x, r, rollers, roller_radius, c, fixed, base,
+                 outputs=(), k0=None):
+        t0 = time.time()
+        self.x, self.r, self.R = x, r, roller_radius
+        self.c = np.asarray(c) * np.ones(len(r))
+        self.rollers = rollers
+        self.n = K.shape[0]
+        self.K = K.tocsr()
+        self.xscale = float(np.abs(x).max()) + roller_radius
+        self.fixed = np.asarray(fixed, dtype=int)
+        free = np.setdiff1d(np.arange(self.n), self.fixed)
+        pos = -np.ones(self.n, dtype=int)
+        pos[free] = np.arange(len(free))
+        self.free, self.pos = free, pos
+        base = np.unique(np.asarray(base, dtype=int))
+        bdof = np.stack([6 * base, 6 * base + 2], axis=1).ravel()
+        if np.any(pos[bdof] < 0):
+            raise ValueError("a contact DOF is among the fixed DOFs")
+        Kff = self.K[free][:, free].tocsc()
+        self.k0 = float(np.median(self.K.diagonal()[bdof])) if k0 is None else float(k0)
+        D0 = sp.csc_matrix((np.full(len(bdof), self.k0), (pos[bdof], pos[bdof])),
+                           shape=Kff.shape)
+        t1 = time.time()
+        self.lu = spla.splu((Kff + D0).tocsc(), permc_spec="COLAMD")
+        self.factor_seconds = time.time() - t1
+        self.base = base
+        # x and z DOFs of every particle (for the contact checks) and the outputs
+        self.xz_pos = pos[np.stack([6 * np.arange(len(x)), 6 * np.arange(len(x)) + 2], 1).ravel()]
+        self.outputs = list(outputs)
+        W = np.zeros((len(free), len(self.outputs)))
+        for k, (idx, comp) in enumerate(self.outputs):
+            idx = np.asarray(idx)
+            W[pos[6 * idx + comp], k] = 1.0 / len(idx)
+        self.W = W
+        self.cp = np.zeros(0, dtype=int)
+        self.pairs = np.zeros((0, 2), dtype=int)
+        self.Xxz = np.zeros((2 * len(x), 0))      # u(x, z of all particles) per unit contact load
+        self.WX = np.zeros((len(self.outputs), 0))
+        self.solves = 0
+        self.v = np.zeros(0)
+        self.v_prev, self.d_prev, self.d_last = None, 0.0, 0.0
+        self.add_pairs(np.stack([base, self.nearest_roller(base)], axis=1))
+        self.setup_seconds = time.time() - t0
+
+    def nearest_roller(self, p):
+        ax = np.array([[rl["x"], rl["z"]] for rl in self.rollers])
+        gap = np.hypot(self.x[p, 0][:, None] - ax[None, :, 0], self.x[p, 2][:, None] - ax[None, :, 1])
+        return np.argmin(gap, axis=1)
+
+    def add_pairs(self, pairs, v_new=None):
+        """Add (particle, roller) pairs to the contact set; new particles get
+        their columns of K''^-1 at their x, z (v_new: their displacements)."""
+        pairs = np.asarray(pairs, dtype=int).reshape(-1, 2)
+        self.pairs = np.unique(np.concatenate([self.pairs, pairs]), axis=0)
+        ps, first = np.unique(pairs[:, 0], return_index=True)
+        keep = ~np.isin(ps, self.cp)
+        ps = ps[keep]
+        if v_new is not None:
+            v_new = np.asarray(v_new).reshape(-1, 2)[first[keep]].ravel()
+        if not len(ps):
+            self.pair_slot = np.array([np.where(self.cp == q)[0][0] for q in self.pairs[:, 0]])
+            return
+        if np.any(self.pos[6 * ps] < 0) or np.any(self.pos[6 * ps + 2] < 0):
+            raise RuntimeError("an anchor particle would touch a roller")
+        dof = np.stack([6 * ps, 6 * ps + 2], axis=1).ravel()
+        cols = []
+        block = 64
+        for s in range(0, len(dof), block):
+            dd = dof[s:s + block]
+            B = np.zeros((len(self.free), len(dd)))
+            B[self.pos[dd], np.arange(len(dd))] = 1.0
+            X = self.lu.solve(B)
+            self.solves += len(dd)
+            Xxz = X[self.xz_pos]
+            Xxz[self.xz_pos < 0] = 0.0              # the anchors' held DOFs
+            cols.append((Xxz, self.W.T @ X))
+        self.Xxz = np.concatenate([self.Xxz] + [c[0] for c in cols], axis=1)
+        self.WX = np.concatenate([self.WX] + [c[1] for c in cols], axis=1)
+        v_old = self.v
+        self.cp = np.concatenate([self.cp, ps])
+        rows = np.stack([2 * self.cp, 2 * self.cp + 1], axis=1).ravel()   # x, z rows in Xxz
+        C = self.Xxz[rows]
+        C = 0.5 * (C + C.T)
+        import scipy.linalg as sla
+        Cinv = sla.cho_solve(sla.cho_factor(C), np.eye(len(C)))
+        isbase = np.isin(self.cp, self.base)
+        D0 = self.k0 * np.repeat(isbase, 2).astype(float)
+        self.S = 0.5 * (Cinv + Cinv.T) - np.diag(D0)
+        self.D0 = D0
+        self.pair_slot = np.array([np.where(self.cp == q)[0][0] for q in self.pairs[:, 0]])
+        self.v = np.concatenate([v_old, np.zeros(2 * len(ps)) if v_new is None else v_new])
+        self.v_prev = None
+
+    def axes(self, d):
+        return np.array([[rl["x"] + d * rl["dir"][0], rl["z"] + d * rl["dir"][1]]
+                         for rl in self.rollers])
+
+    def contacts(self, v, d):
+        """Contact state of every pair; f: the forces summed per contact particle."""
+        p, k = self.pairs[:, 0], self.pairs[:, 1]
+        pxz = self.x[p][:, [0, 2]] + v.reshape(-1, 2)[self.pair_slot]
+        ct = roller_contact(pxz, self.r[p], self.axes(d)[k], self.R, self.c[p])
+        f = np.zeros((len(self.cp), 2))
+        np.add.at(f, self.pair_slot, ct["f"])
+        Kc = np.zeros((len(self.cp), 2, 2))
+        np.add.at(Kc, self.pair_slot, ct["K"])
+        ct["f_particle"], ct["K_particle"] = f, Kc
+        return ct
+
+    def energy_grad_hess(self, v, d, hess=True):
+        """Energy 1/2 v^T S v + contact energy, its gradient S v - f and
+        Hessian S + contact tangent; f: contact forces per contact particle."""
+        ct = self.contacts(v, d)
+        Sv = self.S @ v
+        f = ct["f_particle"]
+        E = 0.5 * v @ Sv + ct["energy"].sum()
+        if not hess:
+            return E, Sv - f.ravel(), None, f, ct
+        H = self.S.copy()
+        idx = np.arange(len(self.cp))
+        for a in range(2):
+            for b in range(2):
+                H[2 * idx + a, 2 * idx + b] += ct["K_particle"][:, a, b]
+        return E, Sv - f.ravel(), H, f, ct
+
+    def newton(self, v, d, tol=1e-10, maxit=500):
+        import scipy.linalg as sla
+        fscale = None
+        for it in range(maxit):
+            Pi, g, H, f, ct = self.energy_grad_hess(v, d)
+            # force scale (a floor for a body that floats free of the rollers); and
+            # the round-off floors of S v (S ~ k0, cancelling terms) and of the
+            # overlaps (differences of coordinates ~ the beam's size)
+            fscale = max(ct["Fn"].max(initial=0.0), 1e-3 * self.k0 * abs(d))
+            eps = np.finfo(float).eps
+            kc = np.abs(np.diagonal(H)).max() if len(v) else 0.0
+            floor = 1e3 * eps * ((np.abs(self.S) @ np.abs(v)).max(initial=0.0)
+                                 + kc * self.xscale)
+            if np.abs(g).max(initial=0.0) <= max(tol * fscale, floor):
+                return v, it, f, ct
+            mu = 0.0
+            hs = np.abs(np.diag(H)).max()
+            while True:
+                try:
+                    step = sla.cho_solve(sla.cho_factor(H + mu * np.eye(len(v))), -g)
+                    break
+                except np.linalg.LinAlgError:
+                    mu = max(10 * mu, 1e-12 * hs)
+            # line search on the directional derivative phi'(t) = g(v + t step).step
+            # (the energy itself is too flat to compare near a mechanism: its
+            # changes drown in round-off while the gradient is still accurate)
+            slope0 = g @ step
+            vt = v + step
+            gt = self.energy_grad_hess(vt, d, hess=False)[1]
+            if gt @ step > -0.1 * slope0:           # overshoot: bisect for phi' ~ 0
+                lo_t, hi_t = 0.0, 1.0
+                for _ in range(60):
+                    t = 0.5 * (lo_t + hi_t)
+                    vt = v + t * step
+                    gt = self.energy_grad_hess(vt, d, hess=False)[1]
+                    sl = gt @ step
+                    if abs(sl) <= -0.1 * slope0:
+                        break
+                    if sl < 0:
+                        lo_t = t
+                    else:
+                        hi_t = t
+            v = vt
+        raise RuntimeError(f"Hertz supports: no convergence at d = {d:g} "
+                           f"(residual {np.abs(g).max():.3e} N, force scale {fscale:.3e} N)")
+
+    def solve(self, d, tol=1e-10, maxit=500, grow=True):
+        """Equilibrium for roller load parameter d (Newton from the last
+        solution, extrapolated); particles that touch a roller join the
+        contact set and the step is repeated."""
+        iters = 0
+        for _ in range(100):
+            if self.v_prev is not None and self.d_prev != self.d_last:
+                v = self.v + (self.v - self.v_prev) * (d - self.d_last) / (self.d_last - self.d_prev)
+            else:
+                v = self.v.copy()
+            v, it, f, ct = self.newton(v, d, tol, maxit)
+            iters += it
+            g_c = f.ravel() + self.D0 * v          # loads on K'' at the contact DOFs
+            uxz = (self.Xxz @ g_c).reshape(-1, 2)
+            if not grow:
+                break
+            pxz = self.x[:, [0, 2]] + uxz
+            new = []
+            for k, (X, Z) in enumerate(self.axes(d)):
+                delta = self.r + self.R - np.hypot(pxz[:, 0] - X, pxz[:, 1] - Z)
+                delta[self.pairs[self.pairs[:, 1] == k, 0]] = -np.inf
+                new += [(q, k) for q in np.where(delta > 0)[0]]
+            if not new:
+                break
+            new = np.array(new, dtype=int)
+            self.v = v
+            self.add_pairs(new, uxz[new[:, 0]])
+        else:
+            raise RuntimeError("Hertz supports: contact set did not settle")
+        self.v_prev, self.d_prev = self.v, self.d_last
+        self.v, self.d_last = v, d
+        return dict(v=v, f=f, contacts=ct, outputs=self.WX @ g_c, iterations=iters,
+                    g_c=g_c, uxz=uxz)
+
+    def full_displacement(self, g_c):
+        """All DOFs of the solution with contact loads g_c (one solve)."""
+        b = np.zeros(len(self.free))
+        dof = np.stack([6 * self.cp, 6 * self.cp + 2], axis=1).ravel()
+        b[self.pos[dof]] = g_c
+        u = np.zeros(self.n)
+        u[self.free] = self.lu.solve(b)
+        return u
+
+
+def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface",
+                             roller_radius=TABLE1.roller_radius, load_offset=None, travel=None,
+                             steps=80, E_particle=COPPER.youngs_modulus,
+                             nu_particle=COPPER.poisson, E_roller=STEEL.youngs_modulus,
+                             nu_roller=STEEL.poisson, section_x=None,
+                             fit=(0.15, 0.6), tol=1e-10, center=None, progress=None):
+    """Four-point bending with the DEM's supports: the four rollers of
+    liggghts_bpm.bending (roller_geometry: each just touching the beam) in
+    frictionless Hertz contact with every particle (HertzSupports); the
+    upper rollers move down in `steps` equal increments up to `travel`
+    (default 0.5 % of the span, run_bending's default). The load-deflection
+    curve (the DEM's curve columns: roller travel, load on the upper and on
+    the lower rollers, mean z of the rows, midspan and sections) is reduced
+    with the DEM analysis' own fits (curve_moduli): E_load
+    (eq. 6 at the rows, the DEM's E_beam), E_roller, E_mid, E_zone.
+
+    The frictionless rollers leave x, y translation and the turn about z
+    free: one particle near the beam's centre is held in x and y, one near
+    an end in y (`anchors`; `anchor_reaction_rel` is their largest force
+    relative to the load: what the DEM's beam lacks without them)."""
+    t0 = time.time()
+    travel = 0.005 * span if travel is None else travel
+    geo = roller_geometry(x, r, span, roller_radius, load_offset, center)
+    names = ("sup1", "sup2", "load1", "load2")
+    rollers = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))
+               for k in names]
+    load_x = span / 4 if load_offset is None else load_offset
+    if section_x is None:      # as four_point_bending (and the DEM deck via bending.run)
+        xcc = 0.5 * (x[:, 0].min() + x[:, 0].max()) if center is None else center
+        section_x = [xcc - load_x, xcc, xcc + load_x]
+    secs = [section_members(x, r, X) for X in section_x]
+    low = np.concatenate([geo["sup1"]["rows"], geo["sup2"]["rows"]])
+    up = np.concatenate([geo["load1"]["rows"], geo["load2"]["rows"]])
+    outputs = [(low, 2), (up, 2), (geo["mid"], 2), (secs[0], 2), (secs[1], 2), (secs[2], 2)]
+    c = hertz_coefficient(r, roller_radius, E_particle, nu_particle, E_roller, nu_roller)
+    K = assemble(x, r, bonds, E, nu, Db, length_mode)
+    # the contact set starts with the rows under the rollers (they also hold
+    # the z, x-turn and y-turn modes of the factorised matrix); the anchors
+    # are away from the rollers
+    base = np.concatenate([geo[k]["rows"] for k in names])
+    axes = np.array([[rl["x"], rl["z"]] for rl in rollers])
+    gap = np.min([np.hypot(x[:, 0] - X, x[:, 2] - Z) - roller_radius - r for X, Z in axes], axis=0)
+    ok = np.where(gap > 2 * travel + 2 * np.mean(r))[0]
+    cen = np.array([geo["xc"], 0.5 * (x[:, 1].min() + x[:, 1].max()),
+                    0.5 * (x[:, 2].min() + x[:, 2].max())])
+    pm = ok[np.argmin(np.linalg.norm(x[ok] - cen, axis=1))]
+    end = cen + [0.45 * (x[:, 0].max() - x[:, 0].min()), 0, 0]
+    pe = ok[np.argmin(np.linalg.norm(x[ok] - end, axis=1))]
+    fixed = [6 * pm, 6 * pm + 1, 6 * pe + 1]
+    model = HertzSupports(K, x, r, rollers, roller_radius, c, fixed, base, outputs)
+    rows, iters = [], 0
+    for k, d in enumerate(travel * np.arange(steps + 1) / steps):
+        sol = model.solve(d, tol=tol)
+        if progress:
+            progress(k, steps, time.time() - t0)
+        iters += sol["iterations"]
+        fz = sol["contacts"]["f"][:, 1]
+        up_roll = model.pairs[:, 1] >= 2
+        rows.append([d, -fz[up_roll].sum(), fz[~up_roll].sum(), *sol["outputs"]])
+    u = model.full_displacement(sol["g_c"])
+    reac = (model.K @ u)[model.fixed]
+    cur = np.array(rows)
+    curve = dict(droll=cur[:, 0], F=cur[:, 1], Fsup=cur[:, 2], zl=cur[:, 3], zu=cur[:, 4],
+                 zm=cur[:, 5], zs1=cur[:, 6], zs2=cur[:, 7], zs3=cur[:, 8])
+    x_rows = {k: float(np.mean(x[geo[k]["rows"], 0])) for k in names}
+    x_roll = {k: geo[k]["x"] for k in names}
+    m = curve_moduli(curve, x_rows, x_roll, geo["b"], geo["h"], *fit)
+    act = sol["contacts"]["delta"] > 0
+    active = [int(np.sum(act & (model.pairs[:, 1] == k))) for k in range(4)]
+    return dict(E_load=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
+                linear_range_found=m["linear"], fit_points=int(m["sel"].sum()),
+                F=float(cur[-1, 1]), F_lower=float(cur[-1, 2]), travel=travel, steps=steps,
+                curve={k: v.tolist() for k, v in curve.items()},
+                active_contacts=active, contact_set=int(len(model.cp)), solves=model.solves,
+                newton_iterations=iters, anchors=[int(pm), int(pe)],
+                anchor_reactions=reac.tolist(),
+                anchor_reaction_rel=float(np.abs(reac).max() / max(abs(cur[-1, 1]), 1e-300)),
+                section_x=list(section_x), x_rows=x_rows, x_rollers=x_roll,
+                rollers_rows=[len(geo[k]["rows"]) for k in names],
+                b=geo["b"], h=geo["h"], span=span, dofs=6 * len(x), bonds=len(bonds),
+                E_contact=float(1.0 / ((1 - nu_particle ** 2) / E_particle
+                                       + (1 - nu_roller ** 2) / E_roller)),
+                seconds=time.time() - t0, factor_seconds=model.factor_seconds)
+
+
+def tension(x, r, bonds, E, nu, Db, axis=0, length_mode="surface", strain=1e-6,
+            area=None):
+    """Axial modulus: the end layers (particles within one mean radius of the
+    two ends) are displaced along `axis`, everything else free. `area`
+    defaults to the particles' extent across the other two axes."""
+    lo, hi = x[:, axis].min(), x[:, axis].max()
+    tol = np.mean(r) * 0.5
+    left = np.where(x[:, axis] < lo + tol)[0]
+    right = np.where(x[:, axis] > hi - tol)[0]
+    length = np.mean(x[right, axis]) - np.mean(x[left, axis])
+    K = assemble(x, r, bonds, E, nu, Db, length_mode)
+    fixed = list(6 * left + axis) + list(6 * right + axis)
+    values = [0.0] * len(left) + [strain * length] * len(right)
+    other = [k for k in range(3) if k != axis]
+    p = left[0]
+    fixed += [6 * p + other[0], 6 * p + other[1]]
+    values += [0.0, 0.0]
+    q = left[-1]
+    fixed += [6 * q + other[0], 6 * q + other[1]]
+    values += [0.0, 0.0]
+    u, reac = solve_constrained(K, fixed, values)
+    F = np.sum(reac[len(left):len(left) + len(right)])
+    if area is None:
+        ext = [(x[:, k] + r).max() - (x[:, k] - r).min() for k in other]
+        area = ext[0] * ext[1]
+    return dict(E=F / area / strain, F=F, length=length, area=area)

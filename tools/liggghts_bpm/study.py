@@ -1,0 +1,432 @@
+"""The paper's four-point bending study with the DEM: generate the five
+samples of inputs/ (62, 64, 65.5, 67, 69 vol% Cu) at a beam scale, bend each
+to failure with `bpm bend` (liggghts_bpm.bending) (musen/elastic bonds, rollers at
+10 mm/s), calibrate the bond parameters at the calibration sample (65.5 %)
+to a target modulus and flexural strength, and predict the other samples with
+the calibrated values, as the paper did.
+
+Calibration uses the model's scaling: the bond network is linear elastic up
+to breakage and the bonds break at a stress, so at a fixed geometry the
+modulus is proportional to E_b and the failure load to the strength sigma_b
+(exact for the bonds; the Hertz roller contacts and inertia make it
+approximate). The calibrated pair (E_b*, sigma_b*) follows in one step from
+an uncalibrated run; a DEM run with the calibrated values then checks the
+residual at the calibration sample, and the other samples are re-run with
+the calibrated values (or, with --predict scaled, scaled from their
+uncalibrated runs, which the check run justifies).
+
+    tools/bpm study --out out/paper_study --scale 0.35 0.5 0.5 \\
+        --target-E 5e9 [--target-strength 60e6] [--experiment exp.csv]
+
+Every sample gets an elastic run (modulus, fitted as in analyse_bending over
+the same load window); the calibration sample also a run to failure
+(strength), every sample with --fail-all (a run to failure takes about four
+times as long).
+Without targets the study stops after the uncalibrated runs. exp.csv: lines
+'vol_percent,E_Pa[,error_Pa]' (plotted in Fig. 4 next to the simulation).
+
+Prediction (predict_compositions): Fast-path prediction of the flexural modulus at the paper's compositions:
+generate each sample of inputs/ (liggghts_bpm.generator, flat faces), solve the
+quasi-static four-point bending of its bonded network (liggghts_bpm.static
+with the DEM's supports: frictionless Hertz rollers; --supports rows for one
+rigid particle row per roller, which is far too stiff on random beams),
+optionally calibrate E_b to a target modulus at the calibration sample (E is
+proportional to E_b for rigid rows, nearly so with Hertz rollers: the
+calibration is iterated), and plot E versus copper content.
+
+    tools/bpm predict --out out/compositions [--scale S] \
+        [--calibrate-to E_target] [--experiment exp.csv]
+
+exp.csv: lines 'vol_percent,E_Pa[,error_Pa]'.
+
+Both take their beam's span and roller positions from the generated beam
+(its bending_geometry: Table 1 scaled with the beam) and their defaults from
+inputs/ (Table 3 bonds).
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import generator, static
+from .bending import BendingOptions, MissingGeometry
+from .bending import run as run_bending
+from .launcher import format_eta
+from .params import TABLE3, BeamGeometry, BondParams, load_params, sample_path
+from .pictures import make_pictures, snapshots
+
+SAMPLES = ["sample_62.json", "sample_64.json", "sample_65.5.json", "sample_67.json",
+           "sample_69.json"]
+CALIBRATION = "sample_65.5.json"
+
+
+def _stderr(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def geometry_of(summary, where):
+    """The generated beam's bending set-up (its summary's bending_geometry)."""
+    g = summary.get("bending_geometry")
+    if not g:
+        raise MissingGeometry(f"{where}: the beam summary has no bending_geometry "
+                              f"(regenerate the beam)")
+    return BeamGeometry.from_dict(g, source=where)
+
+
+class Eta:
+    """Elapsed time and ETA over `total` items of work."""
+
+    def __init__(self, total):
+        self.total, self.done, self.t0 = total, 0, time.time()
+
+    def step(self, n=1):
+        self.done += n
+
+    def __str__(self):
+        el = time.time() - self.t0
+        eta = el * (self.total - self.done) / self.done if self.done else None
+        return f"[{el:6.0f} s, {self.done}/{self.total} done, ETA {format_eta(eta)}]"
+
+
+# --------------------------------------------------------------------------
+# the DEM study
+
+def make_beam(sample, scale, seed, out):
+    """Generator beam (flat faces) written to out/beam_<sample>_s<seed>.data
+    (+ .json summary); reused when it exists with its bending geometry."""
+    params = load_params(sample_path(sample))
+    params.setdefault("generator", {})["flat_faces"] = True
+    path = out / f"beam_{Path(sample).stem}_s{seed}.data"
+    summ = out / f"beam_{Path(sample).stem}_s{seed}.json"
+    if not (path.exists() and summ.exists()
+            and json.loads(summ.read_text()).get("bending_geometry")):
+        res = generator.generate(params, seed=seed, scale=scale)
+        generator.write_outputs(res, path, summ)
+    return path, json.loads(summ.read_text())
+
+
+@dataclass
+class StudyOptions:
+    """The `bpm study` options (see the module doc)."""
+    out: str = "out/paper_study"
+    scale: list = field(default_factory=lambda: [0.35, 0.5, 0.5])
+    seed: int = 1
+    bond: BondParams = field(default_factory=lambda: TABLE3)
+    deflection: float = 0.005
+    failure_deflection: float = 0.02
+    check_strength: bool = False
+    fail_all: bool = False
+    target_E: float | None = None
+    target_strength: float | None = None
+    predict: str = "dem"
+    samples: list = field(default_factory=lambda: list(SAMPLES))
+    experiment: str | None = None
+    anchor: bool = False
+    np: int = 2
+    quiet: bool = False
+
+
+def bend(data, out, bond, geometry, deflection, np_, dumps=0, quiet=True, anchor=False):
+    """One DEM bending run of `data` (reused when done before with the same
+    options); returns its analysis."""
+    opts = BendingOptions(data=str(data), out=str(out), geometry=geometry, bond=bond,
+                          deflection=deflection, np=np_, dumps=dumps, anchor=anchor,
+                          quiet=quiet)
+    key = {k: v for k, v in asdict(opts).items() if k != "quiet"}
+    key = json.loads(json.dumps(key, default=str))
+    sig = Path(out) / "study_args.json"
+    if (Path(out) / "result.json").exists() and sig.exists() and \
+            json.loads(sig.read_text()) == key:
+        return json.loads((Path(out) / "result.json").read_text())     # done before
+    t0 = time.time()
+    res = run_bending(opts)
+    res["wall_seconds"] = time.time() - t0
+    if dumps:
+        pictures(out)
+    (Path(out) / "result.json").write_text(json.dumps(res, indent=2))
+    sig.write_text(json.dumps(key))
+    return res
+
+
+def pictures(run_dir):
+    """Fig. 3-like side view (bonds coloured by normal force) and VTK files."""
+    if snapshots(run_dir):
+        make_pictures(run_dir)
+
+
+def calibrated_bond(bond, res, target_E, target_strength):
+    """E_b* = E_b E_target/E_sim, sigma* = sigma S_target/S_sim (linear
+    scaling; sigma_n and sigma_t scale together)."""
+    E_new = bond.E_b * target_E / res["E_beam"]
+    factor = 1.0
+    if target_strength is not None:
+        if not res.get("strength"):
+            raise ValueError("calibration: the uncalibrated run did not fail, so the "
+                             "strength cannot be calibrated (raise --deflection)")
+        # the failure load at fixed sigma barely depends on E_b; at fixed E_b
+        # it is proportional to sigma
+        factor = target_strength / res["strength"]
+    return bond.replace(E_b=E_new, sigma_n=bond.sigma_n * factor, sigma_t=bond.sigma_t * factor)
+
+
+def plot_study(path, rows, experiment, title, targets=None):
+    targets = targets or {}
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    for key, label, marker in (("uncalibrated", "DEM, Table 3 bonds (uncalibrated)", "o"),
+                               ("calibrated", "DEM, calibrated at 65.5 vol%", "s")):
+        pts = [(r["copper_vol_percent"], r[key]) for r in rows if r.get(key)]
+        if not pts:
+            continue
+        x = [p[0] for p in pts]
+        ax1.plot(x, [p[1]["E_beam"] / 1e9 for p in pts], marker + "-", label=label)
+        st = [(p[0], p[1].get("strength")) for p in pts if p[1].get("strength")]
+        if st:
+            ax2.plot([s[0] for s in st], [s[1] / 1e6 for s in st], marker + "-", label=label)
+    st_pts = [(r["copper_vol_percent"], r["uncalibrated"].get("static_E_load")) for r in rows
+              if r["uncalibrated"].get("static_E_load")]
+    if st_pts:
+        ax1.plot([p[0] for p in st_pts], [p[1] / 1e9 for p in st_pts], "o", mfc="none",
+                 color="gray", label="static solver, same rollers (uncalibrated)")
+    for key, ax, unit in (("target_E", ax1, 1e9), ("target_strength", ax2, 1e6)):
+        if targets.get(key):
+            ax.plot([65.5], [targets[key] / unit], "k*", ms=11, label="calibration target")
+    if experiment is not None:
+        e = np.atleast_2d(experiment)
+        yerr = e[:, 2] / 1e9 if e.shape[1] > 2 else None
+        ax1.errorbar(e[:, 0], e[:, 1] / 1e9, yerr=yerr, fmt="k^", capsize=3,
+                     label="experiment")
+    ax1.set_xlabel("copper content (vol%)")
+    ax1.set_ylabel("flexural modulus E (GPa), eq. (6)")
+    ax2.set_xlabel("copper content (vol%)")
+    ax2.set_ylabel("flexural strength (MPa)")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+        ax.set_ylim(0, 1.12 * ax.get_ylim()[1])
+        ax.set_xlim(61, 70)
+        ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def paper_study(o: StudyOptions, log=None):
+    """Generate, bend, calibrate and predict (module doc); writes
+    study.json and modulus_strength_vs_copper.png in o.out and returns the
+    summary. log: progress messages (default: stderr unless o.quiet)."""
+    log = log or ((lambda m: None) if o.quiet else _stderr)
+    out = Path(o.out)
+    out.mkdir(parents=True, exist_ok=True)
+    scale = o.scale if len(o.scale) == 3 else o.scale[0]
+    bond = o.bond
+    rows = []
+    runs = len(o.samples) + (1 if o.failure_deflection > 0 else 0) \
+        + (len(o.samples) - 1) * (o.fail_all and o.failure_deflection > 0)
+    eta = Eta(runs + (len(o.samples) + (o.check_strength) if o.target_E else 0))
+    span = None
+    for s in o.samples:
+        data, summ = make_beam(s, scale, o.seed, out)
+        geo = geometry_of(summ, str(data))
+        span = geo.support_span
+        name = Path(s).stem
+        log(f"{eta} {name}: {summ['particles']} particles, "
+            f"{summ['bonds']} bonds, phi {summ['copper_vol_fraction']:.4f}: bending "
+            f"(uncalibrated) to {o.deflection * span * 1e6:.1f} um ...")
+        res = bend(data, out / f"{name}_uncal", bond, geo, o.deflection * span, o.np,
+                   anchor=o.anchor)
+        eta.step()
+        row = dict(sample=s, copper_vol_percent=100 * summ["copper_vol_fraction"],
+                   particles=summ["particles"], bonds=summ["bonds"], data=str(data),
+                   span=span, uncalibrated=res)
+        log(f"    E = {res['E_beam'] / 1e9:.3f} GPa (static Hertz {res['static_E_load'] / 1e9:.3f}),"
+            f" quasi-static {res['quasi_static']}, {res['wall_seconds']:.0f} s")
+        if o.failure_deflection > 0 and (s == CALIBRATION or o.fail_all):
+            log(f"{eta}     ... and to failure ({o.failure_deflection * span * 1e6:.1f} um)")
+            f = bend(data, out / f"{name}_fail", bond, geo, o.failure_deflection * span, o.np,
+                     dumps=3, anchor=o.anchor)
+            eta.step()
+            row["failure"] = f
+            res["strength"] = f.get("strength")
+            res["F_max"] = f.get("F_max")
+            log(f"    strength {f['strength'] / 1e6 if f.get('strength') else float('nan'):.1f} MPa"
+                f" (F_max {f['F_max'] * 1e3:.2f} mN), {f['wall_seconds']:.0f} s")
+        rows.append(row)
+    summary = dict(scale=o.scale, seed=o.seed, span=span, vload=0.01, bond=list(bond.coeff()),
+                   deflection_fraction=o.deflection, rows=rows)
+    cal = next((r for r in rows if r["sample"] == CALIBRATION), None)
+    if o.target_E and cal:
+        bond_cal = calibrated_bond(bond, cal["uncalibrated"], o.target_E, o.target_strength)
+        cal_geo = geometry_of(json.loads(Path(cal["data"]).with_suffix(".json").read_text()),
+                              cal["data"])
+        summary["calibrated_bond"] = list(bond_cal.coeff())
+        log(f"{eta} calibrated: E_b {bond_cal.E_b / 1e9:.3f} GPa, sigma_n {bond_cal.sigma_n / 1e6:.1f} "
+            f"MPa, sigma_t {bond_cal.sigma_t / 1e6:.1f} MPa; checking at 65.5 % ...")
+        chk = bend(cal["data"], out / "sample_65.5_cal", bond_cal, cal_geo,
+                   o.deflection * cal["span"], o.np, anchor=o.anchor)
+        eta.step()
+        if o.check_strength:
+            f = bend(cal["data"], out / "sample_65.5_cal_fail", bond_cal, cal_geo,
+                     o.failure_deflection * cal["span"], o.np, dumps=3, anchor=o.anchor)
+            eta.step()
+            chk["strength"] = f.get("strength")
+        cal["calibrated"] = chk
+        summary["calibration_residual"] = dict(
+            E=chk["E_beam"] / o.target_E - 1,
+            strength=(chk["strength"] / o.target_strength - 1)
+            if o.target_strength and chk.get("strength") else None)
+        if not chk.get("strength") and o.target_strength:
+            chk["strength"] = cal["uncalibrated"]["strength"] * bond_cal.sigma_n / bond.sigma_n
+            chk["strength_scaled_from_uncalibrated"] = True
+        log(f"    E = {chk['E_beam'] / 1e9:.3f} GPa (target {o.target_E / 1e9:.3f}), strength "
+            f"{chk['strength'] / 1e6 if chk.get('strength') else float('nan'):.1f} MPa")
+        for r in rows:
+            if r is cal:
+                continue
+            if o.predict == "dem":
+                geo = geometry_of(json.loads(Path(r["data"]).with_suffix(".json").read_text()),
+                                  r["data"])
+                log(f"{eta} {Path(r['sample']).stem}: calibrated run ...")
+                r["calibrated"] = bend(r["data"], out / f"{Path(r['sample']).stem}_cal", bond_cal,
+                                       geo, (o.failure_deflection if o.fail_all else
+                                             o.deflection) * r["span"], o.np, anchor=o.anchor)
+                eta.step()
+            else:
+                u = r["uncalibrated"]
+                r["calibrated"] = dict(
+                    E_beam=u["E_beam"] * bond_cal.E_b / bond.E_b,
+                    strength=u["strength"] * bond_cal.sigma_n / bond.sigma_n
+                    if u.get("strength") else None,
+                    scaled_from_uncalibrated=True)
+    (out / "study.json").write_text(json.dumps(summary, indent=2, default=float))
+    exp = np.loadtxt(o.experiment, delimiter=",", ndmin=2) if o.experiment else None
+    title = (f"four-point bending, beam scale {o.scale}, span {span * 1e3:.2f} mm, 10 mm/s, "
+             f"seed {o.seed}")
+    plot_study(out / "modulus_strength_vs_copper.png", rows, exp, title,
+               dict(target_E=o.target_E, target_strength=o.target_strength))
+    summary["files"] = [str(out / "study.json"), str(out / "modulus_strength_vs_copper.png")]
+    summary["seconds"] = time.time() - eta.t0
+    return summary
+
+
+def study_table(summary):
+    """The study's table (text lines)."""
+    lines = [" vol% Cu  particles  E uncal (GPa)  E static  strength (MPa)  E cal (GPa)  strength cal"]
+    fmt = lambda v, k: f"{v / k:.3f}" if v else "  -  "  # noqa: E731
+    for r in summary["rows"]:
+        u, c = r["uncalibrated"], r.get("calibrated") or {}
+        lines.append(f"  {r['copper_vol_percent']:6.2f}  {r['particles']:9d}  {fmt(u['E_beam'], 1e9):>12}"
+                     f"  {fmt(u.get('static_E_load'), 1e9):>8}  {fmt(u.get('strength'), 1e6):>13}"
+                     f"  {fmt(c.get('E_beam'), 1e9):>11}  {fmt(c.get('strength'), 1e6):>12}")
+    return lines
+
+
+# --------------------------------------------------------------------------
+# the static fast-path prediction
+
+def beam(sample, scale, seed, flat=True):
+    params = load_params(sample_path(sample))
+    if flat:
+        params.setdefault("generator", {})["flat_faces"] = True
+    t0 = time.time()
+    g = generator.generate(params, seed, scale)
+    g["seconds"] = time.time() - t0
+    return g
+
+
+def solve(g, E_b, nu_b, D_b, span=None, supports="hertz"):
+    """Static 4PB of a generated beam g; span, roller centre and load points
+    from its bending_geometry unless span is given."""
+    center = load_offset = None
+    if span is None:
+        geo = geometry_of(g["summary"], g["summary"].get("name") or "beam")
+        span, center, load_offset = geo.support_span, geo.center, geo.load_offset
+    return static.four_point_bending(g["positions"], g["radii"], g["bonds"], E_b, nu_b,
+                                     D_b, span, supports=supports, center=center,
+                                     load_offset=load_offset)
+
+
+def predict(sample, scale, seed, E_b, nu_b, D_b, span=None, supports="hertz", g=None):
+    g = g or beam(sample, scale, seed)
+    res = solve(g, E_b, nu_b, D_b, span, supports)
+    return dict(sample=sample, copper_vol_percent=100 * g["summary"]["copper_vol_fraction"],
+                particles=len(g["radii"]), bonds=len(g["bonds"]), E_load=res["E_load"],
+                E_mid=res["E_mid"], E_zone=res["E_zone"], span=res["span"],
+                seconds_generate=g["seconds"], seconds_solve=res["seconds"], supports=supports)
+
+
+@dataclass
+class PredictOptions:
+    """The `bpm predict` options."""
+    out: str = "out/compositions"
+    scale: float = 1.0
+    seed: int = 1
+    bond: BondParams = field(default_factory=lambda: TABLE3)
+    calibrate_to: float | None = None
+    supports: str = "hertz"
+    experiment: str | None = None
+    samples: list = field(default_factory=lambda: list(SAMPLES))
+    quiet: bool = False
+
+
+def predict_compositions(o: PredictOptions, log=None):
+    """Generate every sample, optionally calibrate E_b at the calibration
+    sample, solve each; writes compositions.json and modulus_vs_copper.png."""
+    from .pictures import modulus_vs_copper
+    log = log or ((lambda m: None) if o.quiet else _stderr)
+    out = Path(o.out)
+    out.mkdir(parents=True, exist_ok=True)
+    E_b, nu_b, D_b = o.bond.E_b, o.bond.nu_b, o.bond.D_b
+    eta = Eta(2 * len(o.samples))
+    beams = {}
+    for s in o.samples:
+        log(f"{eta} generating {s} at scale {o.scale} ...")
+        beams[s] = beam(s, o.scale, o.seed)
+        eta.step()
+    if o.calibrate_to:
+        if CALIBRATION not in beams:
+            raise ValueError(f"--calibrate-to needs the calibration sample {CALIBRATION}")
+        # secant on E(E_b) at the calibration sample (exactly linear with rigid
+        # rows; the Hertz rollers' compliance does not scale with E_b)
+        g = beams[CALIBRATION]
+        E_sim = solve(g, E_b, nu_b, D_b, None, o.supports)["E_load"]
+        for _ in range(6):
+            if abs(E_sim / o.calibrate_to - 1) < 1e-3:
+                break
+            E_b *= o.calibrate_to / E_sim
+            E_sim = solve(g, E_b, nu_b, D_b, None, o.supports)["E_load"]
+            log(f"    calibration: E_b {E_b / 1e9:.4f} GPa -> E {E_sim / 1e9:.4f} GPa")
+    rows = []
+    for s in o.samples:
+        log(f"{eta} solving {s} ({o.supports} supports) ...")
+        rows.append(predict(s, o.scale, o.seed, E_b, nu_b, D_b, None, o.supports, beams[s]))
+        eta.step()
+    summary = dict(E_b=E_b, nu_b=nu_b, D_b=D_b, scale=o.scale, seed=o.seed,
+                   span=rows[0]["span"] if rows else None,
+                   calibrated_to=o.calibrate_to, samples=rows)
+    (out / "compositions.json").write_text(json.dumps(summary, indent=2))
+    exp = np.loadtxt(o.experiment, delimiter=",", ndmin=2) if o.experiment else None
+    modulus_vs_copper(out / "modulus_vs_copper.png",
+                      [(r["copper_vol_percent"], r["E_load"]) for r in rows], exp,
+                      label=f"static solver ({o.supports} supports), musen/elastic bonds "
+                            f"(E_b {E_b / 1e9:.2f} GPa)")
+    summary["plot"] = str(out / "modulus_vs_copper.png")
+    return summary
+
+
+def predict_table(summary):
+    lines = [f"E_b = {summary['E_b'] / 1e9:.3f} GPa"
+             f"{' (calibrated)' if summary['calibrated_to'] else ''}, scale {summary['scale']}",
+             " vol% Cu  particles   bonds   E eq.6 (GPa)  E midspan  E moment zone   gen s  solve s"]
+    for r in summary["samples"]:
+        lines.append(f"  {r['copper_vol_percent']:6.2f}  {r['particles']:9d} {r['bonds']:7d}"
+                     f"   {r['E_load'] / 1e9:11.3f}  {r['E_mid'] / 1e9:9.3f}  {r['E_zone'] / 1e9:13.3f}"
+                     f"  {r['seconds_generate']:6.1f}  {r['seconds_solve']:7.1f}")
+    return lines
