@@ -11,7 +11,7 @@ timing breakdown and memory, plus the projected wall time of the whole bending
 run to failure (roller travel `--failure-travel`, default 2 % of the span,
 from the demo runs of `bpm study`).
 
-    PYTHONPATH=tools PYTHONPATH=tools /usr/bin/python3 bench/bench_bending.py [--steps 4000] [--np 1 2]
+    PYTHONPATH=tools /usr/bin/python3 bench/bench_bending.py [--steps 4000] [--np 1 2]
 
 Writes bench/results_bending.md (and the section of bench/README.md between the
 BENDING markers). Like bench_bonds.py it waits for a quiet machine before each

@@ -28,7 +28,7 @@ The binaries are copied into bench/out/bin first (and run with
 LD_LIBRARY_PATH pointing there), so a rebuild of build/ during the benchmark
 does not change what is measured.
 
-  PYTHONPATH=tools PYTHONPATH=tools /usr/bin/python3 bench/bench_bonds.py [--steps 5000] [--np 1 2] [--profile]
+  PYTHONPATH=tools /usr/bin/python3 bench/bench_bonds.py [--steps 5000] [--np 1 2] [--profile]
 
 (PYTHONPATH=tools: it uses the liggghts_bpm package's data writer and launcher.)
 """
@@ -57,7 +57,7 @@ try:
     from liggghts_bpm.launcher import liggghts_command, mpirun_command
 except ImportError:
     sys.exit("bench/bench_bonds.py uses the liggghts_bpm package (tools/): run it as "
-             "PYTHONPATH=tools PYTHONPATH=tools /usr/bin/python3 bench/bench_bonds.py")
+             "PYTHONPATH=tools /usr/bin/python3 bench/bench_bonds.py")
 
 # ---------------------------------------------------------------- sample ---
 

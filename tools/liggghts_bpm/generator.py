@@ -53,7 +53,7 @@ from scipy.spatial import cKDTree
 
 from .bondlaw import surface_length
 from .io import write_data
-from .params import _deep_merge, load_params, scaled_geometry  # noqa: F401
+from .params import COPPER, _deep_merge, load_params, scaled_geometry  # noqa: F401
 
 UM = 1e-6  # the packing works in micrometres
 
@@ -445,7 +445,7 @@ def generate(params, seed=None, scale=1.0, log=None):
 
     # ---- summary ----
     mat = params.get("materials", {}).get("copper", {})
-    density = float(mat.get("density", 8930.0))
+    density = float(mat.get("density", COPPER.density))
     hist = np.bincount(coord)
     frac_tab = []
     for kf, (dk, pk) in enumerate(zip(d_frac, p_frac)):

@@ -57,7 +57,7 @@ from . import generator, static
 from .bending import BendingOptions, MissingGeometry
 from .bending import run as run_bending
 from .launcher import format_eta
-from .params import TABLE3, BeamGeometry, BondParams, load_params, sample_path
+from .params import TABLE1, TABLE3, BeamGeometry, BondParams, load_params, sample_path
 from .pictures import make_pictures, snapshots
 
 SAMPLES = ["sample_62.json", "sample_64.json", "sample_65.5.json", "sample_67.json",
@@ -259,7 +259,8 @@ def paper_study(o: StudyOptions, log=None):
             log(f"    strength {f['strength'] / 1e6 if f.get('strength') else float('nan'):.1f} MPa"
                 f" (F_max {f['F_max'] * 1e3:.2f} mN), {f['wall_seconds']:.0f} s")
         rows.append(row)
-    summary = dict(scale=o.scale, seed=o.seed, span=span, vload=0.01, bond=list(bond.coeff()),
+    summary = dict(scale=o.scale, seed=o.seed, span=span, vload=TABLE1.upper_roller_velocity,
+                   bond=list(bond.coeff()),
                    deflection_fraction=o.deflection, rows=rows)
     cal = next((r for r in rows if r["sample"] == CALIBRATION), None)
     if o.target_E and cal:
