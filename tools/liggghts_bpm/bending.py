@@ -117,8 +117,10 @@ def resolve_setup(dat, span=None, geometry=None, summary=None, where="the beam")
 
 
 def beam_setup(dat, o):
-    span, center, load_offset, _ = resolve_setup(dat, o.span, o.geometry, o.summary, o.data)
-    return span, center, load_offset
+    """(span, centre, load offset, roller radius) of run o."""
+    span, center, load_offset, g = resolve_setup(dat, o.span, o.geometry, o.summary, o.data)
+    radius = o.roller_radius or (g.roller_radius if g else TABLE1.roller_radius)
+    return span, center, load_offset, radius
 
 
 def geometry_source(dat, o):
@@ -169,8 +171,7 @@ def run(o: BendingOptions, log=None):
     dat = read_data(o.data)
     bond = o.bond
     E_b, nu_b, D_b = bond.E_b, bond.nu_b, bond.D_b
-    span, center, load_offset = beam_setup(dat, o)
-    roller_radius = o.roller_radius or TABLE1.roller_radius
+    span, center, load_offset, roller_radius = beam_setup(dat, o)
     vload = o.vload or TABLE1.upper_roller_velocity
     geo = setup_geometry(dat, span, roller_radius, load_offset, center)
     load_x = load_offset if load_offset is not None else span / 4

@@ -297,6 +297,15 @@ def add_lattice_args(p):
     p.add_argument("--D-b", type=float, default=d.D_b, help="bond diameter (m), default Table 3")
 
 
+def command(sub, name, func, help, description):
+    """A subcommand running func(args), with the common --quiet and --json."""
+    p = sub.add_parser(name, help=help, description=description,
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.set_defaults(func=func)
+    add_output(p)
+    return p
+
+
 def add_samples_args(p, out, bond_note):
     """Options of the sample studies: output folder, samples, seed, bond,
     measured points."""
@@ -313,13 +322,12 @@ def build_parser():
     ap = argparse.ArgumentParser(prog="bpm", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    fmt = argparse.ArgumentDefaultsHelpFormatter
 
-    p = sub.add_parser("generate", formatter_class=fmt,
-                       help="bonded polydisperse copper beam (data file + summary)",
-                       description="Generate a bonded copper beam from a sample file of inputs/ "
-                                   "(liggghts_bpm.generator); its bending set-up (Table 1 scaled "
-                                   "with the beam) goes into the data file and the summary.")
+    p = command(sub, "generate", cmd_generate,
+                    help="bonded polydisperse copper beam (data file + summary)",
+                    description="Generate a bonded copper beam from a sample file of inputs/ "
+                                "(liggghts_bpm.generator); its bending set-up (Table 1 scaled "
+                                "with the beam) goes into the data file and the summary.")
     p.add_argument("--params", required=True, help="JSON parameter file (inputs/)")
     p.add_argument("--out", help="LIGGGHTS data file to write")
     p.add_argument("--summary", help="JSON summary to write")
@@ -331,15 +339,13 @@ def build_parser():
                    help="'extra bond per atom' header entry of the data file")
     p.add_argument("--flat-faces", action="store_true",
                    help="flat top and bottom faces (walls at z = 0 and h in the packing)")
-    add_output(p)
-    p.set_defaults(func=cmd_generate)
 
-    p = sub.add_parser("static", formatter_class=fmt,
-                       help="quasi-static linear four-point bending of a bonded beam",
-                       description="Quasi-static four-point bending of a data file's bonded "
-                                   "network (liggghts_bpm.static): rigid rows or the DEM's Hertz "
-                                   "rollers. Span and rollers: --span, else the beam's own "
-                                   "geometry (data file or --summary), else an error.")
+    p = command(sub, "static", cmd_static,
+                    help="quasi-static linear four-point bending of a bonded beam",
+                    description="Quasi-static four-point bending of a data file's bonded "
+                                "network (liggghts_bpm.static): rigid rows or the DEM's Hertz "
+                                "rollers. Span and rollers: --span, else the beam's own "
+                                "geometry (data file or --summary), else an error.")
     p.add_argument("--data", required=True, help="LIGGGHTS data file")
     p.add_argument("--summary", help="generator summary JSON (bending_geometry) of the beam")
     add_bond(p)
@@ -354,14 +360,12 @@ def build_parser():
     p.add_argument("--travel", type=float, default=None,
                    help="hertz: upper roller travel (m), default 0.5 %% of the span")
     p.add_argument("--steps", type=int, default=80, help="hertz: load steps")
-    add_output(p)
-    p.set_defaults(func=cmd_static)
 
-    p = sub.add_parser("bend", formatter_class=fmt,
-                       help="DEM four-point bending run (LIGGGHTS under mpirun) and its analysis",
-                       description="Run examples/four_point_bending/in.4pb on a bonded beam "
-                                   "(liggghts_bpm.bending.run): rollers placed on the beam, static "
-                                   "references, mpirun with progress/ETA, analysis.")
+    p = command(sub, "bend", cmd_bend,
+                    help="DEM four-point bending run (LIGGGHTS under mpirun) and its analysis",
+                    description="Run examples/four_point_bending/in.4pb on a bonded beam "
+                                "(liggghts_bpm.bending.run): rollers placed on the beam, static "
+                                "references, mpirun with progress/ETA, analysis.")
     p.add_argument("--data", required=True)
     p.add_argument("--out", default="out/bending")
     p.add_argument("--summary", help="generator summary JSON (bending_geometry) of the beam")
@@ -406,34 +410,28 @@ def build_parser():
                    help="particle/bond dumps at this many load levels (pictures, VTK)")
     p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
     p.add_argument("--timeout", type=float, default=None, help="stop LIGGGHTS after this many s")
-    add_output(p)
-    p.set_defaults(func=cmd_bend)
 
-    p = sub.add_parser("analyse", formatter_class=fmt,
-                       help="modulus, strength and quasi-static checks of a bending run",
-                       description="Analyse a run directory of `bpm bend` (curve.txt, run.json): "
-                                   "writes result.json and load_deflection.png.")
+    p = command(sub, "analyse", cmd_analyse,
+                    help="modulus, strength and quasi-static checks of a bending run",
+                    description="Analyse a run directory of `bpm bend` (curve.txt, run.json): "
+                                "writes result.json and load_deflection.png.")
     p.add_argument("run_dir")
     p.add_argument("--fit", type=float, nargs=2, default=(0.15, 0.6), metavar=("LO", "HI"),
                    help="fit window as fractions of the pre-failure peak load")
     p.add_argument("--no-plot", action="store_true")
-    add_output(p)
-    p.set_defaults(func=cmd_analyse)
 
-    p = sub.add_parser("pictures", formatter_class=fmt,
-                       help="VTK files and the Fig. 3-like side view of a run with dumps",
-                       description="VTK files of every dump and the side view with bonds "
-                                   "coloured by normal force (run `bpm bend --dumps N` first).")
+    p = command(sub, "pictures", cmd_pictures,
+                    help="VTK files and the Fig. 3-like side view of a run with dumps",
+                    description="VTK files of every dump and the side view with bonds "
+                                "coloured by normal force (run `bpm bend --dumps N` first).")
     p.add_argument("run_dir")
     p.add_argument("--levels", type=int, default=3)
-    add_output(p)
-    p.set_defaults(func=cmd_pictures)
 
-    p = sub.add_parser("study", formatter_class=fmt,
-                       help="the paper's DEM study: five samples, calibration, prediction",
-                       description="Generate the five samples of inputs/ at a beam scale, bend "
-                                   "each with the DEM, calibrate at 65.5 vol% and predict "
-                                   "(liggghts_bpm.study.paper_study).")
+    p = command(sub, "study", cmd_study,
+                    help="the paper's DEM study: five samples, calibration, prediction",
+                    description="Generate the five samples of inputs/ at a beam scale, bend "
+                                "each with the DEM, calibrate at 65.5 vol% and predict "
+                                "(liggghts_bpm.study.paper_study).")
     add_samples_args(p, "out/paper_study", " (uncalibrated)")
     p.add_argument("--scale", type=float, nargs="+", default=[0.35, 0.5, 0.5],
                    help="beam scale (one value or x y z); the span scales with x")
@@ -453,36 +451,30 @@ def build_parser():
                         "uncalibrated runs")
     p.add_argument("--anchor", action="store_true", help="bend --anchor for every run")
     p.add_argument("--np", type=int, default=2)
-    add_output(p)
-    p.set_defaults(func=cmd_study)
 
-    p = sub.add_parser("predict", formatter_class=fmt,
-                       help="static fast-path modulus at the paper's compositions",
-                       description="Generate each sample and solve its static four-point "
-                                   "bending (Hertz rollers by default); optionally calibrate E_b "
-                                   "(liggghts_bpm.study.predict_compositions).")
+    p = command(sub, "predict", cmd_predict,
+                    help="static fast-path modulus at the paper's compositions",
+                    description="Generate each sample and solve its static four-point "
+                                "bending (Hertz rollers by default); optionally calibrate E_b "
+                                "(liggghts_bpm.study.predict_compositions).")
     add_samples_args(p, "out/compositions", " (the strengths are not used)")
     p.add_argument("--scale", type=float, default=1.0, help="beam scale")
     p.add_argument("--calibrate-to", type=float, default=None,
                    help="target modulus (Pa) at 65.5 vol%%: E_b is scaled to hit it")
     p.add_argument("--supports", choices=("hertz", "rows"), default="hertz")
-    add_output(p)
-    p.set_defaults(func=cmd_predict)
 
-    p = sub.add_parser("lattice", formatter_class=fmt,
-                       help="simple-cubic bonded lattice bar (tension example) and its closed form",
-                       description="Write the tension example's lattice bar and its summary "
-                                   "(closed-form modulus; liggghts_bpm.lattice).")
+    p = command(sub, "lattice", cmd_lattice,
+                    help="simple-cubic bonded lattice bar (tension example) and its closed form",
+                    description="Write the tension example's lattice bar and its summary "
+                                "(closed-form modulus; liggghts_bpm.lattice).")
     add_lattice_args(p)
     p.add_argument("--out", default="bar.data")
     p.add_argument("--summary", dest="bar_summary", default="bar.json")
-    add_output(p)
-    p.set_defaults(func=cmd_lattice)
 
-    p = sub.add_parser("tension", formatter_class=fmt,
-                       help="the main job: lattice bar in tension under mpirun, analysed",
-                       description="Lattice bar, examples/tension_bar/in.tension_bar on --np "
-                                   "ranks, modulus and peak load against the closed forms.")
+    p = command(sub, "tension", cmd_tension,
+                    help="the main job: lattice bar in tension under mpirun, analysed",
+                    description="Lattice bar, examples/tension_bar/in.tension_bar on --np "
+                                "ranks, modulus and peak load against the closed forms.")
     add_lattice_args(p)
     p.add_argument("--out", default=str(ROOT / "out" / "tension_bar"))
     p.add_argument("--np", type=int, default=2)
@@ -490,20 +482,16 @@ def build_parser():
     p.add_argument("--sigma-n", type=float, default=TABLE3.sigma_n)
     p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
     p.add_argument("--timeout", type=float, default=None)
-    add_output(p)
-    p.set_defaults(func=cmd_tension)
 
-    p = sub.add_parser("tension-analyse", formatter_class=fmt,
-                       help="summary of a tension-bar run (curve.txt + bar.json)",
-                       description="Modulus vs the closed form, peak load vs the bond strength, "
-                                   "bonds broken; force-elongation plot.")
+    p = command(sub, "tension-analyse", cmd_tension_analyse,
+                    help="summary of a tension-bar run (curve.txt + bar.json)",
+                    description="Modulus vs the closed form, peak load vs the bond strength, "
+                                "bonds broken; force-elongation plot.")
     p.add_argument("--curve", default="curve.txt")
     p.add_argument("--summary", dest="bar_summary", default="bar.json")
     p.add_argument("--plot", default="tension_bar.png")
     p.add_argument("--sigma-n", type=float, default=TABLE3.sigma_n,
                    help="bond normal strength (Pa), default Table 3")
-    add_output(p)
-    p.set_defaults(func=cmd_tension_analyse)
 
     try:        # the gap diagnosis' commands, when that sub-package is there
         from .gap import cli as gap_cli

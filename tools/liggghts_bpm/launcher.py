@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -84,10 +85,18 @@ def run(command, cwd, env=None, timeout=None, thermo_columns=None, nsteps=None,
     e = dict(os.environ)
     e.update(env or {})
     t0 = time.time()
-    tail, timed_out = [], False
+    tail, expired = [], threading.Event()
     out = open(output_file, "w") if output_file else None
     proc = subprocess.Popen(command, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, errors="replace", env=e)
+
+    def kill():
+        expired.set()
+        proc.kill()
+    watchdog = threading.Timer(timeout, kill) if timeout else None
+    if watchdog:
+        watchdog.daemon = True
+        watchdog.start()
     try:
         for line in proc.stdout:
             if out:
@@ -95,10 +104,6 @@ def run(command, cwd, env=None, timeout=None, thermo_columns=None, nsteps=None,
             tail.append(line)
             if len(tail) > tail_lines:
                 del tail[0]
-            if timeout and time.time() - t0 > timeout:
-                timed_out = True
-                proc.kill()
-                break
             if on_progress and thermo_columns:
                 row = thermo_row(line, thermo_columns)
                 if row is None:
@@ -111,14 +116,16 @@ def run(command, cwd, env=None, timeout=None, thermo_columns=None, nsteps=None,
                 else:
                     eta = None
                 on_progress(Progress(step, nsteps, el, eta, row))
-        proc.wait(timeout=max(1.0, timeout - (time.time() - t0)) if timeout else None)
-    except subprocess.TimeoutExpired:
-        timed_out = True
-        proc.kill()
         proc.wait()
     finally:
+        if watchdog:
+            watchdog.cancel()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
         if out:
             out.close()
+    timed_out = expired.is_set()
     res = RunResult(list(command), str(cwd), proc.returncode, time.time() - t0, tail, timed_out)
     if check and res.failed:
         why = "timed out" if timed_out else f"exit status {proc.returncode}"
