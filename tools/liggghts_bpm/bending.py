@@ -9,7 +9,7 @@ Hertz rollers), runs examples/four_point_bending/in.4pb with mpirun
 (launcher: progress and ETA on stderr) and analyses the curve (analyse).
 
 The span and roller positions come from BendingOptions.span (explicit), else
-from the beam itself: the data file's bpm-geometry title (generator), else
+from the beam itself: the data file's bpm-geometry header lines (generator), else
 BendingOptions.geometry / the generator's summary JSON; without any of them
 run() stops with a clear error (no silent fallback to Table 1).
 
@@ -81,7 +81,7 @@ class MissingGeometry(ValueError):
 
 def beam_geometry(dat, geometry=None, summary=None, where="the beam"):
     """The bending set-up that travels with a beam: `geometry` if given, else
-    the data file's bpm-geometry title, else the generator summary's
+    the data file's bpm-geometry header lines, else the generator summary's
     bending_geometry; None if there is none."""
     if geometry is not None:
         return geometry
@@ -109,7 +109,7 @@ def resolve_setup(dat, span=None, geometry=None, summary=None, where="the beam")
     if g is None:
         raise MissingGeometry(
             f"{where} carries no bending geometry (support span, roller positions): "
-            f"its data file has no bpm-geometry title line and no generator summary was "
+            f"its data file has no bpm-geometry header lines and no generator summary was "
             f"given; give --span (and --summary beam.json for the roller positions), or "
             f"regenerate it with `bpm generate`. Table 1's full-scale 3.6 mm span is not "
             f"used silently.")

@@ -30,7 +30,7 @@ Steps (all vectorised numpy/scipy):
    1, density of copper) via liggghts_bpm.io.write_data, and a JSON
    summary. Both carry the beam's bending geometry (support span, roller
    positions, section; Table 1 scaled with the beam): the summary as
-   "bending_geometry", the data file in its title line (io.geometry_title), so the
+   "bending_geometry", the data file in header comment lines (io.geometry_lines), so the
    static solver and the DEM runner use this beam's set-up.
 
 Geometry: x along the length (0..L), y across the width b (0..b), z the

@@ -6,9 +6,10 @@ Bonds:       id type atom1 atom2   (atom1 owns the bond's history)
 
 Also the one reader of text dumps (dump custom / dump local), of thermo
 blocks in a log or screen output, and of curve files (fix print columns).
-A data file's title line may carry the beam's bending geometry as
-`... # bpm-geometry {json}` (written by the generator, read back by
-read_data as dat["geometry"]).
+A data file's header may carry the beam's bending geometry as comment lines
+`# bpm-geometry KEY VALUE...` after the title (written by the generator,
+read back by read_data as dat["geometry"]; LIGGGHTS skips '#' comments in
+the header, and every line stays far below its 256-character line buffer).
 """
 from __future__ import annotations
 
@@ -16,22 +17,35 @@ import json
 
 import numpy as np
 
-GEOMETRY_TAG = "# bpm-geometry "
+GEOMETRY_TAG = "# bpm-geometry"
+MAX_HEADER_LINE = 200       # LIGGGHTS reads the header with fgets into 256 characters
 
 
-def geometry_title(title, geometry):
-    """A data file title carrying `geometry` (a dict) as compact JSON."""
-    if not geometry:
-        return title
-    return f"{title} {GEOMETRY_TAG}{json.dumps(geometry, separators=(',', ':'))}"
+def geometry_lines(geometry):
+    """Header comment lines carrying `geometry` (a dict of numbers, lists
+    of numbers and strings): '# bpm-geometry key json-value'."""
+    out = []
+    for k, v in (geometry or {}).items():
+        line = f"{GEOMETRY_TAG} {k} {json.dumps(v, separators=(',', ':'))}"
+        if len(line) > MAX_HEADER_LINE:
+            if not isinstance(v, str):
+                raise ValueError(f"geometry entry {k!r} too long for a data file header line")
+            line = f"{GEOMETRY_TAG} {k} {json.dumps(v[:MAX_HEADER_LINE - len(k) - 30] + '...')}"
+        out.append(line)
+    return out
 
 
-def title_geometry(title):
-    """The geometry dict of a title written by geometry_title, else None."""
-    k = title.find(GEOMETRY_TAG)
-    if k < 0:
-        return None
-    return json.loads(title[k + len(GEOMETRY_TAG):])
+def header_geometry(lines):
+    """The geometry dict of the header comment lines written by
+    geometry_lines, else None."""
+    g = {}
+    for line in lines:
+        if line.startswith(GEOMETRY_TAG + " "):
+            key, _, value = line[len(GEOMETRY_TAG) + 1:].partition(" ")
+            g[key] = json.loads(value)
+    return g or None
+
+
 def write_data(path, positions, diameters, densities, bonds,
                box, velocities=None, omegas=None, types=None,
                bond_types=None, n_atom_types=None, n_bond_types=None,
@@ -42,9 +56,9 @@ def write_data(path, positions, diameters, densities, bonds,
     positions (N,3), diameters (N,), densities (N,) in SI units; bonds (M,2)
     of 0-based particle indices (first index owns the bond); box is
     ((xlo, xhi), (ylo, yhi), (zlo, zhi)); geometry: the beam's bending
-    set-up (dict), written into the title line (geometry_title).
+    set-up (dict), written as header comment lines (geometry_lines).
     """
-    title = geometry_title(title.replace("\n", " "), geometry)
+    title = title.replace("\n", " ")
     x = np.asarray(positions, dtype=float)
     n = len(x)
     d = np.broadcast_to(np.asarray(diameters, dtype=float), (n,))
@@ -62,7 +76,10 @@ def write_data(path, positions, diameters, densities, bonds,
     if np.any(d <= 0) or np.any(rho <= 0):
         raise ValueError("diameters and densities must be positive")
     with open(path, "w") as f:
-        f.write(f"{title}\n\n")
+        f.write(f"{title}\n")
+        for line in geometry_lines(geometry):
+            f.write(line + "\n")
+        f.write("\n")
         f.write(f"{n} atoms\n{len(bonds)} bonds\n")
         f.write(f"{n_atom_types} atom types\n{n_bond_types} bond types\n")
         if extra_bonds_per_atom:
@@ -96,7 +113,7 @@ def read_data(path):
 
     Returns dict with ids, types, positions (N,3), radii (N,), densities,
     bonds (M,2) as 0-based indices in file order, bond_types, box, title and
-    geometry (the title's bpm-geometry, or None).
+    geometry (the header's bpm-geometry lines, or None).
     """
     with open(path) as f:
         lines = f.read().splitlines()
@@ -115,6 +132,7 @@ def read_data(path):
             if s.endswith(f"{ax}lo {ax}hi"):
                 box[a] = (float(parts[0]), float(parts[1]))
         k += 1
+    header = lines[:k]
     sections = {}
     while k < len(lines):
         name = lines[k].split("#")[0].strip()
@@ -154,7 +172,7 @@ def read_data(path):
     return dict(ids=ids, types=atoms[:, 1].astype(int), positions=atoms[:, 2:5],
                 radii=atoms[:, 5] / 2, densities=atoms[:, 6], bonds=bonds,
                 bond_types=btypes, box=box, title=lines[0] if lines else "",
-                geometry=title_geometry(lines[0]) if lines else None)
+                geometry=header_geometry(header))
 
 
 # --- dumps ---------------------------------------------------------------
