@@ -7,7 +7,8 @@
    bpm_error_one: one rank; never lost. Stock Error::one prints to the
    (buffered) screen and calls MPI_Abort without flushing, so the message
    vanishes when stdout is a pipe or file. This writes it to stderr and the
-   log file, flushed, then aborts.
+   log file, flushed, then aborts; in the plugin build Error::one itself
+   does that on every rank (plugin/bpm_error_paths.cpp), so it hands over.
 ------------------------------------------------------------------------- */
 
 #ifndef LMP_BPM_ERROR_H
@@ -18,6 +19,11 @@
 #include "mpi.h"
 #include <cstdarg>
 #include <cstdio>
+
+// defined by the plugin's error paths (plugin/bpm_error_paths.cpp), which make
+// Error::one itself reach stderr and the log on every rank; absent in a
+// LIGGGHTS source tree, where bpm_error_one does it for the plugin's errors
+extern "C" int bpm_error_paths_active() __attribute__((weak));
 
 namespace LAMMPS_NS {
 
@@ -39,6 +45,10 @@ inline void bpm_error_one(LAMMPS *lmp, const char *file, int line, const char *f
   va_start(ap,fmt);
   bpm_format(msg,sizeof(msg),fmt,ap);
   va_end(ap);
+  if (bpm_error_paths_active) {     // the plugin's Error::one reaches stderr and the log
+    lmp->error->one(file,line,msg);
+    return;
+  }
   int me;
   MPI_Comm_rank(lmp->world,&me);
   if (lmp->screen) fflush(lmp->screen);
