@@ -10,7 +10,7 @@ import pytest
 
 from bonded_samples import BOND_COEFF, lattice_cluster
 from conftest import bonded_run_setup, deck_head, read_dump, run_deck
-from liggghts_data import write_data
+from liggghts_bpm.io import write_data
 
 R, LC, DB = 15e-6, 32e-6, 20e-6
 E, NU = 6e9, 0.3

@@ -14,7 +14,7 @@ import subprocess
 import pytest
 
 from conftest import DECK_HEAD, MPIRUN, PLUGIN
-from liggghts_data import write_data
+from liggghts_bpm.io import write_data
 
 BEFORE = "this line was printed before the error"
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from conftest import bonded_run_setup, deck_head, read_dump, run_deck
-from generate_beam import generate, load_params
-from liggghts_data import write_data
+from liggghts_bpm.generator import generate
+from liggghts_bpm.params import load_params
+from liggghts_bpm.io import write_data
 
 ROOT_INPUTS = "inputs/sample_65.5.json"
 DT = 1e-9
