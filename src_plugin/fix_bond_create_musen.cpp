@@ -329,22 +329,13 @@ void FixBondCreateMusen::select_by_coordination(std::vector<Candidate> &cand,
    an error says how many parts and unbondable atoms there are.
 ------------------------------------------------------------------------- */
 
-void FixBondCreateMusen::connect_and_count(std::vector<Candidate> &cand, bigint ntarget,
-                                           bigint natoms)
+// existing bonds between atoms of the group (all ranks), joined in `pre`
+bigint FixBondCreateMusen::existing_bonds(std::vector<uint64_t> &existing, UnionFind &pre)
 {
-  const int nlocal = atom->nlocal;
   const int *tag = atom->tag;
   const int *mask = atom->mask;
-  const int nprocs = comm->nprocs;
-
-  int maxtag_local = 0, maxtag = 0;
-  for (int i = 0; i < nlocal; i++) if (tag[i] > maxtag_local) maxtag_local = tag[i];
-  MPI_Allreduce(&maxtag_local,&maxtag,1,MPI_INT,MPI_MAX,world);
-  const int ntags = maxtag + 1;
-
-  // existing bonds between atoms of the group
-  std::vector<uint64_t> mine, existing;
-  for (int i = 0; i < nlocal; i++) {
+  std::vector<uint64_t> mine;
+  for (int i = 0; i < atom->nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     for (int m = 0; m < atom->num_bond[i]; m++) {
       const int tj = atom->bond_atom[i][m];
@@ -352,77 +343,93 @@ void FixBondCreateMusen::connect_and_count(std::vector<Candidate> &cand, bigint 
       if (j >= 0 && (mask[j] & groupbit)) mine.push_back(pair_id(tag[i],tj));
     }
   }
-  allgather_u64(mine,existing,world,nprocs);
-  UnionFind pre(ntags);
-  bigint unions_pre = 0;
+  allgather_u64(mine,existing,world,comm->nprocs);
+  bigint unions = 0;
   for (size_t k = 0; k < existing.size(); k++)
-    if (pre.unite(pair_first(existing[k]),pair_second(existing[k]))) unions_pre++;
+    if (pre.unite(pair_first(existing[k]),pair_second(existing[k]))) unions++;
+  return unions;
+}
 
-  std::vector<uint64_t> chosen;   // sorted pair IDs to select (connect)
+// the smallest-gap selection alone (for the report): atoms without a bond, parts
+void FixBondCreateMusen::greedy_statistics(const std::vector<std::pair<uint64_t,uint64_t> > &all,
+                                           size_t ngreedy, const std::vector<uint64_t> &existing,
+                                           UnionFind greedy, bigint unions, bigint natoms)
+{
+  const int *tag = atom->tag;
+  std::vector<int> degree(greedy.parent.size(),0);
+  for (size_t k = 0; k < existing.size(); k++) {
+    degree[pair_first(existing[k])]++;
+    degree[pair_second(existing[k])]++;
+  }
+  for (size_t k = 0; k < ngreedy; k++) {
+    const int a = pair_first(all[k].second), b = pair_second(all[k].second);
+    degree[a]++; degree[b]++;
+    if (greedy.unite(a,b)) unions++;
+  }
+  bigint iso = 0;
+  for (int i = 0; i < atom->nlocal; i++)
+    if ((atom->mask[i] & groupbit) && degree[tag[i]] == 0) iso++;
+  MPI_Allreduce(&iso,&nisolated_greedy,1,MPI_LMP_BIGINT,MPI_SUM,world);
+  nparts_greedy = natoms - unions;
+}
+
+// 'connect yes' with candidates that leave parts apart: say how many and why
+void FixBondCreateMusen::error_disconnected(UnionFind &tree, bigint parts, bigint natoms)
+{
+  bigint single = 0, largest = 0;
+  for (int i = 0; i < atom->nlocal; i++) {
+    if (!(atom->mask[i] & groupbit)) continue;
+    const int s = tree.size[tree.find(atom->tag[i])];
+    if (s == 1) single++;
+    if (s > largest) largest = s;
+  }
+  bigint single_all = 0, largest_all = 0;
+  MPI_Allreduce(&single,&single_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
+  MPI_Allreduce(&largest,&largest_all,1,MPI_LMP_BIGINT,MPI_MAX,world);
+  bpm_error_all(lmp,FLERR,"Fix bond/create/musen: 'connect yes': the pairs with a surface gap "
+                "in [%g, %g] do not connect the " BIGINT_FORMAT " atoms of the group: they "
+                "form " BIGINT_FORMAT " separate parts (the largest with " BIGINT_FORMAT
+                " atoms), " BIGINT_FORMAT " atoms have no partner in the window; raise "
+                "GMAX (the ghost cutoff must stay >= 2 r_max + GMAX) or delete the atoms "
+                "that cannot be bonded",gap_min,gap_max,natoms,parts,largest_all,single_all);
+}
+
+void FixBondCreateMusen::connect_and_count(std::vector<Candidate> &cand, bigint ntarget,
+                                           bigint natoms)
+{
+  const int *tag = atom->tag;
+  int maxtag_local = 0, maxtag = 0;
+  for (int i = 0; i < atom->nlocal; i++) if (tag[i] > maxtag_local) maxtag_local = tag[i];
+  MPI_Allreduce(&maxtag_local,&maxtag,1,MPI_INT,MPI_MAX,world);
+
+  std::vector<uint64_t> existing;
+  UnionFind pre(maxtag + 1);
+  const bigint unions_pre = existing_bonds(existing,pre);
 
   if (connect_flag) {
     // all candidates in the global order (gap key, ID_i, ID_j)
-    mine.clear();
+    std::vector<uint64_t> mine, flat;
     for (size_t k = 0; k < cand.size(); k++) {
       mine.push_back(cand[k].key);
       mine.push_back(pair_id(cand[k].tag_i,cand[k].tag_j));
     }
-    std::vector<uint64_t> flat;
-    allgather_u64(mine,flat,world,nprocs);
+    allgather_u64(mine,flat,world,comm->nprocs);
     const size_t nall = flat.size()/2;
     std::vector<std::pair<uint64_t,uint64_t> > all(nall);
     for (size_t k = 0; k < nall; k++) all[k] = std::make_pair(flat[2*k],flat[2*k+1]);
     std::vector<uint64_t>().swap(flat);
     std::sort(all.begin(),all.end());
     const size_t ngreedy = std::min((size_t) (ntarget > 0 ? ntarget : 0),nall);
+    greedy_statistics(all,ngreedy,existing,pre,unions_pre,natoms);
 
-    // the smallest-gap selection alone: atoms without a bond, parts
-    std::vector<int> degree(ntags,0);
-    for (size_t k = 0; k < existing.size(); k++) {
-      degree[pair_first(existing[k])]++;
-      degree[pair_second(existing[k])]++;
-    }
-    UnionFind greedy = pre;
-    bigint unions_greedy = unions_pre;
-    for (size_t k = 0; k < ngreedy; k++) {
-      const int a = pair_first(all[k].second), b = pair_second(all[k].second);
-      degree[a]++; degree[b]++;
-      if (greedy.unite(a,b)) unions_greedy++;
-    }
-    bigint iso = 0;
-    for (int i = 0; i < nlocal; i++)
-      if ((mask[i] & groupbit) && degree[tag[i]] == 0) iso++;
-    MPI_Allreduce(&iso,&nisolated_greedy,1,MPI_LMP_BIGINT,MPI_SUM,world);
-    nparts_greedy = natoms - unions_greedy;
-
-    // Kruskal in the same order
+    // Kruskal in the same order; its edges beyond the smallest gaps replace
+    // the largest-gap others
     UnionFind tree = pre;
-    std::vector<char> in_tree;
-    const bigint unions_tree = unions_pre + BPM::spanning_forest(all,tree,in_tree);
-    const bigint parts_all = natoms - unions_tree;
-    if (parts_all > 1) {
-      bigint single = 0, largest = 0;
-      for (int i = 0; i < nlocal; i++) {
-        if (!(mask[i] & groupbit)) continue;
-        const int s = tree.size[tree.find(tag[i])];
-        if (s == 1) single++;
-        if (s > largest) largest = s;
-      }
-      bigint single_all = 0, largest_all = 0;
-      MPI_Allreduce(&single,&single_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
-      MPI_Allreduce(&largest,&largest_all,1,MPI_LMP_BIGINT,MPI_MAX,world);
-      bpm_error_all(lmp,FLERR,"Fix bond/create/musen: 'connect yes': the pairs with a surface gap "
-              "in [%g, %g] do not connect the " BIGINT_FORMAT " atoms of the group: they "
-              "form " BIGINT_FORMAT " separate parts (the largest with " BIGINT_FORMAT
-              " atoms), " BIGINT_FORMAT " atoms have no partner in the window; raise "
-              "GMAX (the ghost cutoff must stay >= 2 r_max + GMAX) or delete the atoms "
-              "that cannot be bonded",gap_min,gap_max,natoms,parts_all,largest_all,
-              single_all);
-    }
-
-    // tree edges outside the smallest gaps replace the largest-gap others
-    std::vector<char> take;
+    std::vector<char> in_tree, take;
+    const bigint parts_all = natoms - unions_pre - BPM::spanning_forest(all,tree,in_tree);
+    if (parts_all > 1) error_disconnected(tree,parts_all,natoms);
     njoin = BPM::connected_selection(in_tree,ngreedy,take);
+    std::vector<uint64_t> chosen;   // sorted pair IDs to select
     for (size_t k = 0; k < nall; k++) if (take[k]) chosen.push_back(all[k].second);
     std::sort(chosen.begin(),chosen.end());
     for (size_t k = 0; k < cand.size(); k++)
@@ -431,19 +438,18 @@ void FixBondCreateMusen::connect_and_count(std::vector<Candidate> &cand, bigint 
   }
 
   // the final bond set: parts and the largest part
-  mine.clear();
+  std::vector<uint64_t> mine, sel;
   for (size_t k = 0; k < cand.size(); k++)
     if (cand[k].selected) mine.push_back(pair_id(cand[k].tag_i,cand[k].tag_j));
-  std::vector<uint64_t> sel;
-  allgather_u64(mine,sel,world,nprocs);
+  allgather_u64(mine,sel,world,comm->nprocs);
   UnionFind fin = pre;
   bigint unions = unions_pre;
   for (size_t k = 0; k < sel.size(); k++)
     if (fin.unite(pair_first(sel[k]),pair_second(sel[k]))) unions++;
   nparts = natoms - unions;
   bigint largest = 0;
-  for (int i = 0; i < nlocal; i++)
-    if ((mask[i] & groupbit) && fin.size[fin.find(tag[i])] > largest)
+  for (int i = 0; i < atom->nlocal; i++)
+    if ((atom->mask[i] & groupbit) && fin.size[fin.find(tag[i])] > largest)
       largest = fin.size[fin.find(tag[i])];
   MPI_Allreduce(&largest,&largest_part,1,MPI_LMP_BIGINT,MPI_MAX,world);
 }

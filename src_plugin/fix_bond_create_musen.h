@@ -28,6 +28,7 @@ FixStyle(bond/create/musen,FixBondCreateMusen)
 #include "lmptype.h"
 #include "bpm_bond_select.h"
 #include <stdint.h>
+#include <utility>
 #include <vector>
 
 namespace LAMMPS_NS {
@@ -79,6 +80,11 @@ class FixBondCreateMusen : public Fix {
   bool owns(int i, int j) const;
   void select_by_coordination(std::vector<Candidate> &, bigint ntarget);
   void connect_and_count(std::vector<Candidate> &, bigint ntarget, bigint natoms);
+  bigint existing_bonds(std::vector<uint64_t> &existing, BPM::UnionFind &pre);
+  void greedy_statistics(const std::vector<std::pair<uint64_t,uint64_t> > &all, size_t ngreedy,
+                         const std::vector<uint64_t> &existing, BPM::UnionFind greedy,
+                         bigint unions, bigint natoms);
+  void error_disconnected(BPM::UnionFind &tree, bigint parts, bigint natoms);
   std::vector<double> size_classes;   // distinct radii ('diameter ratio')
   void find_size_classes();
   int type_for_pair(int i, int j) const;
