@@ -169,7 +169,7 @@ void BondBPM::init_style()
 void BondBPM::find_or_create_history_fix()
 {
   const BondLaw &L = law();
-  const int broken_column = BPM::H_BROKEN;   // every law's row starts with the elastic row
+  const int broken_column = L.history_broken;
   int ifix = modify->find_fix(FixBondHistoryBPM::ID);
   if (ifix < 0) {
     char width[16], column[16];

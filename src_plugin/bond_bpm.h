@@ -45,6 +45,7 @@ struct BondLaw {
   const char *coeff_usage;        // "E_b nu_b sigma_n sigma_t D_b"
   int diameter_coeff;             // index of D_b among the coefficients
   int history_width;              // doubles per bond in fix bond/history/bpm
+  int history_broken;             // column of the broken flag (column 0 is L0, > 0 once used)
   const char *history_layout;     // names of the row's columns (documentation, errors)
 };
 
@@ -199,7 +200,7 @@ template <class Batch, class Type,
 void BondBPM::run_batches(const Type *types, bool increment, unsigned want)
 {
   static const int PREFETCH_AHEAD = 8;   // bonds ahead whose history rows are prefetched
-  const int width = fix_history->width;
+  const int width = fix_history->width, broken_column = fix_history->broken_column;
   double *radius = atom->radius;
   Batch batch, fresh;
   int which[BPM::BATCH_SIZE], which_fresh[BPM::BATCH_SIZE];
@@ -212,8 +213,8 @@ void BondBPM::run_batches(const Type *types, bool increment, unsigned want)
       __builtin_prefetch(ahead, 1);
       __builtin_prefetch(ahead + width - 1, 1);
     }
-    if (BPM::history_broken(hist)) continue;
-    if (!BPM::history_initialised(hist)) {
+    if (hist[broken_column] != 0.0) continue;
+    if (!(hist[0] > 0.0)) {                 // L0 not taken yet
       init_bond(b,hist);
       if (increment) {
         load_lane(fresh,nf,b);
@@ -249,8 +250,8 @@ void BondBPM::report_batches(const Type *types, const LocalBond *bonds, int n,
       const LocalBond &b = bonds[m];
       const double *hist = fix_history->row_ptr(b.row);
       BondReport &r = out[m];
-      r.broken = BPM::history_broken(hist);
-      if (r.broken || !BPM::history_initialised(hist)) {
+      r.broken = fix_history->broken(hist);
+      if (r.broken || !(hist[0] > 0.0)) {
         r.stretch = 1.0;
         r.normal_force = r.Ft_abs = r.Mn_abs = r.Mt_abs = 0.0;
         r.sigma = r.tau = r.energy = 0.0;

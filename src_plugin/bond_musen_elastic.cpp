@@ -15,7 +15,7 @@ namespace {
 enum { C_E, C_NU, C_SIGMA_N, C_SIGMA_T, C_D, NCOEFF };
 
 const BondLaw MUSEN_ELASTIC = {
-  "musen/elastic", NCOEFF, "E_b nu_b sigma_n sigma_t D_b", C_D, BPM::HISTORY_SIZE,
+  "musen/elastic", NCOEFF, "E_b nu_b sigma_n sigma_t D_b", C_D, BPM::HISTORY_SIZE, BPM::H_BROKEN,
   "L0, F_t(3), M_t(3), M_n(3), d_prev(3), broken"
 };
 

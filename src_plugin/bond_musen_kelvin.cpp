@@ -15,7 +15,7 @@ namespace {
 enum { C_TD = 5, NCOEFF = 6 };   // after musen/elastic's five
 
 const BondLaw MUSEN_KELVIN = {
-  "musen/kelvin", NCOEFF, "E_b nu_b sigma_n sigma_t D_b t_d", 4, BPM::HISTORY_SIZE,
+  "musen/kelvin", NCOEFF, "E_b nu_b sigma_n sigma_t D_b t_d", 4, BPM::HISTORY_SIZE, BPM::H_BROKEN,
   "L0, F_t(3), M_t(3), M_n(3), d_prev(3), broken (the springs; the dashpots hold no state)"
 };
 

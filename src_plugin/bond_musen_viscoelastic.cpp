@@ -16,7 +16,7 @@ enum { C_TAU = 5, C_RATIO = 6, NCOEFF = 7 };   // after musen/elastic's five
 
 const BondLaw MUSEN_VISCOELASTIC = {
   "musen/viscoelastic", NCOEFF, "E_b nu_b sigma_n sigma_t D_b tau ratio", 4,
-  BPM::VISCO_HISTORY_SIZE,
+  BPM::VISCO_HISTORY_SIZE, BPM::H_BROKEN,
   "L0, F_t(3), M_t(3), M_n(3), d_prev(3), broken (elastic arm), "
   "F_n(1), F_t(3), M_t(3), M_n(3) (Maxwell arm)"
 };
