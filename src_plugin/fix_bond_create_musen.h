@@ -9,7 +9,7 @@
    global over the MPI ranks, so any number of ranks gives the same bonds.
    Each bond is stored once, on its owner (newton_bond on): the smaller
    particle, for equal radii the lower or higher ID by the parity of
-   ID_i + ID_j; its bond/history/musen slot is reset so L0 is taken at the
+   ID_i + ID_j; its bond/history/bpm slot is reset so L0 is taken at the
    first use. 'connect yes' adds the minimum spanning tree of the candidate
    network (in the order of increasing gap), so the bonds join every atom
    of the group into one connected network.
