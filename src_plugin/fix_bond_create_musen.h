@@ -9,7 +9,7 @@
    global over the MPI ranks, so any number of ranks gives the same bonds.
    Each bond is stored once, on its owner (newton_bond on): the smaller
    particle, for equal radii the lower or higher ID by the parity of
-   ID_i + ID_j; its bond/history/musen slot is reset so L0 is taken at the
+   ID_i + ID_j; its bond/history/bpm slot is reset so L0 is taken at the
    first use. 'connect yes' adds the minimum spanning tree of the candidate
    network (in the order of increasing gap), so the bonds join every atom
    of the group into one connected network.
@@ -28,6 +28,7 @@ FixStyle(bond/create/musen,FixBondCreateMusen)
 #include "lmptype.h"
 #include "bpm_bond_select.h"
 #include <stdint.h>
+#include <utility>
 #include <vector>
 
 namespace LAMMPS_NS {
@@ -79,6 +80,11 @@ class FixBondCreateMusen : public Fix {
   bool owns(int i, int j) const;
   void select_by_coordination(std::vector<Candidate> &, bigint ntarget);
   void connect_and_count(std::vector<Candidate> &, bigint ntarget, bigint natoms);
+  bigint existing_bonds(std::vector<uint64_t> &existing, BPM::UnionFind &pre);
+  void greedy_statistics(const std::vector<std::pair<uint64_t,uint64_t> > &all, size_t ngreedy,
+                         const std::vector<uint64_t> &existing, BPM::UnionFind greedy,
+                         bigint unions, bigint natoms);
+  void error_disconnected(BPM::UnionFind &tree, bigint parts, bigint natoms);
   std::vector<double> size_classes;   // distinct radii ('diameter ratio')
   void find_size_classes();
   int type_for_pair(int i, int j) const;
