@@ -1,0 +1,153 @@
+"""EXP.csv / CAMPAIGN.json validation (issue 10): every malformed case names file, row and column. No simulation."""
+import json
+
+import pytest
+
+from liggghts_bpm.gap import data
+from liggghts_bpm.gap.data import InputError
+
+HEADER = "cu_vol_frac,porosity,E_GPa,E_std_GPa,n"
+GOOD_ROWS = ["0.62,0.05,4.0,0.2,3", "0.655,0.05,5.0,0.3,4", "0.69,0.05,7.0,0.4,5"]
+
+
+def write(tmp_path, text, name="EXP.csv"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def exp_file(tmp_path, header=HEADER, rows=GOOD_ROWS):
+    return write(tmp_path, "\n".join([header] + list(rows)) + "\n")
+
+
+def expect_error(fn, *args, file=None, row=None, column=None, words=()):
+    with pytest.raises(InputError) as info:
+        fn(*args)
+    err = info.value
+    if file is not None:
+        assert err.file == str(file)
+        assert str(file) in str(err)
+    assert err.row == row, str(err)
+    if row is not None:
+        assert f"row {row}" in str(err)
+    assert err.column == column, str(err)
+    if column is not None:
+        assert f"'{column}'" in str(err)
+    for w in words:
+        assert w in str(err), str(err)
+    return err
+
+
+def test_good_file_units_sorted_and_extra_columns_ignored(tmp_path):
+    curve = write(tmp_path, "deflection_m,force_N\n0,0\n1e-6,0.1\n2e-6,0.2\n", "c62.csv")
+    p = exp_file(tmp_path, HEADER + ",strength_MPa,strength_std_MPa,curve_file,operator",
+                 ["0.69,0.05,7.0,0.4,5,60,3,,bob", f"0.62,0.05,4.0,0.2,3,50,2,{curve.name},ann",
+                  "0.655,0.05,5.0,0.3,4,55,2.5,,eve"])
+    e = data.read_experiment(p)
+    assert e.cu == [0.62, 0.655, 0.69]
+    c = e.compositions[0]
+    assert c.E == pytest.approx(4e9) and c.E_std == pytest.approx(0.2e9) and c.n == 3
+    assert c.strength == pytest.approx(50e6) and c.E_sem == pytest.approx(0.2e9 / 3 ** 0.5)
+    assert c.curve.force == (0.0, 0.1, 0.2) and c.row == 3
+    assert e.has_strength and e.has_curves
+
+
+@pytest.mark.parametrize("missing", data.REQUIRED_COLUMNS)
+def test_missing_required_column(tmp_path, missing):
+    cols = HEADER.split(",")
+    keep = [i for i, c in enumerate(cols) if c != missing]
+    rows = [",".join(r.split(",")[i] for i in keep) for r in GOOD_ROWS]
+    p = exp_file(tmp_path, ",".join(cols[i] for i in keep), rows)
+    expect_error(data.read_experiment, p, file=p, row=1, column=missing, words=("missing",))
+
+
+@pytest.mark.parametrize("col,value", [("cu_vol_frac", "abc"), ("E_GPa", "5,0x"), ("n", "three"),
+                                        ("E_std_GPa", ""), ("porosity", "nan")])
+def test_non_numeric_value(tmp_path, col, value):
+    idx = HEADER.split(",").index(col)
+    cells = GOOD_ROWS[1].split(",")
+    cells[idx] = value if "," not in value else '"' + value + '"'
+    p = exp_file(tmp_path, rows=[GOOD_ROWS[0], ",".join(cells), GOOD_ROWS[2]])
+    expect_error(data.read_experiment, p, file=p, row=3, column=col)
+
+
+@pytest.mark.parametrize("col,value", [("cu_vol_frac", "65.5"), ("cu_vol_frac", "0"), ("cu_vol_frac", "1"),
+                                        ("porosity", "-0.01"), ("porosity", "1.2")])
+def test_fraction_outside_unit_interval(tmp_path, col, value):
+    idx = HEADER.split(",").index(col)
+    cells = GOOD_ROWS[2].split(",")
+    cells[idx] = value
+    p = exp_file(tmp_path, rows=[GOOD_ROWS[0], GOOD_ROWS[1], ",".join(cells)])
+    expect_error(data.read_experiment, p, file=p, row=4, column=col, words=("outside",))
+
+
+@pytest.mark.parametrize("col,value", [("E_GPa", "-5"), ("E_GPa", "0"), ("E_std_GPa", "-0.1"),
+                                        ("n", "0"), ("n", "2.5")])
+def test_negative_modulus_std_or_bad_n(tmp_path, col, value):
+    idx = HEADER.split(",").index(col)
+    cells = GOOD_ROWS[0].split(",")
+    cells[idx] = value
+    p = exp_file(tmp_path, rows=[",".join(cells)] + GOOD_ROWS[1:])
+    expect_error(data.read_experiment, p, file=p, row=2, column=col)
+
+
+def test_negative_strength_std(tmp_path):
+    p = exp_file(tmp_path, HEADER + ",strength_MPa,strength_std_MPa",
+                 [r + ",50,2" for r in GOOD_ROWS[:2]] + [GOOD_ROWS[2] + ",50,-2"])
+    expect_error(data.read_experiment, p, file=p, row=4, column="strength_std_MPa", words=("negative",))
+
+
+def test_missing_curve_file(tmp_path):
+    p = exp_file(tmp_path, HEADER + ",curve_file", [GOOD_ROWS[0] + ",", GOOD_ROWS[1] + ",nowhere.csv",
+                                                    GOOD_ROWS[2] + ","])
+    expect_error(data.read_experiment, p, file=p, row=3, column="curve_file", words=("nowhere.csv", "not found"))
+
+
+def test_malformed_curve_file_names_the_curve(tmp_path):
+    bad = write(tmp_path, "deflection_m,force_N\n0,0\n1e-6,x\n2e-6,0.2\n", "bad.csv")
+    p = exp_file(tmp_path, HEADER + ",curve_file", [GOOD_ROWS[0] + ",bad.csv"] + GOOD_ROWS[1:])
+    expect_error(data.read_experiment, p, file=bad, row=3, column="force_N")
+
+
+def test_fewer_than_two_compositions(tmp_path):
+    p = exp_file(tmp_path, rows=GOOD_ROWS[:1])
+    expect_error(data.read_experiment, p, file=p, words=("fewer than two",))
+
+
+def test_duplicate_composition(tmp_path):
+    p = exp_file(tmp_path, rows=GOOD_ROWS + ["0.62,0.05,4.1,0.2,3"])
+    expect_error(data.read_experiment, p, file=p, row=5, column="cu_vol_frac", words=("row 2",))
+
+
+def test_calibration_composition_absent(tmp_path):
+    p = exp_file(tmp_path, rows=[GOOD_ROWS[0], GOOD_ROWS[2]])
+    c = write(tmp_path, json.dumps({"calibrate_at": [0.655]}), "CAMPAIGN.json")
+    expect_error(data.load_inputs, p, c, file=p, column="cu_vol_frac", words=("0.655", "absent"))
+
+
+def test_campaign_defaults_from_inputs():
+    spec = data.read_campaign(None)
+    assert spec.calibrate_at == (0.655,)  # Table 3 calibration composition
+    assert spec.calibrate == ("E_b",) and spec.seeds == (1, 2, 3)
+    assert spec.base.name == "sample_65.5.json" and spec.base.is_file()
+
+
+@pytest.mark.parametrize("raw,key", [({"seed": [1]}, "seed"), ({"calibrate": ["E_b", "nu_b"]}, "calibrate"),
+                                     ({"calibrate": ["sigma_b"]}, "calibrate"), ({"scale": [1, 2]}, "scale"),
+                                     ({"seeds": [1]}, "seeds"), ({"seeds": [1, 1]}, "seeds"),
+                                     ({"calibrate_at": [65.5]}, "calibrate_at"), ({"base": "no/such.json"}, "base")])
+def test_campaign_malformed(tmp_path, raw, key):
+    c = write(tmp_path, json.dumps(raw), "CAMPAIGN.json")
+    expect_error(data.read_campaign, c, file=c, column=key)
+
+
+def test_campaign_not_json(tmp_path):
+    c = write(tmp_path, '{"seeds": [1, 2,\n', "CAMPAIGN.json")
+    err = expect_error(data.read_campaign, c, file=c, row=2)
+    assert "JSON" in str(err)
+
+
+def test_sigma_b_calibration_needs_strength(tmp_path):
+    p = exp_file(tmp_path)
+    c = write(tmp_path, json.dumps({"calibrate": ["E_b", "sigma_b"]}), "CAMPAIGN.json")
+    expect_error(data.load_inputs, p, c, file=p, row=3, column="strength_MPa")

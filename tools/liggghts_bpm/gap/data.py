@@ -1,0 +1,382 @@
+"""Reading and validating the gap-diagnosis inputs: EXP.csv (+ curve files) and CAMPAIGN.json (issue 10).
+
+Every problem raises `InputError`, whose message names the file, the row (line number in the file, the header
+being line 1) and the column or key. The command line turns it into exit code 2.
+
+EXP.csv columns (header row, one row per composition):
+    required  cu_vol_frac, porosity (fractions, 0.655 not 65.5), E_GPa, E_std_GPa, n (specimens)
+    optional  strength_MPa, strength_std_MPa (empty cell = not measured), curve_file (path relative to the
+              CSV's folder; CSV with columns deflection_m, force_N: load-point travel relative to the supports)
+    other columns are ignored.
+
+CAMPAIGN.json keys (all optional; unknown keys are an error). Defaults come from inputs/:
+    calibrate_at  [0.655]   inputs/table3_bonds.json: bonds.calibrated_at_copper_vol_fraction (Table 3)
+    calibrate     ["E_b"]   or ["E_b", "sigma_b"] (sigma_b also calibrates the strength level)
+    scale         the simulator's default beam scale (simulate.Campaign's default; G2 documents it)
+    seeds         [1, 2, 3] packing seeds (at least two: their scatter is part of the uncertainty band)
+    base          inputs/sample_<calibrate_at>.json: the Table 4 sample at the calibration composition
+                  (relative paths: beside CAMPAIGN.json first, then the repository root)
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+INPUTS = REPO_ROOT / "inputs"
+
+REQUIRED_COLUMNS = ("cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n")
+OPTIONAL_COLUMNS = ("strength_MPa", "strength_std_MPa", "curve_file")
+CURVE_COLUMNS = ("deflection_m", "force_N")
+CAMPAIGN_KEYS = ("calibrate_at", "calibrate", "scale", "seeds", "base")
+CALIBRATABLE = ("E_b", "sigma_b")
+COMPOSITION_TOL = 1e-4  # two fractions closer than this are the same composition
+
+
+class InputError(ValueError):
+    """A malformed input file; str() names file, row and column."""
+
+    def __init__(self, file, problem, row=None, column=None):
+        self.file, self.row, self.column, self.problem = str(file), row, column, problem
+        where = [self.file]
+        if row is not None:
+            where.append(f"row {row}")
+        if column is not None:
+            where.append(f"column '{column}'")
+        super().__init__(": ".join([", ".join(where), problem]))
+
+
+@dataclass(frozen=True)
+class Curve:
+    path: Path
+    deflection: tuple  # m, load-point travel relative to the supports
+    force: tuple       # N
+
+
+@dataclass(frozen=True)
+class Composition:
+    row: int                    # line number in EXP.csv
+    cu_vol_frac: float
+    porosity: float
+    E: float                    # Pa (mean over specimens)
+    E_std: float                # Pa (specimen standard deviation)
+    n: int                      # specimens
+    strength: float | None = None      # Pa
+    strength_std: float | None = None  # Pa
+    curve: Curve | None = None
+
+    @property
+    def E_sem(self):
+        """Standard error of the measured mean modulus."""
+        return self.E_std / math.sqrt(self.n)
+
+    @property
+    def strength_sem(self):
+        if self.strength is None or self.strength_std is None:
+            return None
+        return self.strength_std / math.sqrt(self.n)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    path: Path
+    compositions: tuple  # of Composition, sorted by cu_vol_frac
+
+    @property
+    def cu(self):
+        return [c.cu_vol_frac for c in self.compositions]
+
+    @property
+    def has_strength(self):
+        return all(c.strength is not None and c.strength_std is not None for c in self.compositions)
+
+    @property
+    def has_curves(self):
+        return any(c.curve is not None for c in self.compositions)
+
+    def index_of(self, cu_vol_frac):
+        for i, c in enumerate(self.compositions):
+            if abs(c.cu_vol_frac - cu_vol_frac) <= COMPOSITION_TOL:
+                return i
+        return None
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """CAMPAIGN.json after validation and defaults; `to_simulator()` gives simulate.Campaign."""
+    path: Path | None
+    calibrate_at: tuple = (0.655,)
+    calibrate: tuple = ("E_b",)
+    scale: tuple | None = None   # None = the simulator's default
+    seeds: tuple = (1, 2, 3)
+    base: Path = field(default_factory=lambda: INPUTS / "sample_65.5.json")
+
+    def to_simulator(self):
+        from . import simulate  # G2's module
+        kwargs = dict(calibrate_at=list(self.calibrate_at), calibrate=list(self.calibrate),
+                      seeds=list(self.seeds), base=str(self.base))
+        if self.scale is not None:
+            kwargs["scale"] = tuple(self.scale)
+        return simulate.Campaign(**kwargs)
+
+    def as_json(self):
+        return {"calibrate_at": list(self.calibrate_at), "calibrate": list(self.calibrate),
+                "scale": None if self.scale is None else list(self.scale), "seeds": list(self.seeds),
+                "base": str(self.base)}
+
+
+# ------------------------------------------------------------------------------------------------ EXP.csv
+def _number(text, file, row, column):
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        raise InputError(file, f"'{text}' is not a number", row, column) from None
+    if not math.isfinite(value):
+        raise InputError(file, f"'{text}' is not a finite number", row, column)
+    return value
+
+
+def _optional_number(text, file, row, column):
+    return None if text is None or text.strip() == "" else _number(text, file, row, column)
+
+
+def read_curve(path, csv_file=None, csv_row=None):
+    """Read a force-deflection curve file (CSV deflection_m,force_N); errors name the curve file and row."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(csv_file or path, f"curve file '{path}' not found", csv_row, "curve_file")
+    with open(path, newline="") as fh:
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        if header is None:
+            raise InputError(path, "empty curve file", 1)
+        header = [h.strip() for h in header]
+        for col in CURVE_COLUMNS:
+            if col not in header:
+                raise InputError(path, f"missing column (need {', '.join(CURVE_COLUMNS)})", 1, col)
+        idx = [header.index(c) for c in CURVE_COLUMNS]
+        deflection, force = [], []
+        for line_no, cells in enumerate(reader, start=2):
+            if not cells or all(c.strip() == "" for c in cells):
+                continue
+            vals = []
+            for col, i in zip(CURVE_COLUMNS, idx):
+                vals.append(_number(cells[i] if i < len(cells) else "", path, line_no, col))
+            deflection.append(vals[0])
+            force.append(vals[1])
+    if len(deflection) < 3:
+        raise InputError(path, "a curve needs at least three points", None, None)
+    return Curve(path=path, deflection=tuple(deflection), force=tuple(force))
+
+
+def read_experiment(path):
+    """Read and validate EXP.csv; returns an Experiment sorted by copper content."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "file not found")
+    with open(path, newline="") as fh:
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        if header is None or all(h.strip() == "" for h in header):
+            raise InputError(path, "empty file (need a header row)", 1)
+        header = [h.strip() for h in header]
+        for col in REQUIRED_COLUMNS:
+            if col not in header:
+                raise InputError(path, "missing required column", 1, col)
+        has_strength = "strength_MPa" in header
+        if has_strength != ("strength_std_MPa" in header):
+            missing = "strength_std_MPa" if has_strength else "strength_MPa"
+            raise InputError(path, "strength_MPa and strength_std_MPa go together", 1, missing)
+        pos = {h: i for i, h in enumerate(header)}
+        rows = []
+        for line_no, cells in enumerate(reader, start=2):
+            if not cells or all(c.strip() == "" for c in cells):
+                continue
+
+            def cell(col):
+                i = pos.get(col)
+                return None if i is None or i >= len(cells) else cells[i].strip()
+
+            values = {col: _number(cell(col) if cell(col) is not None else "", path, line_no, col)
+                      for col in REQUIRED_COLUMNS}
+            cu, por = values["cu_vol_frac"], values["porosity"]
+            if not 0.0 < cu < 1.0:
+                raise InputError(path, f"fraction {cu:g} outside (0, 1) (write 0.655, not 65.5)", line_no,
+                                 "cu_vol_frac")
+            if not 0.0 <= por < 1.0:
+                raise InputError(path, f"fraction {por:g} outside [0, 1)", line_no, "porosity")
+            if cu + por >= 1.0:
+                raise InputError(path, f"cu_vol_frac + porosity = {cu + por:g} leaves no polymer", line_no,
+                                 "porosity")
+            if values["E_GPa"] <= 0.0:
+                raise InputError(path, f"modulus {values['E_GPa']:g} GPa must be positive", line_no, "E_GPa")
+            if values["E_std_GPa"] < 0.0:
+                raise InputError(path, f"standard deviation {values['E_std_GPa']:g} is negative", line_no,
+                                 "E_std_GPa")
+            n = values["n"]
+            if n < 1 or n != int(n):
+                raise InputError(path, f"n = {cell('n')} must be a positive whole number of specimens",
+                                 line_no, "n")
+            strength = strength_std = None
+            if has_strength:
+                strength = _optional_number(cell("strength_MPa"), path, line_no, "strength_MPa")
+                strength_std = _optional_number(cell("strength_std_MPa"), path, line_no, "strength_std_MPa")
+                if (strength is None) != (strength_std is None):
+                    col = "strength_std_MPa" if strength_std is None else "strength_MPa"
+                    raise InputError(path, "strength and its standard deviation go together", line_no, col)
+                if strength is not None and strength <= 0.0:
+                    raise InputError(path, f"strength {strength:g} MPa must be positive", line_no,
+                                     "strength_MPa")
+                if strength_std is not None and strength_std < 0.0:
+                    raise InputError(path, f"standard deviation {strength_std:g} is negative", line_no,
+                                     "strength_std_MPa")
+            curve = None
+            curve_name = cell("curve_file")
+            if curve_name:
+                curve_path = Path(curve_name)
+                if not curve_path.is_absolute():
+                    curve_path = path.parent / curve_path
+                curve = read_curve(curve_path, path, line_no)
+            rows.append(Composition(
+                row=line_no, cu_vol_frac=cu, porosity=por, E=values["E_GPa"] * 1e9,
+                E_std=values["E_std_GPa"] * 1e9, n=int(n),
+                strength=None if strength is None else strength * 1e6,
+                strength_std=None if strength_std is None else strength_std * 1e6, curve=curve))
+    for i, a in enumerate(rows):
+        for b in rows[:i]:
+            if abs(a.cu_vol_frac - b.cu_vol_frac) <= COMPOSITION_TOL:
+                raise InputError(path, f"composition {a.cu_vol_frac:g} already given in row {b.row}", a.row,
+                                 "cu_vol_frac")
+    if len(rows) < 2:
+        raise InputError(path, f"fewer than two compositions ({len(rows)} data rows): nothing to predict")
+    return Experiment(path=path, compositions=tuple(sorted(rows, key=lambda c: c.cu_vol_frac)))
+
+
+# ------------------------------------------------------------------------------------------- CAMPAIGN.json
+def default_calibration_fraction():
+    bonds = json.loads((INPUTS / "table3_bonds.json").read_text())["bonds"]
+    return float(bonds["calibrated_at_copper_vol_fraction"])
+
+
+def default_base(calibrate_at):
+    """The inputs/sample_*.json whose copper fraction is the (first) calibration composition."""
+    for sample in sorted(INPUTS.glob("sample_*.json")):
+        try:
+            frac = json.loads(sample.read_text()).get("copper_vol_fraction")
+        except (OSError, ValueError):
+            continue
+        if frac is not None and abs(float(frac) - calibrate_at) <= COMPOSITION_TOL:
+            return sample
+    return INPUTS / "sample_65.5.json"
+
+
+def default_scale():
+    try:
+        from . import simulate
+        from dataclasses import fields, MISSING
+        for f in fields(simulate.Campaign):
+            if f.name == "scale":
+                if f.default is not MISSING:
+                    return tuple(f.default)
+                if f.default_factory is not MISSING:
+                    return tuple(f.default_factory())
+    except ImportError:
+        pass
+    return None
+
+
+def _is_number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def read_campaign(path=None):
+    """Read and validate CAMPAIGN.json (None: all defaults). Returns a CampaignSpec."""
+    raw = {}
+    if path is not None:
+        path = Path(path)
+        if not path.is_file():
+            raise InputError(path, "file not found")
+        try:
+            raw = json.loads(path.read_text())
+        except json.JSONDecodeError as err:
+            raise InputError(path, f"not valid JSON: {err.msg}", err.lineno) from None
+        if not isinstance(raw, dict):
+            raise InputError(path, "the campaign must be a JSON object {key: value}")
+    fname = path if path is not None else "CAMPAIGN (defaults)"
+    for key in raw:
+        if key not in CAMPAIGN_KEYS:
+            raise InputError(fname, f"unknown key (allowed: {', '.join(CAMPAIGN_KEYS)})", None, key)
+
+    cal = raw.get("calibrate_at", [default_calibration_fraction()])
+    if _is_number(cal):
+        cal = [cal]
+    if not isinstance(cal, list) or not cal or not all(_is_number(x) and 0.0 < x < 1.0 for x in cal):
+        raise InputError(fname, "calibrate_at must be a non-empty list of fractions in (0, 1), e.g. [0.655]",
+                         None, "calibrate_at")
+
+    calibrate = raw.get("calibrate", ["E_b"])
+    if (not isinstance(calibrate, list) or "E_b" not in calibrate
+            or not all(isinstance(x, str) and x in CALIBRATABLE for x in calibrate)
+            or len(set(calibrate)) != len(calibrate)):
+        raise InputError(fname, 'calibrate must be ["E_b"] or ["E_b", "sigma_b"]', None, "calibrate")
+
+    scale = raw.get("scale", None)
+    if scale is not None:
+        if not isinstance(scale, list) or len(scale) != 3 or not all(_is_number(x) and x > 0 for x in scale):
+            raise InputError(fname, "scale must be three positive numbers [sx, sy, sz]", None, "scale")
+        scale = tuple(float(x) for x in scale)
+    else:
+        scale = default_scale()
+
+    seeds = raw.get("seeds", [1, 2, 3])
+    if (not isinstance(seeds, list) or len(seeds) < 2
+            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+            or len(set(seeds)) != len(seeds)):
+        raise InputError(fname, "seeds must be a list of at least two distinct non-negative integers "
+                                "(their scatter is part of the band)", None, "seeds")
+
+    if "base" in raw:
+        if not isinstance(raw["base"], str) or not raw["base"]:
+            raise InputError(fname, "base must be a path to a sample JSON file", None, "base")
+        base = Path(raw["base"])
+        if not base.is_absolute():
+            candidates = ([path.parent / base] if path is not None else []) + [REPO_ROOT / base]
+            base = next((c for c in candidates if c.is_file()), candidates[-1])
+        if not base.is_file():
+            raise InputError(fname, f"base sample '{raw['base']}' not found", None, "base")
+    else:
+        base = default_base(float(cal[0]))
+    return CampaignSpec(path=path, calibrate_at=tuple(float(x) for x in cal), calibrate=tuple(calibrate),
+                        scale=scale, seeds=tuple(seeds), base=base)
+
+
+def check_consistent(experiment, campaign):
+    """The calibration compositions must be rows of EXP.csv and leave at least one to predict."""
+    cal_rows = []
+    for frac in campaign.calibrate_at:
+        i = experiment.index_of(frac)
+        if i is None:
+            raise InputError(experiment.path, f"calibration composition {frac:g} (calibrate_at in "
+                                              f"{campaign.path or 'the campaign defaults'}) is absent",
+                             None, "cu_vol_frac")
+        cal_rows.append(i)
+    if len(set(cal_rows)) >= len(experiment.compositions):
+        raise InputError(experiment.path, "every composition is a calibration composition: nothing to predict",
+                         None, "cu_vol_frac")
+    if "sigma_b" in campaign.calibrate:
+        for i in cal_rows:
+            c = experiment.compositions[i]
+            if c.strength is None:
+                raise InputError(experiment.path, 'calibrate has "sigma_b" but the calibration composition has '
+                                                  'no strength', c.row, "strength_MPa")
+    return sorted(set(cal_rows))
+
+
+def load_inputs(experiment_path, campaign_path):
+    """Both files, validated against each other: (Experiment, CampaignSpec, calibration row indices)."""
+    campaign = read_campaign(campaign_path)
+    experiment = read_experiment(experiment_path)
+    return experiment, campaign, check_consistent(experiment, campaign)
