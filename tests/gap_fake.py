@@ -1,0 +1,85 @@
+"""An analytic fake simulator with the interface of liggghts_bpm.gap.simulate, for testing the inference alone.
+
+E(cu, effect, p, seed) = 5 GPa exp(8 (cu - 0.655)) * factor(effect, p, cu) * (1 + 2 % seed noise):
+  trend       ln factor = p (cu - 0.655)            (a linear trend in ln E: identifiable)
+  trend_twin  ln factor = 2 p (cu - 0.655)          (the same shape as trend: indistinguishable from it)
+  curve       ln factor = p (100 (cu - 0.655)^2 - 0.5) (curvature: identifiable and distinct)
+  level       factor = 1 / (1 + p)                  (scales every composition alike: absorbed by calibration)
+"""
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class FakeInfo:
+    name: str
+    parameter: str
+    unit: str
+    baseline_value: float
+    grid: tuple
+    twin_magnitudes: tuple
+    scales_uniformly: bool
+    separating_measurement: str
+    description: str = ""
+
+
+INFOS = {
+    "trend": FakeInfo("trend", "k_trend", "1", 0.0, (0.0, 5.0, 10.0, 20.0), (8.0, 15.0), False, "second span"),
+    "trend_twin": FakeInfo("trend_twin", "k2", "1", 0.0, (0.0, 2.5, 5.0, 10.0), (4.0, 8.0), False, "strength"),
+    "curve": FakeInfo("curve", "k_curve", "1", 0.0, (0.0, 1.0, 2.0, 4.0), (1.5, 3.0), False, "curves"),
+    "level": FakeInfo("level", "c", "1", 0.0, (0.0, 0.2, 0.5), (0.3, 0.5), True, "second loading rate"),
+}
+X0 = 0.655
+CUS = (0.62, 0.64, 0.655, 0.67, 0.69)
+
+
+def ln_factor(cu, effect, p):
+    x = cu - X0
+    if effect is None or p is None:
+        return 0.0
+    return {"trend": lambda: p * x, "trend_twin": lambda: 2 * p * x,
+            "curve": lambda: p * (100 * x * x - 0.5), "level": lambda: -math.log1p(p)}[effect]()
+
+
+def noise(cu, seed, cv):
+    rng = np.random.default_rng([int(round(cu * 1e4)), int(seed), 7])
+    return 1.0 + cv * rng.standard_normal()
+
+
+def make_fake(seed_cv=0.02, strength=True):
+    def simulate(cu, porosity, effect, value, seed, campaign, want_curve=False, want_bonds=False, cache_dir=None):
+        E = 5e9 * math.exp(8 * (cu - X0) + ln_factor(cu, effect, value)) * noise(cu, seed, seed_cv)
+        S = 6e7 * (1 + 2 * (cu - X0)) * noise(cu, seed + 100, seed_cv) if strength else None
+        return SimpleNamespace(E=E, strength=S, curve=None, bond_forces=None, info={})
+    return simulate
+
+
+def fake_experiment(effects, seed, level=1.3, cv=0.05, n=4, cus=CUS, seed_cv=0.02):
+    """effects: list of (name, value) switched on together; each specimen its own packing seed."""
+    from liggghts_bpm.gap.data import Composition, Experiment
+    sim = make_fake(seed_cv)
+    rng = np.random.default_rng(seed)
+    comps = []
+    for row, cu in enumerate(cus, start=2):
+        Es, Ss = [], []
+        for j in range(n):
+            p = sim(cu, 0.05, None, None, 1000 + 50 * seed + j, None)
+            f = math.exp(sum(ln_factor(cu, e, v) for e, v in effects))
+            Es.append(p.E * f * level * (1 + cv * rng.standard_normal()))
+            Ss.append(p.strength * 1.1 * (1 + cv * rng.standard_normal()))
+        comps.append(Composition(row=row, cu_vol_frac=cu, porosity=0.05, E=float(np.mean(Es)),
+                                 E_std=float(np.std(Es, ddof=1)), n=n, strength=float(np.mean(Ss)),
+                                 strength_std=float(np.std(Ss, ddof=1))))
+    return Experiment(path=Path("fake.csv"), compositions=tuple(comps))
+
+
+def write_csv(experiment, path):
+    lines = ["cu_vol_frac,porosity,E_GPa,E_std_GPa,n,strength_MPa,strength_std_MPa"]
+    for c in experiment.compositions:
+        lines.append(f"{c.cu_vol_frac},{c.porosity},{c.E / 1e9:.6g},{c.E_std / 1e9:.6g},{c.n},"
+                     f"{c.strength / 1e6:.6g},{c.strength_std / 1e6:.6g}")
+    Path(path).write_text("\n".join(lines) + "\n")

@@ -1,0 +1,163 @@
+"""The inference of the gap diagnosis on an analytic fake simulator (tests/gap_fake.py): independent of the physics.
+
+The fake's effects have known shapes (linear trend, a copy of it, curvature, a uniform level), so the right
+verdict, the fitted parameter and the absorbed effects are known in closed form.
+"""
+import numpy as np
+import pytest
+from scipy import stats
+
+import gap_fake as fake
+from liggghts_bpm.gap import data, inference
+
+SPEC = data.CampaignSpec(path=None)
+CAL = [2]  # 0.655 is the third of the five compositions
+
+
+@pytest.fixture(scope="module")
+def run():
+    sim, memo = fake.make_fake(), {}
+
+    def diagnose(effects, seed, **kw):
+        exp = fake.fake_experiment(effects, seed, **kw)
+        tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS, memo=memo)
+        return exp, tables, inference.diagnose(exp, SPEC, tables, fake.INFOS, CAL, n_boot=100)
+    return diagnose
+
+
+def test_chi2_matches_explicit_covariance():
+    """Sherman-Morrison chi2 of the calibrated residuals == r^T C^-1 r with C = diag + var(ln k) 11^T."""
+    rng = np.random.default_rng(3)
+    C, J = 5, 4
+    y = rng.normal(size=C)
+    s2 = rng.uniform(0.001, 0.01, C)
+    m = rng.normal(size=(J, C))
+    v = rng.uniform(0.0005, 0.002, (J, C))
+    cal, pred = np.array([1, 3]), np.array([0, 2, 4])
+    logk, vk, chi = inference.level_and_chi2(y, s2, m, v, cal, pred)
+    for j in range(J):
+        w = 1 / (s2[cal] + v[j, cal])
+        lk = np.sum(w * (y[cal] - m[j, cal])) / w.sum()
+        r = y[pred] - m[j, pred] - lk
+        cov = np.diag(s2[pred] + v[j, pred]) + np.full((3, 3), 1 / w.sum())
+        assert logk[j] == pytest.approx(lk)
+        assert chi[j] == pytest.approx(r @ np.linalg.solve(cov, r))
+
+
+def test_gap_test_is_calibrated_under_the_null():
+    """Data drawn from the model with the stated covariance: the gap p-value is uniform (KS test)."""
+    rng = np.random.default_rng(11)
+    C = 5
+    s2 = np.full(C, 0.03 ** 2)
+    m = np.log(np.array([[4.0, 5.0, 6.0, 7.0, 8.0]]))
+    v = np.full((1, C), 0.01 ** 2)
+    y = m[0] + 0.4 + rng.standard_normal((4000, C)) * np.sqrt(s2 + v[0])
+    _, _, chi = inference.level_and_chi2(y, s2, m, v, np.array([2]), np.array([0, 1, 3, 4]))
+    p = stats.chi2.sf(chi[:, 0], 4)
+    assert stats.kstest(p, "uniform").pvalue > 0.01
+    assert 0.035 < np.mean(p < 0.05) < 0.065
+
+
+def test_calibration_reproduces_the_calibration_composition(run):
+    exp, tables, d = run([], 1, cv=0.0)
+    base = d.per_composition["baseline"]
+    assert base[2]["E_sim"] == pytest.approx(exp.compositions[2].E, rel=1e-12)
+    # the experiment is 1.3 x the fake's mean: the level factor is ~1.3 (seed noise of 2 %/sqrt(3) at most)
+    assert d.calibration["E_level_factor"] == pytest.approx(1.3, rel=0.05)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5])
+def test_no_effect_twins_get_none(run, seed):
+    _, _, d = run([], seed)
+    assert d.verdict == "none" and d.effect is None
+    assert not d.tests["gap"]["significant"]
+
+
+def test_curvature_twin_is_named_with_its_parameter(run):
+    _, _, d = run([("curve", 2.5)], 7)
+    assert d.verdict == "curve" and d.candidates == ["curve"]
+    row = next(r for r in d.ranking if r["effect"] == "curve")
+    lo, hi = row["value_interval68"]  # profile-likelihood interval (delta chi2 = 1)
+    assert lo < d.value < hi and hi - lo < 1.5
+    assert abs(d.value - 2.5) < 3 * (hi - lo) / 2
+    assert d.shape["label"] == "curvature in Cu"
+    assert d.gap_after["E"]["rms"] < 0.3 * d.gap_before["E"]["rms"]
+    row = next(r for r in d.ranking if r["effect"] == "curve")
+    assert row["rank"] == 1 and row["significantly_better"]
+    assert all(v == pytest.approx(2.5, abs=0.6) for v in row["heldout_values"])
+
+
+def test_same_shape_effects_are_ambiguous_with_the_separating_measurement(run):
+    _, _, d = run([("trend", 12.0)], 8)
+    assert d.verdict == "ambiguous"
+    assert set(d.candidates) == {"trend", "trend_twin"}
+    assert d.shape["label"] == "linear trend in Cu"
+    assert "second span" in d.next_measurement["summary"] and "strength" in d.next_measurement["summary"]
+    fitted = {r["effect"]: r["value"] for r in d.ranking}
+    assert fitted["trend"] == pytest.approx(12.0, abs=1.5)
+    assert fitted["trend_twin"] == pytest.approx(6.0, abs=0.8)  # ln factor 2 p x
+
+
+def test_uniform_effect_is_absorbed_not_chosen(run):
+    _, _, d = run([("level", 0.5)], 9)
+    assert d.verdict == "none"
+    assert [a["effect"] for a in d.absorbed] == ["level"]
+    assert "not identifiable from moduli alone" in d.absorbed[0]["reason"]
+    row = next(r for r in d.ranking if r["effect"] == "level")
+    assert not row["identifiable"] and not row["significantly_better"]
+
+
+def test_gap_outside_the_library_is_not_forced_onto_an_effect(run):
+    """A downward trend the library cannot make (trend grid is >= 0, curvature has the wrong shape)."""
+    _, _, d = run([("trend", -10.0)], 10)
+    assert d.tests["gap"]["significant"]
+    assert d.verdict == "none"
+    assert any("no identifiable effect" in n for n in d.notes)
+
+
+def test_held_out_fit_does_not_see_the_left_out_composition():
+    sim = fake.make_fake()
+    exp = fake.fake_experiment([("curve", 2.0)], 12)
+    comps = list(exp.compositions)
+    tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS)
+    q = inference.quantities_from_experiment(exp, SPEC.calibrate)
+    fam = inference.ModelFamily(tables.effects["curve"], q, np.array(CAL), np.array([0, 1, 3, 4]))
+    _, values = fam.held_out()
+    # corrupt the last composition's mean (same CV): its own held-out fit must not change, the others must
+    import dataclasses
+    comps[4] = dataclasses.replace(comps[4], E=comps[4].E * 1.5, E_std=comps[4].E_std * 1.5)
+    exp2 = dataclasses.replace(exp, compositions=tuple(comps))
+    q2 = inference.quantities_from_experiment(exp2, SPEC.calibrate)
+    fam2 = inference.ModelFamily(tables.effects["curve"], q2, np.array(CAL), np.array([0, 1, 3, 4]))
+    _, values2 = fam2.held_out()
+    assert values2[3] == pytest.approx(values[3], rel=1e-6)
+    assert all(abs(a - b) > 1e-3 for a, b in zip(values[:3], values2[:3]))
+
+
+def test_two_effects_needed_when_one_leaves_a_residual(run):
+    _, _, d = run([("curve", 2.0), ("trend", 15.0)], 13, cv=0.02)
+    assert d.verdict in ("curve", "trend", "trend_twin", "ambiguous")
+    assert d.two_effects is not None and d.two_effects["needed"]
+    assert "curve" in d.two_effects["pair"]
+
+
+def test_residual_shape_labels():
+    cu = np.array(fake.CUS)
+    s2 = np.full(5, 1e-4)
+    v0 = np.zeros(5)
+    assert inference.residual_shape(cu, 0.3 + 0 * cu, s2, 0 * cu, v0)["label"] == "constant"
+    assert inference.residual_shape(cu, 5 * (cu - 0.655), s2, 0 * cu, v0)["label"] == "linear trend in Cu"
+    assert inference.residual_shape(cu, 300 * (cu - 0.655) ** 2, s2, 0 * cu, v0)["label"] == "curvature in Cu"
+
+
+def test_curve_features_toe_and_nonlinearity():
+    d = np.linspace(0, 1e-5, 50)
+    lin = inference.curve_features(d, 2e4 * d)
+    assert lin["toe"] == pytest.approx(0, abs=1e-9) and lin["secant_ratio"] == pytest.approx(1)
+    toe = 2e-6  # a start-up toe: nothing carried until 2 um, then linear
+    f = np.where(d > toe, 2e4 * (d - toe), 0.0)
+    ft = inference.curve_features(d, f)
+    d60 = toe + 0.6 * f.max() / 2e4
+    assert ft["toe"] == pytest.approx(toe / d60, rel=0.02)
+    soft = inference.curve_features(d, 2e4 * d * (1 - d / 2e-5))  # softening before the peak
+    assert soft["secant_ratio"] < 0.95

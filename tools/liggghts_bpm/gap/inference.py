@@ -1,0 +1,816 @@
+"""Inference of the gap diagnosis (issue 10): calibration, held-out prediction, ranking, significance, verdict.
+
+Pure functions on arrays and dataclasses; the simulator enters only through `collect_tables`, which calls a
+`simulate(cu, porosity, effect, value, seed, campaign, ...)` function and returns `SimTables`.
+
+Statistical model (all in log space, so a level factor is additive):
+    y_i      = ln Q_exp,i            Q = E (and strength when given), i = composition
+    m_i(p)   = ln mean_s Q_sim,i,s(p) (surrogate: PCHIP of ln Q_sim,i,s over the effect's grid, per seed)
+    s_i^2    = (std_exp,i / sqrt(n_i) / Q_exp,i)^2            experiment's standard error, relative
+    v_i(p)   = var_s(Q_sim,i,s) / S / mean_s(Q_sim,i,s)^2     seed scatter of the simulated mean, relative
+    ln k(p)  = sum_K w_k (y_k - m_k(p)) / sum_K w_k,  w_k = 1/(s_k^2 + v_k),  var ln k = 1/sum_K w_k
+               (level calibrated at the calibration composition(s) K only, as the paper calibrated E_b)
+    r_h(p)   = y_h - m_h(p) - ln k(p)   for the predicted compositions h
+    Cov(r)   = diag(s_h^2 + v_h) + var(ln k) 11^T   (the calibration error is common to every prediction)
+    chi2(p)  = r^T Cov^-1 r   (Sherman-Morrison form below)
+The baseline has no free parameter (p = off); an effect has one, fitted by minimising chi2 over the
+predicted compositions (grid scan + scipy.optimize.minimize_scalar). Held-out errors are leave-one-
+composition-out over the predicted compositions: p fitted without h, then h predicted.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import interpolate, optimize, stats
+
+ALPHA = 0.01          # significance level of "there is a gap" and "the effect is better than the baseline"
+ALPHA_SEPARATE = 0.05  # level at which the best effect must beat each rival to be named alone
+DENSE_PER_INTERVAL = 12
+N_BOOT = 300
+
+
+# ------------------------------------------------------------------------------------------------ tables
+@dataclass
+class ModelTable:
+    """Simulated quantities of one model family along its parameter grid: arrays (n_grid, n_comp, n_seed)."""
+    name: str                 # "baseline" or the effect's name
+    grid: np.ndarray          # parameter values (one dummy value for the baseline)
+    E: np.ndarray
+    strength: np.ndarray | None = None
+
+
+@dataclass
+class SimTables:
+    cu: np.ndarray
+    porosity: np.ndarray
+    seeds: tuple
+    baseline: ModelTable
+    effects: dict             # name -> ModelTable
+    n_calls: int = 0
+    seconds: float = 0.0
+
+
+def _sim_key(cu, porosity, effect, value, seed):
+    return (round(float(cu), 6), round(float(porosity), 6), effect,
+            None if value is None else round(float(value), 12), int(seed))
+
+
+def collect_tables(experiment, campaign, simulate, infos, progress=None, memo=None, cache_dir=None,
+                   effects=None):
+    """Run (or reuse from `memo`) every simulation the diagnosis needs and arrange them as SimTables.
+
+    memo: dict shared between diagnoses (benchmark: every twin of one campaign needs the same runs).
+    progress(done, total, elapsed_s): called after each simulation.
+    """
+    memo = {} if memo is None else memo
+    cu = np.array([c.cu_vol_frac for c in experiment.compositions])
+    por = np.array([c.porosity for c in experiment.compositions])
+    seeds = tuple(campaign.seeds)
+    names = list(infos) if effects is None else list(effects)
+    jobs = [(None, None)] + [(name, float(v)) for name in names for v in sorted(infos[name].grid)]
+    total = len(jobs) * len(cu) * len(seeds)
+    t0, done, calls = time.perf_counter(), 0, 0
+    results = {}
+    for effect, value in jobs:
+        for c, p in zip(cu, por):
+            for s in seeds:
+                key = _sim_key(c, p, effect, value, s)
+                if key not in memo:
+                    kwargs = {} if cache_dir is None else {"cache_dir": cache_dir}
+                    memo[key] = simulate(float(c), float(p), effect, value, int(s), campaign, **kwargs)
+                    calls += 1
+                results[key] = memo[key]
+                done += 1
+                if progress is not None:
+                    progress(done, total, time.perf_counter() - t0)
+
+    def table(name, effect, values):
+        E = np.array([[[results[_sim_key(c, p, effect, v, s)].E for s in seeds] for c, p in zip(cu, por)]
+                      for v in values], dtype=float)
+        S = [[[results[_sim_key(c, p, effect, v, s)].strength for s in seeds] for c, p in zip(cu, por)]
+             for v in values]
+        S = None if any(x is None for a in S for b in a for x in b) else np.array(S, dtype=float)
+        return ModelTable(name=name, grid=np.array([0.0 if v is None else v for v in values]), E=E, strength=S)
+
+    base = table("baseline", None, [None])
+    effs = {name: table(name, name, sorted(float(v) for v in infos[name].grid)) for name in names}
+    return SimTables(cu=cu, porosity=por, seeds=seeds, baseline=base, effects=effs, n_calls=calls,
+                     seconds=time.perf_counter() - t0)
+
+
+# ------------------------------------------------------------------------------------------- surrogate
+class Surrogate:
+    """ln mean_s Q(p) and the relative variance of the seed mean, from PCHIP of ln Q per composition and seed."""
+
+    def __init__(self, grid, Q):
+        self.grid = np.asarray(grid, dtype=float)
+        self.logQ = np.log(np.asarray(Q, dtype=float))          # (n_grid, C, S)
+        self.n_seed = self.logQ.shape[2]
+        if len(self.grid) > 1:
+            self._interp = interpolate.PchipInterpolator(self.grid, self.logQ, axis=0, extrapolate=False)
+        else:
+            self._interp = None
+
+    @property
+    def bounds(self):
+        return float(self.grid[0]), float(self.grid[-1])
+
+    def dense(self):
+        if len(self.grid) == 1:
+            return self.grid.copy()
+        parts = [np.linspace(a, b, DENSE_PER_INTERVAL, endpoint=False) for a, b in zip(self.grid[:-1],
+                                                                                    self.grid[1:])]
+        return np.concatenate(parts + [self.grid[-1:]])
+
+    def __call__(self, p):
+        """p: array (J,) -> (m (J, C), v (J, C))."""
+        p = np.atleast_1d(np.asarray(p, dtype=float))
+        if self._interp is None:
+            lq = np.repeat(self.logQ, len(p), axis=0)
+        else:
+            lq = self._interp(np.clip(p, *self.bounds))
+        q = np.exp(lq)
+        mean = q.mean(axis=2)
+        if self.n_seed < 2:
+            return np.log(mean), np.zeros_like(mean)
+        cv2 = q.var(axis=2, ddof=1) / mean ** 2
+        cv2 = shrink_variance(cv2, np.full(cv2.shape[-1], self.n_seed - 1))
+        return np.log(mean), cv2 / self.n_seed
+
+
+# ------------------------------------------------------------------------------------------ statistics
+@dataclass
+class Quantity:
+    """One measured quantity (E or strength) at every composition, in log space."""
+    name: str
+    value: np.ndarray         # Pa
+    y: np.ndarray             # ln value
+    s2: np.ndarray            # relative variance of the measured mean
+    level_calibrated: bool    # ln k fitted at the calibration compositions (E_b; sigma_b for strength)
+    in_verdict: bool = True
+
+
+PRIOR_DOF = 4.0  # weight (in degrees of freedom) of the pooled CV in the per-composition variance
+
+
+def shrink_variance(cv2, dof, prior_dof=PRIOR_DOF):
+    """Per-composition relative variances shrunk towards their pooled value (last axis = compositions).
+
+    With n = 3-5 specimens or 3 seeds a sample variance has 2-4 degrees of freedom and is often several times
+    too small; the pooled CV over the compositions (the same test, the same material family) is the prior:
+    cv2_i <- (dof_i cv2_i + prior_dof cv2_pooled) / (dof_i + prior_dof)  (a conjugate scaled-inverse-chi2 mean).
+    """
+    cv2 = np.asarray(cv2, dtype=float)
+    dof = np.asarray(dof, dtype=float)
+    pooled = (cv2 * dof).sum(axis=-1, keepdims=True) / max(dof.sum(), 1e-300)
+    return (dof * cv2 + prior_dof * pooled) / (dof + prior_dof)
+
+
+def quantities_from_experiment(experiment, calibrate):
+    comps = experiment.compositions
+    n = np.array([c.n for c in comps], dtype=float)
+    E = np.array([c.E for c in comps])
+    cv2 = shrink_variance(np.array([(c.E_std / c.E) ** 2 for c in comps]), n - 1)
+    q = [Quantity("E", E, np.log(E), cv2 / n, True)]
+    if experiment.has_strength:
+        S = np.array([c.strength for c in comps])
+        s2 = shrink_variance(np.array([(c.strength_std / c.strength) ** 2 for c in comps]), n - 1) / n
+        q.append(Quantity("strength", S, np.log(S), s2, "sigma_b" in calibrate,
+                          in_verdict="sigma_b" in calibrate))
+    return q
+
+
+def level_and_chi2(y, s2, m, v, cal, pred, calibrated=True):
+    """Vectorised calibration + chi2. y (..., C) data; m, v (J, C) model. cal, pred: index arrays.
+
+    Returns ln k (..., J), var ln k (J,), chi2 (..., J) over `pred`.
+    """
+    y = np.asarray(y)[..., None, :]                      # (..., 1, C)
+    if calibrated:
+        wk = 1.0 / (s2[cal] + v[:, cal])                 # (J, K)
+        vk = 1.0 / wk.sum(axis=1)                        # (J,)
+        logk = ((y[..., cal] - m[:, cal]) * wk).sum(axis=-1) * vk
+    else:
+        vk = np.zeros(m.shape[0])
+        logk = np.zeros(y.shape[:-2] + (m.shape[0],))
+    r = y[..., pred] - m[:, pred] - logk[..., None]      # (..., J, H)
+    D = s2[pred] + v[:, pred]
+    a = (r ** 2 / D).sum(axis=-1)
+    b = (r / D).sum(axis=-1)
+    c = (1.0 / D).sum(axis=-1)
+    chi2 = a - vk * b ** 2 / (1.0 + vk * c)              # r^T (D + vk 11^T)^-1 r
+    return logk, vk, chi2
+
+
+def prediction(q, m, v, cal, j, logk, vk):
+    """Predicted ln Q, relative error and z at every composition for model row j."""
+    pred_log = m[j] + logk
+    var = q.s2 + v[j] + vk
+    return dict(E_sim=np.exp(pred_log), E_sim_std=np.exp(pred_log) * np.sqrt(v[j] + vk),
+                residual=q.value / np.exp(pred_log) - 1.0, rel_error=np.exp(pred_log) / q.value - 1.0,
+                z=(q.y - pred_log) / np.sqrt(var), sigma=np.sqrt(var))
+
+
+@dataclass
+class Fit:
+    name: str
+    value: float | None
+    chi2: float
+    dense_index: int
+
+
+class ModelFamily:
+    """One model (baseline or effect) with its surrogate per quantity, evaluated on a dense parameter grid."""
+
+    def __init__(self, table, quantities, cal, pred, combine=None):
+        self.name = table.name if table is not None else combine[0]
+        self.quantities = [q for q in quantities if self._has(table, q, combine)]
+        self.cal, self.pred = np.asarray(cal), np.asarray(pred)
+        if combine is None:
+            self.surr = {q.name: Surrogate(table.grid, table.E if q.name == "E" else table.strength)
+                         for q in self.quantities}
+            any_s = next(iter(self.surr.values()))
+            self.P = any_s.dense()
+            self.MV = {k: s(self.P) for k, s in self.surr.items()}
+        else:  # two effects combined multiplicatively (additive in ln Q) from their single-effect surrogates
+            _, fa, fb, fbase = combine
+            self.quantities = [q for q in quantities if q.name in fa.MV and q.name in fb.MV]
+            na, nb = len(fa.P), len(fb.P)
+            self.P = np.stack(np.meshgrid(fa.P, fb.P, indexing="ij"), axis=-1).reshape(-1, 2)
+            self.MV = {}
+            for q in self.quantities:
+                ma, va = fa.MV[q.name]
+                mb, vb = fb.MV[q.name]
+                m0, _ = fbase.MV[q.name]
+                m = (ma[:, None, :] + mb[None, :, :] - m0[0]).reshape(na * nb, -1)
+                v = (0.5 * (va[:, None, :] + vb[None, :, :])).reshape(na * nb, -1)
+                self.MV[q.name] = (m, v)
+            self.surr = None
+
+    @staticmethod
+    def _has(table, q, combine):
+        if combine is not None:
+            return True
+        return q.name == "E" or table.strength is not None
+
+    def verdict_quantities(self):
+        return [q for q in self.quantities if q.in_verdict]
+
+    def chi2_all(self, pred=None, ys=None):
+        """chi2 (..., J) summed over verdict quantities; ys: optional dict name -> (..., C) replicated data."""
+        pred = self.pred if pred is None else np.asarray(pred)
+        total = 0.0
+        for q in self.verdict_quantities():
+            m, v = self.MV[q.name]
+            y = q.y if ys is None else ys.get(q.name, q.y)
+            total = total + level_and_chi2(y, q.s2, m, v, self.cal, pred, q.level_calibrated)[2]
+        return total
+
+    def fit(self, pred=None, refine=True):
+        chi = self.chi2_all(pred)
+        j = int(np.argmin(chi))
+        value = self.P[j]
+        best = float(chi[j])
+        if refine and self.surr is not None and len(self.P) > 1:
+            lo, hi = self.P[max(j - 1, 0)], self.P[min(j + 1, len(self.P) - 1)]
+            if hi > lo:
+                res = optimize.minimize_scalar(lambda p: float(self._chi2_at(p, pred)), bounds=(lo, hi),
+                                               method="bounded", options={"xatol": 1e-6 * (hi - lo)})
+                if res.success and res.fun < best:
+                    value, best = float(res.x), float(res.fun)
+        return Fit(self.name, None if self.surr is not None and len(self.P) == 1 else value, best, j)
+
+    def _chi2_at(self, p, pred):
+        total = 0.0
+        pred = self.pred if pred is None else np.asarray(pred)
+        for q in self.verdict_quantities():
+            m, v = self.surr[q.name](np.array([p]))
+            total += level_and_chi2(q.y, q.s2, m, v, self.cal, pred, q.level_calibrated)[2][0]
+        return total
+
+    def model_at(self, fit, qname):
+        """(m, v) rows (1, C) at the fitted value (continuous when a surrogate exists)."""
+        if self.surr is not None and fit.value is not None:
+            return self.surr[qname](np.array([fit.value]))
+        m, v = self.MV[qname]
+        return m[fit.dense_index:fit.dense_index + 1], v[fit.dense_index:fit.dense_index + 1]
+
+    def predict(self, fit, q):
+        m, v = self.model_at(fit, q.name)
+        logk, vk, _ = level_and_chi2(q.y, q.s2, m, v, self.cal, self.pred, q.level_calibrated)
+        return prediction(q, m, v, self.cal, 0, logk[0], vk[0])
+
+    def held_out(self, ys=None):
+        """Leave-one-composition-out over the predicted compositions.
+
+        Returns ({quantity: (rel_error (..., H), z (..., H))}, fitted value per left-out composition).
+        ys: replicated data {quantity: (B, C)} for the parametric bootstrap (dense-grid fits, no refinement).
+        """
+        out = {q.name: ([], []) for q in self.quantities}
+        values = []
+        fixed = len(self.P) == 1
+        for h in self.pred:
+            keep = np.array([i for i in self.pred if i != h])
+            hh = np.array([h])
+            if ys is None:
+                if fixed or len(keep) == 0:
+                    f = self.fit()
+                else:
+                    f = self.fit(keep)
+                values.append(f.value)
+                for q in self.quantities:
+                    m, v = self.model_at(f, q.name)
+                    logk, vk, _ = level_and_chi2(q.y, q.s2, m, v, self.cal, hh, q.level_calibrated)
+                    pred_log = m[0, h] + logk[0]
+                    out[q.name][0].append(np.exp(pred_log - q.y[h]) - 1.0)
+                    out[q.name][1].append((q.y[h] - pred_log) / np.sqrt(q.s2[h] + v[0, h] + vk[0]))
+                continue
+            B = next(iter(ys.values())).shape[0]
+            if fixed or len(keep) == 0:
+                j = np.zeros(B, dtype=int)
+            else:
+                j = np.argmin(self.chi2_all(keep, ys), axis=-1)
+            values.append(None)
+            for q in self.quantities:
+                if q.name not in ys:
+                    continue
+                m, v = self.MV[q.name]
+                y = ys[q.name]
+                logk, vk, _ = level_and_chi2(y, q.s2, m, v, self.cal, hh, q.level_calibrated)
+                pred_log = m[j, h] + logk[np.arange(B), j]
+                out[q.name][0].append(np.exp(pred_log - y[:, h]) - 1.0)
+                out[q.name][1].append((y[:, h] - pred_log) / np.sqrt(q.s2[h] + v[j, h] + vk[j]))
+        return {k: (np.stack(a, axis=-1), np.stack(b, axis=-1)) for k, (a, b) in out.items() if a}, values
+
+
+def profile_interval(fam, fit, delta=1.0):
+    """Profile-likelihood interval {p: chi2(p) <= chi2_min + delta} (68 % for delta = 1), by scipy brentq;
+    an end that does not cross within the grid is the grid's end."""
+    if fit.value is None or fam.surr is None:
+        return None
+    target = fit.chi2 + delta
+    g = lambda p: fam._chi2_at(p, None) - target
+    lo_b, hi_b = fam.surr["E"].bounds
+    ends = []
+    for edge in (lo_b, hi_b):
+        path = np.linspace(fit.value, edge, 40)
+        vals = np.array([g(p) for p in path])
+        k = np.nonzero(vals > 0)[0]
+        if len(k) == 0:
+            ends.append(float(edge))
+        else:
+            a, b = path[k[0] - 1], path[k[0]]
+            ends.append(float(optimize.brentq(g, min(a, b), max(a, b))) if g(a) * g(b) < 0 else float(b))
+    return sorted(ends)
+
+
+def rms(x, axis=-1):
+    return np.sqrt(np.mean(np.square(x), axis=axis))
+
+
+def shape_change_chi2(fam, base, qname="E"):
+    """Largest level-free chi2 of ln Q_effect(p) - ln Q_baseline over the grid: can moduli see the effect?"""
+    q = next(q for q in fam.quantities if q.name == qname)
+    m, v = fam.MV[qname]
+    m0, v0 = base.MV[qname]
+    d = m - m0[0]
+    w = 1.0 / (q.s2 + v0[0])
+    chi = (w * d ** 2).sum(axis=1) - (w * d).sum(axis=1) ** 2 / w.sum()
+    return chi, d
+
+
+def residual_shape(cu, y, s2, m0, v0, alpha=ALPHA):
+    """Weighted polynomial fits (statsmodels WLS) of the uncalibrated ln(E_exp/E_sim) against Cu content.
+
+    Known variances, so nested models are compared by the chi-square difference; AIC = chi2 + 2 k.
+    """
+    import statsmodels.api as sm
+    x = np.asarray(cu) - np.mean(cu)
+    r = np.asarray(y) - np.asarray(m0)
+    w = 1.0 / (np.asarray(s2) + np.asarray(v0))
+    fits = []
+    for deg in range(0, min(2, len(x) - 2) + 1):
+        X = np.vander(x, deg + 1, increasing=True)
+        res = sm.WLS(r, X, weights=w).fit()
+        chi = float((w * res.resid ** 2).sum())
+        fits.append(dict(degree=deg, params=[float(p) for p in res.params], chi2=chi, dof=len(x) - deg - 1,
+                         p_value=float(stats.chi2.sf(chi, len(x) - deg - 1)) if len(x) - deg - 1 > 0 else 1.0,
+                         aic=chi + 2 * (deg + 1)))
+    tests = []
+    for a, b in zip(fits[:-1], fits[1:]):
+        d = a["chi2"] - b["chi2"]
+        tests.append(dict(compare=f"degree {b['degree']} vs {a['degree']}", delta_chi2=d,
+                          p_value=float(stats.chi2.sf(d, 1))))
+    label = "constant"
+    if fits[0]["p_value"] < alpha:
+        label = "linear trend in Cu"
+        if len(fits) > 2 and (tests[1]["p_value"] < alpha or fits[1]["p_value"] < alpha):
+            label = "curvature in Cu"
+    slope = fits[1]["params"][1] if len(fits) > 1 else 0.0
+    return dict(label=label, fits=fits, tests=tests, slope_per_unit_cu=slope,
+                best_aic_degree=min(fits, key=lambda f: f["aic"])["degree"],
+                note="fits of ln(E_exp/E_sim) before calibration; a constant is absorbed by calibrating E_b")
+
+
+# --------------------------------------------------------------------------------------------- curves
+def curve_features(deflection, force):
+    """Level-free shape of a force-deflection curve up to its peak.
+
+    toe: deflection-axis intercept of the line through 20-60 % of the peak force, over the deflection at
+         60 % of the peak (0 for a curve through the origin, > 0 for a start-up toe);
+    secant_ratio: secant stiffness at the peak over the 20-60 % tangent stiffness (1 = linear to the peak).
+    """
+    d = np.asarray(deflection, dtype=float)
+    f = np.asarray(force, dtype=float)
+    k = int(np.argmax(f))
+    d, f = d[:k + 1], f[:k + 1]
+    fmax = f[-1]
+    if fmax <= 0 or len(d) < 3:
+        return None
+    sel = (f >= 0.2 * fmax) & (f <= 0.6 * fmax)
+    if sel.sum() < 2:
+        sel = np.arange(len(f)) <= max(2, len(f) // 2)
+    slope, intercept = np.polyfit(d[sel], f[sel], 1)
+    if slope <= 0:
+        return None
+    d60 = np.interp(0.6 * fmax, f, d) if np.all(np.diff(f) > 0) else d[sel][-1]
+    toe = (-intercept / slope) / d60 if d60 > 0 else 0.0
+    secant = fmax / (d[-1] - (-intercept / slope)) if d[-1] > -intercept / slope else slope
+    return dict(toe=float(toe), secant_ratio=float(secant / slope), slope=float(slope), peak_force=float(fmax),
+                peak_deflection=float(d[-1]))
+
+
+# ----------------------------------------------------------------------------------------------- main
+@dataclass
+class Diagnosis:
+    verdict: str
+    effect: str | None
+    parameter: str | None
+    value: float | None
+    candidates: list
+    next_measurement: dict | None
+    ranking: list
+    gap_before: dict
+    gap_after: dict
+    per_composition: dict
+    absorbed: list
+    shape: dict
+    tests: dict
+    two_effects: dict | None
+    curves: dict | None
+    calibration: dict
+    notes: list = field(default_factory=list)
+
+
+def _percomp(cu, pred, q):
+    return [dict(cu_vol_frac=float(c), E_exp=float(e), E_sim=float(s), E_sim_std=float(sd),
+                 residual=float(r), z=float(z)) for c, e, s, sd, r, z in
+            zip(cu, q.value, pred["E_sim"], pred["E_sim_std"], pred["residual"], pred["z"])]
+
+
+def _bootstrap_pair(best, rival, quantities, n_boot, rng):
+    """Parametric bootstrap of T = chi2_rival - chi2_best under H0 'rival is true' (at its fitted value)."""
+    fr = rival.fit()
+    ys = {}
+    for q in rival.verdict_quantities():
+        pr = rival.predict(fr, q)
+        mu = np.log(pr["E_sim"])
+        cov = np.diag(q.s2 + rival.model_at(fr, q.name)[1][0])
+        ys[q.name] = rng.multivariate_normal(mu, cov, size=n_boot)
+    t_boot = rival.chi2_all(ys=ys).min(axis=-1) - best.chi2_all(ys=ys).min(axis=-1)
+    t_obs = rival.fit(refine=False).chi2 - best.fit(refine=False).chi2
+    p = float((1 + np.sum(t_boot >= t_obs)) / (n_boot + 1))
+    return t_obs, p
+
+
+def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_boot=N_BOOT, seed=12345,
+             curve_sims=None):
+    """The whole inference on prepared simulation tables. Returns a Diagnosis (JSON-ready via asdict)."""
+    rng = np.random.default_rng(seed)
+    comps = experiment.compositions
+    C = len(comps)
+    cal = np.array(sorted(cal_rows))
+    pred = np.array([i for i in range(C) if i not in set(cal_rows)])
+    cu = np.array([c.cu_vol_frac for c in comps])
+    quantities = quantities_from_experiment(experiment, campaign_spec.calibrate)
+    notes = []
+    if tables.baseline.strength is None:
+        quantities = [q for q in quantities if q.name == "E"]
+        if experiment.has_strength:
+            notes.append("strength given but the simulator returned none: strength not used")
+    elif experiment.has_strength and "sigma_b" not in campaign_spec.calibrate:
+        notes.append('strength given but "sigma_b" not in calibrate: its level is uncalibrated, so strength '
+                     "is reported but not used for the verdict")
+    Eq = quantities[0]
+
+    base = ModelFamily(tables.baseline, quantities, cal, pred)
+    fb = base.fit()
+    base_chi2 = fb.chi2
+    dof = len(pred) * len(base.verdict_quantities())
+    p_gap = float(stats.chi2.sf(base_chi2, dof))
+    base_pred = {q.name: base.predict(fb, q) for q in base.quantities}
+    base_ho, _ = base.held_out()
+    base_ho_chi2 = float(sum((base_ho[q.name][1] ** 2).sum() for q in base.verdict_quantities()))
+    gap_significant = p_gap < alpha
+
+    m0, v0 = base.MV["E"]
+    shape = residual_shape(cu, Eq.y, Eq.s2, m0[0], v0[0], alpha)
+
+    families, rows, absorbed = {}, [], []
+    threshold_shape = float(stats.chi2.isf(0.05, C - 1))
+    n_ident = 0
+    for name, table in tables.effects.items():
+        info = infos[name]
+        fam = ModelFamily(table, quantities, cal, pred)
+        families[name] = fam
+        shape_chi, _ = shape_change_chi2(fam, base)
+        identifiable = (not info.scales_uniformly) and float(shape_chi.max()) > threshold_shape
+        n_ident += identifiable
+    alpha_effect = alpha / max(n_ident, 1)  # Bonferroni over the effects tried
+    for name, fam in families.items():
+        info = infos[name]
+        f = fam.fit()
+        ho, ho_values = fam.held_out()
+        shape_chi, d = shape_change_chi2(fam, base)
+        identifiable = (not info.scales_uniformly) and float(shape_chi.max()) > threshold_shape
+        m_fit, _ = fam.model_at(f, "E")
+        d_fit = m_fit[0] - m0[0]
+        w = 1.0 / (Eq.s2 + v0[0])
+        shape_at_fit = float((w * d_fit ** 2).sum() - (w * d_fit).sum() ** 2 / w.sum())
+        lr = base_chi2 - f.chi2
+        p_lr = float(stats.chi2.sf(max(lr, 0.0), 1))
+        ho_chi2 = float(sum((ho[q.name][1] ** 2).sum() for q in fam.verdict_quantities()))
+        row = dict(effect=name, parameter=info.parameter, unit=info.unit, value=f.value,
+                   value_interval68=profile_interval(fam, f),
+                   baseline_value=float(info.baseline_value), chi2=f.chi2, lr_stat=lr, p_value=p_lr,
+                   heldout_rms_E_before=float(rms(base_ho["E"][0])), heldout_rms_E_after=float(rms(ho["E"][0])),
+                   heldout_chi2_before=base_ho_chi2, heldout_chi2_after=ho_chi2,
+                   heldout_values=[None if v is None else float(v) for v in ho_values],
+                   identifiable=bool(identifiable), scales_uniformly=bool(info.scales_uniformly),
+                   max_shape_chi2=float(shape_chi.max()), shape_chi2_at_fit=shape_at_fit,
+                   E_ratio_at_fit=[float(x) for x in np.exp(d_fit)])
+        if "strength" in ho and "strength" in base_ho:
+            row["heldout_rms_strength_before"] = float(rms(base_ho["strength"][0]))
+            row["heldout_rms_strength_after"] = float(rms(ho["strength"][0]))
+        pooled = np.concatenate([ho[q.name][0] for q in fam.verdict_quantities()])
+        row["heldout_rms_pooled_after"] = float(rms(pooled))
+        row["significantly_better"] = bool(identifiable and gap_significant and p_lr < alpha_effect
+                                           and ho_chi2 < base_ho_chi2)
+        if not identifiable:
+            why = ("it changes every composition by the same factor (scales_uniformly)" if info.scales_uniformly
+                   else f"its largest change of shape over the grid (chi2 {shape_chi.max():.2f}) is below the "
+                        f"{threshold_shape:.2f} that the band lets moduli see")
+            absorbed.append(dict(effect=name, reason="not identifiable from moduli alone: calibration absorbs "
+                                                     "it; " + why,
+                                 separating_measurement=info.separating_measurement))
+        rows.append(row)
+    rows.sort(key=lambda r: (not r["significantly_better"], not r["identifiable"], r["heldout_rms_pooled_after"]))
+    for rank, r in enumerate(rows, 1):
+        r["rank"] = rank
+
+    better = [r for r in rows if r["significantly_better"]]
+    verdict, chosen, candidates, separation = "none", None, [], []
+    if better:
+        best = better[0]
+        candidates = [best["effect"]]
+        for r in better[1:]:
+            t_obs, p = _bootstrap_pair(families[best["effect"]], families[r["effect"]], quantities, n_boot, rng)
+            separation.append(dict(best=best["effect"], rival=r["effect"], delta_chi2=t_obs, p_value=p))
+            if p >= ALPHA_SEPARATE:
+                candidates.append(r["effect"])
+        chosen = best["effect"]
+        verdict = chosen if len(candidates) == 1 else "ambiguous"
+    elif gap_significant:
+        notes.append("the baseline leaves a significant gap but no identifiable effect of the library closes "
+                     "it significantly (held out): verdict none")
+
+    # --- gap before / after with a parametric bootstrap over specimens and seeds: replicated experiments drawn
+    # from the best description of the data (the chosen effect at its fitted value, else the baseline), each
+    # diagnosed again (refit, held out), give the sampling distribution of the two held-out RMS errors
+    gen = families.get(chosen, base)
+    fgen = gen.fit()
+    ys = {}
+    for q in base.quantities:
+        if q.name not in gen.MV:
+            continue
+        pr = gen.predict(fgen, q)
+        ys[q.name] = np.log(pr["E_sim"]) + rng.standard_normal((n_boot, C)) * np.sqrt(
+            q.s2 + gen.model_at(fgen, q.name)[1][0])
+    b_ho, _ = base.held_out(ys)
+    gap_before = _gap_summary(base_ho, b_ho)
+    per = {"baseline": _percomp(cu, base_pred["E"], Eq)}
+    chosen_fam = families.get(chosen)
+    if chosen_fam is not None:
+        c_ho, _ = chosen_fam.held_out()
+        c_ho_b, _ = chosen_fam.held_out(ys)
+        gap_after = _gap_summary(c_ho, c_ho_b)
+        fc = chosen_fam.fit()
+        per[chosen] = _percomp(cu, chosen_fam.predict(fc, Eq), Eq)
+        if "strength" in base_pred and "strength" in chosen_fam.MV:
+            per["baseline_strength"] = _percomp(cu, base_pred["strength"], quantities[1])
+            per[chosen + "_strength"] = _percomp(cu, chosen_fam.predict(fc, quantities[1]), quantities[1])
+    else:
+        gap_after = dict(gap_before)
+        if "strength" in base_pred:
+            per["baseline_strength"] = _percomp(cu, base_pred["strength"], quantities[1])
+    for q in base.quantities:
+        for i, row in enumerate(per["baseline" if q.name == "E" else "baseline_strength"]):
+            row["role"] = "calibration" if i in set(cal_rows) else "predicted"
+
+    # --- two effects together?
+    two = None
+    if chosen_fam is not None and len(pred) >= 3:
+        fbest = chosen_fam.fit()
+        p_left = float(stats.chi2.sf(fbest.chi2, max(dof - 1, 1)))
+        if p_left < alpha:
+            two = _best_pair(families, rows, base, quantities, cal, pred, fbest, alpha, infos)
+            two["best_single_leaves_p_value"] = p_left
+
+    nxt = None
+    if verdict == "ambiguous":
+        nxt = next_measurement(candidates, families, rows, infos, Eq, tables, curve_sims)
+    info = infos.get(chosen) if chosen else None
+    calib = dict(calibrate_at=[float(cu[i]) for i in cal], calibrate=list(campaign_spec.calibrate),
+                 E_level_factor=float(np.exp(level_and_chi2(Eq.y, Eq.s2, m0, v0, cal, pred)[0][0])),
+                 note="E_sim = factor x mean over seeds of the simulated modulus (E proportional to E_b in the "
+                      "static linear path, so the factor is the E_b correction)")
+    return Diagnosis(
+        verdict=verdict, effect=chosen, parameter=info.parameter if info else None,
+        value=next((r["value"] for r in rows if r["effect"] == chosen), None),
+        candidates=candidates if verdict == "ambiguous" else ([chosen] if chosen else []),
+        next_measurement=nxt, ranking=rows, gap_before=gap_before, gap_after=gap_after, per_composition=per,
+        absorbed=absorbed, shape=shape,
+        tests=dict(gap=dict(chi2=base_chi2, dof=dof, p_value=p_gap, significant=gap_significant, alpha=alpha),
+                   effect_alpha=alpha_effect, separation=separation, separation_alpha=ALPHA_SEPARATE,
+                   heldout_chi2_baseline=base_ho_chi2),
+        two_effects=two, curves=None, calibration=calib, notes=notes)
+
+
+def _gap_summary(ho, ho_boot):
+    out = {}
+    for name, (rel, _) in ho.items():
+        out[name] = dict(rms=float(rms(rel)), std=None, ci68=[None, None], per_composition=[float(x) for x in rel])
+        if name in ho_boot:
+            boot = rms(ho_boot[name][0])
+            out[name].update(std=float(np.std(boot, ddof=1)),
+                             ci68=[float(np.percentile(boot, 16)), float(np.percentile(boot, 84))])
+    out["method"] = ("held-out RMS relative error (E_sim/E_exp - 1) over the predicted compositions, leave-one-"
+                     "composition-out for a fitted effect; uncertainty (std, 68 % interval): parametric bootstrap, "
+                     "experiments replicated from the chosen model within the specimen and seed scatter and "
+                     "diagnosed again")
+    return out
+
+
+def _best_pair(families, rows, base, quantities, cal, pred, fbest, alpha, infos):
+    ident = [r["effect"] for r in rows if r["identifiable"]]
+    best_pair = None
+    for i, a in enumerate(ident):
+        for b in ident[i + 1:]:
+            fam = ModelFamily(None, quantities, cal, pred, combine=(f"{a}+{b}", families[a], families[b], base))
+            f = fam.fit(refine=False)
+            if best_pair is None or f.chi2 < best_pair[1].chi2:
+                best_pair = (fam, f, a, b)
+    if best_pair is None:
+        return dict(needed=False, note="fewer than two identifiable effects")
+    fam, f, a, b = best_pair
+    lr = fbest.chi2 - f.chi2
+    p = float(stats.chi2.sf(max(lr, 0.0), 1))
+    ho, _ = fam.held_out()
+    return dict(pair=[a, b], values=[float(x) for x in fam.P[f.dense_index]], chi2=f.chi2, lr_stat=lr,
+                p_value=p, needed=bool(p < alpha), heldout_rms_E=float(rms(ho["E"][0])),
+                note="the two effects combined multiplicatively from their single-effect simulations "
+                     "(ln E additive); confirm with a simulation that has both switched on")
+
+
+def next_measurement(candidates, families, rows, infos, Eq, tables, curve_sims=None):
+    """Which measurement separates the candidates, with the simulator's predicted difference."""
+    byname = {r["effect"]: r for r in rows}
+    out = dict(candidates=list(candidates), measurements=[], predicted_differences=[])
+    for c in candidates:
+        out["measurements"].append(dict(effect=c, separating_measurement=infos[c].separating_measurement))
+    # strength: predicted by every candidate at its fitted value (if the simulator gives it)
+    a = candidates[0]
+    for b in candidates[1:]:
+        fa, fb = families[a], families[b]
+        diff = {}
+        for qname in ("E", "strength"):
+            if qname in fa.MV and qname in fb.MV:
+                ma, _ = fa.model_at(fa.fit(), qname) if qname in {q.name for q in fa.quantities} else (None, None)
+                mb, _ = fb.model_at(fb.fit(), qname) if qname in {q.name for q in fb.quantities} else (None, None)
+                if ma is not None and mb is not None:
+                    # level-free: normalise both at the first composition
+                    da = ma[0] - ma[0][0]
+                    db = mb[0] - mb[0][0]
+                    diff[qname] = [float(x) for x in np.exp(da - db) - 1.0]
+        out["predicted_differences"].append(dict(pair=[a, b], values=[byname[a]["value"], byname[b]["value"]],
+                                                 relative_difference_vs_cu=diff,
+                                                 note="level-free ratio (normalised at the lowest Cu content) of "
+                                                      "the two candidates' predictions at their fitted values"))
+    seps = {infos[c].separating_measurement for c in candidates}
+    out["summary"] = "; ".join(sorted(seps))
+    return out
+
+
+# ------------------------------------------------------------------------------ curves and bond forces
+def _feature_stats(points):
+    feats = [curve_features(*p.curve) for p in points if getattr(p, "curve", None) is not None]
+    feats = [f for f in feats if f is not None]
+    if not feats:
+        return None
+    toe = np.array([f["toe"] for f in feats])
+    sec = np.array([f["secant_ratio"] for f in feats])
+    return dict(toe=float(toe.mean()), toe_std=float(toe.std(ddof=1)) if len(toe) > 1 else 0.0,
+                secant=float(sec.mean()), secant_std=float(sec.std(ddof=1)) if len(sec) > 1 else 0.0)
+
+
+TOE_TOL, SECANT_TOL = 0.03, 0.02   # floors of the curve-shape tolerance (one measured specimen per composition)
+
+
+def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_dir=None):
+    """Compare the measured curves' level-free shape with the simulated ones.
+
+    Returns (json-ready dict, plot items). For effects that calibration absorbs, each grid value is simulated at
+    the calibration composition and the value whose curve shape matches the measured one is reported as
+    curve evidence (never as a verdict from moduli).
+    """
+    kw = {} if cache_dir is None else {"cache_dir": cache_dir}
+    seeds = list(campaign.seeds)
+    table, plot, mismatch = [], [], []
+    chosen_value = diag.value
+    for i, comp in enumerate(experiment.compositions):
+        if comp.curve is None:
+            continue
+        meas = curve_features(comp.curve.deflection, comp.curve.force)
+        if meas is None:
+            continue
+        base_pts = [simulate(comp.cu_vol_frac, comp.porosity, None, None, s, campaign, want_curve=True, **kw)
+                    for s in seeds]
+        fs = _feature_stats(base_pts)
+        if fs is None:
+            return None, []
+        tol_toe = max(TOE_TOL, 3 * fs["toe_std"])
+        tol_sec = max(SECANT_TOL, 3 * fs["secant_std"])
+        row = dict(cu_vol_frac=comp.cu_vol_frac, toe_measured=meas["toe"], toe_simulated=fs["toe"],
+                   toe_tolerance=tol_toe, secant_measured=meas["secant_ratio"], secant_simulated=fs["secant"],
+                   secant_tolerance=tol_sec)
+        row["differs"] = [k for k, dv, tol in (("start-up toe", meas["toe"] - fs["toe"], tol_toe),
+                                              ("non-linearity before the peak",
+                                               meas["secant_ratio"] - fs["secant"], tol_sec)) if abs(dv) > tol]
+        if row["differs"]:
+            mismatch.append(comp.cu_vol_frac)
+        table.append(row)
+        sims = [("baseline", base_pts[0].curve, "tab:red")]
+        if diag.effect is not None and chosen_value is not None:
+            p = simulate(comp.cu_vol_frac, comp.porosity, diag.effect, float(chosen_value), seeds[0], campaign,
+                         want_curve=True, **kw)
+            if p.curve is not None:
+                sims.append((f"{diag.effect}", p.curve, "tab:green"))
+        plot.append(dict(cu_vol_frac=comp.cu_vol_frac, measured=(comp.curve.deflection, comp.curve.force),
+                         simulated=sims))
+    if not table:
+        return None, []
+    evidence = []
+    ref = next((r for r in table if experiment.index_of(r["cu_vol_frac"]) in set(cal_rows)), table[0])
+    comp = experiment.compositions[experiment.index_of(ref["cu_vol_frac"])]
+    absorbed = [a["effect"] for a in diag.absorbed]
+    if mismatch:
+        for name in absorbed:
+            info = infos[name]
+            best = None
+            for v in sorted(info.grid):
+                p = simulate(comp.cu_vol_frac, comp.porosity, name, float(v), seeds[0], campaign, want_curve=True,
+                             **kw)
+                f = curve_features(*p.curve) if p.curve is not None else None
+                if f is None:
+                    continue
+                dist = max(abs(f["toe"] - ref["toe_measured"]) / ref["toe_tolerance"],
+                           abs(f["secant_ratio"] - ref["secant_measured"]) / ref["secant_tolerance"])
+                if best is None or dist < best[1]:
+                    best = (float(v), dist)
+            if best is not None:
+                evidence.append(dict(effect=name, value=best[0], distance=best[1],
+                                     explains=bool(best[1] <= 1.0 and best[0] != float(info.baseline_value))))
+    explaining = [e["effect"] for e in evidence if e["explains"]]
+    if not mismatch:
+        summary = ("The measured curves have the simulated shape (toe and secant/tangent ratio within tolerance): "
+                   "the curves show no effect beyond a level.")
+    elif explaining:
+        summary = (f"The measured curves differ from the baseline's ({', '.join(sorted(set(sum((r['differs'] for r in table), []))))}"
+                   f") at {', '.join(f'{100 * c:.1f}' for c in mismatch)} vol.% Cu; of the effects that calibration "
+                   f"absorbs in the moduli, {', '.join(explaining)} reproduce(s) the measured curve shape.")
+    else:
+        summary = (f"The measured curves differ from the baseline's at {', '.join(f'{100 * c:.1f}' for c in mismatch)}"
+                   " vol.% Cu, and no absorbed effect of the library reproduces their shape.")
+    for a in diag.absorbed:
+        e = next((e for e in evidence if e["effect"] == a["effect"]), None)
+        if e is not None and e["explains"]:
+            a["curve_evidence"] = (f"The curves support it: at {a['effect']} = {e['value']:.3g} the simulated curve "
+                                   f"shape matches the measured one.")
+        elif mismatch:
+            a["curve_evidence"] = "The curves do not single it out."
+        else:
+            a["curve_evidence"] = "The curves show no sign of it."
+    return dict(table=table, evidence=evidence, mismatch_at=mismatch, explaining=explaining, summary=summary), plot

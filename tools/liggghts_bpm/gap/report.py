@@ -1,0 +1,374 @@
+"""Writing the diagnosis: DIR/diagnosis.json (all numbers), DIR/report.md (for a researcher) and its PNGs."""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+
+def _clean(x):
+    """JSON-ready: numpy scalars/arrays to Python, NaN/inf to None."""
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _clean(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+def diagnosis_dict(diag, experiment=None, campaign=None, timing=None):
+    d = _clean(asdict(diag))
+    if experiment is not None:
+        d["experiment"] = str(experiment.path)
+    if campaign is not None:
+        d["campaign"] = _clean(campaign.as_json())
+    if timing is not None:
+        d["timing"] = _clean(timing)
+    return d
+
+
+def write_json(path, d):
+    Path(path).write_text(json.dumps(d, indent=2) + "\n")
+
+
+# ------------------------------------------------------------------------------------------------ plots
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_moduli(d, path):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    base = d["per_composition"]["baseline"]
+    cu = np.array([r["cu_vol_frac"] for r in base]) * 100
+    Eexp = np.array([r["E_exp"] for r in base]) / 1e9
+    sem = np.array(d["_exp_sem"]) / 1e9 if "_exp_sem" in d else None
+    std = np.array(d["_exp_std"]) / 1e9 if "_exp_std" in d else None
+    ax.errorbar(cu, Eexp, yerr=std, fmt="o", color="tab:blue", capsize=4, label="experiment (± specimen std)",
+                zorder=5)
+    if sem is not None:
+        ax.errorbar(cu, Eexp, yerr=sem, fmt="none", color="navy", capsize=0, lw=3, zorder=6)
+    models = [("baseline", "tab:red", "baseline model")]
+    if d.get("effect") and d["effect"] in d["per_composition"]:
+        models.append((d["effect"], "tab:green", f"with {d['effect']} ({d['parameter']} = {d['value']:.3g})"))
+    for key, color, label in models:
+        rows = d["per_composition"][key]
+        Es = np.array([r["E_sim"] for r in rows]) / 1e9
+        sd = np.array([r["E_sim_std"] for r in rows]) / 1e9
+        ax.plot(cu, Es, "-", color=color, label=label + " (band: 2 sigma, seeds + calibration)")
+        ax.fill_between(cu, Es - 2 * sd, Es + 2 * sd, color=color, alpha=0.2)
+    for c in d["calibration"]["calibrate_at"]:
+        ax.axvline(c * 100, color="grey", ls=":", lw=1)
+    ax.annotate("calibration", xy=(d["calibration"]["calibrate_at"][0] * 100, ax.get_ylim()[0]),
+                xytext=(3, 5), textcoords="offset points", color="grey", fontsize=8)
+    ax.set_xlabel("copper content [vol.%]")
+    ax.set_ylabel("flexural modulus E [GPa]")
+    ax.set_title(f"E vs Cu content: verdict {d['verdict']}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_z(d, path):
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    base = d["per_composition"]["baseline"]
+    cu = np.array([r["cu_vol_frac"] for r in base]) * 100
+    keys = ["baseline"] + ([d["effect"]] if d.get("effect") in d["per_composition"] else [])
+    width = 0.35
+    for k, (key, color) in enumerate(zip(keys, ["tab:red", "tab:green"])):
+        z = [r["z"] for r in d["per_composition"][key]]
+        ax.bar(np.arange(len(cu)) + (k - (len(keys) - 1) / 2) * width, z, width, color=color, label=key)
+    for v in (-2, 2):
+        ax.axhline(v, color="grey", ls="--", lw=1)
+    ax.axhline(0, color="black", lw=0.8)
+    ax.set_xticks(np.arange(len(cu)))
+    ax.set_xticklabels([f"{c:.1f}" + (" (cal)" if r.get("role") == "calibration" else "")
+                        for c, r in zip(cu, base)])
+    ax.set_xlabel("copper content [vol.%]")
+    ax.set_ylabel("z = ln(E_exp/E_sim) / sigma")
+    ax.set_title("residual per composition (dashed: ±2 sigma)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_ranking(d, path):
+    plt = _plt()
+    rows = d["ranking"]
+    fig, ax = plt.subplots(figsize=(6.4, 0.45 * len(rows) + 1.6))
+    names = [r["effect"] for r in rows]
+    after = [100 * r["heldout_rms_E_after"] for r in rows]
+    before = 100 * d["gap_before"]["E"]["rms"]
+    colors = ["tab:green" if r["significantly_better"] else ("lightgrey" if not r["identifiable"] else "tab:orange")
+              for r in rows]
+    y = np.arange(len(rows))[::-1]
+    ax.barh(y, after, color=colors)
+    ax.axvline(before, color="tab:red", ls="--", label=f"baseline {before:.1f} %")
+    ax.set_yticks(y)
+    ax.set_yticklabels([n + ("" if r["identifiable"] else " (absorbed)") for n, r in zip(names, rows)])
+    ax.set_xlabel("held-out RMS relative error of E [%]")
+    ax.set_title("effects ranked (green: significantly better; grey: not identifiable from moduli)", fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_curves(curves, path):
+    plt = _plt()
+    items = curves.get("plot", [])
+    if not items:
+        return False
+    fig, axes = plt.subplots(1, len(items), figsize=(3.2 * len(items), 3.4), squeeze=False)
+    for ax, it in zip(axes[0], items):
+        d, f = np.asarray(it["measured"][0]), np.asarray(it["measured"][1])
+        ax.plot(d / max(d.max(), 1e-30), f / max(f.max(), 1e-30), "o", ms=2.5, color="tab:blue", label="measured")
+        for label, (ds, fs), color in it["simulated"]:
+            ds, fs = np.asarray(ds), np.asarray(fs)
+            k = int(np.argmax(fs))
+            ax.plot(ds[:k + 1] / max(ds[:k + 1].max(), 1e-30), fs[:k + 1] / max(fs.max(), 1e-30), "-",
+                    color=color, label=label)
+        ax.set_title(f"{100 * it['cu_vol_frac']:.1f} vol.% Cu", fontsize=9)
+        ax.set_xlabel("deflection / at peak")
+        ax.set_ylabel("force / peak")
+        ax.legend(fontsize=7)
+    fig.suptitle("curve shape (level-free): toe, slope, non-linearity before the peak", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
+def bond_map_summary(bf_base, bf_alt, info):
+    """Where the per-bond force differs: compression (upper) vs tension (lower) side, near rollers vs span."""
+    x, z = np.asarray(bf_base["x"]), np.asarray(bf_base["z"])
+    Fb, Fa = np.asarray(bf_base["F_n"]), np.asarray(bf_alt["F_n"])
+    if len(Fb) != len(Fa):
+        return None
+    # the alternative's forces scaled to the same total bond-force level (the comparison is level-free)
+    scale = np.abs(Fb).sum() / max(np.abs(Fa).sum(), 1e-300)
+    diff = Fa * scale - Fb
+    zmid = 0.5 * (z.min() + z.max())
+    h = info.get("height", z.max() - z.min())
+    rollers = list(info.get("support_x", [])) + list(info.get("load_x", []))
+    if not rollers:
+        x0, x1 = x.min(), x.max()
+        L = x1 - x0
+        rollers = [x0 + 0.0 * L, x0 + 0.25 * L, x0 + 0.75 * L, x1]
+    near = np.min(np.abs(x[:, None] - np.asarray(rollers)[None, :]), axis=1) < h
+    a = np.abs(diff)
+    tot = max(a.sum(), 1e-300)
+    return dict(share_compression_side=float(a[z > zmid].sum() / tot),
+                share_tension_side=float(a[z <= zmid].sum() / tot),
+                share_near_rollers=float(a[near].sum() / tot), share_span=float(a[~near].sum() / tot),
+                fraction_of_bonds_near_rollers=float(near.mean()),
+                relative_change=float(a.sum() / max(np.abs(Fb).sum(), 1e-300)),
+                note="|F_n(alternative, rescaled to the same total) - F_n(baseline)| summed per region; "
+                     "near rollers = within one beam height of a roller's x")
+
+
+def plot_bond_map(bf_base, bf_alt, alt_name, path):
+    plt = _plt()
+    x, z = np.asarray(bf_base["x"]) * 1e3, np.asarray(bf_base["z"]) * 1e3
+    Fb, Fa = np.asarray(bf_base["F_n"]), np.asarray(bf_alt["F_n"])
+    scale = np.abs(Fb).sum() / max(np.abs(Fa).sum(), 1e-300)
+    diff = Fa * scale - Fb
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 6.6), sharex=True)
+    lim = np.percentile(np.abs(Fb), 98) or 1.0
+    for ax, F, title in [(axes[0], Fb, "baseline"), (axes[1], Fa * scale, f"{alt_name} (rescaled)")]:
+        sc = ax.scatter(x, z, c=F, s=4, cmap="coolwarm", vmin=-lim, vmax=lim)
+        ax.set_title(f"normal bond force F_n [N], {title} (red: tension, blue: compression)", fontsize=9)
+        fig.colorbar(sc, ax=ax)
+    dl = np.percentile(np.abs(diff), 98) or 1.0
+    sc = axes[2].scatter(x, z, c=diff, s=4, cmap="PiYG", vmin=-dl, vmax=dl)
+    axes[2].set_title(f"difference {alt_name} - baseline: which bonds carry the difference", fontsize=9)
+    fig.colorbar(sc, ax=axes[2])
+    for ax in axes:
+        ax.set_ylabel("z [mm]")
+        ax.set_aspect("auto")
+    axes[2].set_xlabel("x [mm]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------------------------------------- markdown
+def _pct(x):
+    return "–" if x is None else f"{100 * x:.1f} %"
+
+
+def _fmt(x, spec=".3g"):
+    return "–" if x is None else format(x, spec)
+
+
+def verdict_sentence(d):
+    v = d["verdict"]
+    gb, ga = d["gap_before"]["E"], d["gap_after"]["E"]
+    if v == "none":
+        if d["tests"]["gap"]["significant"]:
+            return ("**Verdict: none.** The calibrated baseline misses the held-out compositions significantly "
+                    f"(held-out RMS error {_pct(gb['rms'])}, chi2 p = {d['tests']['gap']['p_value']:.2g}), but no "
+                    "effect of the library closes the gap significantly on held-out compositions.")
+        return ("**Verdict: none.** The calibrated baseline predicts the other compositions within the scatter "
+                f"of the seeds and specimens (held-out RMS error {_pct(gb['rms'])} ± {_pct(gb['std'])}, "
+                f"chi2 p = {d['tests']['gap']['p_value']:.2g}): there is no significant gap in the moduli.")
+    if v == "ambiguous":
+        return (f"**Verdict: ambiguous** between {', '.join(d['candidates'])}. Each closes the held-out gap "
+                f"significantly (best: {d['effect']}, {_pct(gb['rms'])} → {_pct(ga['rms'])}), but the moduli "
+                f"cannot tell them apart. Next measurement: {d['next_measurement']['summary']}.")
+    return (f"**Verdict: {v}** ({d['parameter']} = {_fmt(d['value'])}). The baseline's held-out RMS error in E "
+            f"{_pct(gb['rms'])} ± {_pct(gb['std'])} shrinks to {_pct(ga['rms'])} ± {_pct(ga['std'])} with this "
+            f"effect; it is significantly better than the baseline and than every other effect.")
+
+
+def write_markdown(d, out_dir, figures):
+    L = [f"# Gap diagnosis: {Path(d.get('experiment', 'EXP.csv')).name}", "", verdict_sentence(d), ""]
+    g = d["tests"]["gap"]
+    L += ["## Where the gap lies", "",
+          f"Calibration: {', '.join(d['calibration']['calibrate'])} at "
+          f"{', '.join(f'{100 * c:.1f}' for c in d['calibration']['calibrate_at'])} vol.% Cu (level factor "
+          f"{d['calibration']['E_level_factor']:.4g} on the simulated E). Gap test on the predicted compositions: "
+          f"chi2 = {g['chi2']:.2f} on {g['dof']} dof, p = {g['p_value']:.3g} "
+          f"({'significant' if g['significant'] else 'not significant'} at {g['alpha']}).", "",
+          f"Shape of ln(E_exp/E_sim) against Cu: **{d['shape']['label']}** "
+          f"(slope {d['shape']['slope_per_unit_cu'] / 100:+.3f} per vol.%; lowest AIC at degree "
+          f"{d['shape']['best_aic_degree']}).", ""]
+    if "moduli" in figures:
+        L += [f"![E vs Cu]({figures['moduli']})", ""]
+    keys = ["baseline"] + ([d["effect"]] if d.get("effect") in d["per_composition"] else [])
+    head = "| Cu [vol.%] | role | E_exp [GPa] | " + " | ".join(
+        f"E_sim {k} [GPa] | residual {k} | z {k}" for k in keys) + " |"
+    L += [head, "|" + "---|" * (3 + 3 * len(keys))]
+    for i, r in enumerate(d["per_composition"]["baseline"]):
+        cells = [f"{100 * r['cu_vol_frac']:.1f}", r.get("role", ""), f"{r['E_exp'] / 1e9:.3f}"]
+        for k in keys:
+            rk = d["per_composition"][k][i]
+            cells += [f"{rk['E_sim'] / 1e9:.3f} ± {rk['E_sim_std'] / 1e9:.3f}", f"{100 * rk['residual']:+.1f} %",
+                      f"{rk['z']:+.2f}"]
+        L.append("| " + " | ".join(cells) + " |")
+    L += ["", "residual = E_exp/E_sim − 1; z = ln(E_exp/E_sim) over the band (specimen standard error + seed "
+              "scatter of the simulated mean + calibration uncertainty).", ""]
+    if "z" in figures:
+        L += [f"![z per composition]({figures['z']})", ""]
+    if d.get("curves"):
+        c = d["curves"]
+        L += ["### Curves", "", c.get("summary", ""), ""]
+        if c.get("table"):
+            L += ["| Cu [vol.%] | toe measured | toe simulated | secant/tangent measured | simulated |",
+                  "|---|---|---|---|---|"]
+            for r in c["table"]:
+                L.append(f"| {100 * r['cu_vol_frac']:.1f} | {r['toe_measured']:.3f} | {r['toe_simulated']:.3f} | "
+                         f"{r['secant_measured']:.3f} | {r['secant_simulated']:.3f} |")
+            L.append("")
+        if "curves" in figures:
+            L += [f"![curves]({figures['curves']})", ""]
+    if d.get("bond_map"):
+        b = d["bond_map"]
+        L += ["### Which bonds carry the difference", "",
+              f"Baseline vs {b['alternative']} at {100 * b['cu_vol_frac']:.1f} vol.% Cu (seed {b['seed']}): "
+              f"{_pct(b['share_compression_side'])} of the change in |F_n| is on the compression side, "
+              f"{_pct(b['share_tension_side'])} on the tension side; {_pct(b['share_near_rollers'])} within one "
+              f"beam height of a roller ({_pct(b['fraction_of_bonds_near_rollers'])} of the bonds are there), "
+              f"{_pct(b['share_span'])} in the span.", ""]
+        if "bonds" in figures:
+            L += [f"![bond forces]({figures['bonds']})", ""]
+    L += ["## Which unmodelled effect", "",
+          "Each effect is refitted (its one parameter; E_b recalibrated at the calibration composition only) and "
+          "scored by leave-one-composition-out over the predicted compositions. p: likelihood-ratio test "
+          f"against the baseline (chi2, 1 dof; Bonferroni level {d['tests']['effect_alpha']:.3g}).", "",
+          "| rank | effect | parameter | fitted | held-out RMS E before → after | p vs baseline | identifiable |"
+          " significantly better |", "|---|---|---|---|---|---|---|---|"]
+    for r in d["ranking"]:
+        extra = ""
+        if r.get("heldout_rms_strength_after") is not None:
+            extra = f" (strength {_pct(r['heldout_rms_strength_before'])} → {_pct(r['heldout_rms_strength_after'])})"
+        L.append(f"| {r['rank']} | {r['effect']} | {r['parameter']} [{r['unit']}] | {_fmt(r['value'])} | "
+                 f"{_pct(r['heldout_rms_E_before'])} → {_pct(r['heldout_rms_E_after'])}{extra} | "
+                 f"{r['p_value']:.2g} | {'yes' if r['identifiable'] else 'no'} | "
+                 f"{'**yes**' if r['significantly_better'] else 'no'} |")
+    L.append("")
+    if "ranking" in figures:
+        L += [f"![ranking]({figures['ranking']})", ""]
+    if d["tests"]["separation"]:
+        L += ["Best vs each other significant effect (parametric bootstrap under 'the rival is true'):", ""]
+        for s in d["tests"]["separation"]:
+            L.append(f"- {s['best']} vs {s['rival']}: delta chi2 = {s['delta_chi2']:.2f}, p = {s['p_value']:.3f} "
+                     f"({'separated' if s['p_value'] < d['tests']['separation_alpha'] else 'not separated'})")
+        L.append("")
+    if d["absorbed"]:
+        L += ["### Absorbed by calibration (not identifiable from moduli alone)", ""]
+        for a in d["absorbed"]:
+            L.append(f"- **{a['effect']}**: {a['reason']}. What would show it: {a['separating_measurement']}."
+                     + (f" {a['curve_evidence']}" if a.get("curve_evidence") else ""))
+        L.append("")
+    if d.get("next_measurement"):
+        n = d["next_measurement"]
+        L += ["### The measurement that separates the candidates", "", n["summary"] + ".", ""]
+        for pd in n["predicted_differences"]:
+            for q, vals in pd["relative_difference_vs_cu"].items():
+                L.append(f"- {pd['pair'][0]} vs {pd['pair'][1]}, {q}: level-free difference per composition "
+                         + ", ".join(f"{100 * v:+.1f} %" for v in vals))
+            if pd.get("other"):
+                L.append(f"- {pd['other']}")
+        L.append("")
+    if d.get("two_effects"):
+        t = d["two_effects"]
+        if "pair" in t:
+            L += ["### Two effects together?", "",
+                  f"The best single effect leaves a significant residual (p = {t['best_single_leaves_p_value']:.2g}). "
+                  f"Best pair: {' + '.join(t['pair'])} at {', '.join(_fmt(v) for v in t['values'])}: "
+                  f"likelihood-ratio p = {t['p_value']:.2g} against the best single, held-out RMS "
+                  f"{_pct(t['heldout_rms_E'])} → **{'two effects are needed' if t['needed'] else 'not needed'}**. "
+                  f"{t['note']}.", ""]
+    gb, ga = d["gap_before"], d["gap_after"]
+    L += ["## How far it shrinks", "",
+          f"Held-out RMS relative error of E: before {_pct(gb['E']['rms'])} (68 %: {_pct(gb['E']['ci68'][0])}–"
+          f"{_pct(gb['E']['ci68'][1])}), after {_pct(ga['E']['rms'])} (68 %: {_pct(ga['E']['ci68'][0])}–"
+          f"{_pct(ga['E']['ci68'][1])})." + (f" Strength: {_pct(gb['strength']['rms'])} → "
+                                            f"{_pct(ga['strength']['rms'])}." if "strength" in gb else ""), "",
+          gb["method"] + ".", ""]
+    if d.get("notes"):
+        L += ["## Notes", ""] + [f"- {n}" for n in d["notes"]] + [""]
+    (Path(out_dir) / "report.md").write_text("\n".join(L))
+
+
+def write_report(d, out_dir, curves=None, bonds=None):
+    """diagnosis.json, report.md and the PNGs. d: diagnosis_dict(...) (+ private '_exp_*' keys, dropped)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = {}
+    plot_moduli(d, out / "E_vs_cu.png")
+    figures["moduli"] = "E_vs_cu.png"
+    plot_z(d, out / "residual_z.png")
+    figures["z"] = "residual_z.png"
+    plot_ranking(d, out / "ranking.png")
+    figures["ranking"] = "ranking.png"
+    if curves and plot_curves(curves, out / "curves.png"):
+        figures["curves"] = "curves.png"
+    if bonds is not None:
+        plot_bond_map(bonds["base"], bonds["alt"], bonds["alt_name"], out / "bond_forces.png")
+        figures["bonds"] = "bond_forces.png"
+    public = {k: v for k, v in d.items() if not k.startswith("_")}
+    public["figures"] = figures
+    write_json(out / "diagnosis.json", public)
+    write_markdown(public, out, figures)
+    return public
