@@ -1,0 +1,422 @@
+"""The effect library of the gap diagnosis (issue 10): seven switchable extensions of the static simulator,
+each with ONE physical parameter. At the parameter's baseline value every effect is off and simulate()
+returns the baseline solve itself (bit-for-bit).
+
+Network effects (re-solve the changed bond network): contacts, pores, coordination, bridges.
+Measurement effects (post-processing of the baseline curve): viscoelastic, compliance.
+Extrapolation effect (solves at a second, larger beam size): size.
+
+Physics, parameters and their limits are in the docstrings below and in /work/notes/gap_effects.md.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from . import backend
+
+EFFECTS = ("contacts", "pores", "coordination", "bridges", "viscoelastic", "compliance", "size")
+
+
+@dataclass(frozen=True)
+class EffectInfo:
+    name: str
+    parameter: str
+    unit: str
+    baseline_value: float
+    grid: tuple
+    twin_magnitudes: tuple
+    scales_uniformly: bool
+    separating_measurement: str
+    description: str
+
+
+@dataclass
+class Context:
+    """What an effect may use: the composition, the baseline solve and callables of the simulator."""
+    cu_vol_frac: float
+    porosity: float
+    seed: int
+    scale: tuple
+    campaign: object
+    cache_dir: object
+    baseline: dict
+    beam: Callable
+    network: Callable
+    bend: Callable
+    solve_at_scale: Callable
+
+
+# material constants (Table 2) and the full-size specimen (the paper: the simulated beam is ~10x smaller)
+E_CU, NU_CU = 1.2e11, 0.34
+SPECIMEN_OVER_TABLE1 = 10.0
+TABLE1 = dict(span=3.6e-3, width=2.56e-4, height=2.35e-4)
+CONTACT_GAP_TOL = 0.001          # touching: surface gap below 0.1 % of the mean diameter
+TAU_OVER_LOADING_TIME = 1.0      # viscoelastic: relaxation time = the test's time to the end of the curve
+SIZE_FACTOR = 1.5                # size: second beam, every side x 1.5
+SECOND_RATE = 0.1                # viscoelastic: the separating test at a 10x slower crosshead
+
+
+# =========================================================================== contacts
+
+def touching_pairs(x, r, tol_rel=CONTACT_GAP_TOL):
+    """Pairs (i<j) whose surface gap |x_i - x_j| - r_i - r_j is below tol_rel x mean diameter."""
+    tol = tol_rel * 2 * np.mean(r)
+    p = cKDTree(x).query_pairs(2 * r.max() + tol, output_type="ndarray")
+    gap = np.linalg.norm(x[p[:, 0]] - x[p[:, 1]], axis=1) - r[p[:, 0]] - r[p[:, 1]]
+    return p[gap <= tol]
+
+
+def contact_stiffness(r_i, r_j, a_over_R, E=E_CU, nu=NU_CU):
+    """Linearised Hertz-Mindlin stiffness of a flattened Cu-Cu contact of radius a = (a/R*) R*:
+    k_n = 2 E* a, k_t = 8 G* a, with E* = E/(2(1 - nu^2)), G* = G/(2(2 - nu)) for two equal
+    materials, R* = r_i r_j/(r_i + r_j)."""
+    Rstar = r_i * r_j / (r_i + r_j)
+    a = a_over_R * Rstar
+    Estar = E / (2 * (1 - nu ** 2))
+    Gstar = E / (2 * (1 + nu)) / (2 * (2 - nu))
+    return 2 * Estar * a, 8 * Gstar * a
+
+
+def contact_blocks(x, r, pairs, a_over_R):
+    """12x12 stiffness (DOF u_i, th_i, u_j, th_j) of linear contact springs acting at the contact point
+    c = x_i - a_i n = x_j + a_j n (n = (x_i - x_j)/|x_i - x_j|, a_i = |d| r_i/(r_i + r_j)): relative
+    displacement Delta = u_i - u_j + a_i [n]x th_i + a_j [n]x th_j, K = B^T (k_n n n^T + k_t (I - n n^T)) B.
+    No rolling or twisting stiffness; rigid motions give Delta = 0."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = x[i] - x[j]
+    dist = np.linalg.norm(d, axis=1)
+    n = d / dist[:, None]
+    ai = dist * r[i] / (r[i] + r[j])
+    aj = dist * r[j] / (r[i] + r[j])
+    kn, kt = contact_stiffness(r[i], r[j], a_over_R)
+    N = n[:, :, None] * n[:, None, :]
+    Kl = kn[:, None, None] * N + kt[:, None, None] * (np.eye(3)[None] - N)
+    nx = backend.skew(n)
+    B = np.zeros((len(pairs), 3, 12))
+    B[:, :, 0:3] = np.eye(3)
+    B[:, :, 3:6] = ai[:, None, None] * nx
+    B[:, :, 6:9] = -np.eye(3)
+    B[:, :, 9:12] = aj[:, None, None] * nx
+    return np.einsum("mki,mkl,mlj->mij", B, Kl, B)
+
+
+def apply_contacts(value, ctx):
+    net = ctx.network()
+    pairs = touching_pairs(net.x, net.r)
+    net.extra_pairs, net.extra_blocks = pairs, contact_blocks(net.x, net.r, pairs, value)
+    res = ctx.bend(net)
+    kn, _ = contact_stiffness(net.r[pairs[:, 0]], net.r[pairs[:, 1]], value)
+    res["effect_info"] = dict(contacts=len(pairs), contact_Z=2 * len(pairs) / len(net.x),
+                              contact_kn_mean=float(np.mean(kn)))
+    return res
+
+
+# =========================================================================== pores
+
+def place_pores(box_lo, box_hi, porosity, diameter, rng, max_tries=200000):
+    """Non-overlapping spherical voids of one diameter, centres uniform in the box (random sequential
+    addition), their total volume porosity x box volume (the last one's count rounded)."""
+    vol = float(np.prod(box_hi - box_lo))
+    v1 = np.pi / 6 * diameter ** 3
+    n = int(round(porosity * vol / v1))
+    centres = []
+    tries = 0
+    while len(centres) < n and tries < max_tries:
+        c = box_lo + rng.random(3) * (box_hi - box_lo)
+        tries += 1
+        if not centres or np.min(np.linalg.norm(np.array(centres) - c, axis=1)) >= diameter:
+            centres.append(c)
+    if len(centres) < n:
+        raise RuntimeError(f"pores: could place only {len(centres)} of {n} voids of {diameter:.3g} m")
+    return np.array(centres).reshape(-1, 3)
+
+
+def largest_component(n, bonds):
+    ncomp, lab = connected_components(
+        coo_matrix((np.ones(len(bonds)), (bonds[:, 0], bonds[:, 1])), shape=(n, n)), directed=False)
+    sizes = np.bincount(lab, minlength=ncomp)
+    return lab == np.argmax(sizes)
+
+
+def subnetwork(net, keep_bond):
+    """The network with only the kept bonds, reduced to its largest connected part (particles cut off
+    by the voids carry no load and are dropped, as are their bonds)."""
+    bonds = net.bonds[keep_bond]
+    keep_p = largest_component(len(net.x), bonds)
+    new_index = -np.ones(len(net.x), int)
+    new_index[keep_p] = np.arange(keep_p.sum())
+    kb = keep_p[bonds[:, 0]] & keep_p[bonds[:, 1]]
+    return dataclasses.replace(net, x=net.x[keep_p], r=net.r[keep_p], bonds=new_index[bonds[kb]],
+                               E=net.E[keep_bond][kb], D=net.D[keep_bond][kb]), int((~keep_p).sum())
+
+
+def apply_pores(value, ctx):
+    """Voids of diameter value x mean particle diameter, total volume = the composition's porosity (the
+    EXP.csv column): a polymer bridge whose midpoint lies in a void does not exist."""
+    net = ctx.network()
+    d_mean = 2 * np.mean(net.r)
+    rng = np.random.default_rng([int(ctx.seed), 104729, int(round(ctx.cu_vol_frac * 1e6)),
+                                 int(round(ctx.porosity * 1e6)), int(round(value * 1e6))])
+    lo, hi = net.x.min(axis=0), net.x.max(axis=0)
+    centres = place_pores(lo, hi, ctx.porosity, value * d_mean, rng)
+    mid = 0.5 * (net.x[net.bonds[:, 0]] + net.x[net.bonds[:, 1]])
+    inside = np.zeros(len(mid), bool)
+    if len(centres):
+        dist, _ = cKDTree(centres).query(mid)
+        inside = dist < 0.5 * value * d_mean
+    sub, dropped = subnetwork(net, ~inside)
+    res = ctx.bend(sub)
+    res["effect_info"] = dict(pores=len(centres), bonds_removed=int(inside.sum()),
+                              bonds_removed_fraction=float(inside.mean()), particles_dropped=dropped)
+    return res
+
+
+# =========================================================================== coordination
+
+def proximity_pairs(x, r, gap):
+    p = cKDTree(x).query_pairs(2 * r.max() + gap, output_type="ndarray")
+    g = np.linalg.norm(x[p[:, 0]] - x[p[:, 1]], axis=1) - r[p[:, 0]] - r[p[:, 1]]
+    return p[g <= gap]
+
+
+def apply_coordination(value, ctx):
+    """Bonding by proximity: every pair within a surface gap g = value x mean diameter is bridged, in
+    addition to the calibrated network (so Z = 6 where the packing is loose and rises with the packing
+    where it is dense); value 0: the fixed-Z network alone."""
+    net = ctx.network()
+    p = proximity_pairs(net.x, net.r, value * 2 * np.mean(net.r))
+    have = {(int(a), int(b)) for a, b in np.sort(net.bonds, axis=1)}
+    new = np.array([q for q in map(tuple, np.sort(p, axis=1)) if q not in have], int).reshape(-1, 2)
+    bonds = np.concatenate([net.bonds, new])
+    net = dataclasses.replace(net, bonds=bonds, E=np.r_[net.E, np.full(len(new), net.E[0])],
+                              D=np.r_[net.D, np.full(len(new), net.D[0])])
+    res = ctx.bend(net)
+    res["effect_info"] = dict(bonds_added=len(new))
+    return res
+
+
+# =========================================================================== bridges
+
+def coating_thickness(cu, porosity):
+    """Uniform polymer coating of copper spheres, relative to the radius: (r + t)^3 - r^3 = r^3 V_p/V_Cu,
+    t/r = (1 + (1 - cu - porosity)/cu)^(1/3) - 1 (0.153 at 62 %, 0.113 at 69 % Cu with 5 % pores)."""
+    return (1 + (1 - cu - porosity) / cu) ** (1.0 / 3.0) - 1
+
+
+def bridge_factors(cu, porosity, cu_ref, porosity_ref):
+    """(length factor, volume factor) of a gap-controlled polymer bridge relative to the reference
+    composition: length ~ coating thickness, volume ~ polymer per copper volume (fixed Z)."""
+    s_len = coating_thickness(cu, porosity) / coating_thickness(cu_ref, porosity_ref)
+    s_vol = ((1 - cu - porosity) / cu) / ((1 - cu_ref - porosity_ref) / cu_ref)
+    return s_len, s_vol
+
+
+def apply_bridges(value, ctx):
+    """Bridge geometry from the local polymer volume, with exponent beta = value: bond length L x
+    s_len^beta (done as E/s_len^beta: every bond stiffness is E x geometry/L) and diameter from the
+    conserved bridge volume V = pi D^2 L/4, D x (s_vol/s_len)^(beta/2). beta = 0: the calibrated
+    bonds; beta = 1: fully gap-controlled bridges (k_n ~ s_vol/s_len^2: about +30 % from 62 to 69 %)."""
+    net = ctx.network()
+    bp = ctx.beam()["params"]
+    from .simulate import base_path
+    ref = backend.load_params(base_path(ctx.campaign))      # the calibration sample (Table 4: 65.5 %, 5 %)
+    ref_cu, ref_po = float(ref["copper_vol_fraction"]), float(ref.get("porosity", 0.05))
+    s_len, s_vol = bridge_factors(ctx.cu_vol_frac, ctx.porosity, ref_cu, ref_po)
+    net.E = net.E / s_len ** value
+    net.D = net.D * (s_vol / s_len) ** (value / 2)
+    res = ctx.bend(net)
+    res["effect_info"] = dict(bridge_length_factor=float(s_len ** value),
+                              bridge_diameter_factor=float((s_vol / s_len) ** (value / 2)),
+                              D_b=float(bp["bonds"]["D_b"]))
+    return res
+
+
+# =========================================================================== viscoelastic
+
+def relaxation_response(t, F_el, beta, tau):
+    """Hereditary integral F(t) = int_0^t R(t - s) dF_el(s) of a standard linear solid, relaxation
+    modulus R(t)/E_inf = 1 + beta exp(-t/tau), for the elastic (relaxed) response F_el(t) taken piecewise
+    linear in t: on step m the rate is constant and the integral is exact,
+    dF_m [1 + beta tau/dt_m (exp(-(t - t_m)/tau) - exp(-(t - t_{m-1})/tau))]."""
+    t, F_el = np.asarray(t, float), np.asarray(F_el, float)
+    dF, dt = np.diff(F_el), np.diff(t)
+    out = np.full(len(t), F_el[0])
+    for k in range(1, len(t)):
+        tm, tm1 = t[1:k + 1], t[:k]
+        kern = 1 + beta * tau / dt[:k] * (np.exp(-(t[k] - tm) / tau) - np.exp(-(t[k] - tm1) / tau))
+        out[k] = F_el[0] + np.sum(dF[:k] * kern)
+    return out
+
+
+def viscoelastic_curve(droll, F, beta, loading_time_factor=1.0):
+    """Machine curve of the viscoelastic beam at constant crosshead speed: every bond relaxes with the
+    same SLS law, so (the rollers' small Hertz part aside) the beam's response is the hereditary integral
+    of its relaxed (baseline) curve; time in units of the loading time to the curve's end, tau =
+    TAU_OVER_LOADING_TIME x loading time; a slower test is loading_time_factor > 1."""
+    t = np.asarray(droll) / np.asarray(droll)[-1] * loading_time_factor
+    return relaxation_response(t, F, beta, TAU_OVER_LOADING_TIME)
+
+
+def apply_viscoelastic(value, ctx):
+    """Rate-dependent PVB bonds, standard linear solid E(t) = E_inf (1 + beta exp(-t/tau)), E_inf the
+    calibrated bond modulus, tau the test's loading time; parameter beta = E_1/E_inf."""
+    from .simulate import modulus_from_curve
+    b = ctx.baseline
+    Fv = viscoelastic_curve(b["droll"], b["F"], value)
+    res = dict(b, F=Fv, E_app=modulus_from_curve(b["droll"], Fv, b["L"], b["a"], b["b"], b["h"]),
+               E_rows=modulus_from_curve(b["d_rows"], Fv, b["L"], b["a"], b["b"], b["h"]))
+    Fs = viscoelastic_curve(b["droll"], b["F"], value, 1.0 / SECOND_RATE)
+    E_slow = modulus_from_curve(b["droll"], Fs, b["L"], b["a"], b["b"], b["h"])
+    res["effect_info"] = dict(E_second_rate=E_slow, second_rate_factor=SECOND_RATE,
+                              second_rate_difference_rel=E_slow / res["E_app"] - 1,
+                              curve_concavity=curve_concavity(b["droll"], Fv))
+    res["bond_forces"] = scaled_forces(b.get("bond_forces"), Fv[-1] / b["F"][-1])
+    return res
+
+
+def scaled_forces(bf, factor):
+    """Bond forces of a response proportional to the baseline's (same deformation pattern)."""
+    if bf is None:
+        return None
+    return {k: (np.asarray(v) * factor if k in ("F_n", "F_t", "M_b", "sigma_max") else v)
+            for k, v in bf.items()}
+
+
+def curve_concavity(d, F):
+    """Relative drop of the tangent slope from the first to the second half of the fit range."""
+    sel = np.flatnonzero(backend.fit_range(np.asarray(F)))
+    h = len(sel) // 2
+    s1 = np.polyfit(np.asarray(d)[sel[:h + 1]], np.asarray(F)[sel[:h + 1]], 1)[0]
+    s2 = np.polyfit(np.asarray(d)[sel[h:]], np.asarray(F)[sel[h:]], 1)[0]
+    return float(1 - s2 / s1)
+
+
+# =========================================================================== compliance
+
+def beam_geometry_stiffness(L, a, b, h):
+    """k/E of a four-point beam from eq. (6)'s general form: F/d = E b h^3/(a^2 (3L - 4a))."""
+    return b * h ** 3 / (a ** 2 * (3 * L - 4 * a))
+
+
+def specimen_compliance_scale(L, a, b, h):
+    """C_sim/C: the simulated beam is smaller than the tested specimen (SPECIMEN_OVER_TABLE1 x Table 1),
+    so a machine compliance C of the real test is the relative compliance C k_specimen; on the simulated
+    beam (stiffness k_sim) the same relative compliance is C k_spec/k_sim."""
+    s = SPECIMEN_OVER_TABLE1
+    Ls, bs, hs = TABLE1["span"] * s, TABLE1["width"] * s, TABLE1["height"] * s
+    return beam_geometry_stiffness(Ls, Ls / 4, bs, hs) / beam_geometry_stiffness(L, a, b, h)
+
+
+def apply_compliance(value, ctx):
+    """Machine + roller-indentation compliance C [m/N] of the real test in series with the specimen:
+    the reported travel is d + C F, so E_app = E/(1 + C k_specimen) (k = F/d of the specimen, larger for
+    stiffer beams)."""
+    from .simulate import modulus_from_curve
+    b = ctx.baseline
+    c_sim = value * specimen_compliance_scale(b["L"], b["a"], b["b"], b["h"])
+    d_meas = np.asarray(b["droll"]) + c_sim * np.asarray(b["F"])
+    res = dict(b, droll=d_meas, E_app=modulus_from_curve(d_meas, b["F"], b["L"], b["a"], b["b"], b["h"]))
+    k_spec = b["E_app"] * beam_geometry_stiffness(TABLE1["span"] * SPECIMEN_OVER_TABLE1,
+                                                  TABLE1["span"] * SPECIMEN_OVER_TABLE1 / 4,
+                                                  TABLE1["width"] * SPECIMEN_OVER_TABLE1,
+                                                  TABLE1["height"] * SPECIMEN_OVER_TABLE1)
+    res["effect_info"] = dict(C_sim=c_sim, C_times_k_specimen=value * k_spec)
+    return res
+
+
+# =========================================================================== size
+
+def size_extrapolation(E1, n1, E2, n2, ratio):
+    """E(n) = E_inf (1 - c/n), n the particles through the depth, through two sizes; the modulus at
+    ratio x n1: E_inf (1 - c/(ratio n1)). Returns (E(ratio), E_inf, c)."""
+    E_inf = (E2 * n2 - E1 * n1) / (n2 - n1)
+    c = n1 * (1 - E1 / E_inf)
+    return E_inf * (1 - c / (ratio * n1)), E_inf, c
+
+
+def apply_size(value, ctx):
+    """A specimen `value` x the simulated beam (all sides). E(n) = E_inf (1 - c/n), n the mean diameters
+    through the depth, from the beam at the campaign's scale and at SIZE_FACTOR x it, each averaged over
+    the campaign's packing seeds, at the calibration composition. One c for every composition: with the
+    same size distribution and rollers the surface layer does not depend on the copper content to the
+    precision three seeds give (per composition the extrapolation amplifies the seed scatter ~3x: at
+    value 10 the per-composition factors 1.30/1.54/1.34 at 62/65.5/69 % are noise, not a trend), so the
+    effect is a uniform factor E(value)/E(1) on this seed's baseline (calibration absorbs it)."""
+    seeds = list(getattr(ctx.campaign, "seeds", [ctx.seed]))
+    cu_ref = float(list(getattr(ctx.campaign, "calibrate_at", [ctx.cu_vol_frac]))[0])
+    sc2 = tuple(SIZE_FACTOR * s for s in ctx.scale)
+    small = [ctx.solve_at_scale(cu_ref, ctx.scale, s) for s in seeds]
+    E1 = np.mean([s["E_app"] for s in small])
+    E2 = np.mean([ctx.solve_at_scale(cu_ref, sc2, s)["E_app"] for s in seeds])
+    d_mean = 2 * np.mean(ctx.beam()["r"])
+    n1 = np.mean([s["h"] for s in small]) / d_mean
+    n2 = SIZE_FACTOR * n1
+    E_S, E_inf, c = size_extrapolation(E1, n1, E2, n2, value)
+    f = E_S / E1
+    b = ctx.baseline
+    res = dict(b, F=np.asarray(b["F"]) * f, E_app=b["E_app"] * f, E_rows=b["E_rows"] * f,
+               bond_forces=scaled_forces(b.get("bond_forces"), f))
+    res["effect_info"] = dict(size_E_inf_over_E1=E_inf / E1, size_c=c, size_n1=n1, size_factor=f,
+                              size_seeds=seeds, size_reference_cu=cu_ref)
+    return res
+
+
+# =========================================================================== registry
+
+_APPLY = dict(contacts=apply_contacts, pores=apply_pores, coordination=apply_coordination,
+              bridges=apply_bridges, viscoelastic=apply_viscoelastic, compliance=apply_compliance,
+              size=apply_size)
+
+
+def apply(effect, value, ctx):
+    if value < 0:
+        raise ValueError(f"effect {effect}: parameter {INFO[effect].parameter} must be >= 0, not {value}")
+    return _APPLY[effect](value, ctx)
+
+
+INFO = {
+    "contacts": EffectInfo(
+        "contacts", "contact_radius_over_Rstar", "-", 0.0, (0.0, 0.1, 0.25, 0.5, 1.0), (0.25, 1.0),
+        False, "curves (contacts do not relax: a second loading rate) and strength",
+        "Cu-Cu contacts between touching neighbours (gap < 0.1 % of d), bonded or not, as linearised "
+        "Hertz-Mindlin springs k_n = 2E*a, k_t = 8G*a, a = value x R*; their number rises with Cu content "
+        "(random close packing)."),
+    "pores": EffectInfo(
+        "pores", "pore_diameter_over_d_mean", "-", 0.0, (0.0, 0.5, 1.0, 2.0), (1.0, 2.0),
+        False, "specimens of one composition at two porosities (density), strength",
+        "Spherical voids of diameter value x d_mean, total volume = the porosity of each composition "
+        "(EXP.csv); bonds whose midpoint lies in a void are removed. Nearly uniform when the porosity is "
+        "the same at every composition: its signal comes from the porosity column."),
+    "coordination": EffectInfo(
+        "coordination", "bond_gap_over_d_mean", "-", 0.0, (0.0, 0.03, 0.06, 0.1, 0.15), (0.06, 0.12),
+        False, "strength and the bond-force map (more bonds near the compression side at high Cu)",
+        "Bonding by proximity: every pair within a surface gap value x d_mean is bonded in addition to the "
+        "Z = 6 network, so Z follows the packing and rises with Cu content."),
+    "bridges": EffectInfo(
+        "bridges", "bridge_gap_exponent", "-", 0.0, (0.0, 0.5, 1.0, 1.5, 2.0), (1.0, 2.0),
+        False, "strength (bridge cross-section) and a second porosity at one Cu content",
+        "Bridge length ~ polymer coating thickness^beta and diameter from the conserved bridge volume: "
+        "bridges shorten as PVB falls, so high-Cu beams stiffen relative to low-Cu ones."),
+    "viscoelastic": EffectInfo(
+        "viscoelastic", "relaxation_strength_E1_over_Einf", "-", 0.0, (0.0, 0.25, 0.5, 1.0), (0.5, 1.0),
+        True, "a second loading rate (10x slower: E falls) and the curve's concavity",
+        "Standard-linear-solid PVB bonds, E(t) = E_inf (1 + beta exp(-t/tau)), tau = the loading time: "
+        "a uniform stiffening that calibration absorbs in E_b; seen in curve shape and rate."),
+    "compliance": EffectInfo(
+        "compliance", "machine_compliance", "m/N", 0.0, (0.0, 5e-6, 1e-5, 2e-5, 4e-5), (1e-5, 3e-5),
+        False, "a deflectometer (midspan deflection) or a second span",
+        "Machine and roller-indentation compliance C in the reported crosshead travel of the real "
+        "specimen (10x Table 1): E_app = E/(1 + C k_specimen), more for stiffer beams."),
+    "size": EffectInfo(
+        "size", "specimen_size_ratio", "-", 1.0, (1.0, 2.0, 5.0, 10.0), (5.0, 10.0),
+        True, "a second specimen size (thickness)",
+        "A specimen value x the simulated beam: E(n) = E_inf (1 - c/n) from solves at two beam sizes; the "
+        "surface layer matters less in a larger beam. Nearly uniform across compositions."),
+}

@@ -1,0 +1,379 @@
+"""The simulator of the gap diagnosis: one composition, one packing seed, one effect -> apparent E.
+
+Static fast path (issue 10, "use the static fast path where it is valid"): the flat-faced reduced beam of
+the generator (generate_beam.generate with generator.flat_faces) at the campaign's scale, its bonded network
+linearised (musen/elastic bond blocks, per-bond E and D), four-point bending on the DEM's supports
+(four frictionless Hertz steel rollers, HertzSupports), the upper rollers driven down in equal steps.
+The reported modulus is what a testing machine gives: eq. (6) in its general four-point form
+E = F a^2 (3L - 4a)/(b h^3 d) with d the load-point travel relative to the supports (the roller travel,
+roller indentation included) and F/d the least-squares slope over the curve's linear part
+(analyse_bending.fit_range, 15-60 % of the peak).
+
+Geometry follows the beam: span = Table 1 support span x scale_x, load points at L/4 from the supports,
+roller radius = Table 1's 0.25 mm x scale_x; b and h are the beam's own (particle extent).
+
+E is reported for the campaign's bond parameters (Table 3: E_b = 6 GPa). The bond part of the stiffness is
+linear in E_b; the steel rollers' Hertz compliance is not, so E(E_b) is proportional to E_b only to the
+extent the indentation is small (a few % of the travel at the default scale): the diagnosis rescales E
+linearly (calibration absorbs the overall level).
+
+DEFAULT_SCALE = (0.3, 0.4, 0.5): beam 1.281 x 0.1024 x 0.1175 mm, ~950 particles at 65.5 vol% Cu
+(~4.3 mean diameters through the depth), span 1.08 mm (span/h = 9.2 as at full scale 15.3 would need
+a longer beam), one baseline solve ~0.4 s, one beam generation ~1.5 s on this machine.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import pickle
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import backend
+from . import effects as fx
+
+def _source_hash(*paths):
+    h = hashlib.sha1()
+    for p in paths:
+        h.update(Path(p).read_bytes())
+    return h.hexdigest()[:10]
+
+
+_HERE = Path(__file__).resolve().parent
+# cache keys change whenever the simulator's code (or the generator's, for beams) changes
+CODE_VERSION = "gap-sim-4-" + _source_hash(_HERE / "simulate.py", _HERE / "effects.py",
+                                           _HERE / "backend.py", backend._static.__file__,
+                                           backend._theory.__file__)
+BEAM_VERSION = "gap-beam-1-" + _source_hash(backend._gen.__file__)
+DEFAULT_SCALE = (0.3, 0.4, 0.5)
+ROLLER_RADIUS_FULL = 0.25e-3            # Table 1 / run_bending default, scaled with the beam's x scale
+TRAVEL_OVER_SPAN = 0.005                # run_bending's default travel
+STEPS = 30
+
+
+@dataclass
+class Campaign:
+    """CAMPAIGN.json with defaults from inputs/ (Tables 1-4)."""
+    calibrate_at: list = field(default_factory=lambda: [0.655])
+    calibrate: list = field(default_factory=lambda: ["E_b"])
+    scale: tuple = DEFAULT_SCALE
+    seeds: list = field(default_factory=lambda: [1, 2, 3])
+    base: str = "inputs/sample_65.5.json"
+
+
+@dataclass
+class SimPoint:
+    cu_vol_frac: float
+    porosity: float
+    effect: str | None
+    value: float | None
+    seed: int
+    E: float
+    strength: float | None
+    curve: tuple | None
+    bond_forces: dict | None
+    info: dict
+
+
+# --------------------------------------------------------------------------- parameters
+
+def base_path(campaign):
+    p = Path(campaign.base)
+    if not p.is_absolute() and not p.exists():
+        p = backend.REPO_ROOT / p
+    if not p.exists():
+        raise FileNotFoundError(f"campaign base parameter file not found: {campaign.base}")
+    return p
+
+
+def composition_params(cu_vol_frac, porosity, campaign):
+    """The base sample's parameters with the composition replaced: copper fraction, porosity and
+    polymer = 1 - Cu - porosity (any composition, not only the five samples of inputs/)."""
+    cu, po = float(cu_vol_frac), float(porosity)
+    if not (0 < cu < 1) or not (0 <= po < 1) or cu + po >= 1:
+        raise ValueError(f"composition: cu_vol_frac {cu} and porosity {po} must be fractions with "
+                         f"cu + porosity < 1")
+    params = backend.load_params(base_path(campaign))
+    params.update(copper_vol_fraction=cu, porosity=po, polymer_vol_fraction=1 - cu - po,
+                  name=f"gap_{cu:.4f}_{po:.4f}", table4_particles=None)
+    params.setdefault("generator", {})["flat_faces"] = True
+    return params
+
+
+def scale3(scale):
+    s = np.atleast_1d(np.asarray(scale, float))
+    s = np.repeat(s, 3) if s.size == 1 else s
+    if s.shape != (3,) or np.any(s <= 0):
+        raise ValueError(f"scale must be one positive number or three, not {scale!r}")
+    return tuple(float(v) for v in s)
+
+
+# --------------------------------------------------------------------------- caching
+
+_MEMO: dict = {}
+
+
+def _key(*parts):
+    version = BEAM_VERSION if parts[0] == "beam" else CODE_VERSION
+    return hashlib.sha1(json.dumps([version, *parts], sort_keys=True, default=str)
+                        .encode()).hexdigest()[:24]
+
+
+def cached(kind, parts, compute, cache_dir=None):
+    """Memoise compute() in memory and, with cache_dir, on disk (pickle keyed by all arguments and
+    CODE_VERSION)."""
+    key = (kind, _key(kind, *parts))
+    if key in _MEMO:
+        return _MEMO[key]
+    path = None
+    if cache_dir is not None:
+        path = Path(cache_dir) / f"{kind}_{key[1]}.pkl"
+        if path.exists():
+            try:
+                with open(path, "rb") as fh:
+                    _MEMO[key] = pickle.load(fh)
+                return _MEMO[key]
+            except Exception:           # a truncated file from an interrupted run: recompute
+                pass
+    val = compute()
+    _MEMO[key] = val
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".tmp{id(val)}")
+        with open(tmp, "wb") as fh:
+            pickle.dump(val, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        tmp.replace(path)
+    return val
+
+
+def clear_memory_cache():
+    _MEMO.clear()
+
+
+# --------------------------------------------------------------------------- beams and networks
+
+def make_beam(cu_vol_frac, seed, scale, campaign, cache_dir=None):
+    """Generated flat-faced beam (positions, radii, bonds of the fixed-Z rule, candidate pairs up to a
+    tenth of a mean diameter for the proximity effects). The packing depends on the copper fraction
+    only (the porosity is not part of the generator), so porosity is not in the key."""
+    sc = scale3(scale)
+    bp = base_path(campaign)
+
+    def compute():
+        params = composition_params(cu_vol_frac, 0.0, campaign)
+        t0 = time.perf_counter()
+        g = backend.generate(params, seed=int(seed), scale=sc)
+        s = g["summary"]
+        return dict(x=g["positions"], r=g["radii"], bonds=g["bonds"], scale=sc, seed=int(seed),
+                    cu_vol_frac=float(cu_vol_frac), params=params,
+                    summary=dict(particles=s["particles"], bonds=s["bonds"],
+                                 mean_coordination=s["mean_coordination"],
+                                 copper_vol_fraction=s["copper_vol_fraction"],
+                                 max_overlap_rel=s["overlaps"]["max_rel"]),
+                    seconds=time.perf_counter() - t0)
+    return cached("beam", [float(cu_vol_frac), int(seed), sc, bp.read_text()], compute, cache_dir)
+
+
+@dataclass
+class Network:
+    """A linearised bonded network: bonds with per-bond E, D; extra 12x12 blocks (contacts)."""
+    x: np.ndarray
+    r: np.ndarray
+    bonds: np.ndarray
+    E: np.ndarray
+    nu: float
+    D: np.ndarray
+    extra_pairs: np.ndarray
+    extra_blocks: np.ndarray
+    info: dict
+
+
+def base_network(beam):
+    b = beam["params"]["bonds"]
+    M = len(beam["bonds"])
+    if b.get("diameter_rule", "min") != "min":
+        raise ValueError("the gap simulator supports the bond diameter_rule 'min' only")
+    return Network(x=beam["x"], r=beam["r"], bonds=beam["bonds"], E=np.full(M, float(b["E_b"])),
+                   nu=float(b["nu_b"]), D=np.full(M, float(b["D_b"])),
+                   extra_pairs=np.zeros((0, 2), int), extra_blocks=np.zeros((0, 12, 12)), info={})
+
+
+def scatter_blocks(n_particles, pairs, blocks):
+    """Global sparse stiffness from 12x12 blocks (DOF order u_i, th_i, u_j, th_j)."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    dof = np.concatenate([6 * i[:, None] + np.arange(6), 6 * j[:, None] + np.arange(6)], axis=1)
+    rows = np.repeat(dof, 12, axis=1).ravel()
+    cols = np.tile(dof, (1, 12)).ravel()
+    n = 6 * n_particles
+    return sp.csr_matrix((blocks.ravel(), (rows, cols)), shape=(n, n))
+
+
+def network_blocks(net):
+    return backend.bond_blocks(net.x, net.r, net.bonds, net.E, net.nu, net.D)
+
+
+def stiffness(net, blocks=None):
+    blocks = network_blocks(net) if blocks is None else blocks
+    pairs, allb = net.bonds, blocks
+    if len(net.extra_pairs):
+        pairs = np.concatenate([net.bonds, net.extra_pairs])
+        allb = np.concatenate([blocks, net.extra_blocks])
+    return scatter_blocks(len(net.x), pairs, allb)
+
+
+# --------------------------------------------------------------------------- four-point bending
+
+def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
+    """Quasi-static four-point bending of `net` on frictionless Hertz rollers (the DEM's supports, as
+    static_beam.four_point_bending_hertz, with the stiffness assembled here so that effects can change
+    it). Returns the machine curve (roller travel, load), E_app (eq. 6 on the roller travel), E_rows
+    (eq. 6 on the travel of the rows under the rollers: indentation excluded), per-bond forces."""
+    t0 = time.perf_counter()
+    x, r = net.x, net.r
+    travel = TRAVEL_OVER_SPAN * span if travel is None else travel
+    geo = backend.roller_geometry(x, r, span, roller_radius)
+    names = ("sup1", "sup2", "load1", "load2")
+    rollers = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))
+               for k in names]
+    low = np.concatenate([geo["sup1"]["rows"], geo["sup2"]["rows"]])
+    up = np.concatenate([geo["load1"]["rows"], geo["load2"]["rows"]])
+    outputs = [(low, 2), (up, 2)]
+    c = backend.hertz_coefficient(r, roller_radius)
+    blocks = network_blocks(net)
+    K = stiffness(net, blocks)
+    base = np.concatenate([geo[k]["rows"] for k in names])
+    axes = np.array([[rl["x"], rl["z"]] for rl in rollers])
+    gap = np.min([np.hypot(x[:, 0] - X, x[:, 2] - Z) - roller_radius - r for X, Z in axes], axis=0)
+    ok = np.where(gap > 2 * travel + 2 * np.mean(r))[0]
+    cen = np.array([geo["xc"], 0.5 * (x[:, 1].min() + x[:, 1].max()),
+                    0.5 * (x[:, 2].min() + x[:, 2].max())])
+    pm = ok[np.argmin(np.linalg.norm(x[ok] - cen, axis=1))]
+    end = cen + [0.45 * (x[:, 0].max() - x[:, 0].min()), 0, 0]
+    pe = ok[np.argmin(np.linalg.norm(x[ok] - end, axis=1))]
+    fixed = [6 * pm, 6 * pm + 1, 6 * pe + 1]      # frictionless rollers leave x, y and the z-turn free
+    model = backend.HertzSupports(K, x, r, rollers, roller_radius, c, fixed, base, outputs)
+    rows = []
+    for d in travel * np.arange(steps + 1) / steps:
+        sol = model.solve(d)
+        fz = sol["contacts"]["f"][:, 1]
+        up_roll = model.pairs[:, 1] >= 2
+        rows.append([d, -fz[up_roll].sum(), *sol["outputs"]])
+    cur = np.array(rows)
+    droll, F = cur[:, 0], cur[:, 1]
+    d_rows = (cur[:, 2] - cur[0, 2]) - (cur[:, 3] - cur[0, 3])
+    xr = {k: geo[k]["x"] for k in names}
+    L = xr["sup2"] - xr["sup1"]
+    a = 0.5 * ((xr["load1"] - xr["sup1"]) + (xr["sup2"] - xr["load2"]))
+    xrow = {k: float(np.mean(x[geo[k]["rows"], 0])) for k in names}
+    L_rows = xrow["sup2"] - xrow["sup1"]
+    a_rows = 0.5 * ((xrow["load1"] - xrow["sup1"]) + (xrow["sup2"] - xrow["load2"]))
+    b, h = geo["b"], geo["h"]
+    out = dict(droll=droll, F=F, d_rows=d_rows, L=L, a=a, b=b, h=h,
+               E_app=modulus_from_curve(droll, F, L, a, b, h),
+               E_rows=modulus_from_curve(d_rows, F, L_rows, a_rows, b, h),
+               particles=len(x), bonds=len(net.bonds), contacts=len(net.extra_pairs),
+               Z=2 * len(net.bonds) / len(x), travel=travel, steps=steps,
+               factor_seconds=model.factor_seconds)
+    if want_bonds:
+        u = model.full_displacement(sol["g_c"])
+        out["bond_forces"] = bond_forces(net, blocks, u)
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+def machine_slope(deflection, F, lo=0.15, hi=0.6):
+    """Least-squares slope dF/dd over the linear part of a curve (fit_range of the DEM analysis)."""
+    sel = backend.fit_range(np.asarray(F), lo, hi)
+    if sel.sum() < 4:
+        raise RuntimeError("load-deflection curve has fewer than 4 points in its linear range")
+    return float(np.polyfit(np.asarray(deflection)[sel], np.asarray(F)[sel], 1)[0])
+
+
+def modulus_from_curve(deflection, F, L, a, b, h):
+    """Eq. (6), general four-point form, with the curve's fitted slope F/d."""
+    return float(backend.modulus_from_load_points(machine_slope(deflection, F), 1.0, L, a, b, h))
+
+
+def bond_forces(net, blocks, u):
+    """Per-bond forces of the solution u: centres (x, z), axial force F_n (tension > 0), shear and
+    bending-moment magnitudes, max normal stress |F_n|/A + M_b R/I (the breakage measure)."""
+    i, j = net.bonds[:, 0], net.bonds[:, 1]
+    ue = np.concatenate([u.reshape(-1, 6)[i], u.reshape(-1, 6)[j]], axis=1)
+    fi = -np.einsum("mab,mb->ma", blocks, ue)[:, :6]        # force and torque on i from the bond
+    d = net.x[i] - net.x[j]
+    n = d / np.linalg.norm(d, axis=1)[:, None]
+    Fn = -np.einsum("ma,ma->m", fi[:, :3], n)                # stretched bond pulls i towards j
+    Ft = np.linalg.norm(fi[:, :3] + (-Fn)[:, None] * n, axis=1)
+    Rb = 0.5 * np.minimum(net.D, 2 * np.minimum(net.r[i], net.r[j]))
+    # bending moment at the bond's midpoint: torque on i minus the shear's lever arm, normal part removed
+    Mi = fi[:, 3:] - np.cross(0.5 * d, fi[:, :3])
+    Mb = np.linalg.norm(Mi - np.einsum("ma,ma->m", Mi, n)[:, None] * n, axis=1)
+    A, I = np.pi * Rb ** 2, np.pi * Rb ** 4 / 4
+    mid = 0.5 * (net.x[i] + net.x[j])
+    return dict(x=mid[:, 0], z=mid[:, 2], y=mid[:, 1], F_n=Fn, F_t=Ft, M_b=Mb,
+                sigma_max=np.abs(Fn) / A + Mb * Rb / I)
+
+
+# --------------------------------------------------------------------------- simulate
+
+def geometry(scale):
+    sx = scale3(scale)[0]
+    span = 3.6e-3 * sx
+    return span, ROLLER_RADIUS_FULL * sx
+
+
+def baseline_solve(cu_vol_frac, seed, campaign, cache_dir=None, scale=None):
+    sc = scale3(campaign.scale if scale is None else scale)
+
+    def compute():
+        bm = make_beam(cu_vol_frac, seed, sc, campaign, cache_dir)
+        span, R = geometry(sc)
+        return bend(base_network(bm), span, R)
+    return cached("solve0", [float(cu_vol_frac), int(seed), sc, base_path(campaign).read_text()],
+                  compute, cache_dir)
+
+
+def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=False,
+             want_bonds=False, cache_dir=None):
+    """Apparent flexural modulus of one composition and packing seed with one effect switched on
+    (effect None or value == INFO[effect].baseline_value: the baseline). Deterministic; cached in
+    memory and under cache_dir."""
+    t0 = time.perf_counter()
+    if effect in (None, "none"):
+        effect, value = None, None
+    elif effect not in fx.EFFECTS:
+        raise ValueError(f"unknown effect {effect!r}; known: {', '.join(fx.EFFECTS)}")
+    else:
+        value = float(value)
+    cu, po, seed = float(cu_vol_frac), float(porosity), int(seed)
+    composition_params(cu, po, campaign)            # validates the composition
+    sc = scale3(campaign.scale)
+    base = baseline_solve(cu, seed, campaign, cache_dir)
+    if effect is None or value == fx.INFO[effect].baseline_value:
+        res = base
+    else:
+        ctx = fx.Context(cu_vol_frac=cu, porosity=po, seed=seed, scale=sc, campaign=campaign,
+                         cache_dir=cache_dir, baseline=base,
+                         beam=lambda: make_beam(cu, seed, sc, campaign, cache_dir),
+                         network=lambda: base_network(make_beam(cu, seed, sc, campaign, cache_dir)),
+                         bend=lambda net: bend(net, *geometry(sc)),
+                         solve_at_scale=lambda c, s, sd: baseline_solve(c, sd, campaign, cache_dir, s))
+        # size: one factor from the calibration composition's seeds
+        extra = [list(campaign.seeds), list(campaign.calibrate_at)] if effect == "size" else []
+        res = cached("solve", [cu, po, effect, value, seed, sc, base_path(campaign).read_text(), extra],
+                     lambda: fx.apply(effect, value, ctx), cache_dir)
+    bm_summary = make_beam(cu, seed, sc, campaign, cache_dir)["summary"]
+    info = dict(particles=res["particles"], bonds=res["bonds"], Z=res["Z"],
+                contacts=res.get("contacts", 0), b=res["b"], h=res["h"], span=res["L"],
+                load_offset=res["a"], E_rows=res["E_rows"], E_baseline=base["E_app"],
+                scale=sc, beam=bm_summary, solve_seconds=res["seconds"],
+                seconds=time.perf_counter() - t0, code_version=CODE_VERSION)
+    info.update(res.get("effect_info", {}))
+    curve = (np.asarray(res["droll"]), np.asarray(res["F"])) if want_curve else None
+    return SimPoint(cu_vol_frac=cu, porosity=po, effect=effect, value=value, seed=seed,
+                    E=float(res["E_app"]), strength=None, curve=curve,
+                    bond_forces=res.get("bond_forces") if want_bonds else None, info=info)
