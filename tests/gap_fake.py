@@ -83,3 +83,10 @@ def write_csv(experiment, path):
         lines.append(f"{c.cu_vol_frac},{c.porosity},{c.E / 1e9:.6g},{c.E_std / 1e9:.6g},{c.n},"
                      f"{c.strength / 1e6:.6g},{c.strength_std / 1e6:.6g}")
     Path(path).write_text("\n".join(lines) + "\n")
+
+
+def make_twin(campaign, effect, magnitude, seed, out_csv):
+    """The fake's twin writer (same signature as liggghts_bpm.gap.twin.make_twin)."""
+    cv = 0.03 + 0.05 * np.random.default_rng(seed + 7).random()
+    effects = [] if effect is None else [(effect, magnitude)]
+    write_csv(fake_experiment(effects, seed, cv=cv, level=0.5 + np.random.default_rng(seed).random()), out_csv)
