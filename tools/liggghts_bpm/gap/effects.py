@@ -410,7 +410,7 @@ INFO = {
         "Standard-linear-solid PVB bonds, E(t) = E_inf (1 + beta exp(-t/tau)), tau = the loading time: "
         "a uniform stiffening that calibration absorbs in E_b; seen in curve shape and rate."),
     "compliance": EffectInfo(
-        "compliance", "machine_compliance", "m/N", 0.0, (0.0, 5e-6, 1e-5, 2e-5, 4e-5), (1e-5, 3e-5),
+        "compliance", "machine_compliance", "m/N", 0.0, (0.0, 1e-5, 2e-5, 4e-5, 8e-5), (2e-5, 6e-5),
         False, "a deflectometer (midspan deflection) or a second span",
         "Machine and roller-indentation compliance C in the reported crosshead travel of the real "
         "specimen (10x Table 1): E_app = E/(1 + C k_specimen), more for stiffer beams."),

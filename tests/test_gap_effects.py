@@ -1,0 +1,155 @@
+"""The effect library of the gap diagnosis (issue 10): each effect, switched on in the simulator, changes the
+apparent modulus in the physically expected direction; at its baseline value it reproduces the baseline
+bit-for-bit; closed forms (series compliance, SLS hereditary integral, E(n) extrapolation, contact springs)
+checked independently of the simulator's own numbers."""
+import numpy as np
+import pytest
+
+from liggghts_bpm.gap import effects as fx
+from liggghts_bpm.gap import simulate as sim
+
+CAMPAIGN = sim.Campaign(seeds=[1])                                  # default scale (~900-1000 particles)
+TINY = sim.Campaign(seeds=[1], scale=(0.2, 0.35, 0.4))              # ~450 particles
+
+
+def E(cu, effect=None, value=None, porosity=0.05, campaign=CAMPAIGN, **kw):
+    return sim.simulate(cu, porosity, effect, value, 1, campaign, **kw)
+
+
+@pytest.mark.parametrize("effect", fx.EFFECTS)
+def test_baseline_value_reproduces_baseline(effect):
+    base = E(0.64, campaign=TINY, want_curve=True)
+    p = E(0.64, effect, fx.INFO[effect].baseline_value, campaign=TINY, want_curve=True)
+    assert p.E == base.E
+    assert np.array_equal(p.curve[1], base.curve[1]) and np.array_equal(p.curve[0], base.curve[0])
+
+
+def test_info_consistent():
+    for name, inf in fx.INFO.items():
+        assert inf.name == name and inf.baseline_value in inf.grid
+        assert len(inf.twin_magnitudes) == 2 and all(m != inf.baseline_value for m in inf.twin_magnitudes)
+    assert set(fx.INFO) == set(fx.EFFECTS)
+
+
+def test_contact_springs_rigid_motion_and_normal_stiffness():
+    x = np.array([[0.0, 0.0, 0.0], [2.0e-5, 1.0e-5, -0.5e-5]])
+    r = np.array([1.3e-5, 1.0e-5])
+    pairs = np.array([[0, 1]])
+    K = fx.contact_blocks(x, r, pairs, 0.2)[0]
+    rng = np.random.default_rng(0)
+    v, w = rng.normal(size=3), rng.normal(size=3)
+    u = np.concatenate([v + np.cross(w, x[0]), w, v + np.cross(w, x[1]), w])
+    assert np.abs(K @ u).max() < 1e-9 * np.abs(K).max() * np.abs(u).max()     # rigid motion: no force
+    n = (x[0] - x[1]) / np.linalg.norm(x[0] - x[1])
+    kn, kt = fx.contact_stiffness(r[0], r[1], 0.2)
+    stretch = np.concatenate([n, np.zeros(3), np.zeros(6)])
+    assert np.allclose(K @ stretch, kn * np.concatenate([n, 0 * n, -n, 0 * n]))
+    Rstar = r[0] * r[1] / (r[0] + r[1])
+    assert kn == pytest.approx(2 * 120e9 / (2 * (1 - 0.34 ** 2)) * 0.2 * Rstar)
+    assert kt / kn == pytest.approx(2 * (1 - 0.34) / (2 - 0.34))          # Mindlin: 2(1 - nu)/(2 - nu)
+
+
+def test_contacts_stiffen_more_where_there_are_more_contacts():
+    lo, hi = E(0.62), E(0.69)
+    clo, chi = E(0.62, "contacts", 0.5), E(0.69, "contacts", 0.5)
+    assert clo.E > 1.2 * lo.E and chi.E > 1.2 * hi.E
+    # random close packing: the contact number per particle rises with copper content
+    assert chi.info["contact_Z"] > clo.info["contact_Z"] + 0.5
+    assert chi.E / hi.E > clo.E / lo.E
+
+
+def test_pores_soften_and_more_porosity_softens_more():
+    base = E(0.655)
+    few = E(0.655, "pores", 1.0, porosity=0.02)
+    many = E(0.655, "pores", 1.0, porosity=0.10)
+    assert many.E < few.E < base.E
+    assert many.info["bonds_removed_fraction"] == pytest.approx(0.10, abs=0.04)
+
+
+def test_coordination_by_proximity_stiffens_high_cu_more():
+    g = 0.1
+    lo, hi = E(0.62), E(0.69)
+    plo, phi = E(0.62, "coordination", g), E(0.69, "coordination", g)
+    assert plo.E >= lo.E and phi.E > hi.E
+    assert phi.info["bonds_added"] > plo.info["bonds_added"]
+    assert phi.E / hi.E > plo.E / lo.E
+
+
+def test_bridges_closed_form_and_direction():
+    s_len, s_vol = fx.bridge_factors(0.62, 0.05, 0.655, 0.05)
+    assert s_len == pytest.approx(((1 + 0.33 / 0.62) ** (1 / 3) - 1) / ((1 + 0.295 / 0.655) ** (1 / 3) - 1))
+    # gap-controlled bridge: k_n ~ V/L^2 stiffens by ~+30 % from 62 to 69 vol% (issue 10: ~36 % for k ~ 1/L)
+    l62, v62 = fx.bridge_factors(0.62, 0.05, 0.655, 0.05)
+    l69, v69 = fx.bridge_factors(0.69, 0.05, 0.655, 0.05)
+    assert (l62 / l69) == pytest.approx(1.36, abs=0.02)
+    # at the reference composition the bridges are the calibrated ones
+    assert E(0.655, "bridges", 1.0).E == E(0.655).E
+    lo, hi = E(0.62), E(0.69)
+    assert E(0.62, "bridges", 1.0).E < lo.E and E(0.69, "bridges", 1.0).E > hi.E
+
+
+def test_compliance_is_series_compliance_and_hurts_stiffer_beams_more():
+    C = 4e-5
+    ratios, ks = [], []
+    for cu in (0.62, 0.69):
+        base = E(cu, want_curve=True)
+        p = E(cu, "compliance", C, want_curve=True)
+        d, F = base.curve
+        k = sim.machine_slope(d, F)                      # the simulated beam's F/d
+        c_sim = p.info["C_sim"]
+        assert p.E / base.E == pytest.approx(1 / (1 + c_sim * k), rel=5e-3)   # E/(1 + C k)
+        assert np.allclose(p.curve[0], d + c_sim * F)                        # reported travel d + C F
+        ratios.append(p.E / base.E)
+        ks.append(k)
+    assert ratios[0] < 1 and ratios[1] < 1
+    assert (ratios[1] < ratios[0]) == (ks[1] > ks[0])
+
+
+def test_sls_hereditary_integral_matches_closed_form():
+    beta, tau, k = 0.8, 0.7, 3.0
+    t = np.linspace(0, 2.0, 41)
+    F = fx.relaxation_response(t, k * t, beta, tau)
+    exact = k * (t + beta * tau * (1 - np.exp(-t / tau)))     # constant-rate loading of a SLS
+    assert np.allclose(F, exact, rtol=1e-12, atol=1e-12)
+
+
+def test_viscoelastic_stiffens_uniformly_within_sls_bounds_and_relaxes_at_a_slower_rate():
+    beta = 0.5
+    for cu in (0.62, 0.69):
+        base = E(cu, want_curve=True)
+        p = E(cu, "viscoelastic", beta, want_curve=True)
+        f = p.E / base.E
+        assert 1 < f < 1 + beta
+        # the baseline curve is nearly straight: the factor is the closed-form SLS secant over the fit range
+        d, F = base.curve
+        t = d / d[-1]
+        closed = F[-1] / t[-1] * (t + beta * fx.TAU_OVER_LOADING_TIME * (1 - np.exp(-t / fx.TAU_OVER_LOADING_TIME)))
+        f_closed = sim.machine_slope(d, closed) / sim.machine_slope(d, F[-1] / t[-1] * t)
+        assert f == pytest.approx(f_closed, rel=0.02)
+        assert p.info["E_second_rate"] < p.E and p.info["curve_concavity"] > 0
+    assert E(0.69, "viscoelastic", beta).E / E(0.69).E == pytest.approx(f, rel=0.02)
+
+
+def test_size_extrapolation_closed_form():
+    E_inf, c = 5.0e9, 1.3
+    n1, n2 = 4.0, 6.0
+    got, Ei, cc = fx.size_extrapolation(E_inf * (1 - c / n1), n1, E_inf * (1 - c / n2), n2, 10.0)
+    assert Ei == pytest.approx(E_inf) and cc == pytest.approx(c)
+    assert got == pytest.approx(E_inf * (1 - c / (10 * n1)))
+
+
+def test_size_larger_specimen_is_stiffer_and_uniform():
+    base_lo, base_hi = E(0.62, campaign=TINY), E(0.69, campaign=TINY)
+    lo, hi = E(0.62, "size", 10.0, campaign=TINY), E(0.69, "size", 10.0, campaign=TINY)
+    assert lo.E > base_lo.E
+    assert lo.E / base_lo.E == pytest.approx(hi.E / base_hi.E, rel=1e-12)
+    assert E(0.62, "size", 2.0, campaign=TINY).E < lo.E
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="unknown effect"):
+        E(0.62, "magic", 1.0)
+    with pytest.raises(ValueError, match="cu_vol_frac"):
+        E(1.2)
+    with pytest.raises(ValueError, match="must be >= 0"):
+        E(0.62, "contacts", -1.0)

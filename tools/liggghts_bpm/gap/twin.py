@@ -1,0 +1,121 @@
+"""Pseudo-experiments ("twins") for the blind proof of the gap diagnosis (issue 10).
+
+make_twin runs the full simulator with one effect switched on at a magnitude at the five Table 4 compositions,
+on packings the diagnosis never sees (seeds 1000 + 10 seed + k), adds realistic specimen scatter and an arbitrary
+overall level, and writes EXP.csv (columns cu_vol_frac,porosity,E_GPa,E_std_GPa,n,curve_file) with one
+representative force-deflection curve per composition beside it (deflection_m,force_N: the roller travel relative
+to the supports as the machine reports it, compliance included). The files name neither the effect nor the
+magnitude; the answers are returned (and written to answers_json when given), never put beside the CSV.
+
+Scatter model: each composition has n = 3..5 specimens; the composition's modulus is the mean over 3 packings of
+the twin's own seeds (the simulator's packing scatter enters the twin's means, ~3 %), each specimen that mean times
+a lognormal specimen factor exp(s z), s drawn once per twin in [0.03, 0.07] (CV 3-7 %: the real specimens are
+~10x the simulated beam, so the tiny beams' packing scatter, CV up to ~8 %, is not used per specimen). Overall level: every E and force multiplied by a
+factor drawn log-uniformly in [0.3, 3] (a real experiment is not on the model's scale).
+Porosity: 0.05 at every composition, except for the `pores` effect, where it is drawn per composition in
+[0.03, 0.08] (the pores' signal is the porosity column).
+Strengths: not written in this landing (the static fast path has no strength path).
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import effects as fx
+from .simulate import simulate
+
+TWIN_COMPOSITIONS = (0.62, 0.64, 0.655, 0.67, 0.69)
+PACKINGS = 3
+LEVEL_RANGE = (0.3, 3.0)
+SPECIMEN_SIGMA_RANGE = (0.03, 0.07)
+PORE_POROSITY_RANGE = (0.03, 0.08)
+
+
+def twin_seeds(seed, packings=PACKINGS):
+    """Packing seeds of a twin: disjoint from a campaign's small seeds (1, 2, 3 by default)."""
+    return [1000 + 10 * int(seed) + k for k in range(packings)]
+
+
+def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, compositions=TWIN_COMPOSITIONS,
+              cache_dir=None):
+    """Write a twin EXP.csv (+ curve files) for `effect` (None/"none": no effect) at `magnitude`; returns
+    the answers dict (effect, magnitude, level, porosity, noise-free E per composition)."""
+    if effect in (None, "none"):
+        effect, magnitude = None, None
+    elif effect not in fx.EFFECTS:
+        raise ValueError(f"unknown effect {effect!r}; known: {', '.join(fx.EFFECTS)} or none")
+    else:
+        magnitude = float(magnitude)
+    rng = np.random.default_rng([int(seed), 271828])
+    level = float(np.exp(rng.uniform(*np.log(LEVEL_RANGE))))
+    sigma = float(rng.uniform(*SPECIMEN_SIGMA_RANGE))
+    seeds = twin_seeds(seed)
+    twin_campaign = dataclasses.replace(campaign, seeds=seeds)
+    out_csv = Path(out_csv)
+    out_csv.parent.mkdir(parents=True, exist_ok=True)
+    rows, truth = [], []
+    for ci, cu in enumerate(compositions):
+        porosity = float(np.round(rng.uniform(*PORE_POROSITY_RANGE), 4)) if effect == "pores" else 0.05
+        n = int(rng.integers(3, 6))
+        points = [simulate(cu, porosity, effect, magnitude, s, twin_campaign, want_curve=(k == 0),
+                           cache_dir=cache_dir) for k, s in enumerate(seeds)]
+        factors = np.exp(sigma * rng.standard_normal(n))
+        E_mean = float(np.mean([p.E for p in points]))
+        E_spec = E_mean * factors * level
+        d, F = points[0].curve
+        curve_name = f"{out_csv.stem}_curve_{ci + 1}.csv"
+        # the representative specimen: packing 1's curve on the specimen's level
+        write_curve(out_csv.parent / curve_name, d, F * (E_spec[0] / points[0].E))
+        rows.append(dict(cu_vol_frac=cu, porosity=porosity, E_GPa=E_spec.mean() / 1e9,
+                         E_std_GPa=E_spec.std(ddof=1) / 1e9, n=n, curve_file=curve_name))
+        truth.append(dict(cu_vol_frac=cu, porosity=porosity,
+                          E_model_GPa=E_mean / 1e9, E_true_GPa=E_mean * level / 1e9))
+    with open(out_csv, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n", "curve_file"])
+        for r in rows:
+            w.writerow([f"{r['cu_vol_frac']:.4f}", f"{r['porosity']:.4f}", f"{r['E_GPa']:.6g}",
+                        f"{r['E_std_GPa']:.6g}", r["n"], r["curve_file"]])
+    answers = dict(effect=effect, magnitude=magnitude, seed=int(seed), level=level, specimen_sigma=sigma,
+                   packing_seeds=seeds, compositions=truth,
+                   parameter=None if effect is None else fx.INFO[effect].parameter,
+                   identifiable_from_moduli=None if effect is None else not fx.INFO[effect].scales_uniformly)
+    if answers_json:
+        Path(answers_json).write_text(json.dumps(answers, indent=2) + "\n")
+    return answers
+
+
+def write_curve(path, deflection, force):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["deflection_m", "force_N"])
+        for d, f in zip(deflection, force):
+            w.writerow([f"{d:.6e}", f"{f:.6e}"])
+
+
+# the twins shipped in tests/data/gap/ (names that do not reveal the effect; answers in tests/data/gap_answers.json)
+SHIPPED = (("twin_01", "bridges", 2.0, 11), ("twin_02", None, None, 12), ("twin_03", "compliance", 6e-5, 13),
+           ("twin_04", "contacts", 1.0, 14), ("twin_05", "viscoelastic", 1.0, 15), ("twin_06", "pores", 2.0, 16),
+           ("twin_07", "coordination", 0.12, 17), ("twin_08", None, None, 18), ("twin_09", "size", 10.0, 19))
+
+
+def make_shipped_twins(out_dir, answers_json, campaign=None, cache_dir=None, names=None):
+    """Regenerate the shipped twin set (tests/data/gap/<name>/EXP.csv) and its answers file."""
+    from .simulate import Campaign
+    campaign = Campaign() if campaign is None else campaign
+    answers = {}
+    p = Path(answers_json)
+    if p.exists():
+        answers = json.loads(p.read_text())
+    for name, effect, mag, seed in SHIPPED:
+        if names and name not in names:
+            continue
+        answers[name] = make_twin(campaign, effect, mag, seed, Path(out_dir) / name / "EXP.csv",
+                                  cache_dir=cache_dir)
+        answers[name]["csv"] = f"{name}/EXP.csv"
+        p.write_text(json.dumps(answers, indent=2, sort_keys=True) + "\n")
+    return answers
