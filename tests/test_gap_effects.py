@@ -153,3 +153,19 @@ def test_bad_input():
         E(1.2)
     with pytest.raises(ValueError, match="must be >= 0"):
         E(0.62, "contacts", -1.0)
+
+
+def test_second_measurement_span_and_rate():
+    # a shorter span makes the specimen stiffer (k ~ 1/L^3): the same compliance costs more modulus
+    r1 = E(0.655, "compliance", 4e-5).E / E(0.655).E
+    m = dict(span_factor=0.7)
+    r07 = E(0.655, "compliance", 4e-5, measurement=m).E / E(0.655, measurement=m).E
+    assert r07 < r1 < 1
+    # a 10x slower test of the viscoelastic beam is what the first test predicts for it
+    v = E(0.655, "viscoelastic", 0.5)
+    slow = E(0.655, "viscoelastic", 0.5, measurement=dict(rate_factor=fx.SECOND_RATE))
+    assert slow.E == pytest.approx(v.info["E_second_rate"], rel=1e-12) and slow.E < v.E
+    # elastic effects do not see the rate
+    assert E(0.655, "contacts", 0.25, measurement=dict(rate_factor=0.1)).E == E(0.655, "contacts", 0.25).E
+    with pytest.raises(ValueError, match="span_factor"):
+        E(0.655, measurement=dict(span_factor=3.0))

@@ -51,6 +51,8 @@ class Context:
     network: Callable
     bend: Callable
     solve_at_scale: Callable
+    span_factor: float = 1.0          # second measurement: support span x this
+    rate_factor: float = 1.0          # second measurement: crosshead speed x this
 
 
 # material constants (Table 2) and the full-size specimen (the paper: the simulated beam is ~10x smaller)
@@ -269,10 +271,10 @@ def apply_viscoelastic(value, ctx):
     calibrated bond modulus, tau the test's loading time; parameter beta = E_1/E_inf."""
     from .simulate import modulus_from_curve
     b = ctx.baseline
-    Fv = viscoelastic_curve(b["droll"], b["F"], value)
+    Fv = viscoelastic_curve(b["droll"], b["F"], value, 1.0 / ctx.rate_factor)
     res = dict(b, F=Fv, E_app=modulus_from_curve(b["droll"], Fv, b["L"], b["a"], b["b"], b["h"]),
                E_rows=modulus_from_curve(b["d_rows"], Fv, b["L"], b["a"], b["b"], b["h"]))
-    Fs = viscoelastic_curve(b["droll"], b["F"], value, 1.0 / SECOND_RATE)
+    Fs = viscoelastic_curve(b["droll"], b["F"], value, 1.0 / (SECOND_RATE * ctx.rate_factor))
     E_slow = modulus_from_curve(b["droll"], Fs, b["L"], b["a"], b["b"], b["h"])
     res["effect_info"] = dict(E_second_rate=E_slow, second_rate_factor=SECOND_RATE,
                               second_rate_difference_rel=E_slow / res["E_app"] - 1,
@@ -305,12 +307,12 @@ def beam_geometry_stiffness(L, a, b, h):
     return b * h ** 3 / (a ** 2 * (3 * L - 4 * a))
 
 
-def specimen_compliance_scale(L, a, b, h):
+def specimen_compliance_scale(L, a, b, h, span_factor=1.0):
     """C_sim/C: the simulated beam is smaller than the tested specimen (SPECIMEN_OVER_TABLE1 x Table 1),
     so a machine compliance C of the real test is the relative compliance C k_specimen; on the simulated
     beam (stiffness k_sim) the same relative compliance is C k_spec/k_sim."""
     s = SPECIMEN_OVER_TABLE1
-    Ls, bs, hs = TABLE1["span"] * s, TABLE1["width"] * s, TABLE1["height"] * s
+    Ls, bs, hs = TABLE1["span"] * s * span_factor, TABLE1["width"] * s, TABLE1["height"] * s
     return beam_geometry_stiffness(Ls, Ls / 4, bs, hs) / beam_geometry_stiffness(L, a, b, h)
 
 
@@ -320,11 +322,11 @@ def apply_compliance(value, ctx):
     stiffer beams)."""
     from .simulate import modulus_from_curve
     b = ctx.baseline
-    c_sim = value * specimen_compliance_scale(b["L"], b["a"], b["b"], b["h"])
+    c_sim = value * specimen_compliance_scale(b["L"], b["a"], b["b"], b["h"], ctx.span_factor)
     d_meas = np.asarray(b["droll"]) + c_sim * np.asarray(b["F"])
     res = dict(b, droll=d_meas, E_app=modulus_from_curve(d_meas, b["F"], b["L"], b["a"], b["b"], b["h"]))
-    k_spec = b["E_app"] * beam_geometry_stiffness(TABLE1["span"] * SPECIMEN_OVER_TABLE1,
-                                                  TABLE1["span"] * SPECIMEN_OVER_TABLE1 / 4,
+    Ls = TABLE1["span"] * SPECIMEN_OVER_TABLE1 * ctx.span_factor
+    k_spec = b["E_app"] * beam_geometry_stiffness(Ls, Ls / 4,
                                                   TABLE1["width"] * SPECIMEN_OVER_TABLE1,
                                                   TABLE1["height"] * SPECIMEN_OVER_TABLE1)
     res["effect_info"] = dict(C_sim=c_sim, C_times_k_specimen=value * k_spec)

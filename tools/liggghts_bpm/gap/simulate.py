@@ -320,28 +320,48 @@ def bond_forces(net, blocks, u):
 
 # --------------------------------------------------------------------------- simulate
 
-def geometry(scale):
+def geometry(scale, span_factor=1.0):
+    """Support span (Table 1's 3.6 mm x scale_x x span_factor) and roller radius (0.25 mm x scale_x)."""
     sx = scale3(scale)[0]
-    span = 3.6e-3 * sx
+    span = 3.6e-3 * sx * span_factor
     return span, ROLLER_RADIUS_FULL * sx
 
 
-def baseline_solve(cu_vol_frac, seed, campaign, cache_dir=None, scale=None):
+MEASUREMENT_KEYS = {"span_factor": (0.5, 1.15), "rate_factor": (1e-3, 1e3)}
+
+
+def check_measurement(measurement):
+    """A second measurement: {"span_factor": f} (support span x f, load points at L/4, same rollers;
+    f in [0.5, 1.15]: the beam must hold the span) and/or {"rate_factor": q} (crosshead speed x q; only
+    rate-dependent effects respond)."""
+    m = dict(span_factor=1.0, rate_factor=1.0)
+    for k, v in (measurement or {}).items():
+        if k not in MEASUREMENT_KEYS:
+            raise ValueError(f"measurement: unknown key {k!r} (known: {', '.join(MEASUREMENT_KEYS)})")
+        lo, hi = MEASUREMENT_KEYS[k]
+        if not lo <= float(v) <= hi:
+            raise ValueError(f"measurement: {k} = {v} outside [{lo}, {hi}]")
+        m[k] = float(v)
+    return m
+
+
+def baseline_solve(cu_vol_frac, seed, campaign, cache_dir=None, scale=None, span_factor=1.0):
     sc = scale3(campaign.scale if scale is None else scale)
 
     def compute():
         bm = make_beam(cu_vol_frac, seed, sc, campaign, cache_dir)
-        span, R = geometry(sc)
+        span, R = geometry(sc, span_factor)
         return bend(base_network(bm), span, R)
-    return cached("solve0", [float(cu_vol_frac), int(seed), sc, base_path(campaign).read_text()],
-                  compute, cache_dir)
+    return cached("solve0", [float(cu_vol_frac), int(seed), sc, base_path(campaign).read_text(),
+                             float(span_factor)], compute, cache_dir)
 
 
 def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=False,
-             want_bonds=False, cache_dir=None):
+             want_bonds=False, cache_dir=None, measurement=None):
     """Apparent flexural modulus of one composition and packing seed with one effect switched on
     (effect None or value == INFO[effect].baseline_value: the baseline). Deterministic; cached in
-    memory and under cache_dir."""
+    memory and under cache_dir. measurement: a second test set-up (check_measurement: span_factor,
+    rate_factor) for the separating measurement; None = the campaign's test."""
     t0 = time.perf_counter()
     if effect in (None, "none"):
         effect, value = None, None
@@ -352,25 +372,28 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
     cu, po, seed = float(cu_vol_frac), float(porosity), int(seed)
     composition_params(cu, po, campaign)            # validates the composition
     sc = scale3(campaign.scale)
-    base = baseline_solve(cu, seed, campaign, cache_dir)
+    meas = check_measurement(measurement)
+    sf = meas["span_factor"]
+    base = baseline_solve(cu, seed, campaign, cache_dir, span_factor=sf)
     if effect is None or value == fx.INFO[effect].baseline_value:
         res = base
     else:
         ctx = fx.Context(cu_vol_frac=cu, porosity=po, seed=seed, scale=sc, campaign=campaign,
-                         cache_dir=cache_dir, baseline=base,
+                         cache_dir=cache_dir, baseline=base, span_factor=sf,
+                         rate_factor=meas["rate_factor"],
                          beam=lambda: make_beam(cu, seed, sc, campaign, cache_dir),
                          network=lambda: base_network(make_beam(cu, seed, sc, campaign, cache_dir)),
-                         bend=lambda net: bend(net, *geometry(sc)),
-                         solve_at_scale=lambda c, s, sd: baseline_solve(c, sd, campaign, cache_dir, s))
+                         bend=lambda net: bend(net, *geometry(sc, sf)),
+                         solve_at_scale=lambda c, s, sd: baseline_solve(c, sd, campaign, cache_dir, s, sf))
         # size: one factor from the calibration composition's seeds
         extra = [list(campaign.seeds), list(campaign.calibrate_at)] if effect == "size" else []
-        res = cached("solve", [cu, po, effect, value, seed, sc, base_path(campaign).read_text(), extra],
+        res = cached("solve", [cu, po, effect, value, seed, sc, base_path(campaign).read_text(), extra, meas],
                      lambda: fx.apply(effect, value, ctx), cache_dir)
     bm_summary = make_beam(cu, seed, sc, campaign, cache_dir)["summary"]
     info = dict(particles=res["particles"], bonds=res["bonds"], Z=res["Z"],
                 contacts=res.get("contacts", 0), b=res["b"], h=res["h"], span=res["L"],
                 load_offset=res["a"], E_rows=res["E_rows"], E_baseline=base["E_app"],
-                scale=sc, beam=bm_summary, solve_seconds=res["seconds"],
+                scale=sc, beam=bm_summary, measurement=meas, solve_seconds=res["seconds"],
                 seconds=time.perf_counter() - t0, code_version=CODE_VERSION)
     info.update(res.get("effect_info", {}))
     curve = (np.asarray(res["droll"]), np.asarray(res["F"])) if want_curve else None

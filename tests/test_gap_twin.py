@@ -1,0 +1,80 @@
+"""Twins of the gap diagnosis: the EXP.csv format of issue 10, blindness (nothing names the effect), scatter and
+level as documented, determinism; the shipped set in tests/data/gap/ with its answers file."""
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from liggghts_bpm.gap import effects as fx
+from liggghts_bpm.gap import simulate as sim
+from liggghts_bpm.gap import twin
+
+DATA = Path(__file__).resolve().parent / "data"
+HEADER = ["cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n", "curve_file"]
+TINY = sim.Campaign(seeds=[1], scale=(0.2, 0.35, 0.4))
+
+
+def read_csv(path):
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], [dict(zip(rows[0], r)) for r in rows[1:]]
+
+
+def check_twin_csv(path, effect):
+    header, rows = read_csv(path)
+    assert header == HEADER
+    text = Path(path).read_text().lower()
+    assert not any(name in text for name in fx.EFFECTS)              # blind: no effect named
+    assert [float(r["cu_vol_frac"]) for r in rows] == list(twin.TWIN_COMPOSITIONS)
+    for r in rows:
+        n, E, s = int(r["n"]), float(r["E_GPa"]), float(r["E_std_GPa"])
+        assert 3 <= n <= 5 and E > 0 and 0 < s < 0.25 * E
+        por = float(r["porosity"])
+        if effect == "pores":
+            assert 0.03 <= por <= 0.08
+        else:
+            assert por == 0.05
+        d, F = np.loadtxt(Path(path).parent / r["curve_file"], delimiter=",", skiprows=1, unpack=True)
+        assert open(Path(path).parent / r["curve_file"]).readline().strip() == "deflection_m,force_N"
+        assert d[0] == 0 and np.all(np.diff(d) > 0) and F[-1] > 0 and np.all(np.diff(F) > 0)
+    return rows
+
+
+def test_shipped_twins_and_answers():
+    answers = json.loads((DATA / "gap_answers.json").read_text())
+    effects = {a["effect"] for a in answers.values()}
+    assert set(fx.EFFECTS) <= effects and None in effects
+    assert sum(a["effect"] is None for a in answers.values()) >= 2
+    for name, a in answers.items():
+        rows = check_twin_csv(DATA / "gap" / a["csv"], a["effect"])
+        assert 0.3 <= a["level"] <= 3.0
+        for r, t in zip(rows, a["compositions"]):
+            # the twin's mean is the level times the model's noise-free mean, up to the specimen scatter
+            se = float(r["E_std_GPa"]) / np.sqrt(int(r["n"]))
+            assert abs(float(r["E_GPa"]) - t["E_true_GPa"]) < 5 * se + 1e-9
+            assert t["E_true_GPa"] == pytest.approx(t["E_model_GPa"] * a["level"])
+
+
+def test_make_twin_format_determinism_and_seed(tmp_path):
+    comps = (0.62, 0.69)
+    a1 = twin.make_twin(TINY, "compliance", 6e-5, 3, tmp_path / "a" / "EXP.csv", compositions=comps)
+    a2 = twin.make_twin(TINY, "compliance", 6e-5, 3, tmp_path / "b" / "EXP.csv", compositions=comps)
+    assert (tmp_path / "a" / "EXP.csv").read_text() == (tmp_path / "b" / "EXP.csv").read_text()
+    assert a1["level"] == a2["level"] and 0.3 <= a1["level"] <= 3.0
+    assert all(s >= 1000 for s in a1["packing_seeds"])          # never the diagnosis's own packings
+    b = twin.make_twin(TINY, "none", None, 4, tmp_path / "c" / "EXP.csv", compositions=comps)
+    assert b["effect"] is None and b["level"] != a1["level"]
+    header, rows = read_csv(tmp_path / "a" / "EXP.csv")
+    assert header == HEADER and len(rows) == 2
+    # the curve is the machine's: compliance included (its slope gives the twin's modulus scale)
+    d, F = np.loadtxt(tmp_path / "a" / rows[0]["curve_file"], delimiter=",", skiprows=1, unpack=True)
+    p = sim.simulate(0.62, 0.05, "compliance", 6e-5, a1["packing_seeds"][0],
+                     twin.dataclasses.replace(TINY, seeds=a1["packing_seeds"]), want_curve=True)
+    assert np.allclose(d, p.curve[0], rtol=1e-6)
+
+
+def test_make_twin_rejects_unknown_effect(tmp_path):
+    with pytest.raises(ValueError, match="unknown effect"):
+        twin.make_twin(TINY, "gravity", 1.0, 1, tmp_path / "EXP.csv")
