@@ -93,6 +93,9 @@ def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos
                                       cache_dir=cache_dir)
     t_sim = time.perf_counter() - t0
     diag = inference.diagnose(experiment, spec, tables, infos, cal_rows)
+    if diag.next_measurement is not None:
+        progress.say("predicting the separating measurement")
+        inference.candidate_predictions(experiment, campaign, simulate, diag, cache_dir=cache_dir)
     plot_curves = None
     if curves and experiment.has_curves:
         progress.say("curves")

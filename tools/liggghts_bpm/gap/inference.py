@@ -814,3 +814,46 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
         else:
             a["curve_evidence"] = "The curves show no sign of it."
     return dict(table=table, evidence=evidence, mismatch_at=mismatch, explaining=explaining, summary=summary), plot
+
+
+def candidate_predictions(experiment, campaign, simulate, diag, cache_dir=None):
+    """What each ambiguous candidate predicts for measurements not in EXP.csv, from the simulator at its fitted
+    value: the curve shape (toe, secant/tangent) at the lowest and highest Cu content, and whatever second
+    measurement the effect reports in SimPoint.info['effect_info'] (e.g. E at a second loading rate)."""
+    if diag.next_measurement is None:
+        return None
+    kw = {} if cache_dir is None else {"cache_dir": cache_dir}
+    seed = list(campaign.seeds)[0]
+    values = {r["effect"]: r["value"] for r in diag.ranking}
+    ends = [experiment.compositions[0], experiment.compositions[-1]]
+    out = []
+    for name in diag.next_measurement["candidates"]:
+        v = values.get(name)
+        if v is None:
+            continue
+        item = dict(effect=name, value=v, curve=[], second_measurements={})
+        for comp in ends:
+            p = simulate(comp.cu_vol_frac, comp.porosity, name, float(v), seed, campaign, want_curve=True, **kw)
+            f = curve_features(*p.curve) if getattr(p, "curve", None) is not None else None
+            if f is not None:
+                item["curve"].append(dict(cu_vol_frac=comp.cu_vol_frac, toe=f["toe"], secant_ratio=f["secant_ratio"]))
+            extra = (getattr(p, "info", None) or {}).get("effect_info") or {}
+            for k, x in extra.items():
+                if isinstance(x, (int, float)) and ("second" in k or "concavity" in k or "rate" in k):
+                    item["second_measurements"].setdefault(k, []).append(dict(cu_vol_frac=comp.cu_vol_frac,
+                                                                             value=float(x)))
+        out.append(item)
+    lines = []
+    if len(out) >= 2:
+        for a, b in zip(out[:-1], out[1:]):
+            for ca, cb in zip(a["curve"], b["curve"]):
+                lines.append(f"curves at {100 * ca['cu_vol_frac']:.1f} vol.% Cu: {a['effect']} predicts toe "
+                             f"{ca['toe']:.3f}, secant/tangent {ca['secant_ratio']:.3f}; {b['effect']} toe "
+                             f"{cb['toe']:.3f}, secant/tangent {cb['secant_ratio']:.3f}")
+    for it in out:
+        for k, vals in it["second_measurements"].items():
+            lines.append(f"{it['effect']}: {k} = " + ", ".join(f"{x['value']:.3g} at {100 * x['cu_vol_frac']:.1f} %"
+                                                              for x in vals))
+    diag.next_measurement["simulated"] = out
+    diag.next_measurement["predicted"] = lines
+    return out

@@ -327,8 +327,8 @@ def write_markdown(d, out_dir, figures):
             for q, vals in pd["relative_difference_vs_cu"].items():
                 L.append(f"- {pd['pair'][0]} vs {pd['pair'][1]}, {q}: level-free difference per composition "
                          + ", ".join(f"{100 * v:+.1f} %" for v in vals))
-            if pd.get("other"):
-                L.append(f"- {pd['other']}")
+        for line in n.get("predicted", []):
+            L.append(f"- {line}")
         L.append("")
     if d.get("two_effects"):
         t = d["two_effects"]

@@ -1,0 +1,150 @@
+"""`gap diagnose` end to end on the real simulator: verdicts on the shipped twins (tests/data/gap/, answers in
+tests/data/gap_answers.json, read only here), the command line on one twin, malformed inputs -> exit 2.
+
+Runtime: every twin of tests/data/gap/ shares the Table 4 compositions, so the diagnosis's simulations are run
+once per session (reduced campaign: two packing seeds) into a session cache folder and reused by every twin and
+by the command-line run.
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT / "tests" / "data" / "gap"
+ANSWERS = ROOT / "tests" / "data" / "gap_answers.json"
+CLI = [sys.executable if "python3" in Path(sys.executable).name else "/usr/bin/python3", "-m",
+       "liggghts_bpm.gap.cli", "gap"]
+CAMPAIGN = {"seeds": [1, 2]}  # reduced: two packing seeds (the default is three)
+
+
+def answers():
+    if not ANSWERS.is_file():
+        return {}
+    raw = json.loads(ANSWERS.read_text())
+    return raw.get("twins", raw) if isinstance(raw, dict) else {}
+
+
+def twin_csv(name):
+    p = DATA / name
+    return p if p.suffix == ".csv" else p / "EXP.csv"
+
+
+TWINS = sorted(answers())
+
+
+def env():
+    return dict(os.environ, PYTHONPATH=str(ROOT / "tools"))
+
+
+@pytest.fixture(scope="session")
+def session_cache(tmp_path_factory):
+    root = tmp_path_factory.mktemp("gap")
+    camp = root / "CAMPAIGN.json"
+    camp.write_text(json.dumps(CAMPAIGN))
+    return dict(root=root, campaign=camp, cache=root / "cache", memo={})
+
+
+@pytest.fixture(scope="session")
+def diagnosed(session_cache):
+    """Diagnose every shipped twin once (in process, shared memo + disk cache)."""
+    from liggghts_bpm.gap.cli import diagnose_files
+    out = {}
+    for name in TWINS:
+        out[name] = diagnose_files(twin_csv(name), session_cache["campaign"], session_cache["root"] / name,
+                                   memo=session_cache["memo"], cache_dir=session_cache["cache"], bonds=False)
+    return out
+
+
+def expected_ok(answer, d):
+    effect = answer.get("effect")
+    if effect in (None, "none"):
+        return d["verdict"] == "none"
+    if not answer.get("identifiable", True):
+        return d["verdict"] in ("none", "ambiguous") or effect in [a["effect"] for a in d["absorbed"]]
+    return d["verdict"] == effect or (d["verdict"] == "ambiguous" and effect in d["candidates"])
+
+
+@pytest.mark.skipif(not TWINS, reason="no shipped twins in tests/data/gap")
+@pytest.mark.parametrize("name", TWINS)
+def test_verdict_on_shipped_twin(diagnosed, name):
+    a = answers()[name]
+    d = diagnosed[name]
+    assert expected_ok(a, d), f"{name}: truth {a}, verdict {d['verdict']} candidates {d['candidates']}"
+    for key in ("verdict", "effect", "parameter", "value", "candidates", "next_measurement", "ranking",
+                "gap_before", "gap_after", "per_composition"):
+        assert key in d
+    if a.get("effect") not in (None, "none") and d["verdict"] == a["effect"]:
+        assert d["gap_after"]["E"]["rms"] < d["gap_before"]["E"]["rms"]
+    if d["verdict"] == "ambiguous":
+        assert len(d["candidates"]) >= 2 and d["next_measurement"]["summary"]
+
+
+@pytest.mark.skipif(not TWINS, reason="no shipped twins in tests/data/gap")
+def test_cli_end_to_end_on_one_twin(diagnosed, session_cache, tmp_path):
+    name = TWINS[0]
+    out = tmp_path / "diag"
+    proc = subprocess.run(CLI + ["diagnose", "--experiment", str(twin_csv(name)), "--campaign",
+                                 str(session_cache["campaign"]), "--out", str(out), "--cache-dir",
+                                 str(session_cache["cache"]), "--json"],
+                          cwd=ROOT, env=env(), capture_output=True, text=True, timeout=1200)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    d = json.loads(proc.stdout)
+    assert d["verdict"] == diagnosed[name]["verdict"]          # deterministic, same as in process
+    assert (out / "diagnosis.json").is_file() and (out / "report.md").is_file()
+    report = (out / "report.md").read_text()
+    assert report.index("Verdict") < report.index("## Which unmodelled effect")  # the verdict comes first
+    for png in ("E_vs_cu.png", "residual_z.png", "ranking.png"):
+        assert (out / png).stat().st_size > 1000 and png in report
+    assert "[gap diagnose]" in proc.stderr and "ETA" in proc.stderr
+
+
+def run_cli(args):
+    return subprocess.run(CLI + args, cwd=ROOT, env=env(), capture_output=True, text=True, timeout=120)
+
+
+GOOD = ("cu_vol_frac,porosity,E_GPa,E_std_GPa,n\n0.62,0.05,4.0,0.2,3\n0.655,0.05,5.0,0.3,4\n"
+        "0.69,0.05,7.0,0.4,5\n")
+
+
+@pytest.mark.parametrize("text,row,column", [
+    (GOOD.replace("0.655,0.05,5.0", "0.655,0.05,five"), 3, "E_GPa"),
+    (GOOD.replace("0.69,0.05", "69,0.05"), 4, "cu_vol_frac"),
+    (GOOD.replace("0.62,0.05,4.0,0.2", "0.62,0.05,4.0,-0.2"), 2, "E_std_GPa"),
+    (GOOD.replace(",n\n", ",count\n"), 1, "n"),
+])
+def test_malformed_experiment_exits_2_naming_row_and_column(tmp_path, text, row, column):
+    p = tmp_path / "EXP.csv"
+    p.write_text(text)
+    proc = run_cli(["diagnose", "--experiment", str(p), "--out", str(tmp_path / "o")])
+    assert proc.returncode == 2
+    assert str(p) in proc.stderr and f"row {row}" in proc.stderr and f"'{column}'" in proc.stderr
+    assert not (tmp_path / "o" / "diagnosis.json").exists()
+
+
+def test_missing_curve_file_and_absent_calibration_exit_2(tmp_path):
+    p = tmp_path / "EXP.csv"
+    p.write_text(GOOD.replace(",n\n", ",n,curve_file\n").replace("0.2,3\n", "0.2,3,gone.csv\n"))
+    proc = run_cli(["diagnose", "--experiment", str(p), "--out", str(tmp_path / "o")])
+    assert proc.returncode == 2 and "row 2" in proc.stderr and "gone.csv" in proc.stderr
+    p.write_text(GOOD.replace("0.655,0.05,5.0,0.3,4\n", ""))
+    proc = run_cli(["diagnose", "--experiment", str(p), "--out", str(tmp_path / "o")])
+    assert proc.returncode == 2 and "0.655" in proc.stderr and "absent" in proc.stderr
+    p.write_text(GOOD.splitlines()[0] + "\n" + GOOD.splitlines()[1] + "\n")
+    proc = run_cli(["diagnose", "--experiment", str(p), "--out", str(tmp_path / "o")])
+    assert proc.returncode == 2 and "fewer than two" in proc.stderr
+
+
+def test_campaign_unknown_key_and_unknown_effect_exit_2(tmp_path):
+    p = tmp_path / "EXP.csv"
+    p.write_text(GOOD)
+    c = tmp_path / "CAMPAIGN.json"
+    c.write_text(json.dumps({"seeds": [1, 2], "calibrate_on": [0.655]}))
+    proc = run_cli(["diagnose", "--experiment", str(p), "--campaign", str(c), "--out", str(tmp_path / "o")])
+    assert proc.returncode == 2 and "'calibrate_on'" in proc.stderr and "unknown key" in proc.stderr
+    proc = run_cli(["twin", "--effect", "gremlins", "--magnitude", "1", "--out", str(tmp_path / "t.csv")])
+    assert proc.returncode == 2 and "gremlins" in proc.stderr
