@@ -50,17 +50,29 @@ def noise(cu, seed, cv):
     return 1.0 + cv * rng.standard_normal()
 
 
+def fake_curve(E, effect, value, seed, cu):
+    """Force-deflection curve: linear with a small packing-dependent toe; `level` softens it before the peak
+    (F = k d (1 - c d / d_max), c = value / 2: the curve evidence of the absorbed effect)."""
+    d = np.linspace(0.0, 5e-6, 31)
+    toe = 1e-7 * (1 + 0.3 * (noise(cu, seed + 200, 1.0) - 1))
+    c = 0.5 * value if effect == "level" and value else 0.0
+    F = np.maximum(d - toe, 0) * E * 2e-6 * (1 - c * d / d[-1])
+    return d, F
+
+
 def make_fake(seed_cv=0.02, strength=True):
-    def simulate(cu, porosity, effect, value, seed, campaign, want_curve=False, want_bonds=False, cache_dir=None):
+    def simulate(cu, porosity, effect, value, seed, campaign, want_curve=False, want_bonds=False, cache_dir=None,
+                 measurement=None):
         E = 5e9 * math.exp(8 * (cu - X0) + ln_factor(cu, effect, value)) * noise(cu, seed, seed_cv)
         S = 6e7 * (1 + 2 * (cu - X0)) * noise(cu, seed + 100, seed_cv) if strength else None
-        return SimpleNamespace(E=E, strength=S, curve=None, bond_forces=None, info={})
+        curve = fake_curve(E, effect, value, seed, cu) if want_curve else None
+        return SimpleNamespace(E=E, strength=S, curve=curve, bond_forces=None, info={})
     return simulate
 
 
-def fake_experiment(effects, seed, level=1.3, cv=0.05, n=4, cus=CUS, seed_cv=0.02):
+def fake_experiment(effects, seed, level=1.3, cv=0.05, n=4, cus=CUS, seed_cv=0.02, curves=False):
     """effects: list of (name, value) switched on together; each specimen its own packing seed."""
-    from liggghts_bpm.gap.data import Composition, Experiment
+    from liggghts_bpm.gap.data import Composition, Curve, Experiment
     sim = make_fake(seed_cv)
     rng = np.random.default_rng(seed)
     comps = []
@@ -71,9 +83,14 @@ def fake_experiment(effects, seed, level=1.3, cv=0.05, n=4, cus=CUS, seed_cv=0.0
             f = math.exp(sum(ln_factor(cu, e, v) for e, v in effects))
             Es.append(p.E * f * level * (1 + cv * rng.standard_normal()))
             Ss.append(p.strength * 1.1 * (1 + cv * rng.standard_normal()))
+        curve = None
+        if curves:
+            lev = dict(effects).get("level")
+            dd, ff = fake_curve(Es[0], "level" if lev else None, lev, 1000 + 50 * seed, cu)
+            curve = Curve(path=Path("c.csv"), deflection=tuple(dd), force=tuple(ff))
         comps.append(Composition(row=row, cu_vol_frac=cu, porosity=0.05, E=float(np.mean(Es)),
                                  E_std=float(np.std(Es, ddof=1)), n=n, strength=float(np.mean(Ss)),
-                                 strength_std=float(np.std(Ss, ddof=1))))
+                                 strength_std=float(np.std(Ss, ddof=1)), curve=curve))
     return Experiment(path=Path("fake.csv"), compositions=tuple(comps))
 
 

@@ -161,3 +161,19 @@ def test_curve_features_toe_and_nonlinearity():
     assert ft["toe"] == pytest.approx(toe / d60, rel=0.02)
     soft = inference.curve_features(d, 2e4 * d * (1 - d / 2e-5))  # softening before the peak
     assert soft["secant_ratio"] < 0.95
+
+
+@pytest.mark.parametrize("effects,expect", [([], False), ([("level", 0.5)], True)])
+def test_curves_reveal_the_absorbed_effect_only_when_present(effects, expect):
+    sim = fake.make_fake()
+    exp = fake.fake_experiment(effects, 21, curves=True)
+    tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS)
+    d = inference.diagnose(exp, SPEC, tables, fake.INFOS, CAL, n_boot=50)
+    assert d.verdict == "none"  # never chosen from moduli
+    cur, plot = inference.curve_evidence(exp, SPEC, sim, fake.INFOS, d, CAL)
+    assert cur["mismatch"] is expect and len(plot) == 5
+    assert cur["explaining"] == (["level"] if expect else [])
+    level = next(a for a in d.absorbed if a["effect"] == "level")
+    assert ("support it" in level["curve_evidence"]) is expect
+    if expect:
+        assert next(e for e in cur["evidence"] if e["effect"] == "level")["value"] == 0.5

@@ -23,13 +23,13 @@ SIGNAL_OVER_BAND = 3.0   # issue 10: each magnitude's held-out signal >= 3x the 
 
 
 def plan(infos, quick=False):
-    """[(label, effect or None, magnitude or None, seed)]. --quick: the larger magnitude of three identifiable
-    effects and of one absorbed effect, and two no-effect twins."""
+    """[(label, effect or None, magnitude or None, seed)]. --quick: the larger magnitude of the first two
+    identifiable effects and of one absorbed effect, and two no-effect twins."""
     twins = []
     seed = 200
     names = list(infos)
     if quick:
-        ident = [n for n in names if not infos[n].scales_uniformly][:3]
+        ident = [n for n in names if not infos[n].scales_uniformly][:2]
         absorbed = [n for n in names if infos[n].scales_uniformly][:1]
         for n in ident + absorbed:
             seed += 1

@@ -50,13 +50,11 @@ def _simulator():
 
 def _bond_analysis(experiment, campaign, simulate, diag, ranking, per, cal_rows, cache_dir):
     """Per-bond forces of the baseline and the best alternative at the composition with the largest |z|."""
-    alt = diag.effect or next((r["effect"] for r in ranking if r["identifiable"] and r["value"] is not None
+    alt = diag.effect or next((r["effect"] for r in ranking if r["value"] is not None
                                and r["value"] != r["baseline_value"]), None)
     if alt is None:
-        return None, None
+        return None, "every effect's fitted value is its baseline value: no alternative to map"
     value = next(r["value"] for r in ranking if r["effect"] == alt)
-    if value is None:
-        return None, None
     zs = [abs(r["z"]) if i not in set(cal_rows) else -1 for i, r in enumerate(per["baseline"])]
     i = max(range(len(zs)), key=lambda k: zs[k])
     comp = experiment.compositions[i]
@@ -66,16 +64,14 @@ def _bond_analysis(experiment, campaign, simulate, diag, ranking, per, cal_rows,
         pb = simulate(comp.cu_vol_frac, comp.porosity, None, None, seed, campaign, want_bonds=True, **kw)
         pa = simulate(comp.cu_vol_frac, comp.porosity, alt, float(value), seed, campaign, want_bonds=True, **kw)
     except TypeError:
-        return None, None
+        return None, "per-bond forces not available from the simulator: no bond map"
     bb, ba = getattr(pb, "bond_forces", None), getattr(pa, "bond_forces", None)
     need = ("x", "z", "F_n")
     if not bb or not ba or not all(k in bb and k in ba for k in need):
-        return None, None
+        return None, "per-bond forces not available from the simulator: no bond map"
     summary = report.bond_map_summary(bb, ba, dict(pb.info or {}))
-    if summary is None:
-        return None, None
     summary.update(alternative=alt, value=value, cu_vol_frac=comp.cu_vol_frac, seed=seed)
-    return summary, dict(base=bb, alt=ba, alt_name=alt)
+    return summary, dict(base=bb, alt=ba, alt_name=alt, info=dict(pb.info or {}))
 
 
 def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos=None, memo=None, cache_dir=None,
@@ -115,7 +111,8 @@ def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos
                                             d["per_composition"], cal_rows, cache_dir)
         d["bond_map"] = report._clean(summary)
         if summary is None:
-            d["notes"].append("per-bond forces not available from the simulator: no bond map")
+            d["notes"].append(bond_plot)
+            bond_plot = None
     d["_exp_std"] = [c.E_std for c in experiment.compositions]
     d["_exp_sem"] = [c.E_sem for c in experiment.compositions]
     d["timing"] = dict(simulations=tables.n_calls, simulation_s=t_sim, total_s=time.perf_counter() - t0)

@@ -545,6 +545,8 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         ho_chi2 = float(sum((ho[q.name][1] ** 2).sum() for q in fam.verdict_quantities()))
         row = dict(effect=name, parameter=info.parameter, unit=info.unit, value=f.value,
                    value_interval68=profile_interval(fam, f),
+                   at_grid_end=bool(f.value is not None and f.value != float(info.baseline_value)
+                                    and f.value in (float(min(info.grid)), float(max(info.grid)))),
                    baseline_value=float(info.baseline_value), chi2=f.chi2, lr_stat=lr, p_value=p_lr,
                    heldout_rms_E_before=float(rms(base_ho["E"][0])), heldout_rms_E_after=float(rms(ho["E"][0])),
                    heldout_chi2_before=base_ho_chi2, heldout_chi2_after=ho_chi2,
@@ -715,145 +717,174 @@ def next_measurement(candidates, families, rows, infos, Eq, tables, curve_sims=N
 
 
 # ------------------------------------------------------------------------------ curves and bond forces
-def _feature_stats(points):
-    feats = [curve_features(*p.curve) for p in points if getattr(p, "curve", None) is not None]
-    feats = [f for f in feats if f is not None]
-    if not feats:
-        return None
-    toe = np.array([f["toe"] for f in feats])
-    sec = np.array([f["secant_ratio"] for f in feats])
-    return dict(toe=float(toe.mean()), toe_std=float(toe.std(ddof=1)) if len(toe) > 1 else 0.0,
-                secant=float(sec.mean()), secant_std=float(sec.std(ddof=1)) if len(sec) > 1 else 0.0)
+FEATURES = ("toe", "secant_ratio")
+CURVE_ALPHA = 0.01
 
 
-TOE_TOL, SECANT_TOL = 0.03, 0.02   # floors of the curve-shape tolerance (one measured specimen per composition)
+def _features(points):
+    """(S, 2) curve features of the points (one per seed); rows of NaN where a curve is missing."""
+    out = []
+    for p in points:
+        f = curve_features(*p.curve) if getattr(p, "curve", None) is not None else None
+        out.append([np.nan, np.nan] if f is None else [f[k] for k in FEATURES])
+    return np.array(out, dtype=float)
+
+
+def _curve_chi2(meas, sim_mean, var):
+    """chi2 of the measured features (one specimen per composition) against a model's seed-mean features."""
+    ok = np.isfinite(meas) & np.isfinite(sim_mean)
+    return float((((meas - sim_mean) ** 2) / var)[ok].sum()), int(ok.sum())
 
 
 def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_dir=None):
     """Compare the measured curves' level-free shape with the simulated ones.
 
-    Returns (json-ready dict, plot items). For effects that calibration absorbs, each grid value is simulated at
-    the calibration composition and the value whose curve shape matches the measured one is reported as
-    curve evidence (never as a verdict from moduli).
+    Features per curve: start-up toe and secant/tangent ratio (curve_features). Their single-curve variance is
+    pooled over the compositions from the baseline's seeds (S-1 dof each); chi2 = sum over curves and features
+    of (measured - seed mean)^2 / (var (1 + 1/S)). The baseline mismatches when p < 0.01. For each effect that
+    calibration absorbs in the moduli, every grid value is simulated with the same seeds; it "explains" the
+    curves when its best value is consistent (p >= 0.01) and better than the baseline by a likelihood ratio
+    (delta chi2 > chi2_1(0.99)). Returns (json-ready dict, plot items); evidence, never a verdict from moduli.
     """
     kw = {} if cache_dir is None else {"cache_dir": cache_dir}
     seeds = list(campaign.seeds)
-    table, plot, mismatch = [], [], []
-    chosen_value = diag.value
-    for i, comp in enumerate(experiment.compositions):
-        if comp.curve is None:
-            continue
-        meas = curve_features(comp.curve.deflection, comp.curve.force)
-        if meas is None:
-            continue
-        base_pts = [simulate(comp.cu_vol_frac, comp.porosity, None, None, s, campaign, want_curve=True, **kw)
-                    for s in seeds]
-        fs = _feature_stats(base_pts)
-        if fs is None:
-            return None, []
-        tol_toe = max(TOE_TOL, 3 * fs["toe_std"])
-        tol_sec = max(SECANT_TOL, 3 * fs["secant_std"])
-        row = dict(cu_vol_frac=comp.cu_vol_frac, toe_measured=meas["toe"], toe_simulated=fs["toe"],
-                   toe_tolerance=tol_toe, secant_measured=meas["secant_ratio"], secant_simulated=fs["secant"],
-                   secant_tolerance=tol_sec)
-        row["differs"] = [k for k, dv, tol in (("start-up toe", meas["toe"] - fs["toe"], tol_toe),
-                                              ("non-linearity before the peak",
-                                               meas["secant_ratio"] - fs["secant"], tol_sec)) if abs(dv) > tol]
-        if row["differs"]:
-            mismatch.append(comp.cu_vol_frac)
-        table.append(row)
-        sims = [("baseline", base_pts[0].curve, "tab:red")]
-        if diag.effect is not None and chosen_value is not None:
-            p = simulate(comp.cu_vol_frac, comp.porosity, diag.effect, float(chosen_value), seeds[0], campaign,
-                         want_curve=True, **kw)
-            if p.curve is not None:
-                sims.append((f"{diag.effect}", p.curve, "tab:green"))
-        plot.append(dict(cu_vol_frac=comp.cu_vol_frac, measured=(comp.curve.deflection, comp.curve.force),
-                         simulated=sims))
-    if not table:
+    rows = [i for i, c in enumerate(experiment.compositions) if c.curve is not None]
+    if not rows:
         return None, []
+    comps = [experiment.compositions[i] for i in rows]
+    meas = []
+    for c in comps:
+        f = curve_features(c.curve.deflection, c.curve.force)
+        meas.append([np.nan if f is None else f[k] for k in FEATURES])
+    meas = np.array(meas, dtype=float)
+
+    def model_features(effect, value):
+        pts = [[simulate(c.cu_vol_frac, c.porosity, effect, value, s, campaign, want_curve=True, **kw)
+                for s in seeds] for c in comps]
+        return np.array([_features(p) for p in pts]), pts      # (n_curves, S, 2)
+
+    fb, base_pts = model_features(None, None)
+    if not np.isfinite(fb).any():
+        return None, []
+    dev = fb - np.nanmean(fb, axis=1, keepdims=True)
+    dof = np.sum(np.isfinite(dev), axis=(0, 1)) - np.sum(np.isfinite(fb).any(axis=1), axis=0)
+    var = np.nansum(dev ** 2, axis=(0, 1)) / np.maximum(dof, 1)
+    var = np.maximum(var, np.array([1e-4, 1e-5])) * (1 + 1 / len(seeds))
+    chi_b, n_b = _curve_chi2(meas, np.nanmean(fb, axis=1), var)
+    p_b = float(stats.chi2.sf(chi_b, max(n_b, 1)))
+    mismatch = p_b < CURVE_ALPHA
+    table = []
+    for k, c in enumerate(comps):
+        zt = (meas[k, 0] - np.nanmean(fb[k, :, 0])) / np.sqrt(var[0])
+        zs = (meas[k, 1] - np.nanmean(fb[k, :, 1])) / np.sqrt(var[1])
+        table.append(dict(cu_vol_frac=c.cu_vol_frac, toe_measured=meas[k, 0], toe_simulated=np.nanmean(fb[k, :, 0]),
+                          secant_measured=meas[k, 1], secant_simulated=np.nanmean(fb[k, :, 1]),
+                          z_toe=zt, z_secant=zs,
+                          differs=[name for name, z in (("start-up toe", zt), ("non-linearity before the peak", zs))
+                                   if abs(z) > 3]))
     evidence = []
-    ref = next((r for r in table if experiment.index_of(r["cu_vol_frac"]) in set(cal_rows)), table[0])
-    comp = experiment.compositions[experiment.index_of(ref["cu_vol_frac"])]
-    absorbed = [a["effect"] for a in diag.absorbed]
-    if mismatch:
-        for name in absorbed:
-            info = infos[name]
-            best = None
-            for v in sorted(info.grid):
-                p = simulate(comp.cu_vol_frac, comp.porosity, name, float(v), seeds[0], campaign, want_curve=True,
-                             **kw)
-                f = curve_features(*p.curve) if p.curve is not None else None
-                if f is None:
-                    continue
-                dist = max(abs(f["toe"] - ref["toe_measured"]) / ref["toe_tolerance"],
-                           abs(f["secant_ratio"] - ref["secant_measured"]) / ref["secant_tolerance"])
-                if best is None or dist < best[1]:
-                    best = (float(v), dist)
-            if best is not None:
-                evidence.append(dict(effect=name, value=best[0], distance=best[1],
-                                     explains=bool(best[1] <= 1.0 and best[0] != float(info.baseline_value))))
-    explaining = [e["effect"] for e in evidence if e["explains"]]
-    if not mismatch:
-        summary = ("The measured curves have the simulated shape (toe and secant/tangent ratio within tolerance): "
-                   "the curves show no effect beyond a level.")
-    elif explaining:
-        summary = (f"The measured curves differ from the baseline's ({', '.join(sorted(set(sum((r['differs'] for r in table), []))))}"
-                   f") at {', '.join(f'{100 * c:.1f}' for c in mismatch)} vol.% Cu; of the effects that calibration "
-                   f"absorbs in the moduli, {', '.join(explaining)} reproduce(s) the measured curve shape.")
-    else:
-        summary = (f"The measured curves differ from the baseline's at {', '.join(f'{100 * c:.1f}' for c in mismatch)}"
-                   " vol.% Cu, and no absorbed effect of the library reproduces their shape.")
     for a in diag.absorbed:
-        e = next((e for e in evidence if e["effect"] == a["effect"]), None)
-        if e is not None and e["explains"]:
-            a["curve_evidence"] = (f"The curves support it: at {a['effect']} = {e['value']:.3g} the simulated curve "
-                                   f"shape matches the measured one.")
+        name = a["effect"]
+        best = None
+        for v in sorted(infos[name].grid):
+            if float(v) == float(infos[name].baseline_value):
+                continue
+            fe, _ = model_features(name, float(v))
+            chi, n = _curve_chi2(meas, np.nanmean(fe, axis=1), var)
+            if best is None or chi < best[1]:
+                best = (float(v), chi, n)
+        if best is None:
+            continue
+        v, chi, n = best
+        p = float(stats.chi2.sf(chi, max(n, 1)))
+        explains = bool(mismatch and p >= CURVE_ALPHA and chi_b - chi > stats.chi2.isf(CURVE_ALPHA, 1))
+        evidence.append(dict(effect=name, value=v, chi2=chi, p_value=p, explains=explains))
+        if explains:
+            a["curve_evidence"] = (f"The curves support it: with {name} = {v:.3g} the simulated curve shape is "
+                                   f"consistent with the measured one (chi2 {chi:.1f}, p = {p:.2g}; baseline "
+                                   f"chi2 {chi_b:.1f}, p = {p_b:.2g}).")
         elif mismatch:
             a["curve_evidence"] = "The curves do not single it out."
         else:
-            a["curve_evidence"] = "The curves show no sign of it."
-    return dict(table=table, evidence=evidence, mismatch_at=mismatch, explaining=explaining, summary=summary), plot
+            a["curve_evidence"] = "The curves show no sign of it (their shape is the baseline's)."
+    explaining = [e["effect"] for e in evidence if e["explains"]]
+    where = sorted({d for r in table for d in r["differs"]})
+    if not mismatch:
+        summary = (f"The measured curves have the simulated shape (toe and secant/tangent ratio: chi2 = {chi_b:.1f} "
+                   f"on {n_b}, p = {p_b:.2g}): the curves show no effect beyond a level.")
+    else:
+        summary = (f"The measured curves differ from the baseline's (chi2 = {chi_b:.1f} on {n_b}, p = {p_b:.2g}"
+                   + (f"; {', '.join(where)}" if where else "") + "). "
+                   + (f"Of the effects that calibration absorbs in the moduli, {', '.join(explaining)} "
+                      "reproduce(s) the measured shape." if explaining else
+                      "No absorbed effect of the library reproduces their shape."))
+    plot = []
+    for k, c in enumerate(comps):
+        sims = [("baseline", base_pts[k][0].curve, "tab:red")]
+        if diag.effect is not None and diag.value is not None:
+            p = simulate(c.cu_vol_frac, c.porosity, diag.effect, float(diag.value), seeds[0], campaign,
+                         want_curve=True, **kw)
+            if p.curve is not None:
+                sims.append((diag.effect, p.curve, "tab:green"))
+        for e, color in zip([e for e in evidence if e["explains"]], ["tab:purple", "tab:brown", "tab:olive"]):
+            p = simulate(c.cu_vol_frac, c.porosity, e["effect"], e["value"], seeds[0], campaign, want_curve=True,
+                         **kw)
+            sims.append((f"{e['effect']} {e['value']:.3g}", p.curve, color))
+        plot.append(dict(cu_vol_frac=c.cu_vol_frac, measured=(c.curve.deflection, c.curve.force), simulated=sims))
+    return dict(table=table, chi2_baseline=chi_b, n=n_b, p_value_baseline=p_b, mismatch=bool(mismatch),
+                feature_std=[float(x) for x in np.sqrt(var)], evidence=evidence, explaining=explaining,
+                summary=summary), plot
+
+
+SECOND_MEASUREMENTS = (("second span (support span x 0.5)", {"span_factor": 0.5}),
+                       ("second loading rate (10x slower)", {"rate_factor": 0.1}))
 
 
 def candidate_predictions(experiment, campaign, simulate, diag, cache_dir=None):
-    """What each ambiguous candidate predicts for measurements not in EXP.csv, from the simulator at its fitted
-    value: the curve shape (toe, secant/tangent) at the lowest and highest Cu content, and whatever second
-    measurement the effect reports in SimPoint.info['effect_info'] (e.g. E at a second loading rate)."""
+    """The separating measurement, predicted by the simulator: each candidate at its fitted value at a second
+    span and a second loading rate (SimPoint measurement=...), as the level-free ratio E(second)/E(first) per
+    composition (seed mean) -- what the researcher would see -- and the candidates' difference in it."""
     if diag.next_measurement is None:
         return None
     kw = {} if cache_dir is None else {"cache_dir": cache_dir}
-    seed = list(campaign.seeds)[0]
+    seeds = list(campaign.seeds)
     values = {r["effect"]: r["value"] for r in diag.ranking}
-    ends = [experiment.compositions[0], experiment.compositions[-1]]
-    out = []
+    comps = experiment.compositions
+    sims = {}
     for name in diag.next_measurement["candidates"]:
         v = values.get(name)
         if v is None:
             continue
-        item = dict(effect=name, value=v, curve=[], second_measurements={})
-        for comp in ends:
-            p = simulate(comp.cu_vol_frac, comp.porosity, name, float(v), seed, campaign, want_curve=True, **kw)
-            f = curve_features(*p.curve) if getattr(p, "curve", None) is not None else None
-            if f is not None:
-                item["curve"].append(dict(cu_vol_frac=comp.cu_vol_frac, toe=f["toe"], secant_ratio=f["secant_ratio"]))
-            extra = (getattr(p, "info", None) or {}).get("effect_info") or {}
-            for k, x in extra.items():
-                if isinstance(x, (int, float)) and ("second" in k or "concavity" in k or "rate" in k):
-                    item["second_measurements"].setdefault(k, []).append(dict(cu_vol_frac=comp.cu_vol_frac,
-                                                                             value=float(x)))
-        out.append(item)
-    lines = []
-    if len(out) >= 2:
-        for a, b in zip(out[:-1], out[1:]):
-            for ca, cb in zip(a["curve"], b["curve"]):
-                lines.append(f"curves at {100 * ca['cu_vol_frac']:.1f} vol.% Cu: {a['effect']} predicts toe "
-                             f"{ca['toe']:.3f}, secant/tangent {ca['secant_ratio']:.3f}; {b['effect']} toe "
-                             f"{cb['toe']:.3f}, secant/tangent {cb['secant_ratio']:.3f}")
-    for it in out:
-        for k, vals in it["second_measurements"].items():
-            lines.append(f"{it['effect']}: {k} = " + ", ".join(f"{x['value']:.3g} at {100 * x['cu_vol_frac']:.1f} %"
-                                                              for x in vals))
-    diag.next_measurement["simulated"] = out
+        for label, meas in SECOND_MEASUREMENTS:
+            ratios = []
+            try:
+                for c in comps:
+                    r = [simulate(c.cu_vol_frac, c.porosity, name, float(v), s, campaign, measurement=meas, **kw).E /
+                         simulate(c.cu_vol_frac, c.porosity, name, float(v), s, campaign, **kw).E for s in seeds]
+                    ratios.append(float(np.mean(r)))
+            except (TypeError, ValueError):
+                continue
+            sims.setdefault(label, {})[name] = ratios
+    lines, best = [], None
+    for label, per in sims.items():
+        names = list(per)
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                diff = np.array(per[a]) / np.array(per[b]) - 1.0
+                k = int(np.argmax(np.abs(diff)))
+                lines.append(f"{label}: E(second)/E(first) {a} " + ", ".join(f"{x:.3f}" for x in per[a])
+                             + f"; {b} " + ", ".join(f"{x:.3f}" for x in per[b]) + f" (Cu "
+                             + ", ".join(f"{100 * c.cu_vol_frac:.1f}" for c in comps)
+                             + f" %): largest difference {100 * diff[k]:+.1f} % at {100 * comps[k].cu_vol_frac:.1f} %")
+                if best is None or abs(diff[k]) > abs(best[3]):
+                    best = (label, a, b, float(diff[k]), comps[k].cu_vol_frac)
+    diag.next_measurement["simulated"] = sims
     diag.next_measurement["predicted"] = lines
-    return out
+    if best is not None:
+        diag.next_measurement["best"] = dict(measurement=best[0], pair=[best[1], best[2]],
+                                             predicted_difference=best[3], at_cu_vol_frac=best[4])
+        diag.next_measurement["summary"] = (f"{best[0]} separates {best[1]} and {best[2]} best: the simulator "
+                                            f"predicts a {100 * best[3]:+.1f} % difference in the modulus ratio at "
+                                            f"{100 * best[4]:.1f} vol.% Cu; also: "
+                                            + diag.next_measurement["summary"])
+    return sims

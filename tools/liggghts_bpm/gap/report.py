@@ -158,54 +158,76 @@ def plot_curves(curves, path):
     return True
 
 
+def roller_x(x, info):
+    """x of the four rollers: supports centred on the beam at +-L/2, load points a inside them."""
+    xc = 0.5 * (np.min(x) + np.max(x))
+    L = info.get("span")
+    a = info.get("load_offset")
+    if not L or not a:
+        L = 0.84 * (np.max(x) - np.min(x))
+        a = L / 4
+    return [xc - L / 2, xc - L / 2 + a, xc + L / 2 - a, xc + L / 2]
+
+
+def force_share_field(bf, edges_x, edges_z):
+    """Share of the total |F_n| carried by the bonds of each (x, z) cell: level-free, any bond set."""
+    H, _, _ = np.histogram2d(np.asarray(bf["x"]), np.asarray(bf["z"]), bins=[edges_x, edges_z],
+                             weights=np.abs(np.asarray(bf["F_n"])))
+    return H / max(H.sum(), 1e-300)
+
+
+def _edges(bf_base, bf_alt, nx=24, nz=8):
+    x = np.concatenate([np.asarray(bf_base["x"]), np.asarray(bf_alt["x"])])
+    z = np.concatenate([np.asarray(bf_base["z"]), np.asarray(bf_alt["z"])])
+    return np.linspace(x.min(), x.max() + 1e-12, nx + 1), np.linspace(z.min(), z.max() + 1e-12, nz + 1)
+
+
 def bond_map_summary(bf_base, bf_alt, info):
-    """Where the per-bond force differs: compression (upper) vs tension (lower) side, near rollers vs span."""
-    x, z = np.asarray(bf_base["x"]), np.asarray(bf_base["z"])
-    Fb, Fa = np.asarray(bf_base["F_n"]), np.asarray(bf_alt["F_n"])
-    if len(Fb) != len(Fa):
-        return None
-    # the alternative's forces scaled to the same total bond-force level (the comparison is level-free)
-    scale = np.abs(Fb).sum() / max(np.abs(Fa).sum(), 1e-300)
-    diff = Fa * scale - Fb
-    zmid = 0.5 * (z.min() + z.max())
-    h = info.get("height", z.max() - z.min())
-    rollers = list(info.get("support_x", [])) + list(info.get("load_x", []))
-    if not rollers:
-        x0, x1 = x.min(), x.max()
-        L = x1 - x0
-        rollers = [x0 + 0.0 * L, x0 + 0.25 * L, x0 + 0.75 * L, x1]
-    near = np.min(np.abs(x[:, None] - np.asarray(rollers)[None, :]), axis=1) < h
-    a = np.abs(diff)
+    """Where the load path changes: the share of the total |F_n| per (x, z) cell of the alternative minus the
+    baseline's, summed over the compression (upper) vs tension (lower) half and within one beam height of a
+    roller vs the span. Works for different bond sets (pores remove bonds, coordination adds some)."""
+    ex, ez = _edges(bf_base, bf_alt)
+    d = force_share_field(bf_alt, ex, ez) - force_share_field(bf_base, ex, ez)
+    xc, zc = 0.5 * (ex[1:] + ex[:-1]), 0.5 * (ez[1:] + ez[:-1])
+    h = info.get("h", ez[-1] - ez[0])
+    rollers = roller_x(np.asarray(bf_base["x"]), info)
+    near = (np.min(np.abs(xc[:, None] - np.asarray(rollers)[None, :]), axis=1) < h)[:, None] & np.ones_like(
+        zc, dtype=bool)[None, :]
+    upper = np.zeros_like(near) | (zc > 0.5 * (ez[0] + ez[-1]))[None, :]
+    a = np.abs(d)
     tot = max(a.sum(), 1e-300)
-    return dict(share_compression_side=float(a[z > zmid].sum() / tot),
-                share_tension_side=float(a[z <= zmid].sum() / tot),
+    return dict(share_compression_side=float(a[upper].sum() / tot), share_tension_side=float(a[~upper].sum() / tot),
                 share_near_rollers=float(a[near].sum() / tot), share_span=float(a[~near].sum() / tot),
-                fraction_of_bonds_near_rollers=float(near.mean()),
-                relative_change=float(a.sum() / max(np.abs(Fb).sum(), 1e-300)),
-                note="|F_n(alternative, rescaled to the same total) - F_n(baseline)| summed per region; "
-                     "near rollers = within one beam height of a roller's x")
+                fraction_of_cells_near_rollers=float(near.mean()),
+                load_shift_to_compression_side=float(d[upper].sum()), load_shift_to_rollers=float(d[near].sum()),
+                total_change=float(a.sum() / 2),
+                bonds_baseline=int(len(bf_base["F_n"])), bonds_alternative=int(len(bf_alt["F_n"])),
+                note="cells of the beam's x-z section; per cell the share of the total |F_n| (alternative minus "
+                     "baseline, same packing); near rollers = cell centre within one beam height of a roller")
 
 
-def plot_bond_map(bf_base, bf_alt, alt_name, path):
+def plot_bond_map(bf_base, bf_alt, alt_name, path, info=None):
     plt = _plt()
-    x, z = np.asarray(bf_base["x"]) * 1e3, np.asarray(bf_base["z"]) * 1e3
-    Fb, Fa = np.asarray(bf_base["F_n"]), np.asarray(bf_alt["F_n"])
-    scale = np.abs(Fb).sum() / max(np.abs(Fa).sum(), 1e-300)
-    diff = Fa * scale - Fb
-    fig, axes = plt.subplots(3, 1, figsize=(7.5, 6.6), sharex=True)
-    lim = np.percentile(np.abs(Fb), 98) or 1.0
-    for ax, F, title in [(axes[0], Fb, "baseline"), (axes[1], Fa * scale, f"{alt_name} (rescaled)")]:
-        sc = ax.scatter(x, z, c=F, s=4, cmap="coolwarm", vmin=-lim, vmax=lim)
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 6.8), sharex=True)
+    for ax, bf, title in [(axes[0], bf_base, "baseline"), (axes[1], bf_alt, alt_name)]:
+        F = np.asarray(bf["F_n"])
+        lim = np.percentile(np.abs(F), 98) or 1.0
+        sc = ax.scatter(np.asarray(bf["x"]) * 1e3, np.asarray(bf["z"]) * 1e3, c=F, s=4, cmap="coolwarm",
+                        vmin=-lim, vmax=lim)
         ax.set_title(f"normal bond force F_n [N], {title} (red: tension, blue: compression)", fontsize=9)
         fig.colorbar(sc, ax=ax)
-    dl = np.percentile(np.abs(diff), 98) or 1.0
-    sc = axes[2].scatter(x, z, c=diff, s=4, cmap="PiYG", vmin=-dl, vmax=dl)
-    axes[2].set_title(f"difference {alt_name} - baseline: which bonds carry the difference", fontsize=9)
-    fig.colorbar(sc, ax=axes[2])
+    ex, ez = _edges(bf_base, bf_alt)
+    d = force_share_field(bf_alt, ex, ez) - force_share_field(bf_base, ex, ez)
+    lim = np.abs(d).max() or 1.0
+    m = axes[2].pcolormesh(ex * 1e3, ez * 1e3, 100 * d.T, cmap="PiYG", vmin=-100 * lim, vmax=100 * lim)
+    fig.colorbar(m, ax=axes[2], label="% of total |F_n|")
+    axes[2].set_title(f"which bonds carry the difference: share of |F_n|, {alt_name} - baseline", fontsize=9)
+    for xr in roller_x(np.asarray(bf_base["x"]), info or {}):
+        for ax in axes:
+            ax.axvline(xr * 1e3, color="grey", lw=0.8, ls=":")
     for ax in axes:
         ax.set_ylabel("z [mm]")
-        ax.set_aspect("auto")
-    axes[2].set_xlabel("x [mm]")
+    axes[2].set_xlabel("x [mm] (dotted: rollers)")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -273,22 +295,27 @@ def write_markdown(d, out_dir, figures):
         c = d["curves"]
         L += ["### Curves", "", c.get("summary", ""), ""]
         if c.get("table"):
-            L += ["| Cu [vol.%] | toe measured | toe simulated | secant/tangent measured | simulated |",
-                  "|---|---|---|---|---|"]
+            L += ["| Cu [vol.%] | toe measured | toe simulated | z | secant/tangent measured | simulated | z |",
+                  "|---|---|---|---|---|---|---|"]
             for r in c["table"]:
                 L.append(f"| {100 * r['cu_vol_frac']:.1f} | {r['toe_measured']:.3f} | {r['toe_simulated']:.3f} | "
-                         f"{r['secant_measured']:.3f} | {r['secant_simulated']:.3f} |")
+                         f"{r['z_toe']:+.1f} | {r['secant_measured']:.3f} | {r['secant_simulated']:.3f} | "
+                         f"{r['z_secant']:+.1f} |")
             L.append("")
         if "curves" in figures:
             L += [f"![curves]({figures['curves']})", ""]
     if d.get("bond_map"):
         b = d["bond_map"]
         L += ["### Which bonds carry the difference", "",
-              f"Baseline vs {b['alternative']} at {100 * b['cu_vol_frac']:.1f} vol.% Cu (seed {b['seed']}): "
-              f"{_pct(b['share_compression_side'])} of the change in |F_n| is on the compression side, "
+              f"Baseline vs {b['alternative']} ({_fmt(b['value'])}) at {100 * b['cu_vol_frac']:.1f} vol.% Cu "
+              f"(seed {b['seed']}; {b['bonds_baseline']} vs {b['bonds_alternative']} bonds): "
+              f"{_pct(b['total_change'])} of the total bond load moves. Of the change, "
+              f"{_pct(b['share_compression_side'])} is on the compression side and "
               f"{_pct(b['share_tension_side'])} on the tension side; {_pct(b['share_near_rollers'])} within one "
-              f"beam height of a roller ({_pct(b['fraction_of_bonds_near_rollers'])} of the bonds are there), "
-              f"{_pct(b['share_span'])} in the span.", ""]
+              f"beam height of a roller ({_pct(b['fraction_of_cells_near_rollers'])} of the section), "
+              f"{_pct(b['share_span'])} in the span. Net load shift to the compression side "
+              f"{100 * b['load_shift_to_compression_side']:+.1f} %, towards the rollers "
+              f"{100 * b['load_shift_to_rollers']:+.1f} % of the total.", ""]
         if "bonds" in figures:
             L += [f"![bond forces]({figures['bonds']})", ""]
     L += ["## Which unmodelled effect", "",
@@ -301,7 +328,8 @@ def write_markdown(d, out_dir, figures):
         extra = ""
         if r.get("heldout_rms_strength_after") is not None:
             extra = f" (strength {_pct(r['heldout_rms_strength_before'])} → {_pct(r['heldout_rms_strength_after'])})"
-        L.append(f"| {r['rank']} | {r['effect']} | {r['parameter']} [{r['unit']}] | {_fmt(r['value'])} | "
+        L.append(f"| {r['rank']} | {r['effect']} | {r['parameter']} [{r['unit']}] | {_fmt(r['value'])}"
+                 f"{' (grid end)' if r.get('at_grid_end') else ''} | "
                  f"{_pct(r['heldout_rms_E_before'])} → {_pct(r['heldout_rms_E_after'])}{extra} | "
                  f"{r['p_value']:.2g} | {'yes' if r['identifiable'] else 'no'} | "
                  f"{'**yes**' if r['significantly_better'] else 'no'} |")
@@ -365,7 +393,7 @@ def write_report(d, out_dir, curves=None, bonds=None):
     if curves and plot_curves(curves, out / "curves.png"):
         figures["curves"] = "curves.png"
     if bonds is not None:
-        plot_bond_map(bonds["base"], bonds["alt"], bonds["alt_name"], out / "bond_forces.png")
+        plot_bond_map(bonds["base"], bonds["alt"], bonds["alt_name"], out / "bond_forces.png", bonds.get("info"))
         figures["bonds"] = "bond_forces.png"
     public = {k: v for k, v in d.items() if not k.startswith("_")}
     public["figures"] = figures
