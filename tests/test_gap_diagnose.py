@@ -30,6 +30,13 @@ def answers():
 
 
 def twin_csv(name):
+    """The twin's EXP.csv: the answer's "csv" (relative to tests/data/gap, tests/data or the repository) or
+    tests/data/gap/<name>/EXP.csv."""
+    rel = answers().get(name, {}).get("csv")
+    if rel:
+        for base in (DATA, DATA.parent, ROOT):
+            if (base / rel).is_file():
+                return base / rel
     p = DATA / name
     return p if p.suffix == ".csv" else p / "EXP.csv"
 
@@ -64,7 +71,7 @@ def expected_ok(answer, d):
     effect = answer.get("effect")
     if effect in (None, "none"):
         return d["verdict"] == "none"
-    if not answer.get("identifiable", True):
+    if answer.get("identifiable_from_moduli", answer.get("identifiable", True)) is False:
         return d["verdict"] in ("none", "ambiguous") or effect in [a["effect"] for a in d["absorbed"]]
     return d["verdict"] == effect or (d["verdict"] == "ambiguous" and effect in d["candidates"])
 

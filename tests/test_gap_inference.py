@@ -177,3 +177,15 @@ def test_curves_reveal_the_absorbed_effect_only_when_present(effects, expect):
     assert ("support it" in level["curve_evidence"]) is expect
     if expect:
         assert next(e for e in cur["evidence"] if e["effect"] == "level")["value"] == 0.5
+
+
+def test_one_predicted_composition_is_never_fitted_in_sample():
+    """Calibration + one other composition: the held-out fit has nothing to fit on, so no effect can beat the
+    baseline held out (an in-sample fit would match the one point exactly)."""
+    sim = fake.make_fake()
+    exp = fake.fake_experiment([("curve", 3.0)], 5, cus=(0.62, 0.655))
+    tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS)
+    d = inference.diagnose(exp, SPEC, tables, fake.INFOS, [1], n_boot=30)
+    assert d.verdict == "none"
+    for r in d.ranking:
+        assert r["heldout_rms_E_after"] == pytest.approx(r["heldout_rms_E_before"], rel=1e-9)

@@ -116,7 +116,7 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
         tdir = out / "twins" / label
         tdir.mkdir(parents=True, exist_ok=True)
         prog.say(f"twin {k}/{len(twins)}: {label} (elapsed {time.perf_counter() - t_start:.0f} s)")
-        make_twin(campaign, effect, magnitude, seed, str(tdir / "EXP.csv"))
+        make_twin(campaign, effect, magnitude, seed, str(tdir / "EXP.csv"), cache_dir=cache_dir)
         t_twin = time.perf_counter() - t0
         d = diagnose_files(tdir / "EXP.csv", camp_path, tdir / "diagnosis", simulate=simulate, infos=infos,
                            memo=memo, cache_dir=cache_dir, progress=Progress(f"diagnose {label}", quiet=quiet),

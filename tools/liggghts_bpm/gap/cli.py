@@ -147,8 +147,15 @@ def cmd_twin(args):
     if name != "none" and args.magnitude is None:
         raise InputError("--magnitude", f"effect '{name}' needs a magnitude")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    twin.make_twin(spec.to_simulator(), None if name == "none" else name,
-                   None if name == "none" else float(args.magnitude), int(args.seed), args.out)
+    kw = {} if args.cache_dir is None else {"cache_dir": args.cache_dir}
+    if not args.quiet:
+        print(f"[gap twin] simulating {name} at {args.magnitude} (seed {args.seed}) at the five Table 4 "
+              "compositions ...", file=sys.stderr, flush=True)
+    try:
+        twin.make_twin(spec.to_simulator(), None if name == "none" else name,
+                       None if name == "none" else float(args.magnitude), int(args.seed), args.out, **kw)
+    except ValueError as err:   # e.g. a magnitude the effect does not accept
+        raise InputError("--magnitude", str(err)) from None
     if args.json:
         print(json.dumps(dict(out=str(args.out))))
     elif not args.quiet:

@@ -225,8 +225,9 @@ class Fit:
 class ModelFamily:
     """One model (baseline or effect) with its surrogate per quantity, evaluated on a dense parameter grid."""
 
-    def __init__(self, table, quantities, cal, pred, combine=None):
+    def __init__(self, table, quantities, cal, pred, combine=None, baseline_value=None):
         self.name = table.name if table is not None else combine[0]
+        self.baseline_value = baseline_value
         self.quantities = [q for q in quantities if self._has(table, q, combine)]
         self.cal, self.pred = np.asarray(cal), np.asarray(pred)
         if combine is None:
@@ -283,6 +284,11 @@ class ModelFamily:
                     value, best = float(res.x), float(res.fun)
         return Fit(self.name, None if self.surr is not None and len(self.P) == 1 else value, best, j)
 
+    def _fit_at_baseline(self):
+        p0 = self.P[0] if self.baseline_value is None else self.baseline_value
+        j = int(np.argmin(np.abs(self.P - p0))) if self.P.ndim == 1 else 0
+        return Fit(self.name, float(self.P[j]) if self.P.ndim == 1 else None, float("nan"), j)
+
     def _chi2_at(self, p, pred):
         total = 0.0
         pred = self.pred if pred is None else np.asarray(pred)
@@ -316,8 +322,10 @@ class ModelFamily:
             keep = np.array([i for i in self.pred if i != h])
             hh = np.array([h])
             if ys is None:
-                if fixed or len(keep) == 0:
+                if fixed:
                     f = self.fit()
+                elif len(keep) == 0:   # nothing left to fit on: the effect stays at its baseline value
+                    f = self._fit_at_baseline()
                 else:
                     f = self.fit(keep)
                 values.append(f.value)
@@ -329,8 +337,10 @@ class ModelFamily:
                     out[q.name][1].append((q.y[h] - pred_log) / np.sqrt(q.s2[h] + v[0, h] + vk[0]))
                 continue
             B = next(iter(ys.values())).shape[0]
-            if fixed or len(keep) == 0:
+            if fixed:
                 j = np.zeros(B, dtype=int)
+            elif len(keep) == 0:
+                j = np.full(B, self._fit_at_baseline().dense_index)
             else:
                 j = np.argmin(self.chi2_all(keep, ys), axis=-1)
             values.append(None)
@@ -524,7 +534,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
     n_ident = 0
     for name, table in tables.effects.items():
         info = infos[name]
-        fam = ModelFamily(table, quantities, cal, pred)
+        fam = ModelFamily(table, quantities, cal, pred, baseline_value=float(info.baseline_value))
         families[name] = fam
         shape_chi, _ = shape_change_chi2(fam, base)
         identifiable = (not info.scales_uniformly) and float(shape_chi.max()) > threshold_shape
@@ -836,7 +846,7 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
                 summary=summary), plot
 
 
-SECOND_MEASUREMENTS = (("second span (support span x 0.5)", {"span_factor": 0.5}),
+SECOND_MEASUREMENTS = (("second span (support span x 0.7)", {"span_factor": 0.7}),
                        ("second loading rate (10x slower)", {"rate_factor": 0.1}))
 
 

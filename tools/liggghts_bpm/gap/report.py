@@ -184,14 +184,14 @@ def _edges(bf_base, bf_alt, nx=24, nz=8):
 
 def bond_map_summary(bf_base, bf_alt, info):
     """Where the load path changes: the share of the total |F_n| per (x, z) cell of the alternative minus the
-    baseline's, summed over the compression (upper) vs tension (lower) half and within one beam height of a
+    baseline's, summed over the compression (upper) vs tension (lower) half and within half a beam height of a
     roller vs the span. Works for different bond sets (pores remove bonds, coordination adds some)."""
     ex, ez = _edges(bf_base, bf_alt)
     d = force_share_field(bf_alt, ex, ez) - force_share_field(bf_base, ex, ez)
     xc, zc = 0.5 * (ex[1:] + ex[:-1]), 0.5 * (ez[1:] + ez[:-1])
     h = info.get("h", ez[-1] - ez[0])
     rollers = roller_x(np.asarray(bf_base["x"]), info)
-    near = (np.min(np.abs(xc[:, None] - np.asarray(rollers)[None, :]), axis=1) < h)[:, None] & np.ones_like(
+    near = (np.min(np.abs(xc[:, None] - np.asarray(rollers)[None, :]), axis=1) < 0.5 * h)[:, None] & np.ones_like(
         zc, dtype=bool)[None, :]
     upper = np.zeros_like(near) | (zc > 0.5 * (ez[0] + ez[-1]))[None, :]
     a = np.abs(d)
@@ -203,7 +203,7 @@ def bond_map_summary(bf_base, bf_alt, info):
                 total_change=float(a.sum() / 2),
                 bonds_baseline=int(len(bf_base["F_n"])), bonds_alternative=int(len(bf_alt["F_n"])),
                 note="cells of the beam's x-z section; per cell the share of the total |F_n| (alternative minus "
-                     "baseline, same packing); near rollers = cell centre within one beam height of a roller")
+                     "baseline, same packing); near rollers = cell centre within half a beam height of a roller")
 
 
 def plot_bond_map(bf_base, bf_alt, alt_name, path, info=None):
@@ -311,7 +311,7 @@ def write_markdown(d, out_dir, figures):
               f"(seed {b['seed']}; {b['bonds_baseline']} vs {b['bonds_alternative']} bonds): "
               f"{_pct(b['total_change'])} of the total bond load moves. Of the change, "
               f"{_pct(b['share_compression_side'])} is on the compression side and "
-              f"{_pct(b['share_tension_side'])} on the tension side; {_pct(b['share_near_rollers'])} within one "
+              f"{_pct(b['share_tension_side'])} on the tension side; {_pct(b['share_near_rollers'])} within half a "
               f"beam height of a roller ({_pct(b['fraction_of_cells_near_rollers'])} of the section), "
               f"{_pct(b['share_span'])} in the span. Net load shift to the compression side "
               f"{100 * b['load_shift_to_compression_side']:+.1f} %, towards the rollers "
