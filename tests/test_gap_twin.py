@@ -52,8 +52,9 @@ def test_shipped_twins_and_answers():
         assert 0.3 <= a["level"] <= 3.0
         for r, t in zip(rows, a["compositions"]):
             # the twin's mean is the level times the model's noise-free mean, up to the specimen scatter
-            se = float(r["E_std_GPa"]) / np.sqrt(int(r["n"]))
-            assert abs(float(r["E_GPa"]) - t["E_true_GPa"]) < 5 * se + 1e-9
+            # (lognormal specimen factors of log-std specimen_sigma: the mean of n within ~4 sigma/sqrt(n))
+            se = a["specimen_sigma"] / np.sqrt(int(r["n"]))
+            assert abs(np.log(float(r["E_GPa"]) / t["E_true_GPa"])) < 4 * se + 0.5 * a["specimen_sigma"] ** 2
             assert t["E_true_GPa"] == pytest.approx(t["E_model_GPa"] * a["level"])
 
 

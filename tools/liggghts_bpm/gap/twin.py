@@ -84,6 +84,8 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
                    packing_seeds=seeds, compositions=truth,
                    parameter=None if effect is None else fx.INFO[effect].parameter,
                    identifiable_from_moduli=None if effect is None else not fx.INFO[effect].scales_uniformly)
+    # what the benchmark expects: a uniform effect is absorbed by calibration ("none"/"ambiguous"/absorbed)
+    answers["identifiable"] = True if effect is None else answers["identifiable_from_moduli"]
     if answers_json:
         Path(answers_json).write_text(json.dumps(answers, indent=2) + "\n")
     return answers
