@@ -169,3 +169,19 @@ def test_second_measurement_span_and_rate():
     assert E(0.655, "contacts", 0.25, measurement=dict(rate_factor=0.1)).E == E(0.655, "contacts", 0.25).E
     with pytest.raises(ValueError, match="span_factor"):
         E(0.655, measurement=dict(span_factor=3.0))
+
+
+def test_bond_forces_bending_pattern():
+    """Fig. 3 of the paper: in the constant-moment zone the upper bonds are compressed, the lower ones
+    stretched (the axial force changes sign across the depth)."""
+    p = E(0.655, want_bonds=True, want_curve=True)
+    bf = p.bond_forces
+    x, z, Fn = bf["x"], bf["z"], bf["F_n"]
+    xc = 0.5 * (x.min() + x.max())
+    zone = np.abs(x - xc) < 0.2 * p.info["span"]
+    zm = 0.5 * (z.min() + z.max())
+    h = p.info["h"]
+    top = zone & (z > zm + 0.25 * h)
+    bottom = zone & (z < zm - 0.25 * h)
+    assert np.mean(Fn[top]) < 0 < np.mean(Fn[bottom])
+    assert np.all(np.isfinite(bf["sigma_max"])) and np.all(bf["sigma_max"] >= 0)
