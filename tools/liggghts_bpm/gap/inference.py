@@ -415,9 +415,9 @@ def residual_shape(cu, y, s2, m0, v0, alpha=ALPHA):
         tests.append(dict(compare=f"degree {b['degree']} vs {a['degree']}", delta_chi2=d,
                           p_value=float(stats.chi2.sf(d, 1))))
     label = "constant"
-    if fits[0]["p_value"] < alpha:
-        label = "linear trend in Cu"
-        if len(fits) > 2 and (tests[1]["p_value"] < alpha or fits[1]["p_value"] < alpha):
+    if fits[0]["p_value"] < alpha and len(fits) > 1:   # not a constant; curvature when the quadratic term is
+        label = "linear trend in Cu"                   # significant (nested chi2 test), else a linear trend
+        if len(tests) > 1 and tests[1]["p_value"] < alpha:
             label = "curvature in Cu"
     slope = fits[1]["params"][1] if len(fits) > 1 else 0.0
     return dict(label=label, fits=fits, tests=tests, slope_per_unit_cu=slope,
