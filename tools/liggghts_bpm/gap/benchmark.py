@@ -19,17 +19,18 @@ from .report import _clean, write_json
 
 NO_EFFECT_SEEDS = (101, 102, 103, 104, 105)
 QUICK_NO_EFFECT_SEEDS = (101, 102)
+QUICK_CAMPAIGN = {"seeds": [1, 2]}   # --quick: two packing seeds for the diagnosis (full: the defaults)
 SIGNAL_OVER_BAND = 3.0   # issue 10: each magnitude's held-out signal >= 3x the scatter band
 
 
 def plan(infos, quick=False):
-    """[(label, effect or None, magnitude or None, seed)]. --quick: the larger magnitude of the first two
-    identifiable effects and of one absorbed effect, and two no-effect twins."""
+    """[(label, effect or None, magnitude or None, seed)]. --quick: the larger magnitude of the first
+    identifiable effect and of the first absorbed one, and two no-effect twins."""
     twins = []
     seed = 200
     names = list(infos)
     if quick:
-        ident = [n for n in names if not infos[n].scales_uniformly][:2]
+        ident = [n for n in names if not infos[n].scales_uniformly][:1]
         absorbed = [n for n in names if infos[n].scales_uniformly][:1]
         for n in ident + absorbed:
             seed += 1
@@ -80,17 +81,23 @@ def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude):
 
 
 def score(twin, d, infos, signal):
-    """Right / wrong / counts-as for one twin."""
+    """Right / wrong / counts-as for one twin.
+
+    identifiable: not scales_uniformly and held-out signal >= 3x band -> right when the verdict is the true effect,
+        or ambiguous with it among the candidates;
+    absorbed (scales_uniformly) or weak (signal < 3x band): not counted as misses; fine when the verdict is none,
+        ambiguous, the effect listed as absorbed, or the true effect itself; wrong only when another effect is named.
+    """
     effect = twin["effect"]
     if effect is None:
         return dict(kind="no-effect", ok=d["verdict"] == "none")
+    right = d["verdict"] == effect or (d["verdict"] == "ambiguous" and effect in d["candidates"])
     if infos[effect].scales_uniformly or signal < SIGNAL_OVER_BAND:
-        ok = d["verdict"] == "none" or d["verdict"] == "ambiguous" or effect in [a["effect"] for a in d["absorbed"]]
-        return dict(kind="non-identifiable", ok=bool(ok),
-                    why="scales_uniformly" if infos[effect].scales_uniformly else
+        ok = right or d["verdict"] == "none" or effect in [a["effect"] for a in d["absorbed"]]
+        return dict(kind="non-identifiable", ok=bool(ok), named_right=bool(right),
+                    why="scales_uniformly (calibration absorbs it)" if infos[effect].scales_uniformly else
                     f"held-out signal {signal:.1f} < {SIGNAL_OVER_BAND:g} x band")
-    right_first = d["verdict"] == effect or (d["verdict"] == "ambiguous" and effect in d["candidates"])
-    return dict(kind="identifiable", ok=bool(right_first), strictly_first=d["verdict"] == effect)
+    return dict(kind="identifiable", ok=bool(right), strictly_first=d["verdict"] == effect)
 
 
 def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=None, infos=None, make_twin=None,
@@ -103,7 +110,9 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
         from . import effects, simulate as sim_mod, twin as twin_mod
         simulate, infos, make_twin = sim_mod.simulate, effects.INFO, twin_mod.make_twin
     camp_path = out / "CAMPAIGN.json"
-    camp_path.write_text(json.dumps(campaign_json or {}, indent=2) + "\n")
+    if campaign_json is None:
+        campaign_json = QUICK_CAMPAIGN if quick else {}
+    camp_path.write_text(json.dumps(campaign_json, indent=2) + "\n")
     spec = data.read_campaign(camp_path)
     campaign = spec.to_simulator()
     cache_dir = cache_dir or str(out / "cache")
@@ -165,6 +174,7 @@ def summarise(results, infos):
                 strictly_first=sum(bool(r.get("strictly_first")) for r in ident),
                 no_effect=len(noeff), none_on_no_effect=sum(r["ok"] for r in noeff),
                 non_identifiable=len(nonid), non_identifiable_ok=sum(r["ok"] for r in nonid),
+                non_identifiable_named_right=sum(bool(r.get("named_right")) for r in nonid),
                 shrink_errors=shrink, shrink_within_20pct=sum(e <= 0.2 for e in shrink),
                 median_shrink_error=float(np.median(shrink)) if shrink else None,
                 targets=dict(right_first_share=">= 0.90", none_on_no_effect="all", shrink_error="<= 0.20"))
@@ -185,7 +195,8 @@ def write_markdown(res, path):
           + f" (strictly first: {s['strictly_first']}); target >= 90 %",
           f"- no-effect twins: verdict none on {s['none_on_no_effect']}/{s['no_effect']}; target all",
           f"- non-identifiable twins (absorbed by calibration or signal < 3x band; not counted as misses): "
-          f"{s['non_identifiable_ok']}/{s['non_identifiable']} got none / ambiguous / an absorbed note",
+          f"{s['non_identifiable_ok']}/{s['non_identifiable']} got none / an absorbed note / the right effect "
+          f"({s['non_identifiable_named_right']} named right)",
           f"- shrink error |predicted - true| / true: {s['shrink_within_20pct']}/{len(s['shrink_errors'])} within 20 %"
           + (f", median {100 * s['median_shrink_error']:.0f} %" if s["median_shrink_error"] is not None else ""),
           "", "## Twins", "",
