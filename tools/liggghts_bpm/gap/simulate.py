@@ -400,3 +400,53 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
     return SimPoint(cu_vol_frac=cu, porosity=po, effect=effect, value=value, seed=seed,
                     E=float(res["E_app"]), strength=None, curve=curve,
                     bond_forces=res.get("bond_forces") if want_bonds else None, info=info)
+
+
+# --------------------------------------------------------------------------- batches on several cores
+
+def _run_group(args):
+    campaign, cache_dir, group = args
+    out = []
+    for idx, (cu, po, effect, value, seed, kw) in group:
+        out.append((idx, simulate(cu, po, effect, value, seed, campaign, cache_dir=cache_dir, **kw)))
+    return out
+
+
+def _size_prerequisite(args):
+    cu, seed, scale, campaign, cache_dir = args
+    baseline_solve(cu, seed, campaign, cache_dir, scale)
+    return True
+
+
+def simulate_batch(requests, campaign, cache_dir=None, processes=2):
+    """simulate() for many requests (tuples (cu, porosity, effect, value, seed[, kwargs dict])) on
+    `processes` worker processes; returns the SimPoints in request order. Requests are grouped by
+    (composition, seed) so that each beam is generated once; the size effect's larger beams are solved
+    first as tasks of their own. Results are identical to serial calls (deterministic). Without a
+    cache_dir the workers' results are still returned, but nothing is shared between groups."""
+    reqs = []
+    for k, r in enumerate(requests):
+        r = tuple(r)
+        kw = dict(r[5]) if len(r) > 5 else {}
+        reqs.append((k, (float(r[0]), float(r[1]), r[2], r[3], int(r[4]), kw)))
+    if processes <= 1 or len(reqs) < 2:
+        return [p for _, p in sorted(_run_group((campaign, cache_dir, reqs)), key=lambda t: t[0])]
+    import multiprocessing as mp
+    groups = {}
+    for k, r in reqs:
+        groups.setdefault((r[0], r[4]), []).append((k, r))
+    pre = []
+    if any(r[2] == "size" and r[3] != fx.INFO["size"].baseline_value for _, r in reqs):
+        big = tuple(fx.SIZE_FACTOR * s for s in scale3(campaign.scale))
+        cu_ref = float(list(campaign.calibrate_at)[0])
+        pre = [(cu_ref, int(s), sc, campaign, cache_dir) for s in campaign.seeds
+               for sc in (big, scale3(campaign.scale))]
+    # largest groups first (better balance)
+    order = sorted(groups.values(), key=len, reverse=True)
+    ctx = mp.get_context("fork")
+    with ctx.Pool(processes) as pool:
+        if pre and cache_dir is not None:
+            pool.map(_size_prerequisite, pre, chunksize=1)
+        results = pool.map(_run_group, [(campaign, cache_dir, g) for g in order], chunksize=1)
+    flat = sorted((t for grp in results for t in grp), key=lambda t: t[0])
+    return [p for _, p in flat]
