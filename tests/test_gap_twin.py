@@ -51,8 +51,8 @@ def test_shipped_twins_and_answers():
         rows = check_twin_csv(DATA / "gap" / a["csv"], a["effect"])
         assert 0.3 <= a["level"] <= 3.0
         for r, t in zip(rows, a["compositions"]):
-            # the twin's mean is the level times the model's noise-free mean, up to the specimen scatter
-            # (lognormal specimen factors of log-std specimen_sigma: the mean of n within ~4 sigma/sqrt(n))
+            # the twin's mean is the level times its packings' mean, up to the specimen factors (lognormal,
+            # log-std specimen_sigma: the mean of n within ~4 sigma/sqrt(n))
             se = a["specimen_sigma"] / np.sqrt(int(r["n"]))
             assert abs(np.log(float(r["E_GPa"]) / t["E_true_GPa"])) < 4 * se + 0.5 * a["specimen_sigma"] ** 2
             assert t["E_true_GPa"] == pytest.approx(t["E_model_GPa"] * a["level"])

@@ -273,6 +273,8 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
     a_rows = 0.5 * ((xrow["load1"] - xrow["sup1"]) + (xrow["sup2"] - xrow["load2"]))
     b, h = geo["b"], geo["h"]
     out = dict(droll=droll, F=F, d_rows=d_rows, L=L, a=a, b=b, h=h,
+               support_x=[float(xr["sup1"]), float(xr["sup2"])],
+               load_x=[float(xr["load1"]), float(xr["load2"])],
                E_app=modulus_from_curve(droll, F, L, a, b, h),
                E_rows=modulus_from_curve(d_rows, F, L_rows, a_rows, b, h),
                particles=len(x), bonds=len(net.bonds), contacts=len(net.extra_pairs),
@@ -391,7 +393,8 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
                      lambda: fx.apply(effect, value, ctx), cache_dir)
     bm_summary = make_beam(cu, seed, sc, campaign, cache_dir)["summary"]
     info = dict(particles=res["particles"], bonds=res["bonds"], Z=res["Z"],
-                contacts=res.get("contacts", 0), b=res["b"], h=res["h"], span=res["L"],
+                contacts=res.get("contacts", 0), b=res["b"], h=res["h"], height=res["h"], span=res["L"],
+                support_x=res["support_x"], load_x=res["load_x"],
                 load_offset=res["a"], E_rows=res["E_rows"], E_baseline=base["E_app"],
                 scale=sc, beam=bm_summary, measurement=meas, solve_seconds=res["seconds"],
                 seconds=time.perf_counter() - t0, code_version=CODE_VERSION)

@@ -1,16 +1,16 @@
 """Pseudo-experiments ("twins") for the blind proof of the gap diagnosis (issue 10).
 
 make_twin runs the full simulator with one effect switched on at a magnitude at the five Table 4 compositions,
-on packings the diagnosis never sees (seeds 1000 + 10 seed + k), adds realistic specimen scatter and an arbitrary
+on packings the diagnosis never sees (seeds 1000 + 10 seed + j), adds realistic specimen scatter and an arbitrary
 overall level, and writes EXP.csv (columns cu_vol_frac,porosity,E_GPa,E_std_GPa,n,curve_file) with one
 representative force-deflection curve per composition beside it (deflection_m,force_N: the roller travel relative
 to the supports as the machine reports it, compliance included). The files name neither the effect nor the
 magnitude; the answers are returned (and written to answers_json when given), never put beside the CSV.
 
-Scatter model: each composition has n = 3..5 specimens; the composition's modulus is the mean over 3 packings of
-the twin's own seeds (the simulator's packing scatter enters the twin's means, ~3 %), each specimen that mean times
-a lognormal specimen factor exp(s z), s drawn once per twin in [0.03, 0.07] (CV 3-7 %: the real specimens are
-~10x the simulated beam, so the tiny beams' packing scatter, CV up to ~8 %, is not used per specimen). Overall level: every E and force multiplied by a
+Scatter model: each composition has n = 3..5 specimens; specimen j is its own packing (seed 1000 + 10 seed + j, the
+same j-th seed at every composition, as the diagnosis's seeds) times a lognormal specimen factor exp(s z), s drawn
+once per twin in [0.01, 0.04] (machining, density): so E_std contains the simulator's packing scatter (CV ~2-10 %
+at the default scale) plus the specimen factor, and the twin's means carry no deviation outside their E_std. Overall level: every E and force multiplied by a
 factor drawn log-uniformly in [0.3, 3] (a real experiment is not on the model's scale).
 Porosity: 0.05 at every composition, except for the `pores` effect, where it is drawn per composition in
 [0.03, 0.08] (the pores' signal is the porosity column).
@@ -31,12 +31,13 @@ from .simulate import simulate
 TWIN_COMPOSITIONS = (0.62, 0.64, 0.655, 0.67, 0.69)
 PACKINGS = 3
 LEVEL_RANGE = (0.3, 3.0)
-SPECIMEN_SIGMA_RANGE = (0.03, 0.07)
+SPECIMEN_SIGMA_RANGE = (0.01, 0.04)
+MAX_SPECIMENS = 5
 PORE_POROSITY_RANGE = (0.03, 0.08)
 
 
-def twin_seeds(seed, packings=PACKINGS):
-    """Packing seeds of a twin: disjoint from a campaign's small seeds (1, 2, 3 by default)."""
+def twin_seeds(seed, packings=MAX_SPECIMENS):
+    """Packing seeds of a twin's specimens: disjoint from a campaign's small seeds (1, 2, 3 by default)."""
     return [1000 + 10 * int(seed) + k for k in range(packings)]
 
 
@@ -54,7 +55,8 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
     level = float(np.exp(rng.uniform(*np.log(LEVEL_RANGE))))
     sigma = float(rng.uniform(*SPECIMEN_SIGMA_RANGE))
     seeds = twin_seeds(seed)
-    twin_campaign = dataclasses.replace(campaign, seeds=seeds)
+    # the size effect's one factor comes from the campaign's seeds: the twin's first PACKINGS ones
+    twin_campaign = dataclasses.replace(campaign, seeds=seeds[:PACKINGS])
     out_csv = Path(out_csv)
     out_csv.parent.mkdir(parents=True, exist_ok=True)
     rows, truth = [], []
@@ -62,13 +64,13 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
         porosity = float(np.round(rng.uniform(*PORE_POROSITY_RANGE), 4)) if effect == "pores" else 0.05
         n = int(rng.integers(3, 6))
         points = [simulate(cu, porosity, effect, magnitude, s, twin_campaign, want_curve=(k == 0),
-                           cache_dir=cache_dir) for k, s in enumerate(seeds)]
+                           cache_dir=cache_dir) for k, s in enumerate(seeds[:n])]
         factors = np.exp(sigma * rng.standard_normal(n))
         E_mean = float(np.mean([p.E for p in points]))
-        E_spec = E_mean * factors * level
+        E_spec = np.array([p.E for p in points]) * factors * level
         d, F = points[0].curve
         curve_name = f"{out_csv.stem}_curve_{ci + 1}.csv"
-        # the representative specimen: packing 1's curve on the specimen's level
+        # the representative specimen: specimen 1's curve (its packing, its specimen factor, the level)
         write_curve(out_csv.parent / curve_name, d, F * (E_spec[0] / points[0].E))
         rows.append(dict(cu_vol_frac=cu, porosity=porosity, E_GPa=E_spec.mean() / 1e9,
                          E_std_GPa=E_spec.std(ddof=1) / 1e9, n=n, curve_file=curve_name))
