@@ -95,11 +95,19 @@ def fake_experiment(effects, seed, level=1.3, cv=0.05, n=4, cus=CUS, seed_cv=0.0
 
 
 def write_csv(experiment, path):
-    lines = ["cu_vol_frac,porosity,E_GPa,E_std_GPa,n,strength_MPa,strength_std_MPa"]
-    for c in experiment.compositions:
-        lines.append(f"{c.cu_vol_frac},{c.porosity},{c.E / 1e9:.6g},{c.E_std / 1e9:.6g},{c.n},"
-                     f"{c.strength / 1e6:.6g},{c.strength_std / 1e6:.6g}")
-    Path(path).write_text("\n".join(lines) + "\n")
+    path = Path(path)
+    curves = any(c.curve is not None for c in experiment.compositions)
+    lines = ["cu_vol_frac,porosity,E_GPa,E_std_GPa,n,strength_MPa,strength_std_MPa" + (",curve_file" if curves else "")]
+    for k, c in enumerate(experiment.compositions):
+        line = (f"{c.cu_vol_frac},{c.porosity},{c.E / 1e9:.6g},{c.E_std / 1e9:.6g},{c.n},"
+                f"{c.strength / 1e6:.6g},{c.strength_std / 1e6:.6g}")
+        if c.curve is not None:
+            name = f"{path.stem}_curve_{k + 1}.csv"
+            (path.parent / name).write_text("deflection_m,force_N\n" + "".join(
+                f"{d:.6e},{f:.6e}\n" for d, f in zip(c.curve.deflection, c.curve.force)))
+            line += "," + name
+        lines.append(line)
+    path.write_text("\n".join(lines) + "\n")
 
 
 def make_twin(campaign, effect, magnitude, seed, out_csv, cache_dir=None):

@@ -53,7 +53,9 @@ def session_cache(tmp_path_factory):
     root = tmp_path_factory.mktemp("gap")
     camp = root / "CAMPAIGN.json"
     camp.write_text(json.dumps(CAMPAIGN))
-    return dict(root=root, campaign=camp, cache=root / "cache", memo={})
+    # GAP_TEST_CACHE: reuse a simulation cache folder between sessions (default: a fresh one per session)
+    cache = Path(os.environ["GAP_TEST_CACHE"]) if os.environ.get("GAP_TEST_CACHE") else root / "cache"
+    return dict(root=root, campaign=camp, cache=cache, memo={})
 
 
 @pytest.fixture(scope="session")

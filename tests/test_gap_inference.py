@@ -189,3 +189,24 @@ def test_one_predicted_composition_is_never_fitted_in_sample():
     assert d.verdict == "none"
     for r in d.ranking:
         assert r["heldout_rms_E_after"] == pytest.approx(r["heldout_rms_E_before"], rel=1e-9)
+
+
+def test_files_in_report_out(tmp_path):
+    """diagnose_files on CSV + curve files (fake simulator): diagnosis.json keys, report with the verdict first."""
+    import json
+    from liggghts_bpm.gap.cli import diagnose_files
+    fake.write_csv(fake.fake_experiment([("curve", 2.5)], 7, curves=True), tmp_path / "EXP.csv")
+    d = diagnose_files(tmp_path / "EXP.csv", None, tmp_path / "out", simulate=fake.make_fake(), infos=fake.INFOS)
+    saved = json.loads((tmp_path / "out" / "diagnosis.json").read_text())
+    for key in ("verdict", "effect", "parameter", "value", "candidates", "next_measurement", "ranking",
+                "gap_before", "gap_after", "per_composition"):
+        assert key in saved
+    assert saved["verdict"] == d["verdict"] == "curve" and saved["parameter"] == "k_curve"
+    assert set(saved["per_composition"]) >= {"baseline", "curve"}
+    row = saved["per_composition"]["curve"][0]
+    assert set(row) >= {"cu_vol_frac", "E_exp", "E_sim", "E_sim_std", "residual", "z"}
+    md = (tmp_path / "out" / "report.md").read_text()
+    assert md.splitlines()[2].startswith("**Verdict: curve**")
+    for png in saved["figures"].values():
+        assert (tmp_path / "out" / png).stat().st_size > 1000 and png in md
+    assert "curves.png" in md  # curves given -> the curve comparison is drawn
