@@ -378,8 +378,9 @@ _APPLY = dict(contacts=apply_contacts, pores=apply_pores, coordination=apply_coo
 
 
 def apply(effect, value, ctx):
-    if value < 0:
-        raise ValueError(f"effect {effect}: parameter {INFO[effect].parameter} must be >= 0, not {value}")
+    if value < 0 or (effect == "size" and value <= 0) or not np.isfinite(value):
+        raise ValueError(f"effect {effect}: parameter {INFO[effect].parameter} must be >= 0 "
+                         f"(size: > 0), not {value}")
     return _APPLY[effect](value, ctx)
 
 

@@ -316,8 +316,9 @@ def bond_forces(net, blocks, u):
     Mb = np.linalg.norm(Mi - np.einsum("ma,ma->m", Mi, n)[:, None] * n, axis=1)
     A, I = np.pi * Rb ** 2, np.pi * Rb ** 4 / 4
     mid = 0.5 * (net.x[i] + net.x[j])
-    return dict(x=mid[:, 0], z=mid[:, 2], y=mid[:, 1], F_n=Fn, F_t=Ft, M_b=Mb,
-                sigma_max=np.abs(Fn) / A + Mb * Rb / I)
+    out = dict(x=mid[:, 0], z=mid[:, 2], y=mid[:, 1], F_n=Fn, F_t=Ft, M_b=Mb,
+               sigma_max=np.abs(Fn) / A + Mb * Rb / I)
+    return {k: v.astype(np.float32) for k, v in out.items()}     # for maps: halves the disk cache
 
 
 # --------------------------------------------------------------------------- simulate
