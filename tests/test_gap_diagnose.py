@@ -19,7 +19,7 @@ DATA = ROOT / "tests" / "data" / "gap"
 ANSWERS = ROOT / "tests" / "data" / "gap_answers.json"
 CLI = [sys.executable if "python3" in Path(sys.executable).name else "/usr/bin/python3", "-m",
        "liggghts_bpm.gap.cli", "gap"]
-CAMPAIGN = {"seeds": [1, 2]}  # reduced: two packing seeds (the default is three)
+CAMPAIGN = {}  # the default campaign (three packing seeds): two seeds leave the band too wide for the twins
 
 
 def answers():
@@ -58,32 +58,55 @@ def session_cache(tmp_path_factory):
     return dict(root=root, campaign=camp, cache=cache, memo={})
 
 
+class Diagnosed(dict):
+    """name -> diagnosis dict, diagnosed on first use (in process, shared memo + disk cache)."""
+
+    def __init__(self, session_cache):
+        super().__init__()
+        self.sc = session_cache
+
+    def __missing__(self, name):
+        from liggghts_bpm.gap.cli import diagnose_files
+        sc = self.sc
+        self[name] = diagnose_files(twin_csv(name), sc["campaign"], sc["root"] / name, memo=sc["memo"],
+                                    cache_dir=sc["cache"], bonds=False)
+        return self[name]
+
+
 @pytest.fixture(scope="session")
 def diagnosed(session_cache):
-    """Diagnose every shipped twin once (in process, shared memo + disk cache)."""
-    from liggghts_bpm.gap.cli import diagnose_files
-    out = {}
-    for name in TWINS:
-        out[name] = diagnose_files(twin_csv(name), session_cache["campaign"], session_cache["root"] / name,
-                                   memo=session_cache["memo"], cache_dir=session_cache["cache"], bonds=False)
-    return out
+    return Diagnosed(session_cache)
 
 
-def expected_ok(answer, d):
+def signal(name, answer, session_cache):
+    """Held-out signal of the twin's true effect over the band (the benchmark's criterion, issue 10: >= 3)."""
+    from liggghts_bpm.gap import benchmark, data, inference, effects, simulate
+    experiment, spec, cal_rows = data.load_inputs(twin_csv(name), session_cache["campaign"])
+    tables = inference.collect_tables(experiment, spec.to_simulator(), simulate.simulate, effects.INFO,
+                                      memo=session_cache["memo"], cache_dir=session_cache["cache"])
+    return benchmark.signal_over_band(experiment, spec, tables, cal_rows, answer["effect"], answer["magnitude"])
+
+
+def expected_ok(answer, d, sig):
     effect = answer.get("effect")
     if effect in (None, "none"):
         return d["verdict"] == "none"
-    if answer.get("identifiable_from_moduli", answer.get("identifiable", True)) is False:
-        return d["verdict"] in ("none", "ambiguous") or effect in [a["effect"] for a in d["absorbed"]]
-    return d["verdict"] == effect or (d["verdict"] == "ambiguous" and effect in d["candidates"])
+    right = d["verdict"] == effect or (d["verdict"] == "ambiguous" and effect in d["candidates"])
+    if answer.get("identifiable_from_moduli", answer.get("identifiable", True)) is False or sig < 3.0:
+        # absorbed by calibration or too weak for these moduli: not a miss unless another effect is named
+        return right or d["verdict"] == "none" or effect in [a["effect"] for a in d["absorbed"]]
+    return right
 
 
 @pytest.mark.skipif(not TWINS, reason="no shipped twins in tests/data/gap")
 @pytest.mark.parametrize("name", TWINS)
-def test_verdict_on_shipped_twin(diagnosed, name):
+def test_verdict_on_shipped_twin(diagnosed, session_cache, name):
     a = answers()[name]
     d = diagnosed[name]
-    assert expected_ok(a, d), f"{name}: truth {a}, verdict {d['verdict']} candidates {d['candidates']}"
+    sig = 0.0 if a.get("effect") in (None, "none") else signal(name, a, session_cache)
+    truth = {k: a.get(k) for k in ("effect", "magnitude", "identifiable_from_moduli")}
+    assert expected_ok(a, d, sig), (f"{name}: truth {truth} (signal {sig:.1f} x band), verdict {d['verdict']} "
+                                    f"candidates {d['candidates']}")
     for key in ("verdict", "effect", "parameter", "value", "candidates", "next_measurement", "ranking",
                 "gap_before", "gap_after", "per_composition"):
         assert key in d

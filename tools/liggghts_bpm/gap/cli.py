@@ -100,8 +100,8 @@ def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos
         diag.curves = cur
         if cur is not None:
             plot_curves = dict(plot=plot_curves)
-    elif diag.absorbed:
-        for a in diag.absorbed:
+    elif diag.absorbed or diag.weak:
+        for a in diag.absorbed + diag.weak:
             a["curve_evidence"] = "No curves given: it cannot be checked from these data."
     d = report.diagnosis_dict(diag, experiment, spec)
     bond_plot = None

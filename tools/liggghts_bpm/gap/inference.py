@@ -467,6 +467,7 @@ class Diagnosis:
     gap_after: dict
     per_composition: dict
     absorbed: list
+    weak: list
     shape: dict
     tests: dict
     two_effects: dict | None
@@ -529,23 +530,22 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
     m0, v0 = base.MV["E"]
     shape = residual_shape(cu, Eq.y, Eq.s2, m0[0], v0[0], alpha)
 
-    families, rows, absorbed = {}, [], []
+    # identifiable = may be chosen from moduli: every effect that does not scale all compositions alike (the
+    # likelihood-ratio test after recalibration decides whether its shape is seen). "weak": even its largest
+    # grid value changes the shape of E(Cu) by less than the band resolves (chi2 below the 95 % point).
+    families, rows, absorbed, weak = {}, [], [], []
     threshold_shape = float(stats.chi2.isf(0.05, C - 1))
-    n_ident = 0
     for name, table in tables.effects.items():
         info = infos[name]
-        fam = ModelFamily(table, quantities, cal, pred, baseline_value=float(info.baseline_value))
-        families[name] = fam
-        shape_chi, _ = shape_change_chi2(fam, base)
-        identifiable = (not info.scales_uniformly) and float(shape_chi.max()) > threshold_shape
-        n_ident += identifiable
-    alpha_effect = alpha / max(n_ident, 1)  # Bonferroni over the effects tried
+        families[name] = ModelFamily(table, quantities, cal, pred, baseline_value=float(info.baseline_value))
+    n_ident = sum(not infos[n].scales_uniformly for n in families)
+    alpha_effect = alpha / max(n_ident, 1)  # Bonferroni over the effects that may be chosen
     for name, fam in families.items():
         info = infos[name]
         f = fam.fit()
         ho, ho_values = fam.held_out()
         shape_chi, d = shape_change_chi2(fam, base)
-        identifiable = (not info.scales_uniformly) and float(shape_chi.max()) > threshold_shape
+        identifiable = not info.scales_uniformly
         m_fit, _ = fam.model_at(f, "E")
         d_fit = m_fit[0] - m0[0]
         w = 1.0 / (Eq.s2 + v0[0])
@@ -571,13 +571,18 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         row["heldout_rms_pooled_after"] = float(rms(pooled))
         row["significantly_better"] = bool(identifiable and gap_significant and p_lr < alpha_effect
                                            and ho_chi2 < base_ho_chi2)
+        row["weak"] = bool(identifiable and float(shape_chi.max()) <= threshold_shape)
         if not identifiable:
-            why = ("it changes every composition by the same factor (scales_uniformly)" if info.scales_uniformly
-                   else f"its largest change of shape over the grid (chi2 {shape_chi.max():.2f}) is below the "
-                        f"{threshold_shape:.2f} that the band lets moduli see")
             absorbed.append(dict(effect=name, reason="not identifiable from moduli alone: calibration absorbs "
-                                                     "it; " + why,
+                                                     "it; it changes every composition by the same factor "
+                                                     "(scales_uniformly)",
                                  separating_measurement=info.separating_measurement))
+        elif row["weak"]:
+            weak.append(dict(effect=name, reason=f"weakly identifiable from these moduli: even at its largest "
+                                                 f"grid value it changes the shape of E(Cu) by chi2 "
+                                                 f"{shape_chi.max():.2f}, below the {threshold_shape:.2f} the band "
+                                                 f"resolves",
+                             separating_measurement=info.separating_measurement))
         rows.append(row)
     rows.sort(key=lambda r: (not r["significantly_better"], not r["identifiable"], r["heldout_rms_pooled_after"]))
     for rank, r in enumerate(rows, 1):
@@ -654,7 +659,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         value=next((r["value"] for r in rows if r["effect"] == chosen), None),
         candidates=candidates if verdict == "ambiguous" else ([chosen] if chosen else []),
         next_measurement=nxt, ranking=rows, gap_before=gap_before, gap_after=gap_after, per_composition=per,
-        absorbed=absorbed, shape=shape,
+        absorbed=absorbed, weak=weak, shape=shape,
         tests=dict(gap=dict(chi2=base_chi2, dof=dof, p_value=p_gap, significant=gap_significant, alpha=alpha),
                    effect_alpha=alpha_effect, separation=separation, separation_alpha=ALPHA_SEPARATE,
                    heldout_chi2_baseline=base_ho_chi2),
@@ -793,7 +798,7 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
                           differs=[name for name, z in (("start-up toe", zt), ("non-linearity before the peak", zs))
                                    if abs(z) > 3]))
     evidence = []
-    for a in diag.absorbed:
+    for a in diag.absorbed + diag.weak:
         name = a["effect"]
         best = None
         for v in sorted(infos[name].grid):

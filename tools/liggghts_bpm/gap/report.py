@@ -333,6 +333,8 @@ def write_markdown(d, out_dir, figures):
                  f"{_pct(r['heldout_rms_E_before'])} → {_pct(r['heldout_rms_E_after'])}{extra} | "
                  f"{r['p_value']:.2g} | {'yes' if r['identifiable'] else 'no'} | "
                  f"{'**yes**' if r['significantly_better'] else 'no'} |")
+        if r.get("weak"):
+            L[-1] = L[-1].replace("| yes |", "| weak |", 1)
     L.append("")
     if "ranking" in figures:
         L += [f"![ranking]({figures['ranking']})", ""]
@@ -345,6 +347,12 @@ def write_markdown(d, out_dir, figures):
     if d["absorbed"]:
         L += ["### Absorbed by calibration (not identifiable from moduli alone)", ""]
         for a in d["absorbed"]:
+            L.append(f"- **{a['effect']}**: {a['reason']}. What would show it: {a['separating_measurement']}."
+                     + (f" {a['curve_evidence']}" if a.get("curve_evidence") else ""))
+        L.append("")
+    if d.get("weak"):
+        L += ["### Weakly identifiable from these moduli", ""]
+        for a in d["weak"]:
             L.append(f"- **{a['effect']}**: {a['reason']}. What would show it: {a['separating_measurement']}."
                      + (f" {a['curve_evidence']}" if a.get("curve_evidence") else ""))
         L.append("")
