@@ -257,12 +257,12 @@ def relaxation_response(t, F_el, beta, tau):
     return out
 
 
-def viscoelastic_curve(droll, F, beta, loading_time_factor=1.0):
+def viscoelastic_curve(t_travel, F, beta, loading_time_factor=1.0):
     """Machine curve of the viscoelastic beam at constant crosshead speed: every bond relaxes with the
     same SLS law, so (the rollers' small Hertz part aside) the beam's response is the hereditary integral
     of its relaxed (baseline) curve; time in units of the loading time to the curve's end, tau =
     TAU_OVER_LOADING_TIME x loading time; a slower test is loading_time_factor > 1."""
-    t = np.asarray(droll) / np.asarray(droll)[-1] * loading_time_factor
+    t = np.asarray(t_travel) / np.asarray(t_travel)[-1] * loading_time_factor
     return relaxation_response(t, F, beta, TAU_OVER_LOADING_TIME)
 
 
@@ -271,14 +271,16 @@ def apply_viscoelastic(value, ctx):
     calibrated bond modulus, tau the test's loading time; parameter beta = E_1/E_inf."""
     from .simulate import modulus_from_curve
     b = ctx.baseline
-    Fv = viscoelastic_curve(b["droll"], b["F"], value, 1.0 / ctx.rate_factor)
-    res = dict(b, F=Fv, E_app=modulus_from_curve(b["droll"], Fv, b["L"], b["a"], b["b"], b["h"]),
-               E_rows=modulus_from_curve(b["d_rows"], Fv, b["L"], b["a"], b["b"], b["h"]))
-    Fs = viscoelastic_curve(b["droll"], b["F"], value, 1.0 / (SECOND_RATE * ctx.rate_factor))
-    E_slow = modulus_from_curve(b["droll"], Fs, b["L"], b["a"], b["b"], b["h"])
+    # time runs with the crosshead travel t (constant speed); the reported deflection d is unchanged
+    Fv = viscoelastic_curve(b["t"], b["F"], value, 1.0 / ctx.rate_factor)
+    res = dict(b, F=Fv, E_app=modulus_from_curve(b["d"], Fv, b["L"], b["a"], b["b"], b["h"]),
+               E_crosshead=b["E_crosshead"] * modulus_from_curve(b["t"], Fv, 1, 1, 1, 1)
+               / modulus_from_curve(b["t"], b["F"], 1, 1, 1, 1))
+    Fs = viscoelastic_curve(b["t"], b["F"], value, 1.0 / (SECOND_RATE * ctx.rate_factor))
+    E_slow = modulus_from_curve(b["d"], Fs, b["L"], b["a"], b["b"], b["h"])
     res["effect_info"] = dict(E_second_rate=E_slow, second_rate_factor=SECOND_RATE,
                               second_rate_difference_rel=E_slow / res["E_app"] - 1,
-                              curve_concavity=curve_concavity(b["droll"], Fv))
+                              curve_concavity=curve_concavity(b["d"], Fv))
     res["bond_forces"] = scaled_forces(b.get("bond_forces"), Fv[-1] / b["F"][-1])
     return res
 
@@ -323,8 +325,8 @@ def apply_compliance(value, ctx):
     from .simulate import modulus_from_curve
     b = ctx.baseline
     c_sim = value * specimen_compliance_scale(b["L"], b["a"], b["b"], b["h"], ctx.span_factor)
-    d_meas = np.asarray(b["droll"]) + c_sim * np.asarray(b["F"])
-    res = dict(b, droll=d_meas, E_app=modulus_from_curve(d_meas, b["F"], b["L"], b["a"], b["b"], b["h"]))
+    d_meas = np.asarray(b["d"]) + c_sim * np.asarray(b["F"])
+    res = dict(b, d=d_meas, E_app=modulus_from_curve(d_meas, b["F"], b["L"], b["a"], b["b"], b["h"]))
     Ls = TABLE1["span"] * SPECIMEN_OVER_TABLE1 * ctx.span_factor
     k_spec = b["E_app"] * beam_geometry_stiffness(Ls, Ls / 4,
                                                   TABLE1["width"] * SPECIMEN_OVER_TABLE1,
@@ -363,7 +365,7 @@ def apply_size(value, ctx):
     E_S, E_inf, c = size_extrapolation(E1, n1, E2, n2, value)
     f = E_S / E1
     b = ctx.baseline
-    res = dict(b, F=np.asarray(b["F"]) * f, E_app=b["E_app"] * f, E_rows=b["E_rows"] * f,
+    res = dict(b, F=np.asarray(b["F"]) * f, E_app=b["E_app"] * f, E_crosshead=b["E_crosshead"] * f,
                bond_forces=scaled_forces(b.get("bond_forces"), f))
     res["effect_info"] = dict(size_E_inf_over_E1=E_inf / E1, size_c=c, size_n1=n1, size_factor=f,
                               size_seeds=seeds, size_reference_cu=cu_ref)

@@ -4,10 +4,14 @@ Static fast path (issue 10, "use the static fast path where it is valid"): the f
 the generator (generate_beam.generate with generator.flat_faces) at the campaign's scale, its bonded network
 linearised (musen/elastic bond blocks, per-bond E and D), four-point bending on the DEM's supports
 (four frictionless Hertz steel rollers, HertzSupports), the upper rollers driven down in equal steps.
-The reported modulus is what a testing machine gives: eq. (6) in its general four-point form
-E = F a^2 (3L - 4a)/(b h^3 d) with d the load-point travel relative to the supports (the roller travel,
-roller indentation included) and F/d the least-squares slope over the curve's linear part
-(analyse_bending.fit_range, 15-60 % of the peak).
+The reported modulus is eq. (6) in its general four-point form E = F a^2 (3L - 4a)/(b h^3 d) with d the
+load-point travel relative to the supports: the mean z travel of the particle rows under the load rollers
+relative to the rows on the supports (the DEM analysis' E_beam), L and a the rows' x positions, F/d the
+least-squares slope over the curve's linear part (analyse_bending.fit_range, 15-60 % of the peak). The
+steel rollers' indentation into the tiny beam's 1-3 surface particles is NOT in d: on the ~10x larger real
+specimen it is a different, averaged quantity, and it belongs to the `compliance` effect (machine + roller
+indentation); the crosshead-travel modulus is reported as info["E_crosshead"] (it adds ~8 % softening and
+~30 % more packing scatter at the default scale).
 
 Geometry follows the beam: span = Table 1 support span x scale_x, load points at L/4 from the supports,
 roller radius = Table 1's 0.25 mm x scale_x; b and h are the beam's own (particle extent).
@@ -230,8 +234,9 @@ def stiffness(net, blocks=None):
 def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
     """Quasi-static four-point bending of `net` on frictionless Hertz rollers (the DEM's supports, as
     static_beam.four_point_bending_hertz, with the stiffness assembled here so that effects can change
-    it). Returns the machine curve (roller travel, load), E_app (eq. 6 on the roller travel), E_rows
-    (eq. 6 on the travel of the rows under the rollers: indentation excluded), per-bond forces."""
+    it). Returns the curve (d: load-point rows' travel relative to the support rows, t: crosshead
+    travel (proportional to time), F: load), E_app (eq. 6 on d), E_crosshead (eq. 6 on t, roller
+    indentation included), per-bond forces."""
     t0 = time.perf_counter()
     x, r = net.x, net.r
     travel = TRAVEL_OVER_SPAN * span if travel is None else travel
@@ -272,11 +277,11 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
     L_rows = xrow["sup2"] - xrow["sup1"]
     a_rows = 0.5 * ((xrow["load1"] - xrow["sup1"]) + (xrow["sup2"] - xrow["load2"]))
     b, h = geo["b"], geo["h"]
-    out = dict(droll=droll, F=F, d_rows=d_rows, L=L, a=a, b=b, h=h,
+    out = dict(d=d_rows, t=droll, F=F, L=L_rows, a=a_rows, b=b, h=h,
                support_x=[float(xr["sup1"]), float(xr["sup2"])],
                load_x=[float(xr["load1"]), float(xr["load2"])],
-               E_app=modulus_from_curve(droll, F, L, a, b, h),
-               E_rows=modulus_from_curve(d_rows, F, L_rows, a_rows, b, h),
+               E_app=modulus_from_curve(d_rows, F, L_rows, a_rows, b, h),
+               E_crosshead=modulus_from_curve(droll, F, L, a, b, h),
                particles=len(x), bonds=len(net.bonds), contacts=len(net.extra_pairs),
                Z=2 * len(net.bonds) / len(x), travel=travel, steps=steps,
                factor_seconds=model.factor_seconds)
@@ -396,11 +401,11 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
     info = dict(particles=res["particles"], bonds=res["bonds"], Z=res["Z"],
                 contacts=res.get("contacts", 0), b=res["b"], h=res["h"], height=res["h"], span=res["L"],
                 support_x=res["support_x"], load_x=res["load_x"],
-                load_offset=res["a"], E_rows=res["E_rows"], E_baseline=base["E_app"],
+                load_offset=res["a"], E_crosshead=res["E_crosshead"], E_baseline=base["E_app"],
                 scale=sc, beam=bm_summary, measurement=meas, solve_seconds=res["seconds"],
                 seconds=time.perf_counter() - t0, code_version=CODE_VERSION)
     info.update(res.get("effect_info", {}))
-    curve = (np.asarray(res["droll"]), np.asarray(res["F"])) if want_curve else None
+    curve = (np.asarray(res["d"]), np.asarray(res["F"])) if want_curve else None
     return SimPoint(cu_vol_frac=cu, porosity=po, effect=effect, value=value, seed=seed,
                     E=float(res["E_app"]), strength=None, curve=curve,
                     bond_forces=res.get("bond_forces") if want_bonds else None, info=info)
