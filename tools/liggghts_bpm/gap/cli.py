@@ -48,6 +48,17 @@ def _simulator():
     return simulate.simulate, effects.INFO
 
 
+def _batch_for(simulate):
+    """G2's simulate_batch when `simulate` is the real simulator (worker processes), else None."""
+    try:
+        from . import simulate as sim_mod
+    except ImportError:
+        return None
+    if simulate is getattr(sim_mod, "simulate", None) and hasattr(sim_mod, "simulate_batch"):
+        return sim_mod.simulate_batch
+    return None
+
+
 def _bond_analysis(experiment, campaign, simulate, diag, ranking, per, cal_rows, cache_dir):
     """Per-bond forces of the baseline and the best alternative at the composition with the largest |z|."""
     alt = diag.effect or next((r["effect"] for r in ranking if r["value"] is not None
@@ -75,8 +86,26 @@ def _bond_analysis(experiment, campaign, simulate, diag, ranking, per, cal_rows,
 
 
 def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos=None, memo=None, cache_dir=None,
-                   progress=None, curves=True, bonds=True):
-    """The whole `gap diagnose`: read and validate, simulate, infer, write. Returns the diagnosis dict."""
+                   progress=None, curves=True, bonds=True, processes=2):
+    """The whole `gap diagnose`: read and validate, simulate, infer, write. Returns the diagnosis dict.
+
+    With the real simulator the simulations run on `processes` worker processes (simulate_batch); they share
+    results through a cache folder: cache_dir, or a temporary one removed at the end."""
+    import shutil
+    import tempfile
+    tmp_cache = None
+    if cache_dir is None and processes > 1 and (simulate is None or _batch_for(simulate) is not None):
+        tmp_cache = cache_dir = tempfile.mkdtemp(prefix="gap_cache_")
+    try:
+        return _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, memo, cache_dir,
+                               progress, curves, bonds, processes)
+    finally:
+        if tmp_cache is not None:
+            shutil.rmtree(tmp_cache, ignore_errors=True)
+
+
+def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, memo, cache_dir, progress, curves,
+                    bonds, processes):
     t0 = time.perf_counter()
     progress = progress or Progress("diagnose", quiet=True)
     experiment, spec, cal_rows = data.load_inputs(experiment_path, campaign_path)
@@ -85,8 +114,9 @@ def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos
     campaign = spec.to_simulator()
     progress.say(f"{len(experiment.compositions)} compositions x {len(spec.seeds)} seeds, "
                  f"{len(infos)} effects")
+    batch = _batch_for(simulate) if processes > 1 else None
     tables = inference.collect_tables(experiment, campaign, simulate, infos, progress=progress, memo=memo,
-                                      cache_dir=cache_dir)
+                                      cache_dir=cache_dir, batch=batch, processes=processes)
     t_sim = time.perf_counter() - t0
     diag = inference.diagnose(experiment, spec, tables, infos, cal_rows)
     if diag.next_measurement is not None:
@@ -127,7 +157,8 @@ def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos
 # ------------------------------------------------------------------------------------------ commands
 def cmd_diagnose(args):
     prog = Progress("diagnose", quiet=args.quiet)
-    d = diagnose_files(args.experiment, args.campaign, args.out, progress=prog, cache_dir=args.cache_dir)
+    d = diagnose_files(args.experiment, args.campaign, args.out, progress=prog, cache_dir=args.cache_dir,
+                       processes=args.processes)
     if args.json:
         print(json.dumps(d, indent=2))
     elif not args.quiet:
@@ -195,7 +226,8 @@ def register(subparsers):
     def common(p):
         p.add_argument("--quiet", action="store_true", help="no progress on stderr")
         p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
-        p.add_argument("--cache-dir", default=None, help="on-disk simulation cache (default: none)")
+        p.add_argument("--cache-dir", default=None, help="on-disk simulation cache (default: a temporary one)")
+        p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
 
     p = sub.add_parser("diagnose", help="diagnose an experiment against the simulator")
     p.add_argument("--experiment", required=True, help="EXP.csv")

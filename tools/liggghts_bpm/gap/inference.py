@@ -59,11 +59,13 @@ def _sim_key(cu, porosity, effect, value, seed):
 
 
 def collect_tables(experiment, campaign, simulate, infos, progress=None, memo=None, cache_dir=None,
-                   effects=None):
+                   effects=None, batch=None, processes=2):
     """Run (or reuse from `memo`) every simulation the diagnosis needs and arrange them as SimTables.
 
     memo: dict shared between diagnoses (benchmark: every twin of one campaign needs the same runs).
-    progress(done, total, elapsed_s): called after each simulation.
+    progress(done, total, elapsed_s): called as simulations finish.
+    batch: optional simulate_batch(requests, campaign, cache_dir=, processes=) running requests (cu, porosity,
+    effect, value, seed) on worker processes; called per chunk of (composition, seed) groups for the progress.
     """
     memo = {} if memo is None else memo
     cu = np.array([c.cu_vol_frac for c in experiment.compositions])
@@ -72,20 +74,37 @@ def collect_tables(experiment, campaign, simulate, infos, progress=None, memo=No
     names = list(infos) if effects is None else list(effects)
     jobs = [(None, None)] + [(name, float(v)) for name in names for v in sorted(infos[name].grid)]
     total = len(jobs) * len(cu) * len(seeds)
-    t0, done, calls = time.perf_counter(), 0, 0
-    results = {}
-    for effect, value in jobs:
-        for c, p in zip(cu, por):
-            for s in seeds:
-                key = _sim_key(c, p, effect, value, s)
-                if key not in memo:
-                    kwargs = {} if cache_dir is None else {"cache_dir": cache_dir}
-                    memo[key] = simulate(float(c), float(p), effect, value, int(s), campaign, **kwargs)
-                    calls += 1
-                results[key] = memo[key]
-                done += 1
-                if progress is not None:
-                    progress(done, total, time.perf_counter() - t0)
+    t0, calls = time.perf_counter(), 0
+    requests = [(float(c), float(p), effect, value, int(s)) for c, p in zip(cu, por) for s in seeds
+                for effect, value in jobs]
+    done = sum(_sim_key(*r) in memo for r in requests)
+    missing = [r for r in requests if _sim_key(*r) not in memo]
+    kwargs = {} if cache_dir is None else {"cache_dir": cache_dir}
+    if batch is not None and len(missing) > 1:
+        groups = {}
+        for r in missing:
+            groups.setdefault((r[0], r[4]), []).append(r)
+        groups = list(groups.values())
+        step = max(processes * 2, 1)
+        for k in range(0, len(groups), step):
+            chunk = [r for g in groups[k:k + step] for r in g]
+            points = batch(chunk, campaign, processes=processes, **kwargs)
+            for r, pt in zip(chunk, points):
+                memo[_sim_key(*r)] = pt
+            calls += len(chunk)
+            done += len(chunk)
+            if progress is not None:
+                progress(done, total, time.perf_counter() - t0)
+    else:
+        for r in missing:
+            memo[_sim_key(*r)] = simulate(*r, campaign, **kwargs)
+            calls += 1
+            done += 1
+            if progress is not None:
+                progress(done, total, time.perf_counter() - t0)
+    if progress is not None and not missing:
+        progress(total, total, time.perf_counter() - t0)
+    results = {_sim_key(*r): memo[_sim_key(*r)] for r in requests}
 
     def table(name, effect, values):
         E = np.array([[[results[_sim_key(c, p, effect, v, s)].E for s in seeds] for c, p in zip(cu, por)]
