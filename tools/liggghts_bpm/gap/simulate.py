@@ -57,6 +57,7 @@ DEFAULT_SCALE = (0.3, 0.4, 0.5)
 ROLLER_RADIUS_FULL = 0.25e-3            # Table 1 / run_bending default, scaled with the beam's x scale
 TRAVEL_OVER_SPAN = 0.005                # run_bending's default travel
 STEPS = 30
+PRELOAD = 0.01          # the curve starts at a preload of 1 % of the final load (toe compensation)
 
 
 @dataclass
@@ -244,9 +245,9 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
     names = ("sup1", "sup2", "load1", "load2")
     rollers = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))
                for k in names]
-    low = np.concatenate([geo["sup1"]["rows"], geo["sup2"]["rows"]])
-    up = np.concatenate([geo["load1"]["rows"], geo["load2"]["rows"]])
-    outputs = [(low, 2), (up, 2)]
+    # per-roller row means: d = mean of the support rows' z - mean of the load rows' z, each roller
+    # weighted 1/2, so a rigid tilt of the beam on its frictionless supports cancels
+    outputs = [(geo[k]["rows"], 2) for k in names]
     c = backend.hertz_coefficient(r, roller_radius)
     blocks = network_blocks(net)
     K = stiffness(net, blocks)
@@ -269,7 +270,13 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
         rows.append([d, -fz[up_roll].sum(), *sol["outputs"]])
     cur = np.array(rows)
     droll, F = cur[:, 0], cur[:, 1]
-    d_rows = (cur[:, 2] - cur[0, 2]) - (cur[:, 3] - cur[0, 3])
+    # preload (toe compensation, as testing standards do): with one or two particles per roller the
+    # unloaded beam can rock on its frictionless supports at no force; the curve starts at the first
+    # step that carries PRELOAD of the final load, deflections measured from there
+    k0 = int(np.argmax(F >= PRELOAD * F[-1]))
+    cur, droll, F = cur[k0:], droll[k0:], F[k0:]
+    z = cur[:, 2:6] - cur[0, 2:6]
+    d_rows = 0.5 * (z[:, 0] + z[:, 1]) - 0.5 * (z[:, 2] + z[:, 3])
     xr = {k: geo[k]["x"] for k in names}
     L = xr["sup2"] - xr["sup1"]
     a = 0.5 * ((xr["load1"] - xr["sup1"]) + (xr["sup2"] - xr["load2"]))
@@ -281,7 +288,7 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
                support_x=[float(xr["sup1"]), float(xr["sup2"])],
                load_x=[float(xr["load1"]), float(xr["load2"])],
                E_app=modulus_from_curve(d_rows, F, L_rows, a_rows, b, h),
-               E_crosshead=modulus_from_curve(droll, F, L, a, b, h),
+               E_crosshead=modulus_from_curve(droll - droll[0], F, L, a, b, h), preload_step=k0,
                particles=len(x), bonds=len(net.bonds), contacts=len(net.extra_pairs),
                Z=2 * len(net.bonds) / len(x), travel=travel, steps=steps,
                factor_seconds=model.factor_seconds)
