@@ -98,7 +98,7 @@ def test_compliance_is_series_compliance_and_hurts_stiffer_beams_more():
         k = sim.machine_slope(d, F)                      # the simulated beam's F/d
         c_sim = p.info["C_sim"]
         assert p.E / base.E == pytest.approx(1 / (1 + c_sim * k), rel=5e-3)   # E/(1 + C k)
-        assert np.allclose(p.curve[0], d + c_sim * F)                        # reported travel d + C F
+        assert np.allclose(p.curve[0], d + c_sim * (F - F[0]))      # reported travel d + C F (from the preload)
         ratios.append(p.E / base.E)
         ks.append(k)
     assert ratios[0] < 1 and ratios[1] < 1

@@ -325,7 +325,8 @@ def apply_compliance(value, ctx):
     from .simulate import modulus_from_curve
     b = ctx.baseline
     c_sim = value * specimen_compliance_scale(b["L"], b["a"], b["b"], b["h"], ctx.span_factor)
-    d_meas = np.asarray(b["d"]) + c_sim * np.asarray(b["F"])
+    F = np.asarray(b["F"])
+    d_meas = np.asarray(b["d"]) + c_sim * (F - F[0])        # the curve is zeroed at its preload
     res = dict(b, d=d_meas, E_app=modulus_from_curve(d_meas, b["F"], b["L"], b["a"], b["b"], b["h"]))
     Ls = TABLE1["span"] * SPECIMEN_OVER_TABLE1 * ctx.span_factor
     k_spec = b["E_app"] * beam_geometry_stiffness(Ls, Ls / 4,
