@@ -19,7 +19,7 @@ from .report import _clean, write_json
 
 NO_EFFECT_SEEDS = (101, 102, 103, 104, 105)
 QUICK_NO_EFFECT_SEEDS = (101, 102)
-QUICK_CAMPAIGN = {"seeds": [1, 2]}   # --quick: two packing seeds for the diagnosis (full: the defaults)
+QUICK_CAMPAIGN = {}   # --quick: the default campaign too (two seeds gave a false gap on a no-effect twin)
 SIGNAL_OVER_BAND = 3.0   # issue 10: each magnitude's held-out signal >= 3x the scatter band
 
 

@@ -180,12 +180,16 @@ def shrink_variance(cv2, dof, prior_dof=PRIOR_DOF):
 
     With n = 3-5 specimens or 3 seeds a sample variance has 2-4 degrees of freedom and is often several times
     too small; the pooled CV over the compositions (the same test, the same material family) is the prior:
-    cv2_i <- (dof_i cv2_i + prior_dof cv2_pooled) / (dof_i + prior_dof)  (a conjugate scaled-inverse-chi2 mean).
+    cv2_i <- max(cv2_i, (dof_i cv2_i + prior_dof cv2_pooled) / (dof_i + prior_dof))  (the conjugate scaled-inverse-
+    chi2 mean, never below the composition's own estimate).
     """
     cv2 = np.asarray(cv2, dtype=float)
     dof = np.asarray(dof, dtype=float)
     pooled = (cv2 * dof).sum(axis=-1, keepdims=True) / max(dof.sum(), 1e-300)
-    return (dof * cv2 + prior_dof * pooled) / (dof + prior_dof)
+    shrunk = (dof * cv2 + prior_dof * pooled) / (dof + prior_dof)
+    # never below the composition's own estimate: the scatter may differ between compositions (the packing
+    # scatter of the simulator is largest near 65.5 %), and an underestimated band makes a false gap
+    return np.maximum(shrunk, cv2)
 
 
 def quantities_from_experiment(experiment, calibrate):
