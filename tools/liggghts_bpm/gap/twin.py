@@ -102,9 +102,9 @@ def write_curve(path, deflection, force):
 
 
 # the twins shipped in tests/data/gap/ (names that do not reveal the effect; answers in tests/data/gap_answers.json)
-SHIPPED = (("twin_01", "bridges", 2.0, 11), ("twin_02", None, None, 12), ("twin_03", "compliance", 6e-5, 13),
+SHIPPED = (("twin_01", "bridges", 2.0, 11), ("twin_02", None, None, 12), ("twin_03", "compliance", 1.2e-4, 13),
            ("twin_04", "contacts", 1.0, 14), ("twin_05", "viscoelastic", 1.0, 15), ("twin_06", "pores", 2.0, 16),
-           ("twin_07", "coordination", 0.12, 17), ("twin_08", None, None, 18), ("twin_09", "size", 10.0, 19))
+           ("twin_07", "coordination", 0.2, 17), ("twin_08", None, None, 18), ("twin_09", "size", 10.0, 19))
 
 
 def make_shipped_twins(out_dir, answers_json, campaign=None, cache_dir=None, names=None):
