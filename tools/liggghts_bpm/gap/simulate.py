@@ -22,8 +22,8 @@ extent the indentation is small (a few % of the travel at the default scale): th
 linearly (calibration absorbs the overall level).
 
 DEFAULT_SCALE = (0.3, 0.4, 0.5): beam 1.281 x 0.1024 x 0.1175 mm, ~950 particles at 65.5 vol% Cu
-(~4.3 mean diameters through the depth), span 1.08 mm (span/h = 9.2 as at full scale 15.3 would need
-a longer beam), one baseline solve ~0.4 s, one beam generation ~1.5 s on this machine.
+(~4.3 mean diameters through the depth), span 1.08 mm (span/h = 9.2; Table 1 has 15.3, which at this
+depth would need a beam 1.7x longer), one baseline solve ~0.3 s, one beam generation ~1.5 s (unloaded).
 """
 from __future__ import annotations
 

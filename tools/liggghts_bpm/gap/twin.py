@@ -3,8 +3,8 @@
 make_twin runs the full simulator with one effect switched on at a magnitude at the five Table 4 compositions,
 on packings the diagnosis never sees (seeds 1000 + 10 seed + j), adds realistic specimen scatter and an arbitrary
 overall level, and writes EXP.csv (columns cu_vol_frac,porosity,E_GPa,E_std_GPa,n,curve_file) with one
-representative force-deflection curve per composition beside it (deflection_m,force_N: the roller travel relative
-to the supports as the machine reports it, compliance included). The files name neither the effect nor the
+representative force-deflection curve per composition beside it (deflection_m,force_N: the load-point travel
+relative to the supports from a 1 % preload, simulate.bend; compliance included). The files name neither the effect nor the
 magnitude; the answers are returned (and written to answers_json when given), never put beside the CSV.
 
 Scatter model: each composition has n = 3..5 specimens; specimen j is its own packing (seed 1000 + 10 seed + j, the
