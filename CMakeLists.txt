@@ -29,7 +29,7 @@ file(GLOB BPM_STYLE_SOURCES ${CMAKE_SOURCE_DIR}/src_plugin/*.cpp)
 
 # the plugin: style files + glue that interposes LIGGGHTS's style selection
 add_library(liggghts_bpm SHARED ${BPM_STYLE_SOURCES} src_plugin/plugin/bpm_plugin.cpp
-            src_plugin/plugin/bpm_error_paths.cpp)
+            src_plugin/plugin/bpm_error_paths.cpp src_plugin/plugin/bpm_write_data.cpp)
 target_include_directories(liggghts_bpm PUBLIC src_plugin src_plugin/plugin ${LIGGGHTS_INCLUDE_DIR})
 target_link_libraries(liggghts_bpm PUBLIC ${LIGGGHTS_LIBRARY} MPI::MPI_CXX ${CMAKE_DL_LIBS})
 target_compile_options(liggghts_bpm PRIVATE -Wall -Wno-unused-result -Wno-deprecated-declarations

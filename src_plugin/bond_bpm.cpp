@@ -30,7 +30,7 @@ static const int BOND_RESTART_VERSION = 0x42504d02;   // "BPM" 2
 
 BondBPM::BondBPM(LAMMPS *lmp) : Bond(lmp),
   coeffs(NULL), fix_history(NULL), list(NULL), nlist(0),
-  maxlist(0), list_ncalls(-1), list_layout(-1)
+  maxlist(0), list_ncalls(-1), list_layout(-1), rest_lengths_stale(false)
 {
   options.length_mode = BPM::LENGTH_SURFACE;
   options.rotation_mode = BPM::ROTATION_OBJECTIVE;
@@ -116,12 +116,15 @@ void BondBPM::coeff(int narg, char **arg)
 
   int count = 0;
   for (int i = ilo; i <= ihi; i++) {
+    if (setflag[i] && coeffs[i][L.diameter_coeff] != c[L.diameter_coeff])
+      rest_lengths_stale = true;
     for (int k = 0; k < L.ncoeff; k++) coeffs[i][k] = c[k];
     set_type(i,c);
     setflag[i] = 1;
     count++;
   }
   if (count == 0) error->all(FLERR,"Incorrect args for bond coefficients");
+  list_ncalls = -1;
 }
 
 double BondBPM::bond_diameter(int type) const
@@ -140,6 +143,7 @@ void BondBPM::set_bond_diameter(int type, double D, int from)
   for (int k = 0; k < L.ncoeff; k++) c[k] = coeffs[from][k];
   c[L.diameter_coeff] = D;
   check_coeff(c);
+  if (setflag[type] && coeffs[type][L.diameter_coeff] != D) rest_lengths_stale = true;
   for (int k = 0; k < L.ncoeff; k++) coeffs[type][k] = c[k];
   set_type(type,c);
   setflag[type] = 1;
@@ -150,6 +154,11 @@ void BondBPM::set_bond_diameter(int type, double D, int from)
 void BondBPM::init_style()
 {
   const char *name = law().name;
+  if (force->bond != this)
+    bpm_error_all(lmp,FLERR,"Bond style %s cannot be a sub-style of bond_style hybrid: "
+                  "the musen/* styles keep a per-bond history of their own and cannot "
+                  "be combined with other bond styles in bond_style hybrid; use one "
+                  "musen/* style for all bond types",name);
   if (!atom->molecular || !atom->radius_flag || !atom->rmass_flag ||
       !atom->omega_flag || !atom->torque_flag)
     bpm_error_all(lmp,FLERR,"Bond style %s requires atom_style hybrid sphere "
@@ -173,7 +182,7 @@ void BondBPM::find_or_create_history_fix()
   int ifix = modify->find_fix(FixBondHistoryBPM::ID);
   if (ifix < 0) {
     char width[16], column[16];
-    snprintf(width,sizeof(width),"%d",L.history_width);
+    snprintf(width,sizeof(width),"%d",row_width());
     snprintf(column,sizeof(column),"%d",broken_column);
     char *fixarg[5];
     fixarg[0] = (char *) FixBondHistoryBPM::ID;
@@ -188,11 +197,12 @@ void BondBPM::find_or_create_history_fix()
     bpm_error_all(lmp,FLERR,"Bond style %s could not create its history fix "
                   "(fix style bond/history/bpm not registered?)",L.name);
   fix_history = static_cast<FixBondHistoryBPM *>(modify->fix[ifix]);
-  if (fix_history->width != L.history_width || fix_history->broken_column != broken_column)
+  fix_history->partner_column = base_column(BASE_PARTNER);
+  if (fix_history->width != row_width() || fix_history->broken_column != broken_column)
     bpm_error_all(lmp,FLERR,"Bond style %s needs history rows of %d doubles (%s), but "
                   "its history fix %s holds rows of %d: the bond style changed after "
                   "bonds were used; start from a data file instead",L.name,
-                  L.history_width,L.history_layout,FixBondHistoryBPM::ID,
+                  row_width(),L.history_layout,FixBondHistoryBPM::ID,
                   fix_history->width);
   if (fix_history->slots_per_atom < atom->bond_per_atom)
     bpm_error_all(lmp,FLERR,"Bond style %s: more bond slots per atom than its history "
@@ -226,12 +236,21 @@ void BondBPM::build_local_list()
   for (int i = 0; i < nlocal; i++)
     for (int m = 0; m < num_bond[i]; m++) {
       if (bond_type[i][m] <= 0) continue;
-      int j = atom->map(bond_atom[i][m]);
+      int j = fix_history->partner_index(bond_atom[i][m]);
       if (j < 0) {
+        // partners that no longer exist leave the topology at reneighboring
+        // (fix bond/history/bpm): a partner missing here is out of reach
         fix_history->check_bond_partners(false);   // errors with the cutoff message
         bpm_error_one(lmp,FLERR,"Bond style %s: bond partner missing",law().name);
       }
       j = domain->closest_image(i,j);
+      // a row used by another partner (a topology edit moved the slots): re-match
+      const double partner = fix_history->slot(i,m)[base_column(BASE_PARTNER)];
+      if (partner != 0.0 && partner != (double) bond_atom[i][m]) {
+        fix_history->compact();
+        build_local_list();
+        return;
+      }
       if (nlist == maxlist) {
         maxlist += 4096;
         list = (LocalBond *) memory->srealloc(list,maxlist*sizeof(LocalBond),
@@ -242,6 +261,34 @@ void BondBPM::build_local_list()
     }
   list_ncalls = neighbor->ncalls;
   list_layout = fix_history->layout_version;
+  if (rest_lengths_stale) update_rest_lengths();
+}
+
+/* ----------------------------------------------------------------------
+   a bond's rest length follows from its centre distance at first use
+   (kept in the row): a new D_b gives each used bond of the type the L0 of
+   that distance, so L - L0 = |d| - |d0| whatever D_b
+------------------------------------------------------------------------- */
+
+void BondBPM::update_rest_lengths()
+{
+  rest_lengths_stale = false;
+  double *radius = atom->radius;
+  const int c0 = base_column(BASE_CENTER0);
+  for (int n = 0; n < nlist; n++) {
+    const LocalBond &b = list[n];
+    double *h = fix_history->row_ptr(b.row);
+    if (!BPM::history_initialised(h) || BPM::history_broken(h) || !(h[c0] > 0.0)) continue;
+    const double ri = radius[b.i], rj = radius[b.j];
+    const BPM::BondSection sec = BPM::bond_section(bond_diameter(b.type),ri,rj);
+    const double L0 = BPM::bond_length(options.length_mode,h[c0],ri,rj,sec.R);
+    if (!(L0 > 0.0))
+      bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d (type %d): with the new "
+                    "D_b = %g its rest length would be %g <= 0 in 'length surface' "
+                    "(centre distance at first use %g)",law().name,atom->tag[b.i],
+                    atom->tag[b.j],b.type,bond_diameter(b.type),L0,h[c0]);
+    h[BPM::H_L0] = L0;
+  }
 }
 
 int BondBPM::local_bond_count()
@@ -260,6 +307,11 @@ void BondBPM::reset_bond_history(int i, int m)
 {
   if (!fix_history) find_or_create_history_fix();
   fix_history->reset_slot(i,m);
+}
+
+bigint BondBPM::lost_bonds() const
+{
+  return fix_history ? fix_history->nlost : 0;
 }
 
 bigint BondBPM::broken_bonds_removed() const
@@ -301,11 +353,20 @@ void BondBPM::init_bond(const LocalBond &b, double *hist)
                   "surface' the bond length sqrt(r^2 - R_b^2) would be undefined",
                   law().name,atom->tag[b.i],atom->tag[b.j],b.type,D,2.0*ri,2.0*rj);
   const double L0 = init_row(hist,d,ri,rj,b.type);
-  if (!(L0 > 0.0))
+  const double center = sqrt(d[0]*d[0] + d[1]*d[1] + d[2]*d[2]);
+  if (!(L0 > 0.0)) {
+    if (options.length_mode == BPM::LENGTH_CENTER)
+      bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d has initial length "
+                    "L0 = %g <= 0: in 'length center' this means the two atoms "
+                    "coincide (centre distance %g); separate them",
+                    law().name,atom->tag[b.i],atom->tag[b.j],L0,center);
     bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d has initial length "
                   "L0 = %g <= 0 (particles overlap more than 'length surface' allows; "
                   "use 'length center' or separate them)",
                   law().name,atom->tag[b.i],atom->tag[b.j],L0);
+  }
+  hist[base_column(BASE_PARTNER)] = (double) atom->tag[b.j];
+  hist[base_column(BASE_CENTER0)] = center;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -316,6 +377,7 @@ void BondBPM::compute(int eflag, int vflag)
   else evflag = eflag_global = vflag_global = eflag_atom = vflag_atom = 0;
 
   if (list_stale()) build_local_list();
+  if (update->setupflag) setup_checks();
 
   // increments once per timestep, never in setup (velocity Verlet's setup
   // force call happens at a step already incremented, or at the start)
@@ -452,4 +514,218 @@ BondBPM *LAMMPS_NS::bpm_bond_style_or_error(LAMMPS *lmp, const char *who)
     bpm_error_all(lmp,FLERR,"%s requires bond_style musen/elastic or another "
                   "liggghts-bpm bond style",who);
   return b;
+}
+
+/* ----------------------------------------------------------------------
+   checks at the setup of a run (every rank calls compute() in setup)
+------------------------------------------------------------------------- */
+
+void BondBPM::setup_checks()
+{
+  // a timestep reset to an earlier step: the history holds this state, and
+  // the next step must increment it (never "already incremented")
+  if (fix_history->last_increment_step > update->ntimestep)
+    fix_history->last_increment_step = update->ntimestep;
+  check_radii();
+  check_periodic_images();
+  check_time_step();
+}
+
+// a bonded atom without a positive radius has no bond cross-section
+void BondBPM::check_radii()
+{
+  double *radius = atom->radius;
+  for (int n = 0; n < nlist; n++) {
+    const LocalBond &b = list[n];
+    const int ends[2] = {b.i, b.j};
+    for (int e = 0; e < 2; e++)
+      if (!(radius[ends[e]] > 0.0))
+        bpm_error_one(lmp,FLERR,"Bond style %s: atom %d of bond %d-%d has diameter "
+                      "%g: a bonded atom needs a diameter > 0 (radius <= 0 gives no "
+                      "bond cross-section; set it in the data file or with 'set atom "
+                      "%d diameter D')",law().name,atom->tag[ends[e]],atom->tag[b.i],
+                      atom->tag[b.j],2.0*radius[ends[e]],atom->tag[ends[e]]);
+  }
+}
+
+/* a bond not used yet takes the nearest image of its partner; in a periodic
+   box that is the bond only if the bond is shorter than half the box: the
+   unwrapped coordinates (x + image * box length) of both atoms must give the
+   same vector */
+void BondBPM::check_periodic_images()
+{
+  if (!domain->xperiodic && !domain->yperiodic && !domain->zperiodic) return;
+  int fresh = 0;
+  for (int n = 0; n < nlist && !fresh; n++)
+    if (!BPM::history_initialised(fix_history->row_ptr(list[n].row))) fresh = 1;
+  int fresh_all = 0;
+  MPI_Allreduce(&fresh,&fresh_all,1,MPI_INT,MPI_MAX,world);
+  if (!fresh_all) return;
+
+  // every atom's unwrapped position, by tag (once per setup with new bonds)
+  const int nlocal = atom->nlocal;
+  int nprocs;
+  MPI_Comm_size(world,&nprocs);
+  double *mine = new double[4*(nlocal > 0 ? nlocal : 1)];
+  for (int i = 0; i < nlocal; i++) {
+    mine[4*i] = atom->tag[i];
+    domain->unmap(atom->x[i],atom->image[i],&mine[4*i+1]);
+  }
+  int count = 4*nlocal;
+  int *counts = new int[nprocs], *displs = new int[nprocs];
+  MPI_Allgather(&count,1,MPI_INT,counts,1,MPI_INT,world);
+  int total = 0;
+  for (int p = 0; p < nprocs; p++) { displs[p] = total; total += counts[p]; }
+  double *all = new double[total > 0 ? total : 1];
+  MPI_Allgatherv(mine,count,MPI_DOUBLE,all,counts,displs,MPI_DOUBLE,world);
+  int maxtag = 0;
+  for (int k = 0; k < total; k += 4) if ((int) all[k] > maxtag) maxtag = (int) all[k];
+  int *where = new int[maxtag + 1];
+  for (int t = 0; t <= maxtag; t++) where[t] = -1;
+  for (int k = 0; k < total; k += 4) where[(int) all[k]] = k;
+
+  double **x = atom->x;
+  const double *prd = domain->prd;
+  const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
+  for (int n = 0; n < nlist; n++) {
+    const LocalBond &b = list[n];
+    if (BPM::history_initialised(fix_history->row_ptr(b.row))) continue;
+    const int ti = atom->tag[b.i], tj = atom->tag[b.j];
+    if (ti > maxtag || tj > maxtag || where[ti] < 0 || where[tj] < 0) continue;
+    for (int a = 0; a < 3; a++) {
+      if (!periodic[a]) continue;
+      const double nearest = x[b.i][a] - x[b.j][a];
+      const double unwrapped = all[where[ti]+1+a] - all[where[tj]+1+a];
+      if (fabs(nearest - unwrapped) > 1e-9*prd[a])
+        bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d: its nearest-image vector "
+                      "(%g along %c) differs from the one of the unwrapped coordinates "
+                      "x + image*L (%g), box length %g: either the bond is longer than "
+                      "half the periodic box (enlarge the box) or the atoms' image "
+                      "flags in the data file are inconsistent with the bond (fix "
+                      "them)",law().name,ti,tj,nearest,"xyz"[a],unwrapped,prd[a]);
+    }
+  }
+  delete [] where; delete [] all; delete [] counts; delete [] displs; delete [] mine;
+}
+
+/* ----------------------------------------------------------------------
+   critical time step of velocity Verlet for the stiffest bond mode:
+   dt_crit = 2/omega_max, with (m_red = m_i m_j/(m_i+m_j), I = 2/5 m r^2)
+     axial           omega^2 = k_n/m_red,                       k_n = E A/L0
+     shear-bending   omega^2 = k_t (1/m_red + d^2/4 (1/I_i+1/I_j)), k_t = G A/L0
+     bending         omega^2 = k_b (1/I_i + 1/I_j),             k_b = E I/L0
+     torsion         omega^2 = k_tor (1/I_i + 1/I_j),           k_tor = G J/L0
+------------------------------------------------------------------------- */
+
+namespace {
+
+const char *const BOND_MODE_NAMES[4] = {"axial", "shear-bending", "bending", "torsion"};
+
+struct BondModes { double omega2[4]; };
+
+BondModes bond_mode_frequencies(double E, double G, const BPM::BondSection &s, double L0,
+                                double center, double mi, double mj, double ri, double rj)
+{
+  const double m_red = mi*mj/(mi + mj);
+  const double Ii = 0.4*mi*ri*ri, Ij = 0.4*mj*rj*rj;
+  const double inv_I = 1.0/Ii + 1.0/Ij;
+  BondModes m;
+  m.omega2[0] = E*s.A/L0/m_red;
+  m.omega2[1] = G*s.A/L0*(1.0/m_red + 0.25*center*center*inv_I);
+  m.omega2[2] = E*s.I/L0*inv_I;
+  m.omega2[3] = G*s.J/L0*inv_I;
+  return m;
+}
+
+}
+
+void BondBPM::check_time_step()
+{
+  double *radius = atom->radius, *rmass = atom->rmass;
+  double **x = atom->x;
+  struct { double value; int rank; } worst = {1e300, comm->me}, worst_all;
+  int info[3] = {0, 0, 0};   // mode, tags of the bond
+  for (int n = 0; n < nlist; n++) {
+    const LocalBond &b = list[n];
+    const double *h = fix_history->row_ptr(b.row);
+    if (BPM::history_broken(h)) continue;
+    const double ri = radius[b.i], rj = radius[b.j];
+    const BPM::BondSection s = BPM::bond_section(bond_diameter(b.type),ri,rj);
+    const double d[3] = {x[b.i][0]-x[b.j][0], x[b.i][1]-x[b.j][1], x[b.i][2]-x[b.j][2]};
+    const double center = sqrt(d[0]*d[0] + d[1]*d[1] + d[2]*d[2]);
+    const double L0 = BPM::history_initialised(h) ? h[BPM::H_L0] :
+      BPM::bond_length(options.length_mode,center,ri,rj,s.R);
+    if (!(L0 > 0.0)) continue;          // init_bond names it
+    double E, G;
+    type_moduli(b.type,E,G);
+    const BondModes m = bond_mode_frequencies(E,G,s,L0,center,rmass[b.i],rmass[b.j],ri,rj);
+    for (int k = 0; k < 4; k++) {
+      const double dt_crit = 2.0/sqrt(m.omega2[k]);
+      if (dt_crit < worst.value) {
+        worst.value = dt_crit;
+        info[0] = k; info[1] = atom->tag[b.i]; info[2] = atom->tag[b.j];
+      }
+    }
+  }
+  MPI_Allreduce(&worst,&worst_all,1,MPI_DOUBLE_INT,MPI_MINLOC,world);
+  if (!(worst_all.value < 1e300)) return;
+  MPI_Bcast(info,3,MPI_INT,worst_all.rank,world);
+  const double dt = update->dt, dt_crit = worst_all.value;
+  if (dt > dt_crit)
+    bpm_error_all(lmp,FLERR,"Bond style %s: time step %g is above the critical step "
+                  "%g of the stiffest bond mode (%s, bond %d-%d; dt_crit = 2/omega of "
+                  "velocity Verlet): the run would be unstable; use timestep %g "
+                  "(0.2 dt_crit) or less",law().name,dt,dt_crit,BOND_MODE_NAMES[info[0]],
+                  info[1],info[2],0.2*dt_crit);
+  if (dt > 0.5*dt_crit && comm->me == 0) {
+    char msg[512];
+    snprintf(msg,sizeof(msg),"Bond style %s: time step %g is %.2f of the critical step "
+             "%g of the stiffest bond mode (%s, bond %d-%d): close to unstable; "
+             "timestep %g (0.2 dt_crit) is safe",law().name,dt,dt/dt_crit,dt_crit,
+             BOND_MODE_NAMES[info[0]],info[1],info[2],0.2*dt_crit);
+    error->warning(FLERR,msg);
+  }
+}
+
+void BondBPM::nonfinite_bond_error(const LocalBond &b, const double *F, const double *Ti,
+                                   const double *Tj, double e)
+{
+  bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d (type %d) has a non-finite load at "
+                "step " BIGINT_FORMAT " (force %g %g %g, torques %g %g %g / %g %g %g, "
+                "energy %g): the run is unstable (time step above the bonds' critical "
+                "step?) or the input is invalid",law().name,atom->tag[b.i],atom->tag[b.j],
+                b.type,update->ntimestep,F[0],F[1],F[2],Ti[0],Ti[1],Ti[2],
+                Tj[0],Tj[1],Tj[2],e);
+}
+
+/* ----------------------------------------------------------------------
+   write_data (all ranks, before the file is written): a data file has no
+   bond history, so broken bonds leave the topology now (never written as
+   intact) and used bonds that carry load get a warning
+------------------------------------------------------------------------- */
+
+void BondBPM::prepare_write_data()
+{
+  if (!fix_history) return;
+  fix_history->remove_broken_bonds();
+  list_ncalls = -1;
+  const int n = local_bond_count();
+  const int CHUNK = 256;
+  BondReport r[CHUNK];
+  double loaded = 0.0, loaded_all = 0.0;
+  for (int first = 0; first < n; first += CHUNK) {
+    const int m = n - first < CHUNK ? n - first : CHUNK;
+    report_bonds(list + first,m,r);
+    for (int k = 0; k < m; k++)
+      if (!r[k].broken && r[k].energy > 0.0) loaded += 1.0;
+  }
+  MPI_Allreduce(&loaded,&loaded_all,1,MPI_DOUBLE,MPI_SUM,world);
+  if (loaded_all > 0.0 && comm->me == 0) {
+    char msg[512];
+    snprintf(msg,sizeof(msg),"Bond style %s: write_data: %.0f bonds carry load, but a "
+             "data file holds no bond history (rest length, stored shear force and "
+             "moments): read back, every bond restarts stress-free at the written "
+             "positions; use write_restart to keep the history",law().name,loaded_all);
+    error->warning(FLERR,msg);
+  }
 }

@@ -25,6 +25,7 @@
 #include "atom.h"
 #include "update.h"
 #include <cstdio>
+#include <cmath>
 
 namespace LAMMPS_NS {
 
@@ -79,6 +80,8 @@ class BondBPM : public Bond {
   void count_bonds(double &intact, double &broken, double &energy);
   // broken bonds already removed from the topology (all ranks)
   bigint broken_bonds_removed() const;
+  // bonds removed because their partner atom no longer exists (all ranks)
+  bigint lost_bonds() const;
   // bond diameter D_b of a type; set it (re-checked), copying the other
   // coefficients from type `from` when it differs
   double bond_diameter(int type) const;
@@ -87,6 +90,17 @@ class BondBPM : public Bond {
   void reset_bond_history(int i, int m);
   // the caller changed the bond topology: rebuild the local list
   void topology_changed() { list_ncalls = -1; }
+  // instantaneous Young's and shear moduli of a type (time-step check)
+  virtual void type_moduli(int type, double &E, double &G) const = 0;
+  // columns the base appends to the law's history row
+  enum { BASE_PARTNER = 0,    // tag of the partner atom (0: row not used yet)
+         BASE_CENTER0 = 1,    // centre distance at first use (rest length's source)
+         BASE_COLUMNS = 2 };
+  int base_column(int k) const { return law().history_width + k; }
+  int row_width() const { return law().history_width + BASE_COLUMNS; }
+  // write_data: broken bonds leave the topology, a warning for bonds whose
+  // history a data file cannot hold (all ranks)
+  void prepare_write_data();
 
  protected:
   // ---- what a bond law supplies
@@ -106,6 +120,17 @@ class BondBPM : public Bond {
   LocalBond *list;
   int nlist, maxlist;
   bigint list_ncalls, list_layout;
+  bool rest_lengths_stale;      // a D_b changed since the rows' L0 were taken
+
+  // checks at the setup of every run (all ranks): radii, periodic images,
+  // the time step, a timestep reset
+  void setup_checks();
+  void check_radii();
+  void check_periodic_images();
+  void check_time_step();
+  void update_rest_lengths();
+  void nonfinite_bond_error(const LocalBond &b, const double *F, const double *Ti,
+                            const double *Tj, double energy);
 
   bool list_stale() const;
   void build_local_list();
@@ -187,7 +212,11 @@ inline void BondBPM::flush(Batch &batch, const Type * /*types*/, int &nb, const 
     const double Ti[3] = {batch.Ti[0][k],batch.Ti[1][k],batch.Ti[2][k]};
     const double Tj[3] = {batch.Tj[0][k],batch.Tj[1][k],batch.Tj[2][k]};
     const double d[3] = {batch.d[0][k],batch.d[1][k],batch.d[2][k]};
-    accumulate(b,F,Ti,Tj,(want & BPM::WANT_ENERGY) ? batch.energy[k] : 0.0,d);
+    const double e = (want & BPM::WANT_ENERGY) ? batch.energy[k] : 0.0;
+    // one finiteness test per bond: NaN or inf in any load makes the sum non-finite
+    const double sum = F[0]+F[1]+F[2]+Ti[0]+Ti[1]+Ti[2]+Tj[0]+Tj[1]+Tj[2]+e;
+    if (!std::isfinite(sum)) nonfinite_bond_error(b,F,Ti,Tj,e);
+    accumulate(b,F,Ti,Tj,e,d);
   }
   nb = 0;
 }

@@ -27,6 +27,7 @@ class BondMusenElastic : public BondBPM {
   BondMusenElastic(class LAMMPS *);
   virtual ~BondMusenElastic();
   virtual const BondLaw &law() const;
+  virtual void type_moduli(int type, double &E, double &G) const;
   virtual void report_bonds(const LocalBond *bonds, int n, BondReport *out);
 
  protected:

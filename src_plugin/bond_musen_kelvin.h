@@ -26,6 +26,7 @@ class BondMusenKelvin : public BondMusenElastic {
   BondMusenKelvin(class LAMMPS *);
   virtual ~BondMusenKelvin();
   virtual const BondLaw &law() const;
+  virtual void type_moduli(int type, double &E, double &G) const;
   virtual void report_bonds(const LocalBond *bonds, int n, BondReport *out);
 
  protected:

@@ -29,6 +29,7 @@ class BondMusenViscoelastic : public BondMusenElastic {
   BondMusenViscoelastic(class LAMMPS *);
   virtual ~BondMusenViscoelastic();
   virtual const BondLaw &law() const;
+  virtual void type_moduli(int type, double &E, double &G) const;
   virtual void report_bonds(const LocalBond *bonds, int n, BondReport *out);
 
  protected:

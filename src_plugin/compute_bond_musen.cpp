@@ -18,9 +18,9 @@ ComputeBondMusen::ComputeBondMusen(LAMMPS *lmp, int &iarg, int narg, char **arg)
   if (atom->molecular == 0)
     error->all(FLERR,"Compute bond/musen requires an atom style with bonds");
   vector_flag = 1;
-  size_vector = 3;
+  size_vector = 4;
   extvector = 0;
-  vector = new double[3];
+  vector = new double[4];
 }
 
 ComputeBondMusen::~ComputeBondMusen()
@@ -41,4 +41,6 @@ void ComputeBondMusen::compute_vector()
   MPI_Allreduce(local,vector,3,MPI_DOUBLE,MPI_SUM,world);
   // plus the broken bonds already removed from the topology at reneighboring
   vector[1] += static_cast<double>(bond->broken_bonds_removed());
+  // bonds removed because their partner atom no longer exists
+  vector[3] = static_cast<double>(bond->lost_bonds());
 }

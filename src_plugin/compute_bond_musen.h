@@ -1,6 +1,7 @@
 /* ----------------------------------------------------------------------
    liggghts-bpm: compute bond/musen
-   global vector: [1] intact bonds, [2] broken bonds, [3] elastic energy (J)
+   global vector: [1] intact bonds, [2] broken bonds, [3] elastic energy (J),
+           [4] bonds lost (partner atom deleted or lost, removed)
 ------------------------------------------------------------------------- */
 
 #ifdef COMPUTE_CLASS

@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstring>
 #include <cmath>
+#include <vector>
 
 using namespace LAMMPS_NS;
 using namespace FixConst;
@@ -22,7 +23,7 @@ using namespace FixConst;
 /* ---------------------------------------------------------------------- */
 
 const char FixBondHistoryBPM::ID[] = "BPM_BOND_HISTORY";
-const int FixBondHistoryBPM::RESTART_VERSION = 2;
+const int FixBondHistoryBPM::RESTART_VERSION = 3;
 
 // the global restart block starts with this tag (below -1, which the old,
 // unversioned block began with: its last increment step, >= -1)
@@ -30,7 +31,7 @@ static double version_tag(int version) { return -1000.0 - version; }
 
 FixBondHistoryBPM::FixBondHistoryBPM(LAMMPS *lmp, int narg, char **arg) :
   Fix(lmp, narg, arg), layout_version(0), width(0), broken_column(0), slots_per_atom(0),
-  last_increment_step(-1), nbroken_removed(0), nmax(0), first_row(NULL),
+  last_increment_step(-1), nbroken_removed(0), nlost(0), partner_column(-1), nmax(0), first_row(NULL),
   nrows_atom(NULL), pool(NULL), nrows(0), maxrows(0)
 {
   if (narg != 5) error->all(FLERR,"Illegal fix bond/history/bpm command: it takes the "
@@ -88,7 +89,7 @@ void FixBondHistoryBPM::check_bond_partners(bool check_length)
   for (int i = 0; i < nlocal; i++)
     for (int m = 0; m < num_bond[i]; m++) {
       if (bond_type[i][m] <= 0) continue;
-      int j = atom->map(bond_atom[i][m]);
+      int j = partner_index(bond_atom[i][m]);
       if (j < 0) {
         bpm_error_one(lmp,FLERR,"Bond style %s: atom %d of the bond %d-%d is not "
                       "known on proc %d at step " BIGINT_FORMAT ": the communication "
@@ -117,6 +118,7 @@ void FixBondHistoryBPM::check_bond_partners(bool check_length)
 
 void FixBondHistoryBPM::setup_pre_neighbor()
 {
+  remove_lost_bonds();
   remove_broken_bonds();
   compact();
   check_bond_partners(true);
@@ -124,6 +126,7 @@ void FixBondHistoryBPM::setup_pre_neighbor()
 
 void FixBondHistoryBPM::pre_neighbor()
 {
+  remove_lost_bonds();
   remove_broken_bonds();
   compact();
   check_bond_partners(false);
@@ -135,26 +138,33 @@ void FixBondHistoryBPM::pre_neighbor()
    moves into the broken one, with its history. Bond types are never negated.
 ------------------------------------------------------------------------- */
 
+// slot m of atom i leaves: the last slot moves into it, with its history
+void FixBondHistoryBPM::remove_slot(int i, int m)
+{
+  int *num_bond = atom->num_bond;
+  int **bond_atom = atom->bond_atom;
+  int **bond_type = atom->bond_type;
+  const int last = num_bond[i] - 1;
+  if (m != last) {
+    bond_atom[i][m] = bond_atom[i][last];
+    bond_type[i][m] = bond_type[i][last];
+    if (last < nrows_atom[i])
+      memcpy(slot(i,m),slot(i,last),sizeof(double)*width);
+    else if (m < nrows_atom[i]) reset_slot(i,m);
+  }
+  if (last < nrows_atom[i]) reset_slot(i,last);
+  num_bond[i]--;
+}
+
 void FixBondHistoryBPM::remove_broken_bonds()
 {
   const int nlocal = atom->nlocal;
   int *num_bond = atom->num_bond;
-  int **bond_atom = atom->bond_atom;
-  int **bond_type = atom->bond_type;
   bigint removed = 0;
   for (int i = 0; i < nlocal; i++)
     for (int m = num_bond[i] - 1; m >= 0; m--) {
       if (m >= nrows_atom[i] || !broken(slot(i,m))) continue;
-      const int last = num_bond[i] - 1;
-      if (m != last) {
-        bond_atom[i][m] = bond_atom[i][last];
-        bond_type[i][m] = bond_type[i][last];
-        if (last < nrows_atom[i])
-          memcpy(slot(i,m),slot(i,last),sizeof(double)*width);
-        else reset_slot(i,m);
-      }
-      if (last < nrows_atom[i]) reset_slot(i,last);
-      num_bond[i]--;
+      remove_slot(i,m);
       removed++;
     }
   bigint removed_all = 0;
@@ -162,6 +172,77 @@ void FixBondHistoryBPM::remove_broken_bonds()
   if (removed_all == 0) return;
   atom->nbonds -= removed_all;
   nbroken_removed += removed_all;
+}
+
+/* ----------------------------------------------------------------------
+   a bond partner that is not known on the owner's rank either still exists
+   (farther than the communication cutoff: check_bond_partners() errors) or
+   is gone (delete_atoms, lost through an 'f' boundary, flung away): the
+   ranks decide together; gone partners' bonds leave the topology as lost
+------------------------------------------------------------------------- */
+
+void FixBondHistoryBPM::remove_lost_bonds()
+{
+  const int nlocal = atom->nlocal;
+  int *num_bond = atom->num_bond;
+  int **bond_atom = atom->bond_atom;
+  int nmissing = 0;
+  for (int i = 0; i < nlocal; i++)
+    for (int m = 0; m < num_bond[i]; m++)
+      if (partner_index(bond_atom[i][m]) < 0) nmissing++;
+  int nmissing_all = 0;
+  MPI_Allreduce(&nmissing,&nmissing_all,1,MPI_INT,MPI_SUM,world);
+  if (nmissing_all == 0) return;
+
+  int nprocs;
+  MPI_Comm_size(world,&nprocs);
+  int *missing = new int[nmissing > 0 ? nmissing : 1];
+  int k = 0;
+  for (int i = 0; i < nlocal; i++)
+    for (int m = 0; m < num_bond[i]; m++)
+      if (partner_index(bond_atom[i][m]) < 0) missing[k++] = bond_atom[i][m];
+  int *counts = new int[nprocs], *displs = new int[nprocs];
+  MPI_Allgather(&nmissing,1,MPI_INT,counts,1,MPI_INT,world);
+  int total = 0;
+  for (int p = 0; p < nprocs; p++) { displs[p] = total; total += counts[p]; }
+  int *all = new int[total], *owned = new int[total], *exists = new int[total];
+  MPI_Allgatherv(missing,nmissing,MPI_INT,all,counts,displs,MPI_INT,world);
+  for (int t = 0; t < total; t++) {
+    const int j = partner_index(all[t]);
+    owned[t] = (j >= 0 && j < nlocal) ? 1 : 0;
+  }
+  MPI_Allreduce(owned,exists,total,MPI_INT,MPI_MAX,world);
+
+  // this rank's part of the answers, in the order of its own missing list
+  const int *mine = exists + displs[comm->me];
+  bigint lost = 0;
+  k = 0;
+  for (int i = 0; i < nlocal; i++) {
+    // collect the decisions of atom i's missing slots first, then remove
+    // from the back (removal moves the last slot forward)
+    const int nb = num_bond[i];
+    std::vector<char> gone(nb > 0 ? nb : 1, 0);
+    for (int m = 0; m < nb; m++)
+      if (partner_index(bond_atom[i][m]) < 0) gone[m] = !mine[k++];
+    for (int m = nb - 1; m >= 0; m--)
+      if (gone[m]) { remove_slot(i,m); lost++; }
+  }
+  delete [] missing; delete [] counts; delete [] displs;
+  delete [] all; delete [] owned; delete [] exists;
+
+  bigint lost_all = 0;
+  MPI_Allreduce(&lost,&lost_all,1,MPI_LMP_BIGINT,MPI_SUM,world);
+  if (lost_all == 0) return;
+  atom->nbonds -= lost_all;
+  nlost += lost_all;
+  if (comm->me == 0) {
+    char msg[512];
+    snprintf(msg,sizeof(msg),"Bond style %s: " BIGINT_FORMAT " bonds lost at step "
+             BIGINT_FORMAT ": their partner atom no longer exists (deleted or lost); "
+             "they are removed from the topology and counted as lost by compute "
+             "bond/musen",force->bond_style,lost_all,update->ntimestep);
+    error->warning(FLERR,msg);
+  }
 }
 
 /* ----------------------------------------------------------------------
@@ -219,6 +300,7 @@ void FixBondHistoryBPM::compact()
     double *dst = fresh + (bigint) r*width;
     if (keep > 0) memcpy(dst,row_ptr(first_row[i]),sizeof(double)*keep*width);
     if (n > keep) memset(dst + keep*width,0,sizeof(double)*(n-keep)*width);
+    if (partner_column >= 0) match_rows(i,dst);
     first_row[i] = n > 0 ? r : -1;
     nrows_atom[i] = n;
     r += n;
@@ -228,6 +310,36 @@ void FixBondHistoryBPM::compact()
   nrows = r;
   maxrows = newmax;
   layout_version++;
+}
+
+/* the rows of atom i (copied to dst) follow its bonds: a row used with
+   another partner than its slot's (delete_bonds remove moved the slots, a
+   bond was replaced) goes to the slot of that partner or is dropped; a slot
+   without its row starts fresh (L0 at first use) */
+void FixBondHistoryBPM::match_rows(int i, double *dst)
+{
+  const int n = atom->num_bond[i], nold = nrows_atom[i];
+  const int *partner = atom->bond_atom[i];
+  bool matched = true;
+  for (int m = 0; m < n && matched; m++) {
+    const double p = dst[(bigint) m*width + partner_column];
+    if (p != 0.0 && p != (double) partner[m]) matched = false;
+  }
+  if (matched) return;
+  double *taken = new double[nold > 0 ? nold : 1];
+  const double *old = row_ptr(first_row[i]);
+  for (int k = 0; k < nold; k++) taken[k] = 0.0;
+  for (int m = 0; m < n; m++) {
+    double *row = dst + (bigint) m*width;
+    memset(row,0,sizeof(double)*width);
+    for (int k = 0; k < nold; k++)
+      if (!taken[k] && old[(bigint) k*width + partner_column] == (double) partner[m]) {
+        memcpy(row,old + (bigint) k*width,sizeof(double)*width);
+        taken[k] = 1.0;
+        break;
+      }
+  }
+  delete [] taken;
 }
 
 /* ---------------------------------------------------------------------- */
@@ -335,15 +447,16 @@ int FixBondHistoryBPM::maxsize_restart()
 void FixBondHistoryBPM::write_restart(FILE *fp)
 {
   if (comm->me != 0) return;
-  double list[6] = {version_tag(RESTART_VERSION),
+  double list[7] = {version_tag(RESTART_VERSION),
                     static_cast<double>(width),
                     static_cast<double>(broken_column),
                     static_cast<double>(last_increment_step),
                     static_cast<double>(slots_per_atom),
-                    static_cast<double>(nbroken_removed)};
-  int size = 6*sizeof(double);
+                    static_cast<double>(nbroken_removed),
+                    static_cast<double>(nlost)};
+  int size = 7*sizeof(double);
   fwrite(&size,sizeof(int),1,fp);
-  fwrite(list,sizeof(double),6,fp);
+  fwrite(list,sizeof(double),7,fp);
 }
 
 void FixBondHistoryBPM::restart(char *buf)
@@ -363,10 +476,17 @@ void FixBondHistoryBPM::restart(char *buf)
                   "law",w,col,force->bond_style,width,broken_column);
   last_increment_step = static_cast<bigint>(list[3]);
   nbroken_removed = static_cast<bigint>(list[5]);
+  nlost = static_cast<bigint>(list[6]);
 }
 
 double FixBondHistoryBPM::memory_usage()
 {
   return static_cast<double>(maxrows)*width*sizeof(double) +
     static_cast<double>(nmax)*2*sizeof(int);
+}
+
+int FixBondHistoryBPM::partner_index(int tag) const
+{
+  if (tag < 1 || tag > atom->map_tag_max) return -1;
+  return atom->map(tag);
 }

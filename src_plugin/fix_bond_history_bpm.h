@@ -76,6 +76,15 @@ class FixBondHistoryBPM : public Fix {
   bigint last_increment_step; // step whose increments are in the history
   bigint nbroken_removed;     // broken bonds already removed from the topology
   void remove_broken_bonds();
+  // bonds whose partner atom no longer exists (deleted, lost through a
+  // boundary): removed from the topology and counted, with a warning
+  bigint nlost;
+  void remove_lost_bonds();
+  // column of the partner's tag in a row (set by the bond style; -1 none):
+  // compact() re-matches rows to slots by it after topology edits
+  int partner_column;
+  // local index of atom `tag` (-1: unknown here, or above the map's range)
+  int partner_index(int tag) const;
 
  private:
   int nmax;
@@ -85,6 +94,8 @@ class FixBondHistoryBPM : public Fix {
   int nrows, maxrows;       // rows in use / allocated
   int new_block(int n);     // n zeroed rows at the end of the pool
   void ensure_rows(int i, int n);
+  void remove_slot(int i, int m);
+  void match_rows(int i, double *dst);
 };
 
 }
