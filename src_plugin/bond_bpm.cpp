@@ -707,6 +707,7 @@ void BondBPM::nonfinite_bond_error(const LocalBond &b, const double *F, const do
 void BondBPM::prepare_write_data()
 {
   if (!fix_history) return;
+  fix_history->remove_lost_bonds();
   fix_history->remove_broken_bonds();
   list_ncalls = -1;
   const int n = local_bond_count();

@@ -289,3 +289,20 @@ def test_write_data_round_trip(driver, tmp_path):
     after = thermo_last(res2)
     assert after["b[1]"] == before["b[1]"] and after["b[2]"] == 0
     assert after["Atoms"] == len(x)
+
+
+def test_bond_create_keeps_history(driver, tmp_path):
+    """fix bond/create/musen adds bond 1-2 beside the used bond 1-3: both at rest."""
+    write_data(tmp_path / "s.data", positions=[(0, 0, 0), (40e-6, 0, 0), (0, -60e-6, 0)],
+               diameters=2 * R, densities=RHO, bonds=[(0, 2)], box=BOX,
+               extra_bonds_per_atom=2)
+    deck = deck_head("s.data") + bonded(style="musen/elastic length center") + COUNTS + """
+thermo          10
+run             10
+fix             bc all bond/create/musen btype 1 gap 5e-6 15e-6
+run             10
+"""
+    res = run_deck(tmp_path, deck)
+    last = thermo_last(res)
+    assert last["b[1]"] == 2 and last["b[2]"] == 0
+    assert abs(last["b[3]"]) < 1e-30, last["b[3]"]
