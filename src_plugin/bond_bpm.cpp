@@ -307,6 +307,9 @@ void BondBPM::reset_bond_history(int i, int m)
 {
   if (!fix_history) find_or_create_history_fix();
   fix_history->reset_slot(i,m);
+  // the row belongs to this partner from now on; not used yet (L0 = 0). A
+  // bond made in the run joins the nearest image (no image-flag check)
+  fix_history->slot(i,m)[base_column(BASE_PARTNER)] = (double) atom->bond_atom[i][m];
 }
 
 bigint BondBPM::lost_bonds() const
@@ -551,13 +554,16 @@ void BondBPM::check_radii()
 /* a bond not used yet takes the nearest image of its partner; in a periodic
    box that is the bond only if the bond is shorter than half the box: the
    unwrapped coordinates (x + image * box length) of both atoms must give the
-   same vector */
+   same vector. Checked for bonds read in (data file, create by commands);
+   bonds made by fix bond/create/musen join the nearest image by design */
 void BondBPM::check_periodic_images()
 {
   if (!domain->xperiodic && !domain->yperiodic && !domain->zperiodic) return;
   int fresh = 0;
-  for (int n = 0; n < nlist && !fresh; n++)
-    if (!BPM::history_initialised(fix_history->row_ptr(list[n].row))) fresh = 1;
+  for (int n = 0; n < nlist && !fresh; n++) {
+    const double *h = fix_history->row_ptr(list[n].row);
+    if (!BPM::history_initialised(h) && h[base_column(BASE_PARTNER)] == 0.0) fresh = 1;
+  }
   int fresh_all = 0;
   MPI_Allreduce(&fresh,&fresh_all,1,MPI_INT,MPI_MAX,world);
   if (!fresh_all) return;
@@ -589,7 +595,9 @@ void BondBPM::check_periodic_images()
   const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
   for (int n = 0; n < nlist; n++) {
     const LocalBond &b = list[n];
-    if (BPM::history_initialised(fix_history->row_ptr(b.row))) continue;
+    const double *h = fix_history->row_ptr(b.row);
+    // used already, or made in the run by nearest image (fix bond/create/musen)
+    if (BPM::history_initialised(h) || h[base_column(BASE_PARTNER)] != 0.0) continue;
     const int ti = atom->tag[b.i], tj = atom->tag[b.j];
     if (ti > maxtag || tj > maxtag || where[ti] < 0 || where[tj] < 0) continue;
     for (int a = 0; a < 3; a++) {

@@ -155,7 +155,7 @@ def test_restart_carries_the_maxwell_arms(driver, tmp_path):
 
 
 def test_restart_of_another_law_is_refused(driver, tmp_path):
-    """A restart with musen/elastic's 14-double rows, continued as
+    """A restart with musen/elastic's 16-double rows (14 + partner tag, L_c0), continued as
     musen/viscoelastic: a clear error names both widths."""
     pair_data(tmp_path / "pair.data")
     deck = deck_head("pair.data") + bonded_run_setup(BOND_COEFF, DT) + \
@@ -164,7 +164,7 @@ def test_restart_of_another_law_is_refused(driver, tmp_path):
     extra = f"bond_style      musen/viscoelastic\nbond_coeff      {BOND_COEFF} 1e-7 0.5\n"
     res = run_deck(tmp_path, restarted_deck("el.restart", extra), check=False)
     assert res.returncode != 0
-    assert "rows of 14 doubles" in res.output and "expects 24" in res.output, res.output[-2000:]
+    assert "rows of 16 doubles" in res.output and "expects 26" in res.output, res.output[-2000:]
 
 
 @pytest.mark.parametrize("coeff, message", [
