@@ -306,3 +306,27 @@ run             10
     last = thermo_last(res)
     assert last["b[1]"] == 2 and last["b[2]"] == 0
     assert abs(last["b[3]"]) < 1e-30, last["b[3]"]
+
+
+def test_lost_count_survives_restart(driver, tmp_path):
+    chain4(tmp_path / "c.data")
+    deck = deck_head("c.data") + bonded() + COUNTS_LOST + """
+run             10
+group           four id 4
+delete_atoms    group four
+run             10
+write_restart   lost.restart
+"""
+    run_deck(tmp_path, deck)
+    again = f"""units           si
+read_restart    lost.restart
+atom_modify     sort 0 0.0
+communicate     single cutoff 1e-4 vel yes
+neighbor        2e-5 bin
+neigh_modify    delay 0 every 1 check yes
+pair_style      none
+fix             integ all nve/sphere
+timestep        {DT}
+""" + COUNTS_LOST + "thermo 10\nrun 10\n"
+    last = thermo_last(run_deck(tmp_path, again))
+    assert last["b[4]"] == 1 and last["b[1]"] == 2
