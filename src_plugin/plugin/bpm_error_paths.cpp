@@ -23,6 +23,7 @@
 #include "error.h"
 #include "input.h"
 #include "universe.h"
+#include "bpm_interpose.h"
 #include <dlfcn.h>
 #include <cstdio>
 #include <cstdlib>
@@ -40,17 +41,6 @@ const char INPUT_LOG_SYMBOL[] = "_ZN9LAMMPS_NS5Input3logEv";
 typedef void (*ErrorOneFn)(Error *, const char *, int, const char *);
 typedef void (*InputFileFn)(Input *);
 typedef void (*InputLogFn)(Input *);
-
-void *next_definition(const char *symbol)
-{
-  void *p = dlsym(RTLD_NEXT, symbol);
-  if (!p) {
-    fprintf(stderr, "liggghts-bpm: FATAL: cannot find the original %s (%s)\n",
-            symbol, dlerror());
-    std::abort();
-  }
-  return p;
-}
 
 // the log file's name as every rank knows it: -log/-l NAME, else the stock default
 std::string log_name_from_command_line()
@@ -122,7 +112,7 @@ void Error::one(const char *file, int line, const char *str)
     }
   }
   // the stock routine prints to the screen and aborts (through MPI_Abort above)
-  static ErrorOneFn orig = (ErrorOneFn) next_definition(ERROR_ONE_SYMBOL);
+  static ErrorOneFn orig = (ErrorOneFn) bpm_next_definition(ERROR_ONE_SYMBOL);
   orig(this, file, line, str);
 }
 
@@ -130,13 +120,13 @@ void Input::file()
 {
   line_buffered(screen);
   line_buffered(logfile);
-  static InputFileFn orig = (InputFileFn) next_definition(INPUT_FILE_SYMBOL);
+  static InputFileFn orig = (InputFileFn) bpm_next_definition(INPUT_FILE_SYMBOL);
   orig(this);
 }
 
 void Input::log()
 {
-  static InputLogFn orig = (InputLogFn) next_definition(INPUT_LOG_SYMBOL);
+  static InputLogFn orig = (InputLogFn) bpm_next_definition(INPUT_LOG_SYMBOL);
   orig(this);
   if (narg >= 1) log_name() = arg[0];
   line_buffered(logfile);

@@ -21,6 +21,7 @@
 #include "bond.h"
 #include "bpm_error.h"
 #include <string>
+#include "bpm_interpose.h"
 #include <dlfcn.h>
 #include <cstdio>
 #include <cstdlib>
@@ -80,18 +81,6 @@ const int n_compute_styles = sizeof(compute_styles)/sizeof(compute_styles[0]);
 
 int new_bond_hook_calls = 0;
 
-// the next definition of a symbol after this library (libliggghts's own)
-void *original(const char *symbol)
-{
-  void *p = dlsym(RTLD_NEXT, symbol);
-  if (!p) {
-    fprintf(stderr,"liggghts-bpm: FATAL: cannot find the original %s in "
-            "libliggghts (%s)\n", symbol, dlerror());
-    std::abort();
-  }
-  return p;
-}
-
 // Load-time check: the global symbol lookup, which libliggghts's PLT uses,
 // must resolve Force::new_bond to this library's definition.
 __attribute__((constructor)) void check_interposition()
@@ -132,7 +121,7 @@ Bond *Force::new_bond(const char *style, const char *suffix, int &sflag)
     bpm_error_all(lmp, FLERR, "Invalid bond style '%s': liggghts-bpm %s provides "
                   "bond_style %s", style, BPM_VERSION, names.c_str());
   }
-  static NewBondFn orig = (NewBondFn) original(NEW_BOND_SYMBOL);
+  static NewBondFn orig = (NewBondFn) bpm_next_definition(NEW_BOND_SYMBOL);
   return orig(this, style, suffix, sflag);
 }
 
@@ -140,7 +129,7 @@ void Modify::add_fix(int narg, char **arg, char *suffix)
 {
   for (int k = 0; k < n_fix_styles; k++)
     (*fix_map)[fix_styles[k].name] = fix_styles[k].create;
-  static AddFixFn orig = (AddFixFn) original(ADD_FIX_SYMBOL);
+  static AddFixFn orig = (AddFixFn) bpm_next_definition(ADD_FIX_SYMBOL);
   orig(this, narg, arg, suffix);
 }
 
@@ -148,7 +137,7 @@ void Modify::add_compute(int narg, char **arg, char *suffix)
 {
   for (int k = 0; k < n_compute_styles; k++)
     (*compute_map)[compute_styles[k].name] = compute_styles[k].create;
-  static AddComputeFn orig = (AddComputeFn) original(ADD_COMPUTE_SYMBOL);
+  static AddComputeFn orig = (AddComputeFn) bpm_next_definition(ADD_COMPUTE_SYMBOL);
   orig(this, narg, arg, suffix);
 }
 

@@ -18,6 +18,7 @@
 #include "atom.h"
 #include "write_data.h"
 #include "bond_bpm.h"
+#include "bpm_interpose.h"
 #include <dlfcn.h>
 #include <cstdio>
 #include <cstdlib>
@@ -32,23 +33,12 @@ const char WRITE_SYMBOL[] = "_ZN9LAMMPS_NS9WriteData5writeEPc";
 typedef void (*TypeArraysFn)(WriteData *);
 typedef void (*WriteFn)(WriteData *, char *);
 
-void *original(const char *symbol)
-{
-  void *p = dlsym(RTLD_NEXT, symbol);
-  if (!p) {
-    fprintf(stderr, "liggghts-bpm: FATAL: cannot find the original %s (%s)\n",
-            symbol, dlerror());
-    std::abort();
-  }
-  return p;
-}
-
 }
 
 void WriteData::type_arrays()
 {
   if (atom->rmass_flag) return;      // per-atom masses: the Atoms section has them
-  static TypeArraysFn orig = (TypeArraysFn) original(TYPE_ARRAYS_SYMBOL);
+  static TypeArraysFn orig = (TypeArraysFn) bpm_next_definition(TYPE_ARRAYS_SYMBOL);
   orig(this);
 }
 
@@ -56,6 +46,6 @@ void WriteData::write(char *file)
 {
   BondBPM *bond = bpm_bond_style(lmp);
   if (bond) bond->prepare_write_data();
-  static WriteFn orig = (WriteFn) original(WRITE_SYMBOL);
+  static WriteFn orig = (WriteFn) bpm_next_definition(WRITE_SYMBOL);
   orig(this, file);
 }
