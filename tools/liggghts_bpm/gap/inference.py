@@ -781,8 +781,9 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
     pooled over the compositions from the baseline's seeds (S-1 dof each); chi2 = sum over curves and features
     of (measured - seed mean)^2 / (var (1 + 1/S)). The baseline mismatches when p < 0.01. For each effect that
     calibration absorbs in the moduli, every grid value is simulated with the same seeds; it "explains" the
-    curves when its best value is consistent (p >= 0.01) and better than the baseline by a likelihood ratio
-    (delta chi2 > chi2_1(0.99)). Returns (json-ready dict, plot items); evidence, never a verdict from moduli.
+    curves when its best value lowers the chi2 below the baseline's and below every other absorbed effect's by
+    more than chi2_1(0.99) (likelihood ratio). Returns (json-ready dict, plot items); evidence, never a verdict
+    from moduli.
     """
     kw = {} if cache_dir is None else {"cache_dir": cache_dir}
     seeds = list(campaign.seeds)
@@ -835,12 +836,22 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
             continue
         v, chi, n = best
         p = float(stats.chi2.sf(chi, max(n, 1)))
-        explains = bool(mismatch and p >= CURVE_ALPHA and chi_b - chi > stats.chi2.isf(CURVE_ALPHA, 1))
-        evidence.append(dict(effect=name, value=v, chi2=chi, p_value=p, explains=explains))
-        if explains:
-            a["curve_evidence"] = (f"The curves support it: with {name} = {v:.3g} the simulated curve shape is "
-                                   f"consistent with the measured one (chi2 {chi:.1f}, p = {p:.2g}; baseline "
-                                   f"chi2 {chi_b:.1f}, p = {p_b:.2g}).")
+        evidence.append(dict(effect=name, value=v, chi2=chi, p_value=p, explains=False, a=a))
+    # an absorbed effect is supported by the curves when it lowers their chi2 significantly below the baseline's
+    # (likelihood ratio, 1 dof) and beats every other absorbed effect by the same margin
+    lr_crit = float(stats.chi2.isf(CURVE_ALPHA, 1))
+    for e in evidence:
+        others = [o["chi2"] for o in evidence if o is not e]
+        e["explains"] = bool(mismatch and chi_b - e["chi2"] > lr_crit
+                             and all(o - e["chi2"] > lr_crit for o in others))
+        e["consistent"] = bool(e["p_value"] >= CURVE_ALPHA)
+    for e in evidence:
+        a, name, v, chi, p = e.pop("a"), e["effect"], e["value"], e["chi2"], e["p_value"]
+        if e["explains"]:
+            a["curve_evidence"] = (f"The curves support it: with {name} = {v:.3g} the curve-shape chi2 falls from "
+                                   f"{chi_b:.1f} (baseline) to {chi:.1f} on {n_b}"
+                                   + ("" if e["consistent"] else " (still not fully consistent: p = "
+                                      f"{p:.2g}; the grid is coarse)") + ".")
         elif mismatch:
             a["curve_evidence"] = "The curves do not single it out."
         else:
