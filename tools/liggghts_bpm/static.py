@@ -144,6 +144,23 @@ def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
                 dofs=6 * len(x), bonds=len(bonds), seconds=time.time() - t0)
 
 
+def roller_anchors(x, r, geo, rollers, roller_radius, travel):
+    """The two particles that hold the modes frictionless rollers leave free
+    (x, y translation, turn about z): one near the beam's centre (held in x
+    and y) and one near an end (held in y), both farther than 2 travel + 2
+    mean radii from every roller. Returns (centre particle, end particle,
+    the fixed DOFs)."""
+    axes = np.array([[rl["x"], rl["z"]] for rl in rollers])
+    gap = np.min([np.hypot(x[:, 0] - X, x[:, 2] - Z) - roller_radius - r for X, Z in axes], axis=0)
+    ok = np.where(gap > 2 * travel + 2 * np.mean(r))[0]
+    cen = np.array([geo["xc"], 0.5 * (x[:, 1].min() + x[:, 1].max()),
+                    0.5 * (x[:, 2].min() + x[:, 2].max())])
+    pm = ok[np.argmin(np.linalg.norm(x[ok] - cen, axis=1))]
+    end = cen + [0.45 * (x[:, 0].max() - x[:, 0].min()), 0, 0]
+    pe = ok[np.argmin(np.linalg.norm(x[ok] - end, axis=1))]
+    return pm, pe, [6 * pm, 6 * pm + 1, 6 * pe + 1]
+
+
 def roller_geometry(x, r, span, roller_radius, load_offset=None, center=None):
     """The DEM's roller set-up (liggghts_bpm.bending): support span L about
     the centre of the particles' extent in x, load rollers at +-load_offset
@@ -495,15 +512,7 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
     # the z, x-turn and y-turn modes of the factorised matrix); the anchors
     # are away from the rollers
     base = np.concatenate([geo[k]["rows"] for k in names])
-    axes = np.array([[rl["x"], rl["z"]] for rl in rollers])
-    gap = np.min([np.hypot(x[:, 0] - X, x[:, 2] - Z) - roller_radius - r for X, Z in axes], axis=0)
-    ok = np.where(gap > 2 * travel + 2 * np.mean(r))[0]
-    cen = np.array([geo["xc"], 0.5 * (x[:, 1].min() + x[:, 1].max()),
-                    0.5 * (x[:, 2].min() + x[:, 2].max())])
-    pm = ok[np.argmin(np.linalg.norm(x[ok] - cen, axis=1))]
-    end = cen + [0.45 * (x[:, 0].max() - x[:, 0].min()), 0, 0]
-    pe = ok[np.argmin(np.linalg.norm(x[ok] - end, axis=1))]
-    fixed = [6 * pm, 6 * pm + 1, 6 * pe + 1]
+    pm, pe, fixed = roller_anchors(x, r, geo, rollers, roller_radius, travel)
     model = HertzSupports(K, x, r, rollers, roller_radius, c, fixed, base, outputs)
     rows, iters = [], 0
     for k, d in enumerate(travel * np.arange(steps + 1) / steps):

@@ -25,6 +25,7 @@ bond_blocks = _law.bond_blocks
 bond_geometry = _law.bond_geometry
 skew = _law.skew
 roller_geometry = _static.roller_geometry
+roller_anchors = _static.roller_anchors
 section_members = _static.section_members
 hertz_coefficient = _static.hertz_coefficient
 HertzSupports = _static.HertzSupports

@@ -252,15 +252,7 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
     blocks = network_blocks(net)
     K = stiffness(net, blocks)
     base = np.concatenate([geo[k]["rows"] for k in names])
-    axes = np.array([[rl["x"], rl["z"]] for rl in rollers])
-    gap = np.min([np.hypot(x[:, 0] - X, x[:, 2] - Z) - roller_radius - r for X, Z in axes], axis=0)
-    ok = np.where(gap > 2 * travel + 2 * np.mean(r))[0]
-    cen = np.array([geo["xc"], 0.5 * (x[:, 1].min() + x[:, 1].max()),
-                    0.5 * (x[:, 2].min() + x[:, 2].max())])
-    pm = ok[np.argmin(np.linalg.norm(x[ok] - cen, axis=1))]
-    end = cen + [0.45 * (x[:, 0].max() - x[:, 0].min()), 0, 0]
-    pe = ok[np.argmin(np.linalg.norm(x[ok] - end, axis=1))]
-    fixed = [6 * pm, 6 * pm + 1, 6 * pe + 1]      # frictionless rollers leave x, y and the z-turn free
+    _, _, fixed = backend.roller_anchors(x, r, geo, rollers, roller_radius, travel)
     model = backend.HertzSupports(K, x, r, rollers, roller_radius, c, fixed, base, outputs)
     rows = []
     for d in travel * np.arange(steps + 1) / steps:
