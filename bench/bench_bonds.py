@@ -75,7 +75,7 @@ CONFIGS = {
     "musen_none": ("c", "in.musen_none", "bond musen/elastic + pair none"),
     "harmonic_none": ("d", "in.harmonic_none", "reference: bond harmonic + pair none"),
 }
-HISTORY_BYTES = 14 * 8                  # 14 doubles per bond slot
+HISTORY_BYTES = 16 * 8                  # musen/elastic: 14 doubles + partner tag + centre distance
 
 
 def choose_lattice(n_target, beam):
@@ -460,7 +460,7 @@ def build_report(sample, runs, args, minfo, started, binfo, prof_top):
             x = r["bond_updates_core"]
             checks.append((f"bond compute >= 23 M bond-updates/s per core, ({r['tag']}) np {r['np']}",
                            x / 1e6, x >= 23e6))
-    # history memory: fix bond/history/musen keeps one 14-double row per bond
+    # history memory: fix bond/history/bpm keeps one row per bond (law width + 2 base columns)
     # of the owned atoms in a pool (compacted at reneighboring, 1/16 + 256
     # spare rows) plus two ints per atom (nmax rows); musen/elastic's local
     # bond list is 20 B per bond, allocated in chunks of 4096
@@ -468,7 +468,7 @@ def build_report(sample, runs, args, minfo, started, binfo, prof_top):
     pool = HISTORY_BYTES * (1 + 1 / 16) + 256 * HISTORY_BYTES / M + 8 * N / M
     list_b = 20 * math.ceil(M / 4096) * 4096 / M
     mem_lines.append(
-        f"bond history: {HISTORY_BYTES} B per bond (14 doubles), one row per bond of the "
+        f"bond history: {HISTORY_BYTES} B per bond (16 doubles), one row per bond of the "
         f"owned atoms in a pool with 1/16 + 256 spare rows, plus 8 B per atom "
         f"(bonds per atom = {M / N:.3f}) -> {pool:.0f} B per bond at np 1; musen's local "
         f"bond list adds {list_b:.1f} B per bond (20 B, in chunks of 4096)")
