@@ -17,6 +17,7 @@
 #include "neighbor.h"
 #include "update.h"
 #include <cmath>
+#include <cfloat>
 #include <cstdlib>
 #include <cstring>
 
@@ -389,6 +390,39 @@ void BondBPM::compute(int eflag, int vflag)
   const unsigned want = eflag_global ? BPM::WANT_ENERGY : 0;
   compute_bonds(increment,want);
   if (increment) fix_history->last_increment_step = update->ntimestep;
+  check_finite_loads();
+}
+
+/* ----------------------------------------------------------------------
+   a non-finite force or torque after the bond loop stops the run naming a
+   bond and the step: one scan of the atoms' loads per step (a vectorised
+   AND of |x| <= DBL_MAX, false for NaN and inf), the bonds only when it fails
+------------------------------------------------------------------------- */
+
+void BondBPM::check_finite_loads()
+{
+  const int nall = atom->nlocal + atom->nghost;
+  if (nall == 0) return;
+  const double *f = atom->f[0], *t = atom->torque[0];
+  int finite = 1;
+  for (int k = 0; k < 3*nall; k++)
+    finite &= (std::fabs(f[k]) <= DBL_MAX) & (std::fabs(t[k]) <= DBL_MAX);
+  if (finite) return;
+  double **ff = atom->f, **tt = atom->torque;
+  for (int n = 0; n < nlist; n++) {
+    const LocalBond &b = list[n];
+    const int ends[2] = {b.i, b.j};
+    for (int e = 0; e < 2; e++) {
+      const int i = ends[e];
+      bool ok = true;
+      for (int a = 0; a < 3; a++)
+        ok = ok && std::fabs(ff[i][a]) <= DBL_MAX && std::fabs(tt[i][a]) <= DBL_MAX;
+      if (!ok) nonfinite_bond_error(b,ff[i],tt[i],tt[i],0.0);
+    }
+  }
+  bpm_error_one(lmp,FLERR,"Bond style %s: a non-finite force or torque at step "
+                BIGINT_FORMAT " on an atom without bonds on this proc: the run is "
+                "unstable or the input is invalid",law().name,update->ntimestep);
 }
 
 /* ---------------------------------------------------------------------- */
@@ -698,12 +732,12 @@ void BondBPM::check_time_step()
 void BondBPM::nonfinite_bond_error(const LocalBond &b, const double *F, const double *Ti,
                                    const double *Tj, double e)
 {
-  bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d (type %d) has a non-finite load at "
-                "step " BIGINT_FORMAT " (force %g %g %g, torques %g %g %g / %g %g %g, "
-                "energy %g): the run is unstable (time step above the bonds' critical "
+  (void) Tj; (void) e;
+  bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d (type %d) carries a non-finite load "
+                "at step " BIGINT_FORMAT " (force %g %g %g, torque %g %g %g on one of its "
+                "atoms): the run is unstable (time step above the bonds' critical "
                 "step?) or the input is invalid",law().name,atom->tag[b.i],atom->tag[b.j],
-                b.type,update->ntimestep,F[0],F[1],F[2],Ti[0],Ti[1],Ti[2],
-                Tj[0],Tj[1],Tj[2],e);
+                b.type,update->ntimestep,F[0],F[1],F[2],Ti[0],Ti[1],Ti[2]);
 }
 
 /* ----------------------------------------------------------------------

@@ -130,6 +130,7 @@ class BondBPM : public Bond {
   void check_periodic_images();
   void check_time_step();
   void update_rest_lengths();
+  void check_finite_loads();
   void nonfinite_bond_error(const LocalBond &b, const double *F, const double *Ti,
                             const double *Tj, double energy);
 
@@ -199,7 +200,7 @@ inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b)
 
 template <class Batch, class Type,
           void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
-inline void BondBPM::flush(Batch &batch, const Type * /*types*/, int &nb, const int *which,
+inline __attribute__((always_inline)) void BondBPM::flush(Batch &batch, const Type * /*types*/, int &nb, const int *which,
                            bool increment, unsigned want)
 {
   if (nb == 0) return;
@@ -214,9 +215,6 @@ inline void BondBPM::flush(Batch &batch, const Type * /*types*/, int &nb, const 
     const double Tj[3] = {batch.Tj[0][k],batch.Tj[1][k],batch.Tj[2][k]};
     const double d[3] = {batch.d[0][k],batch.d[1][k],batch.d[2][k]};
     const double e = (want & BPM::WANT_ENERGY) ? batch.energy[k] : 0.0;
-    // one finiteness test per bond: NaN or inf in any load makes the sum non-finite
-    const double sum = F[0]+F[1]+F[2]+Ti[0]+Ti[1]+Ti[2]+Tj[0]+Tj[1]+Tj[2]+e;
-    if (!std::isfinite(sum)) nonfinite_bond_error(b,F,Ti,Tj,e);
     accumulate(b,F,Ti,Tj,e,d);
   }
   nb = 0;

@@ -383,30 +383,6 @@ inline void batch_forces(BondBatch &b, const BatchFrame &f, const double *Fn,
 }
 
 /* ---------------------------------------------------------------------
-   the elastic spring of every mode (seed eqs. 1-5) for bonds 0..n-1: the
-   frame, the total normal force Fn (eq. 2) and, with increment, the stored
-   F_t, M_t, M_n rotated with the bond and incremented (eqs. 1, 4, 5).
-   Shared by musen/elastic and the laws built on its spring (musen/kelvin).
------------------------------------------------------------------------- */
-template <class Batch>
-inline void batch_elastic_step(Batch &b, const BondOptions &opt, double dt, bool increment,
-                               BatchFrame &f, Lanes &Fn)
-{
-  if (b.n < BATCH_SIZE) b.pad();
-  batch_frame(b, opt, f);
-  batch_normal_force(f, b.E, Fn);
-  if (!increment) return;
-  alignas(64) BatchRotation rot;
-  if (opt.rotation_mode == ROTATION_OBJECTIVE) batch_rotation(b, f, dt, rot);
-  batch_rotate_arm(b, f, opt, rot, dt, b.Ft, b.Mt, b.Mn);
-  alignas(64) Lanes step;
-  for (int k = 0; k < BATCH_SIZE; k++) step[k] = dt;
-  batch_increment(f, b.E, b.G, step, opt.rotation_mode == ROTATION_OBJECTIVE,
-                  b.Ft, b.Mt, b.Mn);
-  batch_advance(b);
-}
-
-/* ---------------------------------------------------------------------
    update_bond for bonds 0..n-1 (musen/elastic).
    increment = true:  rotate and increment the stored loads, test breakage;
                       a bond broken in this update gets broke = 1 and zero
@@ -419,9 +395,22 @@ inline void update_batch(BondBatch &b, const BondOptions &opt, double dt, unsign
                          bool increment = true)
 {
   if (b.n < 1) return;
+  if (b.n < BATCH_SIZE) b.pad();
   alignas(64) BatchFrame f;
+  batch_frame(b, opt, f);
   alignas(64) Lanes Fn;
-  batch_elastic_step(b, opt, dt, increment, f, Fn);
+  batch_normal_force(f, b.E, Fn);
+
+  if (increment) {
+    alignas(64) BatchRotation rot;
+    if (opt.rotation_mode == ROTATION_OBJECTIVE) batch_rotation(b, f, dt, rot);
+    batch_rotate_arm(b, f, opt, rot, dt, b.Ft, b.Mt, b.Mn);
+    alignas(64) Lanes step;
+    for (int k = 0; k < BATCH_SIZE; k++) step[k] = dt;
+    batch_increment(f, b.E, b.G, step, opt.rotation_mode == ROTATION_OBJECTIVE,
+                    b.Ft, b.Mt, b.Mn);
+    batch_advance(b);
+  }
 
   const bool report = (want & WANT_STRESS) != 0, test = increment && opt.breakable;
   if (report || test) batch_stresses(b, f, Fn, b.Ft, b.Mt, b.Mn, report, test);

@@ -45,9 +45,22 @@ inline void update_batch_kelvin(KelvinBatch &b, const BondOptions &opt, double d
                                 unsigned want, bool increment = true)
 {
   if (b.n < 1) return;
+  if (b.n < BATCH_SIZE) b.pad();
   alignas(64) BatchFrame f;
+  batch_frame(b, opt, f);
   alignas(64) Lanes Fn;
-  batch_elastic_step(b, opt, dt, increment, f, Fn);
+  batch_normal_force(f, b.E, Fn);
+
+  if (increment) {
+    alignas(64) BatchRotation rot;
+    if (opt.rotation_mode == ROTATION_OBJECTIVE) batch_rotation(b, f, dt, rot);
+    batch_rotate_arm(b, f, opt, rot, dt, b.Ft, b.Mt, b.Mn);
+    alignas(64) Lanes step;
+    for (int k = 0; k < BATCH_SIZE; k++) step[k] = dt;
+    batch_increment(f, b.E, b.G, step, opt.rotation_mode == ROTATION_OBJECTIVE,
+                    b.Ft, b.Mt, b.Mn);
+    batch_advance(b);
+  }
 
   // total loads: the springs plus the dashpots -k t_d u' (the normal rate
   // dL/dt = v_n: the surface offsets do not change)
