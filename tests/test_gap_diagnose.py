@@ -44,6 +44,12 @@ def twin_csv(name):
 TWINS = sorted(answers())
 
 
+def test_shipped_twins_are_present():
+    """The shipped twins (tests/data/gap/) must be there: without them the
+    verdict tests below would have nothing to check."""
+    assert len(TWINS) >= 9, TWINS
+
+
 def env():
     return dict(os.environ, PYTHONPATH=str(ROOT / "tools"))
 
@@ -98,7 +104,6 @@ def expected_ok(answer, d, sig):
     return right
 
 
-@pytest.mark.skipif(not TWINS, reason="no shipped twins in tests/data/gap")
 @pytest.mark.parametrize("name", TWINS)
 def test_verdict_on_shipped_twin(diagnosed, session_cache, name):
     a = answers()[name]
@@ -116,7 +121,6 @@ def test_verdict_on_shipped_twin(diagnosed, session_cache, name):
         assert len(d["candidates"]) >= 2 and d["next_measurement"]["summary"]
 
 
-@pytest.mark.skipif(not TWINS, reason="no shipped twins in tests/data/gap")
 def test_cli_end_to_end_on_one_twin(diagnosed, session_cache, tmp_path):
     name = TWINS[0]
     out = tmp_path / "diag"
