@@ -7,14 +7,18 @@ representative force-deflection curve per composition beside it (deflection_m,fo
 relative to the supports from a 1 % preload, simulate.bend; compliance included). The files name neither the effect nor the
 magnitude; the answers are returned (and written to answers_json when given), never put beside the CSV.
 
-Scatter model: each composition has n = 3..5 specimens; specimen j is its own packing (seed 1000 + 10 seed + j, the
-same j-th seed at every composition, as the diagnosis's seeds) times a lognormal specimen factor exp(s z), s drawn
-once per twin in [0.01, 0.04] (machining, density): so E_std contains the simulator's packing scatter (CV ~2-10 %
-at the default scale) plus the specimen factor, and the twin's means carry no deviation outside their E_std. Overall level: every E and force multiplied by a
-factor drawn log-uniformly in [0.3, 3] (a real experiment is not on the model's scale).
+Scatter model (issue 10: n = 3-5 specimens, CV 3-8 %): each composition has n = 3..5 specimens; specimen j is its
+own packing (seed 1000 + 10 seed + j, the same j-th seed at every composition, as the diagnosis's seeds) times a
+lognormal specimen factor exp(s z) (machining, density). The twin draws its total CV target c in [0.03, 0.08] and
+s = sqrt(max(c^2 - PACKING_CV^2, 0.01^2)), PACKING_CV the simulator's own packing scatter at the default scale, so
+E_std of a composition is the packing scatter plus the specimen factor, about c in total; the twin's means carry
+no deviation outside their E_std. Overall level: every E and force multiplied by a factor drawn log-uniformly in
+[0.3, 3] (a real experiment is not on the model's scale).
 Porosity: 0.05 at every composition, except for the `pores` effect, where it is drawn per composition in
 [0.03, 0.08] (the pores' signal is the porosity column).
-Strengths: not written in this landing (the static fast path has no strength path).
+Strengths (when the simulator gives them: the static sequentially linear path): strength_MPa, strength_std_MPa
+from the same specimens (their packings' strengths), a strength specimen factor of log-std in [0.04, 0.10] (a
+strength scatters more than a modulus) and a strength level of its own, log-uniform in [0.3, 3].
 """
 from __future__ import annotations
 
@@ -26,12 +30,14 @@ from pathlib import Path
 import numpy as np
 
 from . import effects as fx
-from .simulate import simulate
+from .simulate import simulate, simulate_batch
 
 TWIN_COMPOSITIONS = (0.62, 0.64, 0.655, 0.67, 0.69)
 PACKINGS = 3
 LEVEL_RANGE = (0.3, 3.0)
-SPECIMEN_SIGMA_RANGE = (0.01, 0.04)
+TOTAL_CV_RANGE = (0.03, 0.08)          # issue 10: realistic specimen scatter
+PACKING_CV = 0.03                      # the simulator's packing scatter of E at the default scale (measured)
+STRENGTH_SIGMA_RANGE = (0.04, 0.10)
 MAX_SPECIMENS = 5
 PORE_POROSITY_RANGE = (0.03, 0.08)
 
@@ -42,7 +48,7 @@ def twin_seeds(seed, packings=MAX_SPECIMENS):
 
 
 def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, compositions=TWIN_COMPOSITIONS,
-              cache_dir=None):
+              cache_dir=None, processes=2):
     """Write a twin EXP.csv (+ curve files) for `effect` (None/"none": no effect) at `magnitude`; returns
     the answers dict (effect, magnitude, level, porosity, noise-free E per composition)."""
     if effect in (None, "none"):
@@ -53,18 +59,28 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
         magnitude = float(magnitude)
     rng = np.random.default_rng([int(seed), 271828])
     level = float(np.exp(rng.uniform(*np.log(LEVEL_RANGE))))
-    sigma = float(rng.uniform(*SPECIMEN_SIGMA_RANGE))
+    cv_target = float(rng.uniform(*TOTAL_CV_RANGE))
+    sigma = float(np.sqrt(max(cv_target ** 2 - PACKING_CV ** 2, 0.01 ** 2)))
+    level_s = float(np.exp(rng.uniform(*np.log(LEVEL_RANGE))))
+    sigma_s = float(rng.uniform(*STRENGTH_SIGMA_RANGE))
     seeds = twin_seeds(seed)
     # the size effect's one factor comes from the campaign's seeds: the twin's first PACKINGS ones
     twin_campaign = dataclasses.replace(campaign, seeds=seeds[:PACKINGS])
     out_csv = Path(out_csv)
     out_csv.parent.mkdir(parents=True, exist_ok=True)
-    rows, truth = [], []
-    for ci, cu in enumerate(compositions):
+    plan = []
+    for cu in compositions:
         porosity = float(np.round(rng.uniform(*PORE_POROSITY_RANGE), 4)) if effect == "pores" else 0.05
-        n = int(rng.integers(3, 6))
-        points = [simulate(cu, porosity, effect, magnitude, s, twin_campaign, want_curve=(k == 0),
-                           cache_dir=cache_dir) for k, s in enumerate(seeds[:n])]
+        plan.append((cu, porosity, int(rng.integers(3, 6))))
+    requests = [(cu, po, effect, magnitude, s, dict(want_curve=(k == 0)))
+                for cu, po, n in plan for k, s in enumerate(seeds[:n])]
+    if processes > 1:
+        all_points = simulate_batch(requests, twin_campaign, cache_dir=cache_dir, processes=processes)
+    else:
+        all_points = [simulate(*r[:5], twin_campaign, cache_dir=cache_dir, **r[5]) for r in requests]
+    rows, truth, k0 = [], [], 0
+    for ci, (cu, porosity, n) in enumerate(plan):
+        points, k0 = all_points[k0:k0 + n], k0 + n
         factors = np.exp(sigma * rng.standard_normal(n))
         E_mean = float(np.mean([p.E for p in points]))
         E_spec = np.array([p.E for p in points]) * factors * level
@@ -72,17 +88,32 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
         curve_name = f"{out_csv.stem}_curve_{ci + 1}.csv"
         # the representative specimen: specimen 1's curve (its packing, its specimen factor, the level)
         write_curve(out_csv.parent / curve_name, d, F * (E_spec[0] / points[0].E))
-        rows.append(dict(cu_vol_frac=cu, porosity=porosity, E_GPa=E_spec.mean() / 1e9,
-                         E_std_GPa=E_spec.std(ddof=1) / 1e9, n=n, curve_file=curve_name))
-        truth.append(dict(cu_vol_frac=cu, porosity=porosity,
-                          E_model_GPa=E_mean / 1e9, E_true_GPa=E_mean * level / 1e9))
+        row = dict(cu_vol_frac=cu, porosity=porosity, E_GPa=E_spec.mean() / 1e9,
+                   E_std_GPa=E_spec.std(ddof=1) / 1e9, n=n, curve_file=curve_name)
+        t = dict(cu_vol_frac=cu, porosity=porosity, E_model_GPa=E_mean / 1e9, E_true_GPa=E_mean * level / 1e9)
+        if all(p.strength is not None for p in points):
+            S_spec = np.array([p.strength for p in points]) * np.exp(sigma_s * rng.standard_normal(n)) * level_s
+            row.update(strength_MPa=S_spec.mean() / 1e6, strength_std_MPa=S_spec.std(ddof=1) / 1e6)
+            S_mean = float(np.mean([p.strength for p in points]))
+            t.update(strength_model_MPa=S_mean / 1e6, strength_true_MPa=S_mean * level_s / 1e6)
+        rows.append(row)
+        truth.append(t)
+    with_strength = all("strength_MPa" in r for r in rows)
+    header = ["cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n"]
+    header += ["strength_MPa", "strength_std_MPa"] if with_strength else []
+    header += ["curve_file"]
     with open(out_csv, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n", "curve_file"])
+        w.writerow(header)
         for r in rows:
-            w.writerow([f"{r['cu_vol_frac']:.4f}", f"{r['porosity']:.4f}", f"{r['E_GPa']:.6g}",
-                        f"{r['E_std_GPa']:.6g}", r["n"], r["curve_file"]])
+            line = [f"{r['cu_vol_frac']:.4f}", f"{r['porosity']:.4f}", f"{r['E_GPa']:.6g}",
+                    f"{r['E_std_GPa']:.6g}", r["n"]]
+            if with_strength:
+                line += [f"{r['strength_MPa']:.6g}", f"{r['strength_std_MPa']:.6g}"]
+            w.writerow(line + [r["curve_file"]])
     answers = dict(effect=effect, magnitude=magnitude, seed=int(seed), level=level, specimen_sigma=sigma,
+                   total_cv_target=cv_target, strength_level=level_s if with_strength else None,
+                   strength_specimen_sigma=sigma_s if with_strength else None,
                    packing_seeds=seeds, compositions=truth,
                    parameter=None if effect is None else fx.INFO[effect].parameter,
                    identifiable_from_moduli=None if effect is None else not fx.INFO[effect].scales_uniformly)
