@@ -241,21 +241,39 @@ def test_checks_catch_corrupted_beams(beam655):
     corrupted(radii=good["radii"] * 1.02)                        # fraction 4 % high
 
 
-def test_flat_faces_keep_particles_inside_top_and_bottom(beam655):
-    """--flat-faces: walls at z = 0 and h, so rollers meet a flat row; the
+def test_flat_faces_keep_particles_inside_all_four_long_faces(beam655):
+    """--flat-faces: rigid walls at y = 0, b and z = 0, h (the four long
+    faces), so rollers meet a flat row and the section from the particles'
+    extents (what a caliper reads) is the nominal one within 2 %; the
     default cut packing protrudes by up to a radius (the test can fail)."""
     prm = params("65.5")
     prm.setdefault("generator", {})["flat_faces"] = True
     flat = gb.generate(prm, seed=1, scale=SCALE)
-    h = flat["box"][2][1] if np.ndim(flat["box"][2]) else flat["box"][2]
+    nominal = {1: prm["beam"]["width"] * SCALE, 2: prm["beam"]["height"] * SCALE}
     for res, inside in ((flat, True), (beam655, False)):
-        z, r = res["positions"][:, 2], res["radii"]
-        lo, hi = np.min(z - r), np.max(z + r) - h
-        tol = 0.1 * 2 * r.min()
-        if inside:
-            assert lo > -tol and hi < tol, (lo, hi)
-        else:
-            assert lo < -0.5 * r.min() or hi > 0.5 * r.min()
+        x, r = res["positions"], res["radii"]
+        tol = 1e-3 * r.min()                     # rigid walls: no overlap with a face
+        for axis, size in nominal.items():
+            lo, hi = np.min(x[:, axis] - r), np.max(x[:, axis] + r) - size
+            extent = np.max(x[:, axis] + r) - np.min(x[:, axis] - r)
+            if inside:
+                assert lo > -tol and hi < tol, (axis, lo, hi)
+                assert abs(extent / size - 1) < 0.02, (axis, extent, size)
+            else:
+                assert lo < -0.5 * r.min() or hi > 0.5 * r.min()
+                assert extent / size - 1 > 0.05, (axis, extent, size)
+    # x stays periodic and cut at the ends: centres inside, particles protrude
+    x, r = flat["positions"], flat["radii"]
+    length = prm["beam"]["length"] * SCALE
+    assert np.all(x[:, 0] >= 0) and np.all(x[:, 0] <= length)
+    assert np.min(x[:, 0] - r) < -0.5 * r.min() or np.max(x[:, 0] + r) > length + 0.5 * r.min()
+    # copper fraction of the nominal box, from the arrays
+    phi = np.sum(4 / 3 * np.pi * r ** 3) / (length * nominal[1] * nominal[2])
+    assert abs(phi - prm["copper_vol_fraction"]) < 0.005, phi
     s = flat["summary"]
-    assert abs(s["copper_vol_fraction"] - 0.655) < 0.005
+    assert s["flat_faces"] and s["section"]["nominal"] == {"b": nominal[1], "h": nominal[2]}
+    for k, axis in (("b", 1), ("h", 2)):
+        ext = np.max(x[:, axis] + r) - np.min(x[:, axis] - r)
+        assert s["section"]["measured"][k] == pytest.approx(ext, rel=1e-12)
+        assert s["section"]["ratio_measured_to_nominal"][k] == pytest.approx(ext / nominal[axis])
     assert abs(s["mean_coordination"] - 6.0) < 0.1 and s["connectivity"]["components"] == 1

@@ -110,6 +110,13 @@ def scale_arg(values):
 # --------------------------------------------------------------------------
 # subcommands
 
+def section_line(sec):
+    nom, mea, rat = sec["nominal"], sec["measured"], sec["ratio_measured_to_nominal"]
+    return (f"section: nominal b {nom['b'] * 1e6:.2f} um, h {nom['h'] * 1e6:.2f} um (walls: "
+            f"{sec['walls']}); measured (particle extents) b {mea['b'] * 1e6:.2f} um, "
+            f"h {mea['h'] * 1e6:.2f} um; measured/nominal b {rat['b']:.4f}, h {rat['h']:.4f}")
+
+
 def cmd_generate(a):
     from . import generator
     params = generator.load_params(a.params)
@@ -131,6 +138,7 @@ def cmd_generate(a):
         f"Z = {s['mean_coordination']:.3f}, components {s['connectivity']['components']}, "
         f"max overlap {100 * ov['max_rel']:.2f} % (mean {100 * ov['mean_rel_overlapping_pairs']:.3f} %), "
         f"{s['timing_s']['total']:.1f} s",
+        section_line(s["section"]),
         (f"bending set-up of this beam: span {g['support_span'] * 1e3:.4g} mm, supports at "
          f"x = {g['support_x'][0] * 1e3:.4g}, {g['support_x'][1] * 1e3:.4g} mm, load rollers at "
          f"{g['load_x'][0] * 1e3:.4g}, {g['load_x'][1] * 1e3:.4g} mm (in the data file and the summary)")
@@ -338,7 +346,8 @@ def build_parser():
     p.add_argument("--extra-bonds-per-atom", type=int, default=0,
                    help="'extra bond per atom' header entry of the data file")
     p.add_argument("--flat-faces", action="store_true",
-                   help="flat top and bottom faces (walls at z = 0 and h in the packing)")
+                   help="flat faces on the four long faces (walls at y = 0, b and z = 0, h "
+                        "in the packing; x stays periodic)")
 
     p = command(sub, "static", cmd_static,
                     help="quasi-static linear four-point bending of a bonded beam",

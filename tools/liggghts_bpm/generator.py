@@ -9,7 +9,10 @@ Steps (all vectorised numpy/scipy):
    particle volume of the size distribution (4 discrete fractions); the
    count of each fraction follows its number share (largest remainder), so
    the copper volume is phi_Cu * V_box up to one particle.
-2. Packing: random start in the beam box, taken as periodic; overlaps are
+2. Packing: random start in the beam box, taken as periodic (with
+   generator.flat_faces / --flat-faces: rigid flat walls at y = 0, b and
+   z = 0, h instead of the y and z periods, x stays periodic; every sphere
+   stays inside the walls, a bound of the minimisation); overlaps are
    removed by minimising the overlap energy sum (delta_ij / d_min,ij)^2 with
    L-BFGS while the radii grow in stages to their final size (a collective
    rearrangement, "force-biased"-like), then a final stage with the slightly
@@ -18,7 +21,13 @@ Steps (all vectorised numpy/scipy):
    then cut at the box faces: every centre lies in the box, particles
    protrude through the faces by up to their radius (like a beam machined
    out of the bulk composite), so the copper fraction of the box is the bulk
-   fraction and there is no wall layer of lower density.
+   fraction and there is no wall layer of lower density. With flat faces
+   every particle lies inside the four walls (a pressed specimen: the
+   measured b, h equal the nominal ones; summary "section"). The wall
+   layers pack looser than the bulk, so the same copper volume makes the
+   interior denser and the overlaps larger: on a section about 4 particles
+   across (scale 0.45) mean 4 %, max 9 % of the smaller diameter, on the
+   Table 1 section (about 9 across) 1.7 % and 4 %.
 3. Bonds: candidate pairs up to a surface gap g_max (non-periodic, inside
    the beam), ranked by surface gap. A minimum spanning tree on the ranks
    makes the network one connected component (every particle has >= 1
@@ -56,6 +65,7 @@ from .io import write_data
 from .params import COPPER, _deep_merge, load_params, scaled_geometry  # noqa: F401
 
 UM = 1e-6  # the packing works in micrometres
+FLAT_FACE_AXES = (1, 2)  # flat_faces: walls on the four long faces (y = 0, b and z = 0, h)
 
 
 # --------------------------------------------------------------------------
@@ -130,13 +140,9 @@ class _OverlapEnergy:
     |x_i - x_j|, w = 2 min(r_i, r_j) (so the energy is in relative overlaps
     of the smaller sphere), k = 2 or 4."""
 
-    def __init__(self, r, box, skin, outer_skin, wall_height=None):
+    def __init__(self, r, box, skin, outer_skin):
         self.r = r
         self.box = np.asarray(box, float)
-        # flat faces: walls at z = 0 and z = wall_height, overlap energy
-        # (delta/2r)^k/k against each (the z period of the box is then larger
-        # than the interaction range, so no pair meets across it)
-        self.wall_height = wall_height
         self.skin = skin
         self.outer_skin = outer_skin
         self.ref = None
@@ -203,36 +209,44 @@ class _OverlapEnergy:
         e = np.sum(u ** k) / k
         c = -(u ** (k - 1)) / self.w / np.maximum(d, 1e-12)
         g = self.B @ (c[:, None] * dx)
-        if self.wall_height is not None:
-            z, w = x[:, 2], 2 * self.r
-            ulo = np.maximum(s * self.r - z, 0.0) / w
-            uhi = np.maximum(z + s * self.r - self.wall_height, 0.0) / w
-            e += np.sum(ulo ** k + uhi ** k) / k
-            g[:, 2] += (uhi ** (k - 1) - ulo ** (k - 1)) / w
         return float(e), g.ravel()
+
+
+def wall_bounds(r, box, walls, s):
+    """L-BFGS-B bounds of the flattened positions for rigid flat walls at
+    c = 0 and c = box[a] on each walled axis a: s r_i <= c_i <= box[a] - s r_i
+    (sphere i, grown by s, inside both walls); the other axes are free."""
+    lo = np.full((len(r), 3), -np.inf)
+    hi = np.full((len(r), 3), np.inf)
+    for a in walls:
+        lo[:, a] = s * r
+        hi[:, a] = box[a] - s * r
+    return np.stack([lo.ravel(), hi.ravel()], axis=1)
 
 
 def pack_periodic(r, box, rng, stages=(0.50, 0.58, 0.62), stage_iter=150,
                   final_iter=800, margin=1e-3, quartic_iter=800, peak_power=4, log=None,
-                  flat_z=False):
+                  walls=()):
     """Positions (N,3) in [0, box) of spheres with radii r (same length unit
-    as box), packed in the periodic box; returns (x, info). flat_z: walls at
-    z = 0 and z = box[2] instead of the z period (flat top and bottom faces,
-    the particles inside them)."""
+    as box), packed in the periodic box; returns (x, info). walls: the axes
+    (of 0, 1, 2) with rigid flat walls at 0 and box[axis] instead of the
+    period (flat faces: every sphere inside them, a hard bound of the
+    minimisation, wall_bounds); the other axes stay periodic."""
     box = np.asarray(box, float)
     r = np.asarray(r, float)
+    walls = tuple(sorted(set(int(a) for a in walls)))
+    if any(a not in (0, 1, 2) for a in walls):
+        raise ValueError(f"walls: axes 0, 1, 2 (x, y, z), not {walls}")
     phi = np.sum(4 / 3 * np.pi * r ** 3) / np.prod(box)
     if 2 * (2 * r.max() + 0.2 * r.mean()) >= box.min():
         raise ValueError("box side %.3g too small for periodic packing of spheres "
                          "up to %.3g across (use a larger --scale)" % (box.min(), 2 * r.max()))
     x = rng.random((len(r), 3)) * box
-    pbox, height = box, None
-    if flat_z:
-        height = box[2]
-        pbox = np.array([box[0], box[1], box[2] + 6 * r.max()])
-        x[:, 2] = r + rng.random(len(r)) * (height - 2 * r)
-    en = _OverlapEnergy(r, pbox, skin=0.15 * r.mean(), outer_skin=0.8 * r.mean(),
-                        wall_height=height)
+    pbox = box.copy()
+    for a in walls:
+        pbox[a] = box[a] + 6 * r.max()      # no pair meets across this period
+        x[:, a] = r + rng.random(len(r)) * (box[a] - 2 * r)
+    en = _OverlapEnergy(r, pbox, skin=0.15 * r.mean(), outer_skin=0.8 * r.mean())
     info = {"stages": []}
     seq = [(p, stage_iter, 2) for p in stages if p < phi]
     seq += [(phi * (1 + margin) ** 3, final_iter, 2)]
@@ -240,7 +254,9 @@ def pack_periodic(r, box, rng, stages=(0.50, 0.58, 0.62), stage_iter=150,
     for ph, it, power in seq:
         s = (ph / phi) ** (1 / 3)
         en.power = power
-        res = minimize(en, x.ravel(), args=(s,), jac=True, method="L-BFGS-B",
+        bounds = wall_bounds(r, box, walls, s) if walls else None
+        x0 = x.ravel() if bounds is None else np.clip(x.ravel(), bounds[:, 0], bounds[:, 1])
+        res = minimize(en, x0, args=(s,), jac=True, method="L-BFGS-B", bounds=bounds,
                        options=dict(maxiter=it, maxcor=8, gtol=1e-10, ftol=1e-15))
         x = res.x.reshape(-1, 3)
         info["stages"].append(dict(phi=ph, energy=res.fun, nit=int(res.nit),
@@ -252,7 +268,8 @@ def pack_periodic(r, box, rng, stages=(0.50, 0.58, 0.62), stage_iter=150,
     _, _, delta = en.pair_overlaps(x, 1.0)
     if quartic_iter and np.any(delta > 0):
         en.power = int(peak_power)
-        res = minimize(en, x.ravel(), args=(1.0,), jac=True, method="L-BFGS-B",
+        bounds = wall_bounds(r, box, walls, 1.0) if walls else None
+        res = minimize(en, x.ravel(), args=(1.0,), jac=True, method="L-BFGS-B", bounds=bounds,
                        options=dict(maxiter=quartic_iter, maxcor=8, gtol=1e-14,
                                     ftol=1e-18))
         x = res.x.reshape(-1, 3)
@@ -349,6 +366,24 @@ def particle_counts(params, scale=1.0):
     return sc, box, d_frac, p_frac, best[1], best[2]
 
 
+def measured_section(x, r):
+    """Width b and height h of a beam from its particles' extents in y and z
+    (what a caliper closing on the faces reads)."""
+    return (float((x[:, 1] + r).max() - (x[:, 1] - r).min()),
+            float((x[:, 2] + r).max() - (x[:, 2] - r).min()))
+
+
+def section_summary(x, r, box, flat_faces):
+    """The beam's cross-section: nominal b, h (the walls, i.e. the box) and
+    the measured ones (particle extents), with measured/nominal."""
+    b_meas, h_meas = measured_section(x, r)
+    b_nom, h_nom = float(box[1]), float(box[2])
+    return dict(nominal=dict(b=b_nom, h=h_nom),
+                measured=dict(b=b_meas, h=h_meas),
+                ratio_measured_to_nominal=dict(b=b_meas / b_nom, h=h_meas / h_nom),
+                walls="y = 0, b and z = 0, h" if flat_faces else "none (cut periodic packing)")
+
+
 def generate(params, seed=None, scale=1.0, log=None):
     """Generate the bonded beam described by `params` (dict, see inputs/;
     load_params reads a file). scale: one factor or three (x, y, z) applied
@@ -366,6 +401,7 @@ def generate(params, seed=None, scale=1.0, log=None):
     cls = rng.permutation(np.repeat(np.arange(len(d_frac)), counts))
     radii = d_frac[cls] / 2
     gen = params.get("generator", {})
+    flat_faces = bool(gen.get("flat_faces", False))
 
     # ---- packing (micrometres) ----
     t0 = time.perf_counter()
@@ -377,7 +413,7 @@ def generate(params, seed=None, scale=1.0, log=None):
         margin=float(gen.get("radius_margin", 1e-3)),
         quartic_iter=int(gen.get("quartic_iterations", 800)),
         peak_power=int(gen.get("peak_power", 4)), log=log,
-        flat_z=bool(gen.get("flat_faces", False)))
+        walls=FLAT_FACE_AXES if flat_faces else ())
     t_pack = time.perf_counter() - t0
     # sort along the beam (locality for LIGGGHTS; ids grow with x)
     order = np.lexsort((x_um[:, 2], x_um[:, 1], x_um[:, 0]))
@@ -443,6 +479,8 @@ def generate(params, seed=None, scale=1.0, log=None):
         cap += np.sum(np.pi * t ** 2 * (3 * r_um[:, None] - t) / 3)
         protr = max(protr, float(np.max(t / r_um[:, None])))
 
+    section = section_summary(x_um * UM, radii, box, flat_faces)
+
     # ---- summary ----
     mat = params.get("materials", {}).get("copper", {})
     density = float(mat.get("density", COPPER.density))
@@ -474,9 +512,14 @@ def generate(params, seed=None, scale=1.0, log=None):
         "scale": sc.tolist(),
         "box": [[0.0, float(b)] for b in box],
         "data_box": data_box,
-        "geometry": "x length, y width, z height; centres inside the box, particles "
-                    "protrude through the faces by up to their radius (periodic "
-                    "packing cut at the faces)",
+        "geometry": ("x length, y width, z height; packed between flat walls at y = 0, b "
+                     "and z = 0, h (the four long faces), x periodic, cut at the ends"
+                     if flat_faces else
+                     "x length, y width, z height; centres inside the box, particles "
+                     "protrude through the faces by up to their radius (periodic "
+                     "packing cut at the faces)"),
+        "flat_faces": flat_faces,
+        "section": section,
         "particles": n,
         "table4_particles": t4,
         "table4_particles_scaled": (None if t4 is None else t4 * float(np.prod(sc))),
