@@ -26,12 +26,17 @@ from .params import COPPER, STEEL, TABLE1
 
 
 def assemble(x, r, bonds, E, nu, Db, length_mode="surface"):
-    K = bond_blocks(x, r, bonds, E, nu, Db, length_mode)
+    return assemble_blocks(len(x), bonds, bond_blocks(x, r, bonds, E, nu, Db, length_mode))
+
+
+def assemble_blocks(n_particles, bonds, K):
+    """Global sparse stiffness (6 DOF per particle) from 12x12 blocks K (DOF
+    order u_i, th_i, u_j, th_j) of the pairs `bonds`."""
     i, j = bonds[:, 0], bonds[:, 1]
     dof = np.concatenate([6 * i[:, None] + np.arange(6), 6 * j[:, None] + np.arange(6)], axis=1)
     rows = np.repeat(dof, 12, axis=1).ravel()
     cols = np.tile(dof, (1, 12)).ravel()
-    n = 6 * len(x)
+    n = 6 * n_particles
     return sp.csr_matrix((K.ravel(), (rows, cols)), shape=(n, n))
 
 
@@ -280,7 +285,7 @@ class HertzSupports:
         D0 = sp.csc_matrix((np.full(len(bdof), self.k0), (pos[bdof], pos[bdof])),
                            shape=Kff.shape)
         t1 = time.time()
-        self.lu = spla.splu((Kff + D0).tocsc(), permc_spec="COLAMD")
+        self.lu = self.factorise((Kff + D0).tocsc())
         self.factor_seconds = time.time() - t1
         self.base = base
         # x and z DOFs of every particle (for the contact checks) and the outputs
@@ -333,22 +338,45 @@ class HertzSupports:
             Xxz = X[self.xz_pos]
             Xxz[self.xz_pos < 0] = 0.0              # the anchors' held DOFs
             cols.append((Xxz, self.W.T @ X))
+            self.keep_columns(X)
         self.Xxz = np.concatenate([self.Xxz] + [c[0] for c in cols], axis=1)
         self.WX = np.concatenate([self.WX] + [c[1] for c in cols], axis=1)
         v_old = self.v
         self.cp = np.concatenate([self.cp, ps])
-        rows = np.stack([2 * self.cp, 2 * self.cp + 1], axis=1).ravel()   # x, z rows in Xxz
-        C = self.Xxz[rows]
-        C = 0.5 * (C + C.T)
+        self.condense()
+        self.pair_slot = np.array([np.where(self.cp == q)[0][0] for q in self.pairs[:, 0]])
+        self.v = np.concatenate([v_old, np.zeros(2 * len(ps)) if v_new is None else v_new])
+        self.v_prev = None
+
+    def factorise(self, A):
+        """Sparse LU of K'' (an object with solve(B))."""
+        return spla.splu(A, permc_spec="COLAMD")
+
+    def keep_columns(self, X):
+        """Hook: the new contact DOFs' full columns of K''^-1 (subclasses keep them)."""
+
+    def contact_compliance(self, rows):
+        """C_A: the x, z displacements of the contact particles (rows of Xxz) per unit contact load."""
+        return self.Xxz[rows]
+
+    def contact_xz(self, g_c):
+        """x, z displacements of every particle under the contact loads g_c."""
+        return self.Xxz @ g_c
+
+    def output_values(self, g_c):
+        return self.WX @ g_c
+
+    def condense(self):
+        """Schur complement S_A = C_A^-1 - k0 I_b of the current contact set."""
         import scipy.linalg as sla
+        rows = np.stack([2 * self.cp, 2 * self.cp + 1], axis=1).ravel()   # x, z rows in Xxz
+        C = self.contact_compliance(rows)
+        C = 0.5 * (C + C.T)
         Cinv = sla.cho_solve(sla.cho_factor(C), np.eye(len(C)))
         isbase = np.isin(self.cp, self.base)
         D0 = self.k0 * np.repeat(isbase, 2).astype(float)
         self.S = 0.5 * (Cinv + Cinv.T) - np.diag(D0)
         self.D0 = D0
-        self.pair_slot = np.array([np.where(self.cp == q)[0][0] for q in self.pairs[:, 0]])
-        self.v = np.concatenate([v_old, np.zeros(2 * len(ps)) if v_new is None else v_new])
-        self.v_prev = None
 
     def axes(self, d):
         return np.array([[rl["x"] + d * rl["dir"][0], rl["z"] + d * rl["dir"][1]]
@@ -441,7 +469,7 @@ class HertzSupports:
             v, it, f, ct = self.newton(v, d, tol, maxit)
             iters += it
             g_c = f.ravel() + self.D0 * v          # loads on K'' at the contact DOFs
-            uxz = (self.Xxz @ g_c).reshape(-1, 2)
+            uxz = self.contact_xz(g_c).reshape(-1, 2)
             if not grow:
                 break
             pxz = self.x[:, [0, 2]] + uxz
@@ -459,7 +487,7 @@ class HertzSupports:
             raise RuntimeError("Hertz supports: contact set did not settle")
         self.v_prev, self.d_prev = self.v, self.d_last
         self.v, self.d_last = v, d
-        return dict(v=v, f=f, contacts=ct, outputs=self.WX @ g_c, iterations=iters,
+        return dict(v=v, f=f, contacts=ct, outputs=self.output_values(g_c), iterations=iters,
                     g_c=g_c, uxz=uxz)
 
     def full_displacement(self, g_c):

@@ -1,0 +1,558 @@
+"""Strength from the static fast path: a sequentially linear analysis (SLA) of
+a bonded network with the DEM's breakage criterion.
+
+The network is the static solver's linearised one (bondlaw.bond_blocks: one
+12x12 block per pair, DOF order u_i, th_i, u_j, th_j). Some pairs are
+breakable bonds (musen/elastic), others are not (e.g. the gap simulator's
+Cu-Cu contacts). One SLA step:
+
+1. solve the network at a trial load parameter d (the upper rollers' travel
+   on the DEM's frictionless Hertz rollers, or a prescribed displacement);
+2. compute every intact breakable bond's loads and its breakage stresses as
+   the C++ kernel does (src_plugin/bpm_bond_batch.h, batch_stresses; seed
+   eq. 5):
+       sigma = s |F_n|/A + |M_t| R_b/I     s = -1 in compression, +1 otherwise
+       tau   = |F_t|/A + |M_n| R_b/J
+   (F_n axial force, F_t shear force, M_t bending and M_n torsion moment of
+   the bond's own springs: -k_t P Delta, -k_b P phi, -k_tor N phi);
+3. scale d so that the most critical bond reaches max(sigma/sigma_n,
+   tau/sigma_t) = 1 (secant iteration: the Hertz supports make the response
+   slightly non-linear in d);
+4. record (d, load, deflections) and remove that bond -- and every other
+   bond within `tie_tol` of the same ratio (symmetric lattices) -- and repeat
+   until the critical load drops below `drop_fraction` of the peak, or a
+   bond-count / travel limit.
+
+The envelope of the critical states is the SLA's load-deflection curve
+(it may snap back: d can decrease from one step to the next, where a
+displacement-controlled DEM run drops dynamically).
+
+Speed: the network's stiffness is factorised once (sparse LU). Removing a
+bond subtracts its block, K_new = K0 - W W^T with W = U V sqrt(1 - residual)
+(U: the bond's 12 DOFs, B = V V^T its block, rank 6), and K_new^-1 follows
+from the Woodbury identity
+    K_new^-1 = K0^-1 + Z C^-1 Z^T,  Z = K0^-1 W,  C = I - W^T Z,
+with 6 solves with the LU per bond and C's Cholesky factor grown by one
+bordered block per removal. `residual` (default 1e-6) is the fraction of a
+removed bond's stiffness that is kept so that particles or fragments that
+lose all their bonds do not make K singular (they then carry ~1e-6 of a
+bond's load).
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .beam_theory import flexural_strength
+from .bondlaw import bond_blocks, bond_geometry, bond_section
+from .static import (HertzSupports, assemble_blocks, hertz_coefficient, roller_anchors,
+                     roller_geometry)
+from .params import TABLE1
+
+
+# --------------------------------------------------------------------------- bond loads, eq. (5)
+
+def pair_dofs(pairs):
+    """(M,12) global DOFs of every pair (u_i, th_i, u_j, th_j)."""
+    i, j = pairs[:, 0], pairs[:, 1]
+    return np.concatenate([6 * i[:, None] + np.arange(6), 6 * j[:, None] + np.arange(6)], axis=1)
+
+
+def bond_loads(x, pairs, blocks, u):
+    """Loads in each bond of the linear solution u (6 DOF per particle):
+    axial force N (tension > 0), |F_t|, bending |M_t| and torsion |M_n|
+    magnitudes, as the DEM's bond stores them. From the block: the force and
+    torque on i are f_i = -(K_b u_e)[:3], t_i = -(K_b u_e)[3:6]; F_t = P f_i;
+    the moment of the bond's rotational springs is t_i + (d/2) x F_t (the
+    torque less the shear force's lever arm, as bpm_bond_kernel.h applies
+    it: torque_i = M - d/2 x F_t)."""
+    ue = u[pair_dofs(pairs)]
+    fi = -np.einsum("mab,mb->ma", blocks[:, :6, :], ue)
+    d = x[pairs[:, 0]] - x[pairs[:, 1]]
+    n = d / np.linalg.norm(d, axis=1)[:, None]
+    fn = np.einsum("ma,ma->m", fi[:, :3], n)
+    N = -fn                                          # a stretched bond pulls i towards j
+    Ft = fi[:, :3] - fn[:, None] * n
+    M = fi[:, 3:] + np.cross(0.5 * d, Ft)
+    mn = np.einsum("ma,ma->m", M, n)
+    Mt = M - mn[:, None] * n
+    return dict(N=N, Ft=np.linalg.norm(Ft, axis=1), Mt=np.linalg.norm(Mt, axis=1), Mn=np.abs(mn))
+
+
+def breakage_stresses(N, Ft, Mt, Mn, Rb):
+    """Seed eq. (5) as batch_stresses (bpm_bond_batch.h): sigma = s|F_n|/A +
+    |M_t| R/I with s = -1 in compression (the axial stress is signed, a
+    compressed bond breaks only by bending), tau = |F_t|/A + |M_n| R/J."""
+    A, I, J = bond_section(Rb)
+    return N / A + Mt * Rb / I, Ft / A + Mn * Rb / J
+
+
+def stress_ratios(sigma, tau, sigma_n, sigma_t):
+    """(max(sigma/sigma_n, tau/sigma_t), normal mode?) per bond."""
+    rn, rt = sigma / sigma_n, tau / sigma_t
+    return np.maximum(rn, rt), rn >= rt
+
+
+# --------------------------------------------------------------------------- removing blocks
+
+def removal_columns(block, dofs, pos, residual):
+    """W (free-DOF rows, columns) with W W^T = (1 - residual) x the block on
+    the free DOFs `pos[dofs]` (pos < 0: a held DOF, dropped)."""
+    keep = pos[dofs] >= 0
+    B = block[np.ix_(keep, keep)]
+    # Jacobi-scaled eigen-decomposition: the rotational entries are ~1e-10 of
+    # the translational ones, and W W^T must reproduce both to round-off
+    dg = np.abs(np.diagonal(B))
+    s = 1.0 / np.sqrt(np.where(dg > 0, dg, 1.0))
+    lam, Q = np.linalg.eigh(0.5 * (B + B.T) * s[:, None] * s[None, :])
+    big = lam > 1e-12 * max(lam.max(initial=0.0), 1e-300)
+    V = (Q[:, big] / s[:, None]) * np.sqrt(lam[big] * (1.0 - residual))
+    return pos[dofs][keep], V
+
+
+class ScaledLU:
+    """Sparse LU of D A D with D = diag(A)^-1/2 (Jacobi scaling: the
+    translations' and rotations' stiffnesses differ by ~1e10 in SI units,
+    and the Woodbury capacitance needs accurate solves); solve(B) = A^-1 B."""
+
+    def __init__(self, A):
+        A = sp.csc_matrix(A)
+        dg = A.diagonal()
+        if np.any(dg <= 0):
+            raise ValueError("stiffness matrix with a non-positive diagonal entry "
+                             "(a DOF without stiffness: hold it or connect it)")
+        self.D = 1.0 / np.sqrt(dg)
+        Ds = sp.diags(self.D)
+        self.lu = spla.splu((Ds @ A @ Ds).tocsc(), permc_spec="COLAMD")
+
+    def solve(self, B):
+        D = self.D if B.ndim == 1 else self.D[:, None]
+        return D * self.lu.solve(D * B)
+
+
+class UpdatedFactor:
+    """K^-1 of a factorised sparse K (free DOFs) less removed low-rank blocks
+    (the Woodbury identity, module docstring). solve(B) = K_new^-1 B."""
+
+    def __init__(self, lu, n_free):
+        self.lu, self.nf = lu, n_free
+        self.Z = np.zeros((n_free, 0))          # K0^-1 W
+        self.rows, self.V = [], []              # each removal: its free rows and V
+        self.L = np.zeros((0, 0))               # Cholesky factor of C = I - W^T Z
+        self.solves = 0
+
+    @property
+    def rank(self):
+        return self.Z.shape[1]
+
+    def remove(self, rows, V):
+        """Subtract W W^T, W = V on the free rows `rows` (len(rows) x k)."""
+        if V.shape[1] == 0:
+            return
+        W = np.zeros((self.nf, V.shape[1]))
+        W[rows] = V
+        Znew = self.lu.solve(W)
+        self.solves += V.shape[1]
+        C12 = -(self.Z[rows].T @ V)                 # -W_old^T K0^-1 W_new
+        C22 = np.eye(V.shape[1]) - V.T @ Znew[rows]
+        if self.rank:
+            L21 = sla.solve_triangular(self.L, C12, lower=True).T
+        else:
+            L21 = np.zeros((V.shape[1], 0))
+        S = C22 - L21 @ L21.T
+        try:
+            L22 = np.linalg.cholesky(0.5 * (S + S.T))
+        except np.linalg.LinAlgError:
+            raise RuntimeError("removing the bond leaves a singular network (raise `residual`)")
+        m = self.rank
+        L = np.zeros((m + V.shape[1],) * 2)
+        L[:m, :m], L[m:, :m], L[m:, m:] = self.L, L21, L22
+        self.L = L
+        self.Z = np.concatenate([self.Z, Znew], axis=1)
+
+    def capacitance_solve(self, y):
+        """C^-1 y (y: rank x k)."""
+        if not self.rank:
+            return y
+        return sla.solve_triangular(self.L, sla.solve_triangular(self.L, y, lower=True),
+                                    lower=True, trans="T")
+
+    def correction(self, Zrows_T_b):
+        """Z C^-1 (Z^T b) from Z^T b."""
+        return self.Z @ self.capacitance_solve(Zrows_T_b)
+
+    def solve(self, B):
+        Y = self.lu.solve(B)
+        self.solves += 1 if B.ndim == 1 else B.shape[1]
+        if not self.rank:
+            return Y
+        return Y + self.correction(self.Z.T @ B)
+
+
+# --------------------------------------------------------------------------- loadings
+
+class BreakableHertzSupports(HertzSupports):
+    """HertzSupports whose network loses bonds: the contact columns of the
+    original K''^-1 are kept in full and every quantity the contact problem
+    needs (compliance of the contact set, the particles' x, z, the outputs,
+    the full displacement) gets its Woodbury correction (UpdatedFactor)."""
+
+    def __init__(self, *args, residual=1e-6, **kw):
+        self._Xfull = []
+        self.residual = residual
+        super().__init__(*args, **kw)
+        self.factor = UpdatedFactor(self.lu, len(self.free))
+        self.WT = self.W.T
+
+    def factorise(self, A):
+        return ScaledLU(A)
+
+    def keep_columns(self, X):
+        self._Xfull.append(X)
+
+    @property
+    def Xfull(self):
+        if len(self._Xfull) > 1:
+            self._Xfull = [np.concatenate(self._Xfull, axis=1)]
+        return self._Xfull[0]
+
+    def _cp_free(self):
+        return self.pos[np.stack([6 * self.cp, 6 * self.cp + 2], axis=1).ravel()]
+
+    def _Zxz(self):
+        Z = self.factor.Z[self.xz_pos]
+        Z[self.xz_pos < 0] = 0.0
+        return Z
+
+    def contact_compliance(self, rows):
+        C = self.Xxz[rows]
+        if getattr(self, "factor", None) is not None and self.factor.rank:
+            ZA = self.factor.Z[self._cp_free()]
+            C = C + ZA @ self.factor.capacitance_solve(ZA.T)
+        return C
+
+    def _cap(self, g_c):
+        ZA = self.factor.Z[self._cp_free()]
+        return self.factor.capacitance_solve(ZA.T @ g_c)
+
+    def contact_xz(self, g_c):
+        out = self.Xxz @ g_c
+        if getattr(self, "factor", None) is not None and self.factor.rank:
+            out = out + self._Zxz() @ self._cap(g_c)
+        return out
+
+    def output_values(self, g_c):
+        out = self.WX @ g_c
+        if self.factor.rank:
+            out = out + (self.WT @ self.factor.Z) @ self._cap(g_c)
+        return out
+
+    def full_displacement(self, g_c):
+        uf = self.Xfull @ g_c
+        if self.factor.rank:
+            uf = uf + self.factor.Z @ self._cap(g_c)
+        u = np.zeros(self.n)
+        u[self.free] = uf
+        return u
+
+    def remove(self, dofs, block):
+        rows, V = removal_columns(block, dofs, self.pos, self.residual)
+        self.factor.remove(rows, V)
+        self.solves += V.shape[1]
+
+    def refresh(self):
+        """After removals: new Schur complement, no extrapolation across the change."""
+        self.condense()
+        self.v_prev = None
+
+
+class HertzBending:
+    """Four-point bending on the DEM's rollers (static.roller_geometry:
+    frictionless Hertz steel rollers, each just touching the beam; upper
+    rollers moving down by d) as an SLA loading: solve(d), remove(k)."""
+
+    def __init__(self, x, r, pairs, blocks, span, roller_radius, load_offset=None,
+                 center=None, hertz_c=None, travel_scale=None, residual=1e-6, tol=1e-10):
+        self.x, self.r, self.pairs, self.blocks = x, r, pairs, blocks
+        self.tol = tol
+        geo = roller_geometry(x, r, span, roller_radius, load_offset, center)
+        names = ("sup1", "sup2", "load1", "load2")
+        rollers = [dict(x=geo[k]["x"], z=geo[k]["z"],
+                        dir=(0.0, 0.0 if k.startswith("sup") else -1.0)) for k in names]
+        low = np.concatenate([geo["sup1"]["rows"], geo["sup2"]["rows"]])
+        up = np.concatenate([geo["load1"]["rows"], geo["load2"]["rows"]])
+        outputs = [(low, 2), (up, 2), (geo["mid"], 2)] + [(geo[k]["rows"], 2) for k in names]
+        c = hertz_coefficient(r, roller_radius) if hertz_c is None else hertz_c
+        K = assemble_blocks(len(x), pairs, blocks)
+        base = np.concatenate([geo[k]["rows"] for k in names])
+        travel_scale = 0.02 * span if travel_scale is None else travel_scale
+        self.anchors = roller_anchors(x, r, geo, rollers, roller_radius, travel_scale)
+        self.model = BreakableHertzSupports(K, x, r, rollers, roller_radius, c,
+                                            self.anchors[2], base, outputs, residual=residual)
+        self.geo, self.names, self.span = geo, names, span
+        self.dofs = pair_dofs(pairs)
+
+    def solve(self, d):
+        sol = self.model.solve(d, tol=self.tol)
+        fz = sol["contacts"]["f"][:, 1]
+        up = self.model.pairs[:, 1] >= 2
+        o = sol["outputs"]
+        u = self.model.full_displacement(sol["g_c"])
+        return dict(u=u, F=float(-fz[up].sum()), F_support=float(fz[~up].sum()),
+                    d_rows=float(o[0] - o[1]), d_mid=float(o[0] - o[2]),
+                    d_rows_per_roller=float(0.5 * (o[3] + o[4]) - 0.5 * (o[5] + o[6])))
+
+    def remove(self, k):
+        for b in np.atleast_1d(k):
+            self.model.remove(self.dofs[b], self.blocks[b])
+        self.model.refresh()
+
+
+class PrescribedDisplacement:
+    """Linear loading: DOFs `driven` move by d * pattern, DOFs `held` stay at
+    zero, the rest is free. F = pattern . reactions (the work-conjugate
+    load: the force of a driven end, or the sum of its moments)."""
+
+    def __init__(self, n_particles, pairs, blocks, driven, pattern, held, residual=1e-6):
+        self.pairs, self.blocks = pairs, blocks
+        self.K = assemble_blocks(n_particles, pairs, blocks).tocsr()
+        n = self.K.shape[0]
+        self.driven = np.asarray(driven, int)
+        self.pattern = np.asarray(pattern, float) * np.ones(len(self.driven))
+        fixed = np.unique(np.concatenate([self.driven, np.asarray(held, int)]))
+        if len(fixed) != len(self.driven) + len(np.unique(held)):
+            raise ValueError("a DOF is both driven and held")
+        self.fixed = fixed
+        self.free = np.setdiff1d(np.arange(n), fixed)
+        self.pos = -np.ones(n, int)
+        self.pos[self.free] = np.arange(len(self.free))
+        Kff = self.K[self.free][:, self.free].tocsc()
+        self.factor = UpdatedFactor(ScaledLU(Kff), len(self.free))
+        self.residual = residual
+        self.dofs = pair_dofs(pairs)
+
+    def solve(self, d):
+        n = self.K.shape[0]
+        u = np.zeros(n)
+        u[self.driven] = d * self.pattern
+        rhs = -(self.K[self.free] @ u)
+        u[self.free] = self.factor.solve(rhs)
+        reac = self.K[self.driven] @ u
+        return dict(u=u, F=float(self.pattern @ reac))
+
+    def remove(self, k):
+        for b in np.atleast_1d(k):
+            rows, V = removal_columns(self.blocks[b], self.dofs[b], self.pos, self.residual)
+            self.factor.remove(rows, V)
+            dof = self.dofs[b]
+            blk = (1.0 - self.residual) * self.blocks[b]
+            self.K = (self.K - sp.csr_matrix((blk.ravel(), (np.repeat(dof, 12), np.tile(dof, 12))),
+                                             shape=self.K.shape)).tocsr()
+
+
+# --------------------------------------------------------------------------- the SLA
+
+def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40):
+    """The load parameter d at which the largest stress ratio is 1 (secant
+    iteration on ratio(d) - 1 from d0 and d0/ratio(d0)). ratio_of(sol) ->
+    per-bond ratios. Returns (d, solution, ratios)."""
+    def at(d):
+        sol = loading.solve(d)
+        rat = ratio_of(sol["u"])
+        return sol, rat, float(rat.max(initial=0.0))
+    d_a = d0
+    sol, rat, r_a = at(d_a)
+    if not r_a > 0:
+        raise RuntimeError(f"no bond is loaded at d = {d_a:g} (a mechanism?)")
+    d_b = d_a / r_a
+    for _ in range(maxit):
+        sol, rat, r_b = at(d_b)
+        if abs(r_b - 1.0) <= tol:
+            return d_b, sol, rat
+        if r_b != r_a and d_b != d_a:
+            d_next = d_b + (1.0 - r_b) * (d_b - d_a) / (r_b - r_a)
+        else:
+            d_next = d_b / r_b
+        if not d_next > 0:                      # guard: back to the proportional step
+            d_next = d_b / max(r_b, 1e-300)
+        d_a, r_a, d_b = d_b, r_b, d_next
+    raise RuntimeError(f"critical load not found (ratio {r_b:.9f} after {maxit} iterations)")
+
+
+def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma_n, sigma_t,
+                        d_start, drop_fraction=0.6, max_breaks=None, max_travel=None,
+                        tie_tol=1e-6, tol=1e-9, progress=None):
+    """The SLA loop (module docstring) on a loading (solve(d) -> dict(u, F,
+    ...), remove(k)). Returns dict(steps: one record per critical state,
+    breaks: one per removed bond, stop: why it ended)."""
+    M = len(pairs)
+    breakable = np.asarray(breakable, bool) * np.ones(M, bool)
+    Rb = np.asarray(bond_radius, float) * np.ones(M)
+    sn = np.asarray(sigma_n, float) * np.ones(M)
+    st = np.asarray(sigma_t, float) * np.ones(M)
+    if np.any(Rb[breakable] <= 0) or np.any(sn[breakable] <= 0) or np.any(st[breakable] <= 0):
+        raise ValueError("breakable bonds need positive bond radius, sigma_n and sigma_t")
+    idx = np.where(breakable)[0]
+    if not len(idx):
+        raise ValueError("no breakable bonds")
+    max_breaks = len(idx) if max_breaks is None else int(max_breaks)
+    intact = np.ones(len(idx), bool)
+    mid = 0.5 * (x[pairs[idx, 0]] + x[pairs[idx, 1]])
+    state = {}
+
+    def ratio_of(u):
+        ld = bond_loads(x, pairs[idx], blocks[idx], u)
+        sig, tau = breakage_stresses(ld["N"], ld["Ft"], ld["Mt"], ld["Mn"], Rb[idx])
+        rat, normal = stress_ratios(sig, tau, sn[idx], st[idx])
+        state.update(sigma=sig, tau=tau, normal=normal)
+        return np.where(intact, rat, 0.0)
+
+    steps, breaks, peak, d = [], [], 0.0, d_start
+    stop = "bond limit"
+    t0 = time.perf_counter()
+    while len(breaks) < max_breaks:
+        if not intact.any():
+            stop = "every breakable bond broken"
+            break
+        try:
+            d, sol, rat = critical_state(loading, ratio_of, d, tol)
+        except RuntimeError as e:
+            stop = f"solver: {e}"
+            break
+        F = sol["F"]
+        peak = max(peak, F)
+        crit = np.where(intact & (rat >= rat.max() * (1.0 - tie_tol)))[0]
+        rec = {k: v for k, v in sol.items() if k != "u"}
+        rec.update(d=d, broken_before=len(breaks), breaking=[int(idx[k]) for k in crit])
+        steps.append(rec)
+        if F < drop_fraction * peak:
+            stop = f"load below {drop_fraction:g} of the peak"
+            rec["breaking"] = []
+            break
+        if max_travel is not None and d > max_travel:
+            stop = "travel limit"
+            rec["breaking"] = []
+            break
+        for k in crit:
+            breaks.append(dict(bond=int(idx[k]), step=len(steps) - 1, x=float(mid[k, 0]),
+                               y=float(mid[k, 1]), z=float(mid[k, 2]),
+                               mode="normal" if state["normal"][k] else "shear",
+                               sigma=float(state["sigma"][k]), tau=float(state["tau"][k]),
+                               load=F, d=d))
+        intact[crit] = False
+        loading.remove(idx[crit])
+        if progress:
+            progress(len(breaks), max_breaks, time.perf_counter() - t0)
+    return dict(steps=steps, breaks=breaks, stop=stop, seconds=time.perf_counter() - t0)
+
+
+def bond_network(x, r, bonds, E, nu, Db, length_mode="surface"):
+    """(blocks, bond radii) of musen/elastic bonds (E, Db scalars or per bond)."""
+    blocks = bond_blocks(x, r, bonds, E, nu, Db, length_mode)
+    return blocks, bond_geometry(x, r, bonds, Db, length_mode)[1]
+
+
+def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sigma_n, sigma_t,
+                                span, roller_radius=TABLE1.roller_radius, load_offset=None,
+                                center=None, drop_fraction=0.6, max_breaks=None,
+                                max_travel=None, tie_tol=1e-6, tol=1e-9, hertz_c=None,
+                                residual=1e-6, progress=None):
+    """Four-point bending to failure by the SLA on the DEM's rollers.
+
+    pairs (M,2), blocks (M,12,12): every stiffness block of the network
+    (bonds and any non-breakable extras, e.g. contacts); breakable (M,)
+    bool; bond_radius, sigma_n, sigma_t: scalars or (M,) (used where
+    breakable). Rollers as static.roller_geometry (span about the centre of
+    the particles' extent, load points at load_offset, default L/4).
+
+    Returns the envelope (travel d = the upper rollers' travel, F, d_rows =
+    load rows' travel relative to the support rows as the DEM's d_beam,
+    d_rows_per_roller as the gap simulator's d, d_mid), the peak load and
+    the deflections at the peak, the flexural strength
+    (beam_theory.flexural_strength with the roller axes' L, a and the
+    particles' b, h, as bending.analyse), the break sequence (bond, x, y, z,
+    mode, load at break; zone: moment zone / shear span, face: position
+    through the depth, 0 = bottom (tension) face, 1 = top), and the first
+    cracks' summary."""
+    t0 = time.perf_counter()
+    x, r = np.asarray(x, float), np.asarray(r, float)
+    pairs = np.asarray(pairs, int)
+    loading = HertzBending(x, r, pairs, blocks, span, roller_radius, load_offset, center,
+                           hertz_c, residual=residual)
+    setup = time.perf_counter() - t0
+    res = sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma_n,
+                              sigma_t, d_start=1e-3 * span, drop_fraction=drop_fraction,
+                              max_breaks=max_breaks, max_travel=max_travel, tie_tol=tie_tol,
+                              tol=tol, progress=progress)
+    geo = loading.geo
+    xr = {k: geo[k]["x"] for k in loading.names}
+    L = xr["sup2"] - xr["sup1"]
+    a = 0.5 * ((xr["load1"] - xr["sup1"]) + (xr["sup2"] - xr["load2"]))
+    b, h = geo["b"], geo["h"]
+    zlo = (x[:, 2] - r).min()
+    for br in res["breaks"]:
+        br["zone"] = "moment zone" if xr["load1"] <= br["x"] <= xr["load2"] else "shear span"
+        br["face"] = (br["z"] - zlo) / h
+    st = res["steps"]
+    curve = {k: np.array([s[k] for s in st]) for k in
+             ("d", "F", "d_rows", "d_rows_per_roller", "d_mid")} if st else {}
+    out = dict(res, curve=curve, L=L, a=a, b=b, h=h, span=span, support_x=[xr["sup1"], xr["sup2"]],
+               load_x=[xr["load1"], xr["load2"]], particles=len(x),
+               breakable=int(np.sum(np.asarray(breakable, bool) * np.ones(len(pairs), bool))),
+               pairs=len(pairs), solves=loading.model.solves,
+               factor_seconds=loading.model.factor_seconds, setup_seconds=setup)
+    if st:
+        k = int(np.argmax(curve["F"]))
+        out.update(F_max=float(curve["F"][k]), d_at_peak=float(curve["d"][k]),
+                   d_rows_at_peak=float(curve["d_rows"][k]),
+                   d_rows_per_roller_at_peak=float(curve["d_rows_per_roller"][k]),
+                   peak_step=k, strength=float(flexural_strength(curve["F"][k], L, a, b, h)),
+                   broken_at_peak=int(st[k]["broken_before"]))
+        out["first_cracks"] = crack_summary(res["breaks"][:max(1, min(10, len(res["breaks"])))])
+    out["seconds"] = time.perf_counter() - t0
+    return out
+
+
+def crack_summary(breaks):
+    """Where a set of breaks lies: fractions in the moment zone, in the lower
+    (tension) third, in normal mode; mean x, face height."""
+    if not breaks:
+        return dict(count=0)
+    zone = np.array([b["zone"] == "moment zone" for b in breaks])
+    face = np.array([b["face"] for b in breaks])
+    normal = np.array([b["mode"] == "normal" for b in breaks])
+    return dict(count=len(breaks), moment_zone=float(zone.mean()),
+                lower_third=float(np.mean(face < 1 / 3)), normal_mode=float(normal.mean()),
+                mean_x=float(np.mean([b["x"] for b in breaks])), mean_face=float(face.mean()))
+
+
+def bending_strength(x, r, bonds, E, nu, Db, sigma_n, sigma_t, span, length_mode="surface",
+                     **kw):
+    """sequentially_linear_bending of a musen/elastic network (every pair a
+    breakable bond)."""
+    blocks, Rb = bond_network(x, r, bonds, E, nu, Db, length_mode)
+    return sequentially_linear_bending(x, r, bonds, blocks, np.ones(len(bonds), bool), Rb,
+                                       sigma_n, sigma_t, span, **kw)
+
+
+def network_strength(net, sigma_n, sigma_t, span, roller_radius, **kw):
+    """sequentially_linear_bending of a gap-simulator Network (duck-typed:
+    x, r, bonds, E, nu, D per bond, extra_pairs/extra_blocks the
+    non-breakable contacts); sigma_n, sigma_t scalars or per bond."""
+    M = len(net.bonds)
+    blocks, Rb = bond_network(net.x, net.r, net.bonds, net.E, net.nu, net.D)
+    pairs, allb = net.bonds, blocks
+    ne = len(net.extra_pairs)
+    if ne:
+        pairs = np.concatenate([net.bonds, net.extra_pairs])
+        allb = np.concatenate([blocks, net.extra_blocks])
+    breakable = np.r_[np.ones(M, bool), np.zeros(ne, bool)]
+    pad = np.ones(ne)
+    return sequentially_linear_bending(
+        net.x, net.r, pairs, allb, breakable, np.r_[Rb, pad],
+        np.r_[np.asarray(sigma_n, float) * np.ones(M), pad],
+        np.r_[np.asarray(sigma_t, float) * np.ones(M), pad], span, roller_radius, **kw)
