@@ -110,7 +110,7 @@ def write_csv(experiment, path):
     path.write_text("\n".join(lines) + "\n")
 
 
-def make_twin(campaign, effect, magnitude, seed, out_csv, cache_dir=None):
+def make_twin(campaign, effect, magnitude, seed, out_csv, cache_dir=None, packing_seed=None):
     """The fake's twin writer (same signature as liggghts_bpm.gap.twin.make_twin)."""
     cv = 0.03 + 0.05 * np.random.default_rng(seed + 7).random()
     effects = [] if effect is None else [(effect, magnitude)]

@@ -12,7 +12,7 @@ from liggghts_bpm.gap import simulate as sim
 from liggghts_bpm.gap import twin
 
 DATA = Path(__file__).resolve().parent / "data"
-HEADER = ["cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n", "curve_file"]
+HEADER = ["cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n", "strength_MPa", "strength_std_MPa", "curve_file"]
 TINY = sim.Campaign(seeds=[1], scale=(0.2, 0.35, 0.4))
 
 
@@ -31,6 +31,8 @@ def check_twin_csv(path, effect):
     for r in rows:
         n, E, s = int(r["n"]), float(r["E_GPa"]), float(r["E_std_GPa"])
         assert 3 <= n <= 5 and E > 0 and 0 < s < 0.25 * E
+        S, s_S = float(r["strength_MPa"]), float(r["strength_std_MPa"])
+        assert S > 0 and 0 < s_S < 0.5 * S
         por = float(r["porosity"])
         if effect == "pores":
             assert 0.03 <= por <= 0.08
@@ -56,6 +58,13 @@ def test_shipped_twins_and_answers():
             se = a["specimen_sigma"] / np.sqrt(int(r["n"]))
             assert abs(np.log(float(r["E_GPa"]) / t["E_true_GPa"])) < 4 * se + 0.5 * a["specimen_sigma"] ** 2
             assert t["E_true_GPa"] == pytest.approx(t["E_model_GPa"] * a["level"])
+            se_s = a["strength_specimen_sigma"] / np.sqrt(int(r["n"]))
+            assert abs(np.log(float(r["strength_MPa"]) / t["strength_true_MPa"])) < 4 * se_s + \
+                0.5 * a["strength_specimen_sigma"] ** 2
+        # issue 10: realistic specimen scatter, CV 3-8 % (pooled over the compositions; a CV from 3-5
+        # specimens scatters by ~35 % of itself, hence the wider bounds)
+        cv = np.sqrt(np.mean([(float(r["E_std_GPa"]) / float(r["E_GPa"])) ** 2 for r in rows]))
+        assert 0.6 * twin.TOTAL_CV_RANGE[0] < cv < 1.6 * twin.TOTAL_CV_RANGE[1], (name, cv)
 
 
 def test_make_twin_format_determinism_and_seed(tmp_path):

@@ -356,14 +356,25 @@ class PrescribedDisplacement:
 
 # --------------------------------------------------------------------------- the SLA
 
-def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40):
+def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40, bisect_tol=1e-6):
     """The load parameter d at which the largest stress ratio is 1 (secant
     iteration on ratio(d) - 1 from d0 and d0/ratio(d0)). ratio_of(sol) ->
-    per-bond ratios. Returns (d, solution, ratios)."""
+    per-bond ratios. Returns (d, solution, ratios). Where the secant does not
+    converge (the Hertz supports gain or lose a contact between two trials, so
+    ratio(d) has a kink), bisection on the bracket [ratio < 1, ratio > 1]
+    seen so far, to |ratio - 1| <= bisect_tol."""
+    lo, hi = (0.0, None), (None, None)           # (d, ratio) below and above 1
+
     def at(d):
+        nonlocal lo, hi
         sol = loading.solve(d)
         rat = ratio_of(sol["u"])
-        return sol, rat, float(rat.max(initial=0.0))
+        r = float(rat.max(initial=0.0))
+        if r < 1.0 and d > lo[0]:
+            lo = (d, r)
+        if r > 1.0 and (hi[0] is None or d < hi[0]):
+            hi = (d, r)
+        return sol, rat, r
     d_a = d0
     sol, rat, r_a = at(d_a)
     if not r_a > 0:
@@ -380,6 +391,19 @@ def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40):
         if not d_next > 0:                      # guard: back to the proportional step
             d_next = d_b / max(r_b, 1e-300)
         d_a, r_a, d_b = d_b, r_b, d_next
+    while hi[0] is None:                        # no trial above 1 yet: grow until one is
+        sol, rat, r = at(2.0 * max(lo[0], d0))
+        if lo[0] > 1e6 * d0:
+            break
+    if hi[0] is not None:
+        for _ in range(200):
+            d = 0.5 * (lo[0] + hi[0])
+            sol, rat, r = at(d)
+            if abs(r - 1.0) <= bisect_tol:
+                return d, sol, rat
+            if hi[0] - lo[0] <= 1e-12 * hi[0]:   # a jump across 1 (a contact switch): the bracket's top
+                sol, rat, r = at(hi[0])
+                return hi[0], sol, rat
     raise RuntimeError(f"critical load not found (ratio {r_b:.9f} after {maxit} iterations)")
 
 

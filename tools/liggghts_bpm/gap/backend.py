@@ -8,6 +8,7 @@ from .. import beam_theory as _theory
 from .. import bondlaw as _law
 from .. import generator as _gen
 from .. import static as _static
+from .. import strength as _strength
 
 _TOOLS = Path(__file__).resolve().parents[2]          # tools/
 REPO_ROOT = _TOOLS.parent
@@ -30,6 +31,9 @@ section_members = _static.section_members
 hertz_coefficient = _static.hertz_coefficient
 HertzSupports = _static.HertzSupports
 modulus_from_load_points = _theory.modulus_from_load_points
+
+# static strength path (sequentially linear analysis)
+network_strength = _strength.network_strength
 
 # beam theory (eq. 6 reductions)
 fit_range = _theory.fit_range

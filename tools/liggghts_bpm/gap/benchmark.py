@@ -19,13 +19,19 @@ from .report import _clean, write_json
 
 NO_EFFECT_SEEDS = (101, 102, 103, 104, 105)
 QUICK_NO_EFFECT_SEEDS = (101, 102)
-QUICK_CAMPAIGN = {}   # --quick: the default campaign too (two seeds gave a false gap on a no-effect twin)
+BENCH_CAMPAIGN = {"calibrate": ["E_b", "sigma_b"]}   # the twins give strengths: calibrate their level too
+QUICK_CAMPAIGN = BENCH_CAMPAIGN   # --quick: the default three seeds (two gave a false gap on a no-effect twin)
 SIGNAL_OVER_BAND = 3.0   # issue 10: each magnitude's held-out signal >= 3x the scatter band
 
 
+EFFECT_PACKING_GROUPS = (301, 302, 303)   # effect twins cycle over these packing sets (each twin its own scatter)
+
+
 def plan(infos, quick=False):
-    """[(label, effect or None, magnitude or None, seed)]. --quick: the larger magnitude of the first
-    identifiable effect and of the first absorbed one, and two no-effect twins."""
+    """[(label, effect or None, magnitude or None, seed, packing seed)]. --quick: the larger magnitude of the
+    first identifiable effect and of the first absorbed one, and two no-effect twins. Effect twins draw
+    their specimen scatter, level and porosities from their own seed and take their packings from one of
+    EFFECT_PACKING_GROUPS in turn (never the diagnosis's); no-effect twins have packings of their own."""
     twins = []
     seed = 200
     names = list(infos)
@@ -34,15 +40,17 @@ def plan(infos, quick=False):
         absorbed = [n for n in names if infos[n].scales_uniformly][:1]
         for n in ident + absorbed:
             seed += 1
-            twins.append((f"{n}_{max(infos[n].twin_magnitudes):g}", n, float(max(infos[n].twin_magnitudes)), seed))
+            twins.append((f"{n}_{max(infos[n].twin_magnitudes):g}", n, float(max(infos[n].twin_magnitudes)), seed,
+                          EFFECT_PACKING_GROUPS[(seed - 201) % len(EFFECT_PACKING_GROUPS)]))
         no_seeds = QUICK_NO_EFFECT_SEEDS
     else:
         for n in names:
             for mag in infos[n].twin_magnitudes:
                 seed += 1
-                twins.append((f"{n}_{mag:g}", n, float(mag), seed))
+                twins.append((f"{n}_{mag:g}", n, float(mag), seed,
+                              EFFECT_PACKING_GROUPS[(seed - 201) % len(EFFECT_PACKING_GROUPS)]))
         no_seeds = NO_EFFECT_SEEDS
-    twins += [(f"none_seed{s}", None, None, s) for s in no_seeds]
+    twins += [(f"none_seed{s}", None, None, s, s) for s in no_seeds]
     return twins
 
 
@@ -111,7 +119,7 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
         simulate, infos, make_twin = sim_mod.simulate, effects.INFO, twin_mod.make_twin
     camp_path = out / "CAMPAIGN.json"
     if campaign_json is None:
-        campaign_json = QUICK_CAMPAIGN if quick else {}
+        campaign_json = QUICK_CAMPAIGN if quick else BENCH_CAMPAIGN
     camp_path.write_text(json.dumps(campaign_json, indent=2) + "\n")
     spec = data.read_campaign(camp_path)
     campaign = spec.to_simulator()
@@ -120,12 +128,13 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
     prog = Progress("benchmark", quiet=quiet)
     twins = plan(infos, quick)
     results = []
-    for k, (label, effect, magnitude, seed) in enumerate(twins, 1):
+    for k, (label, effect, magnitude, seed, packing_seed) in enumerate(twins, 1):
         t0 = time.perf_counter()
         tdir = out / "twins" / label
         tdir.mkdir(parents=True, exist_ok=True)
         prog.say(f"twin {k}/{len(twins)}: {label} (elapsed {time.perf_counter() - t_start:.0f} s)")
-        make_twin(campaign, effect, magnitude, seed, str(tdir / "EXP.csv"), cache_dir=cache_dir)
+        make_twin(campaign, effect, magnitude, seed, str(tdir / "EXP.csv"), cache_dir=cache_dir,
+                  packing_seed=packing_seed)
         t_twin = time.perf_counter() - t0
         d = diagnose_files(tdir / "EXP.csv", camp_path, tdir / "diagnosis", simulate=simulate, infos=infos,
                            memo=memo, cache_dir=cache_dir, progress=Progress(f"diagnose {label}", quiet=quiet),
@@ -138,7 +147,8 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
         after_true = true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude)
         shrink_true = before - after_true
         shrink_pred = before - d["gap_after"]["E"]["rms"]
-        row = dict(label=label, effect=effect, magnitude=magnitude, seed=seed, verdict=d["verdict"],
+        row = dict(label=label, effect=effect, magnitude=magnitude, seed=seed, packing_seed=packing_seed,
+                   verdict=d["verdict"],
                    chosen=d["effect"], value=d["value"], candidates=d["candidates"],
                    absorbed=[a["effect"] for a in d["absorbed"]], gap_p_value=d["tests"]["gap"]["p_value"],
                    gap_before=before, gap_after=d["gap_after"]["E"]["rms"], gap_after_true=after_true,

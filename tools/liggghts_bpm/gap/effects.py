@@ -370,6 +370,13 @@ def apply_size(value, ctx):
                bond_forces=scaled_forces(b.get("bond_forces"), f))
     res["effect_info"] = dict(size_E_inf_over_E1=E_inf / E1, size_c=c, size_n1=n1, size_factor=f,
                               size_seeds=seeds, size_reference_cu=cu_ref)
+    if b.get("strength") is not None:
+        # the strength through the same two sizes: S(n) = S_inf (1 - c_s/n) (c_s < 0: weaker when larger)
+        S1 = np.mean([s["strength"] for s in small])
+        S2 = np.mean([ctx.solve_at_scale(cu_ref, sc2, s)["strength"] for s in seeds])
+        S_S, S_inf, c_s = size_extrapolation(S1, n1, S2, n2, value)
+        res["strength"] = b["strength"] * S_S / S1
+        res["effect_info"].update(size_strength_factor=S_S / S1, size_strength_c=c_s)
     return res
 
 

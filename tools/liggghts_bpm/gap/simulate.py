@@ -27,6 +27,7 @@ depth would need a beam 1.7x longer), one baseline solve ~0.3 s, one beam genera
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import pickle
@@ -51,7 +52,7 @@ _HERE = Path(__file__).resolve().parent
 # cache keys change whenever the simulator's code (or the generator's, for beams) changes
 CODE_VERSION = "gap-sim-4-" + _source_hash(_HERE / "simulate.py", _HERE / "effects.py",
                                            _HERE / "backend.py", backend._static.__file__,
-                                           backend._theory.__file__)
+                                           backend._theory.__file__, backend._strength.__file__)
 BEAM_VERSION = "gap-beam-1-" + _source_hash(backend._gen.__file__)
 DEFAULT_SCALE = (0.3, 0.4, 0.5)
 ROLLER_RADIUS_FULL = 0.25e-3            # Table 1 / run_bending default, scaled with the beam's x scale
@@ -195,6 +196,8 @@ class Network:
     extra_pairs: np.ndarray
     extra_blocks: np.ndarray
     info: dict
+    sigma_n: float = 1.5e8              # bond strengths (Table 3), Pa: the static strength path's criterion
+    sigma_t: float = 1.5e8
 
 
 def base_network(beam):
@@ -204,7 +207,8 @@ def base_network(beam):
         raise ValueError("the gap simulator supports the bond diameter_rule 'min' only")
     return Network(x=beam["x"], r=beam["r"], bonds=beam["bonds"], E=np.full(M, float(b["E_b"])),
                    nu=float(b["nu_b"]), D=np.full(M, float(b["D_b"])),
-                   extra_pairs=np.zeros((0, 2), int), extra_blocks=np.zeros((0, 12, 12)), info={})
+                   extra_pairs=np.zeros((0, 2), int), extra_blocks=np.zeros((0, 12, 12)), info={},
+                   sigma_n=float(b["sigma_n"]), sigma_t=float(b.get("sigma_t", b["sigma_n"])))
 
 
 def scatter_blocks(n_particles, pairs, blocks):
@@ -232,7 +236,7 @@ def stiffness(net, blocks=None):
 
 # --------------------------------------------------------------------------- four-point bending
 
-def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
+def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True, want_strength=True):
     """Quasi-static four-point bending of `net` on frictionless Hertz rollers (the DEM's supports, as
     static_beam.four_point_bending_hertz, with the stiffness assembled here so that effects can change
     it). Returns the curve (d: load-point rows' travel relative to the support rows, t: crosshead
@@ -284,11 +288,45 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True):
                particles=len(x), bonds=len(net.bonds), contacts=len(net.extra_pairs),
                Z=2 * len(net.bonds) / len(x), travel=travel, steps=steps,
                factor_seconds=model.factor_seconds)
+    u = model.full_displacement(sol["g_c"]) if (want_bonds or want_strength) else None
     if want_bonds:
-        u = model.full_displacement(sol["g_c"])
         out["bond_forces"] = bond_forces(net, blocks, u)
+    if want_strength:
+        out.update(flexural_strength(compression_contacts(net, u), span, roller_radius))
     out["seconds"] = time.perf_counter() - t0
     return out
+
+
+def compression_contacts(net, u):
+    """The network for the strength path: Cu-Cu contacts carry no tension, so the contacts that the elastic
+    solution u puts in tension (below the neutral axis) are opened before the bonds start to break (the
+    contacts opened later, as the cracks move the neutral axis up, are not followed: a first-order rule)."""
+    if not len(net.extra_pairs):
+        return net
+    i, j = net.extra_pairs[:, 0], net.extra_pairs[:, 1]
+    ue = np.concatenate([u.reshape(-1, 6)[i], u.reshape(-1, 6)[j]], axis=1)
+    f_i = -np.einsum("mab,mb->ma", net.extra_blocks, ue)[:, :3]      # force on i from the contact
+    n = net.x[i] - net.x[j]
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    tension = -np.einsum("ma,ma->m", f_i, n) > 0                        # pulls i towards j
+    return dataclasses.replace(net, extra_pairs=net.extra_pairs[~tension],
+                               extra_blocks=net.extra_blocks[~tension],
+                               info=dict(net.info, contacts_opened=int(tension.sum())))
+
+
+def flexural_strength(net, span, roller_radius):
+    """Flexural strength of the network by the static strength path (liggghts_bpm.strength: sequentially
+    linear analysis on the same Hertz rollers, the DEM's breakage criterion, contacts unbreakable): eq. (7)
+    at the peak load. Returns strength [Pa] and a small record of the failure (peak load, rows' deflection
+    at the peak, bonds broken up to the peak, where the first cracks opened)."""
+    res = backend.network_strength(net, net.sigma_n, net.sigma_t, span, roller_radius)
+    if "strength" not in res:
+        raise RuntimeError(f"static strength path: no critical state found ({res.get('stop')})")
+    return dict(strength=float(res["strength"]),
+                strength_info=dict(F_max=float(res["F_max"]), d_rows_at_peak=float(res["d_rows_at_peak"]),
+                                   broken_at_peak=int(res["broken_at_peak"]), breaks=len(res["breaks"]),
+                                   stop=res["stop"], first_cracks=res.get("first_cracks"),
+                                   seconds=float(res["seconds"])))
 
 
 def machine_slope(deflection, F, lo=0.15, hi=0.6):
@@ -404,9 +442,11 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
                 scale=sc, beam=bm_summary, measurement=meas, solve_seconds=res["seconds"],
                 seconds=time.perf_counter() - t0, code_version=CODE_VERSION)
     info.update(res.get("effect_info", {}))
+    if "strength_info" in res:
+        info["strength_info"] = res["strength_info"]
     curve = (np.asarray(res["d"]), np.asarray(res["F"])) if want_curve else None
     return SimPoint(cu_vol_frac=cu, porosity=po, effect=effect, value=value, seed=seed,
-                    E=float(res["E_app"]), strength=None, curve=curve,
+                    E=float(res["E_app"]), strength=res.get("strength"), curve=curve,
                     bond_forces=res.get("bond_forces") if want_bonds else None, info=info)
 
 

@@ -48,9 +48,11 @@ def twin_seeds(seed, packings=MAX_SPECIMENS):
 
 
 def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, compositions=TWIN_COMPOSITIONS,
-              cache_dir=None, processes=2):
+              cache_dir=None, processes=2, packing_seed=None):
     """Write a twin EXP.csv (+ curve files) for `effect` (None/"none": no effect) at `magnitude`; returns
-    the answers dict (effect, magnitude, level, porosity, noise-free E per composition)."""
+    the answers dict (effect, magnitude, level, porosity, noise-free E per composition). seed: the twin's
+    scatter, level and porosity draws, and its packings unless packing_seed is given (the benchmark lets
+    effect twins share packings: the beams are then generated once)."""
     if effect in (None, "none"):
         effect, magnitude = None, None
     elif effect not in fx.EFFECTS:
@@ -63,7 +65,7 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
     sigma = float(np.sqrt(max(cv_target ** 2 - PACKING_CV ** 2, 0.01 ** 2)))
     level_s = float(np.exp(rng.uniform(*np.log(LEVEL_RANGE))))
     sigma_s = float(rng.uniform(*STRENGTH_SIGMA_RANGE))
-    seeds = twin_seeds(seed)
+    seeds = twin_seeds(seed if packing_seed is None else packing_seed)
     # the size effect's one factor comes from the campaign's seeds: the twin's first PACKINGS ones
     twin_campaign = dataclasses.replace(campaign, seeds=seeds[:PACKINGS])
     out_csv = Path(out_csv)
