@@ -2,10 +2,77 @@
 seed's eq. (6) and its generalisation to any load position, the midspan and
 constant-moment-zone forms, the flexural strength, and the straight-line
 fits of a load-deflection curve (fit_range, curve_moduli) shared by the DEM
-analysis and the static solver with Hertz supports."""
+analysis and the static solver with Hertz supports, and the choice of the
+section b, h that enters them (beam_section).
+
+Which b, h, L, a enter eq. (6): b, h are the beam's nominal section (the
+walls of a flat-faced beam, the box of a generated one: what a caliper
+measures on a pressed specimen, which has flat faces) whenever the beam
+carries it (generator beams: the data file's bpm-geometry lines or the
+summary; the paper decks: the deck's L, b, h x scale); a beam without it (a
+lattice, a foreign data file) uses the section measured from its particles'
+extents. Every result states which ("section": nominal or measured, with
+both sets of numbers). L and a of eq. (6) at the rows are the mean x of the
+particle rows the rollers touch (the load lines on the beam); E from the
+roller travel uses the roller axes."""
 from __future__ import annotations
 
 import numpy as np
+
+
+def measured_section(x, r):
+    """(b, h) of a beam from its particles' extents in y and z."""
+    return (float((x[:, 1] + r).max() - (x[:, 1] - r).min()),
+            float((x[:, 2] + r).max() - (x[:, 2] - r).min()))
+
+
+def section_record(measured, nominal=None, use=None):
+    """The section of eq. (6) and of the strength, as a record: `section`
+    ("nominal" or "measured"), the b, h used, and both sets of numbers.
+    measured: (b, h) from the particles' extents; nominal: the beam's
+    nominal (b, h), or None; use: "nominal", "measured" or None (nominal
+    when known, else measured)."""
+    if use not in (None, "nominal", "measured"):
+        raise ValueError(f"section must be 'nominal' or 'measured', not {use!r}")
+    b_m, h_m = (float(v) for v in measured)
+    if nominal is not None:
+        b_n, h_n = (float(v) for v in nominal)
+        if not (b_n > 0 and h_n > 0):
+            raise ValueError(f"nominal section needs b, h > 0, got {nominal!r}")
+    if use == "nominal" and nominal is None:
+        raise ValueError("section 'nominal' asked for, but the beam carries no nominal b, h "
+                         "(no bpm-geometry width/height in its data file or summary)")
+    which = use or ("nominal" if nominal is not None else "measured")
+    rec = dict(section=which, measured=dict(b=b_m, h=h_m), nominal=None,
+               ratio_measured_to_nominal=None)
+    if nominal is not None:
+        rec["nominal"] = dict(b=b_n, h=h_n)
+        rec["ratio_measured_to_nominal"] = dict(b=b_m / b_n, h=h_m / h_n)
+    rec["b"], rec["h"] = (b_n, h_n) if which == "nominal" else (b_m, h_m)
+    return rec
+
+
+def beam_section(x, r, nominal=None, use=None):
+    """section_record of a particle beam (centres x, radii r)."""
+    return section_record(measured_section(x, r), nominal, use)
+
+
+def section_statement(sec, L=None, a=None, where="rows"):
+    """One line stating the b, h (and L, a) that entered eq. (6)."""
+    um = 1e6
+    text = (f"section (eq. 6): {sec['section']} b = {sec['b'] * um:.2f} um, "
+            f"h = {sec['h'] * um:.2f} um")
+    if sec["nominal"] is not None:
+        other = "measured (particle extents)" if sec["section"] == "nominal" else "nominal"
+        o = sec["measured"] if sec["section"] == "nominal" else sec["nominal"]
+        rat = sec["ratio_measured_to_nominal"]
+        text += (f"; {other} b = {o['b'] * um:.2f} um, h = {o['h'] * um:.2f} um, "
+                 f"measured/nominal {rat['b']:.4f}, {rat['h']:.4f}")
+    else:
+        text += " (the beam carries no nominal section)"
+    if L is not None:
+        text += f"; L = {L * 1e3:.4f} mm, a = {a * 1e3:.4f} mm ({where})"
+    return text
 
 
 def modulus_from_load_points(F, d, L, a, b, h):

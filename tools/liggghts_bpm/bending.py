@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from . import static as static_solver
-from .beam_theory import curve_moduli, flexural_strength
+from .beam_theory import (beam_section, curve_moduli, flexural_strength, section_record,
+                          section_statement)
 from .bondlaw import normal_stiffness, stable_timestep  # noqa: F401
 from .io import read_curve, read_data, write_data
 from .launcher import DEFAULT_EXECUTABLE, liggghts_command, mpirun_command, progress_printer
@@ -73,6 +74,7 @@ class BendingOptions:
     executable: str = str(DEFAULT_EXECUTABLE)
     quiet: bool = False
     timeout: float | None = None
+    section: str | None = None          # b, h of eq. (6): None = nominal when the beam carries it
 
 
 class MissingGeometry(ValueError):
@@ -121,6 +123,19 @@ def beam_setup(dat, o):
     span, center, load_offset, g = resolve_setup(dat, o.span, o.geometry, o.summary, o.data)
     radius = o.roller_radius or (g.roller_radius if g else TABLE1.roller_radius)
     return span, center, load_offset, radius
+
+
+def nominal_section(dat, o):
+    """The beam's nominal (b, h): width and height of its bending geometry
+    (data file bpm-geometry lines, BendingOptions.geometry or the summary),
+    or None when it carries none."""
+    try:
+        g = beam_geometry(dat, o.geometry, o.summary, o.data)
+    except MissingGeometry:
+        g = None
+    if g is None or not (g.width > 0 and g.height > 0):
+        return None
+    return (g.width, g.height)
 
 
 def geometry_source(dat, o):
@@ -174,6 +189,8 @@ def run(o: BendingOptions, log=None):
     span, center, load_offset, roller_radius = beam_setup(dat, o)
     vload = o.vload or TABLE1.upper_roller_velocity
     geo = setup_geometry(dat, span, roller_radius, load_offset, center)
+    nominal = nominal_section(dat, o)
+    sec = beam_section(dat["positions"], dat["radii"], nominal, o.section)
     load_x = load_offset if load_offset is not None else span / 4
     types = np.ones(len(dat["radii"]), dtype=int)
     types[geo["mid"]] = 4
@@ -196,13 +213,14 @@ def run(o: BendingOptions, log=None):
     # roller (also sets the background damping and the section slabs)
     if o.no_static:
         xs = [geo["xc"] - load_x, geo["xc"], geo["xc"] + load_x]   # as four_point_bending
-        static = dict(E_load=o.E_estimate, E_mid=None, E_zone=None, b=geo["b"], h=geo["h"],
+        static = dict(E_load=o.E_estimate, E_mid=None, E_zone=None, b=sec["b"], h=sec["h"],
                       section_x=xs)
     else:
         static = static_solver.four_point_bending(dat["positions"], dat["radii"], dat["bonds"],
                                                 E_b, nu_b, D_b, span,
                                                 roller_radius=roller_radius, center=center,
-                                                load_offset=load_offset)
+                                                load_offset=load_offset, nominal=nominal,
+                                                section=o.section)
     mass = dat["densities"] * 4 / 3 * np.pi * dat["radii"] ** 3
     length = (dat["positions"][:, 0] + dat["radii"]).max() - \
         (dat["positions"][:, 0] - dat["radii"]).min()
@@ -226,7 +244,7 @@ def run(o: BendingOptions, log=None):
         hertz = static_solver.four_point_bending(
             dat["positions"], dat["radii"], dat["bonds"], E_b, nu_b, D_b, span,
             roller_radius=roller_radius, supports="hertz", center=center,
-            load_offset=load_offset,
+            load_offset=load_offset, nominal=nominal, section=o.section,
             travel=(nsteps // every) * every * vload * dt, section_x=static["section_x"])
     if hertz["anchor_reaction_rel"] > 0.02 and not o.anchor and not o.quiet:
         log(f"note: the static solution needs an x/y anchor force of "
@@ -251,7 +269,8 @@ def run(o: BendingOptions, log=None):
                anc1=hertz["anchors"][0] + 1, anc2=hertz["anchors"][1] + 1)
     run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
                           for k, v in var.items()},
-                    span=span, geometry_source=geometry_source(dat, o), b=geo["b"], h=geo["h"], particles=len(types),
+                    span=span, geometry_source=geometry_source(dat, o), b=sec["b"], h=sec["h"], section=sec,
+                    particles=len(types),
                     bonds=len(dat["bonds"]), np=o.np, model=o.model,
                     static_E_load=hertz["E_load"], static_E_mid=hertz["E_mid"],
                     static_E_zone=hertz["E_zone"], static_E_roller=hertz["E_roller"],
@@ -298,11 +317,24 @@ def load(run_dir):
     return info, read_curve(run_dir / "curve.txt", COLS)
 
 
+def run_section(info):
+    """The section record of a run (run.json): its "section" (tools/bpm bend,
+    and the paper decks, which give the nominal b_nominal, h_nominal beside
+    the measured b, h), else the b, h it has, as measured."""
+    if info.get("section"):
+        return info["section"]
+    nominal = None
+    if info.get("b_nominal") and info.get("h_nominal"):
+        nominal = (info["b_nominal"], info["h_nominal"])
+    return section_record((info["b"], info["h"]), nominal)
+
+
 def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     info, c = load(run_dir)
     xr = info["x_rows"]
     v = info["vars"]
-    b, h = info["b"], info["h"]
+    sec = run_section(info)
+    b, h = sec["b"], sec["h"]
     m = curve_moduli(c, xr, dict(sup1=v["xl1"], sup2=v["xl2"], load1=v["xu1"], load2=v["xu2"]),
                      b, h, lo, hi)
     sel, linear, d_beam, slope_beam = m["sel"], m["linear"], m["d_beam"], m["slope_beam"]
@@ -323,7 +355,10 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         # quasi-static (a constant offset is the background drag of fix viscous)
         force_balance=float(abs(np.polyfit(d_beam[sel], c["Fsup"][sel], 1)[0] / slope_beam - 1)),
         fit_points=int(sel.sum()), linear_range_found=linear, fit_F=(float(F[sel].min()), float(F[sel].max())),
-        L=L_roll, a=a_roll, b=b, h=h, particles=info["particles"],
+        L=L_roll, a=a_roll, b=b, h=h, section=sec,
+        L_rows=xr["sup2"] - xr["sup1"],
+        a_rows=0.5 * ((xr["load1"] - xr["sup1"]) + (xr["sup2"] - xr["load2"])),
+        particles=info["particles"],
         vload=v["vload"], wall_seconds=info.get("wall_seconds"),
         static_E_load=info.get("static_E_load"), static_E_mid=info.get("static_E_mid"),
         static_E_zone=info.get("static_E_zone"), static_E_roller=info.get("static_E_roller"),
@@ -367,6 +402,10 @@ def plot_curve(path, c, d_beam, sel, res):
 
 
 def report(res):
+    if res.get("section"):
+        print(section_statement(res["section"], res.get("L_rows"), res.get("a_rows"),
+                                "rows under the rollers; roller axes: L = "
+                                f"{res['L'] * 1e3:.4f} mm, a = {res['a'] * 1e3:.4f} mm"))
     print(f"E (eq. 6, beam deflection at the load rows) = {res['E_beam'] / 1e9:.3f} GPa")
     print(f"E (eq. 6, roller displacement, incl. contact) = {res['E_roller'] / 1e9:.3f} GPa")
     print(f"E (midspan deflection)                      = {res['E_mid'] / 1e9:.3f} GPa")

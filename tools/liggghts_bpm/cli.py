@@ -147,6 +147,7 @@ def cmd_generate(a):
 
 def cmd_static(a):
     from . import static
+    from .beam_theory import section_statement
     from .bending import resolve_setup
     from .io import read_data
     dat = read_data(a.data)
@@ -158,10 +159,12 @@ def cmd_static(a):
         extra = dict(travel=a.travel, steps=a.steps)
         if not a.quiet:
             extra["progress"] = step_printer("load step")
+    nominal = nominal_section_of(dat, a)
     res = static.four_point_bending(dat["positions"], dat["radii"], dat["bonds"], bond.E_b,
                                     bond.nu_b, bond.D_b, span, a.length, rr,
                                     center=center, load_offset=load_offset,
-                                    supports=a.supports, **extra)
+                                    supports=a.supports, nominal=nominal, section=a.section,
+                                    **extra)
     res["geometry_source"] = geo.source if geo else "explicit span"
     at = (f"d = {res['deflection']:.1e} m" if a.supports == "rows" else
           f"roller travel {res['travel']:.2e} m, {sum(res['active_contacts'])} contacts")
@@ -170,7 +173,13 @@ def cmd_static(a):
         f"E (eq. 6, load points) = {res['E_load'] / 1e9:.3f} GPa, "
         f"E (midspan) = {res['E_mid'] / 1e9:.3f} GPa, E (moment zone) = "
         f"{res['E_zone'] / 1e9:.3f} GPa; F = {res['F']:.4e} N at "
-        f"{at}; {res['dofs']} DOF, {res['seconds']:.1f} s"])
+        f"{at}; {res['dofs']} DOF, {res['seconds']:.1f} s",
+        section_statement(res["section"], res["L_eff"], res["a_eff"], "rows under the rollers")])
+
+
+def nominal_section_of(dat, a):
+    from .bending import BendingOptions, nominal_section
+    return nominal_section(dat, BendingOptions(data=a.data, summary=a.summary))
 
 
 def bending_options(a):
@@ -369,6 +378,10 @@ def build_parser():
     p.add_argument("--travel", type=float, default=None,
                    help="hertz: upper roller travel (m), default 0.5 %% of the span")
     p.add_argument("--steps", type=int, default=80, help="hertz: load steps")
+    p.add_argument("--section", choices=("nominal", "measured"), default=None,
+                   help="b, h of eq. (6): the beam's nominal section (the walls; what a caliper "
+                        "measures) or the particles' extents; default nominal when the beam "
+                        "carries it (generator beams), else measured")
 
     p = command(sub, "bend", cmd_bend,
                     help="DEM four-point bending run (LIGGGHTS under mpirun) and its analysis",
@@ -412,6 +425,10 @@ def build_parser():
     p.add_argument("--prepare-only", action="store_true",
                    help="write the run directory (data, decks, run.json with the "
                         "LIGGGHTS command) and stop")
+    p.add_argument("--section", choices=("nominal", "measured"), default=None,
+                   help="b, h of eq. (6): the beam's nominal section (the walls; what a caliper "
+                        "measures) or the particles' extents; default nominal when the beam "
+                        "carries it (generator beams), else measured")
     p.add_argument("--np", type=int, default=2, help="MPI ranks")
     p.add_argument("--dt", type=float, default=None, help="time step (default: stable estimate)")
     p.add_argument("--points", type=int, default=400, help="curve points")

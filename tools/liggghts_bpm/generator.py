@@ -25,9 +25,11 @@ Steps (all vectorised numpy/scipy):
    every particle lies inside the four walls (a pressed specimen: the
    measured b, h equal the nominal ones; summary "section"). The wall
    layers pack looser than the bulk, so the same copper volume makes the
-   interior denser and the overlaps larger: on a section about 4 particles
-   across (scale 0.45) mean 4 %, max 9 % of the smaller diameter, on the
-   Table 1 section (about 9 across) 1.7 % and 4 %.
+   interior denser and the overlaps larger; the last stage then uses the
+   8th power (default peak_power 8 with flat faces, 4 without), which
+   flattens the largest overlaps: on a section about 4 particles across
+   (scale 0.45, 65.5 %) mean 4.7 %, max 7.3 % of the smaller diameter, on
+   the Table 1 section (about 9 across) 1.9 % and 3.0 %.
 3. Bonds: candidate pairs up to a surface gap g_max (non-periodic, inside
    the beam), ranked by surface gap. A minimum spanning tree on the ranks
    makes the network one connected component (every particle has >= 1
@@ -60,6 +62,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.spatial import cKDTree
 
+from .beam_theory import beam_section
 from .bondlaw import surface_length
 from .io import write_data
 from .params import COPPER, _deep_merge, load_params, scaled_geometry  # noqa: F401
@@ -366,21 +369,12 @@ def particle_counts(params, scale=1.0):
     return sc, box, d_frac, p_frac, best[1], best[2]
 
 
-def measured_section(x, r):
-    """Width b and height h of a beam from its particles' extents in y and z
-    (what a caliper closing on the faces reads)."""
-    return (float((x[:, 1] + r).max() - (x[:, 1] - r).min()),
-            float((x[:, 2] + r).max() - (x[:, 2] - r).min()))
-
-
 def section_summary(x, r, box, flat_faces):
     """The beam's cross-section: nominal b, h (the walls, i.e. the box) and
     the measured ones (particle extents), with measured/nominal."""
-    b_meas, h_meas = measured_section(x, r)
-    b_nom, h_nom = float(box[1]), float(box[2])
-    return dict(nominal=dict(b=b_nom, h=h_nom),
-                measured=dict(b=b_meas, h=h_meas),
-                ratio_measured_to_nominal=dict(b=b_meas / b_nom, h=h_meas / h_nom),
+    sec = beam_section(x, r, nominal=(box[1], box[2]))
+    return dict(nominal=sec["nominal"], measured=sec["measured"],
+                ratio_measured_to_nominal=sec["ratio_measured_to_nominal"],
                 walls="y = 0, b and z = 0, h" if flat_faces else "none (cut periodic packing)")
 
 
@@ -412,7 +406,9 @@ def generate(params, seed=None, scale=1.0, log=None):
         final_iter=int(gen.get("final_iterations", 800)),
         margin=float(gen.get("radius_margin", 1e-3)),
         quartic_iter=int(gen.get("quartic_iterations", 800)),
-        peak_power=int(gen.get("peak_power", 4)), log=log,
+        # walled packings jam with larger overlaps: an 8th-power stage flattens the
+        # largest of them (keeps every bond's L0 > 0 on sections ~3 particles across)
+        peak_power=int(gen.get("peak_power", 8 if flat_faces else 4)), log=log,
         walls=FLAT_FACE_AXES if flat_faces else ())
     t_pack = time.perf_counter() - t0
     # sort along the beam (locality for LIGGGHTS; ids grow with x)

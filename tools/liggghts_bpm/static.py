@@ -19,8 +19,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .beam_theory import (curve_moduli, flexural_strength, modulus_from_load_points,  # noqa: F401
-                          modulus_from_midspan, modulus_from_moment_zone)
+from .beam_theory import (beam_section, curve_moduli, flexural_strength,  # noqa: F401
+                          modulus_from_load_points, modulus_from_midspan,
+                          modulus_from_moment_zone)
 from .bondlaw import bond_blocks, bond_geometry, skew  # noqa: F401
 from .params import COPPER, STEEL, TABLE1
 
@@ -75,7 +76,7 @@ def roller_row(x, r, X0, Z0, R, y_bin):
 
 def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
                        roller_radius=TABLE1.roller_radius, deflection=1e-7, center=None,
-                       load_offset=None, supports="rows", **hertz):
+                       load_offset=None, supports="rows", nominal=None, section=None, **hertz):
     """Linear 4PB: lower rollers at center +- span/2 under the beam, upper at
     center +- load_offset (default span/4, i.e. L/4 from each support) on top.
     Returns the modulus from eq. (6) and from the midspan deflection.
@@ -85,19 +86,25 @@ def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
     two mean radii), a linear problem. supports="hertz": the DEM's rollers,
     frictionless Hertz contacts with every particle, nonlinear
     (four_point_bending_hertz, which takes the keyword arguments in `hertz`;
-    `deflection` and `center` do not apply)."""
+    `deflection` and `center` do not apply).
+
+    nominal: the beam's nominal (b, h) (walls / box), or None; section:
+    "nominal", "measured" or None (nominal when given, else the particles'
+    extents): the b, h of eq. (6), stated in the result's "section"
+    (beam_theory.beam_section)."""
     if supports == "hertz":
         if center is not None:
             hertz["center"] = center
         return four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode,
-                                        roller_radius, load_offset, **hertz)
+                                        roller_radius, load_offset, nominal=nominal,
+                                        section=section, **hertz)
     if supports != "rows" or hertz:
         raise ValueError(f"supports={supports!r} (rows | hertz), extra arguments {list(hertz)}")
     t0 = time.time()
     xc = 0.5 * (x[:, 0].min() + x[:, 0].max()) if center is None else center
     zlo, zhi = (x[:, 2] - r).min(), (x[:, 2] + r).max()
-    ylo, yhi = (x[:, 1] - r).min(), (x[:, 1] + r).max()
-    b, h = yhi - ylo, zhi - zlo
+    sec = beam_section(x, r, nominal, section)
+    b, h = sec["b"], sec["h"]
     a = span / 4 if load_offset is None else span / 2 - load_offset
     load_x = span / 2 - a
     y_bin = 2 * np.mean(r)
@@ -139,7 +146,7 @@ def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
     E_zone = modulus_from_moment_zone(F, delta_rel, a_eff, l_load, b, h)
     return dict(E_load=E_load, E_mid=E_mid, E_zone=E_zone, delta_rel=delta_rel,
                 section_x=[xc - load_x, xc, xc + load_x], L_eff=L_eff, a_eff=a_eff, F=F, F_lower=F_lower, deflection=deflection,
-                delta_mid=delta_mid, b=b, h=h, span=span, load_offset=load_x,
+                delta_mid=delta_mid, b=b, h=h, section=sec, span=span, load_offset=load_x,
                 rollers_rows=[len(rw) for rw in lower + upper],
                 dofs=6 * len(x), bonds=len(bonds), seconds=time.time() - t0)
 
@@ -477,7 +484,8 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
                              steps=80, E_particle=COPPER.youngs_modulus,
                              nu_particle=COPPER.poisson, E_roller=STEEL.youngs_modulus,
                              nu_roller=STEEL.poisson, section_x=None,
-                             fit=(0.15, 0.6), tol=1e-10, center=None, progress=None):
+                             fit=(0.15, 0.6), tol=1e-10, center=None, progress=None,
+                             nominal=None, section=None):
     """Four-point bending with the DEM's supports: the four rollers of
     liggghts_bpm.bending (roller_geometry: each just touching the beam) in
     frictionless Hertz contact with every particle (HertzSupports); the
@@ -530,7 +538,8 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
                  zm=cur[:, 5], zs1=cur[:, 6], zs2=cur[:, 7], zs3=cur[:, 8])
     x_rows = {k: float(np.mean(x[geo[k]["rows"], 0])) for k in names}
     x_roll = {k: geo[k]["x"] for k in names}
-    m = curve_moduli(curve, x_rows, x_roll, geo["b"], geo["h"], *fit)
+    sec = beam_section(x, r, nominal, section)
+    m = curve_moduli(curve, x_rows, x_roll, sec["b"], sec["h"], *fit)
     act = sol["contacts"]["delta"] > 0
     active = [int(np.sum(act & (model.pairs[:, 1] == k))) for k in range(4)]
     return dict(E_load=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
@@ -543,7 +552,9 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
                 anchor_reaction_rel=float(np.abs(reac).max() / max(abs(cur[-1, 1]), 1e-300)),
                 section_x=list(section_x), x_rows=x_rows, x_rollers=x_roll,
                 rollers_rows=[len(geo[k]["rows"]) for k in names],
-                b=geo["b"], h=geo["h"], span=span, dofs=6 * len(x), bonds=len(bonds),
+                b=sec["b"], h=sec["h"], section=sec, L_eff=x_rows["sup2"] - x_rows["sup1"],
+                a_eff=0.5 * ((x_rows["load1"] - x_rows["sup1"]) + (x_rows["sup2"] - x_rows["load2"])),
+                span=span, dofs=6 * len(x), bonds=len(bonds),
                 E_contact=float(1.0 / ((1 - nu_particle ** 2) / E_particle
                                        + (1 - nu_roller ** 2) / E_roller)),
                 seconds=time.time() - t0, factor_seconds=model.factor_seconds)
