@@ -153,3 +153,25 @@ def test_dem_run_records_and_analysis_reports_the_section(flat, tmp_path):
     assert bending.run_section(dict(b=1.2e-4, h=1.1e-4))["section"] == "measured"
     rec = bending.run_section(dict(b=1.2e-4, h=1.1e-4, b_nominal=1e-4, h_nominal=1e-4))
     assert rec["section"] == "nominal" and rec["b"] == 1e-4
+
+
+def test_rigid_rows_clamp_a_walled_beam(flat):
+    """Why tools/bpm offers only Hertz supports: on a flat-faced packed beam
+    the rigid rows (particles within a contact reach of each roller, held in
+    z both ways) give an E that depends on the reach by far more than the
+    seed scatter, while the Hertz supports (unilateral, compliant) have no
+    such parameter. Reaches 0.01 and 0.1 mean radius: more than 2x apart,
+    and the 0.1 one (a row across the width) above 1.5x the Hertz E."""
+    g, nominal = flat["g"], flat["nominal"]
+    span = g["summary"]["bending_geometry"]["support_span"]
+    args = (g["positions"], g["radii"], g["bonds"], TABLE3.E_b, TABLE3.nu_b, TABLE3.D_b, span)
+    rm = np.mean(g["radii"])
+    hz = static.four_point_bending(*args, nominal=nominal, steps=20)["E_load"]
+    near = static.four_point_bending(*args, supports="rows", contact_reach=0.01 * rm,
+                                     nominal=nominal)
+    row = static.four_point_bending(*args, supports="rows", contact_reach=0.1 * rm,
+                                    nominal=nominal)
+    print(f"rigid rows: reach 0.01 r {near['rollers_rows']} E {near['E_load'] / 1e9:.3f} GPa, "
+          f"0.1 r {row['rollers_rows']} E {row['E_load'] / 1e9:.3f} GPa; Hertz {hz / 1e9:.3f} GPa")
+    assert min(row["rollers_rows"]) > max(near["rollers_rows"])
+    assert row["E_load"] > 2 * near["E_load"] and row["E_load"] > 1.5 * hz

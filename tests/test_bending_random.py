@@ -1,8 +1,8 @@
 """Dynamic four-point bending of a generated (random, polydisperse) beam
 against the static solver with the DEM's own supports: rigid rollers in
 frictionless Hertz contact with every particle (liggghts_bpm.static,
-supports="hertz"). The rigid-row supports of the linear solver are far off
-on such beams (a roller touches one or two particles, not a row)."""
+supports="hertz"). Rigid-row supports clamp such beams and are not offered
+(tests/test_beam_section.py shows it)."""
 import json
 
 import pytest
@@ -17,7 +17,7 @@ SEED = 1
 @pytest.fixture(scope="module")
 def result(tmp_path_factory, driver):
     d = tmp_path_factory.mktemp("random_beam")
-    # ~1,000 particles, flat top and bottom faces; generation takes seconds
+    # ~1,000 particles, flat faces (walls on the four long faces); generation takes seconds
     params = generator.load_params(ROOT / "inputs" / "sample_65.5.json")
     params.setdefault("generator", {})["flat_faces"] = True
     g = generator.generate(params, seed=SEED, scale=[0.25, 0.5, 0.5])
@@ -43,8 +43,7 @@ def test_dem_matches_static_with_hertz_supports(result):
     print(f"{info['particles']} particles: DEM E_beam {r['E_beam'] / 1e9:.4f} GPa, E_zone "
           f"{r['E_zone'] / 1e9:.4f}, E_mid {r['E_mid'] / 1e9:.4f}, E_roller {r['E_roller'] / 1e9:.4f}; "
           f"static Hertz {r['static_E_load'] / 1e9:.4f} / {r['static_E_zone'] / 1e9:.4f} / "
-          f"{r['static_E_mid'] / 1e9:.4f} / {r['static_E_roller'] / 1e9:.4f}; rigid rows "
-          f"{r['static_rows_E_load'] / 1e9:.4f} / {r['static_rows_E_zone'] / 1e9:.4f}; "
+          f"{r['static_E_mid'] / 1e9:.4f} / {r['static_E_roller'] / 1e9:.4f}; "
           f"kinetic {r['kinetic_fraction']:.2e}, force balance {r['force_balance']:.2e}, "
           f"{r['wall_seconds']:.0f} s")
     assert info["static_supports"] == "hertz" and info["anchor"]
@@ -55,5 +54,3 @@ def test_dem_matches_static_with_hertz_supports(result):
     assert abs(r["E_mid"] / r["static_E_mid"] - 1) < 0.03
     # the roller travel includes the Hertz indentation: same in both
     assert abs(r["E_roller"] / r["static_E_roller"] - 1) < 0.03
-    # and the rigid-row idealisation is not a usable reference here
-    assert r["static_rows_E_load"] > 1.3 * r["static_E_load"]

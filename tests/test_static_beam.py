@@ -53,12 +53,12 @@ def test_slender_lattice_beam_four_point_bending_matches_euler_bernoulli():
     E from eq. (6) and from the midspan deflection match the lattice's axial
     modulus (measured in tension) with the lattice's own second moment of
     area, I = sum over chains a^2 z^2, within 3 %."""
-    nx, ny, nz = 190, 3, 6
+    nx, ny, nz = 191, 3, 6          # odd: centre and rollers (span 180 a) over columns
     idx, x, bonds = lattice.lattice_bar(nx, ny, nz, A_LAT)
     r = np.full(len(x), R)
     E_lat = static.tension(x, r, bonds, E, NU, DB, area=ny * nz * A_LAT ** 2)["E"]
     span = 30 * nz * A_LAT
-    res = static.four_point_bending(x, r, bonds, E, NU, DB, span=span)
+    res = static.four_point_bending(x, r, bonds, E, NU, DB, span=span, supports="rows")
     b, h = ny * A_LAT, nz * A_LAT
     z = (np.arange(nz) - (nz - 1) / 2) * A_LAT
     I_lattice = ny * A_LAT ** 2 * np.sum(z ** 2)
@@ -83,8 +83,8 @@ def test_calibration_premise_modulus_linear_in_bond_modulus():
     x = x + rng.uniform(-2e-6, 2e-6, x.shape)
     r = rng.uniform(13e-6, 16e-6, len(x))
     span = 1.3e-3
-    e1 = static.four_point_bending(x, r, bonds, 6e9, NU, DB, span)["E_load"]
-    e2 = static.four_point_bending(x, r, bonds, 9e9, NU, DB, span)["E_load"]
-    e3 = static.four_point_bending(x, r, bonds, 6e9, NU, 1.2 * DB, span)["E_load"]
+    e1 = static.four_point_bending(x, r, bonds, 6e9, NU, DB, span, supports="rows")["E_load"]
+    e2 = static.four_point_bending(x, r, bonds, 9e9, NU, DB, span, supports="rows")["E_load"]
+    e3 = static.four_point_bending(x, r, bonds, 6e9, NU, 1.2 * DB, span, supports="rows")["E_load"]
     assert abs(e2 / e1 - 1.5) < 1e-9
     assert e3 > 1.1 * e1

@@ -98,7 +98,7 @@ def test_lattice_hertz_supports_approach_rigid_rows(lattice):
     converge to the rigid-row E."""
     x, r, bonds, span = lattice
     E, NU, DB = 6e9, 0.3, 20e-6
-    rows = static.four_point_bending(x, r, bonds, E, NU, DB, span)
+    rows = static.four_point_bending(x, r, bonds, E, NU, DB, span, supports="rows")
     errs_roll, errs_load = [], []
     for scale in (1, 1e2, 1e4):
         hz = static.four_point_bending(x, r, bonds, E, NU, DB, span, supports="hertz",
@@ -120,11 +120,50 @@ def test_lattice_hertz_supports_approach_rigid_rows(lattice):
     assert errs_load[0] < 0.03                              # row deflection: hardly any contact effect
 
 
-def test_rigid_row_default_unchanged(lattice):
-    """supports='rows' is the default and rejects Hertz-only arguments."""
+def test_hertz_is_the_default_and_rows_reject_hertz_arguments(lattice):
+    """supports='hertz' is the default; 'rows' rejects Hertz-only arguments
+    and an unknown support model is an error."""
     x, r, bonds, span = lattice
-    a = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span)
-    b = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="rows")
-    assert a["E_load"] == b["E_load"]
+    a = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, steps=10)
+    b = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="hertz", steps=10)
+    assert a["E_load"] == b["E_load"] and "active_contacts" in a
     with pytest.raises(ValueError):
-        static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, travel=1e-7)
+        static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="rows",
+                                  travel=1e-7)
+    with pytest.raises(ValueError, match="rows | hertz"):
+        static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="knife")
+
+
+def test_rigid_rows_hold_the_particles_within_contact_distance(lattice):
+    """A rigid roller holds the particles whose surface lies within the
+    contact reach of its surface: on the lattice the column under it (3
+    particles, its neighbours are (a^2/2(R+r)) ~ 3 um > 0.1 r away), the
+    set recomputed here from the geometry; a roller that touches nothing is
+    an error."""
+    x, r, bonds, span = lattice
+    R = 250e-6
+    res = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="rows",
+                                    roller_radius=R)
+    assert res["rollers_rows"] == [3] * 4 and res["contact_reach"] == pytest.approx(0.1 * 15e-6)
+    xc = 0.5 * (x[:, 0].min() + x[:, 0].max())
+    X0, Z0 = xc - span / 2, (x[:, 2] - r).min() - R
+    held = static.roller_contacts(x, r, X0, Z0, R, 0.1 * 15e-6)
+    assert np.allclose(x[held, 0], X0) and np.allclose(x[held, 2], x[:, 2].min())
+    assert len(held) == 3
+    # a wider reach takes the neighbouring columns: gap = sqrt(a^2 + (R+r)^2) - R - r
+    a = 40e-6
+    gap1 = np.hypot(a, R + 15e-6) - R - 15e-6
+    assert len(static.roller_contacts(x, r, X0, Z0, R, 1.01 * gap1)) == 9
+    assert len(static.roller_contacts(x, r, X0, Z0, R, 0.99 * gap1)) == 3
+    with pytest.raises(ValueError, match="touches no particle"):
+        static.roller_contacts(x, r, X0, Z0 - 2e-6, R, 0.1 * 15e-6)   # 2 um away
+
+
+def test_rigid_rows_are_not_offered_by_the_command_line(tmp_path):
+    """Rigid rows clamp a packed beam (their E depends on the contact reach
+    by an order of magnitude), so tools/bpm offers only the Hertz supports."""
+    import subprocess
+    from conftest import ROOT
+    p = subprocess.run([str(ROOT / "tools" / "bpm"), "static", "--data", str(tmp_path / "x.data"),
+                        "--supports", "rows"], capture_output=True, text=True)
+    assert p.returncode != 0 and "invalid choice: 'rows'" in p.stderr

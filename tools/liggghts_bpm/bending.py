@@ -4,8 +4,8 @@ run(BendingOptions): from a data file (liggghts_bpm.generator or any bonded
 packing) places the four rollers (support span L, load points L/4 from each
 support unless the beam's geometry says otherwise, rollers just touching the
 beam), marks the particles under the rollers and at midspan by atom type,
-picks a stable time step, computes the static references (rigid rows and
-Hertz rollers), runs examples/four_point_bending/in.4pb with mpirun
+picks a stable time step, computes the static reference (the DEM's rollers
+as frictionless Hertz contacts; it also sets the background damping), runs examples/four_point_bending/in.4pb with mpirun
 (launcher: progress and ETA on stderr) and analyses the curve (analyse).
 
 The span and roller positions come from BendingOptions.span (explicit), else
@@ -209,24 +209,10 @@ def run(o: BendingOptions, log=None):
                bonds, dat["box"], types=types, n_atom_types=4, bond_types=btypes,
                n_bond_types=nbt,
                title="beam for four-point bending: types 2 lower rows, 3 upper rows, 4 midspan")
-    # reference: the quasi-static linear solution with one rigid row per
-    # roller (also sets the background damping and the section slabs)
-    if o.no_static:
-        xs = [geo["xc"] - load_x, geo["xc"], geo["xc"] + load_x]   # as four_point_bending
-        static = dict(E_load=o.E_estimate, E_mid=None, E_zone=None, b=sec["b"], h=sec["h"],
-                      section_x=xs)
-    else:
-        static = static_solver.four_point_bending(dat["positions"], dat["radii"], dat["bonds"],
-                                                E_b, nu_b, D_b, span,
-                                                roller_radius=roller_radius, center=center,
-                                                load_offset=load_offset, nominal=nominal,
-                                                section=o.section)
-    mass = dat["densities"] * 4 / 3 * np.pi * dat["radii"] ** 3
-    length = (dat["positions"][:, 0] + dat["radii"]).max() - \
-        (dat["positions"][:, 0] - dat["radii"]).min()
-    EI = static["E_load"] * static["b"] * static["h"] ** 3 / 12
-    omega1 = (math.pi / span) ** 2 * math.sqrt(EI / (mass.sum() / length))
-    gamma = 2 * o.viscous * omega1 * mass.mean()      # fix viscous: F = -gamma v
+    # cross-section slabs at the load lines and at midspan (as the static solver's)
+    xcc = 0.5 * (dat["positions"][:, 0].min() + dat["positions"][:, 0].max()) \
+        if center is None else center
+    section_x = [xcc - load_x, xcc, xcc + load_x]
     dt, longest = stable_timestep(dat, E_b, D_b)
     dt = o.dt or dt
     deflection = o.deflection or 0.005 * span
@@ -234,7 +220,8 @@ def run(o: BendingOptions, log=None):
     every = max(1, nsteps // o.points)
     # reference with the DEM's own supports: the same rollers, frictionless
     # Hertz contacts with every particle, the same roller travel (up to the
-    # last curve point) and the same fit (static_solver.four_point_bending_hertz)
+    # last curve point) and the same fit (static_solver.four_point_bending_hertz);
+    # it also sets the background damping
     if o.no_static:
         if o.anchor:
             raise ValueError("--anchor needs the static solution (drop --no-static)")
@@ -245,7 +232,14 @@ def run(o: BendingOptions, log=None):
             dat["positions"], dat["radii"], dat["bonds"], E_b, nu_b, D_b, span,
             roller_radius=roller_radius, supports="hertz", center=center,
             load_offset=load_offset, nominal=nominal, section=o.section,
-            travel=(nsteps // every) * every * vload * dt, section_x=static["section_x"])
+            travel=(nsteps // every) * every * vload * dt, section_x=section_x)
+    mass = dat["densities"] * 4 / 3 * np.pi * dat["radii"] ** 3
+    length = (dat["positions"][:, 0] + dat["radii"]).max() - \
+        (dat["positions"][:, 0] - dat["radii"]).min()
+    E_damping = o.E_estimate if o.no_static else hertz["E_load"]
+    EI = E_damping * sec["b"] * sec["h"] ** 3 / 12
+    omega1 = (math.pi / span) ** 2 * math.sqrt(EI / (mass.sum() / length))
+    gamma = 2 * o.viscous * omega1 * mass.mean()      # fix viscous: F = -gamma v
     if hertz["anchor_reaction_rel"] > 0.02 and not o.anchor and not o.quiet:
         log(f"note: the static solution needs an x/y anchor force of "
               f"{100 * hertz['anchor_reaction_rel']:.1f} % of the load (contact normals "
@@ -261,7 +255,7 @@ def run(o: BendingOptions, log=None):
                xl1=geo["sup1"]["x"], xl2=geo["sup2"]["x"], xu1=geo["load1"]["x"],
                xu2=geo["load2"]["x"], zl1=geo["sup1"]["z"], zl2=geo["sup2"]["z"],
                zu1=geo["load1"]["z"], zu2=geo["load2"]["z"],
-               **section_vars(dat, static["section_x"]),
+               **section_vars(dat, section_x),
                model=o.model, pairstyle=pair, ced=o.cohesion_energy_density,
                output="dumps" if o.dumps else "none",
                dumpevery=max(1, nsteps // max(o.dumps, 1)),
@@ -279,8 +273,7 @@ def run(o: BendingOptions, log=None):
                         "F", "travel", "steps", "active_contacts", "contact_set", "solves",
                         "newton_iterations", "anchors", "anchor_reaction_rel", "seconds",
                         "linear_range_found", "fit_points")},
-                    static_rows_E_load=static["E_load"], static_rows_E_mid=static["E_mid"],
-                    static_rows_E_zone=static["E_zone"], section_x=static["section_x"],
+                    section_x=section_x,
                     omega1_estimate=omega1, viscous_zeta=o.viscous,
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
@@ -363,9 +356,6 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         static_E_load=info.get("static_E_load"), static_E_mid=info.get("static_E_mid"),
         static_E_zone=info.get("static_E_zone"), static_E_roller=info.get("static_E_roller"),
         static_supports=info.get("static_supports", "rows"),
-        static_rows_E_load=info.get("static_rows_E_load", info.get("static_E_load")),
-        static_rows_E_mid=info.get("static_rows_E_mid", info.get("static_E_mid")),
-        static_rows_E_zone=info.get("static_rows_E_zone", info.get("static_E_zone")),
         static_anchor_reaction_rel=(info.get("static_hertz") or {}).get("anchor_reaction_rel"),
         anchor=info.get("anchor", False))
     res["quasi_static"] = bool(linear and res["kinetic_fraction"] < 0.01
@@ -416,10 +406,8 @@ def report(res):
         print(f"quasi-static solver ({what}): E (eq. 6 at the rows) = {res['static_E_load'] / 1e9:.3f} GPa "
               f"(DEM/static {res['E_beam'] / res['static_E_load']:.4f}), E (moment zone) = "
               f"{res['static_E_zone'] / 1e9:.3f} GPa (DEM/static {res['E_zone'] / res['static_E_zone']:.4f})")
-    if res.get("static_supports") == "hertz" and res.get("static_rows_E_load"):
-        print(f"  (one rigid row per roller: E (eq. 6) = {res['static_rows_E_load'] / 1e9:.3f} GPa, "
-              f"E (moment zone) = {res['static_rows_E_zone'] / 1e9:.3f} GPa; static anchor force "
-              f"{100 * (res.get('static_anchor_reaction_rel') or 0):.2f} % of the load"
+    if res.get("static_supports") == "hertz" and res.get("static_anchor_reaction_rel") is not None:
+        print(f"  (static anchor force {100 * res['static_anchor_reaction_rel']:.2f} % of the load"
               f"{', held in the DEM too' if res.get('anchor') else ''})")
     if res["failed"]:
         print(f"flexural strength 3 F_max L/(4 b h^2) = {res['strength'] / 1e6:.2f} MPa "

@@ -166,8 +166,7 @@ def cmd_static(a):
                                     supports=a.supports, nominal=nominal, section=a.section,
                                     **extra)
     res["geometry_source"] = geo.source if geo else "explicit span"
-    at = (f"d = {res['deflection']:.1e} m" if a.supports == "rows" else
-          f"roller travel {res['travel']:.2e} m, {sum(res['active_contacts'])} contacts")
+    at = f"roller travel {res['travel']:.2e} m, {sum(res['active_contacts'])} contacts"
     return emit(a, res, [
         f"static 4PB ({a.supports}, span {span * 1e3:.4g} mm from {res['geometry_source']}): "
         f"E (eq. 6, load points) = {res['E_load'] / 1e9:.3f} GPa, "
@@ -361,8 +360,8 @@ def build_parser():
     p = command(sub, "static", cmd_static,
                     help="quasi-static linear four-point bending of a bonded beam",
                     description="Quasi-static four-point bending of a data file's bonded "
-                                "network (liggghts_bpm.static): rigid rows or the DEM's Hertz "
-                                "rollers. Span and rollers: --span, else the beam's own "
+                                "network (liggghts_bpm.static) on the DEM's rollers "
+                                "(frictionless Hertz contacts). Span and rollers: --span, else the beam's own "
                                 "geometry (data file or --summary), else an error.")
     p.add_argument("--data", required=True, help="LIGGGHTS data file")
     p.add_argument("--summary", help="generator summary JSON (bending_geometry) of the beam")
@@ -373,8 +372,9 @@ def build_parser():
                         "at L/4 (default: the beam's own geometry)")
     p.add_argument("--roller-radius", type=float, default=None,
                    help=f"roller radius (m), default the beam's or {TABLE1.roller_radius:g}")
-    p.add_argument("--supports", choices=("rows", "hertz"), default="rows",
-                   help="rigid rows (linear) or the DEM's Hertz roller contacts")
+    p.add_argument("--supports", choices=("hertz",), default="hertz",
+                   help="the DEM's rollers as frictionless Hertz contacts (the only choice: "
+                        "rigid rows clamp a packed beam, doc/bending_analysis.md)")
     p.add_argument("--travel", type=float, default=None,
                    help="hertz: upper roller travel (m), default 0.5 %% of the span")
     p.add_argument("--steps", type=int, default=80, help="hertz: load steps")
@@ -487,7 +487,9 @@ def build_parser():
     p.add_argument("--scale", type=float, default=1.0, help="beam scale")
     p.add_argument("--calibrate-to", type=float, default=None,
                    help="target modulus (Pa) at 65.5 vol%%: E_b is scaled to hit it")
-    p.add_argument("--supports", choices=("hertz", "rows"), default="hertz")
+    p.add_argument("--supports", choices=("hertz",), default="hertz",
+                   help="the DEM's rollers as frictionless Hertz contacts (rigid rows clamp "
+                        "a packed beam: not offered)")
 
     p = command(sub, "lattice", cmd_lattice,
                     help="simple-cubic bonded lattice bar (tension example) and its closed form",

@@ -74,19 +74,43 @@ def roller_row(x, r, X0, Z0, R, y_bin):
     return np.array(chosen)
 
 
+ROLLER_CONTACT_REACH = 0.1   # rigid rows: surface within this many mean radii of the roller
+
+
+def roller_contacts(x, r, X0, Z0, R, reach):
+    """Particles a rigid roller (axis y at x=X0, z=Z0, radius R) holds: those
+    whose surface lies within `reach` of the roller surface at the unloaded
+    position, gap = |(x, z) - (X0, Z0)| - R - r <= reach. A roller that
+    touches none is an error (it would hold nothing)."""
+    gap = np.hypot(x[:, 0] - X0, x[:, 2] - Z0) - R - r
+    held = np.where(gap <= reach)[0]
+    if len(held) == 0:
+        raise ValueError(f"the roller at x = {X0:.6g} m, z = {Z0:.6g} m touches no particle "
+                         f"(nearest surface {gap.min():.3g} m away, contact reach {reach:.3g} m)")
+    return held
+
+
 def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
                        roller_radius=TABLE1.roller_radius, deflection=1e-7, center=None,
-                       load_offset=None, supports="rows", nominal=None, section=None, **hertz):
-    """Linear 4PB: lower rollers at center +- span/2 under the beam, upper at
+                       load_offset=None, supports="hertz", nominal=None, section=None,
+                       contact_reach=None, **hertz):
+    """4PB: lower rollers at center +- span/2 under the beam, upper at
     center +- load_offset (default span/4, i.e. L/4 from each support) on top.
-    Returns the modulus from eq. (6) and from the midspan deflection.
+    Returns the modulus from eq. (6), from the midspan deflection and of the
+    constant-moment zone.
 
-    supports="rows" (default): each roller holds the z displacement of one
-    row of particles (the first particle it would touch in every y slice of
-    two mean radii), a linear problem. supports="hertz": the DEM's rollers,
-    frictionless Hertz contacts with every particle, nonlinear
-    (four_point_bending_hertz, which takes the keyword arguments in `hertz`;
-    `deflection` and `center` do not apply).
+    supports="hertz" (default): the DEM's rollers, frictionless Hertz
+    contacts with every particle, nonlinear (four_point_bending_hertz, which
+    takes the keyword arguments in `hertz`; `deflection` does not apply).
+
+    supports="rows" (not offered by tools/bpm): rigid rollers, each placed as
+    the DEM's (roller_geometry: just touching its first particle), hold the
+    z displacement of the particles they touch, those whose surface lies
+    within contact_reach (default 0.1 mean radius) of the roller surface
+    (roller_contacts), a linear problem. Exact on a lattice (a roller holds
+    the column under it); on a packed beam the held band is bilateral and
+    clamps: with walled faces E is 0.6x to 9x the Hertz one as the reach
+    goes from 1e-6 to 0.3 mean radii (doc/bending_analysis.md).
 
     nominal: the beam's nominal (b, h) (walls / box), or None; section:
     "nominal", "measured" or None (nominal when given, else the particles'
@@ -102,16 +126,14 @@ def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
         raise ValueError(f"supports={supports!r} (rows | hertz), extra arguments {list(hertz)}")
     t0 = time.time()
     xc = 0.5 * (x[:, 0].min() + x[:, 0].max()) if center is None else center
-    zlo, zhi = (x[:, 2] - r).min(), (x[:, 2] + r).max()
     sec = beam_section(x, r, nominal, section)
     b, h = sec["b"], sec["h"]
     a = span / 4 if load_offset is None else span / 2 - load_offset
     load_x = span / 2 - a
-    y_bin = 2 * np.mean(r)
-    lower = [roller_row(x, r, xc + s * span / 2, zlo - roller_radius, roller_radius, y_bin)
-             for s in (-1, 1)]
-    upper = [roller_row(x, r, xc + s * load_x, zhi + roller_radius, roller_radius, y_bin)
-             for s in (-1, 1)]
+    reach = ROLLER_CONTACT_REACH * np.mean(r) if contact_reach is None else contact_reach
+    geo = roller_geometry(x, r, span, roller_radius, load_x, xc)
+    lower, upper = ([roller_contacts(x, r, geo[k]["x"], geo[k]["z"], roller_radius, reach)
+                     for k in pair] for pair in (("sup1", "sup2"), ("load1", "load2")))
     K = assemble(x, r, bonds, E, nu, Db, length_mode)
     fixed, values = [], []
     for rows in lower:
@@ -147,7 +169,7 @@ def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
     return dict(E_load=E_load, E_mid=E_mid, E_zone=E_zone, delta_rel=delta_rel,
                 section_x=[xc - load_x, xc, xc + load_x], L_eff=L_eff, a_eff=a_eff, F=F, F_lower=F_lower, deflection=deflection,
                 delta_mid=delta_mid, b=b, h=h, section=sec, span=span, load_offset=load_x,
-                rollers_rows=[len(rw) for rw in lower + upper],
+                rollers_rows=[len(rw) for rw in lower + upper], contact_reach=reach,
                 dofs=6 * len(x), bonds=len(bonds), seconds=time.time() - t0)
 
 

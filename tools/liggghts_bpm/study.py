@@ -28,11 +28,10 @@ Without targets the study stops after the uncalibrated runs. exp.csv: lines
 Prediction (predict_compositions): Fast-path prediction of the flexural modulus at the paper's compositions:
 generate each sample of inputs/ (liggghts_bpm.generator, flat faces), solve the
 quasi-static four-point bending of its bonded network (liggghts_bpm.static
-with the DEM's supports: frictionless Hertz rollers; --supports rows for one
-rigid particle row per roller, which is far too stiff on random beams),
-optionally calibrate E_b to a target modulus at the calibration sample (E is
-proportional to E_b for rigid rows, nearly so with Hertz rollers: the
-calibration is iterated), and plot E versus copper content.
+with the DEM's supports: frictionless Hertz rollers; rigid rows clamp a packed
+beam and are not offered), optionally calibrate E_b to a target modulus at
+the calibration sample (E is nearly proportional to E_b with Hertz rollers:
+the calibration is iterated), and plot E versus copper content.
 
     tools/bpm predict --out out/compositions [--scale S] \
         [--calibrate-to E_target] [--experiment exp.csv]
