@@ -19,7 +19,7 @@ DATA = ROOT / "tests" / "data" / "gap"
 ANSWERS = ROOT / "tests" / "data" / "gap_answers.json"
 CLI = [sys.executable if "python3" in Path(sys.executable).name else "/usr/bin/python3", "-m",
        "liggghts_bpm.gap.cli", "gap"]
-CAMPAIGN = {}  # the default campaign (three packing seeds): two seeds leave the band too wide for the twins
+CAMPAIGN = {"calibrate": ["E_b", "sigma_b"]}  # as the benchmark: the twins give strengths (default three seeds)
 
 
 def answers():

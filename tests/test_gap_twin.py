@@ -35,7 +35,7 @@ def check_twin_csv(path, effect):
         assert S > 0 and 0 < s_S < 0.5 * S
         por = float(r["porosity"])
         if effect == "pores":
-            assert 0.03 <= por <= 0.08
+            assert twin.PORE_POROSITY_RANGE[0] <= por <= twin.PORE_POROSITY_RANGE[1]
         else:
             assert por == 0.05
         d, F = np.loadtxt(Path(path).parent / r["curve_file"], delimiter=",", skiprows=1, unpack=True)

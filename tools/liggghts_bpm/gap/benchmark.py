@@ -24,6 +24,7 @@ QUICK_CAMPAIGN = BENCH_CAMPAIGN   # --quick: the default three seeds (two gave a
 SIGNAL_OVER_BAND = 3.0   # issue 10: each magnitude's held-out signal >= 3x the scatter band
 
 
+QUICK_IDENTIFIABLE = ("bridges",)   # --quick: an effect whose held-out signal is far above the band (11x)
 EFFECT_PACKING_GROUPS = (301, 302, 303)   # effect twins cycle over these packing sets (each twin its own scatter)
 
 
@@ -36,7 +37,8 @@ def plan(infos, quick=False):
     seed = 200
     names = list(infos)
     if quick:
-        ident = [n for n in names if not infos[n].scales_uniformly][:1]
+        quick_ident = [n for n in QUICK_IDENTIFIABLE if n in names]
+        ident = (quick_ident or [n for n in names if not infos[n].scales_uniformly])[:1]
         absorbed = [n for n in names if infos[n].scales_uniformly][:1]
         for n in ident + absorbed:
             seed += 1

@@ -408,7 +408,7 @@ INFO = {
         "(EXP.csv); bonds whose midpoint lies in a void are removed. Nearly uniform when the porosity is "
         "the same at every composition: its signal comes from the porosity column."),
     "coordination": EffectInfo(
-        "coordination", "bond_gap_over_d_mean", "-", 0.0, (0.0, 0.03, 0.06, 0.1, 0.15, 0.2), (0.1, 0.2),
+        "coordination", "bond_gap_over_d_mean", "-", 0.0, (0.0, 0.03, 0.06, 0.1, 0.15, 0.2), (0.06, 0.15),
         False, "strength and the bond-force map (more bonds near the compression side at high Cu)",
         "Bonding by proximity: every pair within a surface gap value x d_mean is bonded in addition to the "
         "Z = 6 network, so Z follows the packing and rises with Cu content."),
@@ -423,7 +423,7 @@ INFO = {
         "Standard-linear-solid PVB bonds, E(t) = E_inf (1 + beta exp(-t/tau)), tau = the loading time: "
         "a uniform stiffening that calibration absorbs in E_b; seen in curve shape and rate."),
     "compliance": EffectInfo(
-        "compliance", "machine_compliance", "m/N", 0.0, (0.0, 2e-5, 4e-5, 8e-5, 1.6e-4), (4e-5, 1.2e-4),
+        "compliance", "machine_compliance", "m/N", 0.0, (0.0, 2e-5, 4e-5, 8e-5, 1.6e-4), (8e-5, 1.6e-4),
         False, "a deflectometer (midspan deflection) or a second span",
         "Machine and roller-indentation compliance C in the reported crosshead travel of the real "
         "specimen (10x Table 1): E_app = E/(1 + C k_specimen), more for stiffer beams. Weak in moduli: its "

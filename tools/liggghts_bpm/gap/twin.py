@@ -15,7 +15,7 @@ E_std of a composition is the packing scatter plus the specimen factor, about c 
 no deviation outside their E_std. Overall level: every E and force multiplied by a factor drawn log-uniformly in
 [0.3, 3] (a real experiment is not on the model's scale).
 Porosity: 0.05 at every composition, except for the `pores` effect, where it is drawn per composition in
-[0.03, 0.08] (the pores' signal is the porosity column).
+[0.02, 0.12] (pressed composites: 2-12 %; the pores' signal is the porosity column, ~2.6 x the porosity in E).
 Strengths (when the simulator gives them: the static sequentially linear path): strength_MPa, strength_std_MPa
 from the same specimens (their packings' strengths), a strength specimen factor of log-std in [0.04, 0.10] (a
 strength scatters more than a modulus) and a strength level of its own, log-uniform in [0.3, 3].
@@ -36,10 +36,10 @@ TWIN_COMPOSITIONS = (0.62, 0.64, 0.655, 0.67, 0.69)
 PACKINGS = 3
 LEVEL_RANGE = (0.3, 3.0)
 TOTAL_CV_RANGE = (0.03, 0.08)          # issue 10: realistic specimen scatter
-PACKING_CV = 0.03                      # the simulator's packing scatter of E at the default scale (measured)
+PACKING_CV = 0.05                      # the simulator's packing scatter of E at the default scale (3-7 %, measured)
 STRENGTH_SIGMA_RANGE = (0.04, 0.10)
 MAX_SPECIMENS = 5
-PORE_POROSITY_RANGE = (0.03, 0.08)
+PORE_POROSITY_RANGE = (0.02, 0.12)
 
 
 def twin_seeds(seed, packings=MAX_SPECIMENS):
@@ -134,10 +134,14 @@ def write_curve(path, deflection, force):
             w.writerow([f"{d:.6e}", f"{f:.6e}"])
 
 
-# the twins shipped in tests/data/gap/ (names that do not reveal the effect; answers in tests/data/gap_answers.json)
-SHIPPED = (("twin_01", "bridges", 2.0, 11), ("twin_02", None, None, 12), ("twin_03", "compliance", 1.2e-4, 13),
-           ("twin_04", "contacts", 1.0, 14), ("twin_05", "viscoelastic", 1.0, 15), ("twin_06", "pores", 2.0, 16),
-           ("twin_07", "coordination", 0.2, 17), ("twin_08", None, None, 18), ("twin_09", "size", 10.0, 19))
+# the twins shipped in tests/data/gap/ (names that do not reveal the effect; answers in tests/data/gap_answers.json):
+# (name, effect, magnitude, seed of the scatter draws, packing seed: the benchmark's packing sets, so that the beams
+# are shared with it)
+SHIPPED = (("twin_01", "bridges", 2.0, 11, 301), ("twin_02", None, None, 12, 101),
+           ("twin_03", "compliance", 1.2e-4, 13, 302), ("twin_04", "contacts", 1.0, 14, 303),
+           ("twin_05", "viscoelastic", 1.0, 15, 301), ("twin_06", "pores", 2.0, 16, 302),
+           ("twin_07", "coordination", 0.2, 17, 303), ("twin_08", None, None, 18, 102),
+           ("twin_09", "size", 10.0, 19, 301))
 
 
 def make_shipped_twins(out_dir, answers_json, campaign=None, cache_dir=None, names=None):
@@ -148,11 +152,11 @@ def make_shipped_twins(out_dir, answers_json, campaign=None, cache_dir=None, nam
     p = Path(answers_json)
     if p.exists():
         answers = json.loads(p.read_text())
-    for name, effect, mag, seed in SHIPPED:
+    for name, effect, mag, seed, packing_seed in SHIPPED:
         if names and name not in names:
             continue
         answers[name] = make_twin(campaign, effect, mag, seed, Path(out_dir) / name / "EXP.csv",
-                                  cache_dir=cache_dir)
+                                  cache_dir=cache_dir, packing_seed=packing_seed)
         answers[name]["csv"] = f"{name}/EXP.csv"
         p.write_text(json.dumps(answers, indent=2, sort_keys=True) + "\n")
     return answers
