@@ -138,12 +138,19 @@ def test_size_extrapolation_closed_form():
     assert got == pytest.approx(E_inf * (1 - c / (10 * n1)))
 
 
-def test_size_larger_specimen_is_stiffer_and_uniform():
+def test_size_follows_the_direct_solve_at_the_larger_beam_and_is_uniform():
+    """The size effect extrapolates E(n) = E_inf (1 - c/n) through the campaign's beam and one 1.5x larger: its
+    factor moves in the direction of the direct solve of the larger beam (with four walled faces a walled layer
+    can make the small beam stiffer or softer), grows with the ratio, and is the same at every composition."""
     base_lo, base_hi = E(0.62, campaign=TINY), E(0.69, campaign=TINY)
     lo, hi = E(0.62, "size", 10.0, campaign=TINY), E(0.69, "size", 10.0, campaign=TINY)
-    assert lo.E > base_lo.E
+    big = tuple(fx.SIZE_FACTOR * s for s in TINY.scale)
+    direct = (sim.baseline_solve(0.655, 1, TINY, scale=big)["E_app"]
+              / sim.baseline_solve(0.655, 1, TINY)["E_app"])
+    f10, f2 = lo.E / base_lo.E, E(0.62, "size", 2.0, campaign=TINY).E / base_lo.E
+    assert (f10 - 1) * (direct - 1) > 0 and (f2 - 1) * (direct - 1) > 0
+    assert abs(f2 - 1) < abs(f10 - 1)
     assert lo.E / base_lo.E == pytest.approx(hi.E / base_hi.E, rel=1e-12)
-    assert E(0.62, "size", 2.0, campaign=TINY).E < lo.E
 
 
 def test_bad_input():

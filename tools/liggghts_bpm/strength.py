@@ -401,7 +401,9 @@ def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40, bisect_tol=1e-6):
             sol, rat, r = at(d)
             if abs(r - 1.0) <= bisect_tol:
                 return d, sol, rat
-            if hi[0] - lo[0] <= 1e-12 * hi[0]:   # a jump across 1 (a contact switch): the bracket's top
+            # a jump across 1 (a contact switch), or a bond over its strength at any load (a loose
+            # fragment held by the residual stiffness): it breaks at the bracket's top
+            if hi[0] - lo[0] <= 1e-12 * hi[0] or hi[0] <= 1e-9 * d0:
                 sol, rat, r = at(hi[0])
                 return hi[0], sol, rat
     raise RuntimeError(f"critical load not found (ratio {r_b:.9f} after {maxit} iterations)")
