@@ -192,3 +192,13 @@ def test_bond_forces_bending_pattern():
     bottom = zone & (z < zm - 0.25 * h)
     assert np.mean(Fn[top]) < 0 < np.mean(Fn[bottom])
     assert np.all(np.isfinite(bf["sigma_max"])) and np.all(bf["sigma_max"] >= 0)
+
+
+def test_porosity_column_enters_only_the_effects_that_use_it():
+    """Voids and bridge geometry follow the reported porosity; contacts, coordination and the measurement
+    effects do not (their solves are shared between experiments with different porosity columns)."""
+    for effect, value in (("contacts", 0.25), ("coordination", 0.06), ("compliance", 4e-5)):
+        assert E(0.64, effect, value, porosity=0.09, campaign=TINY).E == E(0.64, effect, value, campaign=TINY).E
+    assert E(0.64, "pores", 1.0, porosity=0.09, campaign=TINY).E < E(0.64, "pores", 1.0, porosity=0.03,
+                                                                      campaign=TINY).E
+    assert E(0.64, "bridges", 1.0, porosity=0.09, campaign=TINY).E != E(0.64, "bridges", 1.0, campaign=TINY).E

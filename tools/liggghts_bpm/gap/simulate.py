@@ -58,6 +58,7 @@ DEFAULT_SCALE = (0.3, 0.4, 0.5)
 ROLLER_RADIUS_FULL = 0.25e-3            # Table 1 / run_bending default, scaled with the beam's x scale
 TRAVEL_OVER_SPAN = 0.005                # run_bending's default travel
 STEPS = 30
+POROSITY_EFFECTS = ("pores", "bridges")   # effects whose network depends on the porosity column
 PRELOAD = 0.01          # the curve starts at a preload of 1 % of the final load (toe compensation)
 
 
@@ -432,7 +433,10 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
                          solve_at_scale=lambda c, s, sd: baseline_solve(c, sd, campaign, cache_dir, s, sf))
         # size: one factor from the calibration composition's seeds
         extra = [list(campaign.seeds), list(campaign.calibrate_at)] if effect == "size" else []
-        res = cached("solve", [cu, po, effect, value, seed, sc, base_path(campaign).read_text(), extra, meas],
+        # the composition's porosity enters only the effects that use it (voids, bridge geometry): the
+        # others share their solves between experiments that report different porosities
+        po_key = po if effect in POROSITY_EFFECTS else None
+        res = cached("solve", [cu, po_key, effect, value, seed, sc, base_path(campaign).read_text(), extra, meas],
                      lambda: fx.apply(effect, value, ctx), cache_dir)
     bm_summary = make_beam(cu, seed, sc, campaign, cache_dir)["summary"]
     info = dict(particles=res["particles"], bonds=res["bonds"], Z=res["Z"],
