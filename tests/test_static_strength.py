@@ -298,3 +298,35 @@ def test_stresses_match_the_cpp_kernel(driver, tmp_path, case):
     assert tau[0] == pytest.approx(tau_k, rel=rel)
     if case == "compression":
         assert sig_k < 0
+
+
+def test_cli_static_strength(tmp_path):
+    """`bpm static --strength` on the lattice beam (explicit span: rollers centred,
+    loads at L/4): the JSON's first break is the beam-theory load of the library test
+    (within 3 %), its strength is 3 F_max a/(b h^2) with a = L/4 and the particles'
+    b, h; the summary names the constant-moment zone; --quiet prints nothing."""
+    import json
+    import subprocess
+    from conftest import ROOT
+    idx, x, r, bonds = lattice_beam()
+    write_data(tmp_path / "beam.data", x, 2 * r, np.full(len(x), 8930.0), bonds,
+               ((-1e-4, NX * A_LAT), (-1e-4, NY * A_LAT), (-1e-4, NZ * A_LAT)))
+    span = 48 * A_LAT
+    sn = 0.1 * SN
+    args = [str(ROOT / "tools" / "bpm"), "static", "--data", str(tmp_path / "beam.data"),
+            "--strength", "--span", repr(span), "--roller-radius", "60e-6",
+            "--bond", repr(E), repr(NU), repr(sn), repr(HUGE), repr(DB), "--max-breaks", "4"]
+    p = subprocess.run(args + ["--json", "-"], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    res = json.loads(p.stdout)
+    z = (np.arange(NZ) - (NZ - 1) / 2) * A_LAT
+    F_theory = 2 * sn * NY * np.sum(A * z ** 2 + I) / (z.max() + RB) / (12 * A_LAT)
+    assert 0.97 < res["steps"][0]["F"] / F_theory < 1.003
+    b, h = (NY - 1) * A_LAT + 2 * R, (NZ - 1) * A_LAT + 2 * R
+    assert res["b"] == pytest.approx(b, rel=1e-12) and res["h"] == pytest.approx(h, rel=1e-12)
+    assert res["strength"] == pytest.approx(3 * res["F_max"] * (span / 4) / (b * h ** 2), rel=1e-9)
+    assert len(res["breaks"]) == 4
+    p = subprocess.run(args, capture_output=True, text=True)
+    assert p.returncode == 0 and "100 % in the constant-moment zone" in p.stdout, p.stdout
+    p = subprocess.run(args + ["--quiet"], capture_output=True, text=True)
+    assert p.returncode == 0 and p.stdout == "" and p.stderr == ""

@@ -143,8 +143,11 @@ def cmd_static(a):
     from .io import read_data
     dat = read_data(a.data)
     span, center, load_offset, geo = resolve_setup(dat, a.span, None, a.summary, a.data)
+    a.supports = a.supports or ("hertz" if a.strength else "rows")
     bond = a.bond
     rr = a.roller_radius or (geo.roller_radius if geo else TABLE1.roller_radius)
+    if a.strength:
+        return static_strength(a, dat, span, center, load_offset, geo, rr)
     extra = {}
     if a.supports == "hertz":
         extra = dict(travel=a.travel, steps=a.steps)
@@ -163,6 +166,44 @@ def cmd_static(a):
         f"E (midspan) = {res['E_mid'] / 1e9:.3f} GPa, E (moment zone) = "
         f"{res['E_zone'] / 1e9:.3f} GPa; F = {res['F']:.4e} N at "
         f"{at}; {res['dofs']} DOF, {res['seconds']:.1f} s"])
+
+
+def static_strength(a, dat, span, center, load_offset, geo, rr):
+    """bpm static --strength: the sequentially linear analysis (strength)."""
+    from . import strength
+    if a.supports != "hertz":
+        raise SystemExit("bpm static --strength: the analysis uses the DEM's Hertz rollers "
+                         "(--supports hertz, the default with --strength)")
+    bond = a.bond
+    res = strength.bending_strength(
+        dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b, bond.D_b,
+        bond.sigma_n, bond.sigma_t, span, a.length, roller_radius=rr, center=center,
+        load_offset=load_offset, drop_fraction=a.drop_fraction, max_breaks=a.max_breaks,
+        progress=None if a.quiet else lambda k, n, el: sys.stderr.write(
+            f"\r  sequentially linear: {k} bonds broken ({el:.1f} s)   "))
+    if not a.quiet:
+        sys.stderr.write("\n")
+    res["geometry_source"] = geo.source if geo else "explicit span"
+    if "F_max" not in res:
+        return emit(a, res, [f"static strength: no critical state found ({res['stop']})"])
+    fc = res["first_cracks"]
+    return emit(a, res, [
+        f"static strength (sequentially linear, Hertz rollers, span {span * 1e3:.4g} mm from "
+        f"{res['geometry_source']}; bond sigma_n {bond.sigma_n / 1e6:g} MPa, sigma_t "
+        f"{bond.sigma_t / 1e6:g} MPa):",
+        f"  peak load F_max = {res['F_max'] * 1e3:.4f} mN after {res['broken_at_peak']} broken bonds; "
+        f"deflection at peak: roller travel {res['d_at_peak'] * 1e6:.3f} um, load rows relative "
+        f"to the support rows {res['d_rows_at_peak'] * 1e6:.3f} um",
+        f"  flexural strength 3 F_max a/(b h^2) = {res['strength'] / 1e6:.2f} MPa "
+        f"(L {res['L'] * 1e3:.4g} mm, a {res['a'] * 1e3:.4g} mm, b {res['b'] * 1e6:.1f} um, "
+        f"h {res['h'] * 1e6:.1f} um)",
+        f"  first break at F = {res['steps'][0]['F'] * 1e3:.4f} mN; {len(res['breaks'])} bonds broken "
+        f"of {res['breakable']} when it stopped ({res['stop']})",
+        f"  first {fc['count']} cracks: {100 * fc['moment_zone']:.0f} % in the constant-moment zone, "
+        f"{100 * fc['lower_third']:.0f} % in the lower (tension) third, "
+        f"{100 * fc['normal_mode']:.0f} % in normal mode (sigma), mean x {fc['mean_x'] * 1e3:.4g} mm "
+        f"(midspan {0.5 * sum(res['support_x']) * 1e3:.4g} mm)",
+        f"  {res['particles']} particles, {res['solves']} solves, {res['seconds']:.2f} s"])
 
 
 def bending_options(a):
@@ -355,8 +396,19 @@ def build_parser():
                         "at L/4 (default: the beam's own geometry)")
     p.add_argument("--roller-radius", type=float, default=None,
                    help=f"roller radius (m), default the beam's or {TABLE1.roller_radius:g}")
-    p.add_argument("--supports", choices=("rows", "hertz"), default="rows",
-                   help="rigid rows (linear) or the DEM's Hertz roller contacts")
+    p.add_argument("--supports", choices=("rows", "hertz"), default=None,
+                   help="rigid rows (linear) or the DEM's Hertz roller contacts (default rows; "
+                        "hertz with --strength)")
+    p.add_argument("--strength", action="store_true",
+                   help="strength by the sequentially linear analysis (liggghts_bpm.strength): "
+                        "break the most critical bond (the DEM's criterion, --bond's sigma_n, "
+                        "sigma_t) at its critical load, re-solve, until the load drops below "
+                        "--drop-fraction of the peak")
+    p.add_argument("--drop-fraction", type=float, default=0.6,
+                   help="--strength: stop when the critical load falls below this fraction of "
+                        "the peak")
+    p.add_argument("--max-breaks", type=int, default=None,
+                   help="--strength: stop after this many broken bonds (default: no limit)")
     p.add_argument("--travel", type=float, default=None,
                    help="hertz: upper roller travel (m), default 0.5 %% of the span")
     p.add_argument("--steps", type=int, default=80, help="hertz: load steps")

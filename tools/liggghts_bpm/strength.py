@@ -396,6 +396,10 @@ def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma
     st = np.asarray(sigma_t, float) * np.ones(M)
     if np.any(Rb[breakable] <= 0) or np.any(sn[breakable] <= 0) or np.any(st[breakable] <= 0):
         raise ValueError("breakable bonds need positive bond radius, sigma_n and sigma_t")
+    if not 0 < drop_fraction < 1:
+        raise ValueError(f"drop_fraction {drop_fraction} must lie in (0, 1)")
+    if max_breaks is not None and max_breaks < 1:
+        raise ValueError(f"max_breaks {max_breaks} must be at least 1")
     idx = np.where(breakable)[0]
     if not len(idx):
         raise ValueError("no breakable bonds")
