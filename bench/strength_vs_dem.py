@@ -12,7 +12,7 @@ is flagged broken or gone).
 
     PYTHONPATH=tools /usr/bin/python3 bench/strength_vs_dem.py --out out/strength_vs_dem \\
         [--samples 65.5 62] [--seeds 1 2 3] [--scale 0.25 0.4 0.4] [--deflection 2e-5] \\
-        [--dumps 40] [--np 2] [--table bench/results_strength.md]
+        [--dumps 200] [--np 2] [--anchor] [--table bench/results_strength.md]
 
 Not a test (each DEM run takes minutes); the table goes to doc/VERIFICATION.md.
 """
@@ -63,6 +63,21 @@ def dem_breaks(run_dir, bonds):
     return first
 
 
+def dem_slide(run_dir, x0):
+    """Mean x displacement of the DEM beam's particles in the last particle dump before
+    the first break (rigid sliding on the frictionless rollers; the SLA holds x)."""
+    files = sorted(Path(run_dir).glob("dump.particles.*"), key=lambda p: int(p.suffix[1:]))
+    info, c = bending.load(run_dir)
+    first = c["step"][np.argmax(c["broken"] > 0)] if c["broken"].max() > 0 else c["step"][-1]
+    before = [f for f in files if int(f.suffix[1:]) < first]
+    if not before:
+        return None
+    step, cols, arr = read_dump_snapshots(before[-1])[-1]
+    pos = np.zeros_like(x0)
+    pos[arr[:, 0].astype(int) - 1] = arr[:, 2:5]
+    return float(np.mean(pos[:, 0] - x0[:, 0]))
+
+
 def dem_summary(run_dir, bonds):
     res = bending.analyse(run_dir)
     info, c = bending.load(run_dir)
@@ -98,7 +113,10 @@ def compare(data, run_dir, log):
     v = info["vars"]
     sla = strength.bending_strength(x, r, bonds, v["Eb"], v["nub"], v["Db"], v["sigma"],
                                     v["sigmat"], span, roller_radius=v["rroller"],
-                                    center=center, load_offset=load_offset)
+                                    center=center, load_offset=load_offset,
+                                    anchor_travel=info["static_hertz"]["travel"])
+    if info.get("anchor") and sla["anchors"] != info["static_hertz"]["anchors"]:
+        raise RuntimeError(f"anchors differ: SLA {sla['anchors']}, DEM {info['static_hertz']['anchors']}")
     dem = dem_summary(run_dir, bonds)
     # same rollers?
     xs = [sla["support_x"][0], sla["support_x"][1], sla["load_x"][0], sla["load_x"][1]]
@@ -119,6 +137,7 @@ def compare(data, run_dir, log):
         return dict(x=float(mid[b, 0]), face=float((mid[b, 2] - zlo) / h),
                     zone="moment zone" if lx[0] <= mid[b, 0] <= lx[1] else "shear span")
     out = dict(data=str(data), run=str(run_dir), particles=len(x), bonds=len(bonds),
+               anchored=bool(info.get("anchor")), slide_x=dem_slide(run_dir, x),
                roller_dx=roller_dx, sla={k: sla[k] for k in (
                    "F_max", "d_at_peak", "d_rows_at_peak", "strength", "broken_at_peak",
                    "stop", "seconds", "first_cracks")},
@@ -144,8 +163,8 @@ def table(rows):
     lines = ["| beam | particles / bonds | F_max DEM / SLA (mN) | diff | travel at peak DEM / SLA (µm) "
              "| diff | rows' deflection at peak DEM / SLA (µm) | diff | first break DEM / SLA (mN) "
              "| strength DEM / SLA (MPa) | DEM F.max() (mN) | broken at peak DEM / SLA | first bond same | overlap to peak "
-             "| quasi-static | DEM wall (s) | SLA (s) |",
-             "|" + "---|" * 17]
+             "| quasi-static | DEM slide before 1st break (µm) | DEM wall (s) | SLA (s) |",
+             "|" + "---|" * 18]
     for rw in rows:
         s, d = rw["sla"], rw["dem"]
         fb = (f"{d['F_first_break'] * 1e3:.2f} / {s['F_first_break'] * 1e3:.2f}"
@@ -159,6 +178,7 @@ def table(rows):
             f"{pct(s['d_rows_at_peak'], d['d_rows_at_peak'])} | {fb} | {st} / {s['strength'] / 1e6:.1f} | {d['F_max_raw'] * 1e3:.1f} | "
             f"{d['broken_at_peak']} / {s['broken_at_peak']} | {'yes' if rw['same_first_bond'] else 'no'} | "
             f"{rw['overlap_to_peak']:.2f} | {'yes' if d['quasi_static'] else 'NO'} | "
+            f"{(rw['slide_x'] or 0) * 1e6:+.2f} | "
             f"{d['wall_seconds'] or 0:.0f} | {s['seconds']:.2f} |")
     return "\n".join(lines)
 
@@ -172,6 +192,9 @@ def main(argv=None):
     p.add_argument("--deflection", type=float, default=2e-5)
     p.add_argument("--dumps", type=int, default=200)
     p.add_argument("--np", type=int, default=2)
+    p.add_argument("--anchor", action="store_true",
+                   help="DEM with `bpm bend --anchor` (the static solver's two anchor particles "
+                        "held in x, y: no rigid sliding on the frictionless rollers)")
     p.add_argument("--table", default=None, help="write the markdown table to this file")
     a = p.parse_args(argv)
     out = Path(a.out)
@@ -188,17 +211,17 @@ def main(argv=None):
                 sh([BPM, "generate", "--params", str(ROOT / "inputs" / f"sample_{sample}.json"),
                     "--out", str(data), "--summary", str(out / f"beam_{tag}.json"), "--flat-faces",
                     "--scale", *map(str, a.scale), "--seed", str(seed), "--quiet"], out / f"gen_{tag}.log")
-            run = out / f"dem_{tag}"
+            run = out / (f"dem_{tag}" + ("_anchored" if a.anchor else ""))
             if not (run / "result.json").exists():
                 log(f"{tag}: DEM run ...")
                 wall = sh([BPM, "bend", "--data", str(data), "--out", str(run), "--deflection",
-                           str(a.deflection), "--dumps", str(a.dumps), "--np", str(a.np), "--quiet"],
-                          out / f"dem_{tag}.log")
+                           str(a.deflection), "--dumps", str(a.dumps), "--np", str(a.np), "--quiet"]
+                          + (["--anchor"] if a.anchor else []), out / f"{run.name}.log")
                 log(f"{tag}: DEM {wall:.0f} s")
             row = compare(data, run, log)
-            row["label"] = f"{sample} % seed {seed}"
+            row["label"] = f"{sample} % seed {seed}" + (", anchored" if a.anchor else "")
             rows.append(row)
-            (out / f"compare_{tag}.json").write_text(json.dumps(row, indent=2, default=float))
+            (out / f"compare_{run.name}.json").write_text(json.dumps(row, indent=2, default=float))
     text = table(rows)
     print(text)
     if a.table:

@@ -464,7 +464,7 @@ def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sig
                                 span, roller_radius=TABLE1.roller_radius, load_offset=None,
                                 center=None, drop_fraction=0.6, max_breaks=None,
                                 max_travel=None, tie_tol=1e-6, tol=1e-9, hertz_c=None,
-                                residual=1e-6, progress=None):
+                                residual=1e-6, anchor_travel=None, progress=None):
     """Four-point bending to failure by the SLA on the DEM's rollers.
 
     pairs (M,2), blocks (M,12,12): every stiffness block of the network
@@ -481,12 +481,18 @@ def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sig
     particles' b, h, as bending.analyse), the break sequence (bond, x, y, z,
     mode, load at break; zone: moment zone / shear span, face: position
     through the depth, 0 = bottom (tension) face, 1 = top), and the first
-    cracks' summary."""
+    cracks' summary.
+
+    anchor_travel: the anchors (static.roller_anchors: two particles that hold
+    the rigid x, y and turn-about-z modes the frictionless rollers leave free)
+    are chosen farther than 2 anchor_travel + 2 mean radii from every roller
+    (default 2 % of the span; pass the DEM run's travel to hold the same
+    particles as `bpm bend --anchor`)."""
     t0 = time.perf_counter()
     x, r = np.asarray(x, float), np.asarray(r, float)
     pairs = np.asarray(pairs, int)
     loading = HertzBending(x, r, pairs, blocks, span, roller_radius, load_offset, center,
-                           hertz_c, residual=residual)
+                           hertz_c, travel_scale=anchor_travel, residual=residual)
     setup = time.perf_counter() - t0
     res = sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma_n,
                               sigma_t, d_start=1e-3 * span, drop_fraction=drop_fraction,
@@ -508,7 +514,8 @@ def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sig
                load_x=[xr["load1"], xr["load2"]], particles=len(x),
                breakable=int(np.sum(np.asarray(breakable, bool) * np.ones(len(pairs), bool))),
                pairs=len(pairs), solves=loading.model.solves,
-               factor_seconds=loading.model.factor_seconds, setup_seconds=setup)
+               factor_seconds=loading.model.factor_seconds, setup_seconds=setup,
+               anchors=[int(loading.anchors[0]), int(loading.anchors[1])])
     if st:
         k = int(np.argmax(curve["F"]))
         out.update(F_max=float(curve["F"][k]), d_at_peak=float(curve["d"][k]),
