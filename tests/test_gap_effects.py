@@ -191,7 +191,10 @@ def test_bond_forces_bending_pattern():
     top = zone & (z > zm + 0.25 * h)
     bottom = zone & (z < zm - 0.25 * h)
     assert np.mean(Fn[top]) < 0 < np.mean(Fn[bottom])
-    assert np.all(np.isfinite(bf["sigma_max"])) and np.all(bf["sigma_max"] >= 0)
+    # the breakage stress (signed axial part + bending, seed eq. 5) is largest on the tension side
+    sig = bf["sigma_max"]
+    assert np.all(np.isfinite(sig)) and np.all(bf["M_b"] >= 0)
+    assert np.mean(sig[bottom]) > np.mean(sig[top]) and np.mean(sig[bottom]) > 0
 
 
 def test_porosity_column_enters_only_the_effects_that_use_it():

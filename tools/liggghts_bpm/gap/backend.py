@@ -34,6 +34,8 @@ modulus_from_load_points = _theory.modulus_from_load_points
 
 # static strength path (sequentially linear analysis)
 network_strength = _strength.network_strength
+bond_loads = _strength.bond_loads
+breakage_stresses = _strength.breakage_stresses
 
 # beam theory (eq. 6 reductions)
 fit_range = _theory.fit_range

@@ -344,24 +344,17 @@ def modulus_from_curve(deflection, F, L, a, b, h):
 
 
 def bond_forces(net, blocks, u):
-    """Per-bond forces of the solution u: centres (x, z), axial force F_n (tension > 0), shear and
-    bending-moment magnitudes, max normal stress |F_n|/A + M_b R/I (the breakage measure)."""
-    i, j = net.bonds[:, 0], net.bonds[:, 1]
-    ue = np.concatenate([u.reshape(-1, 6)[i], u.reshape(-1, 6)[j]], axis=1)
-    fi = -np.einsum("mab,mb->ma", blocks, ue)[:, :6]        # force and torque on i from the bond
-    d = net.x[i] - net.x[j]
-    n = d / np.linalg.norm(d, axis=1)[:, None]
-    Fn = -np.einsum("ma,ma->m", fi[:, :3], n)                # stretched bond pulls i towards j
-    Ft = np.linalg.norm(fi[:, :3] + (-Fn)[:, None] * n, axis=1)
-    Rb = 0.5 * np.minimum(net.D, 2 * np.minimum(net.r[i], net.r[j]))
-    # bending moment at the bond's midpoint: torque on i minus the shear's lever arm, normal part removed
-    Mi = fi[:, 3:] - np.cross(0.5 * d, fi[:, :3])
-    Mb = np.linalg.norm(Mi - np.einsum("ma,ma->m", Mi, n)[:, None] * n, axis=1)
-    A, I = np.pi * Rb ** 2, np.pi * Rb ** 4 / 4
-    mid = 0.5 * (net.x[i] + net.x[j])
-    out = dict(x=mid[:, 0], z=mid[:, 2], y=mid[:, 1], F_n=Fn, F_t=Ft, M_b=Mb,
-               sigma_max=np.abs(Fn) / A + Mb * Rb / I)
-    return {k: v.astype(np.float32) for k, v in out.items()}     # for maps: halves the disk cache
+    """Per-bond forces of the solution u for the maps: centres (x, z), axial force F_n (tension > 0), shear
+    force and bending-moment magnitudes, and the breakage stress sigma = F_n/A + M_b R/I (signed axial part,
+    seed eq. 5) -- the loads and stresses of the static strength path (strength.bond_loads and
+    breakage_stresses: the DEM kernel's definitions, the moment taken at the bond's midpoint)."""
+    ld = backend.bond_loads(net.x, net.bonds, blocks, u)
+    Rb = 0.5 * np.minimum(net.D, 2 * np.minimum(net.r[net.bonds[:, 0]], net.r[net.bonds[:, 1]]))
+    sigma, _ = backend.breakage_stresses(ld["N"], ld["Ft"], ld["Mt"], ld["Mn"], Rb)
+    mid = 0.5 * (net.x[net.bonds[:, 0]] + net.x[net.bonds[:, 1]])
+    out = dict(x=mid[:, 0], z=mid[:, 2], y=mid[:, 1], F_n=ld["N"], F_t=ld["Ft"], M_b=ld["Mt"],
+               sigma_max=sigma)
+    return {k: np.asarray(v).astype(np.float32) for k, v in out.items()}     # for maps: halves the disk cache
 
 
 # --------------------------------------------------------------------------- simulate
