@@ -641,12 +641,20 @@ def test_in_deck_generation_of_a_tiny_beam(exe, tmp_path):
     # all four size fractions are there
     sizes = np.unique(np.round(2 * d["radii"] * 1e6))
     assert list(sizes) == [20, 26, 32, 40]
-    # bonds inside the gap window of the deck (-2 um .. 10 um), no duplicates,
+    # compacted between flat walls on the four long faces (y = 0, b and
+    # z = 0, h): every particle inside them up to its Hertz overlap with a
+    # wall; the ends (x) are cut, particles protrude there
+    x, r = d["positions"], d["radii"]
+    for axis in (1, 2):
+        pen = np.r_[r - x[:, axis], x[:, axis] + r - beam[axis]]
+        assert pen.max() < 0.25 * 2 * r.min(), (axis, pen.max())
+    assert np.min(x[:, 0] - r) < -0.5 * r.min() or np.max(x[:, 0] + r) > beam[0] + 0.5 * r.min()
+    # bonds inside the gap window of the deck (-4 um .. 10 um), no duplicates,
     # every particle bonded into one network (connect yes)
     b = d["bonds"]
     gap = (np.linalg.norm(d["positions"][b[:, 0]] - d["positions"][b[:, 1]], axis=1)
            - d["radii"][b[:, 0]] - d["radii"][b[:, 1]])
-    assert gap.min() >= -2e-6 and gap.max() <= 10e-6
+    assert gap.min() >= -4e-6 and gap.max() <= 10e-6
     assert len({tuple(p) for p in np.sort(b, axis=1)}) == len(b)
     assert np.bincount(b.ravel(), minlength=n).min() >= 1
     assert "bonded network: 1 connected part" in res.output

@@ -75,6 +75,7 @@ class BendingOptions:
     quiet: bool = False
     timeout: float | None = None
     section: str | None = None          # b, h of eq. (6): None = nominal when the beam carries it
+    nominal: tuple | None = None        # the beam's nominal (b, h); None: from its geometry
 
 
 class MissingGeometry(ValueError):
@@ -128,7 +129,9 @@ def beam_setup(dat, o):
 def nominal_section(dat, o):
     """The beam's nominal (b, h): width and height of its bending geometry
     (data file bpm-geometry lines, BendingOptions.geometry or the summary),
-    or None when it carries none."""
+    or None when it carries none; BendingOptions.nominal overrides it."""
+    if o.nominal:
+        return tuple(float(v) for v in o.nominal)
     try:
         g = beam_geometry(dat, o.geometry, o.summary, o.data)
     except MissingGeometry:

@@ -159,7 +159,7 @@ def cmd_static(a):
         extra = dict(travel=a.travel, steps=a.steps)
         if not a.quiet:
             extra["progress"] = step_printer("load step")
-    nominal = nominal_section_of(dat, a)
+    nominal = tuple(a.nominal) if a.nominal else nominal_section_of(dat, a)
     res = static.four_point_bending(dat["positions"], dat["radii"], dat["bonds"], bond.E_b,
                                     bond.nu_b, bond.D_b, span, a.length, rr,
                                     center=center, load_offset=load_offset,
@@ -378,6 +378,9 @@ def build_parser():
     p.add_argument("--travel", type=float, default=None,
                    help="hertz: upper roller travel (m), default 0.5 %% of the span")
     p.add_argument("--steps", type=int, default=80, help="hertz: load steps")
+    p.add_argument("--nominal", type=float, nargs=2, metavar=("B", "H"), default=None,
+                   help="the beam's nominal section b h (m), e.g. an in-deck beam's walls "
+                        "(in.generate_beam: b h x scale); default the beam's geometry")
     p.add_argument("--section", choices=("nominal", "measured"), default=None,
                    help="b, h of eq. (6): the beam's nominal section (the walls; what a caliper "
                         "measures) or the particles' extents; default nominal when the beam "
@@ -429,6 +432,9 @@ def build_parser():
                    help="b, h of eq. (6): the beam's nominal section (the walls; what a caliper "
                         "measures) or the particles' extents; default nominal when the beam "
                         "carries it (generator beams), else measured")
+    p.add_argument("--nominal", type=float, nargs=2, metavar=("B", "H"), default=None,
+                   help="the beam's nominal section b h (m), e.g. an in-deck beam's walls "
+                        "(in.generate_beam: b h x scale); default the beam's geometry")
     p.add_argument("--np", type=int, default=2, help="MPI ranks")
     p.add_argument("--dt", type=float, default=None, help="time step (default: stable estimate)")
     p.add_argument("--points", type=int, default=400, help="curve points")
