@@ -14,13 +14,11 @@ in one LIGGGHTS run, on 2 MPI ranks.
   reads), also with 'source python' on a generator file;
 * bad input stops with a clear error.
 
-The small beam is 0.8 x 0.17 x 0.17 mm (about 1430 particles, span
-0.674 mm, the deck's span for this length): about six particles across, so
-the moduli of single seeds scatter by 10-30 % rather than by a factor of two
-as on the Table 1 beam at scale 0.4 (about 3.5 particles across; the Python
-generator's periodic packing needs sides of at least 2 (d_max + 0.2 r_mean)
-= 85 um, i.e. scale >= 0.37). BPM_DRIVER=path runs another build of the
-driver."""
+The small beam is the issue-11 case, the Table 1 beam at scale 0.4
+(1.708 x 0.1024 x 0.094 mm, about 1020 particles, span 1.44 mm; the
+Python generator's periodic packing needs sides of at least
+2 (d_max + 0.2 r_mean) = 85 um, i.e. scale >= 0.37). BPM_DRIVER=path runs
+another build of the driver."""
 import json
 import math
 import re
@@ -39,7 +37,7 @@ from liggghts_bpm import bending, generator, static
 DECK = ROOT / "examples" / "paper" / "in.sample_65.5"
 PHI = 0.655
 TABLE1 = (4.27e-3, 2.56e-4, 2.35e-4)
-BEAM = (0.8e-3, 0.17e-3, 0.17e-3)                   # L, b, h (m)
+BEAM = tuple(0.4 * v for v in TABLE1)               # L, b, h (m): Table 1 at scale 0.4
 SCALE = [a / b for a, b in zip(BEAM, TABLE1)]       # bpm generate --scale SX SY SZ
 SPAN = 3.6e-3 * BEAM[0] / TABLE1[0]                 # the deck's span for this length
 EB, NUB, DB = 6e9, 0.3, 20e-6
