@@ -210,3 +210,23 @@ def test_files_in_report_out(tmp_path):
     for png in saved["figures"].values():
         assert (tmp_path / "out" / png).stat().st_size > 1000 and png in md
     assert "curves.png" in md  # curves given -> the curve comparison is drawn
+
+
+def test_gap_rule_keeps_the_family_wise_error_under_the_null(run):
+    """'There is a gap' = omnibus chi2 at alpha/2 or an effect's LR test at alpha/(2 n): on no-effect experiments
+    (the fake's seed and specimen scatter) it fires at most at the rate alpha (binomial bound for 40 twins)."""
+    fired = sum(run([], 100 + k)[2].tests["gap"]["significant"] for k in range(40))
+    assert fired <= stats.binom.isf(0.001, 40, inference.ALPHA)
+
+
+def test_a_trend_too_weak_for_the_omnibus_test_is_found_by_its_effect(run):
+    """A linear trend in ln E across the held-out compositions: the omnibus chi2 (4 dof) misses it at alpha/2, the
+    trend effect's likelihood-ratio test (1 dof) does not -- the gap is found and named."""
+    for seed in range(40, 60):
+        exp, tables, d = run([("trend", 1.5)], seed, cv=0.04)
+        g = d.tests["gap"]
+        if not g["omnibus_significant"] and g["significant"]:
+            assert g["by_effect_lr"] and d.verdict in ("trend", "ambiguous")
+            assert "trend" in ([d.verdict] + d.candidates)
+            return
+    pytest.fail("no twin of the weak trend where only the effect's LR test finds the gap")

@@ -548,7 +548,11 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
     base_pred = {q.name: base.predict(fb, q) for q in base.quantities}
     base_ho, _ = base.held_out()
     base_ho_chi2 = float(sum((base_ho[q.name][1] ** 2).sum() for q in base.verdict_quantities()))
-    gap_significant = p_gap < alpha
+    # "there is a gap": the omnibus chi2 of the held-out residuals at alpha/2, or (below) any identifiable
+    # effect's likelihood-ratio test against the baseline at alpha/(2 n): the library's directions are
+    # where a gap of a known shape shows first (a trend over four compositions is weak in the omnibus
+    # test). Family-wise error under "no gap" <= alpha/2 + n alpha/(2 n) = alpha.
+    omnibus_significant = p_gap < 0.5 * alpha
 
     m0, v0 = base.MV["E"]
     shape = residual_shape(cu, Eq.y, Eq.s2, m0[0], v0[0], alpha)
@@ -562,7 +566,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         info = infos[name]
         families[name] = ModelFamily(table, quantities, cal, pred, baseline_value=float(info.baseline_value))
     n_ident = sum(not infos[n].scales_uniformly for n in families)
-    alpha_effect = alpha / max(n_ident, 1)  # Bonferroni over the effects that may be chosen
+    alpha_effect = 0.5 * alpha / max(n_ident, 1)  # Bonferroni over the effects that may be chosen
     for name, fam in families.items():
         info = infos[name]
         f = fam.fit()
@@ -592,8 +596,8 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
             row["heldout_rms_strength_after"] = float(rms(ho["strength"][0]))
         pooled = np.concatenate([ho[q.name][0] for q in fam.verdict_quantities()])
         row["heldout_rms_pooled_after"] = float(rms(pooled))
-        row["significantly_better"] = bool(identifiable and gap_significant and p_lr < alpha_effect
-                                           and ho_chi2 < base_ho_chi2)
+        row["lr_significant"] = bool(identifiable and p_lr < alpha_effect)
+        row["heldout_better"] = bool(ho_chi2 < base_ho_chi2)
         row["weak"] = bool(identifiable and float(shape_chi.max()) <= threshold_shape)
         if not identifiable:
             absorbed.append(dict(effect=name, reason="not identifiable from moduli alone: calibration absorbs "
@@ -607,6 +611,9 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
                                                  f"resolves",
                              separating_measurement=info.separating_measurement))
         rows.append(row)
+    gap_significant = omnibus_significant or any(r["lr_significant"] for r in rows)
+    for r in rows:
+        r["significantly_better"] = bool(gap_significant and r["lr_significant"] and r["heldout_better"])
     rows.sort(key=lambda r: (not r["significantly_better"], not r["identifiable"], r["heldout_rms_pooled_after"]))
     for rank, r in enumerate(rows, 1):
         r["rank"] = rank
@@ -683,7 +690,10 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         candidates=candidates if verdict == "ambiguous" else ([chosen] if chosen else []),
         next_measurement=nxt, ranking=rows, gap_before=gap_before, gap_after=gap_after, per_composition=per,
         absorbed=absorbed, weak=weak, shape=shape,
-        tests=dict(gap=dict(chi2=base_chi2, dof=dof, p_value=p_gap, significant=gap_significant, alpha=alpha),
+        tests=dict(gap=dict(chi2=base_chi2, dof=dof, p_value=p_gap, significant=gap_significant, alpha=alpha,
+                            omnibus_alpha=0.5 * alpha, omnibus_significant=omnibus_significant,
+                            by_effect_lr=bool(gap_significant and not omnibus_significant),
+                            rule="omnibus chi2 p < alpha/2, or an identifiable effect's LR p < alpha/(2 n)"),
                    effect_alpha=alpha_effect, separation=separation, separation_alpha=ALPHA_SEPARATE,
                    heldout_chi2_baseline=base_ho_chi2),
         two_effects=two, curves=None, calibration=calib, notes=notes)

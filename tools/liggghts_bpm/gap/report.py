@@ -248,7 +248,8 @@ def verdict_sentence(d):
     if v == "none":
         if d["tests"]["gap"]["significant"]:
             return ("**Verdict: none.** The calibrated baseline misses the held-out compositions significantly "
-                    f"(held-out RMS error {_pct(gb['rms'])}, chi2 p = {d['tests']['gap']['p_value']:.2g}), but no "
+                    f"(held-out RMS error {_pct(gb['rms'])}, omnibus chi2 p = {d['tests']['gap']['p_value']:.2g}), "
+                    "but no "
                     "effect of the library closes the gap significantly on held-out compositions.")
         return ("**Verdict: none.** The calibrated baseline predicts the other compositions within the scatter "
                 f"of the seeds and specimens (held-out RMS error {_pct(gb['rms'])} ± {_pct(gb['std'])}, "
@@ -269,8 +270,10 @@ def write_markdown(d, out_dir, figures):
           f"Calibration: {', '.join(d['calibration']['calibrate'])} at "
           f"{', '.join(f'{100 * c:.1f}' for c in d['calibration']['calibrate_at'])} vol.% Cu (level factor "
           f"{d['calibration']['E_level_factor']:.4g} on the simulated E). Gap test on the predicted compositions: "
-          f"chi2 = {g['chi2']:.2f} on {g['dof']} dof, p = {g['p_value']:.3g} "
-          f"({'significant' if g['significant'] else 'not significant'} at {g['alpha']}).", "",
+          f"chi2 = {g['chi2']:.2f} on {g['dof']} dof, p = {g['p_value']:.3g}; the gap is "
+          f"{'significant' if g['significant'] else 'not significant'} at {g['alpha']} "
+          f"({g.get('rule', 'omnibus chi2')}"
+          f"{': found by an effect of the library' if g.get('by_effect_lr') else ''}).", "",
           f"Shape of ln(E_exp/E_sim) against Cu: **{d['shape']['label']}** "
           f"(slope {d['shape']['slope_per_unit_cu'] / 100:+.3f} per vol.%; lowest AIC at degree "
           f"{d['shape']['best_aic_degree']}).", ""]

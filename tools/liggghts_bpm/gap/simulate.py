@@ -259,18 +259,28 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True, wa
     base = np.concatenate([geo[k]["rows"] for k in names])
     _, _, fixed = backend.roller_anchors(x, r, geo, rollers, roller_radius, travel)
     model = backend.HertzSupports(K, x, r, rollers, roller_radius, c, fixed, base, outputs)
-    rows = []
-    for d in travel * np.arange(steps + 1) / steps:
-        sol = model.solve(d)
-        fz = sol["contacts"]["f"][:, 1]
-        up_roll = model.pairs[:, 1] >= 2
-        rows.append([d, -fz[up_roll].sum(), *sol["outputs"]])
-    cur = np.array(rows)
-    droll, F = cur[:, 0], cur[:, 1]
+    def load_steps(travels):
+        rows = []
+        for d in travels:
+            sol = model.solve(d)
+            fz = sol["contacts"]["f"][:, 1]
+            up_roll = model.pairs[:, 1] >= 2
+            rows.append([d, -fz[up_roll].sum(), *sol["outputs"]])
+        return np.array(rows), sol
+
+    cur, sol = load_steps(travel * np.arange(steps + 1) / steps)
+    F = cur[:, 1]
     # preload (toe compensation, as testing standards do): with one or two particles per roller the
     # unloaded beam can rock on its frictionless supports at no force; the curve starts at the first
     # step that carries PRELOAD of the final load, deflections measured from there
     k0 = int(np.argmax(F >= PRELOAD * F[-1]))
+    if k0 > steps // 2:
+        # the rollers engaged late (a beam that rocks a long way): the same number of steps again over
+        # the travel from the last unloaded step, so that the linear range keeps enough points
+        cur, sol = load_steps(cur[k0 - 1, 0] + (travel - cur[k0 - 1, 0]) * np.arange(steps + 1) / steps)
+        F = cur[:, 1]
+        k0 = int(np.argmax(F >= PRELOAD * F[-1]))
+    droll = cur[:, 0]
     cur, droll, F = cur[k0:], droll[k0:], F[k0:]
     z = cur[:, 2:6] - cur[0, 2:6]
     d_rows = 0.5 * (z[:, 0] + z[:, 1]) - 0.5 * (z[:, 2] + z[:, 3])
