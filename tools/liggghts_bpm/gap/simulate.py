@@ -270,6 +270,16 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True, wa
 
     cur, sol = load_steps(travel * np.arange(steps + 1) / steps)
     F = cur[:, 1]
+    for _ in range(3):
+        if F[-1] > 0:
+            break
+        # no load at the end of the travel: the load rollers have not reached the beam (its top row under
+        # them lies lower than the roller placement assumed): four times the travel
+        travel *= 4.0
+        cur, sol = load_steps(travel * np.arange(steps + 1) / steps)
+        F = cur[:, 1]
+    if not F[-1] > 0:
+        raise RuntimeError(f"four-point bending: the rollers carry no load up to a travel of {travel:.3g} m")
     # preload (toe compensation, as testing standards do): with one or two particles per roller the
     # unloaded beam can rock on its frictionless supports at no force; the curve starts at the first
     # step that carries PRELOAD of the final load, deflections measured from there
@@ -460,10 +470,15 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
 # --------------------------------------------------------------------------- batches on several cores
 
 def _run_group(args):
-    campaign, cache_dir, group = args
+    campaign, cache_dir, group, skip_failures = args
     out = []
     for idx, (cu, po, effect, value, seed, kw) in group:
-        out.append((idx, simulate(cu, po, effect, value, seed, campaign, cache_dir=cache_dir, **kw)))
+        try:
+            out.append((idx, simulate(cu, po, effect, value, seed, campaign, cache_dir=cache_dir, **kw)))
+        except RuntimeError:            # a packing the rollers cannot load (twins take a spare one)
+            if not skip_failures:
+                raise
+            out.append((idx, None))
     return out
 
 
@@ -473,7 +488,7 @@ def _size_prerequisite(args):
     return True
 
 
-def simulate_batch(requests, campaign, cache_dir=None, processes=2):
+def simulate_batch(requests, campaign, cache_dir=None, processes=2, skip_failures=False):
     """simulate() for many requests (tuples (cu, porosity, effect, value, seed[, kwargs dict])) on
     `processes` worker processes; returns the SimPoints in request order. Requests are grouped by
     (composition, seed) so that each beam is generated once; the size effect's larger beams are solved
@@ -485,7 +500,7 @@ def simulate_batch(requests, campaign, cache_dir=None, processes=2):
         kw = dict(r[5]) if len(r) > 5 else {}
         reqs.append((k, (float(r[0]), float(r[1]), r[2], r[3], int(r[4]), kw)))
     if processes <= 1 or len(reqs) < 2:
-        return [p for _, p in sorted(_run_group((campaign, cache_dir, reqs)), key=lambda t: t[0])]
+        return [p for _, p in sorted(_run_group((campaign, cache_dir, reqs, skip_failures)), key=lambda t: t[0])]
     import multiprocessing as mp
     groups = {}
     for k, r in reqs:
@@ -502,6 +517,6 @@ def simulate_batch(requests, campaign, cache_dir=None, processes=2):
     with ctx.Pool(processes) as pool:
         if pre and cache_dir is not None:
             pool.map(_size_prerequisite, pre, chunksize=1)
-        results = pool.map(_run_group, [(campaign, cache_dir, g) for g in order], chunksize=1)
+        results = pool.map(_run_group, [(campaign, cache_dir, g, skip_failures) for g in order], chunksize=1)
     flat = sorted((t for grp in results for t in grp), key=lambda t: t[0])
     return [p for _, p in flat]

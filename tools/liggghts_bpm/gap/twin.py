@@ -39,6 +39,7 @@ TOTAL_CV_RANGE = (0.03, 0.08)          # issue 10: realistic specimen scatter
 PACKING_CV = 0.05                      # the simulator's packing scatter of E at the default scale (3-7 %, measured)
 STRENGTH_SIGMA_RANGE = (0.04, 0.10)
 MAX_SPECIMENS = 5
+SPARE_PACKINGS = 2
 PORE_POROSITY_RANGE = (0.02, 0.12)
 
 
@@ -74,16 +75,46 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
     for cu in compositions:
         porosity = float(np.round(rng.uniform(*PORE_POROSITY_RANGE), 4)) if effect == "pores" else 0.05
         plan.append((cu, porosity, int(rng.integers(3, 6))))
-    requests = [(cu, po, effect, magnitude, s, dict(want_curve=(k == 0)))
-                for cu, po, n in plan for k, s in enumerate(seeds[:n])]
-    if processes > 1:
-        all_points = simulate_batch(requests, twin_campaign, cache_dir=cache_dir, processes=processes)
-    else:
-        all_points = [simulate(*r[:5], twin_campaign, cache_dir=cache_dir, **r[5]) for r in requests]
+    # n specimens per composition from the packings in turn; where a packing cannot be loaded by the rollers
+    # (simulate raises), the next of SPARE_PACKINGS spare packings takes its place
+    spare = twin_seeds(seed if packing_seed is None else packing_seed, MAX_SPECIMENS + SPARE_PACKINGS)
+
+    def run(requests):
+        if processes > 1:
+            return simulate_batch(requests, twin_campaign, cache_dir=cache_dir, processes=processes,
+                                  skip_failures=True)
+        out = []
+        for r in requests:
+            try:
+                out.append(simulate(*r[:5], twin_campaign, cache_dir=cache_dir, **r[5]))
+            except RuntimeError:
+                out.append(None)
+        return out
+    got = [[] for _ in plan]
+    tried = [0] * len(plan)
+    for _ in range(SPARE_PACKINGS + 1):
+        want = [(ci, spare[tried[ci] + k]) for ci, (cu, po, n) in enumerate(plan)
+                for k in range(n - len(got[ci])) if tried[ci] + k < len(spare)]
+        if not want:
+            break
+        pts = run([(plan[ci][0], plan[ci][1], effect, magnitude, sd, dict(want_curve=True)) for ci, sd in want])
+        for (ci, sd), p in zip(want, pts):
+            tried[ci] += 1
+            if p is not None:
+                got[ci].append(p)
+    all_points = []
+    for ci, (cu, po, n) in enumerate(plan):
+        if len(got[ci]) < n:
+            raise RuntimeError(f"twin: fewer than {n} packings the rollers can load at {cu:g}")
+        all_points += got[ci][:n]
     rows, truth, k0 = [], [], 0
     for ci, (cu, porosity, n) in enumerate(plan):
         points, k0 = all_points[k0:k0 + n], k0 + n
-        factors = np.exp(sigma * rng.standard_normal(n))
+        # the specimen factor tops the packings' own scatter up to the twin's CV target (a measurement
+        # effect such as compliance can hide the packing scatter: its factor is then the whole CV)
+        cv_pack = float(np.std([p.E for p in points], ddof=1) / np.mean([p.E for p in points]))
+        s_spec = float(np.sqrt(max(cv_target ** 2 - cv_pack ** 2, 0.01 ** 2)))
+        factors = np.exp(s_spec * rng.standard_normal(n))
         E_mean = float(np.mean([p.E for p in points]))
         E_spec = np.array([p.E for p in points]) * factors * level
         d, F = points[0].curve
