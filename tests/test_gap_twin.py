@@ -55,8 +55,9 @@ def test_shipped_twins_and_answers():
         for r, t in zip(rows, a["compositions"]):
             # the twin's mean is the level times its packings' mean, up to the specimen factors (lognormal,
             # log-std specimen_sigma: the mean of n within ~4 sigma/sqrt(n))
-            se = a["specimen_sigma"] / np.sqrt(int(r["n"]))
-            assert abs(np.log(float(r["E_GPa"]) / t["E_true_GPa"])) < 4 * se + 0.5 * a["specimen_sigma"] ** 2
+            s_spec = t["specimen_sigma"]         # this composition's specimen factor (tops up its packing CV)
+            se = s_spec / np.sqrt(int(r["n"]))
+            assert abs(np.log(float(r["E_GPa"]) / t["E_true_GPa"])) < 4 * se + 0.5 * s_spec ** 2
             assert t["E_true_GPa"] == pytest.approx(t["E_model_GPa"] * a["level"])
             se_s = a["strength_specimen_sigma"] / np.sqrt(int(r["n"]))
             assert abs(np.log(float(r["strength_MPa"]) / t["strength_true_MPa"])) < 4 * se_s + \

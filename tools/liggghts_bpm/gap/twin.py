@@ -123,7 +123,8 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
         write_curve(out_csv.parent / curve_name, d, F * (E_spec[0] / points[0].E))
         row = dict(cu_vol_frac=cu, porosity=porosity, E_GPa=E_spec.mean() / 1e9,
                    E_std_GPa=E_spec.std(ddof=1) / 1e9, n=n, curve_file=curve_name)
-        t = dict(cu_vol_frac=cu, porosity=porosity, E_model_GPa=E_mean / 1e9, E_true_GPa=E_mean * level / 1e9)
+        t = dict(cu_vol_frac=cu, porosity=porosity, E_model_GPa=E_mean / 1e9, E_true_GPa=E_mean * level / 1e9,
+                 specimen_sigma=s_spec, packing_cv=cv_pack)
         if all(p.strength is not None for p in points):
             S_spec = np.array([p.strength for p in points]) * np.exp(sigma_s * rng.standard_normal(n)) * level_s
             row.update(strength_MPa=S_spec.mean() / 1e6, strength_std_MPa=S_spec.std(ddof=1) / 1e6)
