@@ -374,6 +374,17 @@ def add_samples_args(p, out, bond_note):
     p.add_argument("--experiment", default=None, help="CSV: vol_percent,E_Pa[,error_Pa]")
 
 
+def add_section_arguments(p):
+    """--nominal B H and --section: which b, h enter eq. (6) (bpm static, bpm bend)."""
+    p.add_argument("--nominal", type=float, nargs=2, metavar=("B", "H"), default=None,
+                   help="the beam's nominal section b h (m), e.g. an in-deck beam's walls "
+                        "(in.generate_beam: b h x scale); default the beam's geometry")
+    p.add_argument("--section", choices=("nominal", "measured"), default=None,
+                   help="b, h of eq. (6): the beam's nominal section (the walls; what a caliper "
+                        "measures) or the particles' extents; default nominal when the beam "
+                        "carries it (generator beams), else measured")
+
+
 def build_parser():
     ap = argparse.ArgumentParser(prog="bpm", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -428,13 +439,7 @@ def build_parser():
     p.add_argument("--travel", type=float, default=None,
                    help="hertz: upper roller travel (m), default 0.5 %% of the span")
     p.add_argument("--steps", type=int, default=80, help="hertz: load steps")
-    p.add_argument("--nominal", type=float, nargs=2, metavar=("B", "H"), default=None,
-                   help="the beam's nominal section b h (m), e.g. an in-deck beam's walls "
-                        "(in.generate_beam: b h x scale); default the beam's geometry")
-    p.add_argument("--section", choices=("nominal", "measured"), default=None,
-                   help="b, h of eq. (6): the beam's nominal section (the walls; what a caliper "
-                        "measures) or the particles' extents; default nominal when the beam "
-                        "carries it (generator beams), else measured")
+    add_section_arguments(p)
 
     p = command(sub, "bend", cmd_bend,
                     help="DEM four-point bending run (LIGGGHTS under mpirun) and its analysis",
@@ -478,13 +483,7 @@ def build_parser():
     p.add_argument("--prepare-only", action="store_true",
                    help="write the run directory (data, decks, run.json with the "
                         "LIGGGHTS command) and stop")
-    p.add_argument("--section", choices=("nominal", "measured"), default=None,
-                   help="b, h of eq. (6): the beam's nominal section (the walls; what a caliper "
-                        "measures) or the particles' extents; default nominal when the beam "
-                        "carries it (generator beams), else measured")
-    p.add_argument("--nominal", type=float, nargs=2, metavar=("B", "H"), default=None,
-                   help="the beam's nominal section b h (m), e.g. an in-deck beam's walls "
-                        "(in.generate_beam: b h x scale); default the beam's geometry")
+    add_section_arguments(p)
     p.add_argument("--np", type=int, default=2, help="MPI ranks")
     p.add_argument("--dt", type=float, default=None, help="time step (default: stable estimate)")
     p.add_argument("--points", type=int, default=400, help="curve points")
