@@ -382,6 +382,53 @@ inline void batch_forces(BondBatch &b, const BatchFrame &f, const double *Fn,
   }
 }
 
+#if defined(__GNUC__)
+#define BPM_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define BPM_ALWAYS_INLINE inline
+#endif
+
+/* ---------------------------------------------------------------------
+   the elastic step every law starts from: the frame, the spring normal
+   force F_n = E A (L - L0)/L0 and, with increment, the rotated and
+   incremented shear force and moments (history advanced); the caller
+   pads the batch first (its own pad(): a law's lanes too)
+------------------------------------------------------------------------ */
+BPM_ALWAYS_INLINE void batch_elastic_step(BondBatch &b, const BondOptions &opt, double dt,
+                                          bool increment, BatchFrame &f, double *Fn)
+{
+  batch_frame(b, opt, f);
+  batch_normal_force(f, b.E, Fn);
+  if (increment) {
+    alignas(64) BatchRotation rot;
+    if (opt.rotation_mode == ROTATION_OBJECTIVE) batch_rotation(b, f, dt, rot);
+    batch_rotate_arm(b, f, opt, rot, dt, b.Ft, b.Mt, b.Mn);
+    alignas(64) Lanes step;
+    for (int k = 0; k < BATCH_SIZE; k++) step[k] = dt;
+    batch_increment(f, b.E, b.G, step, opt.rotation_mode == ROTATION_OBJECTIVE,
+                    b.Ft, b.Mt, b.Mn);
+    batch_advance(b);
+  }
+}
+
+/* ---------------------------------------------------------------------
+   the rest of a step from the total loads (Fn, Ft, Mt, Mn): breakage test
+   and stresses, the springs' energy, damping, forces and torques
+------------------------------------------------------------------------ */
+BPM_ALWAYS_INLINE void batch_finish(BondBatch &b, const BondOptions &opt, unsigned want,
+                                    bool increment, BatchFrame &f, const double *Fn,
+                                    const double (*Ft)[BATCH_SIZE], const double (*Mt)[BATCH_SIZE],
+                                    const double (*Mn)[BATCH_SIZE])
+{
+  const bool report = (want & WANT_STRESS) != 0, test = increment && opt.breakable;
+  if (report || test) batch_stresses(b, f, Fn, Ft, Mt, Mn, report, test);
+  if (want & WANT_ENERGY) batch_arm_energy(b, f, b.E, b.G, NULL, b.Ft, b.Mt, b.Mn, b.energy);
+
+  alignas(64) Lanes3 Fd, Md;
+  batch_damping(b, f, opt, Fd, Md);
+  batch_forces(b, f, Fn, Ft, Mt, Mn, Fd, Md);
+}
+
 /* ---------------------------------------------------------------------
    update_bond for bonds 0..n-1 (musen/elastic).
    increment = true:  rotate and increment the stored loads, test breakage;
@@ -397,28 +444,9 @@ inline void update_batch(BondBatch &b, const BondOptions &opt, double dt, unsign
   if (b.n < 1) return;
   if (b.n < BATCH_SIZE) b.pad();
   alignas(64) BatchFrame f;
-  batch_frame(b, opt, f);
   alignas(64) Lanes Fn;
-  batch_normal_force(f, b.E, Fn);
-
-  if (increment) {
-    alignas(64) BatchRotation rot;
-    if (opt.rotation_mode == ROTATION_OBJECTIVE) batch_rotation(b, f, dt, rot);
-    batch_rotate_arm(b, f, opt, rot, dt, b.Ft, b.Mt, b.Mn);
-    alignas(64) Lanes step;
-    for (int k = 0; k < BATCH_SIZE; k++) step[k] = dt;
-    batch_increment(f, b.E, b.G, step, opt.rotation_mode == ROTATION_OBJECTIVE,
-                    b.Ft, b.Mt, b.Mn);
-    batch_advance(b);
-  }
-
-  const bool report = (want & WANT_STRESS) != 0, test = increment && opt.breakable;
-  if (report || test) batch_stresses(b, f, Fn, b.Ft, b.Mt, b.Mn, report, test);
-  if (want & WANT_ENERGY) batch_arm_energy(b, f, b.E, b.G, NULL, b.Ft, b.Mt, b.Mn, b.energy);
-
-  alignas(64) Lanes3 Fd, Md;
-  batch_damping(b, f, opt, Fd, Md);
-  batch_forces(b, f, Fn, b.Ft, b.Mt, b.Mn, Fd, Md);
+  batch_elastic_step(b, opt, dt, increment, f, Fn);
+  batch_finish(b, opt, want, increment, f, Fn, b.Ft, b.Mt, b.Mn);
 }
 
 } // namespace BPM

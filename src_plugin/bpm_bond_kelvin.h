@@ -47,20 +47,8 @@ inline void update_batch_kelvin(KelvinBatch &b, const BondOptions &opt, double d
   if (b.n < 1) return;
   if (b.n < BATCH_SIZE) b.pad();
   alignas(64) BatchFrame f;
-  batch_frame(b, opt, f);
   alignas(64) Lanes Fn;
-  batch_normal_force(f, b.E, Fn);
-
-  if (increment) {
-    alignas(64) BatchRotation rot;
-    if (opt.rotation_mode == ROTATION_OBJECTIVE) batch_rotation(b, f, dt, rot);
-    batch_rotate_arm(b, f, opt, rot, dt, b.Ft, b.Mt, b.Mn);
-    alignas(64) Lanes step;
-    for (int k = 0; k < BATCH_SIZE; k++) step[k] = dt;
-    batch_increment(f, b.E, b.G, step, opt.rotation_mode == ROTATION_OBJECTIVE,
-                    b.Ft, b.Mt, b.Mn);
-    batch_advance(b);
-  }
+  batch_elastic_step(b, opt, dt, increment, f, Fn);
 
   // total loads: the springs plus the dashpots -k t_d u' (the normal rate
   // dL/dt = v_n: the surface offsets do not change)
@@ -76,13 +64,7 @@ inline void update_batch_kelvin(KelvinBatch &b, const BondOptions &opt, double d
     }
   }
 
-  const bool report = (want & WANT_STRESS) != 0, test = increment && opt.breakable;
-  if (report || test) batch_stresses(b, f, Fn, Ft, Mt, Mn, report, test);
-  if (want & WANT_ENERGY) batch_arm_energy(b, f, b.E, b.G, NULL, b.Ft, b.Mt, b.Mn, b.energy);
-
-  alignas(64) Lanes3 Fd, Md;
-  batch_damping(b, f, opt, Fd, Md);
-  batch_forces(b, f, Fn, Ft, Mt, Mn, Fd, Md);
+  batch_finish(b, opt, want, increment, f, Fn, Ft, Mt, Mn);
 }
 
 } // namespace BPM
