@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from . import effects as fx
-from .simulate import simulate, simulate_batch
+from .simulate import simulate_batch
 
 TWIN_COMPOSITIONS = (0.62, 0.64, 0.655, 0.67, 0.69)
 PACKINGS = 3
@@ -79,17 +79,9 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
     # (simulate raises), the next of SPARE_PACKINGS spare packings takes its place
     spare = twin_seeds(seed if packing_seed is None else packing_seed, MAX_SPECIMENS + SPARE_PACKINGS)
 
-    def run(requests):
-        if processes > 1:
-            return simulate_batch(requests, twin_campaign, cache_dir=cache_dir, processes=processes,
-                                  skip_failures=True)
-        out = []
-        for r in requests:
-            try:
-                out.append(simulate(*r[:5], twin_campaign, cache_dir=cache_dir, **r[5]))
-            except RuntimeError:
-                out.append(None)
-        return out
+    def run(requests):      # simulate_batch runs serially for processes <= 1
+        return simulate_batch(requests, twin_campaign, cache_dir=cache_dir, processes=processes,
+                              skip_failures=True)
     got = [[] for _ in plan]
     tried = [0] * len(plan)
     for _ in range(SPARE_PACKINGS + 1):
