@@ -10,7 +10,7 @@ magnitude; the answers are returned (and written to answers_json when given), ne
 Scatter model (issue 10: n = 3-5 specimens, CV 3-8 %): each composition has n = 3..5 specimens; specimen j is its
 own packing (seed 1000 + 10 seed + j, the same j-th seed at every composition, as the diagnosis's seeds) times a
 lognormal specimen factor exp(s z) (machining, density). The twin draws its total CV target c in [0.03, 0.08] and
-s = sqrt(max(c^2 - PACKING_CV^2, 0.01^2)), PACKING_CV the simulator's own packing scatter at the default scale, so
+per composition s = sqrt(max(c^2 - cv_pack^2, 0.01^2)), cv_pack the CV of that composition's packings, so
 E_std of a composition is the packing scatter plus the specimen factor, about c in total; the twin's means carry
 no deviation outside their E_std. Overall level: every E and force multiplied by a factor drawn log-uniformly in
 [0.3, 3] (a real experiment is not on the model's scale).
@@ -36,7 +36,6 @@ TWIN_COMPOSITIONS = (0.62, 0.64, 0.655, 0.67, 0.69)
 PACKINGS = 3
 LEVEL_RANGE = (0.3, 3.0)
 TOTAL_CV_RANGE = (0.03, 0.08)          # issue 10: realistic specimen scatter
-PACKING_CV = 0.05                      # the simulator's packing scatter of E at the default scale (3-7 %, measured)
 STRENGTH_SIGMA_RANGE = (0.04, 0.10)
 MAX_SPECIMENS = 5
 SPARE_PACKINGS = 2
@@ -63,7 +62,6 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
     rng = np.random.default_rng([int(seed), 271828])
     level = float(np.exp(rng.uniform(*np.log(LEVEL_RANGE))))
     cv_target = float(rng.uniform(*TOTAL_CV_RANGE))
-    sigma = float(np.sqrt(max(cv_target ** 2 - PACKING_CV ** 2, 0.01 ** 2)))
     level_s = float(np.exp(rng.uniform(*np.log(LEVEL_RANGE))))
     sigma_s = float(rng.uniform(*STRENGTH_SIGMA_RANGE))
     seeds = twin_seeds(seed if packing_seed is None else packing_seed)
@@ -137,7 +135,7 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
             if with_strength:
                 line += [f"{r['strength_MPa']:.6g}", f"{r['strength_std_MPa']:.6g}"]
             w.writerow(line + [r["curve_file"]])
-    answers = dict(effect=effect, magnitude=magnitude, seed=int(seed), level=level, specimen_sigma=sigma,
+    answers = dict(effect=effect, magnitude=magnitude, seed=int(seed), level=level,
                    total_cv_target=cv_target, strength_level=level_s if with_strength else None,
                    strength_specimen_sigma=sigma_s if with_strength else None,
                    packing_seeds=seeds, compositions=truth,
