@@ -230,3 +230,36 @@ def test_a_trend_too_weak_for_the_omnibus_test_is_found_by_its_effect(run):
             assert "trend" in ([d.verdict] + d.candidates)
             return
     pytest.fail("no twin of the weak trend where only the effect's LR test finds the gap")
+
+
+def test_effect_lr_p_value_is_calibrated_at_the_boundary():
+    """An effect switched on from zero (p >= 0), data drawn from the baseline: the fitted value is the baseline
+    about half of the time, and the boundary-mixture p-value of the LR test is uniform where it is < 1/2
+    (P(p < 0.05) = 0.05), where the plain chi2_1 p-value would fire at half the rate."""
+    rng = np.random.default_rng(5)
+    cus = np.array(fake.CUS)
+    C, S = len(cus), 3
+    grid = np.array([0.0, 5.0, 10.0, 20.0])
+    x = cus - fake.X0
+    seed_factor = np.exp(0.01 * rng.standard_normal((1, C, S)))
+    lnE = np.log(5e9) + 8 * x
+    base_table = inference.ModelTable("baseline", np.array([0.0]), np.exp(lnE)[None, :, None] * seed_factor)
+    eff_table = inference.ModelTable("trend", grid, np.exp(lnE[None, :] + grid[:, None] * x)[:, :, None]
+                                     * seed_factor)
+    s2 = np.full(C, 0.03 ** 2)
+    cal, pred = np.array([2]), np.array([0, 1, 3, 4])
+    m0, v0 = inference.Surrogate(base_table.grid, base_table.E)(np.array([0.0]))
+    ps, at_zero = [], 0
+    for _ in range(1500):
+        y = m0[0] + 0.3 + rng.standard_normal(C) * np.sqrt(s2 + v0[0])
+        q = [inference.Quantity("E", np.exp(y), y, s2, True)]
+        base = inference.ModelFamily(base_table, q, cal, pred)
+        fam = inference.ModelFamily(eff_table, q, cal, pred, baseline_value=0.0)
+        f = fam.fit()
+        at_zero += f.value < 1e-3
+        ps.append(inference.lr_p_value(base.fit().chi2 - f.chi2))
+    ps = np.array(ps)
+    assert 0.4 < at_zero / len(ps) < 0.6
+    lo, hi = stats.binom.interval(0.999, len(ps), 0.05)
+    assert lo <= np.sum(ps < 0.05) <= hi
+    assert np.all(ps[ps < 0.5] >= 0) and np.mean(ps >= 0.5) == pytest.approx(at_zero / len(ps), abs=0.05)

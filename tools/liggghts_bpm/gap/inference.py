@@ -400,6 +400,18 @@ def profile_interval(fam, fit, delta=1.0):
     return sorted(ends)
 
 
+def lr_p_value(lr):
+    """p-value of the likelihood-ratio statistic of one effect against the baseline (chi2_base - chi2_effect).
+
+    The baseline sits at the edge of the effect's parameter range (an effect is switched on, never negative), so
+    under "no effect" the fitted value is the baseline half of the time (LR = 0) and the statistic follows the
+    mixture 1/2 chi2_0 + 1/2 chi2_1 (Self and Liang 1987, JASA 82, 605): p = 1/2 P(chi2_1 > LR) for LR > 0.
+    """
+    if not lr > 1e-12:
+        return 1.0
+    return float(0.5 * stats.chi2.sf(lr, 1))
+
+
 def rms(x, axis=-1):
     return np.sqrt(np.mean(np.square(x), axis=axis))
 
@@ -562,11 +574,16 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
     # grid value changes the shape of E(Cu) by less than the band resolves (chi2 below the 95 % point).
     families, rows, absorbed, weak = {}, [], [], []
     threshold_shape = float(stats.chi2.isf(0.05, C - 1))
+    shape_max = {}
     for name, table in tables.effects.items():
         info = infos[name]
         families[name] = ModelFamily(table, quantities, cal, pred, baseline_value=float(info.baseline_value))
-    n_ident = sum(not infos[n].scales_uniformly for n in families)
-    alpha_effect = 0.5 * alpha / max(n_ident, 1)  # Bonferroni over the effects that may be chosen
+        shape_max[name] = float(shape_change_chi2(families[name], base)[0].max())
+    # the effects that may be chosen: not uniform, and able to change the shape of E(Cu) beyond the band at
+    # some grid value (decided from the model and the experiment's variances, not from its values, so the
+    # Bonferroni family is fixed before the data are looked at)
+    testable = [n for n in families if not infos[n].scales_uniformly and shape_max[n] > threshold_shape]
+    alpha_effect = 0.5 * alpha / max(len(testable), 1)  # Bonferroni over the effects that may be chosen
     for name, fam in families.items():
         info = infos[name]
         f = fam.fit()
@@ -578,7 +595,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         w = 1.0 / (Eq.s2 + v0[0])
         shape_at_fit = float((w * d_fit ** 2).sum() - (w * d_fit).sum() ** 2 / w.sum())
         lr = base_chi2 - f.chi2
-        p_lr = float(stats.chi2.sf(max(lr, 0.0), 1))
+        p_lr = lr_p_value(lr)
         ho_chi2 = float(sum((ho[q.name][1] ** 2).sum() for q in fam.verdict_quantities()))
         row = dict(effect=name, parameter=info.parameter, unit=info.unit, value=f.value,
                    value_interval68=profile_interval(fam, f),
@@ -596,9 +613,9 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
             row["heldout_rms_strength_after"] = float(rms(ho["strength"][0]))
         pooled = np.concatenate([ho[q.name][0] for q in fam.verdict_quantities()])
         row["heldout_rms_pooled_after"] = float(rms(pooled))
-        row["lr_significant"] = bool(identifiable and p_lr < alpha_effect)
+        row["weak"] = bool(identifiable and name not in testable)
+        row["lr_significant"] = bool(name in testable and p_lr < alpha_effect)
         row["heldout_better"] = bool(ho_chi2 < base_ho_chi2)
-        row["weak"] = bool(identifiable and float(shape_chi.max()) <= threshold_shape)
         if not identifiable:
             absorbed.append(dict(effect=name, reason="not identifiable from moduli alone: calibration absorbs "
                                                      "it; it changes every composition by the same factor "
@@ -608,7 +625,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
             weak.append(dict(effect=name, reason=f"weakly identifiable from these moduli: even at its largest "
                                                  f"grid value it changes the shape of E(Cu) by chi2 "
                                                  f"{shape_chi.max():.2f}, below the {threshold_shape:.2f} the band "
-                                                 f"resolves",
+                                                 f"resolves; not tested, so never chosen",
                              separating_measurement=info.separating_measurement))
         rows.append(row)
     gap_significant = omnibus_significant or any(r["lr_significant"] for r in rows)
@@ -693,8 +710,9 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         tests=dict(gap=dict(chi2=base_chi2, dof=dof, p_value=p_gap, significant=gap_significant, alpha=alpha,
                             omnibus_alpha=0.5 * alpha, omnibus_significant=omnibus_significant,
                             by_effect_lr=bool(gap_significant and not omnibus_significant),
-                            rule="omnibus chi2 p < alpha/2, or an identifiable effect's LR p < alpha/(2 n)"),
-                   effect_alpha=alpha_effect, separation=separation, separation_alpha=ALPHA_SEPARATE,
+                            rule="omnibus chi2 p < alpha/2, or a testable effect's LR p < alpha/(2 n) (n testable "
+                                 "effects: not uniform and not weak; LR p from the boundary mixture)"),
+                   effect_alpha=alpha_effect, testable_effects=testable, separation=separation, separation_alpha=ALPHA_SEPARATE,
                    heldout_chi2_baseline=base_ho_chi2),
         two_effects=two, curves=None, calibration=calib, notes=notes)
 

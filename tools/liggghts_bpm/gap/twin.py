@@ -14,8 +14,10 @@ per composition s = sqrt(max(c^2 - cv_pack^2, 0.01^2)), cv_pack the CV of that c
 E_std of a composition is the packing scatter plus the specimen factor, about c in total; the twin's means carry
 no deviation outside their E_std. Overall level: every E and force multiplied by a factor drawn log-uniformly in
 [0.3, 3] (a real experiment is not on the model's scale).
-Porosity: 0.05 at every composition, except for the `pores` effect, where it is drawn per composition in
-[0.02, 0.12] (pressed composites: 2-12 %; the pores' signal is the porosity column, ~2.6 x the porosity in E).
+Porosity: 0.05 at every composition, except for the `pores` effect, where the compositions get the evenly
+spaced porosities of [0.02, 0.12] in a random order (pressed composites: 2-12 %; the pores' signal is the porosity
+column, ~2.6 x the porosity in E: evenly spaced values keep it above the band whatever the order, where independent
+draws could all fall close together).
 Strengths (when the simulator gives them: the static sequentially linear path): strength_MPa, strength_std_MPa
 from the same specimens (their packings' strengths), a strength specimen factor of log-std in [0.04, 0.10] (a
 strength scatters more than a modulus) and a strength level of its own, log-uniform in [0.3, 3].
@@ -69,10 +71,13 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
     twin_campaign = dataclasses.replace(campaign, seeds=seeds[:PACKINGS])
     out_csv = Path(out_csv)
     out_csv.parent.mkdir(parents=True, exist_ok=True)
+    if effect == "pores":
+        porosities = rng.permutation(np.round(np.linspace(*PORE_POROSITY_RANGE, len(compositions)), 4))
+    else:
+        porosities = np.full(len(compositions), 0.05)
     plan = []
-    for cu in compositions:
-        porosity = float(np.round(rng.uniform(*PORE_POROSITY_RANGE), 4)) if effect == "pores" else 0.05
-        plan.append((cu, porosity, int(rng.integers(3, 6))))
+    for cu, porosity in zip(compositions, porosities):
+        plan.append((cu, float(porosity), int(rng.integers(3, 6))))
     # n specimens per composition from the packings in turn; where a packing cannot be loaded by the rollers
     # (simulate raises), the next of SPARE_PACKINGS spare packings takes its place
     spare = twin_seeds(seed if packing_seed is None else packing_seed, MAX_SPECIMENS + SPARE_PACKINGS)
