@@ -402,11 +402,13 @@ INFO = {
         "Hertz-Mindlin springs k_n = 2E*a, k_t = 8G*a, a = value x R*; their number rises with Cu content "
         "(random close packing)."),
     "pores": EffectInfo(
-        "pores", "pore_diameter_over_d_mean", "-", 0.0, (0.0, 0.5, 1.0, 2.0), (1.0, 2.0),
+        "pores", "pore_diameter_over_d_mean", "-", 0.0, (0.0, 0.5, 1.0, 2.0), (0.5, 1.0),
         False, "specimens of one composition at two porosities (density), strength",
         "Spherical voids of diameter value x d_mean, total volume = the porosity of each composition "
         "(EXP.csv); bonds whose midpoint lies in a void are removed. Nearly uniform when the porosity is "
-        "the same at every composition: its signal comes from the porosity column."),
+        "the same at every composition: its signal comes from the porosity column. Twins use pores of at most "
+        "one particle diameter: on the simulated beam (~6 particles deep) pores of 2 d_mean are a handful "
+        "per beam and their placement dominates the scatter (seed CV of E up to 18 %)."),
     "coordination": EffectInfo(
         "coordination", "bond_gap_over_d_mean", "-", 0.0, (0.0, 0.03, 0.06, 0.1, 0.15, 0.2), (0.06, 0.15),
         False, "strength and the bond-force map (more bonds near the compression side at high Cu)",
