@@ -120,11 +120,15 @@ def test_same_seed_reproduces_other_seed_differs(beam655, cli_run):
 
 def test_full_scale_counts_and_psd_against_table4():
     """Table 4's counts and the 30 um (volume-weighted) mean diameter hold
-    for the chosen PSD at full scale, without packing."""
+    for the chosen PSD at full scale, without packing. The PSD's mean volume
+    comes from the calibration sample, so the neighbouring Table 4 samples
+    (64, 67 %) must come within 1 %; the table's ends (62, 69 %) depart from
+    one powder by 3-3.5 % (inputs/README.md)."""
+    tolerance = {"62": 0.035, "64": 0.01, "65.5": 0.01, "67": 0.01, "69": 0.035}
     for name in ("62", "64", "65.5", "67", "69"):
         prm = params(name)
         _, box, d, p, n, counts = gb.particle_counts(prm, 1.0)
-        assert abs(n / prm["table4_particles"] - 1) < 0.035, (name, n)
+        assert abs(n / prm["table4_particles"] - 1) < tolerance[name], (name, n)
         phi = np.sum(counts * np.pi / 6 * d ** 3) / np.prod(box)
         assert abs(phi - prm["copper_vol_fraction"]) < 1e-4
         m = gb.psd_moments(d, p)
@@ -132,6 +136,16 @@ def test_full_scale_counts_and_psd_against_table4():
         assert np.all((d >= 6e-6) & (d <= 40e-6)) and len(d) == 4
         assert abs(prm["polymer_vol_fraction"] + prm["porosity"]
                    + prm["copper_vol_fraction"] - 1) < 1e-9
+
+
+def test_calibration_count_interpolates_its_table4_neighbours():
+    """65.5 % is not in Table 4: its count is the linear interpolation in
+    vol% between the 64 % and 67 % samples' counts."""
+    lo, mid, hi = params("64"), params("65.5"), params("67")
+    t = (mid["copper_vol_fraction"] - lo["copper_vol_fraction"]) / (
+        hi["copper_vol_fraction"] - lo["copper_vol_fraction"])
+    expect = lo["table4_particles"] + t * (hi["table4_particles"] - lo["table4_particles"])
+    assert abs(mid["table4_particles"] - expect) <= 0.5
 
 
 def test_select_bonds_joins_components_and_keeps_count():
