@@ -9,7 +9,7 @@ from conftest import ROOT
 
 BPM = ROOT / "tools" / "bpm"
 COMMANDS = ["generate", "static", "bend", "analyse", "pictures", "study", "predict",
-            "lattice", "tension", "tension-analyse"]
+            "collect", "lattice", "tension", "tension-analyse"]
 
 
 def bpm(*args, cwd=None, exe=BPM):

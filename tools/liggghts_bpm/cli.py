@@ -1,7 +1,7 @@
 """`tools/bpm`: the one command of liggghts-bpm's Python tools.
 
     bpm generate | static | bend | analyse | pictures | study | predict |
-        lattice | tension | tension-analyse  [--help]
+        collect | lattice | tension | tension-analyse  [--help]
 
 Every subcommand parses its options into the package's data (dataclasses,
 dicts), calls one function of the package and prints. Progress and ETA of
@@ -281,6 +281,13 @@ def cmd_predict(a):
     return emit(a, s, study.predict_table(s) + [f"plot: {s['plot']}"])
 
 
+def cmd_collect(a):
+    from . import study
+    s = study.collect_runs(a.root, a.out, a.target_E, a.target_strength, a.experiment,
+                           with_static=a.static, log=log_for(a))
+    return emit(a, s, study.campaign_table(s) + [f"wrote {', '.join(s['files'])}"])
+
+
 def lattice_options(a):
     from .lattice import LatticeBar
     return LatticeBar(shape=tuple(a.shape), spacing=a.spacing, radius=a.radius,
@@ -545,6 +552,24 @@ def build_parser():
     p.add_argument("--supports", choices=("hertz",), default="hertz",
                    help="the DEM's rollers as frictionless Hertz contacts (rigid rows clamp "
                         "a packed beam: not offered)")
+
+    p = command(sub, "collect", cmd_collect,
+                    help="analyse a campaign of finished runs (composition x seed): "
+                         "mean +- std, calibration, Fig. 4 plot",
+                    description="Analyse every run directory (run.json + curve.txt) under ROOT "
+                                "(the paper decks' or bpm bend's; examples/cluster writes "
+                                "ROOT/sample_X/seedK), group by copper fraction, give E (eq. 6), "
+                                "moment-zone E and strength as mean +- standard deviation over "
+                                "the seeds, optionally calibrate at 65.5 vol%% by linear scaling, "
+                                "and plot them (liggghts_bpm.study.collect_runs).")
+    p.add_argument("root", help="folder holding the run directories")
+    p.add_argument("--out", default=None, help="output folder (default ROOT/study)")
+    p.add_argument("--target-E", type=float, default=None, help="modulus at 65.5 vol%% (Pa)")
+    p.add_argument("--target-strength", type=float, default=None,
+                   help="flexural strength at 65.5 vol%% (Pa)")
+    p.add_argument("--experiment", default=None, help="CSV: vol_percent,E_Pa[,error_Pa]")
+    p.add_argument("--static", action="store_true",
+                   help="also solve the static fast path (Hertz rollers) on every run's beam")
 
     p = command(sub, "lattice", cmd_lattice,
                     help="simple-cubic bonded lattice bar (tension example) and its closed form",

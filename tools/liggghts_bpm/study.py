@@ -430,3 +430,192 @@ def predict_table(summary):
                      f"   {r['E_load'] / 1e9:11.3f}  {r['E_mid'] / 1e9:9.3f}  {r['E_zone'] / 1e9:13.3f}"
                      f"  {r['seconds_generate']:6.1f}  {r['seconds_solve']:7.1f}")
     return lines
+
+
+# --------------------------------------------------------------------------
+# collecting a campaign of finished runs (examples/cluster: composition x seed)
+
+def find_runs(root):
+    """Run directories under root holding a run.json (paper decks and
+    `bpm bend`), sorted; e.g. root/sample_65.5/seed2/."""
+    return sorted(p.parent for p in Path(root).glob("**/run.json"))
+
+
+def static_of_run(run_dir, info):
+    """The static fast path (Hertz rollers) on a run's beam with the run's own
+    rollers and bond coefficients: E by eq. (6), midspan, moment zone."""
+    from .io import read_data
+    v = info["vars"]
+    data = Path(v["data"])
+    dat = read_data(data if data.is_absolute() else Path(run_dir) / data)
+    span = v["xl2"] - v["xl1"]
+    center = 0.5 * (v["xl1"] + v["xl2"])
+    nominal = ((info["b_nominal"], info["h_nominal"])
+               if info.get("b_nominal") and info.get("h_nominal") else None)
+    res = static.four_point_bending(dat["positions"], dat["radii"], dat["bonds"], v["Eb"],
+                                    v["nub"], v["Db"], span, roller_radius=v["rroller"],
+                                    center=center, load_offset=0.5 * (v["xu2"] - v["xu1"]),
+                                    nominal=nominal)
+    return dict(E_load=res["E_load"], E_mid=res["E_mid"], E_zone=res["E_zone"])
+
+
+def mean_std(values):
+    """Mean and sample standard deviation (ddof 1; 0 for one value), or None."""
+    v = np.asarray([x for x in values if x is not None], float)
+    if len(v) == 0:
+        return None
+    return dict(mean=float(v.mean()), std=float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+                n=int(len(v)))
+
+
+def collect_runs(root, out=None, target_E=None, target_strength=None, experiment=None,
+                 with_static=False, log=None):
+    """Analyse every finished run under root (liggghts_bpm.bending.analyse),
+    group them by copper fraction and give E (eq. 6), the moment-zone E and
+    the flexural strength as mean +- standard deviation over the seeds; with
+    targets, calibrate at the calibration composition (65.5 vol%) as the
+    paper did, by the model's linear scaling (E proportional to E_b,
+    strength to sigma at fixed geometry: calibrated_bond) applied to every
+    composition's runs. A run directory without a curve (a failed or
+    unfinished task) is listed under 'incomplete'. Writes campaign.json and
+    the Fig. 4-like modulus_strength_vs_copper.png (error bars) in out."""
+    from .bending import analyse
+    log = log or (lambda m: None)
+    out = Path(out or Path(root) / "study")
+    out.mkdir(parents=True, exist_ok=True)
+    runs, incomplete = [], []
+    for d in find_runs(root):
+        if d.resolve() == out.resolve():
+            continue
+        info = json.loads((d / "run.json").read_text())
+        if not (d / "curve.txt").exists():
+            incomplete.append(dict(dir=str(d), reason="no curve.txt"))
+            continue
+        try:
+            res = analyse(d, plot=True)
+        except Exception as e:      # a run stopped early: too few curve points to fit
+            incomplete.append(dict(dir=str(d), reason=f"analysis failed: {e}"))
+            continue
+        row = dict(dir=str(d), name=info.get("name"),
+                   copper_vol_percent=round(100 * float(info["copper_vol_fraction"]), 3),
+                   particles=res["particles"], E_beam=res["E_beam"], E_zone=res["E_zone"],
+                   strength=res["strength"], failed=res["failed"], F_max=res["F_max"],
+                   quasi_static=res["quasi_static"], broken_bonds=res["broken_bonds"],
+                   E_b=info["vars"]["Eb"], sigma=info["vars"]["sigma"])
+        if with_static:
+            log(f"  static path on {d} ...")
+            row["static"] = static_of_run(d, info)
+        runs.append(row)
+        log(f"  {d}: E {res['E_beam'] / 1e9:.3f} GPa, strength "
+            f"{res['strength'] / 1e6 if res['strength'] else float('nan'):.1f} MPa")
+    if not runs:
+        raise ValueError(f"no finished run (run.json + curve.txt) under {root}")
+    rows = []
+    for c in sorted({r["copper_vol_percent"] for r in runs}):
+        mine = [r for r in runs if r["copper_vol_percent"] == c]
+        rows.append(dict(copper_vol_percent=c, runs=len(mine),
+                         quasi_static=sum(r["quasi_static"] for r in mine),
+                         failed=sum(r["failed"] for r in mine),
+                         particles=mean_std([r["particles"] for r in mine]),
+                         E_beam=mean_std([r["E_beam"] for r in mine]),
+                         E_zone=mean_std([r["E_zone"] for r in mine]),
+                         strength=mean_std([r["strength"] for r in mine]),
+                         static_E_load=mean_std([r["static"]["E_load"] for r in mine
+                                                 if r.get("static")])))
+    summary = dict(root=str(root), runs=runs, incomplete=incomplete, compositions=rows)
+    cal = next((r for r in rows if abs(r["copper_vol_percent"] - 65.5) < 1e-6), None)
+    if target_E:
+        if cal is None:
+            raise ValueError("calibration needs runs at 65.5 vol% Cu")
+        fE = target_E / cal["E_beam"]["mean"]
+        fS = 1.0
+        if target_strength:
+            if not cal["strength"]:
+                raise ValueError("no run at 65.5 vol% failed, so the strength "
+                                 "cannot be calibrated (run the tasks further)")
+            fS = target_strength / cal["strength"]["mean"]
+        E_b, sigma = runs[0]["E_b"], runs[0]["sigma"]
+        summary["calibration"] = dict(
+            target_E=target_E, target_strength=target_strength, E_b=E_b * fE,
+            sigma=sigma * fS, factor_E=fE, factor_strength=fS,
+            method="linear scaling of the uncalibrated runs (E ~ E_b, strength ~ sigma)")
+        for r in rows:
+            r["calibrated"] = dict(
+                E_beam={k: (v * fE if k != "n" else v) for k, v in r["E_beam"].items()},
+                strength=({k: (v * fS if k != "n" else v) for k, v in r["strength"].items()}
+                          if r["strength"] else None))
+    exp = np.loadtxt(experiment, delimiter=",", ndmin=2) if experiment else None
+    plot_campaign(out / "modulus_strength_vs_copper.png", rows, exp,
+                  f"{len(runs)} runs under {root}", dict(target_E=target_E,
+                                                          target_strength=target_strength))
+    (out / "campaign.json").write_text(json.dumps(summary, indent=2, default=float))
+    summary["files"] = [str(out / "campaign.json"), str(out / "modulus_strength_vs_copper.png")]
+    return summary
+
+
+def plot_campaign(path, rows, experiment, title, targets=None):
+    """Fig. 4-like: E and strength vs copper content, mean +- std over seeds."""
+    targets = targets or {}
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    x = [r["copper_vol_percent"] for r in rows]
+    series = [(lambda r: r, "DEM, Table 3 bonds (uncalibrated)", "o", 0.0)]
+    if rows and rows[0].get("calibrated"):
+        series.append((lambda r: r["calibrated"], "DEM, calibrated at 65.5 vol% (scaled)", "s",
+                       0.12))
+    for get, label, marker, dx in series:
+        for ax, key, unit in ((ax1, "E_beam", 1e9), (ax2, "strength", 1e6)):
+            pts = [(xi + dx, get(r)[key]) for xi, r in zip(x, rows) if get(r).get(key)]
+            if pts:
+                ax.errorbar([p[0] for p in pts], [p[1]["mean"] / unit for p in pts],
+                            yerr=[p[1]["std"] / unit for p in pts], fmt=marker + "-",
+                            capsize=3, label=label)
+    st = [(xi - 0.12, r["static_E_load"]) for xi, r in zip(x, rows) if r.get("static_E_load")]
+    if st:
+        ax1.errorbar([p[0] for p in st], [p[1]["mean"] / 1e9 for p in st],
+                     yerr=[p[1]["std"] / 1e9 for p in st], fmt="o", mfc="none", color="gray",
+                     capsize=3, label="static path, same beams and rollers (uncalibrated)")
+    for key, ax, unit in (("target_E", ax1, 1e9), ("target_strength", ax2, 1e6)):
+        if targets.get(key):
+            ax.plot([65.5], [targets[key] / unit], "k*", ms=11, label="calibration target")
+    if experiment is not None:
+        e = np.atleast_2d(experiment)
+        ax1.errorbar(e[:, 0], e[:, 1] / 1e9, yerr=e[:, 2] / 1e9 if e.shape[1] > 2 else None,
+                     fmt="k^", capsize=3, label="experiment")
+    ax1.set_ylabel("flexural modulus E (GPa), eq. (6)")
+    ax2.set_ylabel("flexural strength (MPa)")
+    for ax in (ax1, ax2):
+        ax.set_xlabel("copper content (vol%)")
+        ax.grid(alpha=0.3)
+        ax.set_ylim(0, 1.12 * ax.get_ylim()[1])
+        ax.set_xlim(61, 70)
+        ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle(f"four-point bending, mean ± standard deviation over seeds; {title}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def campaign_table(summary):
+    """The collected campaign's table (text lines)."""
+    def ms(s, unit, nd=3):
+        return f"{s['mean'] / unit:.{nd}f} ± {s['std'] / unit:.{nd}f}" if s else "-"
+    lines = [" vol% Cu  runs  quasi-static  failed   E eq.6 (GPa)     E zone (GPa)     "
+             "strength (MPa)   static E (GPa)"]
+    for r in summary["compositions"]:
+        lines.append(f"  {r['copper_vol_percent']:6.2f}  {r['runs']:4d}  {r['quasi_static']:12d}  "
+                     f"{r['failed']:6d}  {ms(r['E_beam'], 1e9):>15}  {ms(r['E_zone'], 1e9):>15}  "
+                     f"{ms(r['strength'], 1e6, 1):>15}  {ms(r['static_E_load'], 1e9):>15}")
+    cal = summary.get("calibration")
+    if cal:
+        lines.append(f"calibrated at 65.5 vol% ({cal['method']}): E_b {cal['E_b'] / 1e9:.3f} GPa, "
+                     f"sigma {cal['sigma'] / 1e6:.1f} MPa")
+        for r in summary["compositions"]:
+            c = r["calibrated"]
+            lines.append(f"  {r['copper_vol_percent']:6.2f}  E {ms(c['E_beam'], 1e9)} GPa, "
+                         f"strength {ms(c['strength'], 1e6, 1)} MPa")
+    for i in summary["incomplete"]:
+        lines.append(f"INCOMPLETE {i['dir']}: {i['reason']}")
+    return lines
