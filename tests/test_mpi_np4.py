@@ -1,11 +1,15 @@
 """MPI correctness beyond 2 ranks (issue 11 §6): a generated, bonded
 polydisperse Cu beam vibrating freely gives the same trajectory on 1 rank
 and on 4 ranks (oversubscribed on this 2-core machine), cut along the beam
-(4 1 1) and across it (2 2 1), with atoms migrating between the ranks."""
+(4 1 1) and across it (2 2 1), with atoms migrating between the ranks; and
+the same kind of beam in four-point bending (fix bend/roller, breakable
+bonds) gives the same load curves, broken-bond counts, positions and forces
+on 1 and 4 ranks."""
 import numpy as np
 import pytest
 
 from conftest import bonded_run_setup, deck_head, read_dump, run_deck
+from liggghts_bpm.decomposition import decomposition
 from liggghts_bpm.generator import generate
 from liggghts_bpm.params import load_params
 from liggghts_bpm.io import write_data
@@ -81,3 +85,123 @@ def test_np1_equals_np4(beam):
         err = np.abs(out[name][1] - x1).max() / 20e-6
         print(f"{name} vs np1: max |dx| / D_b = {err:.2e}")
         assert err < 1e-8
+
+
+# ------------------------------------------------- four-point bending, np 4
+BEND_STEPS = 3000
+V_LOAD = 2.0            # m/s: fast, so that bonds break within a few thousand steps
+SIGMA = 10e6            # bond strength (Pa), low enough for bonds under the rollers to break
+R_ROLLER = 2.5e-4
+
+
+@pytest.fixture(scope="module")
+def bending_beam(tmp_path_factory):
+    """The same kind of beam at rest in a closed box, with its four rollers
+    from its own bending geometry (span and load points scaled with it),
+    each just touching the beam."""
+    from conftest import ROOT
+    params = load_params(ROOT / ROOT_INPUTS)
+    params.setdefault("generator", {})["flat_faces"] = True
+    g = generate(params, seed=5, scale=(0.25, 0.4, 0.4))
+    x, r, bonds = g["positions"], g["radii"], g["bonds"]
+    geo = g["summary"]["bending_geometry"]
+    lo, hi = x.min(axis=0) - 1e-4, x.max(axis=0) + 1e-4
+    d = tmp_path_factory.mktemp("np4_bend")
+    write_data(d / "beam.data", x, 2 * r, 8930.0, bonds, box=tuple(zip(lo, hi)))
+    zlo, zhi = float(np.min(x[:, 2] - r)), float(np.max(x[:, 2] + r))
+    rollers = dict(sup1=(geo["support_x"][0], zlo - R_ROLLER, ""),
+                   sup2=(geo["support_x"][1], zlo - R_ROLLER, ""),
+                   load1=(geo["load_x"][0], zhi + R_ROLLER, f"velocity 0 0 -{V_LOAD} "),
+                   load2=(geo["load_x"][1], zhi + R_ROLLER, f"velocity 0 0 -{V_LOAD} "))
+    longest = float(np.max(np.linalg.norm(x[bonds[:, 0]] - x[bonds[:, 1]], axis=1)))
+    return d, x, len(bonds), longest, rollers
+
+
+def bending_deck(cutoff, processors, rollers):
+    fixes = "".join(f"fix             {k} all bend/roller axis y x {x0!r} z {z0!r} radius "
+                    f"{R_ROLLER} {extra}youngs 200e9 poisson 0.3 damping 0.3\n"
+                    for k, (x0, z0, extra) in rollers.items())
+    return deck_head("beam.data", boundary="f f f", cutoff=cutoff, skin=1e-5,
+                     processors=processors) + f"""hard_particles  yes
+fix             m1 all property/global youngsModulus peratomtype 1.2e11
+fix             m2 all property/global poissonsRatio peratomtype 0.34
+{bonded_run_setup(f"1 6e9 0.3 {SIGMA} {SIGMA} 20e-6", DT)}{fixes}compute         b all bond/musen
+thermo_style    custom step atoms c_b[1] c_b[2] f_load1[3] f_load2[3] f_sup1[3] f_sup2[3]
+thermo_modify   format float %.17g
+thermo          100
+dump            fin all custom {BEND_STEPS} final.dump id x y z fx fy fz
+dump_modify     fin sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g"
+run             {BEND_STEPS}
+"""
+
+
+def test_bending_np1_equals_np4(bending_beam):
+    """Four-point bending of a generated bonded beam to bond breakage: the
+    roller load curves, the broken-bond count at every thermo step, the final
+    positions and forces are the same on 1 rank and on 4 ranks (the default
+    grid and 2 2 1), the beam cut where bonds break."""
+    d, x0, nbonds, longest, rollers = bending_beam
+    out = {}
+    for name, np_, procs in (("np1", 1, ""), ("np4", 4, ""),
+                             ("np4_xy", 4, "processors      2 2 1")):
+        w = d / name
+        w.mkdir()
+        (w / "beam.data").write_bytes((d / "beam.data").read_bytes())
+        res = run_deck(w, bending_deck(1.5 * longest, procs, rollers), np_=np_)
+        th = res.thermo()
+        assert np.all(th["Atoms"] == len(x0))
+        step, cols, arr = read_dump(w / "final.dump")[-1]
+        arr = arr[np.argsort(arr[:, cols.index("id")])]
+        out[name] = (th, arr[:, 1:4], arr[:, 4:7])
+    th1, x1, f1 = out["np1"]
+    load = th1["f_load1[3]"] + th1["f_load2[3]"]
+    broken = th1["b[2]"]
+    # the rollers loaded the beam and bonds broke (mostly near the end)
+    assert np.max(np.abs(load)) > 1e-3
+    assert broken[-1] >= 5 and broken[0] == 0
+    assert np.all(th1["b[1]"] + broken == nbonds)
+    for name in ("np4", "np4_xy"):
+        th, x, f = out[name]
+        assert np.array_equal(th["b[2]"], broken), name
+        dload = np.abs(th["f_load1[3]"] + th["f_load2[3]"] - load).max() / np.abs(load).max()
+        dsup = np.abs(th["f_sup1[3]"] + th["f_sup2[3]"] - th1["f_sup1[3]"] - th1["f_sup2[3]"]).max() \
+            / np.abs(load).max()
+        dx = np.abs(x - x1).max() / 20e-6
+        df = np.abs(f - f1).max() / np.abs(f1).max()
+        print(f"{name} vs np1: {int(broken[-1])} broken bonds; max |dF_load|/F {dload:.1e}, "
+              f"|dF_sup|/F {dsup:.1e}, |dx|/D_b {dx:.1e}, |df|/f_max {df:.1e}")
+        assert dload < 1e-8 and dsup < 1e-8 and dx < 1e-8 and df < 1e-7
+
+
+def test_decomposition_model_matches_liggghts(bending_beam):
+    """liggghts_bpm.decomposition (bench/scaling_projection.py's model)
+    reproduces what LIGGGHTS 3.8 does at np 4: its default processor grid for
+    the box and, on that grid and on 2 2 1, the ghost count of every rank
+    (Nghost ave / max / min of the run's histogram)."""
+    import re
+    d, x0, nbonds, longest, rollers = bending_beam
+    cutoff, skin = 1.5 * longest, 1e-5
+    from liggghts_bpm.io import read_data
+    dat = read_data(d / "beam.data")
+    (lo, hi) = np.array(dat["box"]).T
+    for name, procs in (("grid_default", ""), ("grid_221", "processors      2 2 1")):
+        w = d / name
+        w.mkdir()
+        (w / "beam.data").write_bytes((d / "beam.data").read_bytes())
+        text = deck_head("beam.data", boundary="f f f", cutoff=cutoff, skin=skin,
+                         processors=procs) + bonded_run_setup("1 6e9 0.3 1e12 1e12 20e-6", DT) \
+            + "run             1\n"
+        out = run_deck(w, text, np_=4).output
+        grid = tuple(int(v) for v in re.findall(r"(\d+) by (\d+) by (\d+) MPI processor grid",
+                                                out)[-1])
+        ave, mx, mn = (float(v) for v in re.findall(
+            r"Nghost:\s+(\S+) ave (\S+) max (\S+) min", out)[-1])
+        model = decomposition(dat["positions"], dat["bonds"], lo, hi, 4, cutoff,
+                              radii=dat["radii"], skin=skin, grid=grid if procs else None)
+        g = model["ghosts"]
+        print(f"{name}: LIGGGHTS grid {grid}, Nghost {ave} / {mx} / {mn}; model grid "
+              f"{model['grid']}, {g.mean()} / {g.max()} / {g.min()}, "
+              f"{model['crossing_bonds']} crossing bonds, {model['missing']} missing partners")
+        assert tuple(model["grid"]) == grid
+        assert (g.mean(), g.max(), g.min()) == pytest.approx((ave, mx, mn), abs=0.01)
+        assert model["missing"] == 0 and model["crossing_bonds"] > 0

@@ -1,0 +1,436 @@
+#!/usr/bin/python3
+"""Strong-scaling projection of the full-scale bending run (issue 11 §6).
+
+A model, not a measurement. It takes the full-scale calibration beam
+(inputs/sample_65.5.json at scale 1, flat faces, seed 1: ~15,900 particles,
+~47,800 bonds), the bending deck of `bpm bend` (pair none, four bend/roller
+rollers, fix viscous, musen/elastic with damping), and
+
+1. measures short runs at a few rank counts on this machine (default np 1, 2
+   and 4; np 4 is oversubscribed on 2 cores and is used for its ghost
+   counts and processor grid only, never for its time): LIGGGHTS's timing
+   breakdown, its processor grid and its Nghost histogram;
+2. replicates LIGGGHTS's domain decomposition in Python for 2..64 ranks:
+   the default `processors * * *` grid (the factorisation px py pz = P of the
+   box that minimises the subdomain surface, Lx Ly/(px py) + Lx Lz/(px pz) +
+   Ly Lz/(py pz), first found in the order px, then py ascending), uniform
+   slabs, each atom owned by the slab holding its centre, and per subdomain
+   the ghost atoms (not owned, centre inside the subdomain grown on every
+   side by LIGGGHTS 3.8's granular ghost reach cut/2 + skin/2 + r_i: with
+   atom radii its Comm halves the cutoff and adds each atom's radius), the
+   bonds (stored with their first atom, newton_bond on) and the bonds whose
+   two atoms are owned by different ranks; checked against the grid and the
+   Nghost (ave, max) LIGGGHTS prints at the measured rank counts;
+3. projects the step time of P ranks as the slowest rank's
+       t_r = c_bond B_r + c_atom N_r + c_ghost G_r  (+ messages x alpha)
+   with c_bond (per bond-update: the Bond time at np 1), c_atom (per owned
+   atom: everything else at np 1: integration, fix viscous, rollers,
+   output), c_ghost (per ghost and step: the Comm time at np 2 over the mean
+   ghost count per rank; forward x, v, omega and reverse f, torque; it also
+   holds the wait for the slower rank, so it is an upper estimate), and a
+   per-message latency alpha (not measurable here: stated, default 2 us, a
+   typical inter-node MPI small-message latency) times the point-to-point
+   messages per step (forward and reverse comm: 2 x need_d messages in each
+   split dimension d, need_d = floor(cut P_d / L_d) + 1 as in LAMMPS).
+   Efficiency E(P) = T(1) / (P T(P)).
+
+    PYTHONPATH=tools /usr/bin/python3 bench/scaling_projection.py [--steps 1000] \\
+        [--measure 1 2 4] [--ranks 2 4 8 16 32 64] [--latency 2e-6]
+
+Writes bench/results_scaling.md. Not a timed test.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+BENCH = Path(__file__).resolve().parent
+ROOT = BENCH.parent
+import bench_bonds as bb  # noqa: E402  (bench/ is the script's own directory)
+
+from liggghts_bpm import bending, generator  # noqa: E402  (PYTHONPATH=tools)
+from liggghts_bpm.decomposition import decomposition, step_time  # noqa: E402
+from liggghts_bpm.io import read_data  # noqa: E402
+from liggghts_bpm.launcher import mpirun_command  # noqa: E402
+
+RE_GRID = re.compile(r"(\d+) by (\d+) by (\d+) MPI processor grid")
+RE_BOX = re.compile(r"orthogonal box = \((\S+) (\S+) (\S+)\) to \((\S+) (\S+) (\S+)\)")
+RE_SKIN = re.compile(r"^neighbor\s+(\S+)\s+bin", re.M)
+RE_HIST = re.compile(r"^(Nlocal|Nghost):\s+(\S+) ave (\S+) max (\S+) min", re.M)
+PAPER_DECK_CUTOFF = 1e-4        # examples/paper/in.paper: cutbend
+
+
+# ----------------------------------------------------------------- measure ---
+
+def bench_bending_times(path):
+    """np -> dict(loop, Bond, Comm, steps) of bench/results_bending.md's table
+    (bench/bench_bending.py: the same full-scale beam and bpm bend deck)."""
+    text = Path(path).read_text()
+    steps = int(re.search(r"--steps (\d+)", text).group(1))
+    out = {}
+    for m in re.finditer(r"^\| (\d+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| ([\d.]+) \| "
+                         r"([\d.]+) \|", text, re.M):
+        np_, loop, pair, bond, neigh, comm = m.groups()
+        out[int(np_)] = dict(loop=float(loop), Bond=float(bond), Comm=float(comm), steps=steps)
+    if 1 not in out or 2 not in out:
+        raise SystemExit(f"{path}: no np 1 and np 2 rows in its table")
+    return out
+
+
+def cost_model(t1, t2, atoms, bonds, mean_ghosts_np2):
+    """Per-bond, per-atom and per-ghost costs (s per step) from np 1 and np 2
+    timings (dicts with loop, Bond, Comm, steps): see the module doc."""
+    return dict(bond=t1["Bond"] / (bonds * t1["steps"]),
+                atom=(t1["loop"] - t1["Bond"] - t1["Comm"]) / (atoms * t1["steps"]),
+                ghost=t2["Comm"] / (mean_ghosts_np2 * t2["steps"]))
+
+
+def parse_run(text):
+    res = bb.parse_log(text)
+    m = RE_GRID.findall(text)
+    res["grid"] = tuple(int(v) for v in m[-1]) if m else (1, 1, 1)
+    b = RE_BOX.findall(text)
+    vals = [float(v) for v in b[-1]]
+    res["box"] = (vals[:3], vals[3:])
+    s = RE_SKIN.findall(text)
+    res["skin"] = float(s[-1]) if s else 0.0
+    res["hist"] = {k: dict(ave=float(a), max=float(mx), min=float(mn))
+                   for k, a, mx, mn in RE_HIST.findall(text)}
+    return res
+
+
+def measure(data, summary, np_, steps, out, bindir, env, log, quiet_cores=0.25,
+            wait_timeout=600, reuse=False):
+    rdir = out / f"np{np_}"
+    if reuse and (rdir / "result.json").exists():
+        log(f"np {np_}: reusing {rdir}")
+        return json.loads((rdir / "result.json").read_text())
+    if reuse and (rdir / "log.liggghts").exists() and "Loop time" in (rdir / "log.liggghts").read_text():
+        log(f"np {np_}: reusing the log of {rdir} (CPU use of other processes not recorded)")
+        info = json.loads((rdir / "run.json").read_text())
+        res = parse_run((rdir / "log.liggghts").read_text())
+        res.update(np=np_, wall=None, cutoff=float(info["vars"]["cutoff"]), busy_cores=None,
+                   command="(reused)", data=info["vars"]["data"])
+        return res
+    info = bending.run(bending.BendingOptions(
+        data=str(data), out=str(rdir), summary=str(summary), steps=steps,
+        no_static=True, prepare_only=True, np=np_, points=max(1, steps // 100),
+        executable=str(bindir / "liggghts-bpm"), quiet=True))
+    if np_ <= 2:
+        bb.wait_quiet(quiet_cores, wait_timeout, log)
+    cmd = mpirun_command(np_, info["command"] + ["-screen", "none"], export=["LD_LIBRARY_PATH"])
+    b0, _ = bb.cpu_jiffies()
+    t0 = time.time()
+    with open(rdir / "stdout.txt", "w") as so:
+        pr = subprocess.run(cmd, cwd=rdir, env=env, stdout=so, stderr=subprocess.STDOUT)
+    wall = time.time() - t0
+    b1, _ = bb.cpu_jiffies()
+    text = (rdir / "log.liggghts").read_text()
+    if pr.returncode != 0:
+        raise SystemExit(f"np {np_} failed, see {rdir}:\n{text[-2000:]}")
+    res = parse_run(text)
+    res.update(np=np_, wall=wall, cutoff=float(info["vars"]["cutoff"]),
+               busy_cores=(b1 - b0) / os.sysconf("SC_CLK_TCK") / wall,
+               command=" ".join(cmd[cmd.index("mpirun"):]), data=info["vars"]["data"])
+    (rdir / "result.json").write_text(json.dumps(
+        {k: v for k, v in res.items() if k != "thermo"}, indent=2))
+    log(f"np {np_}: loop {res['loop']:.2f} s for {steps} steps, grid {res['grid']}, "
+        f"Nghost ave {res['hist'].get('Nghost', {}).get('ave')}")
+    return res
+
+
+# ----------------------------------------------------------------- report ---
+
+def fmt(v, nd=0):
+    return f"{v:,.{nd}f}"
+
+
+def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings):
+    d2 = next(r for r in rows if r["P"] == 2)["d"]
+
+    def check2(c, tm):
+        model = step_time(d2, c)
+        meas = tm[2]["loop"] / tm[2]["steps"]
+        return f"{model * 1e3:.3f} vs {meas * 1e3:.3f} ms ({100 * (model / meas - 1):+.0f} %)"
+    lines = [
+        "# Strong-scaling projection of the full-scale bending run (issue 11 §6)",
+        "",
+        "**This is a model, not a measurement.** Only np 1 and np 2 were timed (on this 2-core "
+        "machine); np 4 was run oversubscribed for its processor grid and ghost counts only. "
+        "Everything above 2 ranks is a projection from the measured per-bond, per-atom and "
+        "per-ghost costs and the domain decomposition of the beam.",
+        "",
+        f"Date: {started:%Y-%m-%d %H:%M} UTC  ",
+        f"Machine: {meta['machine']}  ",
+        f"Commit: {meta['commit']}  ",
+        f"Command: `PYTHONPATH=tools /usr/bin/python3 bench/scaling_projection.py "
+        f"--steps {a.steps} --measure {' '.join(map(str, a.measure))} "
+        f"--ranks {' '.join(map(str, a.ranks))} --latency {a.latency:g}`",
+        "",
+        f"Beam: {meta['sample']} at full scale (flat faces, seed {a.seed}): {fmt(meta['particles'])} "
+        f"particles, {fmt(meta['bonds'])} bonds; simulation box {meta['box_um']} µm (the data "
+        f"file's box: beam ± 100 µm). Deck: `bpm bend`'s in.4pb (musen/elastic with bond "
+        f"damping, pair none, 4 × fix bend/roller, fix viscous, curve output), dt "
+        f"{meta['dt']:.3e} s, ghost cutoff {meta['cutoff'] * 1e6:.1f} µm (`bpm bend`: "
+        f"max(1.2 × longest bond, 4 mean radii)), skin {meta['skin'] * 1e6:g} µm; the paper decks "
+        f"use `cutbend` {PAPER_DECK_CUTOFF * 1e6:.0f} µm (last columns). Longest bond (centre "
+        f"distance) {meta['longest'] * 1e6:.1f} µm, radii {meta['rmin'] * 1e6:.0f}–"
+        f"{meta['rmax'] * 1e6:.0f} µm.",
+        "",
+        "**Ghost reach.** LIGGGHTS 3.8 with atom radii (granular optimisation of `Comm::setup`/"
+        "`Comm::decide`, orthogonal box) takes an atom as a ghost when its centre lies within "
+        "cut/2 + skin/2 + r_i of the subdomain, not within the cutoff: the model uses that reach, "
+        "and matches the Nghost LIGGGHTS prints (table below). So a bond of centre distance ℓ is "
+        "guaranteed its partner only when cut ≥ 2 (ℓ − r_min) − skin; for this beam "
+        f"{2 * (meta['longest'] - meta['rmin']) - meta['skin']:.3e} m. "
+        "'missing' counts the bonds whose partner would not be a ghost on the owner's rank "
+        "(the bond style stops such a run with its cutoff error).",
+        "",
+        "## Measured (this machine)",
+        "",
+        "| np | grid | loop (s) | Bond | Comm | rest | Nlocal ave/max | Nghost ave/max (LIGGGHTS) "
+        "| Nghost ave/max (model) | other cores busy |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for np_, r in sorted(runs.items()):
+        t = r["times"]
+        rest = r["loop"] - t.get("Bond", 0) - t.get("Comm", 0)
+        h = r["hist"]
+        c = checks[np_]
+        timed = np_ <= 2
+        lines.append(
+            f"| {np_} | {' × '.join(map(str, r['grid']))} | "
+            f"{r['loop']:.2f}{'' if timed else ' (oversubscribed, not used)'} | "
+            f"{t.get('Bond', 0):.2f} | {t.get('Comm', 0):.2f} | {rest:.2f} | "
+            f"{h['Nlocal']['ave']:.0f} / {h['Nlocal']['max']:.0f} | "
+            f"{h['Nghost']['ave']:.0f} / {h['Nghost']['max']:.0f} | "
+            f"{c['ghosts_ave']:.0f} / {c['ghosts_max']:.0f} (grid {' × '.join(map(str, c['grid']))}) | "
+            f"{'?' if r['busy_cores'] is None else format(r['busy_cores'] - min(np_, 2), '+.2f')} |")
+    T1 = step_time(rows[0]["d1"], costs)
+    lines += [
+        "",
+        f"{a.steps} steps each. 'rest' = loop − Bond − Comm (integration, fix viscous, the "
+        "rollers, curve output: LIGGGHTS books them as Modify/Other). 'other cores busy': CPU "
+        "used during the run beyond our ranks (the machine is shared).",
+        "",
+        "Costs (s per step; 'bench' = bench/results_bending.md: the same beam and deck, "
+        f"{timings['bench'][1]['steps']} steps, np 1 and np 2 on this machine when it was quiet; "
+        f"'measured' = the runs above, {a.steps} steps; the projection uses **{a.costs}**):",
+        "",
+        "| cost | formula | bench | measured |",
+        "|---|---|---|---|",
+        f"| c_bond per bond-update | Bond(np 1) / (bonds × steps) | "
+        f"{cost_sets['bench']['bond'] * 1e9:.1f} ns | {cost_sets['measured']['bond'] * 1e9:.1f} ns |",
+        f"| c_atom per atom-step | (loop − Bond − Comm)(np 1) / (atoms × steps) | "
+        f"{cost_sets['bench']['atom'] * 1e9:.1f} ns | {cost_sets['measured']['atom'] * 1e9:.1f} ns |",
+        f"| c_ghost per ghost-step | Comm(np 2) / (mean ghosts per rank (model) × steps) | "
+        f"{cost_sets['bench']['ghost'] * 1e9:.1f} ns | {cost_sets['measured']['ghost'] * 1e9:.1f} ns |",
+        f"| model vs measured step, np 2 | (c_bond B_r + c_atom N_r + c_ghost G_r)_max | "
+        f"{check2(cost_sets['bench'], timings['bench'])} | "
+        f"{check2(cost_sets['measured'], timings['measured'])} |",
+        "",
+        "c_bond includes the bending deck's bond damping; c_ghost holds the forward (x, v, ω) and "
+        "reverse (f, τ) exchange through shared memory and the wait for the slower rank, so it is "
+        "an upper estimate of the per-ghost cost. With the model at np 1 T(1) = c_bond B + c_atom N "
+        f"= {T1 * 1e3:.3f} ms per step.",
+        "",
+        "## Projection",
+        "",
+        f"Grid = LIGGGHTS's default `processors * * *` for this box (checked against the log at np "
+        f"{', '.join(str(k) for k in sorted(checks))}). Per rank: owned atoms and bonds (max over "
+        f"ranks, mean in brackets), ghosts within the cutoff (max, mean), of them bond partners "
+        f"('needed': what a cutoff at the longest bond would keep), bonds with their atoms on two "
+        f"ranks (total; max per rank). Step time = slowest rank (+ {a.latency * 1e6:g} µs per "
+        f"message in the α column). Efficiency = T(1) / (P T(P)); T(1) = {T1 * 1e3:.3f} ms.",
+        "",
+        "| P | grid | subdomain (µm) | atoms/rank max (mean) | bonds/rank max | ghosts/rank max (mean) "
+        "| needed ghosts max | crossing bonds (max/rank) | missing | msgs/step | T (ms) | speed-up "
+        f"| efficiency | efficiency, α = {a.latency * 1e6:g} µs | paper-deck cutoff: ghosts max "
+        f"| missing | efficiency, α |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        d, dp = r["d"], r["dp"]
+        sub = " × ".join(f"{s * 1e6:.0f}" for s in d["subdomain"])
+        lines.append(
+            f"| {r['P']} | {' × '.join(map(str, d['grid']))} | {sub} | "
+            f"{d['atoms'].max():,} ({d['atoms'].mean():,.0f}) | {d['bonds'].max():,} | "
+            f"{d['ghosts'].max():,} ({d['ghosts'].mean():,.0f}) | {d['needed_ghosts'].max():,} | "
+            f"{d['crossing_bonds']:,} ({d['crossing_per_rank'].max():,}) | {d['missing']} | "
+            f"{d['messages']} | "
+            f"{r['t0'] * 1e3:.3f} | {T1 / r['t0']:.1f} | {T1 / (r['P'] * r['t0']):.2f} | "
+            f"{T1 / (r['P'] * r['ta']):.2f} | {dp['ghosts'].max():,} | {dp['missing']} | "
+            f"{T1 / (r['P'] * r['tpa']):.2f} |")
+    lines += [
+        "",
+        "## Assumptions (stated plainly)",
+        "",
+        "- The per-bond, per-atom and per-ghost costs of this AMD EPYC VM hold on the cluster's "
+        "cores (a faster core shortens every T(P) alike and leaves the efficiency; a faster "
+        "interconnect than shared memory is not assumed).",
+        f"- One latency α = {a.latency * 1e6:g} µs per point-to-point message, no bandwidth term "
+        "(120 B per ghost and step: 9 doubles forward, 6 reverse; at 10 GB/s 12 ns, inside c_ghost). "
+        "Collectives only at output steps (roller forces, thermo): ignored.",
+        "- No reneighboring cost: the bending deck has pair none and the bonded beam barely "
+        "moves (0 neighbour builds in the measured runs); atoms stay with their ranks.",
+        "- Static load balance: uniform slabs of the data file's box, as LIGGGHTS does without "
+        "`balance`. The 100 µm margin of the box around the beam is empty, so the outer slabs hold "
+        "fewer atoms (atoms/rank max vs mean).",
+        "- The Comm time at np 2 is averaged over the two ranks and holds their imbalance wait, so "
+        "c_ghost is an upper estimate; the np 2 check line above shows how well the model "
+        "reproduces the measured np 2 step.",
+        "",
+        "## Reading",
+        "",
+    ]
+    lines += reading(rows, T1, a)
+    return "\n".join(lines) + "\n"
+
+
+def reading(rows, T1, a):
+    eff = {r["P"]: T1 / (r["P"] * r["t0"]) for r in rows}
+    effa = {r["P"]: T1 / (r["P"] * r["ta"]) for r in rows}
+    effp = {r["P"]: T1 / (r["P"] * r["tpa"]) for r in rows}
+    last = rows[-1]
+    ratio = last["d"]["ghosts"].max() / max(last["d"]["atoms"].max(), 1)
+    good = [p for p in eff if effa[p] >= 0.7]
+    return [
+        f"- Without latency the model keeps {eff[rows[0]['P']]:.2f} at {rows[0]['P']} ranks and "
+        f"{eff[last['P']]:.2f} at {last['P']}; with α = {a.latency * 1e6:g} µs per message "
+        f"{effa[last['P']]:.2f} at {last['P']} ranks. Efficiency ≥ 0.7 (with α) up to "
+        f"{max(good) if good else '-'} ranks.",
+        f"- At {last['P']} ranks a rank owns at most {last['d']['atoms'].max():,} atoms but holds "
+        f"{last['d']['ghosts'].max():,} ghosts ({ratio:.1f} per owned atom): the ~{last['T_step_us']:.0f} µs "
+        "step is then dominated by ghost traffic, and a bonded beam of 16 k particles is too small "
+        "for more ranks. Of those ghosts only "
+        f"{last['d']['needed_ghosts'].max():,} are bond partners.",
+        f"- With the paper decks' cutoff ({PAPER_DECK_CUTOFF * 1e6:.0f} µm instead of "
+        f"{rows[0]['cutoff'] * 1e6:.0f} µm) the ghost counts grow and the efficiency at "
+        f"{last['P']} ranks (with α) is {effp[last['P']]:.2f}; it is the safe choice: "
+        f"missing partners {', '.join(str(r['dp']['missing']) for r in rows)} at P = "
+        f"{', '.join(str(r['P']) for r in rows)}, against "
+        f"{', '.join(str(r['d']['missing']) for r in rows)} with `bpm bend`'s cutoff. A deck's "
+        "ghost cutoff must be at least 2 (longest bond − smallest radius) − skin (LIGGGHTS halves "
+        "it for granular atoms), not just the longest bond.",
+        "- For a study (5 compositions × 3 seeds) the array job is the better use of cores: "
+        "15 independent runs at the efficient rank count each, rather than one run on many ranks.",
+    ]
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--steps", type=int, default=1000)
+    p.add_argument("--measure", type=int, nargs="+", default=[1, 2, 4],
+                   help="rank counts to run here (1 and 2 are timed; above 2 counts only)")
+    p.add_argument("--ranks", type=int, nargs="+", default=[2, 4, 8, 16, 32, 64])
+    p.add_argument("--latency", type=float, default=2e-6, help="seconds per MPI message")
+    p.add_argument("--sample", default="sample_65.5.json")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--data", help="full-scale beam data file (default: generate it)")
+    p.add_argument("--build", default=str(ROOT / "build"))
+    p.add_argument("--out", default=str(BENCH / "out" / "scaling"))
+    p.add_argument("--results", default=str(BENCH / "results_scaling.md"))
+    p.add_argument("--costs", choices=("bench", "measured"), default="bench",
+                   help="costs of the projection: bench/results_bending.md (same beam and "
+                        "deck, 4000 steps, a quiet machine) or this run's np 1 and np 2")
+    p.add_argument("--reuse", action="store_true",
+                   help="take the runs of an earlier call from --out (npN/result.json)")
+    p.add_argument("--bench-results", default=str(BENCH / "results_bending.md"))
+    p.add_argument("--quiet-cores", type=float, default=0.25,
+                   help="wait until other processes use fewer cores than this (timed runs)")
+    p.add_argument("--wait-timeout", type=float, default=600)
+    a = p.parse_args(argv)
+    if not {1, 2} <= set(a.measure) or 2 not in a.ranks:
+        raise SystemExit("--measure and --ranks need 1 and 2 (the costs come from those runs)")
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = lambda m: print(m, flush=True)  # noqa: E731
+    started = _dt.datetime.utcnow()
+    bindir = out / "bin"
+    bindir.mkdir(exist_ok=True)
+    for f in ("liggghts-bpm", "libliggghts_bpm.so"):
+        shutil.copy2(Path(a.build) / f, bindir / f)
+    env = dict(os.environ, LD_LIBRARY_PATH=str(bindir))
+
+    data = Path(a.data) if a.data else out / f"beam_{Path(a.sample).stem}_s{a.seed}.data"
+    summ = data.with_suffix(".json")
+    if not data.exists():
+        params = generator.load_params(ROOT / "inputs" / a.sample)
+        params.setdefault("generator", {})["flat_faces"] = True
+        t0 = time.time()
+        g = generator.generate(params, seed=a.seed)
+        generator.write_outputs(g, data, summ)
+        log(f"generated {data.name} in {time.time() - t0:.0f} s")
+
+    runs = {n: measure(data, summ, n, a.steps, out, bindir, env, log, a.quiet_cores,
+                       a.wait_timeout, a.reuse) for n in a.measure}
+    r1 = runs[1]
+    deck_data = read_data(Path(out / "np1" / r1["data"]) if not Path(r1["data"]).is_absolute()
+                          else r1["data"])
+    x, bonds = deck_data["positions"], deck_data["bonds"]
+    lo, hi = r1["box"]
+    cutoff, skin, radii = r1["cutoff"], r1["skin"], deck_data["radii"]
+    longest = float(np.max(np.linalg.norm(x[bonds[:, 0]] - x[bonds[:, 1]], axis=1)))
+    geo = dict(radii=radii, skin=skin)
+
+    d1 = decomposition(x, bonds, lo, hi, 1, cutoff, **geo)
+    checks = {}
+    for n, r in runs.items():
+        d = decomposition(x, bonds, lo, hi, n, cutoff, **geo)
+        checks[n] = dict(grid=d["grid"], ghosts_ave=float(d["ghosts"].mean()),
+                         ghosts_max=int(d["ghosts"].max()))
+        if tuple(d["grid"]) != tuple(r["grid"]):
+            log(f"WARNING np {n}: model grid {d['grid']} != LIGGGHTS {r['grid']}")
+    d2 = decomposition(x, bonds, lo, hi, 2, cutoff, **geo)
+    measured = {n: dict(loop=runs[n]["loop"], Bond=runs[n]["times"]["Bond"],
+                        Comm=runs[n]["times"].get("Comm", 0.0), steps=a.steps) for n in (1, 2)}
+    bench = bench_bending_times(a.bench_results)
+    cost_sets = dict(measured=cost_model(measured[1], measured[2], len(x), len(bonds),
+                                         d2["ghosts"].mean()),
+                     bench=cost_model(bench[1], bench[2], len(x), len(bonds),
+                                      d2["ghosts"].mean()))
+    timings = dict(measured=measured, bench=bench)
+    costs = cost_sets[a.costs]
+    rows = []
+    for P in a.ranks:
+        d = decomposition(x, bonds, lo, hi, P, cutoff, **geo)
+        dp = decomposition(x, bonds, lo, hi, P, PAPER_DECK_CUTOFF, **geo)
+        t0 = step_time(d, costs)
+        rows.append(dict(P=P, d=d, dp=dp, d1=d1, cutoff=cutoff, t0=t0,
+                         ta=step_time(d, costs, a.latency), tpa=step_time(dp, costs, a.latency),
+                         T_step_us=step_time(d, costs, a.latency) * 1e6))
+        log(f"P {P}: grid {d['grid']}, ghosts max {d['ghosts'].max()}, T {t0 * 1e3:.3f} ms")
+    meta = dict(machine=bb.machine_info() if hasattr(bb, "machine_info") else "",
+                commit=bb._git("rev-parse", "--short", "HEAD") if hasattr(bb, "_git") else "",
+                sample=a.sample, particles=len(x), bonds=len(bonds),
+                box_um=" × ".join(f"{(h - l) * 1e6:.0f}" for l, h in zip(lo, hi)),
+                dt=float(json.loads((out / "np1" / "run.json").read_text())["dt"]),
+                cutoff=cutoff, skin=skin, longest=longest, rmin=float(radii.min()),
+                rmax=float(radii.max()))
+    if isinstance(meta["machine"], dict):
+        m = meta["machine"]
+        meta["machine"] = ", ".join(f"{v}" for v in m.values())
+    report = build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings)
+    Path(a.results).write_text(report)
+    dump = dict(costs=costs, cost_sets=cost_sets, timings=timings, checks={str(k): v for k, v in checks.items()},
+                runs={str(k): {kk: vv for kk, vv in v.items() if kk != "thermo"}
+                      for k, v in runs.items()},
+                rows=[dict(P=r["P"], grid=r["d"]["grid"], T=r["t0"], T_latency=r["ta"],
+                           ghosts_max=int(r["d"]["ghosts"].max()),
+                           atoms_max=int(r["d"]["atoms"].max())) for r in rows])
+    (out / "scaling.json").write_text(json.dumps(dump, indent=2, default=str))
+    print(report)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,80 @@
+"""`tools/bpm collect` (liggghts_bpm.study.collect_runs): a campaign of
+finished runs (examples/cluster) grouped by composition, mean and sample
+standard deviation over the seeds, calibration at 65.5 vol% by linear
+scaling, unfinished runs listed, not averaged. The per-run analysis
+(bending.analyse, tested elsewhere) is replaced by known values here."""
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from liggghts_bpm import bending, study
+
+# (composition %, seed) -> (E_beam, E_zone, strength or None)
+VALUES = {(62, 1): (4.0e9, 4.2e9, 50e6), (62, 2): (5.0e9, 5.1e9, 54e6), (62, 3): (6.0e9, 6.3e9, None),
+          (65.5, 1): (7.0e9, 7.0e9, 70e6), (65.5, 2): (9.0e9, 8.8e9, 80e6)}
+
+
+def make_campaign(root):
+    for (c, s), _ in VALUES.items():
+        d = root / f"sample_{c}" / f"seed{s}"
+        d.mkdir(parents=True)
+        (d / "run.json").write_text(json.dumps(dict(
+            name=f"sample_{c}", copper_vol_fraction=c / 100, vars=dict(Eb=6e9, sigma=150e6))))
+        (d / "curve.txt").write_text("# stands for a finished run\n")
+    unfinished = root / "sample_67" / "seed1"          # a task that died before its curve
+    unfinished.mkdir(parents=True)
+    (unfinished / "run.json").write_text(json.dumps(dict(copper_vol_fraction=0.67, vars={})))
+    return unfinished
+
+
+@pytest.fixture
+def fake_analyse(monkeypatch):
+    def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
+        c = float(run_dir.parent.name.split("_")[1])
+        E, Ez, S = VALUES[(int(c) if c.is_integer() else c, int(run_dir.name[4:]))]
+        return dict(particles=1000, E_beam=E, E_zone=Ez, strength=S, failed=S is not None,
+                    F_max=1e-3, quasi_static=True, broken_bonds=10 if S else 0)
+    monkeypatch.setattr(bending, "analyse", analyse)
+
+
+def test_mean_std_calibration_and_incomplete(tmp_path, fake_analyse):
+    unfinished = make_campaign(tmp_path / "runs")
+    s = study.collect_runs(tmp_path / "runs", tmp_path / "study", target_E=10e9,
+                           target_strength=100e6)
+    rows = {r["copper_vol_percent"]: r for r in s["compositions"]}
+    assert sorted(rows) == [62.0, 65.5]
+    r62, r655 = rows[62.0], rows[65.5]
+    # E 4, 5, 6 GPa: mean 5, sample std 1; strengths of the two failed runs only
+    assert r62["E_beam"] == pytest.approx(dict(mean=5e9, std=1e9, n=3))
+    assert r62["strength"] == pytest.approx(dict(mean=52e6, std=np.sqrt(8) * 1e6, n=2))
+    assert r62["runs"] == 3 and r62["failed"] == 2
+    assert r655["E_beam"]["mean"] == pytest.approx(8e9)
+    # calibrated at 65.5 %: E scaled by 10/8, strength by 100/75, everywhere
+    cal = s["calibration"]
+    assert cal["E_b"] == pytest.approx(6e9 * 10 / 8) and cal["sigma"] == pytest.approx(150e6 * 100 / 75)
+    assert r655["calibrated"]["E_beam"]["mean"] == pytest.approx(10e9)
+    assert r62["calibrated"]["E_beam"]["mean"] == pytest.approx(5e9 * 10 / 8)
+    assert r62["calibrated"]["E_beam"]["std"] == pytest.approx(1e9 * 10 / 8)
+    assert r62["calibrated"]["strength"]["mean"] == pytest.approx(52e6 * 100 / 75)
+    assert [i["dir"] for i in s["incomplete"]] == [str(unfinished)]
+    assert (tmp_path / "study" / "modulus_strength_vs_copper.png").stat().st_size > 10000
+    saved = json.loads((tmp_path / "study" / "campaign.json").read_text())
+    assert saved["compositions"][0]["E_beam"]["mean"] == pytest.approx(5e9)
+    assert any("INCOMPLETE" in line for line in study.campaign_table(s))
+
+
+def test_calibration_needs_the_calibration_runs(tmp_path, fake_analyse):
+    make_campaign(tmp_path / "runs")
+    for d in (tmp_path / "runs" / "sample_65.5").iterdir():
+        (d / "curve.txt").unlink()
+    with pytest.raises(ValueError, match="65.5"):
+        study.collect_runs(tmp_path / "runs", tmp_path / "study", target_E=10e9)
+
+
+def test_cli_empty_root_exits_2(tmp_path):
+    p = subprocess.run([str(ROOT / "tools" / "bpm"), "collect", str(tmp_path)],
+                       capture_output=True, text=True)
+    assert p.returncode == 2 and "no finished run" in p.stderr
