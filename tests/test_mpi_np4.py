@@ -88,9 +88,9 @@ def test_np1_equals_np4(beam):
 
 
 # ------------------------------------------------- four-point bending, np 4
-BEND_STEPS = 3000
-V_LOAD = 2.0            # m/s: fast, so that bonds break within a few thousand steps
-SIGMA = 10e6            # bond strength (Pa), low enough for bonds under the rollers to break
+BEND_STEPS = 2000
+V_LOAD = 0.5            # m/s: fast, so that bonds break within a few thousand steps
+SIGMA = 5e6             # bond strength (Pa), low enough for bonds under the rollers to break
 R_ROLLER = 2.5e-4
 
 
@@ -98,7 +98,9 @@ R_ROLLER = 2.5e-4
 def bending_beam(tmp_path_factory):
     """The same kind of beam at rest in a closed box, with its four rollers
     from its own bending geometry (span and load points scaled with it),
-    each just touching the beam."""
+    the upper ones just touching the beam, the supports pressed 0.05 um into
+    it (free ends flip up under a fast load: the supports would otherwise
+    lose contact within the run)."""
     from conftest import ROOT
     params = load_params(ROOT / ROOT_INPUTS)
     params.setdefault("generator", {})["flat_faces"] = True
@@ -109,8 +111,9 @@ def bending_beam(tmp_path_factory):
     d = tmp_path_factory.mktemp("np4_bend")
     write_data(d / "beam.data", x, 2 * r, 8930.0, bonds, box=tuple(zip(lo, hi)))
     zlo, zhi = float(np.min(x[:, 2] - r)), float(np.max(x[:, 2] + r))
-    rollers = dict(sup1=(geo["support_x"][0], zlo - R_ROLLER, ""),
-                   sup2=(geo["support_x"][1], zlo - R_ROLLER, ""),
+    press = 0.05e-6
+    rollers = dict(sup1=(geo["support_x"][0], zlo - R_ROLLER + press, ""),
+                   sup2=(geo["support_x"][1], zlo - R_ROLLER + press, ""),
                    load1=(geo["load_x"][0], zhi + R_ROLLER, f"velocity 0 0 -{V_LOAD} "),
                    load2=(geo["load_x"][1], zhi + R_ROLLER, f"velocity 0 0 -{V_LOAD} "))
     longest = float(np.max(np.linalg.norm(x[bonds[:, 0]] - x[bonds[:, 1]], axis=1)))
@@ -154,18 +157,18 @@ def test_bending_np1_equals_np4(bending_beam):
         arr = arr[np.argsort(arr[:, cols.index("id")])]
         out[name] = (th, arr[:, 1:4], arr[:, 4:7])
     th1, x1, f1 = out["np1"]
-    load = th1["f_load1[3]"] + th1["f_load2[3]"]
+    load = th1["load1[3]"] + th1["load2[3]"]
     broken = th1["b[2]"]
-    # the rollers loaded the beam and bonds broke (mostly near the end)
-    assert np.max(np.abs(load)) > 1e-3
+    support = th1["sup1[3]"] + th1["sup2[3]"]
+    # the rollers loaded the beam and bonds broke
+    assert np.max(np.abs(load)) > 1e-3 and np.max(np.abs(support)) > 1e-4
     assert broken[-1] >= 5 and broken[0] == 0
     assert np.all(th1["b[1]"] + broken == nbonds)
     for name in ("np4", "np4_xy"):
         th, x, f = out[name]
         assert np.array_equal(th["b[2]"], broken), name
-        dload = np.abs(th["f_load1[3]"] + th["f_load2[3]"] - load).max() / np.abs(load).max()
-        dsup = np.abs(th["f_sup1[3]"] + th["f_sup2[3]"] - th1["f_sup1[3]"] - th1["f_sup2[3]"]).max() \
-            / np.abs(load).max()
+        dload = np.abs(th["load1[3]"] + th["load2[3]"] - load).max() / np.abs(load).max()
+        dsup = np.abs(th["sup1[3]"] + th["sup2[3]"] - support).max() / np.abs(support).max()
         dx = np.abs(x - x1).max() / 20e-6
         df = np.abs(f - f1).max() / np.abs(f1).max()
         print(f"{name} vs np1: {int(broken[-1])} broken bonds; max |dF_load|/F {dload:.1e}, "
