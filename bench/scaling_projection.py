@@ -67,6 +67,7 @@ RE_BOX = re.compile(r"orthogonal box = \((\S+) (\S+) (\S+)\) to \((\S+) (\S+) (\
 RE_SKIN = re.compile(r"^neighbor\s+(\S+)\s+bin", re.M)
 RE_HIST = re.compile(r"^(Nlocal|Nghost):\s+(\S+) ave (\S+) max (\S+) min", re.M)
 PAPER_DECK_CUTOFF = 1e-4        # examples/paper/in.paper: cutbend
+GHOST_BYTES = 15 * 8            # per ghost and step: x, v, omega forward, f, torque back
 
 
 # ----------------------------------------------------------------- measure ---
@@ -84,6 +85,49 @@ def bench_bending_times(path):
     if 1 not in out or 2 not in out:
         raise SystemExit(f"{path}: no np 1 and np 2 rows in its table")
     return out
+
+
+def self_exchange_run(out, cutoff, tag, env, log, quiet_cores, wait_timeout):
+    """The prepared np 1 deck with the box periodic along x (folder np1_periodic):
+    LIGGGHTS then makes ghost images of the atoms near the two x faces by its
+    ordinary border exchange, sent to itself (every step: pack, copy, unpack
+    of x, v, omega forward and f, torque in reverse), with no MPI and no rank
+    to wait for. The beam ends lie 100 um inside the box faces, so no bond
+    crosses the periodic boundary. Comm time against Nghost over a few ghost
+    cutoffs gives the exchange's cost per ghost (fit_ghost_cost)."""
+    rdir = out / "np1_periodic"
+    if not rdir.exists():
+        shutil.copytree(out / "np1", rdir)
+        deck = (rdir / "in.4pb").read_text()
+        if "boundary        f f f" not in deck:
+            raise SystemExit(f"{rdir / 'in.4pb'}: no 'boundary f f f' line to make periodic")
+        (rdir / "in.4pb").write_text(deck.replace("boundary        f f f", "boundary        p f f"))
+    info = json.loads((rdir / "run.json").read_text())
+    cmd = list(info["command"])
+    cmd[[i for i, v in enumerate(cmd) if v == "cutoff" and cmd[i - 1] == "-var"][0] + 1] = \
+        repr(float(cutoff))
+    cmd[cmd.index("-log") + 1] = f"log_{tag}.liggghts"
+    bb.wait_quiet(quiet_cores, wait_timeout, log)
+    with open(rdir / f"stdout_{tag}.txt", "w") as so:
+        pr = subprocess.run(mpirun_command(1, cmd + ["-screen", "none"], export=["LD_LIBRARY_PATH"]),
+                            cwd=rdir, env=env, stdout=so, stderr=subprocess.STDOUT)
+    text = (rdir / f"log_{tag}.liggghts").read_text()
+    if pr.returncode != 0:
+        raise SystemExit(f"np 1 periodic, cutoff {cutoff} failed, see {rdir}:\n{text[-2000:]}")
+    res = parse_run(text)
+    log(f"np 1 periodic x, cutoff {cutoff:.3g} m: loop {res['loop']:.2f} s, Comm "
+        f"{res['times'].get('Comm', 0):.2f} s, Nghost {res['hist']['Nghost']['ave']}")
+    return res
+
+
+def fit_ghost_cost(points, steps):
+    """Least squares Comm/steps = a + c G over (mean ghosts G, Comm time)
+    points: c the marginal cost per ghost and step, a the per-step part that
+    does not grow with the ghosts (synchronisation, latency, waiting)."""
+    g = np.array([p[0] for p in points], float)
+    y = np.array([p[1] for p in points], float) / steps
+    c, a0 = np.polyfit(g, y, 1)
+    return float(c), float(a0)
 
 
 def cost_model(t1, t2, atoms, bonds, mean_ghosts_np2):
@@ -154,7 +198,7 @@ def fmt(v, nd=0):
     return f"{v:,.{nd}f}"
 
 
-def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings):
+def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings, sweep=None):
     d2 = next(r for r in rows if r["P"] == 2)["d"]
 
     def check2(c, tm):
@@ -247,17 +291,32 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
         "",
         f"Grid = LIGGGHTS's default `processors * * *` for this box (checked against the log at np "
         f"{', '.join(str(k) for k in sorted(checks))}). Per rank: owned atoms and bonds (max over "
-        f"ranks, mean in brackets), ghosts within the cutoff (max, mean), of them bond partners "
-        f"('needed': what a cutoff at the longest bond would keep), bonds with their atoms on two "
-        f"ranks (total; max per rank). Step time = slowest rank (+ {a.latency * 1e6:g} µs per "
-        f"message in the α column). Efficiency = T(1) / (P T(P)); T(1) = {T1 * 1e3:.3f} ms.",
+        f"ranks, mean in brackets), ghosts (max, mean), of them bond partners ('needed': the ghosts "
+        f"a bond needs), bonds with their atoms on two ranks (total; max per rank), 'missing' "
+        f"partners (see above), point-to-point messages per step. Step time = slowest rank "
+        f"(c_bond B_r + c_atom N_r + c_ghost G_r) + messages × per-message cost. Efficiency = "
+        f"T(1) / (P T(P)), T(1) = {T1 * 1e3:.3f} ms. Two readings of the np 2 Comm time:",
+        "",
+        f"- **upper**: all of it per ghost (c_ghost = {costs['ghost'] * 1e9:.0f} ns): a pessimistic "
+        "bound, since most of it does not grow with the ghosts;",
+        (f"- **split**: per ghost the exchange cost measured at np 1 with the box periodic along x "
+         f"({sweep['c_exchange'] * 1e9:.1f} ns: pack, copy, unpack; sweep below) plus the transfer of "
+         f"{GHOST_BYTES} B at {a.bandwidth / 1e9:g} GB/s ({sweep['transfer'] * 1e9:.1f} ns), c_ghost = "
+         f"{sweep['c_ghost'] * 1e9:.1f} ns; the rest of the np 2 Comm time as a per-message cost "
+         f"({cost_sets['split']['message'] * 1e6:.1f} µs per message: synchronisation and waiting "
+         "for the slower rank, through shared memory on this VM);" if sweep else
+         "- **split**: not available (run without --ghost-sweep);"),
+        f"- '+ α': a further {a.latency * 1e6:g} µs per message for an inter-node network.",
         "",
         "| P | grid | subdomain (µm) | atoms/rank max (mean) | bonds/rank max | ghosts/rank max (mean) "
-        "| needed ghosts max | crossing bonds (max/rank) | missing | msgs/step | T (ms) | speed-up "
-        f"| efficiency | efficiency, α = {a.latency * 1e6:g} µs | paper-deck cutoff: ghosts max "
-        f"| missing | efficiency, α |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| needed ghosts max | crossing bonds (max/rank) | missing | msgs/step | E upper | E upper + α "
+        "| E split | E split + α | T split + α (ms) | paper-deck cutoff: ghosts max | missing "
+        "| E split + α |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+
+    def eff(r, key):
+        return f"{T1 / (r['P'] * r[key]):.2f}" if key in r else "-"
     for r in rows:
         d, dp = r["d"], r["dp"]
         sub = " × ".join(f"{s * 1e6:.0f}" for s in d["subdomain"])
@@ -266,10 +325,17 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
             f"{d['atoms'].max():,} ({d['atoms'].mean():,.0f}) | {d['bonds'].max():,} | "
             f"{d['ghosts'].max():,} ({d['ghosts'].mean():,.0f}) | {d['needed_ghosts'].max():,} | "
             f"{d['crossing_bonds']:,} ({d['crossing_per_rank'].max():,}) | {d['missing']} | "
-            f"{d['messages']} | "
-            f"{r['t0'] * 1e3:.3f} | {T1 / r['t0']:.1f} | {T1 / (r['P'] * r['t0']):.2f} | "
-            f"{T1 / (r['P'] * r['ta']):.2f} | {dp['ghosts'].max():,} | {dp['missing']} | "
-            f"{T1 / (r['P'] * r['tpa']):.2f} |")
+            f"{d['messages']} | {eff(r, 'up')} | {eff(r, 'up_a')} | {eff(r, 'sp')} | "
+            f"{eff(r, 'sp_a')} | {r['sp_a'] * 1e3 if 'sp_a' in r else float('nan'):.3f} | "
+            f"{dp['ghosts'].max():,} | {dp['missing']} | {eff(r, 'paper_sp_a')} |")
+    if sweep:
+        lines += ["", "Ghost-exchange sweep at np 1, box periodic along x (fastest of "
+                  f"{a.sweep_repeat} passes, {a.steps} steps each):", "",
+                  "| ghost cutoff (µm) | Nghost | loop (s) | Comm (s) |", "|---|---|---|---|"]
+        for cut, v in sorted(sweep["points"].items()):
+            lines.append(f"| {cut * 1e6:.0f} | {v['ghosts']:.0f} | {v['loop']:.2f} | {v['Comm']:.2f} |")
+        lines += ["", f"Fit Comm/step = {sweep['fixed'] * 1e6:.2f} µs + "
+                  f"{sweep['c_exchange'] * 1e9:.1f} ns × ghosts."]
     lines += [
         "",
         "## Assumptions (stated plainly)",
@@ -277,17 +343,21 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
         "- The per-bond, per-atom and per-ghost costs of this AMD EPYC VM hold on the cluster's "
         "cores (a faster core shortens every T(P) alike and leaves the efficiency; a faster "
         "interconnect than shared memory is not assumed).",
-        f"- One latency α = {a.latency * 1e6:g} µs per point-to-point message, no bandwidth term "
-        "(120 B per ghost and step: 9 doubles forward, 6 reverse; at 10 GB/s 12 ns, inside c_ghost). "
-        "Collectives only at output steps (roller forces, thermo): ignored.",
+        f"- '+ α': one further latency α = {a.latency * 1e6:g} µs per point-to-point message "
+        "(a typical inter-node MPI small-message latency; stated, not measured). Collectives only "
+        "at output steps (roller forces, thermo): ignored.",
         "- No reneighboring cost: the bending deck has pair none and the bonded beam barely "
         "moves (0 neighbour builds in the measured runs); atoms stay with their ranks.",
         "- Static load balance: uniform slabs of the data file's box, as LIGGGHTS does without "
         "`balance`. The 100 µm margin of the box around the beam is empty, so the outer slabs hold "
         "fewer atoms (atoms/rank max vs mean).",
-        "- The Comm time at np 2 is averaged over the two ranks and holds their imbalance wait, so "
-        "c_ghost is an upper estimate; the np 2 check line above shows how well the model "
-        "reproduces the measured np 2 step.",
+        "- The Comm time at np 2 is averaged over the two ranks and holds their imbalance wait. "
+        "The upper reading charges all of it to the ghosts (pessimistic: ghost counts grow with P); "
+        "the split reading charges the part the cutoff sweep does not attribute to ghosts to each "
+        "message, the same at every P (optimistic: waiting for the slowest of many ranks grows with "
+        "P and is not modelled). The truth lies between the two.",
+        f"- The transfer of a ghost's {GHOST_BYTES} B per step at {a.bandwidth / 1e9:g} GB/s is "
+        "stated, not measured; the sweep ran on a shared 2-core VM (other processes were running).",
         "",
         "## Reading",
         "",
@@ -297,32 +367,35 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
 
 
 def reading(rows, T1, a):
-    eff = {r["P"]: T1 / (r["P"] * r["t0"]) for r in rows}
-    effa = {r["P"]: T1 / (r["P"] * r["ta"]) for r in rows}
-    effp = {r["P"]: T1 / (r["P"] * r["tpa"]) for r in rows}
+    key = "sp_a" if "sp_a" in rows[0] else "up_a"
+    pkey = "paper_sp_a" if key == "sp_a" else "paper_up_a"
+    e = {r["P"]: T1 / (r["P"] * r[key]) for r in rows}
+    eu = {r["P"]: T1 / (r["P"] * r["up_a"]) for r in rows}
+    ep = {r["P"]: T1 / (r["P"] * r[pkey]) for r in rows}
     last = rows[-1]
     ratio = last["d"]["ghosts"].max() / max(last["d"]["atoms"].max(), 1)
-    good = [p for p in eff if effa[p] >= 0.7]
+    good = [p for p in e if e[p] >= 0.7]
+    name = "split + α" if key == "sp_a" else "upper + α"
     return [
-        f"- Without latency the model keeps {eff[rows[0]['P']]:.2f} at {rows[0]['P']} ranks and "
-        f"{eff[last['P']]:.2f} at {last['P']}; with α = {a.latency * 1e6:g} µs per message "
-        f"{effa[last['P']]:.2f} at {last['P']} ranks. Efficiency ≥ 0.7 (with α) up to "
-        f"{max(good) if good else '-'} ranks.",
-        f"- At {last['P']} ranks a rank owns at most {last['d']['atoms'].max():,} atoms but holds "
-        f"{last['d']['ghosts'].max():,} ghosts ({ratio:.1f} per owned atom): the ~{last['T_step_us']:.0f} µs "
-        "step is then dominated by ghost traffic, and a bonded beam of 16 k particles is too small "
-        "for more ranks. Of those ghosts only "
-        f"{last['d']['needed_ghosts'].max():,} are bond partners.",
-        f"- With the paper decks' cutoff ({PAPER_DECK_CUTOFF * 1e6:.0f} µm instead of "
-        f"{rows[0]['cutoff'] * 1e6:.0f} µm) the ghost counts grow and the efficiency at "
-        f"{last['P']} ranks (with α) is {effp[last['P']]:.2f}; it is the safe choice: "
-        f"missing partners {', '.join(str(r['dp']['missing']) for r in rows)} at P = "
-        f"{', '.join(str(r['P']) for r in rows)}, against "
-        f"{', '.join(str(r['d']['missing']) for r in rows)} with `bpm bend`'s cutoff. A deck's "
-        "ghost cutoff must be at least 2 (longest bond − smallest radius) − skin (LIGGGHTS halves "
-        "it for granular atoms), not just the longest bond.",
+        f"- Efficiency ({name}): " + ", ".join(f"{e[p]:.2f} at {p}" for p in e)
+        + f" ranks; ≥ 0.7 up to {max(good) if good else '-'} ranks. The pessimistic reading "
+        f"(upper + α) gives {eu[last['P']]:.2f} at {last['P']}.",
+        f"- At {last['P']} ranks a rank owns at most {last['d']['atoms'].max():,} atoms and holds "
+        f"{last['d']['ghosts'].max():,} ghosts ({ratio:.1f} per owned atom), of which only "
+        f"{last['d']['needed_ghosts'].max():,} are bond partners; the step "
+        f"({last[key] * 1e6:.0f} µs) is then mostly communication: a 16 k-particle bonded beam "
+        "has too little work per rank for more ranks.",
+        f"- The paper decks' cutoff ({PAPER_DECK_CUTOFF * 1e6:.0f} µm against "
+        f"{rows[0]['cutoff'] * 1e6:.0f} µm) costs more ghosts ({name}: {ep[last['P']]:.2f} at "
+        f"{last['P']} ranks) but is the safe choice: missing partners "
+        f"{', '.join(str(r['dp']['missing']) for r in rows)} at P = "
+        f"{', '.join(str(r['P']) for r in rows)}, and "
+        f"{', '.join(str(r['d']['missing']) for r in rows)} with `bpm bend`'s cutoff on this beam, "
+        "whose cutoff is below the safe bound (above) and works here only because no bond of the "
+        "longest kind straddles a boundary at the worst place. A deck's ghost cutoff must be at "
+        "least 2 (longest bond − smallest radius) − skin, not just the longest bond.",
         "- For a study (5 compositions × 3 seeds) the array job is the better use of cores: "
-        "15 independent runs at the efficient rank count each, rather than one run on many ranks.",
+        "15 independent runs at an efficient rank count each, rather than one run on many ranks.",
     ]
 
 
@@ -343,6 +416,12 @@ def main(argv=None):
     p.add_argument("--costs", choices=("bench", "measured"), default="bench",
                    help="costs of the projection: bench/results_bending.md (same beam and "
                         "deck, 4000 steps, a quiet machine) or this run's np 1 and np 2")
+    p.add_argument("--ghost-sweep", type=float, nargs="*", default=[1e-4, 1e-3, 2e-3],
+                   help="ghost cutoffs (m) of np 1 runs with the box periodic along x: Comm time "
+                        "vs ghost count gives the per-ghost exchange cost (none: skip)")
+    p.add_argument("--bandwidth", type=float, default=5e9,
+                   help="network bandwidth (bytes/s) for the ghosts' transfer (stated, not measured)")
+    p.add_argument("--sweep-repeat", type=int, default=2, help="passes of the sweep (fastest kept)")
     p.add_argument("--reuse", action="store_true",
                    help="take the runs of an earlier call from --out (npN/result.json)")
     p.add_argument("--bench-results", default=str(BENCH / "results_bending.md"))
@@ -401,15 +480,43 @@ def main(argv=None):
                                       d2["ghosts"].mean()))
     timings = dict(measured=measured, bench=bench)
     costs = cost_sets[a.costs]
+    sweep = None
+    if a.ghost_sweep:
+        best = {}
+        for rep in range(a.sweep_repeat):
+            for cut in a.ghost_sweep:
+                res = self_exchange_run(out, cut, f"cut{cut:.3g}_r{rep}", env, log,
+                                        a.quiet_cores, a.wait_timeout)
+                comm = res["times"].get("Comm", 0.0)
+                if cut not in best or comm < best[cut]["Comm"]:
+                    best[cut] = dict(Comm=comm, loop=res["loop"],
+                                     ghosts=res["hist"]["Nghost"]["ave"])
+        c_g, a0 = fit_ghost_cost([(v["ghosts"], v["Comm"]) for v in best.values()], a.steps)
+        transfer = GHOST_BYTES / a.bandwidth
+        sweep = dict(points=best, c_exchange=c_g, fixed=a0, transfer=transfer,
+                     c_ghost=c_g + transfer)
+        # the split reading: per ghost the measured exchange plus the transfer at the
+        # stated bandwidth; the rest of bench's np 2 Comm time per message
+        c = dict(costs)
+        c["ghost"] = c_g + transfer
+        rest = bench[2]["Comm"] / bench[2]["steps"] - c["ghost"] * d2["ghosts"].mean()
+        c["message"] = max(rest, 0.0) / d2["messages"]
+        cost_sets["split"] = c
     rows = []
+    split = cost_sets.get("split")
     for P in a.ranks:
         d = decomposition(x, bonds, lo, hi, P, cutoff, **geo)
         dp = decomposition(x, bonds, lo, hi, P, PAPER_DECK_CUTOFF, **geo)
-        t0 = step_time(d, costs)
-        rows.append(dict(P=P, d=d, dp=dp, d1=d1, cutoff=cutoff, t0=t0,
-                         ta=step_time(d, costs, a.latency), tpa=step_time(dp, costs, a.latency),
-                         T_step_us=step_time(d, costs, a.latency) * 1e6))
-        log(f"P {P}: grid {d['grid']}, ghosts max {d['ghosts'].max()}, T {t0 * 1e3:.3f} ms")
+        row = dict(P=P, d=d, dp=dp, d1=d1, cutoff=cutoff,
+                   up=step_time(d, costs), up_a=step_time(d, costs, a.latency),
+                   paper_up_a=step_time(dp, costs, a.latency))
+        if split:
+            row.update(sp=step_time(d, split, split["message"]),
+                       sp_a=step_time(d, split, split["message"] + a.latency),
+                       paper_sp_a=step_time(dp, split, split["message"] + a.latency))
+        rows.append(row)
+        log(f"P {P}: grid {d['grid']}, ghosts max {d['ghosts'].max()}, T {row['up'] * 1e3:.3f} ms"
+            + (f" (split {row['sp'] * 1e3:.3f} ms)" if split else ""))
     meta = dict(machine=bb.machine_info() if hasattr(bb, "machine_info") else "",
                 commit=bb._git("rev-parse", "--short", "HEAD") if hasattr(bb, "_git") else "",
                 sample=a.sample, particles=len(x), bonds=len(bonds),
@@ -420,12 +527,14 @@ def main(argv=None):
     if isinstance(meta["machine"], dict):
         m = meta["machine"]
         meta["machine"] = ", ".join(f"{v}" for v in m.values())
-    report = build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings)
+    report = build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings, sweep)
     Path(a.results).write_text(report)
-    dump = dict(costs=costs, cost_sets=cost_sets, timings=timings, checks={str(k): v for k, v in checks.items()},
+    dump = dict(costs=costs, cost_sets=cost_sets, timings=timings, sweep=sweep, checks={str(k): v for k, v in checks.items()},
                 runs={str(k): {kk: vv for kk, vv in v.items() if kk != "thermo"}
                       for k, v in runs.items()},
-                rows=[dict(P=r["P"], grid=r["d"]["grid"], T=r["t0"], T_latency=r["ta"],
+                rows=[dict(P=r["P"], grid=r["d"]["grid"], T_upper=r["up"],
+                           T_upper_latency=r["up_a"], T_split=r.get("sp"),
+                           T_split_latency=r.get("sp_a"),
                            ghosts_max=int(r["d"]["ghosts"].max()),
                            atoms_max=int(r["d"]["atoms"].max())) for r in rows])
     (out / "scaling.json").write_text(json.dumps(dump, indent=2, default=str))

@@ -71,9 +71,10 @@ mkdir -p "$dir"
 # roller travel: BPM_TRAVEL x the support span (3.6 mm x scale, in.paper)
 deflection=$(awk -v t="$travel" -v s="$scale" 'BEGIN { printf "%.6e", t * 3.6e-3 * s }')
 echo "run_task.sh: task $task -> sample $sample, seed $seed, scale $scale, travel $deflection m, in $dir"
-echo "run_task.sh: ${mpirun[*]} $exe -in $deck ${seedvars[*]} ${extra[*]}"
+echo "run_task.sh: ${mpirun[*]} $exe -in $deck ${seedvars[*]+${seedvars[*]}} ${extra[*]+${extra[*]}}"
 cd "$dir"
 "${mpirun[@]}" "$exe" -in "$deck" -log none -echo none \
     -var root "$root" -var dir "$dir" -var scale "$scale" -var deflection "$deflection" \
-    "${seedvars[@]}" "${extra[@]}"
-"$python" "$root/tools/bpm" analyse "$dir" --json "$dir/analyse.json"
+    ${seedvars[@]+"${seedvars[@]}"} ${extra[@]+"${extra[@]}"}
+"$python" "$root/tools/bpm" analyse "$dir" --json "$dir/analyse.json" \
+    || echo "run_task.sh: WARNING: the analysis of $dir failed (the run itself finished; tools/bpm collect lists it)" >&2
