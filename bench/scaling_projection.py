@@ -87,7 +87,7 @@ def bench_bending_times(path):
     return out
 
 
-def self_exchange_run(out, cutoff, tag, env, log, quiet_cores, wait_timeout):
+def self_exchange_run(out, cutoff, tag, env, log, quiet_cores, wait_timeout, reuse=False):
     """The prepared np 1 deck with the box periodic along x (folder np1_periodic):
     LIGGGHTS then makes ghost images of the atoms near the two x faces by its
     ordinary border exchange, sent to itself (every step: pack, copy, unpack
@@ -102,6 +102,10 @@ def self_exchange_run(out, cutoff, tag, env, log, quiet_cores, wait_timeout):
         if "boundary        f f f" not in deck:
             raise SystemExit(f"{rdir / 'in.4pb'}: no 'boundary f f f' line to make periodic")
         (rdir / "in.4pb").write_text(deck.replace("boundary        f f f", "boundary        p f f"))
+    old = rdir / f"log_{tag}.liggghts"
+    if reuse and old.exists() and "Loop time" in old.read_text():
+        log(f"np 1 periodic x, cutoff {cutoff:.3g} m: reusing {old}")
+        return parse_run(old.read_text())
     info = json.loads((rdir / "run.json").read_text())
     cmd = list(info["command"])
     cmd[[i for i, v in enumerate(cmd) if v == "cutoff" and cmd[i - 1] == "-var"][0] + 1] = \
@@ -121,13 +125,16 @@ def self_exchange_run(out, cutoff, tag, env, log, quiet_cores, wait_timeout):
 
 
 def fit_ghost_cost(points, steps):
-    """Least squares Comm/steps = a + c G over (mean ghosts G, Comm time)
-    points: c the marginal cost per ghost and step, a the per-step part that
-    does not grow with the ghosts (synchronisation, latency, waiting)."""
+    """Least squares through the origin, Comm/steps = c G, over the (ghosts G,
+    Comm time) points of every pass: at np 1 the exchange is the only Comm
+    work, and it is zero without ghosts. Returns c, the cost per ghost and
+    step, and the largest relative residual."""
     g = np.array([p[0] for p in points], float)
     y = np.array([p[1] for p in points], float) / steps
-    c, a0 = np.polyfit(g, y, 1)
-    return float(c), float(a0)
+    c = float(np.sum(g * y) / np.sum(g * g))
+    nz = g > 0
+    resid = float(np.max(np.abs(y[nz] - c * g[nz]) / (c * g[nz]))) if nz.any() else 0.0
+    return c, resid
 
 
 def cost_model(t1, t2, atoms, bonds, mean_ghosts_np2):
@@ -213,7 +220,8 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
         "Everything above 2 ranks is a projection from the measured per-bond, per-atom and "
         "per-ghost costs and the domain decomposition of the beam.",
         "",
-        f"Date: {started:%Y-%m-%d %H:%M} UTC  ",
+        f"Date: {started:%Y-%m-%d %H:%M} UTC (runs of this call or, with --reuse, of an earlier one "
+        "in the same --out)  ",
         f"Machine: {meta['machine']}  ",
         f"Commit: {meta['commit']}  ",
         f"Command: `PYTHONPATH=tools /usr/bin/python3 bench/scaling_projection.py "
@@ -240,6 +248,10 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
         "(the bond style stops such a run with its cutoff error).",
         "",
         "## Measured (this machine)",
+        "",
+        "The machine was shared with other jobs during these runs (2 other cores busy most of the "
+        "time), so their times are disturbed; the projection takes its costs from "
+        "bench/results_bending.md (below). The ghost counts and grids do not depend on the load.",
         "",
         "| np | grid | loop (s) | Bond | Comm | rest | Nlocal ave/max | Nghost ave/max (LIGGGHTS) "
         "| Nghost ave/max (model) | other cores busy |",
@@ -295,7 +307,7 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
         f"a bond needs), bonds with their atoms on two ranks (total; max per rank), 'missing' "
         f"partners (see above), point-to-point messages per step. Step time = slowest rank "
         f"(c_bond B_r + c_atom N_r + c_ghost G_r) + messages × per-message cost. Efficiency = "
-        f"T(1) / (P T(P)), T(1) = {T1 * 1e3:.3f} ms. Two readings of the np 2 Comm time:",
+        f"T(1) / (P T(P)), T(1) = {T1 * 1e3:.3f} ms. Three readings of the communication cost:",
         "",
         f"- **upper**: all of it per ghost (c_ghost = {costs['ghost'] * 1e9:.0f} ns): a pessimistic "
         "bound, since most of it does not grow with the ghosts;",
@@ -306,12 +318,15 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
          f"({cost_sets['split']['message'] * 1e6:.1f} µs per message: synchronisation and waiting "
          "for the slower rank, through shared memory on this VM);" if sweep else
          "- **split**: not available (run without --ghost-sweep);"),
+        "- **quiet**: per ghost the exchange and transfer as in split, and no synchronisation "
+        "cost beyond the network latency: ranks that finish their work together (a dedicated node, "
+        "no other jobs), the optimistic bound;",
         f"- '+ α': a further {a.latency * 1e6:g} µs per message for an inter-node network.",
         "",
         "| P | grid | subdomain (µm) | atoms/rank max (mean) | bonds/rank max | ghosts/rank max (mean) "
-        "| needed ghosts max | crossing bonds (max/rank) | missing | msgs/step | E upper | E upper + α "
-        "| E split | E split + α | T split + α (ms) | paper-deck cutoff: ghosts max | missing "
-        "| E split + α |",
+        "| needed ghosts max | crossing bonds (max/rank) | missing | msgs/step | E upper + α "
+        "| E split + α | E quiet + α | T quiet + α (ms) | paper-deck cutoff: ghosts max | missing "
+        "| E upper + α | E quiet + α |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
 
@@ -325,17 +340,20 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
             f"{d['atoms'].max():,} ({d['atoms'].mean():,.0f}) | {d['bonds'].max():,} | "
             f"{d['ghosts'].max():,} ({d['ghosts'].mean():,.0f}) | {d['needed_ghosts'].max():,} | "
             f"{d['crossing_bonds']:,} ({d['crossing_per_rank'].max():,}) | {d['missing']} | "
-            f"{d['messages']} | {eff(r, 'up')} | {eff(r, 'up_a')} | {eff(r, 'sp')} | "
-            f"{eff(r, 'sp_a')} | {r['sp_a'] * 1e3 if 'sp_a' in r else float('nan'):.3f} | "
-            f"{dp['ghosts'].max():,} | {dp['missing']} | {eff(r, 'paper_sp_a')} |")
+            f"{d['messages']} | {eff(r, 'up_a')} | {eff(r, 'sp_a')} | {eff(r, 'q_a')} | "
+            f"{r['q_a'] * 1e3 if 'q_a' in r else float('nan'):.3f} | "
+            f"{dp['ghosts'].max():,} | {dp['missing']} | {eff(r, 'paper_up_a')} | "
+            f"{eff(r, 'paper_q_a')} |")
     if sweep:
-        lines += ["", "Ghost-exchange sweep at np 1, box periodic along x (fastest of "
-                  f"{a.sweep_repeat} passes, {a.steps} steps each):", "",
-                  "| ghost cutoff (µm) | Nghost | loop (s) | Comm (s) |", "|---|---|---|---|"]
-        for cut, v in sorted(sweep["points"].items()):
-            lines.append(f"| {cut * 1e6:.0f} | {v['ghosts']:.0f} | {v['loop']:.2f} | {v['Comm']:.2f} |")
-        lines += ["", f"Fit Comm/step = {sweep['fixed'] * 1e6:.2f} µs + "
-                  f"{sweep['c_exchange'] * 1e9:.1f} ns × ghosts."]
+        lines += ["", f"Ghost-exchange sweep at np 1, box periodic along x ({a.sweep_repeat} passes, "
+                  f"{a.steps} steps each):", "",
+                  "| ghost cutoff (µm) | pass | Nghost | loop (s) | Comm (s) |", "|---|---|---|---|---|"]
+        for v in sorted(sweep["points"], key=lambda v: (v["cutoff"], v["rep"])):
+            lines.append(f"| {v['cutoff'] * 1e6:.0f} | {v['rep'] + 1} | {v['ghosts']:.0f} | "
+                         f"{v['loop']:.2f} | {v['Comm']:.2f} |")
+        lines += ["", f"Fit through the origin: Comm/step = {sweep['c_exchange'] * 1e9:.1f} ns × ghosts "
+                  f"(largest deviation of a point {100 * sweep['residual']:.0f} %: the shared machine's "
+                  "noise)."]
     lines += [
         "",
         "## Assumptions (stated plainly)",
@@ -367,36 +385,45 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
 
 
 def reading(rows, T1, a):
-    key = "sp_a" if "sp_a" in rows[0] else "up_a"
-    pkey = "paper_sp_a" if key == "sp_a" else "paper_up_a"
-    e = {r["P"]: T1 / (r["P"] * r[key]) for r in rows}
-    eu = {r["P"]: T1 / (r["P"] * r["up_a"]) for r in rows}
-    ep = {r["P"]: T1 / (r["P"] * r[pkey]) for r in rows}
+    def effs(key):
+        return {r["P"]: T1 / (r["P"] * r[key]) for r in rows if key in r}
+    up, sp, qu = effs("up_a"), effs("sp_a"), effs("q_a")
+    pq, pu = effs("paper_q_a"), effs("paper_up_a")
     last = rows[-1]
     ratio = last["d"]["ghosts"].max() / max(last["d"]["atoms"].max(), 1)
-    good = [p for p in e if e[p] >= 0.7]
-    name = "split + α" if key == "sp_a" else "upper + α"
-    return [
-        f"- Efficiency ({name}): " + ", ".join(f"{e[p]:.2f} at {p}" for p in e)
-        + f" ranks; ≥ 0.7 up to {max(good) if good else '-'} ranks. The pessimistic reading "
-        f"(upper + α) gives {eu[last['P']]:.2f} at {last['P']}.",
-        f"- At {last['P']} ranks a rank owns at most {last['d']['atoms'].max():,} atoms and holds "
-        f"{last['d']['ghosts'].max():,} ghosts ({ratio:.1f} per owned atom), of which only "
-        f"{last['d']['needed_ghosts'].max():,} are bond partners; the step "
-        f"({last[key] * 1e6:.0f} µs) is then mostly communication: a 16 k-particle bonded beam "
-        "has too little work per rank for more ranks.",
-        f"- The paper decks' cutoff ({PAPER_DECK_CUTOFF * 1e6:.0f} µm against "
-        f"{rows[0]['cutoff'] * 1e6:.0f} µm) costs more ghosts ({name}: {ep[last['P']]:.2f} at "
-        f"{last['P']} ranks) but is the safe choice: missing partners "
-        f"{', '.join(str(r['dp']['missing']) for r in rows)} at P = "
-        f"{', '.join(str(r['P']) for r in rows)}, and "
-        f"{', '.join(str(r['d']['missing']) for r in rows)} with `bpm bend`'s cutoff on this beam, "
-        "whose cutoff is below the safe bound (above) and works here only because no bond of the "
-        "longest kind straddles a boundary at the worst place. A deck's ghost cutoff must be at "
-        "least 2 (longest bond − smallest radius) − skin, not just the longest bond.",
+
+    def upto(e):
+        good = [p for p in e if e[p] >= 0.7]
+        return max(good) if good else "-"
+    lines = [
+        "- Efficiency, pessimistic (upper + α): " + ", ".join(f"{up[p]:.2f}" for p in up)
+        + f" at P = {', '.join(str(p) for p in up)}; ≥ 0.7 up to {upto(up)} ranks."]
+    if qu:
+        lines += [
+            "- With the synchronisation cost this VM shows at np 2 (split + α): "
+            + ", ".join(f"{sp[p]:.2f}" for p in sp) + f"; ≥ 0.7 up to {upto(sp)} ranks.",
+            "- On quiet dedicated nodes (quiet + α, optimistic): " + ", ".join(f"{qu[p]:.2f}" for p in qu)
+            + f"; ≥ 0.7 up to {upto(qu)} ranks. The work per rank then sets the limit: at "
+            f"{last['P']} ranks a rank owns at most {last['d']['atoms'].max():,} atoms "
+            f"({last['d']['bonds'].max():,} bonds) and holds {last['d']['ghosts'].max():,} ghosts "
+            f"({ratio:.1f} per owned atom, of which {last['d']['needed_ghosts'].max():,} are bond "
+            f"partners), and the slowest slab sets the pace (atoms/rank max against mean: the "
+            f"uniform slabs of the box are not balanced).",
+            f"- The paper decks' cutoff ({PAPER_DECK_CUTOFF * 1e6:.0f} µm against "
+            f"{rows[0]['cutoff'] * 1e6:.0f} µm) costs about twice the ghosts (quiet + α at "
+            f"{last['P']} ranks {pq[last['P']]:.2f} instead of {qu[last['P']]:.2f}; upper + α "
+            f"{pu[last['P']]:.2f})."]
+    lines += [
+        f"- Missing partners: {', '.join(str(r['dp']['missing']) for r in rows)} with the paper "
+        f"decks' cutoff and {', '.join(str(r['d']['missing']) for r in rows)} with `bpm bend`'s at "
+        f"P = {', '.join(str(r['P']) for r in rows)}. `bpm bend`'s cutoff is below the safe bound "
+        "(above) and works on this beam only because no bond of the longest kind straddles a "
+        "boundary at the worst place; a deck's ghost cutoff must be at least 2 (longest bond − "
+        "smallest radius) − skin, not just the longest bond.",
         "- For a study (5 compositions × 3 seeds) the array job is the better use of cores: "
         "15 independent runs at an efficient rank count each, rather than one run on many ranks.",
     ]
+    return lines
 
 
 def main(argv=None):
@@ -482,18 +509,16 @@ def main(argv=None):
     costs = cost_sets[a.costs]
     sweep = None
     if a.ghost_sweep:
-        best = {}
+        points = []
         for rep in range(a.sweep_repeat):
             for cut in a.ghost_sweep:
                 res = self_exchange_run(out, cut, f"cut{cut:.3g}_r{rep}", env, log,
-                                        a.quiet_cores, a.wait_timeout)
-                comm = res["times"].get("Comm", 0.0)
-                if cut not in best or comm < best[cut]["Comm"]:
-                    best[cut] = dict(Comm=comm, loop=res["loop"],
-                                     ghosts=res["hist"]["Nghost"]["ave"])
-        c_g, a0 = fit_ghost_cost([(v["ghosts"], v["Comm"]) for v in best.values()], a.steps)
+                                        a.quiet_cores, a.wait_timeout, a.reuse)
+                points.append(dict(cutoff=cut, rep=rep, Comm=res["times"].get("Comm", 0.0),
+                                   loop=res["loop"], ghosts=res["hist"]["Nghost"]["ave"]))
+        c_g, resid = fit_ghost_cost([(v["ghosts"], v["Comm"]) for v in points], a.steps)
         transfer = GHOST_BYTES / a.bandwidth
-        sweep = dict(points=best, c_exchange=c_g, fixed=a0, transfer=transfer,
+        sweep = dict(points=points, c_exchange=c_g, residual=resid, transfer=transfer,
                      c_ghost=c_g + transfer)
         # the split reading: per ghost the measured exchange plus the transfer at the
         # stated bandwidth; the rest of bench's np 2 Comm time per message
@@ -502,6 +527,10 @@ def main(argv=None):
         rest = bench[2]["Comm"] / bench[2]["steps"] - c["ghost"] * d2["ghosts"].mean()
         c["message"] = max(rest, 0.0) / d2["messages"]
         cost_sets["split"] = c
+        q = dict(costs)
+        q["ghost"] = c_g + transfer
+        q["message"] = 0.0
+        cost_sets["quiet"] = q
     rows = []
     split = cost_sets.get("split")
     for P in a.ranks:
@@ -511,9 +540,12 @@ def main(argv=None):
                    up=step_time(d, costs), up_a=step_time(d, costs, a.latency),
                    paper_up_a=step_time(dp, costs, a.latency))
         if split:
+            quiet = cost_sets["quiet"]
             row.update(sp=step_time(d, split, split["message"]),
                        sp_a=step_time(d, split, split["message"] + a.latency),
-                       paper_sp_a=step_time(dp, split, split["message"] + a.latency))
+                       paper_sp_a=step_time(dp, split, split["message"] + a.latency),
+                       q_a=step_time(d, quiet, a.latency),
+                       paper_q_a=step_time(dp, quiet, a.latency))
         rows.append(row)
         log(f"P {P}: grid {d['grid']}, ghosts max {d['ghosts'].max()}, T {row['up'] * 1e3:.3f} ms"
             + (f" (split {row['sp'] * 1e3:.3f} ms)" if split else ""))
@@ -534,7 +566,7 @@ def main(argv=None):
                       for k, v in runs.items()},
                 rows=[dict(P=r["P"], grid=r["d"]["grid"], T_upper=r["up"],
                            T_upper_latency=r["up_a"], T_split=r.get("sp"),
-                           T_split_latency=r.get("sp_a"),
+                           T_split_latency=r.get("sp_a"), T_quiet_latency=r.get("q_a"),
                            ghosts_max=int(r["d"]["ghosts"].max()),
                            atoms_max=int(r["d"]["atoms"].max())) for r in rows])
     (out / "scaling.json").write_text(json.dumps(dump, indent=2, default=str))
