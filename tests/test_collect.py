@@ -36,7 +36,8 @@ def fake_analyse(monkeypatch):
         c = float(run_dir.parent.name.split("_")[1])
         E, Ez, S = VALUES[(int(c) if c.is_integer() else c, int(run_dir.name[4:]))]
         return dict(particles=1000, E_beam=E, E_zone=Ez, strength=S, failed=S is not None,
-                    F_max=1e-3, quasi_static=True, broken_bonds=10 if S else 0)
+                    F_max=1e-3, quasi_static=(c, run_dir.name) != (62.0, "seed3"),
+                    broken_bonds=10 if S else 0)
     monkeypatch.setattr(bending, "analyse", analyse)
 
 
@@ -63,7 +64,17 @@ def test_mean_std_calibration_and_incomplete(tmp_path, fake_analyse):
     assert (tmp_path / "study" / "modulus_strength_vs_copper.png").stat().st_size > 10000
     saved = json.loads((tmp_path / "study" / "campaign.json").read_text())
     assert saved["compositions"][0]["E_beam"]["mean"] == pytest.approx(5e9)
-    assert any("INCOMPLETE" in line for line in study.campaign_table(s))
+    table = study.campaign_table(s)
+    assert any("INCOMPLETE" in line for line in table)
+    assert sum("NOT QUASI-STATIC" in line for line in table) == 1 and r62["quasi_static"] == 2
+
+
+def test_quasi_static_only_leaves_failed_checks_out(tmp_path, fake_analyse):
+    make_campaign(tmp_path / "runs")
+    s = study.collect_runs(tmp_path / "runs", tmp_path / "study", quasi_static_only=True)
+    r62 = s["compositions"][0]
+    assert r62["runs"] == 2 and r62["E_beam"] == pytest.approx(dict(mean=4.5e9, std=np.sqrt(0.5) * 1e9, n=2))
+    assert len(s["runs"]) == 5          # every finished run is still listed
 
 
 def test_calibration_needs_the_calibration_runs(tmp_path, fake_analyse):

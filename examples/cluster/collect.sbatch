@@ -23,4 +23,5 @@ args=()
 [[ -n ${BPM_TARGET_STRENGTH:-} ]] && args+=(--target-strength "$BPM_TARGET_STRENGTH")
 [[ -n ${BPM_EXPERIMENT:-} ]] && args+=(--experiment "$BPM_EXPERIMENT")
 [[ -n ${BPM_STATIC:-} ]] && args+=(--static)
+[[ -n ${BPM_QUASI_STATIC_ONLY:-} ]] && args+=(--quasi-static-only)
 "$python" "$root/tools/bpm" collect "$out" --out "$out/study" --json "$out/study/summary.json" ${args[@]+"${args[@]}"}

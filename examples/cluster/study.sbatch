@@ -8,7 +8,7 @@
 # --array together with BPM_SAMPLES / BPM_SEEDS (run_task.sh).
 #SBATCH --job-name=bpm-study
 #SBATCH --array=0-14
-#SBATCH --ntasks=16              # MPI ranks per run (bench/results_scaling.md: efficient up to ~16)
+#SBATCH --ntasks=16              # MPI ranks per run (bench/results_scaling.md: efficiency 0.34-0.84 at 16)
 #SBATCH --cpus-per-task=1
 #SBATCH --mem-per-cpu=1G         # a full-scale run needs ~30 MB per rank
 #SBATCH --time=48:00:00          # to failure at full scale: see README.md "Cost"

@@ -284,7 +284,8 @@ def cmd_predict(a):
 def cmd_collect(a):
     from . import study
     s = study.collect_runs(a.root, a.out, a.target_E, a.target_strength, a.experiment,
-                           with_static=a.static, log=log_for(a))
+                           with_static=a.static, quasi_static_only=a.quasi_static_only,
+                           log=log_for(a))
     return emit(a, s, study.campaign_table(s) + [f"wrote {', '.join(s['files'])}"])
 
 
@@ -570,6 +571,9 @@ def build_parser():
     p.add_argument("--experiment", default=None, help="CSV: vol_percent,E_Pa[,error_Pa]")
     p.add_argument("--static", action="store_true",
                    help="also solve the static fast path (Hertz rollers) on every run's beam")
+    p.add_argument("--quasi-static-only", action="store_true",
+                   help="leave runs that fail the quasi-static check out of the means "
+                        "(they are named in the table either way)")
 
     p = command(sub, "lattice", cmd_lattice,
                     help="simple-cubic bonded lattice bar (tension example) and its closed form",

@@ -469,7 +469,7 @@ def mean_std(values):
 
 
 def collect_runs(root, out=None, target_E=None, target_strength=None, experiment=None,
-                 with_static=False, log=None):
+                 with_static=False, quasi_static_only=False, log=None):
     """Analyse every finished run under root (liggghts_bpm.bending.analyse),
     group them by copper fraction and give E (eq. 6), the moment-zone E and
     the flexural strength as mean +- standard deviation over the seeds; with
@@ -477,7 +477,9 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
     paper did, by the model's linear scaling (E proportional to E_b,
     strength to sigma at fixed geometry: calibrated_bond) applied to every
     composition's runs. A run directory without a curve (a failed or
-    unfinished task) is listed under 'incomplete'. Writes campaign.json and
+    unfinished task) is listed under 'incomplete'; a run that fails the
+    quasi-static check is named in the table, and with quasi_static_only left
+    out of the means. Writes campaign.json and
     the Fig. 4-like modulus_strength_vs_copper.png (error bars) in out."""
     from .bending import analyse
     log = log or (lambda m: None)
@@ -510,9 +512,12 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
             f"{res['strength'] / 1e6 if res['strength'] else float('nan'):.1f} MPa")
     if not runs:
         raise ValueError(f"no finished run (run.json + curve.txt) under {root}")
+    used = [r for r in runs if r["quasi_static"] or not quasi_static_only]
+    if not used:
+        raise ValueError(f"no quasi-static run under {root} (of {len(runs)} finished)")
     rows = []
-    for c in sorted({r["copper_vol_percent"] for r in runs}):
-        mine = [r for r in runs if r["copper_vol_percent"] == c]
+    for c in sorted({r["copper_vol_percent"] for r in used}):
+        mine = [r for r in used if r["copper_vol_percent"] == c]
         rows.append(dict(copper_vol_percent=c, runs=len(mine),
                          quasi_static=sum(r["quasi_static"] for r in mine),
                          failed=sum(r["failed"] for r in mine),
@@ -522,7 +527,8 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
                          strength=mean_std([r["strength"] for r in mine]),
                          static_E_load=mean_std([r["static"]["E_load"] for r in mine
                                                  if r.get("static")])))
-    summary = dict(root=str(root), runs=runs, incomplete=incomplete, compositions=rows)
+    summary = dict(root=str(root), runs=runs, incomplete=incomplete, compositions=rows,
+                   quasi_static_only=quasi_static_only)
     cal = next((r for r in rows if abs(r["copper_vol_percent"] - 65.5) < 1e-6), None)
     if target_E:
         if cal is None:
@@ -591,7 +597,8 @@ def plot_campaign(path, rows, experiment, title, targets=None):
         ax.grid(alpha=0.3)
         ax.set_ylim(0, 1.12 * ax.get_ylim()[1])
         ax.set_xlim(61, 70)
-        ax.legend(fontsize=8, loc="lower right")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8, loc="lower right")
     fig.suptitle(f"four-point bending, mean ± standard deviation over seeds; {title}", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
@@ -616,6 +623,11 @@ def campaign_table(summary):
             c = r["calibrated"]
             lines.append(f"  {r['copper_vol_percent']:6.2f}  E {ms(c['E_beam'], 1e9)} GPa, "
                          f"strength {ms(c['strength'], 1e6, 1)} MPa")
+    for r in summary["runs"]:
+        if not r["quasi_static"]:
+            lines.append(f"NOT QUASI-STATIC {r['dir']}: E {r['E_beam'] / 1e9:.3f} GPa is no modulus "
+                         + ("(left out of the means)" if summary.get("quasi_static_only")
+                            else "(in the means; --quasi-static-only leaves it out)"))
     for i in summary["incomplete"]:
         lines.append(f"INCOMPLETE {i['dir']}: {i['reason']}")
     return lines
