@@ -22,16 +22,21 @@ rollers, fix viscous, musen/elastic with damping), and
    two atoms are owned by different ranks; checked against the grid and the
    Nghost (ave, max) LIGGGHTS prints at the measured rank counts;
 3. projects the step time of P ranks as the slowest rank's
-       t_r = c_bond B_r + c_atom N_r + c_ghost G_r  (+ messages x alpha)
+       t_r = c_bond B_r + c_atom N_r + c_ghost G_r  (+ messages x cost per message)
    with c_bond (per bond-update: the Bond time at np 1), c_atom (per owned
    atom: everything else at np 1: integration, fix viscous, rollers,
-   output), c_ghost (per ghost and step: the Comm time at np 2 over the mean
-   ghost count per rank; forward x, v, omega and reverse f, torque; it also
-   holds the wait for the slower rank, so it is an upper estimate), and a
-   per-message latency alpha (not measurable here: stated, default 2 us, a
-   typical inter-node MPI small-message latency) times the point-to-point
-   messages per step (forward and reverse comm: 2 x need_d messages in each
-   split dimension d, need_d = floor(cut P_d / L_d) + 1 as in LAMMPS).
+   output), both from bench/results_bending.md (same beam and deck, a quiet
+   machine; --costs measured takes this call's runs), and three readings of
+   the communication: 'upper' charges all of the np 2 Comm time to the
+   ghosts (pessimistic); 'split' takes per ghost the exchange cost measured
+   at np 1 with the box periodic along x (ghost images sent to itself: no
+   MPI, no waiting; a cutoff sweep) plus the transfer of 120 B at a stated
+   bandwidth, and the rest of the np 2 Comm time per message; 'quiet' the
+   same per ghost and nothing per message (optimistic). Every reading adds a
+   stated latency alpha (default 2 us, a typical inter-node MPI
+   small-message latency; not measurable here) per point-to-point message:
+   forward and reverse comm, 2 x need_d messages in each split dimension d,
+   need_d = min(floor(cut P_d / L_d) + 1, P_d - 1) as in LIGGGHTS.
    Efficiency E(P) = T(1) / (P T(P)).
 
     PYTHONPATH=tools /usr/bin/python3 bench/scaling_projection.py [--steps 1000] \\
@@ -558,7 +563,8 @@ def main(argv=None):
                 rmax=float(radii.max()))
     if isinstance(meta["machine"], dict):
         m = meta["machine"]
-        meta["machine"] = ", ".join(f"{v}" for v in m.values())
+        meta["machine"] = (f"{m.get('model')}, {m.get('cpus')} CPUs ({m.get('threads_per_core')} "
+                           f"thread/core), {m.get('mem_total')}, Linux {m.get('kernel')}")
     report = build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings, sweep)
     Path(a.results).write_text(report)
     dump = dict(costs=costs, cost_sets=cost_sets, timings=timings, sweep=sweep, checks={str(k): v for k, v in checks.items()},

@@ -92,7 +92,7 @@ def decomposition(x, bonds, lo, hi, nprocs, cutoff, radii=None, skin=0.0, grid=N
         mine = cb[rank[cb[:, 0]] == r]
         missing += int(np.sum(~ghost[mine[:, 1]]))
         needed[r] = len(np.unique(mine[:, 1]))
-    need = np.floor(cutoff * g / lengths).astype(int) + 1
+    need = np.minimum(np.floor(cutoff * g / lengths).astype(int) + 1, g - 1)   # non-periodic box
     messages = int(2 * 2 * np.sum(need * (g > 1)))      # forward + reverse, both directions
     return dict(ranks=nprocs, grid=grid, subdomain=sub.tolist(), atoms=atoms, bonds=nbonds,
                 ghosts=ghosts, needed_ghosts=needed, crossing_bonds=int(crossing.sum()),
