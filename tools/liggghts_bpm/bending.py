@@ -68,7 +68,8 @@ class BendingOptions:
     E_estimate: float = 5e9
     prepare_only: bool = False
     np: int = 2
-    dt: float | None = None
+    dt: float | None = None             # time step for the real masses; None: stable estimate
+    mass_scale: float = 1.0             # density (mass) scaling; the run's step is dt sqrt(mass_scale)
     points: int = 400
     dumps: int = 0
     executable: str = str(DEFAULT_EXECUTABLE)
@@ -184,6 +185,8 @@ def run(o: BendingOptions, log=None):
     for messages (default: stderr unless o.quiet)."""
     if log is None:
         log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    if not (o.mass_scale > 0 and math.isfinite(o.mass_scale)):
+        raise ValueError(f"mass_scale (density scaling factor) must be positive, got {o.mass_scale}")
     out = Path(o.out)
     out.mkdir(parents=True, exist_ok=True)
     dat = read_data(o.data)
@@ -217,9 +220,10 @@ def run(o: BendingOptions, log=None):
         if center is None else center
     section_x = [xcc - load_x, xcc, xcc + load_x]
     dt, longest = stable_timestep(dat, E_b, D_b)
-    dt = o.dt or dt
+    dt = o.dt or dt                      # for the real masses: the deck's dt variable
+    dt_run = scaled_timestep(dt, o.mass_scale)
     deflection = o.deflection or 0.005 * span
-    nsteps = o.steps or int(math.ceil(deflection / (vload * dt)))
+    nsteps = o.steps or int(math.ceil(deflection / (vload * dt_run)))
     every = max(1, nsteps // o.points)
     # reference with the DEM's own supports: the same rollers, frictionless
     # Hertz contacts with every particle, the same roller travel (up to the
@@ -235,14 +239,15 @@ def run(o: BendingOptions, log=None):
             dat["positions"], dat["radii"], dat["bonds"], E_b, nu_b, D_b, span,
             roller_radius=roller_radius, supports="hertz", center=center,
             load_offset=load_offset, nominal=nominal, section=o.section,
-            travel=(nsteps // every) * every * vload * dt, section_x=section_x)
+            travel=(nsteps // every) * every * vload * dt_run, section_x=section_x)
     mass = dat["densities"] * 4 / 3 * np.pi * dat["radii"] ** 3
     length = (dat["positions"][:, 0] + dat["radii"]).max() - \
         (dat["positions"][:, 0] - dat["radii"]).min()
     E_damping = o.E_estimate if o.no_static else hertz["E_load"]
     EI = E_damping * sec["b"] * sec["h"] ** 3 / 12
     omega1 = (math.pi / span) ** 2 * math.sqrt(EI / (mass.sum() / length))
-    gamma = 2 * o.viscous * omega1 * mass.mean()      # fix viscous: F = -gamma v
+    gamma = 2 * o.viscous * omega1 * mass.mean()      # fix viscous: F = -gamma v (real masses;
+                                                      # in.mass_scale scales it with the masses)
     if hertz["anchor_reaction_rel"] > 0.02 and not o.anchor and not o.quiet:
         log(f"note: the static solution needs an x/y anchor force of "
               f"{100 * hertz['anchor_reaction_rel']:.1f} % of the load (contact normals "
@@ -253,7 +258,8 @@ def run(o: BendingOptions, log=None):
     var = dict(data="beam.data", Eb=E_b, nub=nu_b, sigma=bond.sigma_n, sigmat=bond.sigma_t,
                Db=D_b, damping=o.damping,
                rdamping=o.roller_damping, gamma=gamma,
-               cutoff=max(1.2 * longest, 4 * np.mean(dat["radii"])), dt=dt, nsteps=nsteps,
+               cutoff=max(1.2 * longest, 4 * np.mean(dat["radii"])), dt=dt,
+               massscale=o.mass_scale, nsteps=nsteps,
                every=every, vload=vload, rroller=roller_radius,
                xl1=geo["sup1"]["x"], xl2=geo["sup2"]["x"], xu1=geo["load1"]["x"],
                xu2=geo["load2"]["x"], zl1=geo["sup1"]["z"], zl2=geo["sup2"]["z"],
@@ -261,7 +267,8 @@ def run(o: BendingOptions, log=None):
                **section_vars(dat, section_x),
                model=o.model, pairstyle=pair, ced=o.cohesion_energy_density,
                output="dumps" if o.dumps else "none",
-               dumpevery=max(1, nsteps // max(o.dumps, 1)),
+               # dumps on curve points, so each snapshot has its curve row
+               dumpevery=every * max(1, nsteps // max(o.dumps, 1) // every),
                anchor="xy" if o.anchor else "none",
                anc1=hertz["anchors"][0] + 1, anc2=hertz["anchors"][1] + 1)
     run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
@@ -278,6 +285,7 @@ def run(o: BendingOptions, log=None):
                         "linear_range_found", "fit_points")},
                     section_x=section_x,
                     omega1_estimate=omega1, viscous_zeta=o.viscous,
+                    mass_scale=o.mass_scale, dt_real=dt, dt_run=dt_run, nsteps=nsteps,
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
                             for k in ("sup1", "sup2", "load1", "load2")})
@@ -286,12 +294,14 @@ def run(o: BendingOptions, log=None):
     cmd = mpirun_command(o.np, command)
     if o.prepare_only:
         run_info["command"] = command
-        run_info["nsteps"], run_info["dt"] = nsteps, dt
+        run_info["nsteps"], run_info["dt"] = nsteps, dt_run
         (out / "run.json").write_text(json.dumps(run_info, indent=2))
         return run_info
     log(f"four-point bending: {len(types)} particles, {len(dat['bonds'])} bonds, "
-        f"dt = {dt:.3e} s, {nsteps} steps to {deflection * 1e6:.2f} um at "
-        f"{vload * 1e3:g} mm/s on {o.np} ranks")
+        f"dt = {dt_run:.3e} s, {nsteps} steps to {deflection * 1e6:.2f} um at "
+        f"{vload * 1e3:g} mm/s on {o.np} ranks"
+        + (f", density (mass) scaling x{o.mass_scale:g} (dt {dt:.3e} s at the real density)"
+           if o.mass_scale != 1 else ""))
     show = None if o.quiet else progress_printer(
         lambda ev: f"roller {ev.row[2] * 1e6:7.3f} um, F {ev.row[3] * 1e3:8.4f} mN, "
                    f"broken {int(ev.row[6])}")
@@ -305,6 +315,25 @@ def run(o: BendingOptions, log=None):
     (out / "run.json").write_text(json.dumps(run_info, indent=2))
     return analyse(out, plot=True)
 
+
+
+def scaled_timestep(dt_real, mass_scale):
+    """Time step with every mass multiplied by mass_scale: the critical step
+    2/omega of every bond and contact mode scales with sqrt(m)."""
+    return dt_real * math.sqrt(mass_scale)
+
+
+def quasi_static_peak(c, tol=0.02):
+    """(index, load) of the largest upper-roller load at an output point
+    where the lower rollers balance it within tol (|F_lower/F_upper - 1| <=
+    tol): the quasi-static peak, not a dynamic spike at the instant of
+    failure; (None, None) when no point balances."""
+    F, Fs = c["F"], c["Fsup"]
+    ok = (F > 0) & (np.abs(Fs - F) <= tol * np.abs(F))
+    if not ok.any():
+        return None, None
+    k = int(np.where(ok)[0][np.argmax(F[ok])])
+    return k, float(F[k])
 
 
 def load(run_dir):
@@ -360,7 +389,13 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         static_E_zone=info.get("static_E_zone"), static_E_roller=info.get("static_E_roller"),
         static_supports=info.get("static_supports", "rows"),
         static_anchor_reaction_rel=(info.get("static_hertz") or {}).get("anchor_reaction_rel"),
-        anchor=info.get("anchor", False))
+        anchor=info.get("anchor", False),
+        mass_scale=info.get("mass_scale", 1.0), dt=info.get("dt_run", v["dt"]))
+    k_qs, F_qs = quasi_static_peak(c)
+    res.update(d_at_peak=float(c["droll"][int(np.argmax(F))]), F_max_balanced=F_qs,
+               d_at_peak_balanced=None if k_qs is None else float(c["droll"][k_qs]),
+               strength_balanced=flexural_strength(F_qs, L_roll, a_roll, b, h)
+               if (broke and F_qs) else None)
     res["quasi_static"] = bool(linear and res["kinetic_fraction"] < 0.01
                                and res["force_balance"] < 0.02)
     (Path(run_dir) / "result.json").write_text(json.dumps(res, indent=2))
@@ -418,5 +453,8 @@ def report(res):
     else:
         print(f"no failure in this run (F_max {res['F_max'] * 1e3:.3f} mN, "
               f"{res['broken_bonds']} bonds broken)")
+    if res.get("mass_scale", 1.0) != 1.0:
+        print(f"density (mass) scaling x{res['mass_scale']:g} (time step {res['dt']:.3e} s), "
+              f"roller speed {res['vload'] * 1e3:g} mm/s")
     print(f"quasi-static: {'yes' if res['quasi_static'] else 'NO'} (kinetic energy/work of the rollers "
           f"{res['kinetic_fraction']:.2e}, |dF_lower/dF_upper - 1| {res['force_balance']:.2e})")

@@ -259,6 +259,18 @@ def cmd_pictures(a):
                          f"{Path(res['side_view']).name} in {a.run_dir}"])
 
 
+def cmd_fourpoint(a):
+    from dataclasses import asdict
+    from . import mainjob
+    o = mainjob.FourPointOptions(
+        params=a.params, out=a.out, scale=scale_arg(a.scale), seed=a.seed, bond=a.bond,
+        mass_scale=a.mass_scale, vload=a.vload, travel_factor=a.travel_factor,
+        travel=a.travel, dumps=a.dumps, np=a.np, static_strength=not a.no_static_strength,
+        executable=a.executable, quiet=a.quiet, timeout=a.timeout)
+    r = mainjob.run(o, log=log_for(a))
+    return emit(a, asdict(r), mainjob.report_lines(r))
+
+
 def cmd_study(a):
     from . import study
     o = study.StudyOptions(out=a.out, scale=a.scale, seed=a.seed, bond=a.bond,
@@ -485,7 +497,13 @@ def build_parser():
                         "LIGGGHTS command) and stop")
     add_section_arguments(p)
     p.add_argument("--np", type=int, default=2, help="MPI ranks")
-    p.add_argument("--dt", type=float, default=None, help="time step (default: stable estimate)")
+    p.add_argument("--dt", type=float, default=None,
+                   help="time step for the real masses (default: stable estimate); the run "
+                        "uses dt x sqrt(--mass-scale)")
+    p.add_argument("--mass-scale", type=float, default=1.0,
+                   help="density (mass) scaling factor, deck variable massscale "
+                        "(examples/four_point_bending/in.mass_scale): masses x S, time step "
+                        "and fix viscous x sqrt(S); default 1 (none)")
     p.add_argument("--points", type=int, default=400, help="curve points")
     p.add_argument("--dumps", type=int, default=0,
                    help="particle/bond dumps at this many load levels (pictures, VTK)")
@@ -507,6 +525,40 @@ def build_parser():
                                 "coloured by normal force (run `bpm bend --dumps N` first).")
     p.add_argument("run_dir")
     p.add_argument("--levels", type=int, default=3)
+
+    from . import mainjob
+    p = command(sub, "fourpoint", cmd_fourpoint,
+                    help="the main job: a Table 4 beam bent to failure by DEM, with the static path",
+                    description="Generate a reduced Table 4 beam (flat faces), bond it, bend it "
+                                "by DEM to failure with the quasi-static acceleration (density "
+                                "scaling, loading speed), and print E (eq. 6, moment zone), the "
+                                "flexural strength and the quasi-static report beside the static "
+                                "path's E and strength (Hertz supports); writes the "
+                                "load-deflection plot and the Fig. 3-like bond-force side view "
+                                "(liggghts_bpm.mainjob).")
+    p.add_argument("--params", default=str(mainjob.SAMPLE), help="sample file (inputs/)")
+    p.add_argument("--out", default=str(ROOT / "out" / "fourpoint"))
+    p.add_argument("--scale", type=float, nargs="+", default=list(mainjob.SCALE),
+                   help="beam scale of Table 1 (one value or x y z)")
+    p.add_argument("--seed", type=int, default=None, help="packing seed (default: the sample's)")
+    add_bond(p)
+    p.add_argument("--mass-scale", type=float, default=mainjob.MASS_SCALE,
+                   help="density (mass) scaling factor; time step x sqrt(S) "
+                        f"(default {mainjob.MASS_SCALE:g}; 1: none)")
+    p.add_argument("--vload", type=float, default=mainjob.VLOAD,
+                   help=f"upper roller speed (m/s), default {mainjob.VLOAD:g} "
+                        f"(Table 1: {TABLE1.upper_roller_velocity:g})")
+    p.add_argument("--travel-factor", type=float, default=mainjob.TRAVEL_FACTOR,
+                   help="DEM roller travel as a multiple of the static path's travel at its peak")
+    p.add_argument("--travel", type=float, default=None,
+                   help="DEM roller travel (m), overrides --travel-factor")
+    p.add_argument("--dumps", type=int, default=mainjob.DUMPS,
+                   help="particle/bond dumps over the run (the side-view panels are chosen among them)")
+    p.add_argument("--no-static-strength", action="store_true",
+                   help="skip the static strength (then give --travel)")
+    p.add_argument("--np", type=int, default=2, help="MPI ranks")
+    p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
+    p.add_argument("--timeout", type=float, default=None, help="stop LIGGGHTS after this many s")
 
     p = command(sub, "study", cmd_study,
                     help="the paper's DEM study: five samples, calibration, prediction",

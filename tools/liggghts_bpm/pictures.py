@@ -53,15 +53,53 @@ def write_vtk(path, p, b):
             np.savetxt(f, np.concatenate([np.zeros(n), b[name][keep]]), fmt="%.9g")
 
 
-def side_view(path, snaps, run_info=None, levels=3):
-    """Fig. 3-like panels: x-z projection, bonds coloured by F_n."""
+def load_level_steps(step, F, snap_steps, fraction=0.5):
+    """Steps of three Fig. 3-like panels among the dumped snapshot steps: on
+    the rising branch at `fraction` of the peak load, at the peak (the last
+    snapshot not after it), and the last snapshot (after failure when the
+    run went past the peak). step, F: the load curve."""
+    step, F, snaps = np.asarray(step), np.asarray(F), np.asarray(sorted(snap_steps))
+    if len(snaps) == 0:
+        raise ValueError("no snapshots to choose load levels from")
+    k_peak = int(np.argmax(F))
+    rising = snaps[snaps <= step[k_peak]]
+    if len(rising) == 0:
+        rising = snaps[:1]
+    at_peak = rising[-1]
+    part = rising[np.argmin(np.abs(np.interp(rising, step, F) - fraction * F[k_peak]))] \
+        if len(rising) > 1 else rising[0]
+    return sorted({int(part), int(at_peak), int(snaps[-1])})
+
+
+def broken_bond_count(bonds_initial, bond_dump):
+    """Cumulative broken bonds at a snapshot from the bond-count drop: the
+    bonds the beam started with minus the intact ones in the dump (a broken
+    bond leaves the dump at the next reneighboring, so counting the dump's
+    broken flags undercounts)."""
+    return int(bonds_initial - np.count_nonzero(np.asarray(bond_dump["broken"]) == 0))
+
+
+def side_view(path, snaps, run_info=None, levels=3, steps=None):
+    """Fig. 3-like panels: x-z projection, bonds coloured by F_n; `steps`
+    picks the snapshots (default: `levels` evenly spaced). Panel titles
+    give the load, the roller travel and the cumulative broken-bond count
+    (broken_bond_count; run_info["bonds"] is the initial count, else the
+    curve's broken column, the bond style's own count); returns one dict
+    per panel (step, F, droll, broken, title)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
     from matplotlib.colors import TwoSlopeNorm
-    chosen = [snaps[int(round(k))] for k in np.linspace(1, len(snaps) - 1, levels)] \
-        if len(snaps) > levels else snaps
+    if steps is not None:
+        by_step = {s: (s, pp, bb) for s, pp, bb in snaps}
+        missing = [s for s in steps if s not in by_step]
+        if missing:
+            raise ValueError(f"no dump at step(s) {missing}")
+        chosen = [by_step[s] for s in steps]
+    else:
+        chosen = [snaps[int(round(k))] for k in np.linspace(1, len(snaps) - 1, levels)] \
+            if len(snaps) > levels else snaps
     data = [(s, read_particle_dump(pp)[1], read_bond_dump(bb)[1]) for s, pp, bb in chosen]
     fmax = max(np.abs(b["Fn"]).max() if len(b["Fn"]) else 0 for _, _, b in data) or 1.0
     norm = TwoSlopeNorm(vmin=-fmax, vcenter=0.0, vmax=fmax)
@@ -73,7 +111,8 @@ def side_view(path, snaps, run_info=None, levels=3):
     curve = None
     if run_info is not None:
         c = read_curve(Path(run_info["dir"]) / "curve.txt")
-        curve = dict(step=c[:, 0], F=c[:, 2], d=c[:, 1])
+        curve = dict(step=c[:, 0], F=c[:, 2], d=c[:, 1], broken=c[:, 9])
+    panels = []
     for ax, (step, p, b) in zip(axes[:, 0], data):
         ids = p["id"].astype(int)
         index = np.full(ids.max() + 1, -1)
@@ -98,10 +137,22 @@ def side_view(path, snaps, run_info=None, levels=3):
                                         color="0.35", lw=1.0, zorder=3))
             ax.set_ylim(zlim[0] * 1e3 - 0.15 * np.ptp(zlim) * 1e3, zlim[1] * 1e3 + 0.15 * np.ptp(zlim) * 1e3)
         title = f"step {step}"
+        panel = dict(step=int(step), F=None, droll=None)
+        k = None
         if curve is not None:
             k = int(np.argmin(np.abs(curve["step"] - step)))
+            panel.update(F=float(curve["F"][k]), droll=float(curve["d"][k]))
             title += f": load {curve['F'][k] * 1e3:.2f} mN, roller {curve['d'][k] * 1e6:.2f} µm"
-        title += f", broken bonds {int(b['broken'].sum())}"
+        if run_info is not None and run_info.get("bonds"):
+            panel["broken"] = broken_bond_count(run_info["bonds"], b)
+        elif k is not None:
+            panel["broken"] = int(curve["broken"][k])
+        else:
+            panel["broken"] = None
+        title += (f", broken bonds {panel['broken']} (cumulative)" if panel["broken"] is not None
+                  else ", broken bonds unknown (no initial bond count)")
+        panel["title"] = title
+        panels.append(panel)
         ax.set_title(title, fontsize=9, loc="left")
         ax.set_aspect("equal")
         ax.set_ylabel("z (mm)")
@@ -110,6 +161,7 @@ def side_view(path, snaps, run_info=None, levels=3):
     cb.set_label("bond normal force (N): compression < 0 < tension")
     fig.savefig(path)
     plt.close(fig)
+    return panels
 
 
 def modulus_vs_copper(path, sim, experiment=None, label="DEM (musen/elastic)"):
@@ -134,9 +186,11 @@ def modulus_vs_copper(path, sim, experiment=None, label="DEM (musen/elastic)"):
     plt.close(fig)
 
 
-def make_pictures(run_dir, levels=3):
+def make_pictures(run_dir, levels=3, at_load_levels=False):
     """VTK files of every dump snapshot and the Fig. 3-like side view of a
-    run directory; returns dict(snapshots, vtk, side_view) (paths)."""
+    run directory; returns dict(snapshots, vtk, side_view, panels).
+    at_load_levels: panels at half the peak load, at the peak and at the end
+    (load_level_steps) instead of `levels` evenly spaced snapshots."""
     run_dir = Path(run_dir)
     snaps = snapshots(run_dir)
     if not snaps:
@@ -150,5 +204,9 @@ def make_pictures(run_dir, levels=3):
     info = json.loads((run_dir / "run.json").read_text())
     info["dir"] = str(run_dir)
     side = run_dir / "side_view_bond_forces.png"
-    side_view(side, snaps, run_info=info, levels=levels)
-    return dict(snapshots=len(snaps), vtk=vtk, side_view=str(side))
+    steps = None
+    if at_load_levels:
+        c = read_curve(run_dir / "curve.txt")
+        steps = load_level_steps(c[:, 0], c[:, 2], [s for s, _, _ in snaps])
+    panels = side_view(side, snaps, run_info=info, levels=levels, steps=steps)
+    return dict(snapshots=len(snaps), vtk=vtk, side_view=str(side), panels=panels)

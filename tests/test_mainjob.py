@@ -1,0 +1,98 @@
+"""The main job's pipeline (liggghts_bpm.mainjob, `tools/bpm fourpoint`) end
+to end on a small beam: density scaling does not change the modulus, the
+DEM modulus and strength agree with the static path (an independent solver
+on the same rollers), and the Fig. 3-like panels give the cumulative
+broken-bond count of the bond style (compute bond/musen), not the bonds
+still in the dump."""
+import json
+import re
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from liggghts_bpm import bending, mainjob
+from liggghts_bpm.io import read_curve
+from liggghts_bpm.pictures import load_level_steps
+
+SCALE = (0.15, 0.35, 0.35)        # ~300 particles, span 0.54 mm
+
+
+@pytest.fixture(scope="module")
+def job(tmp_path_factory, driver):
+    d = tmp_path_factory.mktemp("mainjob")
+    r = mainjob.run(mainjob.FourPointOptions(out=str(d), scale=SCALE, np=1, dumps=30,
+                                             executable=str(driver), quiet=True))
+    return r, d
+
+
+def test_runs_to_failure_and_matches_the_static_path(job):
+    r, d = job
+    print(mainjob.report_lines(r))
+    assert r.failed and r.quasi_static
+    # E (eq. 6, moment zone): DEM vs the static solver on the same Hertz rollers
+    assert abs(r.E_eq6 / r.static_E_eq6 - 1) < 0.03
+    assert abs(r.E_zone / r.static_E_zone - 1) < 0.05
+    # strength: the static path's peak is an upper estimate, within a few per cent
+    assert r.static_F_max > 0 and abs(r.F_max / r.static_F_max - 1) < 0.08
+    assert r.d_at_peak < r.travel
+    c = read_curve(d / "dem" / "curve.txt", bending.COLS)
+    assert c["F"][-1] < 0.5 * r.F_max          # the run went on past the peak by itself
+    assert (d / "dem" / "load_deflection.png").stat().st_size > 0
+    assert (d / "dem" / "side_view_bond_forces.png").stat().st_size > 0
+
+
+def test_panel_titles_count_every_broken_bond(job):
+    r, d = job
+    c = read_curve(d / "dem" / "curve.txt", bending.COLS)
+    assert len(r.panels) == 3
+    steps = [p["step"] for p in r.panels]
+    assert steps == sorted(steps)
+    last = r.panels[-1]
+    assert last["step"] > c["step"][np.argmax(c["F"])]     # after the peak
+    assert last["broken"] > 0
+    for p in r.panels:
+        # the bond style's own cumulative count at that step
+        k = int(np.where(c["step"] == p["step"])[0][0])
+        assert p["broken"] == int(c["broken"][k])
+        assert f"broken bonds {p['broken']} " in p["title"]
+    assert [p["broken"] for p in r.panels] == sorted(p["broken"] for p in r.panels)
+
+
+def test_load_levels_half_peak_peak_end():
+    step = np.arange(0, 1100, 100)
+    F = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8, 1, 0.5])
+    assert load_level_steps(step, F, step) == [400, 800, 1000]
+
+
+def test_mass_scaling_leaves_the_modulus(job, tmp_path, driver):
+    """Elastic range of the same beam with real masses and with the main
+    job's density scaling, at Table 1's roller speed: E within 2 %."""
+    r, d = job
+    E = {}
+    for ms in (1.0, mainjob.MASS_SCALE):
+        res = bending.run(bending.BendingOptions(
+            data=str(d / "beam.data"), out=str(tmp_path / f"ms{ms:g}"), summary=str(d / "beam.json"),
+            deflection=0.3 * r.static_d_at_peak, mass_scale=ms, np=1,
+            executable=str(driver), quiet=True))
+        info = json.loads((tmp_path / f"ms{ms:g}" / "run.json").read_text())
+        assert info["mass_scale"] == ms
+        assert info["dt_run"] == pytest.approx(info["dt_real"] * np.sqrt(ms))
+        assert res["quasi_static"] and not res["failed"]
+        E[ms] = res["E_beam"]
+    assert abs(E[mainjob.MASS_SCALE] / E[1.0] - 1) < 0.02
+
+
+def test_mass_scale_appears_in_the_log(job):
+    r, d = job
+    log = (d / "dem" / "log.liggghts").read_text()
+    m = re.search(r"density \(mass\) scaling x(\S+): time step (\S+) s \((\S+) s at the real", log)
+    assert m and float(m.group(1)) == r.mass_scale
+    assert float(m.group(2)) == pytest.approx(float(m.group(3)) * np.sqrt(r.mass_scale), rel=1e-12)
+    assert float(m.group(2)) == pytest.approx(r.dt, rel=1e-12)
+
+
+def test_bad_mass_scale(tmp_path):
+    with pytest.raises(ValueError, match="mass_scale"):
+        bending.run(bending.BendingOptions(data=str(ROOT / "tests" / "data" / "missing.data"),
+                                           out=str(tmp_path), mass_scale=-1, span=1e-3))

@@ -1,0 +1,226 @@
+"""The main job (tools/main.sh, `tools/bpm fourpoint`): the seed paper's
+four-point bending of a Cu-PVB beam, at a reduced scale, to failure.
+
+run(FourPointOptions) -> FourPointResult:
+  1. generate a Table 4 beam (liggghts_bpm.generator, flat faces: the four
+     long faces pressed flat, so b, h are what a caliper measures) and bond it;
+  2. the static path on the DEM's rollers (frictionless Hertz contacts):
+     E by eq. (6) (liggghts_bpm.static, computed inside bending.run) and the
+     strength by the sequentially linear analysis (liggghts_bpm.strength);
+  3. the DEM four-point bending (liggghts_bpm.bending.run, deck
+     examples/four_point_bending/in.4pb) with the quasi-static acceleration
+     of issue 11 section 2 (density scaling, loading speed) to a roller
+     travel of TRAVEL_FACTOR x the static path's travel at its peak load,
+     so the run stops by itself well past the peak (a fixed travel: no
+     stop condition inside LIGGGHTS to go wrong); the result says loudly
+     when the load did not drop;
+  4. the load-deflection plot and the Fig. 3-like bond-force side view at
+     half the peak load, at the peak and after failure, with the cumulative
+     broken-bond count in the panel titles (liggghts_bpm.pictures).
+
+The acceleration defaults (MASS_SCALE, VLOAD) are shown harmless on this
+beam in bench/results_bending.md: E (eq. 6) and the peak load within 2 % of
+the unaccelerated run.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from . import bending, generator, strength
+from .io import read_data
+from .launcher import DEFAULT_EXECUTABLE
+from .params import TABLE1, TABLE3, BondParams
+
+ROOT = Path(__file__).resolve().parents[2]
+SAMPLE = ROOT / "inputs" / "sample_65.5.json"
+SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
+MASS_SCALE = 100.0            # density scaling factor (time step x 10)
+VLOAD = 0.02                  # upper roller speed (m/s): twice Table 1's 10 mm/s
+TRAVEL_FACTOR = 1.6           # DEM roller travel / static path's travel at its peak
+DUMPS = 40                    # particle/bond dumps over the run (pictures)
+
+
+@dataclass
+class FourPointOptions:
+    """What the main job needs (the `bpm fourpoint` options)."""
+    params: str = str(SAMPLE)
+    out: str = str(ROOT / "out" / "fourpoint")
+    scale: tuple = SCALE
+    seed: int | None = None            # None: the sample file's
+    bond: BondParams = field(default_factory=lambda: TABLE3)
+    mass_scale: float = MASS_SCALE
+    vload: float = VLOAD
+    travel_factor: float = TRAVEL_FACTOR
+    travel: float | None = None        # roller travel (m); None: travel_factor x static peak's
+    dumps: int = DUMPS
+    np: int = 2
+    static_strength: bool = True
+    executable: str = str(DEFAULT_EXECUTABLE)
+    quiet: bool = False
+    timeout: float | None = None
+
+
+@dataclass
+class FourPointResult:
+    """Figures of one main-job run (SI units)."""
+    sample: str
+    particles: int
+    bonds: int
+    copper_vol_fraction: float
+    b: float
+    h: float
+    span: float
+    section: str                       # which b, h enter eq. (6)
+    mass_scale: float
+    vload: float
+    dt: float
+    travel: float
+    E_eq6: float                       # DEM, eq. (6) from the load rows' deflection
+    E_zone: float                      # DEM, constant-moment zone
+    E_roller: float                    # DEM, eq. (6) from the roller travel (incl. contact)
+    F_max: float                       # DEM peak load (quasi-static: rollers balanced)
+    d_at_peak: float                   # DEM roller travel at the peak
+    strength: float | None             # DEM flexural strength 3 F_max a/(b h^2)
+    failed: bool                       # the load dropped after the peak
+    broken_bonds: int                  # cumulative, at the end of the run
+    quasi_static: bool
+    kinetic_fraction: float
+    force_balance: float
+    static_E_eq6: float                # static path, Hertz supports
+    static_E_zone: float
+    static_F_max: float | None
+    static_d_at_peak: float | None
+    static_strength: float | None
+    static_broken_at_peak: int | None
+    panels: list                       # Fig. 3-like panels: step, F, droll, broken, title
+    load_deflection_png: str
+    side_view_png: str
+    out: str
+    seconds: dict                      # wall time per stage
+
+
+def dem_travel(static_peak_travel, factor=TRAVEL_FACTOR):
+    """Roller travel of the DEM run: `factor` times the static path's travel
+    at its peak load (the DEM's peak lies within a few per cent of it)."""
+    if not static_peak_travel or static_peak_travel <= 0:
+        raise ValueError("the static path found no peak load: cannot size the DEM travel")
+    return factor * static_peak_travel
+
+
+def run(o: FourPointOptions, log=None) -> FourPointResult:
+    if log is None:
+        log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    t0 = time.perf_counter()
+    seconds = {}
+    out = Path(o.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    # 1. beam: Table 4 sample at the reduced scale, flat faces, bonded
+    params = generator.load_params(o.params)
+    params.setdefault("generator", {})["flat_faces"] = True
+    scale = tuple(o.scale) if hasattr(o.scale, "__len__") else (float(o.scale),) * 3
+    log(f"fourpoint: generating {Path(o.params).name} at scale {' x '.join(map(str, scale))}"
+        f" of Table 1, flat faces")
+    beam = generator.generate(params, seed=o.seed, scale=scale,
+                              log=None if o.quiet else log)
+    data, summary = out / "beam.data", out / "beam.json"
+    generator.write_outputs(beam, data, summary)
+    s = beam["summary"]
+    seconds["generate"] = time.perf_counter() - t0
+
+    # 2. static path: strength by the sequentially linear analysis (its
+    #    travel at the peak sizes the DEM run); E comes with bending.run
+    t1 = time.perf_counter()
+    geo = s["bending_geometry"]
+    span = geo["support_span"]
+    dat = read_data(data)
+    _, center, load_offset, g = bending.resolve_setup(dat, summary=str(summary))
+    bond = o.bond
+    if o.static_strength:
+        sla = strength.bending_strength(
+            dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b, bond.D_b,
+            bond.sigma_n, bond.sigma_t, span, roller_radius=g.roller_radius or
+            TABLE1.roller_radius, center=center, load_offset=load_offset)
+        if "F_max" not in sla:
+            raise ValueError(f"static strength: no critical state found ({sla.get('stop')})")
+    else:
+        sla = dict(F_max=None, d_at_peak=None, strength=None, broken_at_peak=None)
+    seconds["static_strength"] = time.perf_counter() - t1
+    travel = o.travel or dem_travel(sla["d_at_peak"], o.travel_factor)
+
+    # 3. DEM to failure
+    t2 = time.perf_counter()
+    res = bending.run(bending.BendingOptions(
+        data=str(data), out=str(out / "dem"), summary=str(summary), bond=bond,
+        vload=o.vload, deflection=travel, mass_scale=o.mass_scale, dumps=o.dumps, np=o.np,
+        executable=o.executable, quiet=o.quiet, timeout=o.timeout), log=log)
+    seconds["dem"] = time.perf_counter() - t2
+
+    # 4. pictures (the load-deflection plot is written by bending.run)
+    t3 = time.perf_counter()
+    from .pictures import make_pictures
+    pics = make_pictures(out / "dem", at_load_levels=True)
+    seconds["pictures"] = time.perf_counter() - t3
+    seconds["total"] = time.perf_counter() - t0
+
+    F_peak = res["F_max_balanced"] or res["F_max"]
+    d_peak = res["d_at_peak_balanced"] if res["F_max_balanced"] else res["d_at_peak"]
+    result = FourPointResult(
+        sample=s["name"], particles=s["particles"], bonds=s["bonds"],
+        copper_vol_fraction=s["copper_vol_fraction"], b=res["b"], h=res["h"], span=span,
+        section=f"{res['section']['section']} section",
+        mass_scale=o.mass_scale, vload=res["vload"], dt=res["dt"], travel=travel,
+        E_eq6=res["E_beam"], E_zone=res["E_zone"], E_roller=res["E_roller"],
+        F_max=F_peak, d_at_peak=d_peak,
+        strength=res["strength_balanced"] or res["strength"], failed=res["failed"],
+        broken_bonds=res["broken_bonds"], quasi_static=res["quasi_static"],
+        kinetic_fraction=res["kinetic_fraction"], force_balance=res["force_balance"],
+        static_E_eq6=res["static_E_load"], static_E_zone=res["static_E_zone"],
+        static_F_max=sla["F_max"], static_d_at_peak=sla["d_at_peak"],
+        static_strength=sla["strength"], static_broken_at_peak=sla["broken_at_peak"],
+        panels=pics["panels"], load_deflection_png=str(out / "dem" / "load_deflection.png"),
+        side_view_png=pics["side_view"], out=str(out), seconds=seconds)
+    (out / "result.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
+    return result
+
+
+def report_lines(r: FourPointResult):
+    """The main job's summary, one figure per line."""
+    lines = [
+        f"beam: {r.sample} (Table 4, {100 * r.copper_vol_fraction:.1f} vol% Cu), {r.particles} "
+        f"particles, {r.bonds} bonds; span {r.span * 1e3:.3f} mm, b {r.b * 1e6:.1f} um, "
+        f"h {r.h * 1e6:.1f} um ({r.section})",
+        f"DEM: density (mass) scaling x{r.mass_scale:g}, time step {r.dt:.3e} s, rollers at "
+        f"{r.vload * 1e3:g} mm/s to {r.travel * 1e6:.2f} um of travel",
+        f"E (eq. 6)        DEM {r.E_eq6 / 1e9:.3f} GPa   static (Hertz supports) "
+        f"{r.static_E_eq6 / 1e9:.3f} GPa   DEM/static {r.E_eq6 / r.static_E_eq6:.4f}",
+        f"E (moment zone)  DEM {r.E_zone / 1e9:.3f} GPa   static (Hertz supports) "
+        f"{r.static_E_zone / 1e9:.3f} GPa   DEM/static {r.E_zone / r.static_E_zone:.4f}",
+    ]
+    if r.failed and r.static_strength is not None:
+        lines.append(
+            f"flexural strength DEM {r.strength / 1e6:.2f} MPa (peak {r.F_max * 1e3:.2f} mN at "
+            f"{r.d_at_peak * 1e6:.2f} um)   static {r.static_strength / 1e6:.2f} MPa (peak "
+            f"{r.static_F_max * 1e3:.2f} mN at {r.static_d_at_peak * 1e6:.2f} um)")
+    elif r.failed:
+        lines.append(f"flexural strength DEM {r.strength / 1e6:.2f} MPa (peak {r.F_max * 1e3:.2f} "
+                     f"mN at {r.d_at_peak * 1e6:.2f} um); static path not run")
+    else:
+        lines.append(f"NO FAILURE: the load did not drop within {r.travel * 1e6:.2f} um "
+                     f"(peak {r.F_max * 1e3:.2f} mN); raise --travel-factor")
+    lines.append(f"broken bonds: {r.broken_bonds} at the end of the run")
+    lines.append(f"quasi-static: {'yes' if r.quasi_static else 'NO (the figures above are not quasi-static)'} "
+                 f"(kinetic energy/work of the rollers {r.kinetic_fraction:.2e}, "
+                 f"|dF_lower/dF_upper - 1| {r.force_balance:.2e})")
+    lines.append("pictures: " + ", ".join(f"{p['broken']} broken at {p['F'] * 1e3:.1f} mN"
+                                          for p in r.panels))
+    lines.append(f"wrote {r.load_deflection_png}, {r.side_view_png}, {Path(r.out) / 'result.json'}")
+    sec = r.seconds
+    lines.append(f"wall time {sec['total']:.0f} s (generation {sec['generate']:.1f} s, static "
+                 f"strength {sec['static_strength']:.1f} s, DEM {sec['dem']:.0f} s, pictures "
+                 f"{sec['pictures']:.1f} s)")
+    return lines
