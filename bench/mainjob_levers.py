@@ -87,9 +87,9 @@ def main():
         print(f"| {ms:g} | {v * 1e3:g} | {r['dt']:.3e} | {info.get('nsteps', info['vars']['nsteps']):.0f} | "
               f"{r['E_beam'] / 1e9:.3f} | {rel(r['E_beam'], ref['E_beam'])} | "
               f"{r['E_zone'] / 1e9:.3f} | {rel(r['E_zone'], ref['E_zone'])} | "
-              f"{r['F_max_balanced'] * 1e3:.3f} | {rel(r['F_max_balanced'], ref['F_max_balanced'])} | "
-              f"{r['d_at_peak_balanced'] * 1e6:.3f} | "
-              f"{rel(r['d_at_peak_balanced'], ref['d_at_peak_balanced'])} | "
+              f"{r['F_max'] * 1e3:.3f} | {rel(r['F_max'], ref['F_max'])} | "
+              f"{r['d_at_peak'] * 1e6:.3f} | "
+              f"{rel(r['d_at_peak'], ref['d_at_peak'])} | "
               f"{r['kinetic_fraction']:.1e} | {r['force_balance']:.1e} | "
               f"{'yes' if r['quasi_static'] else 'NO'} | {'yes' if r['failed'] else 'NO'} | "
               f"{info.get('wall_seconds', float('nan')):.0f} |")

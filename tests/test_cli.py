@@ -8,7 +8,7 @@ import pytest
 from conftest import ROOT
 
 BPM = ROOT / "tools" / "bpm"
-COMMANDS = ["generate", "static", "bend", "analyse", "pictures", "study", "predict",
+COMMANDS = ["generate", "static", "bend", "fourpoint", "analyse", "pictures", "study", "predict",
             "lattice", "tension", "tension-analyse"]
 
 

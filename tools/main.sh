@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
-# Main job: set up, then run the tension-bar example with 2 MPI ranks and
-# print its summary (modulus vs closed form, peak load vs bond strength).
-# `tools/bpm tension` writes the lattice bar, runs
-# examples/tension_bar/in.tension_bar under mpirun (progress and ETA on
-# stderr) and analyses it; `tools/bpm tension --help` for its options.
+# Main job: set up, then the seed paper's job at a reduced scale: a Table 4
+# beam (65.5 vol% Cu, flat faces) generated and bonded, bent to failure by
+# DEM on NP MPI ranks (default 2) with the quasi-static acceleration
+# (density scaling, loading speed: doc/fourpoint.md), with the static path
+# (Hertz supports) beside it; prints E (eq. 6, moment zone), the flexural
+# strength and the quasi-static report, writes the load-deflection plot and
+# the Fig. 3-like bond-force side view. `tools/bpm fourpoint --help` for
+# its options. The former main job, the lattice bar in tension, is
+# `tools/bpm tension` (examples/tension_bar/).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 bash "$ROOT/tools/setup.sh"
-OUT="${1:-$ROOT/out/tension_bar}"
+OUT="${1:-$ROOT/out/fourpoint}"
 NP="${NP:-2}"
-"$ROOT/tools/bpm" tension --out "$OUT" --np "$NP" --json "$OUT/result.json"
+"$ROOT/tools/bpm" fourpoint --out "$OUT" --np "$NP"        # writes $OUT/result.json too

@@ -102,18 +102,20 @@ def flexural_strength(F_max, L, a, b, h):
     return 3 * F_max * a / (b * h ** 2)
 
 
-def fit_range(F, lo=0.15, hi=0.6):
+def fit_range(F, lo=0.15, hi=0.6, k_peak=None):
     """Points in the linear part: after the start-up transient (F above lo of
     the pre-failure peak) and before damage (below hi of the peak), up to the
-    peak."""
-    k_peak = int(np.argmax(F))
+    peak. k_peak: index of the peak (default the largest F; a DEM run passes
+    its quasi-static peak, so a dynamic spike at failure does not move the
+    window)."""
+    k_peak = int(np.argmax(F)) if k_peak is None else int(k_peak)
     sel = np.zeros(len(F), bool)
     sel[:k_peak + 1] = True
     peak = F[k_peak]
     return sel & (F >= lo * peak) & (F <= hi * peak)
 
 
-def curve_moduli(c, x_rows, x_rollers, b, h, lo=0.15, hi=0.6):
+def curve_moduli(c, x_rows, x_rollers, b, h, lo=0.15, hi=0.6, k_peak=None):
     """Moduli from a load-deflection curve c (columns of COLS: droll, F, zl,
     zu, zm, zs1-zs3) by straight-line fits over the linear part (fit_range).
     x_rows: mean x of the particle rows under sup1, sup2, load1, load2;
@@ -128,7 +130,7 @@ def curve_moduli(c, x_rows, x_rollers, b, h, lo=0.15, hi=0.6):
     d_beam = (c["zl"] - c["zl"][0]) - (c["zu"] - c["zu"][0])
     d_mid = (c["zl"] - c["zl"][0]) - (c["zm"] - c["zm"][0])
     F = c["F"]
-    sel = fit_range(F, lo, hi)
+    sel = fit_range(F, lo, hi, k_peak)
     linear = True
     if sel.sum() < 4:
         # no linear rise (e.g. a mechanism that carries no load): fit the second half

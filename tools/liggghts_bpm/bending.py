@@ -324,12 +324,20 @@ def scaled_timestep(dt_real, mass_scale):
 
 
 def quasi_static_peak(c, tol=0.02):
-    """(index, load) of the largest upper-roller load at an output point
-    where the lower rollers balance it within tol (|F_lower/F_upper - 1| <=
-    tol): the quasi-static peak, not a dynamic spike at the instant of
-    failure; (None, None) when no point balances."""
-    F, Fs = c["F"], c["Fsup"]
-    ok = (F > 0) & (np.abs(Fs - F) <= tol * np.abs(F))
+    """(index, load) of the peak load on the upper rollers, the largest F at
+    an output point where the lower rollers carry it too: |F - F_lower -
+    drag| <= tol F, drag the median F - F_lower of the loading branch (the
+    background drag of fix viscous on the moving beam). The plain maximum
+    when it balances (every run without a spike); else the largest balanced
+    point, not a dynamic spike at the instant of failure; (None, None) when
+    no point balances."""
+    F, Fs = np.asarray(c["F"]), np.asarray(c["Fsup"])
+    k_raw = int(np.argmax(F))
+    loading = (np.arange(len(F)) <= k_raw) & (F >= 0.15 * F[k_raw])
+    drag = float(np.median((F - Fs)[loading])) if loading.any() else 0.0
+    ok = (F > 0) & (np.abs(F - Fs - drag) <= tol * np.abs(F))
+    if ok[k_raw]:
+        return k_raw, float(F[k_raw])
     if not ok.any():
         return None, None
     k = int(np.where(ok)[0][np.argmax(F[ok])])
@@ -360,18 +368,23 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     v = info["vars"]
     sec = run_section(info)
     b, h = sec["b"], sec["h"]
+    # the quasi-static peak (rollers balanced), not a dynamic spike at failure
+    k_qs, F_qs = quasi_static_peak(c)
     m = curve_moduli(c, xr, dict(sup1=v["xl1"], sup2=v["xl2"], load1=v["xu1"], load2=v["xu2"]),
-                     b, h, lo, hi)
+                     b, h, lo, hi, k_peak=k_qs)
     sel, linear, d_beam, slope_beam = m["sel"], m["linear"], m["d_beam"], m["slope_beam"]
     L_roll, a_roll = m["L_roll"], m["a_roll"]
     F = c["F"]
     xs = info["section_x"]
     k_end = np.where(sel)[0][-1]
-    F_max = F.max()
+    # peak load: the quasi-static one (rollers balanced within 2 %), else F.max()
+    k_peak = k_qs if k_qs is not None else int(np.argmax(F))
+    F_max = float(F[k_peak])
     broke = c["broken"][-1] > 0 and F[-1] < 0.7 * F_max
     res = dict(
         E_beam=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
-        F_max=F_max, failed=bool(broke),
+        F_max=F_max, F_max_raw=float(F.max()), d_at_peak=float(c["droll"][k_peak]),
+        peak_balanced=k_qs is not None, failed=bool(broke),
         strength=flexural_strength(F_max, L_roll, a_roll, b, h) if broke else None,
         broken_bonds=int(c["broken"][-1]), bonds=info["bonds"],
         # kinetic energy against the work the upper rollers have done so far
@@ -391,11 +404,6 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         static_anchor_reaction_rel=(info.get("static_hertz") or {}).get("anchor_reaction_rel"),
         anchor=info.get("anchor", False),
         mass_scale=info.get("mass_scale", 1.0), dt=info.get("dt_run", v["dt"]))
-    k_qs, F_qs = quasi_static_peak(c)
-    res.update(d_at_peak=float(c["droll"][int(np.argmax(F))]), F_max_balanced=F_qs,
-               d_at_peak_balanced=None if k_qs is None else float(c["droll"][k_qs]),
-               strength_balanced=flexural_strength(F_qs, L_roll, a_roll, b, h)
-               if (broke and F_qs) else None)
     res["quasi_static"] = bool(linear and res["kinetic_fraction"] < 0.01
                                and res["force_balance"] < 0.02)
     (Path(run_dir) / "result.json").write_text(json.dumps(res, indent=2))

@@ -254,9 +254,10 @@ def cmd_analyse(a):
 
 def cmd_pictures(a):
     from .pictures import make_pictures
-    res = make_pictures(a.run_dir, levels=a.levels)
+    res = make_pictures(a.run_dir, levels=a.levels, at_load_levels=a.at_load_levels)
     return emit(a, res, [f"wrote {res['snapshots']} VTK files and "
-                         f"{Path(res['side_view']).name} in {a.run_dir}"])
+                         f"{Path(res['side_view']).name} in {a.run_dir}"]
+                + [f"  panel: {p['title']}" for p in res["panels"]])
 
 
 def cmd_fourpoint(a):
@@ -524,7 +525,9 @@ def build_parser():
                     description="VTK files of every dump and the side view with bonds "
                                 "coloured by normal force (run `bpm bend --dumps N` first).")
     p.add_argument("run_dir")
-    p.add_argument("--levels", type=int, default=3)
+    p.add_argument("--levels", type=int, default=3, help="panels, evenly spaced snapshots")
+    p.add_argument("--at-load-levels", action="store_true",
+                   help="three panels: half the peak load, the peak, the last snapshot")
 
     from . import mainjob
     p = command(sub, "fourpoint", cmd_fourpoint,

@@ -31,6 +31,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from . import bending, generator, strength
+from . import static as static_solver
 from .io import read_data
 from .launcher import DEFAULT_EXECUTABLE
 from .params import TABLE1, TABLE3, BondParams
@@ -38,8 +39,8 @@ from .params import TABLE1, TABLE3, BondParams
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "inputs" / "sample_65.5.json"
 SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
-MASS_SCALE = 100.0            # density scaling factor (time step x 10)
-VLOAD = 0.02                  # upper roller speed (m/s): twice Table 1's 10 mm/s
+MASS_SCALE = 9.0              # density scaling factor (time step x 3): bench/results_bending.md
+VLOAD = 0.01                  # upper roller speed (m/s): Table 1 (the same lever as the mass)
 TRAVEL_FACTOR = 1.6           # DEM roller travel / static path's travel at its peak
 DUMPS = 40                    # particle/bond dumps over the run (pictures)
 
@@ -86,11 +87,12 @@ class FourPointResult:
     d_at_peak: float                   # DEM roller travel at the peak
     strength: float | None             # DEM flexural strength 3 F_max a/(b h^2)
     failed: bool                       # the load dropped after the peak
+    peak_balanced: bool                # F_max is a point where the rollers balance
     broken_bonds: int                  # cumulative, at the end of the run
     quasi_static: bool
     kinetic_fraction: float
     force_balance: float
-    static_E_eq6: float                # static path, Hertz supports
+    static_E_eq6: float                # static path, Hertz supports, travel to the DEM's peak
     static_E_zone: float
     static_F_max: float | None
     static_d_at_peak: float | None
@@ -160,6 +162,23 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
         executable=o.executable, quiet=o.quiet, timeout=o.timeout), log=log)
     seconds["dem"] = time.perf_counter() - t2
 
+    # static E on the same rollers over the same loads: the linear network
+    # loaded to the DEM's peak load, so the fit window (15-60 % of the peak)
+    # covers the DEM's (the Hertz supports stiffen with the load)
+    t_s = time.perf_counter()
+    info = json.loads((out / "dem" / "run.json").read_text())
+    bopt = bending.BendingOptions(data=str(data), summary=str(summary))
+
+    def static_to(travel):
+        return static_solver.four_point_bending(
+            dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b, bond.D_b, span,
+            roller_radius=g.roller_radius or TABLE1.roller_radius, supports="hertz",
+            center=center, load_offset=load_offset, nominal=bending.nominal_section(dat, bopt),
+            travel=travel, section_x=info["section_x"])
+    hertz = static_to(res["d_at_peak"])
+    hertz = static_to(res["d_at_peak"] * res["F_max"] / hertz["F"])   # one secant correction
+    seconds["static_E"] = time.perf_counter() - t_s
+
     # 4. pictures (the load-deflection plot is written by bending.run)
     t3 = time.perf_counter()
     from .pictures import make_pictures
@@ -167,19 +186,17 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     seconds["pictures"] = time.perf_counter() - t3
     seconds["total"] = time.perf_counter() - t0
 
-    F_peak = res["F_max_balanced"] or res["F_max"]
-    d_peak = res["d_at_peak_balanced"] if res["F_max_balanced"] else res["d_at_peak"]
     result = FourPointResult(
         sample=s["name"], particles=s["particles"], bonds=s["bonds"],
         copper_vol_fraction=s["copper_vol_fraction"], b=res["b"], h=res["h"], span=span,
         section=f"{res['section']['section']} section",
         mass_scale=o.mass_scale, vload=res["vload"], dt=res["dt"], travel=travel,
         E_eq6=res["E_beam"], E_zone=res["E_zone"], E_roller=res["E_roller"],
-        F_max=F_peak, d_at_peak=d_peak,
-        strength=res["strength_balanced"] or res["strength"], failed=res["failed"],
+        F_max=res["F_max"], d_at_peak=res["d_at_peak"], strength=res["strength"],
+        failed=res["failed"], peak_balanced=res["peak_balanced"],
         broken_bonds=res["broken_bonds"], quasi_static=res["quasi_static"],
         kinetic_fraction=res["kinetic_fraction"], force_balance=res["force_balance"],
-        static_E_eq6=res["static_E_load"], static_E_zone=res["static_E_zone"],
+        static_E_eq6=hertz["E_load"], static_E_zone=hertz["E_zone"],
         static_F_max=sla["F_max"], static_d_at_peak=sla["d_at_peak"],
         static_strength=sla["strength"], static_broken_at_peak=sla["broken_at_peak"],
         panels=pics["panels"], load_deflection_png=str(out / "dem" / "load_deflection.png"),
@@ -221,6 +238,6 @@ def report_lines(r: FourPointResult):
     lines.append(f"wrote {r.load_deflection_png}, {r.side_view_png}, {Path(r.out) / 'result.json'}")
     sec = r.seconds
     lines.append(f"wall time {sec['total']:.0f} s (generation {sec['generate']:.1f} s, static "
-                 f"strength {sec['static_strength']:.1f} s, DEM {sec['dem']:.0f} s, pictures "
-                 f"{sec['pictures']:.1f} s)")
+                 f"strength {sec['static_strength']:.1f} s, DEM {sec['dem']:.0f} s, static E "
+                 f"{sec['static_E']:.1f} s, pictures {sec['pictures']:.1f} s)")
     return lines
