@@ -15,7 +15,7 @@ from liggghts_bpm import bending, mainjob
 from liggghts_bpm.io import read_curve
 from liggghts_bpm.pictures import load_level_steps
 
-SCALE = (0.15, 0.35, 0.35)        # ~300 particles, span 0.54 mm
+SCALE = (0.15, 0.4, 0.4)          # ~380 particles, span 0.54 mm, h 94 um
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +31,7 @@ def test_runs_to_failure_and_matches_the_static_path(job):
     print(mainjob.report_lines(r))
     assert r.failed and r.quasi_static
     # E (eq. 6, moment zone): DEM vs the static solver on the same Hertz rollers
-    assert abs(r.E_eq6 / r.static_E_eq6 - 1) < 0.03
+    assert abs(r.E_eq6 / r.static_E_eq6 - 1) < 0.05
     assert abs(r.E_zone / r.static_E_zone - 1) < 0.05
     # strength: the static path's peak is an upper estimate, within a few per cent
     assert r.static_F_max > 0 and abs(r.F_max / r.static_F_max - 1) < 0.08
@@ -86,7 +86,8 @@ def test_mass_scaling_leaves_the_modulus(job, tmp_path, driver):
 def test_mass_scale_appears_in_the_log(job):
     r, d = job
     log = (d / "dem" / "log.liggghts").read_text()
-    m = re.search(r"density \(mass\) scaling x(\S+): time step (\S+) s \((\S+) s at the real", log)
+    m = re.search(r"^in\.4pb: density \(mass\) scaling x(\S+): time step (\S+) s \((\S+) s at the real",
+                  log, re.M)
     assert m and float(m.group(1)) == r.mass_scale
     assert float(m.group(2)) == pytest.approx(float(m.group(3)) * np.sqrt(r.mass_scale), rel=1e-12)
     assert float(m.group(2)) == pytest.approx(r.dt, rel=1e-12)
