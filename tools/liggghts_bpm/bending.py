@@ -323,10 +323,11 @@ def scaled_timestep(dt_real, mass_scale):
     return dt_real * math.sqrt(mass_scale)
 
 
-def quasi_static_peak(c, tol=0.02):
+def quasi_static_peak(c, tol=0.01):
     """(index, load) of the peak load on the upper rollers, the largest F at
     an output point where the lower rollers carry it too: |F - F_lower -
-    drag| <= tol F, drag the median F - F_lower of the loading branch (the
+    drag| <= tol F (1 %: the instant of a bond break, when the upper load
+    runs ahead of the supports by more, is not a peak), drag the median F - F_lower of the loading branch (the
     background drag of fix viscous on the moving beam). The plain maximum
     when it balances (every run without a spike); else the largest balanced
     point, not a dynamic spike at the instant of failure; (None, None) when

@@ -53,15 +53,17 @@ def write_vtk(path, p, b):
             np.savetxt(f, np.concatenate([np.zeros(n), b[name][keep]]), fmt="%.9g")
 
 
-def load_level_steps(step, F, snap_steps, fraction=0.5):
+def load_level_steps(step, F, snap_steps, fraction=0.5, k_peak=None):
     """Steps of three Fig. 3-like panels among the dumped snapshot steps: on
     the rising branch at `fraction` of the peak load, at the peak (the last
     snapshot not after it), and the last snapshot (after failure when the
-    run went past the peak). step, F: the load curve."""
+    run went past the peak). step, F: the load curve; k_peak: index of the
+    peak in it (default the largest F; a DEM run passes its quasi-static
+    peak, bending.quasi_static_peak, not a spike at failure)."""
     step, F, snaps = np.asarray(step), np.asarray(F), np.asarray(sorted(snap_steps))
     if len(snaps) == 0:
         raise ValueError("no snapshots to choose load levels from")
-    k_peak = int(np.argmax(F))
+    k_peak = int(np.argmax(F)) if k_peak is None else int(k_peak)
     rising = snaps[snaps <= step[k_peak]]
     if len(rising) == 0:
         rising = snaps[:1]
@@ -206,7 +208,9 @@ def make_pictures(run_dir, levels=3, at_load_levels=False):
     side = run_dir / "side_view_bond_forces.png"
     steps = None
     if at_load_levels:
-        c = read_curve(run_dir / "curve.txt")
-        steps = load_level_steps(c[:, 0], c[:, 2], [s for s, _, _ in snaps])
+        from .bending import COLS, quasi_static_peak
+        c = read_curve(run_dir / "curve.txt", COLS)
+        k_peak, _ = quasi_static_peak(c)
+        steps = load_level_steps(c["step"], c["F"], [s for s, _, _ in snaps], k_peak=k_peak)
     panels = side_view(side, snaps, run_info=info, levels=levels, steps=steps)
     return dict(snapshots=len(snaps), vtk=vtk, side_view=str(side), panels=panels)
