@@ -559,7 +559,7 @@ def build_parser():
                    help="particle/bond dumps over the run (the side-view panels are chosen among them)")
     p.add_argument("--no-static-strength", action="store_true",
                    help="skip the static strength (then give --travel)")
-    p.add_argument("--np", type=int, default=2, help="MPI ranks")
+    p.add_argument("--np", type=int, default=1, help="MPI ranks")
     p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
     p.add_argument("--timeout", type=float, default=None, help="stop LIGGGHTS after this many s")
 

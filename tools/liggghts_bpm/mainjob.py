@@ -58,7 +58,7 @@ class FourPointOptions:
     travel_factor: float = TRAVEL_FACTOR
     travel: float | None = None        # roller travel (m); None: travel_factor x static peak's
     dumps: int = DUMPS
-    np: int = 2
+    np: int = 1                        # one rank: faster than two for ~1000 particles on a shared 2-core VM
     static_strength: bool = True
     executable: str = str(DEFAULT_EXECUTABLE)
     quiet: bool = False
@@ -233,8 +233,9 @@ def report_lines(r: FourPointResult):
     lines.append(f"quasi-static: {'yes' if r.quasi_static else 'NO (the figures above are not quasi-static)'} "
                  f"(kinetic energy/work of the rollers {r.kinetic_fraction:.2e}, "
                  f"|dF_lower/dF_upper - 1| {r.force_balance:.2e})")
-    lines.append("pictures: " + ", ".join(f"{p['broken']} broken at {p['F'] * 1e3:.1f} mN"
-                                          for p in r.panels))
+    lines.append("side-view panels (cumulative broken bonds): " + ", ".join(
+        f"{p['broken']} at {p['F'] * 1e3:.1f} mN" for p in r.panels)
+        + " (half the peak, the peak, the end)")
     lines.append(f"wrote {r.load_deflection_png}, {r.side_view_png}, {Path(r.out) / 'result.json'}")
     sec = r.seconds
     lines.append(f"wall time {sec['total']:.0f} s (generation {sec['generate']:.1f} s, static "
