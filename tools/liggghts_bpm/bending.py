@@ -38,9 +38,20 @@ from .params import TABLE1, TABLE3, BeamGeometry, BondParams
 
 ROOT = Path(__file__).resolve().parents[2]
 DECK_DIR = ROOT / "examples" / "four_point_bending"
+DECK_SKIN = 5e-6   # in.4pb: neighbor 5e-6 bin
 
-COLS = ["step", "droll", "F", "Fsup", "zl", "zu", "zm", "kin", "ebond", "broken",
-        "zs1", "zs2", "zs3"]
+
+def deck_cutoff(positions, radii, bonds, skin=DECK_SKIN):
+    """Ghost cutoff of in.4pb (comm_modify cutoff): above the longest bond (bond increments need both atoms), and
+    LIGGGHTS 3.8 takes a granular atom j as a ghost only within cut/2 + skin/2 + r_j of a subdomain, so a bond of
+    length l whose owner sits on a boundary reaches its partner only if cut >= 2 (l - min(r_i, r_j)) - skin
+    (bench/results_scaling.md)."""
+    x, r, b = np.asarray(positions, float), np.asarray(radii, float), np.asarray(bonds, int).reshape(-1, 2)
+    if len(b) == 0:
+        return 4 * float(np.mean(r))
+    length = np.linalg.norm(x[b[:, 0]] - x[b[:, 1]], axis=1)
+    reach = 2 * (length - np.minimum(r[b[:, 0]], r[b[:, 1]])) - skin
+    return max(1.2 * float(length.max()), 4 * float(np.mean(r)), 1.05 * float(reach.max()))
 
 
 @dataclass
@@ -258,7 +269,7 @@ def run(o: BendingOptions, log=None):
     var = dict(data="beam.data", Eb=E_b, nub=nu_b, sigma=bond.sigma_n, sigmat=bond.sigma_t,
                Db=D_b, damping=o.damping,
                rdamping=o.roller_damping, gamma=gamma,
-               cutoff=max(1.2 * longest, 4 * np.mean(dat["radii"])), dt=dt,
+               cutoff=deck_cutoff(dat["positions"], dat["radii"], dat["bonds"]), dt=dt,
                massscale=o.mass_scale, nsteps=nsteps,
                every=every, vload=vload, rroller=roller_radius,
                xl1=geo["sup1"]["x"], xl2=geo["sup2"]["x"], xu1=geo["load1"]["x"],
