@@ -54,6 +54,10 @@ def deck_cutoff(positions, radii, bonds, skin=DECK_SKIN):
     return max(1.2 * float(length.max()), 4 * float(np.mean(r)), 1.05 * float(reach.max()))
 
 
+COLS = ["step", "droll", "F", "Fsup", "zl", "zu", "zm", "kin", "ebond", "broken",
+        "zs1", "zs2", "zs3"]
+
+
 @dataclass
 class BendingOptions:
     """What a DEM four-point bending run needs (the `bpm bend` options)."""
