@@ -35,6 +35,7 @@ from .io import read_curve, read_data, write_data
 from .launcher import DEFAULT_EXECUTABLE, liggghts_command, mpirun_command, progress_printer
 from .launcher import run as launch
 from .params import TABLE1, TABLE3, BeamGeometry, BondParams
+from . import stock
 
 ROOT = Path(__file__).resolve().parents[2]
 DECK_DIR = ROOT / "examples" / "four_point_bending"
@@ -60,7 +61,8 @@ class BendingOptions:
     model: str = "musen"
     pair: str | None = None
     cohesion_energy_density: float = 1e6
-    harmonic_types: int = 64
+    harmonic_types: int | None = None   # None: the fewest types with pre-strain <= 1e-4 (stock.py)
+    relax: bool | None = None           # damped relaxation before loading; None: for the stock models
     viscous: float = 0.5
     anchor: bool = False
     steps: int | None = None
@@ -161,23 +163,6 @@ def section_vars(dat, xs):
     return out
 
 
-def harmonic_types(dat, E_b, D_b, ntypes):
-    """Stock bond_style harmonic, E = K (r - r0)^2: bonds grouped into length
-    classes (quantiles of the center distance), K = k_n/2 with the class's mean
-    k_n = E_b A/L0 of musen/elastic, r0 = the class's mean bonded distance (the
-    residual pre-stress is the spread within a class)."""
-    x, r, bonds = dat["positions"], dat["radii"], dat["bonds"]
-    d, kn = normal_stiffness(x, r, bonds, E_b, D_b, "surface")
-    Lc = np.linalg.norm(d, axis=1)
-    edges = np.quantile(Lc, np.linspace(0, 1, ntypes + 1))
-    cls = np.clip(np.searchsorted(edges, Lc, side="right") - 1, 0, ntypes - 1)
-    used = np.unique(cls)
-    remap = {c: k for k, c in enumerate(used)}
-    btypes = np.array([remap[c] + 1 for c in cls])
-    coeffs = [(0.5 * kn[cls == c].mean(), Lc[cls == c].mean()) for c in used]
-    return btypes, coeffs
-
-
 def run(o: BendingOptions, log=None):
     """Prepare and run one DEM four-point bending test; returns analyse()'s
     result (or, with prepare_only, the run information). log: a callable
@@ -200,12 +185,15 @@ def run(o: BendingOptions, log=None):
     for name, t in (("sup1", 2), ("sup2", 2), ("load1", 3), ("load2", 3)):
         types[geo[name]["rows"]] = t
     pair = o.pair or {"musen": "none", "harmonic": "gran", "cohesion": "gran_cohesion"}[o.model]
-    bonds, btypes, nbt = dat["bonds"], None, None
+    bonds, btypes, nbt, harmonic = dat["bonds"], None, None, None
     if o.model == "harmonic":
-        btypes, coeffs = harmonic_types(dat, E_b, D_b, o.harmonic_types)
-        nbt = len(coeffs)
-        (out / "harmonic_coeffs.in").write_text(
-            "".join(f"bond_coeff {k + 1} {K!r} {r0!r}\n" for k, (K, r0) in enumerate(coeffs)))
+        # stock bond_style harmonic, every bond at its own rest length (stock.py)
+        ht = stock.harmonic_bond_types(dat, E_b, D_b, ntypes=o.harmonic_types)
+        btypes, nbt = ht["types"], ht["ntypes"]
+        harmonic = {k: ht[k] for k in ("ntypes", "max_prestrain", "max_stiffness_dev")}
+        (out / "harmonic_coeffs.in").write_text(stock.harmonic_coeff_lines(ht["coeffs"]))
+        log(f"harmonic bonds: {nbt} bond types, max pre-strain {ht['max_prestrain']:.2e}, "
+            f"K within {ht['max_stiffness_dev']:.1e} of k_n/2")
     elif o.model == "cohesion":
         bonds = np.zeros((0, 2), dtype=int)
     write_data(out / "beam.data", dat["positions"], 2 * dat["radii"], dat["densities"],
@@ -243,6 +231,8 @@ def run(o: BendingOptions, log=None):
     EI = E_damping * sec["b"] * sec["h"] ** 3 / 12
     omega1 = (math.pi / span) ** 2 * math.sqrt(EI / (mass.sum() / length))
     gamma = 2 * o.viscous * omega1 * mass.mean()      # fix viscous: F = -gamma v
+    relax = o.relax if o.relax is not None else (o.model != "musen" or pair != "none")
+    relax_gamma, relax_steps = stock.relaxation(omega1, mass.mean(), dt)
     if hertz["anchor_reaction_rel"] > 0.02 and not o.anchor and not o.quiet:
         log(f"note: the static solution needs an x/y anchor force of "
               f"{100 * hertz['anchor_reaction_rel']:.1f} % of the load (contact normals "
@@ -263,12 +253,15 @@ def run(o: BendingOptions, log=None):
                output="dumps" if o.dumps else "none",
                dumpevery=max(1, nsteps // max(o.dumps, 1)),
                anchor="xy" if o.anchor else "none",
-               anc1=hertz["anchors"][0] + 1, anc2=hertz["anchors"][1] + 1)
+               anc1=hertz["anchors"][0] + 1, anc2=hertz["anchors"][1] + 1,
+               relax="damped" if relax else "none", relaxsteps=relax_steps,
+               relaxgamma=relax_gamma, relaxevery=max(1, relax_steps // 200))
     run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
                           for k, v in var.items()},
                     span=span, geometry_source=geometry_source(dat, o), b=sec["b"], h=sec["h"], section=sec,
                     particles=len(types),
-                    bonds=len(dat["bonds"]), np=o.np, model=o.model,
+                    bonds=len(dat["bonds"]), np=o.np, model=o.model, pair=pair,
+                    harmonic=harmonic, relax_steps=relax_steps if relax else 0,
                     static_E_load=hertz["E_load"], static_E_mid=hertz["E_mid"],
                     static_E_zone=hertz["E_zone"], static_E_roller=hertz["E_roller"],
                     static_supports="hertz", anchor=bool(o.anchor),
@@ -363,10 +356,55 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         anchor=info.get("anchor", False))
     res["quasi_static"] = bool(linear and res["kinetic_fraction"] < 0.01
                                and res["force_balance"] < 0.02)
+    stock_record(res, info, Path(run_dir))
     (Path(run_dir) / "result.json").write_text(json.dumps(res, indent=2))
     if plot:
         plot_curve(Path(run_dir) / "load_deflection.png", c, d_beam, sel, res)
     return res
+
+
+def stock_record(res, info, run_dir):
+    """Model, harmonic bond types, relaxation and the modulus verdict
+    (stock.modulus_verdict) into the result."""
+    res["model"], res["pair"] = info.get("model", "musen"), info.get("pair")
+    res["harmonic"] = info.get("harmonic")
+    relax = run_dir / "relax.txt"
+    res["relaxation"] = stock.relax_summary(relax) if info.get("relax_steps") and relax.exists() else None
+    res["E_determined"], res["E_status"] = stock.modulus_verdict(res)
+
+
+def modulus_lines(res):
+    """The E lines of the summary: the four reductions when a modulus was
+    determined, else a loud refusal with the fits marked as no modulus."""
+    fits = (f"E_beam {res['E_beam'] / 1e9:.3f}, E_roller {res['E_roller'] / 1e9:.3f}, "
+            f"E_mid {res['E_mid'] / 1e9:.3f}, E_zone {res['E_zone'] / 1e9:.3f} GPa")
+    ok, why = stock.modulus_verdict(res)
+    if not ok:
+        return [f"!!! E: NOT DETERMINED ({why})",
+                f"!!! the straight-line fits give {fits}: these are NOT moduli"]
+    return [f"E (eq. 6, beam deflection at the load rows) = {res['E_beam'] / 1e9:.3f} GPa",
+            f"E (eq. 6, roller displacement, incl. contact) = {res['E_roller'] / 1e9:.3f} GPa",
+            f"E (midspan deflection)                      = {res['E_mid'] / 1e9:.3f} GPa",
+            f"E (constant-moment zone, sections)           = {res['E_zone'] / 1e9:.3f} GPa"]
+
+
+def stock_lines(res):
+    """Summary lines of the stock models: bond types and pre-strain,
+    breakage, relaxation."""
+    out = []
+    h = res.get("harmonic")
+    if h:
+        out.append(f"stock bond_style harmonic: {h['ntypes']} bond types, max pre-strain "
+                   f"{h['max_prestrain']:.2e}, K within {h['max_stiffness_dev']:.1e} of k_n/2 "
+                   f"(E_b A_b/(2 L0)); stock harmonic bonds never break")
+    if res.get("model") == "cohesion":
+        out.append("stock pair gran + sJKR cohesion, no bonds")
+    r = res.get("relaxation")
+    if r:
+        out.append(f"relaxed before loading: {r['steps']} damped steps on still rollers, kinetic "
+                   f"energy end/max {r['kinetic_end_rel']:.1e}, roller loads at the end "
+                   f"{r['F_upper_end'] * 1e3:.4f} / {r['F_lower_end'] * 1e3:.4f} mN (upper/lower)")
+    return out
 
 
 def plot_curve(path, c, d_beam, sel, res):
@@ -399,11 +437,12 @@ def report(res):
         print(section_statement(res["section"], res.get("L_rows"), res.get("a_rows"),
                                 "rows under the rollers; roller axes: L = "
                                 f"{res['L'] * 1e3:.4f} mm, a = {res['a'] * 1e3:.4f} mm"))
-    print(f"E (eq. 6, beam deflection at the load rows) = {res['E_beam'] / 1e9:.3f} GPa")
-    print(f"E (eq. 6, roller displacement, incl. contact) = {res['E_roller'] / 1e9:.3f} GPa")
-    print(f"E (midspan deflection)                      = {res['E_mid'] / 1e9:.3f} GPa")
-    print(f"E (constant-moment zone, sections)           = {res['E_zone'] / 1e9:.3f} GPa")
-    if res.get("static_E_load"):
+    for line in stock_lines(res) + modulus_lines(res):
+        print(line)
+    if res.get("static_E_load") and not stock.modulus_verdict(res)[0]:
+        print(f"quasi-static solver (musen/elastic bonds, Hertz roller contacts): E (eq. 6 at the rows) = "
+              f"{res['static_E_load'] / 1e9:.3f} GPa, E (moment zone) = {res['static_E_zone'] / 1e9:.3f} GPa")
+    elif res.get("static_E_load"):
         what = {"hertz": "Hertz roller contacts", "rows": "one rigid row per roller"}.get(
             res.get("static_supports", "rows"), res.get("static_supports"))
         print(f"quasi-static solver ({what}): E (eq. 6 at the rows) = {res['static_E_load'] / 1e9:.3f} GPa "
@@ -420,3 +459,7 @@ def report(res):
               f"{res['broken_bonds']} bonds broken)")
     print(f"quasi-static: {'yes' if res['quasi_static'] else 'NO'} (kinetic energy/work of the rollers "
           f"{res['kinetic_fraction']:.2e}, |dF_lower/dF_upper - 1| {res['force_balance']:.2e})")
+    if not res.get("linear_range_found", True):
+        print("!!! NO LINEAR RANGE FOUND in the load-deflection curve")
+    if not res["quasi_static"]:
+        print("!!! NOT QUASI-STATIC: no modulus or strength of this run is a material property")

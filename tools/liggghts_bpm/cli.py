@@ -224,7 +224,9 @@ def static_strength(a, dat, span, center, load_offset, geo, rr):
 def bending_options(a):
     from .bending import BendingOptions
     keys = BendingOptions.__dataclass_fields__
-    return BendingOptions(**{k: getattr(a, k) for k in keys if hasattr(a, k)})
+    o = BendingOptions(**{k: getattr(a, k) for k in keys if hasattr(a, k) and k != "relax"})
+    o.relax = {"auto": None, "yes": True, "no": False}[getattr(a, "relax", "auto")]
+    return o
 
 
 def cmd_bend(a):
@@ -475,8 +477,14 @@ def build_parser():
     p.add_argument("--pair", choices=("none", "gran", "gran_cohesion"), default=None,
                    help="default: none for musen, gran for harmonic, gran_cohesion for cohesion")
     p.add_argument("--cohesion-energy-density", type=float, default=1e6)
-    p.add_argument("--harmonic-types", type=int, default=64,
-                   help="bond types (length classes) for the harmonic model")
+    p.add_argument("--harmonic-types", type=int, default=None,
+                   help="bond types of the harmonic model; default: the fewest classes of "
+                        "rest length and stiffness with every bond within 1e-4 of its rest "
+                        "length and K within 1e-3 of k_n/2 (a number N: N length quantiles, "
+                        "pre-strain reported, not bounded)")
+    p.add_argument("--relax", choices=("auto", "yes", "no"), default="auto",
+                   help="damped relaxation on still rollers before loading (in.relax_damped); "
+                        "auto: for the stock models and with contacts (pair gran)")
     p.add_argument("--viscous", type=float, default=0.5,
                    help="background damping ratio of the first bending mode (fix viscous); 0: off")
     p.add_argument("--anchor", action="store_true",
