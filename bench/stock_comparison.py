@@ -24,18 +24,25 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 BPM = [sys.executable, str(ROOT / "tools" / "bpm")]
 VARIANTS = [  # name, bpm bend arguments
     ("musen/elastic, no contacts", ["--model", "musen", "--pair", "none"]),
     ("harmonic, no contacts", ["--model", "harmonic", "--pair", "none"]),
-    ("harmonic + pair gran Hertz", ["--model", "harmonic", "--pair", "gran"]),
+    ("musen/elastic + pair gran Hertz (bonded pairs touch too)", ["--model", "musen", "--pair", "gran"]),
+    ("harmonic + pair gran Hertz (bonded pairs touch too)", ["--model", "harmonic", "--pair", "gran"]),
     ("pair gran + sJKR cohesion, no bonds", ["--model", "cohesion"]),
 ]
 SCALE = ["0.3", "0.45", "0.45"]
 
 
 def bpm(args, json_file):
+    """tools/bpm ARGS --json JSON_FILE; an existing JSON_FILE is reused (a rerun
+    adds only what is missing)."""
+    if Path(json_file).exists():
+        return json.loads(Path(json_file).read_text())
     cmd = BPM + args + ["--quiet", "--json", str(json_file)]
     print("$ tools/bpm " + " ".join(args), file=sys.stderr, flush=True)
     t0 = time.time()
@@ -46,6 +53,7 @@ def bpm(args, json_file):
         return dict(error=f"exit {p.returncode}", seconds=time.time() - t0)
     res = json.loads(Path(json_file).read_text())
     res["seconds"] = time.time() - t0
+    Path(json_file).write_text(json.dumps(res, default=str))
     return res
 
 
@@ -55,6 +63,7 @@ def network_counts(data):
     from liggghts_bpm.stock import central_force_floppy_modes, contact_pairs, maxwell_count
     dat = read_data(data)
     n, nb = len(dat["radii"]), len(dat["bonds"])
+    x, r, b = dat["positions"], dat["radii"], dat["bonds"]
     deg = [0] * n
     for i, j in dat["bonds"]:
         deg[i] += 1
@@ -63,6 +72,8 @@ def network_counts(data):
                 beam=maxwell_count(n, nb, constraints_per_bond=6, dof_per_node=6),
                 floppy=central_force_floppy_modes(dat["positions"], dat["bonds"]),
                 contacts_at_start=len(contact_pairs(dat["positions"], dat["radii"], dat["bonds"])),
+                bonded_overlapping=int((np.linalg.norm(x[b[:, 0]] - x[b[:, 1]], axis=1)
+                                        < r[b[:, 0]] + r[b[:, 1]]).sum()),
                 under_6_bonds=sum(d < 6 for d in deg), under_3_bonds=sum(d < 3 for d in deg))
 
 
@@ -105,7 +116,7 @@ def gpa(x):
 
 def report(meta):
     lines = ["| vol% Cu | model | E eq. (6) | E moment zone | E determined? | kinetic/work | roller balance | "
-             "F_max (mN) | strength | max pre-strain | wall (s) |",
+             "F_max (mN) | strength | max pre-strain | LIGGGHTS wall (s) |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for row in meta["rows"]:
         c = row["composition"]
@@ -124,8 +135,14 @@ def report(meta):
             Ez = gpa(r["E_zone"]) if ok else f"(fit {gpa(r['E_zone'])})"
             why = "yes" if ok else ("NO: no linear range" if not r.get("linear_range_found")
                                    else "NO: not quasi-static")
+            rl = r.get("relaxation")
+            if rl and abs(rl["F_upper_end"]) > max(1e-2 * r["F_max"], 1e-4):
+                why += f" (relaxed beam presses the still rollers with {1e3 * rl['F_upper_end']:.1f} mN)"
             if r.get("model") == "harmonic":
                 strength = "never breaks (stock harmonic)"
+            elif r.get("broken_bonds", 0) > 0.5 * r.get("bonds", 1):
+                strength = (f"beam destroyed ({r['broken_bonds']} of {r['bonds']} bonds broken, "
+                            f"in the relaxation)")
             elif r.get("failed"):
                 strength = f"{r['strength'] / 1e6:.1f} MPa"
             else:
@@ -134,16 +151,17 @@ def report(meta):
                 if r.get("harmonic") else "0 (L0 at first use)" if r.get("model") == "musen" else "–"
             lines.append(f"| {c} | DEM {name} | {E} | {Ez} | {why} | {r['kinetic_fraction']:.1e} | "
                          f"{r['force_balance']:.1e} | {1e3 * r['F_max']:.3f} | {strength} | {pre} | "
-                         f"{r['seconds']:.0f} |")
+                         f"{r.get('wall_seconds') or 0:.0f} |")
     lines += ["", "| vol% Cu | particles | bonds | Z | central-force floppy modes (rank of the rigidity "
               "matrix) | states of self-stress | particles with < 6 / < 3 bonds | non-bonded contacts "
-              "at the start |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+              "at the start | bonded pairs overlapping (contacts under pair gran) |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for row in meta["rows"]:
         n = row["network"]
         lines.append(f"| {row['composition']} | {n['particles']} | {n['bonds']} | {n['central']['Z']:.3f} | "
                      f"{n['floppy']['floppy']} (rank {n['floppy']['rank']} of {n['bonds']} bonds, "
                      f"{3 * n['particles']} DOF) | {n['floppy']['self_stress']} | {n['under_6_bonds']} / "
-                     f"{n['under_3_bonds']} | {n['contacts_at_start']} |")
+                     f"{n['under_3_bonds']} | {n['contacts_at_start']} | {n['bonded_overlapping']} |")
     return "\n".join(lines)
 
 

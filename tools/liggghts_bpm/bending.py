@@ -184,7 +184,9 @@ def run(o: BendingOptions, log=None):
     types[geo["mid"]] = 4
     for name, t in (("sup1", 2), ("sup2", 2), ("load1", 3), ("load2", 3)):
         types[geo[name]["rows"]] = t
-    pair = o.pair or {"musen": "none", "harmonic": "gran", "cohesion": "gran_cohesion"}[o.model]
+    # contacts as in the musen run: none (LIGGGHTS's pair gran would also push
+    # the overlapping bonded pairs apart: its granular lists ignore special_bonds)
+    pair = o.pair or {"musen": "none", "harmonic": "none", "cohesion": "gran_cohesion"}[o.model]
     bonds, btypes, nbt, harmonic = dat["bonds"], None, None, None
     if o.model == "harmonic":
         # stock bond_style harmonic, every bond at its own rest length (stock.py)

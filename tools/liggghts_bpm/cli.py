@@ -475,7 +475,10 @@ def build_parser():
                    help="musen/elastic bonds, or the stock alternatives: bond_style "
                         "harmonic (central force), or no bonds with pair cohesion")
     p.add_argument("--pair", choices=("none", "gran", "gran_cohesion"), default=None,
-                   help="default: none for musen, gran for harmonic, gran_cohesion for cohesion")
+                   help="default: none for musen and harmonic (no contacts: the same for both bond "
+                        "models), gran_cohesion for cohesion; gran: Hertz contacts between every "
+                        "touching pair, bonded pairs included (LIGGGHTS's granular neighbour lists "
+                        "ignore special_bonds)")
     p.add_argument("--cohesion-energy-density", type=float, default=1e6)
     p.add_argument("--harmonic-types", type=int, default=None,
                    help="bond types of the harmonic model; default: the fewest classes of "
