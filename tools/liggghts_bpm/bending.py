@@ -419,7 +419,8 @@ def plot_curve(path, c, d_beam, sel, res):
     ax.plot(d_beam * 1e6, c["F"] * 1e3, color="C0", lw=1.8,
             label="vs beam deflection at load rows")
     ax.plot(d_beam[sel] * 1e6, c["F"][sel] * 1e3, color="C1", lw=4, alpha=0.5,
-            label=f"fit range: E = {res['E_beam'] / 1e9:.2f} GPa")
+            label=f"fit range: E = {res['E_beam'] / 1e9:.2f} GPa" if res.get("E_determined", True)
+            else f"fit range: {res['E_beam'] / 1e9:.2f} GPa, NOT a modulus ({res['E_status'].split(':')[0]})")
     if res["failed"]:
         ax.axhline(res["F_max"] * 1e3, color="C3", ls=":", lw=1,
                    label=f"F_max: strength {res['strength'] / 1e6:.1f} MPa")
