@@ -201,3 +201,36 @@ def test_maxwell_count_and_floppy_modes_of_a_central_force_network():
     f2 = stock.central_force_floppy_modes(idx, np.vstack([pairs, diag]))
     assert f2["floppy"] == 0
     assert stock.maxwell_count(n, len(pairs), constraints_per_bond=6, dof_per_node=6)["Z_isostatic"] == 2
+
+
+@pytest.mark.parametrize("pair", ["gran", "none"])
+def test_granular_contacts_act_on_bonded_pairs_despite_special_bonds(exe, tmp_path, pair):
+    """Why --model harmonic runs without contacts by default: LIGGGHTS 3.8's
+    granular neighbour lists ignore special_bonds, so a bonded, overlapping
+    pair (as most generator bonds are) repels under pair gran even with
+    special_bonds lj/coul 0 0 0. Two copper spheres (r 10 um) 18 um apart
+    with a harmonic bond at its rest length and negligible K: with pair gran
+    the pair is a neighbour and separates (Hertz push of ~0.57 N), with
+    pair none it stays at rest to round-off."""
+    from conftest import deck_head, run_deck
+    x = np.array([[0.0, 0.0, 0.0], [18e-6, 0.0, 0.0]])
+    io.write_data(tmp_path / "two.data", x, 2e-5, 8930.0, [(0, 1)], box=((-1e-4, 1e-4),) * 3)
+    contacts = ("hard_particles  yes\npair_style      gran model hertz tangential history\n"
+                "pair_coeff      * *\nspecial_bonds   lj/coul 0.0 0.0 0.0\n"
+                "fix m1 all property/global youngsModulus peratomtype 1.2e11\n"
+                "fix m2 all property/global poissonsRatio peratomtype 0.34\n"
+                "fix m3 all property/global coefficientRestitution peratomtypepair 1 0.5\n"
+                "fix m4 all property/global coefficientFriction peratomtypepair 1 0.3\n"
+                if pair == "gran" else "pair_style      none\n")
+    deck = (deck_head("two.data", skin=5e-6) + "bond_style      harmonic\nbond_coeff      1 1e-6 1.8e-05\n"
+            + contacts + "fix             integ all nve/sphere\ntimestep        1e-10\n"
+            "variable        dx equal x[2]-x[1]\nthermo_style    custom step v_dx\n"
+            "thermo_modify   format float %.15g\nrun             50\n")
+    r = run_deck(tmp_path, deck, executable=exe)
+    dx = r.thermo()["dx"]
+    log = (tmp_path / "log.liggghts").read_text()
+    if pair == "gran":
+        assert "Total # of neighbors = 1" in log           # the bonded pair is a contact pair
+        assert dx[-1] - dx[0] > 1e-8                      # and it pushes apart
+    else:
+        assert abs(dx[-1] - dx[0]) < 1e-15
