@@ -224,7 +224,9 @@ def static_strength(a, dat, span, center, load_offset, geo, rr):
 def bending_options(a):
     from .bending import BendingOptions
     keys = BendingOptions.__dataclass_fields__
-    return BendingOptions(**{k: getattr(a, k) for k in keys if hasattr(a, k)})
+    o = BendingOptions(**{k: getattr(a, k) for k in keys if hasattr(a, k) and k != "relax"})
+    o.relax = {"auto": None, "yes": True, "no": False}[getattr(a, "relax", "auto")]
+    return o
 
 
 def cmd_bend(a):
@@ -486,10 +488,19 @@ def build_parser():
                    help="musen/elastic bonds, or the stock alternatives: bond_style "
                         "harmonic (central force), or no bonds with pair cohesion")
     p.add_argument("--pair", choices=("none", "gran", "gran_cohesion"), default=None,
-                   help="default: none for musen, gran for harmonic, gran_cohesion for cohesion")
+                   help="default: none for musen and harmonic (no contacts: the same for both bond "
+                        "models), gran_cohesion for cohesion; gran: Hertz contacts between every "
+                        "touching pair, bonded pairs included (LIGGGHTS's granular neighbour lists "
+                        "ignore special_bonds)")
     p.add_argument("--cohesion-energy-density", type=float, default=1e6)
-    p.add_argument("--harmonic-types", type=int, default=64,
-                   help="bond types (length classes) for the harmonic model")
+    p.add_argument("--harmonic-types", type=int, default=None,
+                   help="bond types of the harmonic model; default: the fewest classes of "
+                        "rest length and stiffness with every bond within 1e-4 of its rest "
+                        "length and K within 1e-3 of k_n/2 (a number N: N length quantiles, "
+                        "pre-strain reported, not bounded)")
+    p.add_argument("--relax", choices=("auto", "yes", "no"), default="auto",
+                   help="damped relaxation on still rollers before loading (in.relax_damped); "
+                        "auto: for the stock models and with contacts (pair gran)")
     p.add_argument("--viscous", type=float, default=0.5,
                    help="background damping ratio of the first bending mode (fix viscous); 0: off")
     p.add_argument("--anchor", action="store_true",
