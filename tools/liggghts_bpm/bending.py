@@ -414,7 +414,7 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         static_supports=info.get("static_supports", "rows"),
         static_anchor_reaction_rel=(info.get("static_hertz") or {}).get("anchor_reaction_rel"),
         anchor=info.get("anchor", False),
-        mass_scale=info.get("mass_scale", 1.0), dt=info.get("dt_run", v["dt"]))
+        mass_scale=info.get("mass_scale", 1.0), dt=info.get("dt_run", v.get("dt")))
     res["quasi_static"] = bool(linear and res["kinetic_fraction"] < 0.01
                                and res["force_balance"] < 0.02)
     stock_record(res, info, Path(run_dir))
