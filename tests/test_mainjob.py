@@ -97,3 +97,15 @@ def test_bad_mass_scale(tmp_path):
     with pytest.raises(ValueError, match="mass_scale"):
         bending.run(bending.BendingOptions(data=str(ROOT / "tests" / "data" / "missing.data"),
                                            out=str(tmp_path), mass_scale=-1, span=1e-3))
+
+
+def test_no_quasi_static_peak_while_the_supports_carry_nothing():
+    """A start transient (the upper rollers push, the lower ones feel nothing yet) has no balanced peak: the
+    'drag' (median F - F_lower) would be the whole load, so a point near the median must not pass as balanced."""
+    from liggghts_bpm import bending
+    F = np.linspace(0.0, 1e-4, 200)
+    c = {"F": F, "Fsup": np.zeros_like(F)}
+    assert bending.quasi_static_peak(c) == (None, None)
+    # the same curve carried by the supports (a constant drag of 1 % of the peak): its maximum is the peak
+    c = {"F": F, "Fsup": F - 1e-6}
+    assert bending.quasi_static_peak(c)[0] == 199

@@ -341,12 +341,14 @@ def quasi_static_peak(c, tol=0.01):
     background drag of fix viscous on the moving beam). The plain maximum
     when it balances (every run without a spike); else the largest balanced
     point, not a dynamic spike at the instant of failure; (None, None) when
-    no point balances."""
+    no point balances or the supports carry less than half the load."""
     F, Fs = np.asarray(c["F"]), np.asarray(c["Fsup"])
     k_raw = int(np.argmax(F))
     loading = (np.arange(len(F)) <= k_raw) & (F >= 0.15 * F[k_raw])
     drag = float(np.median((F - Fs)[loading])) if loading.any() else 0.0
-    ok = (F > 0) & (np.abs(F - Fs - drag) <= tol * np.abs(F))
+    # balanced, and carried by the supports (not a start transient that the
+    # lower rollers do not feel yet, whose "drag" would be the whole load)
+    ok = (F > 0) & (np.abs(F - Fs - drag) <= tol * np.abs(F)) & (Fs >= 0.5 * F)
     if ok[k_raw]:
         return k_raw, float(F[k_raw])
     if not ok.any():
