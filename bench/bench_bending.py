@@ -22,9 +22,6 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import json
-import os
-import shutil
-import subprocess
 import time
 from pathlib import Path
 
@@ -61,11 +58,7 @@ def main(argv=None):
     started = _dt.datetime.utcnow()
 
     # the binaries, copied so that a rebuild does not change what is measured
-    bindir = out / "bin"
-    bindir.mkdir(exist_ok=True)
-    for f in ("liggghts-bpm", "libliggghts_bpm.so"):
-        shutil.copy2(Path(a.build) / f, bindir / f)
-    env = dict(os.environ, LD_LIBRARY_PATH=str(bindir))
+    bindir, env = bb.snapshot_binaries(a.build, out)
 
     data = out / f"beam_{Path(a.sample).stem}_s{a.seed}.data"
     summ_path = data.with_suffix(".json")
@@ -88,19 +81,11 @@ def main(argv=None):
         waited, busy = bb.wait_quiet(a.quiet_cores, a.wait_timeout, log)
         cmd = ["/usr/bin/time", "-v", "-o", str(rdir / "time.txt")] + mpirun_command(
             np_, info["command"] + ["-screen", "none"], export=["LD_LIBRARY_PATH"])
-        b0, _ = bb.cpu_jiffies()
-        t0 = time.time()
-        with open(rdir / "stdout.txt", "w") as so:
-            pr = subprocess.run(cmd, cwd=rdir, env=env, stdout=so, stderr=subprocess.STDOUT)
-        wall = time.time() - t0
-        b1, _ = bb.cpu_jiffies()
-        text = (rdir / "log.liggghts").read_text()
-        if pr.returncode != 0:
-            raise SystemExit(f"np {np_} failed, see {rdir}:\n{text[-2000:]}")
+        text, wall, busy_run = bb.timed_run(cmd, rdir, env, f"np {np_}")
         res = bb.parse_log(text)
         tv = bb.parse_time_v(rdir / "time.txt")
         ours = tv.get("user", 0.0) + tv.get("sys", 0.0)
-        other = max(0.0, ((b1 - b0) / os.sysconf("SC_CLK_TCK") - ours) / wall)
+        other = max(0.0, busy_run - ours / wall)
         steps_fail = a.failure_travel * info["span"] / (info["vars"]["vload"] * info["dt"])
         loop = res["loop"]
         row = dict(np=np_, loop=loop, times=res["times"], mem_mb=res["mem_mb"],

@@ -187,6 +187,32 @@ def cpu_jiffies():
     return busy, sum(v[:8])
 
 
+def snapshot_binaries(build, out):
+    """Copy liggghts-bpm and libliggghts_bpm.so of `build` into out/bin (a rebuild does not change what is
+    measured); returns (bindir, environment with LD_LIBRARY_PATH = bindir)."""
+    bindir = Path(out) / "bin"
+    bindir.mkdir(parents=True, exist_ok=True)
+    for f in ("liggghts-bpm", "libliggghts_bpm.so"):
+        shutil.copy2(Path(build) / f, bindir / f)
+    return bindir, dict(os.environ, LD_LIBRARY_PATH=str(bindir))
+
+
+def timed_run(cmd, rdir, env, label):
+    """Run an mpirun command in rdir (stdout to stdout.txt), timing it: (LIGGGHTS log text, wall s, cores busy
+    on the whole machine during the run). Exits naming the run when it fails."""
+    rdir = Path(rdir)
+    b0, _ = cpu_jiffies()
+    t0 = time.time()
+    with open(rdir / "stdout.txt", "w") as so:
+        pr = subprocess.run(cmd, cwd=rdir, env=env, stdout=so, stderr=subprocess.STDOUT)
+    wall = time.time() - t0
+    b1, _ = cpu_jiffies()
+    text = (rdir / "log.liggghts").read_text()
+    if pr.returncode != 0:
+        raise SystemExit(f"{label} failed, see {rdir}:\n{text[-2000:]}")
+    return text, wall, (b1 - b0) / os.sysconf("SC_CLK_TCK") / wall
+
+
 def busy_cores(interval=2.0):
     b0, _ = cpu_jiffies()
     time.sleep(interval)

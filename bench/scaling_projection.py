@@ -49,7 +49,6 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import json
-import os
 import re
 import shutil
 import subprocess
@@ -184,18 +183,10 @@ def measure(data, summary, np_, steps, out, bindir, env, log, quiet_cores=0.25,
     if np_ <= 2:
         bb.wait_quiet(quiet_cores, wait_timeout, log)
     cmd = mpirun_command(np_, info["command"] + ["-screen", "none"], export=["LD_LIBRARY_PATH"])
-    b0, _ = bb.cpu_jiffies()
-    t0 = time.time()
-    with open(rdir / "stdout.txt", "w") as so:
-        pr = subprocess.run(cmd, cwd=rdir, env=env, stdout=so, stderr=subprocess.STDOUT)
-    wall = time.time() - t0
-    b1, _ = bb.cpu_jiffies()
-    text = (rdir / "log.liggghts").read_text()
-    if pr.returncode != 0:
-        raise SystemExit(f"np {np_} failed, see {rdir}:\n{text[-2000:]}")
+    text, wall, busy = bb.timed_run(cmd, rdir, env, f"np {np_}")
     res = parse_run(text)
     res.update(np=np_, wall=wall, cutoff=float(info["vars"]["cutoff"]),
-               busy_cores=(b1 - b0) / os.sysconf("SC_CLK_TCK") / wall,
+               busy_cores=busy,
                command=" ".join(cmd[cmd.index("mpirun"):]), data=info["vars"]["data"])
     (rdir / "result.json").write_text(json.dumps(
         {k: v for k, v in res.items() if k != "thermo"}, indent=2))
@@ -467,11 +458,7 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     log = lambda m: print(m, flush=True)  # noqa: E731
     started = _dt.datetime.utcnow()
-    bindir = out / "bin"
-    bindir.mkdir(exist_ok=True)
-    for f in ("liggghts-bpm", "libliggghts_bpm.so"):
-        shutil.copy2(Path(a.build) / f, bindir / f)
-    env = dict(os.environ, LD_LIBRARY_PATH=str(bindir))
+    bindir, env = bb.snapshot_binaries(a.build, out)
 
     data = Path(a.data) if a.data else out / f"beam_{Path(a.sample).stem}_s{a.seed}.data"
     summ = data.with_suffix(".json")
