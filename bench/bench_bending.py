@@ -22,14 +22,13 @@ from __future__ import annotations
 import argparse
 import datetime as _dt
 import json
-import time
 from pathlib import Path
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 import bench_bonds as bb  # noqa: E402  (bench/ is the script's own directory)
 
-from liggghts_bpm import bending, generator  # noqa: E402  (PYTHONPATH=tools, as bench_bonds)
+from liggghts_bpm import bending  # noqa: E402  (PYTHONPATH=tools, as bench_bonds)
 from liggghts_bpm.launcher import mpirun_command  # noqa: E402
 
 MARK_BEGIN = "<!-- BENDING-RESULTS-BEGIN -->"
@@ -62,13 +61,7 @@ def main(argv=None):
 
     data = out / f"beam_{Path(a.sample).stem}_s{a.seed}.data"
     summ_path = data.with_suffix(".json")
-    if not data.exists():
-        params = generator.load_params(ROOT / "inputs" / a.sample)
-        params.setdefault("generator", {})["flat_faces"] = True
-        t0 = time.time()
-        g = generator.generate(params, seed=a.seed)
-        generator.write_outputs(g, data, summ_path)
-        log(f"generated {data.name} in {time.time() - t0:.0f} s")
+    bb.flat_faced_beam(a.sample, a.seed, data, summ_path, log)
     summary = json.loads(summ_path.read_text())
 
     runs = []

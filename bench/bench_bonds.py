@@ -187,6 +187,16 @@ def cpu_jiffies():
     return busy, sum(v[:8])
 
 
+def flat_faced_beam(sample, seed, data, summary, log):
+    """The full-scale flat-faced generator beam of inputs/<sample> at `data` (+ its summary JSON), generated
+    once and reused by later calls."""
+    from liggghts_bpm import generator, study
+    if not Path(data).exists():
+        t0 = time.time()
+        generator.write_outputs(study.beam(sample, 1.0, seed), data, summary)
+        log(f"generated {Path(data).name} in {time.time() - t0:.0f} s")
+
+
 def snapshot_binaries(build, out):
     """Copy liggghts-bpm and libliggghts_bpm.so of `build` into out/bin (a rebuild does not change what is
     measured); returns (bindir, environment with LD_LIBRARY_PATH = bindir)."""

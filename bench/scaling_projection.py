@@ -52,7 +52,6 @@ import json
 import re
 import shutil
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -61,7 +60,7 @@ BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 import bench_bonds as bb  # noqa: E402  (bench/ is the script's own directory)
 
-from liggghts_bpm import bending, generator  # noqa: E402  (PYTHONPATH=tools)
+from liggghts_bpm import bending  # noqa: E402  (PYTHONPATH=tools)
 from liggghts_bpm.decomposition import decomposition, step_time  # noqa: E402
 from liggghts_bpm.io import read_data  # noqa: E402
 from liggghts_bpm.launcher import mpirun_command  # noqa: E402
@@ -462,13 +461,7 @@ def main(argv=None):
 
     data = Path(a.data) if a.data else out / f"beam_{Path(a.sample).stem}_s{a.seed}.data"
     summ = data.with_suffix(".json")
-    if not data.exists():
-        params = generator.load_params(ROOT / "inputs" / a.sample)
-        params.setdefault("generator", {})["flat_faces"] = True
-        t0 = time.time()
-        g = generator.generate(params, seed=a.seed)
-        generator.write_outputs(g, data, summ)
-        log(f"generated {data.name} in {time.time() - t0:.0f} s")
+    bb.flat_faced_beam(a.sample, a.seed, data, summ, log)
 
     runs = {n: measure(data, summ, n, a.steps, out, bindir, env, log, a.quiet_cores,
                        a.wait_timeout, a.reuse) for n in a.measure}
