@@ -38,11 +38,14 @@ def test_confusion_table_and_scores(result):
     for m in fake.INFOS["level"].twin_magnitudes:
         t = by[f"level_{m:g}"]
         assert t["kind"] == "non-identifiable" and t["verdict"] != "level" and "level" in t["absorbed"]
+        # ... all of it: a level change and no change of shape
+        assert t["absorbed_share"] > 0.99 and abs(t["level_change"]) > 0.01 and "absorbs" in t["why"]
     # the curvature effect has a shape of its own: named alone, shrink close to the true one
     for m in fake.INFOS["curve"].twin_magnitudes:
         t = by[f"curve_{m:g}"]
         assert t["kind"] == "identifiable" and t["verdict"] == "curve" and t["ok"]
         assert t["shrink_error"] < 0.5
+        assert t["shape_change"] > 0.01 and t["absorbed_share"] < 0.9
     # trend and trend_twin have the same shape: the right one among the candidates of an ambiguous verdict
     for name in ("trend", "trend_twin"):
         for m in fake.INFOS[name].twin_magnitudes:

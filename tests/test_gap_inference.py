@@ -257,9 +257,40 @@ def test_effect_lr_p_value_is_calibrated_at_the_boundary():
         fam = inference.ModelFamily(eff_table, q, cal, pred, baseline_value=0.0)
         f = fam.fit()
         at_zero += f.value < 1e-3
-        ps.append(inference.lr_p_value(base.fit().chi2 - f.chi2))
+        ps.append(inference.lr_p_value(base.fit().deviance - f.deviance))
     ps = np.array(ps)
     assert 0.4 < at_zero / len(ps) < 0.6
     lo, hi = stats.binom.interval(0.999, len(ps), 0.05)
     assert lo <= np.sum(ps < 0.05) <= hi
     assert np.all(ps[ps < 0.5] >= 0) and np.mean(ps >= 0.5) == pytest.approx(at_zero / len(ps), abs=0.05)
+
+
+def test_fit_is_not_drawn_to_a_wide_seed_band():
+    """A weakly identified effect whose seed scatter grows with its parameter (as pores of growing size do):
+    data drawn at p = 5. Minimising chi2 alone would run to the grid end, where the band is widest and every
+    residual looks small; the deviance (chi2 + ln det of the band) fits near the truth."""
+    rng = np.random.default_rng(7)
+    cus = np.array(fake.CUS)
+    C, S = len(cus), 3
+    grid = np.array([0.0, 2.5, 5.0, 10.0, 20.0])
+    x = cus - fake.X0
+    z = rng.standard_normal((1, C, S))
+    z = (z - z.mean(axis=2, keepdims=True)) / z.std(axis=2, ddof=1, keepdims=True)
+    seed_cv = 0.01 + 0.01 * grid ** 1.5                       # 1 % at p = 0, 90 % at the grid end
+    lnE = np.log(5e9) + 8 * x
+    table = inference.ModelTable("widening", grid, np.exp(lnE[None, :] + 0.3 * grid[:, None] * x)[:, :, None]
+                                 * np.exp(seed_cv[:, None, None] * z))
+    s2 = np.full(C, 0.03 ** 2)
+    cal, pred = np.array([2]), np.array([0, 1, 3, 4])
+    m, v = inference.Surrogate(table.grid, table.E)(np.array([5.0]))
+    fitted, chi2_only = [], []
+    for _ in range(300):
+        y = m[0] + 0.3 + rng.standard_normal(C) * np.sqrt(s2 + v[0])
+        fam = inference.ModelFamily(table, [inference.Quantity("E", np.exp(y), y, s2, True)], cal, pred,
+                                    baseline_value=0.0)
+        fitted.append(fam.fit().value)
+        chi2_only.append(fam.P[np.argmin(fam.chi2_all(deviance=False))])
+    fitted, chi2_only = np.array(fitted), np.array(chi2_only)
+    assert np.mean(chi2_only == grid[-1]) > 0.5              # the failure this guards against
+    assert 3.5 < np.median(fitted) < 6.5
+    assert np.mean(fitted > 10.0) < 0.05

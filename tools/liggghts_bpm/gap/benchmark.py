@@ -90,6 +90,24 @@ def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude):
     return float(np.max(np.abs(d[pred]) / sigma[pred]))
 
 
+def level_and_shape(experiment, tables, cal_rows, effect, magnitude):
+    """How the effect changes ln E: the level shift at the calibration composition(s), which calibration
+    removes, and the largest change of shape left at a held-out composition. absorbed = the share of the
+    effect's largest raw change of E that calibration takes out."""
+    if effect is None:
+        return dict(level=0.0, shape=0.0, absorbed=None)
+    cal = np.array(sorted(cal_rows))
+    pred = np.array([i for i in range(len(experiment.compositions)) if i not in set(cal_rows)])
+    m0, _ = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    m1, _ = inference.Surrogate(tables.effects[effect].grid, tables.effects[effect].E)(np.array([magnitude]))
+    d = m1[0] - m0[0]
+    level = float(d[cal].mean())
+    shape = float(np.max(np.abs(d[pred] - level)))
+    raw = float(np.max(np.abs(d[pred])))
+    return dict(level=float(np.expm1(level)), shape=shape,
+                absorbed=float(1.0 - shape / raw) if raw > 0 else None)
+
+
 def score(twin, d, infos, signal):
     """Right / wrong / counts-as for one twin.
 
@@ -104,9 +122,13 @@ def score(twin, d, infos, signal):
     right = d["verdict"] == effect or (d["verdict"] == "ambiguous" and effect in d["candidates"])
     if infos[effect].scales_uniformly or signal < SIGNAL_OVER_BAND:
         ok = right or d["verdict"] == "none" or effect in [a["effect"] for a in d["absorbed"]]
-        return dict(kind="non-identifiable", ok=bool(ok), named_right=bool(right),
-                    why="scales_uniformly (calibration absorbs it)" if infos[effect].scales_uniformly else
-                    f"held-out signal {signal:.1f} < {SIGNAL_OVER_BAND:g} x band")
+        ab = twin.get("absorbed_share")
+        why = ("scales_uniformly (calibration absorbs it)" if infos[effect].scales_uniformly else
+               f"held-out signal {signal:.1f} < {SIGNAL_OVER_BAND:g} x band"
+               + (f": calibration absorbs {100 * ab:.0f} % of its change of E (level "
+                  f"{100 * twin['level_change']:+.0f} %, shape {100 * twin['shape_change']:.1f} %)"
+                  if ab is not None else ""))
+        return dict(kind="non-identifiable", ok=bool(ok), named_right=bool(right), why=why)
     return dict(kind="identifiable", ok=bool(right), strictly_first=d["verdict"] == effect)
 
 
@@ -156,6 +178,8 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
                    gap_before=before, gap_after=d["gap_after"]["E"]["rms"], gap_after_true=after_true,
                    shrink_true=shrink_true, shrink_pred=shrink_pred, signal_over_band=signal,
                    seconds_twin=t_twin, seconds_diagnose=time.perf_counter() - t0 - t_twin)
+        ls = level_and_shape(experiment, tables, cal_rows, effect, magnitude)
+        row.update(level_change=ls["level"], shape_change=ls["shape"], absorbed_share=ls["absorbed"])
         if effect is not None and shrink_true > 0 and row["verdict"] != "none":
             row["shrink_error"] = abs(shrink_pred - shrink_true) / shrink_true
         row.update(score(row, d, infos, signal))
@@ -212,14 +236,25 @@ def write_markdown(res, path):
           f"- shrink error |predicted - true| / true: {s['shrink_within_20pct']}/{len(s['shrink_errors'])} within 20 %"
           + (f", median {100 * s['median_shrink_error']:.0f} %" if s["median_shrink_error"] is not None else ""),
           "", "## Twins", "",
-          "| twin | kind | verdict | candidates | fitted | signal/band | gap before → after (true after) | "
-          "shrink error | ok | s |", "|---|---|---|---|---|---|---|---|---|---|"]
+          "| twin | kind | verdict | candidates | fitted | signal/band | E level / shape change (absorbed) | "
+          "gap before → after (true after) | shrink error | ok | s |",
+          "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in twins:
+        ab = r.get("absorbed_share")
+        change = ("–" if ab is None else
+                  f"{100 * r['level_change']:+.0f} % / {100 * r['shape_change']:.1f} % ({100 * ab:.0f} %)")
         L.append(f"| {r['label']} | {r['kind']} | {r['verdict']} | {', '.join(r['candidates']) or '–'} | "
                  f"{'–' if r['value'] is None else format(r['value'], '.3g')} | {r['signal_over_band']:.1f} | "
+                 f"{change} | "
                  f"{100 * r['gap_before']:.1f} % → {100 * r['gap_after']:.1f} % ({100 * r['gap_after_true']:.1f} %) | "
                  f"{'–' if r.get('shrink_error') is None else format(100 * r['shrink_error'], '.0f') + ' %'} | "
                  f"{'yes' if r['ok'] else '**no**'} | {r['seconds_twin'] + r['seconds_diagnose']:.0f} |")
     L += ["", "true after: held-out RMS error with the true effect at the true magnitude (the floor the diagnosis "
-              "can reach); shrink = gap before − gap after.", ""]
+              "can reach); shrink = gap before − gap after. E level / shape change: the effect's change of E at "
+              "the calibration composition (calibration removes it) and its largest change of ln E left at a "
+              "held-out composition; absorbed: the share of its largest raw change of E that calibration takes "
+              "out.", ""]
+    whys = [(r["label"], r["why"]) for r in twins if r.get("why")]
+    if whys:
+        L += ["Non-identifiable twins:", ""] + [f"- {label}: {why}" for label, why in whys] + [""]
     Path(path).write_text("\n".join(L))

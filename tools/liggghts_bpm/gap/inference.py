@@ -206,10 +206,13 @@ def quantities_from_experiment(experiment, calibrate):
     return q
 
 
-def level_and_chi2(y, s2, m, v, cal, pred, calibrated=True):
+def level_and_chi2(y, s2, m, v, cal, pred, calibrated=True, deviance=False):
     """Vectorised calibration + chi2. y (..., C) data; m, v (J, C) model. cal, pred: index arrays.
 
-    Returns ln k (..., J), var ln k (J,), chi2 (..., J) over `pred`.
+    Returns ln k (..., J), var ln k (J,), chi2 (..., J) over `pred`; with deviance=True the third item is
+    chi2 + ln det(Sigma)/det(Sigma at v = 0), Sigma = D + vk 11^T: -2 ln p(y_pred | y_cal) up to a constant
+    that does not depend on the model, so that a parameter value with a wide seed band is not preferred
+    merely because its band is wide.
     """
     y = np.asarray(y)[..., None, :]                      # (..., 1, C)
     if calibrated:
@@ -225,6 +228,12 @@ def level_and_chi2(y, s2, m, v, cal, pred, calibrated=True):
     b = (r / D).sum(axis=-1)
     c = (1.0 / D).sum(axis=-1)
     chi2 = a - vk * b ** 2 / (1.0 + vk * c)              # r^T (D + vk 11^T)^-1 r
+    if deviance:
+        # det(D + vk 11^T) = prod(D) (1 + vk 1^T D^-1 1), relative to the data-only covariance (v = 0)
+        s2p = s2[pred]
+        vk0 = 1.0 / (1.0 / s2[cal]).sum() if calibrated else 0.0
+        chi2 = chi2 + (np.log(D / s2p).sum(axis=-1) + np.log1p(vk * c)
+                       - np.log1p(vk0 * (1.0 / s2p).sum()))
     return logk, vk, chi2
 
 
@@ -241,8 +250,9 @@ def prediction(q, m, v, cal, j, logk, vk):
 class Fit:
     name: str
     value: float | None
-    chi2: float
+    chi2: float              # r^T Sigma^-1 r of the held-out compositions at the fitted value
     dense_index: int
+    deviance: float = float("nan")   # chi2 + ln det Sigma (relative): the criterion that is minimised
 
 
 class ModelFamily:
@@ -283,21 +293,24 @@ class ModelFamily:
     def verdict_quantities(self):
         return [q for q in self.quantities if q.in_verdict]
 
-    def chi2_all(self, pred=None, ys=None):
-        """chi2 (..., J) summed over verdict quantities; ys: optional dict name -> (..., C) replicated data."""
+    def chi2_all(self, pred=None, ys=None, deviance=True):
+        """Deviance (or chi2) (..., J) summed over verdict quantities; ys: optional dict name -> (..., C)
+        replicated data."""
         pred = self.pred if pred is None else np.asarray(pred)
         total = 0.0
         for q in self.verdict_quantities():
             m, v = self.MV[q.name]
             y = q.y if ys is None else ys.get(q.name, q.y)
-            total = total + level_and_chi2(y, q.s2, m, v, self.cal, pred, q.level_calibrated)[2]
+            total = total + level_and_chi2(y, q.s2, m, v, self.cal, pred, q.level_calibrated, deviance)[2]
         return total
 
     def fit(self, pred=None, refine=True):
-        chi = self.chi2_all(pred)
-        j = int(np.argmin(chi))
+        """Maximum likelihood: the parameter value of least deviance (chi2 + ln det of the band)."""
+        dev = self.chi2_all(pred)
+        j = int(np.argmin(dev))
         value = self.P[j]
-        best = float(chi[j])
+        best = float(dev[j])
+        chi2 = float(self.chi2_all(pred, deviance=False)[j])
         if refine and self.surr is not None and len(self.P) > 1:
             lo, hi = self.P[max(j - 1, 0)], self.P[min(j + 1, len(self.P) - 1)]
             if hi > lo:
@@ -305,19 +318,20 @@ class ModelFamily:
                                                method="bounded", options={"xatol": 1e-6 * (hi - lo)})
                 if res.success and res.fun < best:
                     value, best = float(res.x), float(res.fun)
-        return Fit(self.name, None if self.surr is not None and len(self.P) == 1 else value, best, j)
+                    chi2 = float(self._chi2_at(value, pred, deviance=False))
+        return Fit(self.name, None if self.surr is not None and len(self.P) == 1 else value, chi2, j, best)
 
     def _fit_at_baseline(self):
         p0 = self.P[0] if self.baseline_value is None else self.baseline_value
         j = int(np.argmin(np.abs(self.P - p0))) if self.P.ndim == 1 else 0
         return Fit(self.name, float(self.P[j]) if self.P.ndim == 1 else None, float("nan"), j)
 
-    def _chi2_at(self, p, pred):
+    def _chi2_at(self, p, pred, deviance=True):
         total = 0.0
         pred = self.pred if pred is None else np.asarray(pred)
         for q in self.verdict_quantities():
             m, v = self.surr[q.name](np.array([p]))
-            total += level_and_chi2(q.y, q.s2, m, v, self.cal, pred, q.level_calibrated)[2][0]
+            total += level_and_chi2(q.y, q.s2, m, v, self.cal, pred, q.level_calibrated, deviance)[2][0]
         return total
 
     def model_at(self, fit, qname):
@@ -380,11 +394,11 @@ class ModelFamily:
 
 
 def profile_interval(fam, fit, delta=1.0):
-    """Profile-likelihood interval {p: chi2(p) <= chi2_min + delta} (68 % for delta = 1), by scipy brentq;
-    an end that does not cross within the grid is the grid's end."""
+    """Profile-likelihood interval {p: deviance(p) <= deviance_min + delta} (68 % for delta = 1), by scipy
+    brentq; an end that does not cross within the grid is the grid's end."""
     if fit.value is None or fam.surr is None:
         return None
-    target = fit.chi2 + delta
+    target = fit.deviance + delta
     g = lambda p: fam._chi2_at(p, None) - target
     lo_b, hi_b = fam.surr["E"].bounds
     ends = []
@@ -518,7 +532,8 @@ def _percomp(cu, pred, q):
 
 
 def _bootstrap_pair(best, rival, quantities, n_boot, rng):
-    """Parametric bootstrap of T = chi2_rival - chi2_best under H0 'rival is true' (at its fitted value)."""
+    """Parametric bootstrap of T = deviance_rival - deviance_best under H0 'rival is true' (at its fitted
+    value)."""
     fr = rival.fit()
     ys = {}
     for q in rival.verdict_quantities():
@@ -527,7 +542,7 @@ def _bootstrap_pair(best, rival, quantities, n_boot, rng):
         cov = np.diag(q.s2 + rival.model_at(fr, q.name)[1][0])
         ys[q.name] = rng.multivariate_normal(mu, cov, size=n_boot)
     t_boot = rival.chi2_all(ys=ys).min(axis=-1) - best.chi2_all(ys=ys).min(axis=-1)
-    t_obs = rival.fit(refine=False).chi2 - best.fit(refine=False).chi2
+    t_obs = rival.fit(refine=False).deviance - best.fit(refine=False).deviance
     p = float((1 + np.sum(t_boot >= t_obs)) / (n_boot + 1))
     return t_obs, p
 
@@ -594,14 +609,14 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         d_fit = m_fit[0] - m0[0]
         w = 1.0 / (Eq.s2 + v0[0])
         shape_at_fit = float((w * d_fit ** 2).sum() - (w * d_fit).sum() ** 2 / w.sum())
-        lr = base_chi2 - f.chi2
+        lr = fb.deviance - f.deviance
         p_lr = lr_p_value(lr)
         ho_chi2 = float(sum((ho[q.name][1] ** 2).sum() for q in fam.verdict_quantities()))
         row = dict(effect=name, parameter=info.parameter, unit=info.unit, value=f.value,
                    value_interval68=profile_interval(fam, f),
                    at_grid_end=bool(f.value is not None and f.value != float(info.baseline_value)
                                     and f.value in (float(min(info.grid)), float(max(info.grid)))),
-                   baseline_value=float(info.baseline_value), chi2=f.chi2, lr_stat=lr, p_value=p_lr,
+                   baseline_value=float(info.baseline_value), chi2=f.chi2, deviance=f.deviance, lr_stat=lr, p_value=p_lr,
                    heldout_rms_E_before=float(rms(base_ho["E"][0])), heldout_rms_E_after=float(rms(ho["E"][0])),
                    heldout_chi2_before=base_ho_chi2, heldout_chi2_after=ho_chi2,
                    heldout_values=[None if v is None else float(v) for v in ho_values],
@@ -739,12 +754,12 @@ def _best_pair(families, rows, base, quantities, cal, pred, fbest, alpha, infos)
         for b in ident[i + 1:]:
             fam = ModelFamily(None, quantities, cal, pred, combine=(f"{a}+{b}", families[a], families[b], base))
             f = fam.fit(refine=False)
-            if best_pair is None or f.chi2 < best_pair[1].chi2:
+            if best_pair is None or f.deviance < best_pair[1].deviance:
                 best_pair = (fam, f, a, b)
     if best_pair is None:
         return dict(needed=False, note="fewer than two identifiable effects")
     fam, f, a, b = best_pair
-    lr = fbest.chi2 - f.chi2
+    lr = fbest.deviance - f.deviance
     p = float(stats.chi2.sf(max(lr, 0.0), 1))
     ho, _ = fam.held_out()
     return dict(pair=[a, b], values=[float(x) for x in fam.P[f.dense_index]], chi2=f.chi2, lr_stat=lr,
