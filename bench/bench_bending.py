@@ -28,7 +28,7 @@ BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 import bench_bonds as bb  # noqa: E402  (bench/ is the script's own directory)
 
-from liggghts_bpm import bending  # noqa: E402  (PYTHONPATH=tools, as bench_bonds)
+from liggghts_bpm import bending, mainjob  # noqa: E402  (PYTHONPATH=tools, as bench_bonds)
 from liggghts_bpm.launcher import mpirun_command  # noqa: E402
 
 MARK_BEGIN = "<!-- BENDING-RESULTS-BEGIN -->"
@@ -44,6 +44,8 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--failure-travel", type=float, default=0.02,
                    help="roller travel to failure, fraction of the span")
+    p.add_argument("--mass-scale", type=float, default=mainjob.MASS_SCALE,
+                   help="density (mass) scaling of the run (the main job's and the paper decks' default)")
     p.add_argument("--build", default=str(ROOT / "build"))
     p.add_argument("--out", default=str(BENCH / "out" / "bending"))
     p.add_argument("--results", default=str(BENCH / "results_bending.md"))
@@ -69,7 +71,10 @@ def main(argv=None):
         rdir = out / f"np{np_}"
         info = bending.run(bending.BendingOptions(
             data=str(data), out=str(rdir), summary=str(summ_path), steps=a.steps,
-            no_static=True, prepare_only=True, np=np_,
+            no_static=True, prepare_only=True, np=np_, mass_scale=a.mass_scale,
+            # one curve point: a real run writes ~400 over millions of steps, so output is not
+            # part of its step cost (a short bench with 400 points would spend ~20 % in output)
+            points=1,
             executable=str(bindir / "liggghts-bpm"), quiet=True))
         waited, busy = bb.wait_quiet(a.quiet_cores, a.wait_timeout, log)
         cmd = ["/usr/bin/time", "-v", "-o", str(rdir / "time.txt")] + mpirun_command(
@@ -117,8 +122,11 @@ def build_report(a, summary, runs, started):
         f"phi_Cu {summary['copper_vol_fraction']:.4f}, Z {summary['mean_coordination']:.3f}. "
         f"Deck: examples/four_point_bending/in.4pb as prepared by tools/bpm bend "
         f"(musen/elastic, pair none, 4 x fix bend/roller, fix viscous, curve output), "
-        f"dt = {r0['dt']:.3e} s, {a.steps} steps.", "",
-        "| np | loop (s) | Pair | Bond | Neigh | Comm | Modify | Other | particle-steps/s "
+        f"mass scale {a.mass_scale:g} (the paper decks' and the main job's default), "
+        f"dt = {r0['dt']:.3e} s, {a.steps} steps, one curve point (output outside the loop: "
+        f"LIGGGHTS 3.8's timer has no Modify column, so the fixes (rollers, nve/sphere, "
+        f"viscous) are in Other).", "",
+        "| np | loop (s) | Pair | Bond | Neigh | Comm | Outpt | Other | particle-steps/s "
         "| bond-updates/s | Mem/proc (MB) | max RSS (MB) | other cores | projected run to "
         "failure |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -126,7 +134,7 @@ def build_report(a, summary, runs, started):
         t = r["times"]
         lines.append(
             f"| {r['np']} | {r['loop']:.2f} | {t.get('Pair', 0):.2f} | {t.get('Bond', 0):.2f} | "
-            f"{t.get('Neigh', 0):.2f} | {t.get('Comm', 0):.2f} | {t.get('Modfy', 0):.2f} | "
+            f"{t.get('Neigh', 0):.2f} | {t.get('Comm', 0):.2f} | {t.get('Outpt', 0):.2f} | "
             f"{t.get('Other', 0):.2f} | {r['particle_steps_per_s'] / 1e6:.2f} M | "
             f"{r['bond_updates_per_s'] / 1e6:.2f} M | {r['mem_mb']} | {r['maxrss_mb']:.0f} | "
             f"{r['other_cores']:.2f} | {r['projected_hours']:.1f} h |")

@@ -155,6 +155,8 @@ void BondBPM::set_bond_diameter(int type, double D, int from)
 void BondBPM::init_style()
 {
   const char *name = law().name;
+  // masses, D_b or the damping may have changed since the last run
+  for (int n = 0; n < nlist; n++) list[n].damp_known = 0;
   if (force->bond != this)
     bpm_error_all(lmp,FLERR,"Bond style %s cannot be a sub-style of bond_style hybrid: "
                   "the musen/* styles keep a per-bond history of their own and cannot "
@@ -259,6 +261,7 @@ void BondBPM::build_local_list()
       }
       LocalBond &b = list[nlist++];
       b.i = i; b.j = j; b.slot = m; b.type = bond_type[i][m]; b.row = fix_history->row(i,m);
+      b.damp_known = 0;
     }
   list_ncalls = neighbor->ncalls;
   list_layout = fix_history->layout_version;

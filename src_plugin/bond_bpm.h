@@ -69,7 +69,9 @@ class BondBPM : public Bond {
 
   // one local bond: owner i (local), partner j (local or ghost), slot m of i,
   // its row in the history pool
-  struct LocalBond { int i, j, slot, type, row; };
+  // damp: the bond's damping coefficients once a batch computed them
+  // (damp_known), kept until the list is rebuilt or the run re-initialised
+  struct LocalBond { int i, j, slot, type, row, damp_known; double damp[4]; };
 
   // ---- what computes and fixes ask of a bond style
   virtual const BondLaw &law() const = 0;
@@ -195,7 +197,12 @@ inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b)
     batch.wi[a][k] = omega[i][a];
     batch.wj[a][k] = omega[j][a];
   }
-  if (options.damping > 0.0) { batch.mi[k] = atom->rmass[i]; batch.mj[k] = atom->rmass[j]; }
+  if (options.damping > 0.0) {
+    batch.mi[k] = atom->rmass[i]; batch.mj[k] = atom->rmass[j];
+    batch.c_n[k] = b.damp[0]; batch.c_t[k] = b.damp[1];
+    batch.c_b[k] = b.damp[2]; batch.c_r[k] = b.damp[3];
+    batch.damp_known = (k == 0 || batch.damp_known) && b.damp_known;
+  }
 }
 
 template <class Batch, class Type,
@@ -206,6 +213,13 @@ inline __attribute__((always_inline)) void BondBPM::flush(Batch &batch, const Ty
   if (nb == 0) return;
   batch.n = nb;
   KERNEL(batch,options,update->dt,want,increment);
+  if (options.damping > 0.0 && !batch.damp_known)    // keep what the kernel computed
+    for (int k = 0; k < nb; k++) {
+      LocalBond &b = list[which[k]];
+      b.damp[0] = batch.c_n[k]; b.damp[1] = batch.c_t[k];
+      b.damp[2] = batch.c_b[k]; b.damp[3] = batch.c_r[k];
+      b.damp_known = 1;
+    }
   for (int k = 0; k < nb; k++) {
     const LocalBond &b = list[which[k]];
     if (increment) batch.store(k,fix_history->row_ptr(b.row));

@@ -37,7 +37,13 @@ struct BondBatch {
   alignas(64) Lanes3 Ft, Mt, Mn, dprev;
   // each bond's particles and type
   alignas(64) Lanes ri, rj, Db, E, G, sigma_n, sigma_t;
-  alignas(64) Lanes mi, mj;   // damping only
+  // damping only: the particles' masses, and each bond's four damping
+  // coefficients (normal, tangential, bending, torsion); damp_known: the
+  // caller filled c_* for every lane (they depend on nothing that changes
+  // during a run), else batch_damping computes them into c_*
+  alignas(64) Lanes mi, mj;
+  alignas(64) Lanes c_n, c_t, c_b, c_r;
+  bool damp_known = false;
   // outputs
   alignas(64) Lanes3 F, Ti, Tj;
   alignas(64) Lanes energy;
@@ -69,6 +75,7 @@ struct BondBatch {
       L0[k] = L0[0]; ri[k] = ri[0]; rj[k] = rj[0]; Db[k] = Db[0];
       E[k] = E[0]; G[k] = G[0]; sigma_n[k] = sigma_n[0]; sigma_t[k] = sigma_t[0];
       mi[k] = mi[0]; mj[k] = mj[0];
+      c_n[k] = c_n[0]; c_t[k] = c_t[0]; c_b[k] = c_b[0]; c_r[k] = c_r[0];
     }
   }
   // write bond k's history back (and the broken flag)
@@ -330,28 +337,37 @@ inline void batch_arm_energy(const BondBatch &b, const BatchFrame &f, const doub
   }
 }
 
-// optional damping, BETA x critical damping 2 sqrt(k m_red) per mode with
-// the stiffnesses of the batch's (instantaneous) moduli
-inline void batch_damping(const BondBatch &b, const BatchFrame &f, const BondOptions &opt,
+// BETA x critical damping 2 sqrt(k m_red) per mode, with the stiffnesses
+// of the batch's (instantaneous) moduli: c_n, c_t (reduced mass), c_b, c_r
+// (reduced moment of inertia of the two spheres)
+inline void batch_damping_coefficients(BondBatch &b, const BatchFrame &f, const BondOptions &opt)
+{
+  const double beta2 = 2.0*opt.damping;
+  for (int k = 0; k < BATCH_SIZE; k++) {
+    const double L0 = b.L0[k];
+    const double kn = b.E[k]*f.A[k]/L0;
+    const double m_red = b.mi[k]*b.mj[k]/(b.mi[k] + b.mj[k]);
+    const double Ii = 0.4*b.mi[k]*b.ri[k]*b.ri[k], Ij = 0.4*b.mj[k]*b.rj[k]*b.rj[k];
+    const double I_red = Ii*Ij/(Ii + Ij);
+    b.c_n[k] = beta2*std::sqrt(kn*m_red);
+    b.c_t[k] = beta2*std::sqrt(b.G[k]*f.A[k]/L0*m_red);
+    b.c_b[k] = beta2*std::sqrt(b.E[k]*f.I[k]/L0*I_red);
+    b.c_r[k] = beta2*std::sqrt(b.G[k]*f.J[k]/L0*I_red);
+  }
+}
+
+// optional damping forces and moments from the coefficients (computed here
+// unless the caller gave them: damp_known)
+inline void batch_damping(BondBatch &b, const BatchFrame &f, const BondOptions &opt,
                           double (*Fd)[BATCH_SIZE], double (*Md)[BATCH_SIZE])
 {
   if (opt.damping > 0.0) {
-    const double beta2 = 2.0*opt.damping;
-    for (int k = 0; k < BATCH_SIZE; k++) {
-      const double L0 = b.L0[k];
-      const double kn = b.E[k]*f.A[k]/L0;
-      const double m_red = b.mi[k]*b.mj[k]/(b.mi[k] + b.mj[k]);
-      const double Ii = 0.4*b.mi[k]*b.ri[k]*b.ri[k], Ij = 0.4*b.mj[k]*b.rj[k]*b.rj[k];
-      const double I_red = Ii*Ij/(Ii + Ij);
-      const double cn = beta2*std::sqrt(kn*m_red);
-      const double ctan = beta2*std::sqrt(b.G[k]*f.A[k]/L0*m_red);
-      const double cbend = beta2*std::sqrt(b.E[k]*f.I[k]/L0*I_red);
-      const double ctors = beta2*std::sqrt(b.G[k]*f.J[k]/L0*I_red);
+    if (!b.damp_known) batch_damping_coefficients(b, f, opt);
+    for (int k = 0; k < BATCH_SIZE; k++)
       for (int a = 0; a < 3; a++) {
-        Fd[a][k] = -cn*f.vn[k]*f.n[a][k] - ctan*f.vt[a][k];
-        Md[a][k] = -cbend*f.wt[a][k] - ctors*f.wnv[a][k];
+        Fd[a][k] = -b.c_n[k]*f.vn[k]*f.n[a][k] - b.c_t[k]*f.vt[a][k];
+        Md[a][k] = -b.c_b[k]*f.wt[a][k] - b.c_r[k]*f.wnv[a][k];
       }
-    }
   } else {
     for (int a = 0; a < 3; a++)
       for (int k = 0; k < BATCH_SIZE; k++) Fd[a][k] = Md[a][k] = 0.0;

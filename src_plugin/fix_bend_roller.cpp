@@ -286,16 +286,26 @@ void FixBendRoller::apply(bool increment)
 
   for (int k = 0; k < 6; k++) force_local[k] = 0.0;
   force_flag = 0;
+  const bool periodic = domain->xperiodic || domain->yperiodic || domain->zperiodic;
 
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     double d[3] = {0.0,0.0,0.0};
     d[perp[0]] = x[i][perp[0]] - p0;
     d[perp[1]] = x[i][perp[1]] - p1;
-    domain->minimum_image(d);
+    if (periodic) domain->minimum_image(d);
     d[axis] = 0.0;
-    const double dist = sqrt(d[0]*d[0] + d[1]*d[1] + d[2]*d[2]);
-    if (rad[i] + radius - dist > 0.0 && dist <= 1.0e-12*radius)
+    // most atoms are far from the roller: reject them by the squared
+    // distance, and clear a tangential spring only where one is left
+    const double dist2 = d[0]*d[0] + d[1]*d[1] + d[2]*d[2];
+    const double reach = rad[i] + radius;
+    if (dist2 >= reach*reach) {
+      double *s = shear[i];
+      if (s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0) s[0] = s[1] = s[2] = 0.0;
+      continue;
+    }
+    const double dist = sqrt(dist2);
+    if (dist <= 1.0e-12*radius)
       bpm_error_one(lmp,FLERR,"Fix bend/roller: center of atom %d lies on the "
                     "roller axis (step " BIGINT_FORMAT ")",atom->tag[i],step);
     const int t = type[i];

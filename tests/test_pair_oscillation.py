@@ -130,3 +130,56 @@ run             {NSTEPS}
     print(f"{mode}: period {T:.6e} s, closed form {T_expect:.6e} s, "
           f"rel. diff {(T - T_expect) / T_expect:+.2e}")
     assert abs(T - T_expect) / T_expect < 0.005, (mode, T, T_expect)
+
+
+def log_decrement_ratio(t, v):
+    """Damping ratio zeta from the successive maxima of a decaying oscillation:
+    delta = ln(v_k/v_k+1) = 2 pi zeta / sqrt(1 - zeta^2)."""
+    k = np.where((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:]) & (v[1:-1] > 0))[0] + 1
+    assert len(k) >= 3, "too few maxima to measure the decay"
+    delta = np.mean(np.log(v[k[:-1]] / v[k[1:]]))
+    return delta / np.sqrt(4 * np.pi ** 2 + delta ** 2)
+
+
+def test_bond_damping_is_a_fraction_of_critical_before_and_after_a_mass_change(driver, tmp_path):
+    """Bond damping BETA x critical (2 BETA sqrt(k_n m_red)) gives the axial mode the damping ratio BETA.
+    The bond style keeps each bond's damping coefficients during a run; a `set density` between two runs
+    (as in.mass_scale does) must give coefficients of the new masses: the ratio stays BETA (stale ones
+    from the old masses would give BETA/2 at four times the density) and the period doubles."""
+    beta = 0.05
+    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+               diameters=2 * R, densities=RHO, bonds=[(0, 1)], box=((-1e-4, 1e-4),) * 3,
+               velocities=[(1e-3, 0, 0), (-1e-3, 0, 0)], omegas=[(0, 0, 0), (0, 0, 0)])
+    w = closed_form("axial")
+    steps = int(round(6 * 2 * np.pi / w / DT))
+    deck = deck_head("pair.data") + f"""
+bond_style      musen/elastic damping {beta}
+bond_coeff      1 {E} {NU} 1e12 1e12 {DB}
+pair_style      none
+fix             integ all nve/sphere
+timestep        {DT}
+dump            d all custom 1 traj1.dump id vx
+dump_modify     d sort id
+run             {steps}
+undump          d
+set             group all density {4 * RHO}
+velocity        all set 0 0 0
+set             atom 1 vx 1e-3
+set             atom 2 vx -1e-3
+dump            d2 all custom 1 traj2.dump id vx
+dump_modify     d2 sort id
+run             {2 * steps}
+"""
+    run_deck(tmp_path, deck)
+    out = []
+    for name, n in (("traj1.dump", steps), ("traj2.dump", 2 * steps)):
+        snaps = read_dump(tmp_path / name)
+        cols = snaps[0][1]
+        t = np.array([s[0] for s in snaps]) * DT
+        v = np.array([s[2][0, cols.index("vx")] for s in snaps])
+        out.append((log_decrement_ratio(t, v), measured_period(t, v)))
+    (z1, T1), (z2, T2) = out
+    print(f"zeta {z1:.4f} then {z2:.4f} (BETA {beta}); period {T1:.4e} then {T2:.4e} s")
+    assert z1 == pytest.approx(beta, rel=0.05)
+    assert z2 == pytest.approx(beta, rel=0.05)
+    assert T2 / T1 == pytest.approx(2.0, rel=0.01)

@@ -184,7 +184,10 @@ def check_bending_run(run_dir, nsteps, particles):
     assert v["xu2"] - v["xu1"] == pytest.approx(SPAN / 2, rel=1e-9)
     assert 0.5 * (v["xl1"] + v["xl2"]) == pytest.approx(info["section_x"][1], rel=1e-9)
     assert all(info["rows"][k] > 0 for k in ("sup1", "sup2", "load1", "load2"))
-    assert 0 < v["dt"] <= 1.5e-9
+    # the paper decks' accelerated default: masses x 9, the time step of the real masses x 3
+    assert info["mass_scale"] == 9
+    assert v["dt"] == pytest.approx(info["dt_run"]) and info["dt_run"] == pytest.approx(3 * info["dt_real"])
+    assert 0 < info["dt_real"] <= 1.5e-9
     _, c = bending.load(run_dir)
     last = (nsteps // v["every"]) * v["every"]
     assert len(c["step"]) == nsteps // v["every"] and c["step"][-1] == last

@@ -1208,7 +1208,10 @@ TEST(Damping, StretchedAndDampedStressesUnchanged)
 
 // full batches of unrelated random bonds (two types, polydisperse, some
 // breaking, damping, a flipped bond, large spin angles): bond by bond equal
-// to BPM::update_bond within rounding, over many steps of random kinematics
+// to BPM::update_bond within rounding, over many steps of random kinematics.
+// With damping, the coefficients computed at the first step are given back
+// (damp_known) from then on, as the bond style caches them, with the masses
+// NaN: the cached path must not need them
 TEST(Batch, RandomBondsAgreeWithScalarKernel)
 {
   std::mt19937 rng(7);
@@ -1239,9 +1242,11 @@ TEST(Batch, RandomBondsAgreeWithScalarKernel)
         for (int m = 0; m < HISTORY_SIZE; m++) Hs[k][m] = H[k][m];
       }
       int broke = 0, large_spin = 0;
+      double C[BATCH_SIZE][4];
       for (int step = 0; step < 400; step++) {
         BondBatch B;
         B.n = nb;
+        const bool cached = damping && step > 0;
         for (int k = 0; k < nb; k++) {
           Particle &a = P[2*k], &b = P[2*k+1];
           const bool wild = (k == 3 && step % 50 == 7);     // spin angles ~ 1 rad (std::cos/sin path)
@@ -1260,8 +1265,18 @@ TEST(Batch, RandomBondsAgreeWithScalarKernel)
           }
           B.load(k, types[k % 2], a.r, b.r, H[k]);
           B.mi[k] = a.m; B.mj[k] = b.m;
+          if (cached) {
+            B.c_n[k] = C[k][0]; B.c_t[k] = C[k][1]; B.c_b[k] = C[k][2]; B.c_r[k] = C[k][3];
+            B.mi[k] = B.mj[k] = std::nan("");
+          }
         }
+        B.damp_known = cached;
         update_batch(B, o, 1e-9, WANT_ALL);
+        if (damping && step == 0)
+          for (int k = 0; k < nb; k++) {
+            C[k][0] = B.c_n[k]; C[k][1] = B.c_t[k]; C[k][2] = B.c_b[k]; C[k][3] = B.c_r[k];
+            ASSERT_GT(C[k][0], 0.0);
+          }
         for (int k = 0; k < nb; k++) {
           Particle &a = P[2*k], &b = P[2*k+1];
           if (history_broken(Hs[k])) continue;

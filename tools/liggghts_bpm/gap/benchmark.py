@@ -105,7 +105,7 @@ def level_and_shape(experiment, tables, cal_rows, effect, magnitude):
     shape = float(np.max(np.abs(d[pred] - level)))
     raw = float(np.max(np.abs(d[pred])))
     return dict(level=float(np.expm1(level)), shape=shape,
-                absorbed=float(1.0 - shape / raw) if raw > 0 else None)
+                absorbed=float(max(0.0, 1.0 - shape / raw)) if raw > 0 else None)
 
 
 def score(twin, d, infos, signal):
