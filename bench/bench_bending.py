@@ -100,7 +100,7 @@ def main(argv=None):
             f"{row['bond_updates_per_s'] / 1e6:.2f} M bond-updates/s, mem {row['mem_mb']} MB, "
             f"projected run to failure {row['projected_hours']:.1f} h")
     report = build_report(a, summary, runs, started)
-    Path(a.results).write_text(report)
+    update_readme(Path(a.results), report)     # its own block: the page keeps the other sections
     update_readme(Path(a.readme), report)
     (out / "runs.json").write_text(json.dumps(runs, indent=2))
     print(report)
@@ -110,7 +110,7 @@ def build_report(a, summary, runs, started):
     m = bb.machine_info()
     r0 = runs[0]
     lines = [
-        "# Paper-scale four-point bending benchmark (issue 3)", "",
+        "# Paper-scale four-point bending benchmark (issues 3, 11 §7)", "",
         f"Date: {started:%Y-%m-%d %H:%M} UTC  ",
         f"Machine: {m['model']}, {m['cpus']} CPUs ({m['threads_per_core']} thread/core), "
         f"{m['mem_total']}, Linux {m['kernel']}  ",
@@ -142,11 +142,9 @@ def build_report(a, summary, runs, started):
               f"Projection: a run to failure needs a roller travel of about "
               f"{100 * a.failure_travel:g} % of the span = {r0['steps_to_failure']:.3g} steps "
               f"at 10 mm/s with this time step; projected time = steps x loop time per step. "
-              f"(The demo calibration beam of tools/bpm study, span 1.26 mm, h 0.121 mm, "
-              f"peaks at 16.3 um of travel; at a fixed failure strain the travel scales with "
-              f"L^2/h, which gives 68 um = 1.9 % of the 3.6 mm span here, and the static "
-              f"solver puts the first bond failures of the constant-moment zone at 58-111 um, "
-              f"doc/VERIFICATION.md.) No full-scale run to failure was made. Bond time "
+              f"(The static strength path puts the peak of this beam at 58.0 um of roller travel, "
+              f"1.6 % of the 3.6 mm span; a measured DEM run to failure at full scale is in "
+              f"bench/results_bending.md, section 'Full-scale run to failure'.) Bond time "
               f"includes the bond damping (0.05) of the bending deck.", ""]
     return "\n".join(lines) + "\n"
 

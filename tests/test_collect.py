@@ -77,6 +77,25 @@ def test_quasi_static_only_leaves_failed_checks_out(tmp_path, fake_analyse):
     assert len(s["runs"]) == 5          # every finished run is still listed
 
 
+def test_a_run_without_a_linear_range_gives_no_modulus(tmp_path, monkeypatch):
+    """A run whose curve has no linear range (bending.analyse: linear_range_found False) has no modulus: its
+    E is left out of the means (its strength is kept) and the table says so."""
+    make_campaign(tmp_path / "runs")
+
+    def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
+        c = float(run_dir.parent.name.split("_")[1])
+        E, Ez, S = VALUES[(int(c) if c.is_integer() else c, int(run_dir.name[4:]))]
+        return dict(particles=1000, E_beam=E, E_zone=Ez, strength=S, failed=S is not None, F_max=1e-3,
+                    quasi_static=True, broken_bonds=10 if S else 0,
+                    linear_range_found=(c, run_dir.name) != (62.0, "seed1"))
+    monkeypatch.setattr(bending, "analyse", analyse)
+    s = study.collect_runs(tmp_path / "runs", tmp_path / "study")
+    r62 = s["compositions"][0]
+    assert r62["runs"] == 3 and r62["E_beam"] == pytest.approx(dict(mean=5.5e9, std=np.sqrt(0.5) * 1e9, n=2))
+    assert r62["strength"]["n"] == 2
+    assert sum("E NOT DETERMINED" in line for line in study.campaign_table(s)) == 1
+
+
 def test_calibration_needs_the_calibration_runs(tmp_path, fake_analyse):
     make_campaign(tmp_path / "runs")
     for d in (tmp_path / "runs" / "sample_65.5").iterdir():

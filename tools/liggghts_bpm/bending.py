@@ -86,7 +86,10 @@ class BendingOptions:
     prepare_only: bool = False
     np: int = 2
     dt: float | None = None             # time step for the real masses; None: stable estimate
-    mass_scale: float = 1.0             # density (mass) scaling; the run's step is dt sqrt(mass_scale)
+    # density (mass) scaling; the run's step is dt sqrt(mass_scale). 1 here: a short (elastic) run's start
+    # transient lasts sqrt(S) times longer (tests/test_bending_dem.py at 1 um of travel: not quasi-static,
+    # E 0.70 x static at S = 9); runs to failure take params.MASS_SCALE (bpm fourpoint, the paper decks)
+    mass_scale: float = 1.0
     points: int = 400
     dumps: int = 0
     executable: str = str(DEFAULT_EXECUTABLE)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import TABLE1, TABLE3, BondParams
+from .params import MASS_SCALE, TABLE1, TABLE3, BondParams
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -523,7 +523,8 @@ def build_parser():
     p.add_argument("--mass-scale", type=float, default=1.0,
                    help="density (mass) scaling factor, deck variable massscale "
                         "(examples/four_point_bending/in.mass_scale): masses x S, time step "
-                        "and fix viscous x sqrt(S); default 1 (none)")
+                        "and fix viscous x sqrt(S); default 1 (none); %g for runs to failure "
+                        "(bpm fourpoint's default, shown harmless there)" % MASS_SCALE)
     p.add_argument("--points", type=int, default=400, help="curve points")
     p.add_argument("--dumps", type=int, default=0,
                    help="particle/bond dumps at this many load levels (pictures, VTK)")

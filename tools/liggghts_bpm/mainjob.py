@@ -30,7 +30,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from . import bending, generator, strength
+from . import bending, generator, params, strength
 from . import static as static_solver
 from .io import read_data
 from .launcher import DEFAULT_EXECUTABLE
@@ -39,7 +39,7 @@ from .params import TABLE1, TABLE3, BondParams
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "inputs" / "sample_65.5.json"
 SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
-MASS_SCALE = 9.0              # density scaling factor (time step x 3): bench/results_bending.md
+MASS_SCALE = params.MASS_SCALE    # density scaling factor (time step x 3): bench/results_bending.md
 VLOAD = 0.01                  # upper roller speed (m/s): Table 1 (the same lever as the mass)
 TRAVEL_FACTOR = 1.6           # DEM roller travel / static path's travel at its peak
 DUMPS = 40                    # particle/bond dumps over the run (pictures)

@@ -206,4 +206,9 @@ MATERIALS = table2_materials()
 COPPER = MATERIALS.copper
 STEEL = MATERIALS.steel_supports
 TABLE1 = table1_beam()
+
+# the accelerated default of DEM bending runs to failure (bpm fourpoint, the paper decks' massscale):
+# masses x 9, time step x 3; E, peak load and travel at the peak within 2 % of real masses
+# (bench/results_bending.md, doc/fourpoint.md); bpm bend keeps 1 (short runs: see bending.py)
+MASS_SCALE = 9.0
 TABLE3 = table3_bonds()

@@ -503,7 +503,10 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
                    particles=res["particles"], E_beam=res["E_beam"], E_zone=res["E_zone"],
                    strength=res["strength"], failed=res["failed"], F_max=res["F_max"],
                    quasi_static=res["quasi_static"], broken_bonds=res["broken_bonds"],
+                   linear_range_found=bool(res.get("linear_range_found", True)),
                    E_b=info["vars"]["Eb"], sigma=info["vars"]["sigma"])
+        if not row["linear_range_found"]:     # no modulus at all: never in the E means
+            row["E_beam"] = row["E_zone"] = None
         if with_static:
             log(f"  static path on {d} ...")
             row["static"] = static_of_run(d, info)
@@ -533,6 +536,9 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
     if target_E:
         if cal is None:
             raise ValueError("calibration needs runs at 65.5 vol% Cu")
+        if not cal["E_beam"]:
+            raise ValueError("no run at 65.5 vol% determined a modulus (no linear range): E_b cannot be "
+                             "calibrated")
         fE = target_E / cal["E_beam"]["mean"]
         fS = 1.0
         if target_strength:
@@ -624,7 +630,10 @@ def campaign_table(summary):
             lines.append(f"  {r['copper_vol_percent']:6.2f}  E {ms(c['E_beam'], 1e9)} GPa, "
                          f"strength {ms(c['strength'], 1e6, 1)} MPa")
     for r in summary["runs"]:
-        if not r["quasi_static"]:
+        if not r.get("linear_range_found", True):
+            lines.append(f"E NOT DETERMINED {r['dir']}: no linear range in its load-deflection curve "
+                         "(left out of the E means)")
+        elif not r["quasi_static"]:
             lines.append(f"NOT QUASI-STATIC {r['dir']}: E {r['E_beam'] / 1e9:.3f} GPa is no modulus "
                          + ("(left out of the means)" if summary.get("quasi_static_only")
                             else "(in the means; --quasi-static-only leaves it out)"))
