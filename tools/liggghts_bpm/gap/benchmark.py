@@ -59,9 +59,7 @@ def plan(infos, quick=False):
 def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude):
     """Held-out RMS relative error of E with the TRUE effect at the TRUE magnitude (level recalibrated): the gap
     that is left when the missing physics is exactly right -- the reference for the predicted shrink."""
-    comps = experiment.compositions
-    cal = np.array(sorted(cal_rows))
-    pred = np.array([i for i in range(len(comps)) if i not in set(cal_rows)])
+    cal, pred = _split(experiment, cal_rows)
     q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
     if effect is None:
         table = tables.baseline
@@ -74,19 +72,28 @@ def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude):
     return float(inference.rms(rel))
 
 
+def _split(experiment, cal_rows):
+    cal = np.array(sorted(cal_rows))
+    pred = np.array([i for i in range(len(experiment.compositions)) if i not in set(cal_rows)])
+    return cal, pred
+
+
+def effect_change(tables, effect, magnitude):
+    """ln E_effect(magnitude) - ln E_baseline per composition (seed means), and the baseline's seed variance."""
+    m0, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    m1, _ = inference.Surrogate(tables.effects[effect].grid, tables.effects[effect].E)(np.array([magnitude]))
+    return m1[0] - m0[0], v0[0]
+
+
 def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude):
     """Largest |held-out change of ln E| the effect makes (after recalibration) over the band sigma."""
     if effect is None:
         return 0.0
-    comps = experiment.compositions
-    cal = np.array(sorted(cal_rows))
-    pred = np.array([i for i in range(len(comps)) if i not in set(cal_rows)])
+    cal, pred = _split(experiment, cal_rows)
     q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
-    m0, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
-    m1, _ = inference.Surrogate(tables.effects[effect].grid, tables.effects[effect].E)(np.array([magnitude]))
-    d = m1[0] - m0[0]
+    d, v0 = effect_change(tables, effect, magnitude)
     d = d - d[cal].mean()
-    sigma = np.sqrt(q.s2 + v0[0])
+    sigma = np.sqrt(q.s2 + v0)
     return float(np.max(np.abs(d[pred]) / sigma[pred]))
 
 
@@ -96,11 +103,8 @@ def level_and_shape(experiment, tables, cal_rows, effect, magnitude):
     effect's largest raw change of E that calibration takes out."""
     if effect is None:
         return dict(level=0.0, shape=0.0, absorbed=None)
-    cal = np.array(sorted(cal_rows))
-    pred = np.array([i for i in range(len(experiment.compositions)) if i not in set(cal_rows)])
-    m0, _ = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
-    m1, _ = inference.Surrogate(tables.effects[effect].grid, tables.effects[effect].E)(np.array([magnitude]))
-    d = m1[0] - m0[0]
+    cal, pred = _split(experiment, cal_rows)
+    d, _ = effect_change(tables, effect, magnitude)
     level = float(d[cal].mean())
     shape = float(np.max(np.abs(d[pred] - level)))
     raw = float(np.max(np.abs(d[pred])))

@@ -310,7 +310,7 @@ class ModelFamily:
         j = int(np.argmin(dev))
         value = self.P[j]
         best = float(dev[j])
-        chi2 = float(self.chi2_all(pred, deviance=False)[j])
+        chi2 = self._chi2_row(j, pred)
         if refine and self.surr is not None and len(self.P) > 1:
             lo, hi = self.P[max(j - 1, 0)], self.P[min(j + 1, len(self.P) - 1)]
             if hi > lo:
@@ -320,6 +320,15 @@ class ModelFamily:
                     value, best = float(res.x), float(res.fun)
                     chi2 = float(self._chi2_at(value, pred, deviance=False))
         return Fit(self.name, None if self.surr is not None and len(self.P) == 1 else value, chi2, j, best)
+
+    def _chi2_row(self, j, pred):
+        """Plain chi2 of dense-grid row j (the fit minimises the deviance; chi2 is reported)."""
+        pred = self.pred if pred is None else np.asarray(pred)
+        total = 0.0
+        for q in self.verdict_quantities():
+            m, v = self.MV[q.name]
+            total += level_and_chi2(q.y, q.s2, m[j:j + 1], v[j:j + 1], self.cal, pred, q.level_calibrated)[2][0]
+        return float(total)
 
     def _fit_at_baseline(self):
         p0 = self.P[0] if self.baseline_value is None else self.baseline_value
