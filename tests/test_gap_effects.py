@@ -66,13 +66,35 @@ def test_pores_soften_and_more_porosity_softens_more():
     assert many.info["bonds_removed_fraction"] == pytest.approx(0.10, abs=0.04)
 
 
-def test_coordination_by_proximity_stiffens_high_cu_more():
-    g = 0.1
-    lo, hi = E(0.62), E(0.69)
-    plo, phi = E(0.62, "coordination", g), E(0.69, "coordination", g)
-    assert plo.E >= lo.E and phi.E > hi.E
-    assert phi.info["bonds_added"] > plo.info["bonds_added"]
-    assert phi.E / hi.E > plo.E / lo.E
+def _contact_number_brute_force(x, r):
+    """Touching neighbours per particle from all pair distances (no tree): surface gap <= 0.1 % of d_mean."""
+    d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2) - r[:, None] - r[None, :]
+    np.fill_diagonal(d, np.inf)
+    return float(np.count_nonzero(d <= fx.CONTACT_GAP_TOL * 2 * r.mean())) / len(x)
+
+
+def test_coordination_follows_the_contact_number():
+    """Z = 6 (Z_c/Z_c,cal)^p with the bonds drawn by the generator's rule: the dense (69 %) packing gets more
+    bonds and stiffens, the loose (62 %) one gets fewer and softens; at the calibration composition's own
+    packing Z_c = Z_c,cal and the network is the generator's, bond for bond."""
+    p = 2.0
+    beam = {cu: sim.make_beam(cu, 1, sim.scale3(CAMPAIGN.scale), CAMPAIGN) for cu in (0.62, 0.655, 0.69)}
+    zc = {cu: _contact_number_brute_force(b["x"], b["r"]) for cu, b in beam.items()}
+    assert zc[0.62] < zc[0.655] < zc[0.69]               # random close packing: contacts rise with Cu
+    for cu in (0.62, 0.69):
+        base, eff = E(cu), E(cu, "coordination", p)
+        z = 6 * (zc[cu] / zc[0.655]) ** p
+        assert eff.info["target_coordination"] == pytest.approx(z, rel=1e-12)
+        assert eff.info["bonds"] == max(round(z * len(beam[cu]["x"]) / 2), len(beam[cu]["x"]) - 1)
+        if cu == 0.62:
+            assert z < 5.9 and eff.E < 0.97 * base.E
+        else:
+            assert z > 6.1 and eff.E > 1.03 * base.E
+    cal = E(0.655, "coordination", p)
+    assert cal.info["target_coordination"] == pytest.approx(6.0, rel=1e-12)
+    assert cal.info["bonds"] == len(beam[0.655]["bonds"]) and cal.E == pytest.approx(E(0.655).E, rel=1e-9)
+    with pytest.raises(ValueError, match="coordination_exponent"):
+        E(0.62, "coordination", -1.0)
 
 
 def test_bridges_closed_form_and_direction():
@@ -200,7 +222,7 @@ def test_bond_forces_bending_pattern():
 def test_porosity_column_enters_only_the_effects_that_use_it():
     """Voids and bridge geometry follow the reported porosity; contacts, coordination and the measurement
     effects do not (their solves are shared between experiments with different porosity columns)."""
-    for effect, value in (("contacts", 0.25), ("coordination", 0.06), ("compliance", 4e-5)):
+    for effect, value in (("contacts", 0.25), ("coordination", 2.0), ("compliance", 4e-5)):
         assert E(0.64, effect, value, porosity=0.09, campaign=TINY).E == E(0.64, effect, value, campaign=TINY).E
     assert E(0.64, "pores", 1.0, porosity=0.09, campaign=TINY).E < E(0.64, "pores", 1.0, porosity=0.03,
                                                                       campaign=TINY).E

@@ -18,6 +18,7 @@ INPUTS = REPO_ROOT / "inputs"
 load_params = _gen.load_params
 generate = _gen.generate
 candidate_pairs = _gen.candidate_pairs
+select_bonds = _gen.select_bonds
 psd_number_shares = _gen.psd_number_shares
 psd_moments = _gen.psd_moments
 

@@ -51,6 +51,7 @@ class Context:
     network: Callable
     bend: Callable
     solve_at_scale: Callable
+    beam_at: Callable = None          # (cu_vol_frac, seed) -> the generated beam of another composition
     span_factor: float = 1.0          # second measurement: support span x this
     rate_factor: float = 1.0          # second measurement: crosshead speed x this
 
@@ -182,25 +183,51 @@ def apply_pores(value, ctx):
 
 # =========================================================================== coordination
 
-def proximity_pairs(x, r, gap):
-    p = cKDTree(x).query_pairs(2 * r.max() + gap, output_type="ndarray")
-    g = np.linalg.norm(x[p[:, 0]] - x[p[:, 1]], axis=1) - r[p[:, 0]] - r[p[:, 1]]
-    return p[g <= gap]
+def contact_coordination(x, r):
+    """The packing's contact number: touching neighbours (touching_pairs) per particle, over the whole
+    beam (the looser layers at the walls included: they are part of the specimen's packing)."""
+    return 2 * len(touching_pairs(x, r)) / len(x)
+
+
+def coordination_target(z_fixed, z_contact, z_contact_cal, exponent):
+    """Bond coordination that follows the packing: Z = Z_fixed (Z_c / Z_c,cal)^p, so d ln Z / d ln Z_c = p,
+    Z = Z_fixed at the calibration composition's contact number Z_c,cal and at p = 0 (the fixed-Z model)."""
+    return z_fixed * (z_contact / z_contact_cal) ** exponent
+
+
+def gap_ranked_bonds(x, r, z):
+    """The generator's bond rule at mean coordination z (generator.select_bonds): a spanning tree on the
+    pairs ranked by surface gap plus the smallest remaining gaps, round(z n/2) bonds."""
+    n, um = len(x), 1e6                      # the generator ranks in micrometres
+    ci, cj, *_ = backend.candidate_pairs(x * um, r * um, need=int(round(z * n / 2)) + n,
+                                         gap0=0.1 * 2 * float(np.mean(r)) * um)
+    sel, _ = backend.select_bonds(n, ci, cj, z)
+    return np.stack([ci[sel], cj[sel]], axis=1)
+
+
+def calibration_contact_coordination(ctx):
+    """Z_c,cal: the contact number of the calibration composition, mean over the campaign's packing seeds."""
+    cu_ref = float(list(ctx.campaign.calibrate_at)[0])
+    return float(np.mean([contact_coordination(b["x"], b["r"])
+                          for b in (ctx.beam_at(cu_ref, int(s)) for s in ctx.campaign.seeds)]))
 
 
 def apply_coordination(value, ctx):
-    """Bonding by proximity: every pair within a surface gap g = value x mean diameter is bridged, in
-    addition to the calibrated network (so Z = 6 where the packing is loose and rises with the packing
-    where it is dense); value 0: the fixed-Z network alone."""
+    """Coordination that follows the packing: the bond network is re-drawn by the generator's rule (smallest
+    surface gaps, connected) at Z = Z_fixed (Z_c/Z_c,cal)^value instead of the fixed Z_fixed = 6, Z_c the beam's
+    contact number (5.3 / 5.7 / 6.1 at 62 / 65.5 / 69 % Cu on the default beams). Every bond keeps the
+    calibrated E_b and D_b; value 0: the fixed-Z network."""
+    beam = ctx.beam()
     net = ctx.network()
-    p = proximity_pairs(net.x, net.r, value * 2 * np.mean(net.r))
-    have = {(int(a), int(b)) for a, b in np.sort(net.bonds, axis=1)}
-    new = np.array([q for q in map(tuple, np.sort(p, axis=1)) if q not in have], int).reshape(-1, 2)
-    bonds = np.concatenate([net.bonds, new])
-    net = dataclasses.replace(net, bonds=bonds, E=np.r_[net.E, np.full(len(new), net.E[0])],
-                              D=np.r_[net.D, np.full(len(new), net.D[0])])
+    z_fixed = float(beam["params"]["bonds"]["target_coordination"])
+    z_c, z_cal = contact_coordination(net.x, net.r), calibration_contact_coordination(ctx)
+    z = coordination_target(z_fixed, z_c, z_cal, value)
+    bonds = gap_ranked_bonds(net.x, net.r, z)
+    net = dataclasses.replace(net, bonds=bonds, E=np.full(len(bonds), net.E[0]),
+                              D=np.full(len(bonds), net.D[0]))
     res = ctx.bend(net)
-    res["effect_info"] = dict(bonds_added=len(new))
+    res["effect_info"] = dict(contact_coordination=z_c, contact_coordination_cal=z_cal, target_coordination=z,
+                              bonds_added=int(len(bonds) - len(beam["bonds"])))
     return res
 
 
@@ -410,10 +437,11 @@ INFO = {
         "one particle diameter: on the simulated beam (~6 particles deep) pores of 2 d_mean are a handful "
         "per beam and their placement dominates the scatter (seed CV of E up to 18 %)."),
     "coordination": EffectInfo(
-        "coordination", "bond_gap_over_d_mean", "-", 0.0, (0.0, 0.03, 0.06, 0.1, 0.15, 0.2), (0.06, 0.15),
-        False, "strength and the bond-force map (more bonds near the compression side at high Cu)",
-        "Bonding by proximity: every pair within a surface gap value x d_mean is bonded in addition to the "
-        "Z = 6 network, so Z follows the packing and rises with Cu content."),
+        "coordination", "coordination_exponent", "-", 0.0, (0.0, 0.5, 1.0, 2.0, 3.0, 4.0), (2.0, 3.0),
+        False, "strength (more bonds carry the load where the packing is dense) and the bond-force map",
+        "The bond coordination follows the packing's contact number Z_c instead of a fixed 6: "
+        "Z = 6 (Z_c/Z_c,cal)^p, bonds drawn by the generator's smallest-gap rule; Z_c rises with Cu content "
+        "(5.3 to 6.1 from 62 to 69 %), so high-Cu beams get more bonds and low-Cu beams fewer."),
     "bridges": EffectInfo(
         "bridges", "bridge_gap_exponent", "-", 0.0, (0.0, 0.5, 1.0, 1.5, 2.0), (1.0, 2.0),
         False, "strength (bridge cross-section) and a second porosity at one Cu content",

@@ -19,7 +19,6 @@ composition-out over the predicted compositions: p fitted without h, then h pred
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -974,7 +973,7 @@ def candidate_predictions(experiment, campaign, simulate, diag, cache_dir=None):
                 diff = np.array(per[a]) / np.array(per[b]) - 1.0
                 k = int(np.argmax(np.abs(diff)))
                 lines.append(f"{label}: E(second)/E(first) {a} " + ", ".join(f"{x:.3f}" for x in per[a])
-                             + f"; {b} " + ", ".join(f"{x:.3f}" for x in per[b]) + f" (Cu "
+                             + f"; {b} " + ", ".join(f"{x:.3f}" for x in per[b]) + " (Cu "
                              + ", ".join(f"{100 * c.cu_vol_frac:.1f}" for c in comps)
                              + f" %): largest difference {100 * diff[k]:+.1f} % at {100 * comps[k].cu_vol_frac:.1f} %")
                 if best is None or abs(diff[k]) > abs(best[3]):

@@ -443,9 +443,10 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
                          beam=lambda: make_beam(cu, seed, sc, campaign, cache_dir),
                          network=lambda: base_network(make_beam(cu, seed, sc, campaign, cache_dir)),
                          bend=lambda net: bend(net, *geometry(sc, sf)),
-                         solve_at_scale=lambda c, s, sd: baseline_solve(c, sd, campaign, cache_dir, s, sf))
-        # size: one factor from the calibration composition's seeds
-        extra = [list(campaign.seeds), list(campaign.calibrate_at)] if effect == "size" else []
+                         solve_at_scale=lambda c, s, sd: baseline_solve(c, sd, campaign, cache_dir, s, sf),
+                         beam_at=lambda c, sd: make_beam(c, sd, sc, campaign, cache_dir))
+        # size and coordination: a reference from the calibration composition's seeds
+        extra = [list(campaign.seeds), list(campaign.calibrate_at)] if effect in ("size", "coordination") else []
         # the composition's porosity enters only the effects that use it (voids, bridge geometry): the
         # others share their solves between experiments that report different porosities
         po_key = po if effect in POROSITY_EFFECTS else None

@@ -167,7 +167,7 @@ def write_curve(path, deflection, force):
 SHIPPED = (("twin_01", "bridges", 2.0, 11, 301), ("twin_02", None, None, 12, 101),
            ("twin_03", "compliance", 1.2e-4, 13, 302), ("twin_04", "contacts", 1.0, 14, 303),
            ("twin_05", "viscoelastic", 1.0, 15, 301), ("twin_06", "pores", 2.0, 16, 302),
-           ("twin_07", "coordination", 0.2, 17, 303), ("twin_08", None, None, 18, 102),
+           ("twin_07", "coordination", 3.0, 17, 303), ("twin_08", None, None, 18, 102),
            ("twin_09", "size", 10.0, 19, 301))
 
 
