@@ -7,8 +7,10 @@ Table 1's 10 mm/s). Not a test: the table goes to bench/results_bending.md.
   PYTHONPATH=tools /usr/bin/python3 bench/mainjob_levers.py --out /tmp/levers \\
       --runs 1:0.01 25:0.01 100:0.01 400:0.01 100:0.02 100:0.04 [--np 1]
 
-Each run is MASS_SCALE:VLOAD; the first is the reference. An existing run
-directory (OUT/ms{S}_v{V}/result.json) is re-analysed, not rerun.
+Each run is MASS_SCALE:VLOAD[:DT_FACTOR] (DT_FACTOR: the real-mass time step as
+a multiple of the stable estimate bondlaw.stable_timestep, default 1); the first
+is the reference. An existing run directory (OUT/ms{S}_v{V}[_dt{F}]/result.json)
+is re-analysed, not rerun.
 """
 from __future__ import annotations
 
@@ -58,33 +60,35 @@ def main():
     travel = a.travel or a.travel_factor * sla["d_at_peak"]
     rows = []
     for spec in a.runs:
-        ms, v = (float(x) for x in spec.split(":"))
-        d = out / f"ms{ms:g}_v{v:g}"
+        ms, v, *f = (float(x) for x in spec.split(":"))
+        dtf = f[0] if f else 1.0
+        d = out / (f"ms{ms:g}_v{v:g}" + (f"_dt{dtf:g}" if dtf != 1.0 else ""))
+        dt_real = dtf * bending.stable_timestep(dat, b.E_b, b.D_b)[0] if dtf != 1.0 else None
         if not (d / "result.json").exists():
             t0 = time.perf_counter()
             bending.run(bending.BendingOptions(data=str(data), out=str(d), summary=str(summary),
                                                vload=v, deflection=travel, mass_scale=ms,
-                                               np=a.np, quiet=True))
+                                               dt=dt_real, np=a.np, quiet=True))
             info = json.loads((d / "run.json").read_text())
             info["wall_seconds_total"] = time.perf_counter() - t0
             (d / "run.json").write_text(json.dumps(info, indent=2))
         res = bending.analyse(d)          # re-analysed with the current code
         info = json.loads((d / "run.json").read_text())
-        rows.append((ms, v, res, info))
-    ref = rows[0][2]
+        rows.append((ms, v, dtf, res, info))
+    ref = rows[0][3]
     print(f"beam: {dat['positions'].shape[0]} particles, {len(dat['bonds'])} bonds; static path "
           f"peak {sla['F_max'] * 1e3:.3f} mN at {sla['d_at_peak'] * 1e6:.3f} um; DEM travel "
           f"{travel * 1e6:.2f} um; np {a.np}; {platform.node()} "
           f"{subprocess.run(['uptime'], capture_output=True, text=True).stdout.strip()}")
-    print("| mass scale | roller speed (mm/s) | dt (s) | steps | E eq. 6 (GPa) | vs ref | "
+    print("| mass scale | roller speed (mm/s) | dt / stable estimate | dt (s) | steps | E eq. 6 (GPa) | vs ref | "
           "E zone (GPa) | vs ref | peak (mN) | vs ref | travel at peak (um) | vs ref | "
           "kinetic/work | force balance | quasi-static | failed | DEM wall (s) |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
     def rel(x, y):
         return f"{100 * (x / y - 1):+.2f} %"
-    for ms, v, r, info in rows:
-        print(f"| {ms:g} | {v * 1e3:g} | {r['dt']:.3e} | {info.get('nsteps', info['vars']['nsteps']):.0f} | "
+    for ms, v, dtf, r, info in rows:
+        print(f"| {ms:g} | {v * 1e3:g} | {dtf:g} | {r['dt']:.3e} | {info.get('nsteps', info['vars']['nsteps']):.0f} | "
               f"{r['E_beam'] / 1e9:.3f} | {rel(r['E_beam'], ref['E_beam'])} | "
               f"{r['E_zone'] / 1e9:.3f} | {rel(r['E_zone'], ref['E_zone'])} | "
               f"{r['F_max'] * 1e3:.3f} | {rel(r['F_max'], ref['F_max'])} | "

@@ -32,7 +32,7 @@ from scipy.sparse.csgraph import connected_components
 from conftest import MPIRUN, ROOT
 
 from liggghts_bpm.io import read_data
-from liggghts_bpm import bending, generator, static
+from liggghts_bpm import bending, generator, params, static
 
 DECK = ROOT / "examples" / "paper" / "in.sample_65.5"
 PHI = 0.655
@@ -45,7 +45,8 @@ EB, NUB, DB = 6e9, 0.3, 20e-6
 SEEDS = {1: (1000003, 1000033, 1000037, 1000039, 1000081),
          2: (2000003, 2000029, 2000039, 2000081, 2000083),
          3: (3000017, 3000029, 3000047, 3000061, 3000073)}
-NDEM = 3000                                         # bending steps of the end-to-end run
+NDEM = 750                                          # bending steps of the end-to-end run (the start of the
+#                                                      loading, before the rollers first rebound at dt = 1.2/omega)
 
 
 def run_paper(exe, cwd, variables, deck=DECK, np_=2, timeout=900):
@@ -187,7 +188,10 @@ def check_bending_run(run_dir, nsteps, particles):
     # the paper decks' accelerated default: masses x 9, the time step of the real masses x 3
     assert info["mass_scale"] == 9
     assert v["dt"] == pytest.approx(info["dt_run"]) and info["dt_run"] == pytest.approx(3 * info["dt_real"])
-    assert 0 < info["dt_real"] <= 1.5e-9
+    # the time step of the real masses: the deck's bond bound at the package's safety factor
+    assert info["dt_real"] == pytest.approx(info["dt_bond_bound"]) and 0 < info["dt_real"] <= 6e-9
+    deck = (ROOT / "examples" / "paper" / "in.paper").read_text()
+    assert re.search(r"^variable\s+safety\s+index\s+(\S+)", deck, re.M).group(1) == f"{params.TIMESTEP_SAFETY:g}"
     _, c = bending.load(run_dir)
     last = (nsteps // v["every"]) * v["every"]
     assert len(c["step"]) == nsteps // v["every"] and c["step"][-1] == last

@@ -393,6 +393,11 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     F = c["F"]
     xs = info["section_x"]
     k_end = np.where(sel)[0][-1]
+    # the kinetic check at the end of the fit window, but before the first bond break in it: a break's burst of
+    # kinetic energy is failure, not loading-rate inertia (the same point as k_end when nothing breaks there)
+    fit_idx = np.where(sel)[0]
+    unbroken = fit_idx[c["broken"][fit_idx] == c["broken"][fit_idx[0]]]
+    k_kin = int(unbroken[-1])
     # peak load: the quasi-static one (rollers balanced within 2 %), else F.max()
     k_peak = k_qs if k_qs is not None else int(np.argmax(F))
     F_max = float(F[k_peak])
@@ -404,7 +409,7 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         strength=flexural_strength(F_max, L_roll, a_roll, b, h) if broke else None,
         broken_bonds=int(c["broken"][-1]), bonds=info["bonds"],
         # kinetic energy against the work the upper rollers have done so far
-        kinetic_fraction=float(c["kin"][k_end] / max(np.trapz(F[:k_end + 1], c["droll"][:k_end + 1]), 1e-300)),
+        kinetic_fraction=float(c["kin"][k_kin] / max(np.trapz(F[:k_kin + 1], c["droll"][:k_kin + 1]), 1e-300)),
         # lower vs upper rollers: their load slopes agree when the beam is
         # quasi-static (a constant offset is the background drag of fix viscous)
         force_balance=float(abs(np.polyfit(d_beam[sel], c["Fsup"][sel], 1)[0] / slope_beam - 1)),

@@ -115,8 +115,11 @@ def normal_stiffness(x, r, bonds, E_b, D_b, length_mode="surface"):
     return d, E_b * bond_section(Rb)[0] / L0
 
 
-def stable_timestep(dat, E_b, D_b, length_mode="surface", safety=0.3):
-    """(dt, longest bond centre distance) of a bonded packing `dat` (io.read_data)."""
+def stable_timestep(dat, E_b, D_b, length_mode="surface", safety=None):
+    """(dt, longest bond centre distance) of a bonded packing `dat` (io.read_data): dt = safety/omega_max
+    (default params.TIMESTEP_SAFETY)."""
+    if safety is None:
+        from .params import TIMESTEP_SAFETY as safety
     x, r, bonds = dat["positions"], dat["radii"], dat["bonds"]
     m = dat["densities"] * 4 / 3 * np.pi * r ** 3
     d, kn = normal_stiffness(x, r, bonds, E_b, D_b, length_mode)

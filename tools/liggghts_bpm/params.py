@@ -211,4 +211,10 @@ TABLE1 = table1_beam()
 # masses x 9, time step x 3; E, peak load and travel at the peak within 2 % of real masses
 # (bench/results_bending.md, doc/fourpoint.md); bpm bend keeps 1 (short runs: see bending.py)
 MASS_SCALE = 9.0
+# the DEM time step: dt = TIMESTEP_SAFETY / omega_max, omega_max^2 the largest of 3 sum(k_n)/m over the
+# particles (bondlaw.stable_timestep; the paper decks' `safety`, on their stiffer bound 3 zmax k_n/m).
+# Velocity Verlet is stable for dt omega < 2: on the main job's beam the runs go unstable between 1.8 and 2.4
+# and up to 1.8 give E, the peak load and the travel at the peak within 0.6 % of real masses at dt 0.3/omega
+# (bench/results_bending.md, "time step"); 1.2 keeps a factor 1.5-2 below the unstable ones.
+TIMESTEP_SAFETY = 1.2
 TABLE3 = table3_bonds()
