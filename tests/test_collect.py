@@ -108,3 +108,32 @@ def test_cli_empty_root_exits_2(tmp_path):
     p = subprocess.run([str(ROOT / "tools" / "bpm"), "collect", str(tmp_path)],
                        capture_output=True, text=True)
     assert p.returncode == 2 and "no finished run" in p.stderr
+
+
+def test_bend_runs_take_their_composition_from_the_beam(tmp_path, monkeypatch):
+    """`bpm bend` / `bpm fourpoint` runs: the copper fraction from run.json when it has one, else from the beam
+    summary beside the run (fourpoint: OUT/beam.json, run in OUT/dem) or the generator's data-file title; a run
+    that says nothing of its composition is listed as incomplete, not averaged, and nothing crashes."""
+    def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
+        return dict(particles=10, E_beam=5e9, E_zone=5e9, strength=40e6, failed=True, F_max=1e-3,
+                    quasi_static=True, broken_bonds=3)
+    monkeypatch.setattr(bending, "analyse", analyse)
+    root = tmp_path / "runs"
+    run = dict(vars=dict(Eb=6e9, sigma=150e6))
+    a = root / "a" / "dem"                      # fourpoint layout, summary one level up
+    a.mkdir(parents=True)
+    (root / "a" / "beam.json").write_text(json.dumps(dict(name="sample_64", copper_vol_fraction=0.6401)))
+    b = root / "b"                              # data file with the generator's title line only
+    b.mkdir()
+    (b / "beam.data").write_text("copper beam sample_69: 10 particles, 12 bonds, phi_Cu 0.6899, seed 2\n")
+    c = root / "c"                              # nothing says the composition
+    c.mkdir()
+    for d in (a, b, c):
+        (d / "run.json").write_text(json.dumps(run))
+        (d / "curve.txt").write_text("# stands for a finished run\n")
+    s = study.collect_runs(root, tmp_path / "study")
+    assert sorted(r["copper_vol_percent"] for r in s["compositions"]) == [64.01, 68.99]
+    assert [i["dir"] for i in s["incomplete"]] == [str(c)] and "no copper fraction" in s["incomplete"][0]["reason"]
+    # and bending.run's own run.json carries it from now on (the summary wins over the title)
+    assert bending.beam_composition(b / "beam.data") == dict(name="sample_69", copper_vol_fraction=0.6899)
+    assert bending.beam_composition(b / "beam.data", root / "a" / "beam.json")["copper_vol_fraction"] == 0.6401

@@ -39,6 +39,9 @@ def test_runs_to_failure_and_matches_the_static_path(job):
     c = read_curve(d / "dem" / "curve.txt", bending.COLS)
     assert c["F"][-1] < 0.5 * r.F_max          # the run went on past the peak by itself
     assert (d / "dem" / "load_deflection.png").stat().st_size > 0
+    # the run says which sample it bent (bpm collect groups fourpoint runs by it)
+    info = json.loads((d / "dem" / "run.json").read_text())
+    assert info["copper_vol_fraction"] == r.copper_vol_fraction and info["name"] == r.sample
     assert (d / "dem" / "side_view_bond_forces.png").stat().st_size > 0
 
 

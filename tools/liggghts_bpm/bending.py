@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import sys
 from dataclasses import dataclass, field
@@ -285,6 +286,7 @@ def run(o: BendingOptions, log=None):
                relaxgamma=relax_gamma, relaxevery=max(1, relax_steps // 200))
     run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
                           for k, v in var.items()},
+                    **beam_composition(o.data, o.summary),
                     span=span, geometry_source=geometry_source(dat, o), b=sec["b"], h=sec["h"], section=sec,
                     particles=len(types),
                     bonds=len(dat["bonds"]), np=o.np, model=o.model, pair=pair,
@@ -328,6 +330,23 @@ def run(o: BendingOptions, log=None):
     (out / "run.json").write_text(json.dumps(run_info, indent=2))
     return analyse(out, plot=True)
 
+
+
+def beam_composition(data, summary=None):
+    """{name, copper_vol_fraction, summary} of a generated beam from its summary (JSON) or, without one, from the
+    generator's title line of its data file ("copper beam NAME: ..., phi_Cu X, ..."); {} when neither says."""
+    if summary and Path(summary).is_file():
+        s = json.loads(Path(summary).read_text())
+        if "copper_vol_fraction" in s:
+            return dict(name=s.get("name"), copper_vol_fraction=float(s["copper_vol_fraction"]),
+                        summary=str(Path(summary).resolve()))
+    try:
+        with open(data) as fh:
+            title = fh.readline()
+    except OSError:
+        return {}
+    m = re.search(r"copper beam (\S+?):.*phi_Cu ([0-9.]+)", title)
+    return dict(name=m.group(1), copper_vol_fraction=float(m.group(2))) if m else {}
 
 
 def scaled_timestep(dt_real, mass_scale):
@@ -392,7 +411,6 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     L_roll, a_roll = m["L_roll"], m["a_roll"]
     F = c["F"]
     xs = info["section_x"]
-    k_end = np.where(sel)[0][-1]
     # the kinetic check at the end of the fit window, but before the first bond break in it: a break's burst of
     # kinetic energy is failure, not loading-rate inertia (the same point as k_end when nothing breaks there)
     fit_idx = np.where(sel)[0]

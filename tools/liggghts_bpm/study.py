@@ -468,6 +468,18 @@ def mean_std(values):
                 n=int(len(v)))
 
 
+def run_composition(run_dir):
+    """The composition of a `bpm bend` run whose run.json does not give it: the beam summary beside the run
+    (`bpm fourpoint` writes OUT/beam.json and runs in OUT/dem) or the generator's data file there."""
+    from .bending import beam_composition
+    d = Path(run_dir)
+    for summary, data in ((d / "beam.json", d / "beam.data"), (d.parent / "beam.json", d.parent / "beam.data")):
+        c = beam_composition(data, summary)
+        if c:
+            return c
+    return {}
+
+
 def collect_runs(root, out=None, target_E=None, target_strength=None, experiment=None,
                  with_static=False, quasi_static_only=False, log=None):
     """Analyse every finished run under root (liggghts_bpm.bending.analyse),
@@ -497,6 +509,12 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
             res = analyse(d, plot=True)
         except Exception as e:      # a run stopped early: too few curve points to fit
             incomplete.append(dict(dir=str(d), reason=f"analysis failed: {e}"))
+            continue
+        if "copper_vol_fraction" not in info:      # a bpm bend run made before run.json carried it
+            info.update(run_composition(d))
+        if "copper_vol_fraction" not in info:
+            incomplete.append(dict(dir=str(d), reason="no copper fraction: run.json has none and no beam summary "
+                                                      "(beam.json) or generator data file says it"))
             continue
         row = dict(dir=str(d), name=info.get("name"),
                    copper_vol_percent=round(100 * float(info["copper_vol_fraction"]), 3),
