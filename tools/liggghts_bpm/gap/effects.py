@@ -195,12 +195,13 @@ def coordination_target(z_fixed, z_contact, z_contact_cal, exponent):
     return z_fixed * (z_contact / z_contact_cal) ** exponent
 
 
-def gap_ranked_bonds(x, r, z):
-    """The generator's bond rule at mean coordination z (generator.select_bonds): a spanning tree on the
-    pairs ranked by surface gap plus the smallest remaining gaps, round(z n/2) bonds."""
+def gap_ranked_bonds(x, r, z, candidate_gap=0.1):
+    """The generator's bond rule at mean coordination z (generator.candidate_pairs, select_bonds, with the
+    beam's generator.candidate_gap): a spanning tree on the pairs ranked by surface gap plus the smallest
+    remaining gaps, round(z n/2) bonds."""
     n, um = len(x), 1e6                      # the generator ranks in micrometres
     ci, cj, *_ = backend.candidate_pairs(x * um, r * um, need=int(round(z * n / 2)) + n,
-                                         gap0=0.1 * 2 * float(np.mean(r)) * um)
+                                         gap0=candidate_gap * 2 * float(np.mean(r)) * um)
     sel, _ = backend.select_bonds(n, ci, cj, z)
     return np.stack([ci[sel], cj[sel]], axis=1)
 
@@ -222,7 +223,7 @@ def apply_coordination(value, ctx):
     z_fixed = float(beam["params"]["bonds"]["target_coordination"])
     z_c, z_cal = contact_coordination(net.x, net.r), calibration_contact_coordination(ctx)
     z = coordination_target(z_fixed, z_c, z_cal, value)
-    bonds = gap_ranked_bonds(net.x, net.r, z)
+    bonds = gap_ranked_bonds(net.x, net.r, z, float(beam["params"].get("generator", {}).get("candidate_gap", 0.1)))
     net = dataclasses.replace(net, bonds=bonds, E=np.full(len(bonds), net.E[0]),
                               D=np.full(len(bonds), net.D[0]))
     res = ctx.bend(net)
