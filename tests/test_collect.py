@@ -137,3 +137,29 @@ def test_bend_runs_take_their_composition_from_the_beam(tmp_path, monkeypatch):
     # and bending.run's own run.json carries it from now on (the summary wins over the title)
     assert bending.beam_composition(b / "beam.data") == dict(name="sample_69", copper_vol_fraction=0.6899)
     assert bending.beam_composition(b / "beam.data", root / "a" / "beam.json")["copper_vol_fraction"] == 0.6401
+
+
+def test_fourpoint_runs_bring_their_static_path(tmp_path, monkeypatch):
+    """A `bpm fourpoint` run (OUT/result.json beside its DEM run OUT/dem) brings the static path's E (eq. 6) and
+    strength solved on the same beam: collect averages them beside the DEM's without re-solving; a result.json of
+    another beam (other particle count) is not taken for this run's."""
+    def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
+        return dict(particles=10, E_beam=5e9, E_zone=5e9, strength=40e6, failed=True, F_max=1e-3,
+                    quasi_static=True, broken_bonds=3)
+    monkeypatch.setattr(bending, "analyse", analyse)
+    root = tmp_path / "runs"
+    for name, particles, E_st, S_st in (("s1", 10, 6e9, 42e6), ("s2", 10, 8e9, 46e6), ("other", 11, 1e9, 1e6)):
+        d = root / name / "dem"
+        d.mkdir(parents=True)
+        (d / "run.json").write_text(json.dumps(dict(copper_vol_fraction=0.655, vars=dict(Eb=6e9, sigma=150e6))))
+        (d / "curve.txt").write_text("# stands for a finished run\n")
+        (root / name / "result.json").write_text(json.dumps(dict(
+            particles=particles, static_E_eq6=E_st, static_E_zone=E_st, static_strength=S_st)))
+    s = study.collect_runs(root, tmp_path / "study")
+    (row,) = s["compositions"]
+    assert row["runs"] == 3
+    assert row["static_E_load"]["n"] == 2 and row["static_E_load"]["mean"] == pytest.approx(7e9)
+    assert row["static_strength"]["mean"] == pytest.approx(44e6)
+    assert row["static_strength"]["std"] == pytest.approx(np.std([42e6, 46e6], ddof=1))
+    assert [r["static"] for r in s["runs"] if "other" in r["dir"]] == [None]
+    assert "static strength" in study.campaign_table(s)[0]

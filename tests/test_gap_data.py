@@ -151,3 +151,17 @@ def test_sigma_b_calibration_needs_strength(tmp_path):
     p = exp_file(tmp_path)
     c = write(tmp_path, json.dumps({"calibrate": ["E_b", "sigma_b"]}), "CAMPAIGN.json")
     expect_error(data.load_inputs, p, c, file=p, row=3, column="strength_MPa")
+
+
+def test_benchmark_campaign_option_is_validated_before_any_twin(tmp_path):
+    """`gap benchmark --campaign FILE`: a malformed campaign stops at once with exit code 2 and the key named,
+    before a twin is made (nothing written under --out but the folder's absence)."""
+    import subprocess
+    from conftest import ROOT
+    c = write(tmp_path, json.dumps({"calibrate": ["E_b"], "seed": [1, 2]}), "CAMPAIGN.json")
+    out = tmp_path / "bench"
+    p = subprocess.run([str(ROOT / "tools" / "bpm"), "gap", "benchmark", "--campaign", str(c), "--out", str(out)],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert "'seed'" in p.stderr and str(c) in p.stderr
+    assert not (out / "twins").exists()

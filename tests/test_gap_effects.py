@@ -75,24 +75,31 @@ def _contact_number_brute_force(x, r):
 
 def test_coordination_follows_the_contact_number():
     """Z = 6 (Z_c/Z_c,cal)^p with the bonds drawn by the generator's rule: the dense (69 %) packing gets more
-    bonds and stiffens, the loose (62 %) one gets fewer and softens; at the calibration composition's own
-    packing Z_c = Z_c,cal and the network is the generator's, bond for bond."""
+    bonds and stiffens, the loose (62 %) one gets fewer and softens. Z_c,cal is the packing's contact number at
+    the calibration composition: the least-squares line through Z_c of the beams at 65.5 +- 0.5, +- 1 vol%, at
+    65.5 % (brute-force contact counts, numpy.polyfit), not the one calibration beam's own Z_c."""
     p = 2.0
-    beam = {cu: sim.make_beam(cu, 1, sim.scale3(CAMPAIGN.scale), CAMPAIGN) for cu in (0.62, 0.655, 0.69)}
-    zc = {cu: _contact_number_brute_force(b["x"], b["r"]) for cu, b in beam.items()}
+    sc = sim.scale3(CAMPAIGN.scale)
+    design = [round(0.655 + d, 6) for d in fx.CAL_CONTACT_OFFSETS]
+    assert design == [0.645, 0.65, 0.655, 0.66, 0.665]
+    zc = {cu: _contact_number_brute_force(*(lambda b: (b["x"], b["r"]))(sim.make_beam(cu, 1, sc, CAMPAIGN)))
+          for cu in sorted(set(design) | {0.62, 0.69})}
     assert zc[0.62] < zc[0.655] < zc[0.69]               # random close packing: contacts rise with Cu
-    for cu in (0.62, 0.69):
+    z_cal = np.polyval(np.polyfit(design, [zc[c] for c in design], 1), 0.655)
+    assert abs(z_cal / zc[0.655] - 1) < 0.02             # the calibration beam scatters about the line
+    for cu in (0.62, 0.655, 0.69):
         base, eff = E(cu), E(cu, "coordination", p)
-        z = 6 * (zc[cu] / zc[0.655]) ** p
+        z = 6 * (zc[cu] / z_cal) ** p
+        n = len(sim.make_beam(cu, 1, sc, CAMPAIGN)["x"])
+        assert eff.info["contact_coordination_cal"] == pytest.approx(z_cal, rel=1e-12)
         assert eff.info["target_coordination"] == pytest.approx(z, rel=1e-12)
-        assert eff.info["bonds"] == max(round(z * len(beam[cu]["x"]) / 2), len(beam[cu]["x"]) - 1)
+        assert eff.info["bonds"] == max(round(z * n / 2), n - 1)
         if cu == 0.62:
             assert z < 5.9 and eff.E < 0.97 * base.E
-        else:
+        elif cu == 0.69:
             assert z > 6.1 and eff.E > 1.03 * base.E
-    cal = E(0.655, "coordination", p)
-    assert cal.info["target_coordination"] == pytest.approx(6.0, rel=1e-12)
-    assert cal.info["bonds"] == len(beam[0.655]["bonds"]) and cal.E == pytest.approx(E(0.655).E, rel=1e-9)
+        else:                                            # near Z = 6: E within its packing's 2 % of Z
+            assert abs(z / 6 - 1) < 0.04 and abs(eff.E / base.E - 1) < 0.08
     with pytest.raises(ValueError, match="coordination_exponent"):
         E(0.62, "coordination", -1.0)
 

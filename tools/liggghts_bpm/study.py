@@ -194,6 +194,11 @@ def plot_study(path, rows, experiment, title, targets=None):
     if st_pts:
         ax1.plot([p[0] for p in st_pts], [p[1] / 1e9 for p in st_pts], "o", mfc="none",
                  color="gray", label="static solver, same rollers (uncalibrated)")
+    st = [(xi - 0.12, r["static_strength"]) for xi, r in zip(x, rows) if r.get("static_strength")]
+    if st:
+        ax2.errorbar([p[0] for p in st], [p[1]["mean"] / 1e6 for p in st],
+                     yerr=[p[1]["std"] / 1e6 for p in st], fmt="o", mfc="none", color="gray",
+                     capsize=3, label="static path (sequentially linear), same beams (uncalibrated)")
     for key, ax, unit in (("target_E", ax1, 1e9), ("target_strength", ax2, 1e6)):
         if targets.get(key):
             ax.plot([65.5], [targets[key] / unit], "k*", ms=11, label="calibration target")
@@ -459,6 +464,19 @@ def static_of_run(run_dir, info):
     return dict(E_load=res["E_load"], E_mid=res["E_mid"], E_zone=res["E_zone"])
 
 
+def static_of_fourpoint(run_dir, particles=None):
+    """The static path's figures that `bpm fourpoint` solved on the same beam (OUT/result.json beside its DEM run
+    OUT/dem): E by eq. (6), moment zone, and the strength of the sequentially linear analysis; None elsewhere."""
+    res = Path(run_dir).parent / "result.json"
+    if not res.exists():
+        return None
+    r = json.loads(res.read_text())
+    if r.get("static_E_eq6") is None or (particles is not None and r.get("particles") != particles):
+        return None
+    return dict(E_load=r["static_E_eq6"], E_zone=r.get("static_E_zone"), strength=r.get("static_strength"),
+                F_max=r.get("static_F_max"), source=str(res))
+
+
 def mean_std(values):
     """Mean and sample standard deviation (ddof 1; 0 for one value), or None."""
     v = np.asarray([x for x in values if x is not None], float)
@@ -525,7 +543,8 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
                    E_b=info["vars"]["Eb"], sigma=info["vars"]["sigma"])
         if not row["linear_range_found"]:     # no modulus at all: never in the E means
             row["E_beam"] = row["E_zone"] = None
-        if with_static:
+        row["static"] = static_of_fourpoint(d, res["particles"])
+        if with_static and row["static"] is None:
             log(f"  static path on {d} ...")
             row["static"] = static_of_run(d, info)
         runs.append(row)
@@ -547,7 +566,9 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
                          E_zone=mean_std([r["E_zone"] for r in mine]),
                          strength=mean_std([r["strength"] for r in mine]),
                          static_E_load=mean_std([r["static"]["E_load"] for r in mine
-                                                 if r.get("static")])))
+                                                 if r.get("static")]),
+                         static_strength=mean_std([r["static"].get("strength") for r in mine
+                                                   if r.get("static")])))
     summary = dict(root=str(root), runs=runs, incomplete=incomplete, compositions=rows,
                    quasi_static_only=quasi_static_only)
     cal = next((r for r in rows if abs(r["copper_vol_percent"] - 65.5) < 1e-6), None)
@@ -607,6 +628,11 @@ def plot_campaign(path, rows, experiment, title, targets=None):
         ax1.errorbar([p[0] for p in st], [p[1]["mean"] / 1e9 for p in st],
                      yerr=[p[1]["std"] / 1e9 for p in st], fmt="o", mfc="none", color="gray",
                      capsize=3, label="static path, same beams and rollers (uncalibrated)")
+    st = [(xi - 0.12, r["static_strength"]) for xi, r in zip(x, rows) if r.get("static_strength")]
+    if st:
+        ax2.errorbar([p[0] for p in st], [p[1]["mean"] / 1e6 for p in st],
+                     yerr=[p[1]["std"] / 1e6 for p in st], fmt="o", mfc="none", color="gray",
+                     capsize=3, label="static path (sequentially linear), same beams (uncalibrated)")
     for key, ax, unit in (("target_E", ax1, 1e9), ("target_strength", ax2, 1e6)):
         if targets.get(key):
             ax.plot([65.5], [targets[key] / unit], "k*", ms=11, label="calibration target")
@@ -634,11 +660,12 @@ def campaign_table(summary):
     def ms(s, unit, nd=3):
         return f"{s['mean'] / unit:.{nd}f} ± {s['std'] / unit:.{nd}f}" if s else "-"
     lines = [" vol% Cu  runs  quasi-static  failed   E eq.6 (GPa)     E zone (GPa)     "
-             "strength (MPa)   static E (GPa)"]
+             "strength (MPa)   static E (GPa)   static strength (MPa)"]
     for r in summary["compositions"]:
         lines.append(f"  {r['copper_vol_percent']:6.2f}  {r['runs']:4d}  {r['quasi_static']:12d}  "
                      f"{r['failed']:6d}  {ms(r['E_beam'], 1e9):>15}  {ms(r['E_zone'], 1e9):>15}  "
-                     f"{ms(r['strength'], 1e6, 1):>15}  {ms(r['static_E_load'], 1e9):>15}")
+                     f"{ms(r['strength'], 1e6, 1):>15}  {ms(r['static_E_load'], 1e9):>15}  "
+                     f"{ms(r.get('static_strength'), 1e6, 1):>15}")
     cal = summary.get("calibration")
     if cal:
         lines.append(f"calibrated at 65.5 vol% ({cal['method']}): E_b {cal['E_b'] / 1e9:.3f} GPa, "

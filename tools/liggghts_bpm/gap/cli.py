@@ -196,7 +196,11 @@ def cmd_twin(args):
 
 def cmd_benchmark(args):
     from . import benchmark
-    res = benchmark.run_benchmark(args.out, quick=args.quick, quiet=args.quiet, cache_dir=args.cache_dir)
+    campaign_json = None
+    if args.campaign:
+        campaign_json = data.read_campaign(args.campaign).as_json()   # validated: unknown keys are an error
+    res = benchmark.run_benchmark(args.out, quick=args.quick, quiet=args.quiet, cache_dir=args.cache_dir,
+                                  campaign_json=campaign_json)
     if args.json:
         print(json.dumps(res["summary"], indent=2))
     elif not args.quiet:
@@ -248,6 +252,9 @@ def register(subparsers):
     p = sub.add_parser("benchmark", help="blind diagnosis of twins of every effect; confusion table")
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true", help="a subset in a few minutes")
+    p.add_argument("--campaign", default=None,
+                   help="CAMPAIGN.json of the diagnoses (default: the defaults, calibrating E_b and sigma_b), "
+                        "e.g. more packing seeds or another scale")
     common(p)
     p.set_defaults(func=_guarded(cmd_benchmark))
     return gap

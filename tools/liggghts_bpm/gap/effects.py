@@ -206,11 +206,20 @@ def gap_ranked_bonds(x, r, z, candidate_gap=0.1):
     return np.stack([ci[sel], cj[sel]], axis=1)
 
 
+CAL_CONTACT_OFFSETS = (-0.01, -0.005, 0.0, 0.005, 0.01)   # Z_c,cal design: copper fractions about the calibration
+
+
 def calibration_contact_coordination(ctx):
-    """Z_c,cal: the contact number of the calibration composition, mean over the campaign's packing seeds."""
+    """Z_c,cal: the contact number of the calibration composition's packing, a property of the packing rather than
+    of its few beams: the mean of Z_c over the campaign's seeds at the five copper fractions cu_cal + (-1, -0.5, 0,
+    +0.5, +1) vol%. The design is symmetric, so this mean is the least-squares line's value at cu_cal (Z_c is
+    near-linear there: 5.52 / 5.65 / 5.87 at 64 / 65.5 / 67 %). The calibration beams alone (3 seeds) scatter by
+    0.5 % about it, and every other composition's Z then carried that scatter as one step against the calibration
+    composition: E x 1.03 at p = 2 at every held-out composition, which biased the fitted p (bench/results_gap.md)."""
     cu_ref = float(list(ctx.campaign.calibrate_at)[0])
     return float(np.mean([contact_coordination(b["x"], b["r"])
-                          for b in (ctx.beam_at(cu_ref, int(s)) for s in ctx.campaign.seeds)]))
+                          for b in (ctx.beam_at(cu_ref + d, int(s)) for d in CAL_CONTACT_OFFSETS
+                                    for s in ctx.campaign.seeds)]))
 
 
 def apply_coordination(value, ctx):
