@@ -6,7 +6,7 @@ into bench/fullscale_dem/<cu>_s<seed>/, and the analysis works from that archive
 `tools/bpm collect` (liggghts_bpm.study.collect_runs: the DEM's E by eq. (6), moment zone and strength from each
 curve; the static path's E and strength from the run's result.json) on a copy, mean +- standard deviation per
 composition, the Fig. 4-like plot with DEM and static side by side. Writes bench/fullscale_dem/study/ and prints
-the table of doc/VERIFICATION.md.
+the tables of doc/VERIFICATION.md's full-scale DEM section.
 
   PYTHONPATH=tools /usr/bin/python3 bench/fullscale_dem.py [--archive /work/fs_study] [--figure PNG]
 """
@@ -45,9 +45,10 @@ def main():
     if a.archive:
         print("archived:", ", ".join(archive(a.archive)) or "nothing new")
     with tempfile.TemporaryDirectory() as tmp:
+        tmp_root = str(Path(tmp).resolve())
         for run in sorted(p for p in HERE.iterdir() if (p / "result.json").exists()):
             shutil.copytree(run, Path(tmp) / run.name)
-        s = study.collect_runs(tmp, HERE / "study")
+        s = study.collect_runs(tmp_root, HERE / "study")
     for line in study.campaign_table(s):
         print(line)
     print()
@@ -61,6 +62,8 @@ def main():
         print(f"| {r['copper_vol_percent']:g} | {r['runs']} | {ms(r['E_beam'], 1e9, 3)} | {ms(r['E_zone'], 1e9, 3)} | "
               f"{ms(r['strength'], 1e6, 2)} | {ms(r['static_E_load'], 1e9, 3)} | "
               f"{ms(r['static_strength'], 1e6, 2)} | {r['quasi_static']}/{r['runs']} |")
+    def num(x, unit, nd):
+        return "–" if x is None else f"{x / unit:.{nd}f}"
     runs = sorted(s["runs"], key=lambda r: (r["copper_vol_percent"], Path(r["dir"]).parent.name))
     print()
     print("| run | particles | E eq. 6 (GPa) | E zone (GPa) | peak (mN) | strength (MPa) | static E (GPa) | "
@@ -68,15 +71,17 @@ def main():
     print("|---|---|---|---|---|---|---|---|---|")
     for r in runs:
         st = r.get("static") or {}
-        print(f"| {Path(r['dir']).parent.name} | {r['particles']} | {r['E_beam'] / 1e9:.3f} | {r['E_zone'] / 1e9:.3f} | "
-              f"{r['F_max'] * 1e3:.2f} | {r['strength'] / 1e6:.2f} | "
-              f"{st.get('E_load', float('nan')) / 1e9:.3f} | {st.get('strength', float('nan')) / 1e6:.2f} | "
+        print(f"| {Path(r['dir']).parent.name} | {r['particles']} | {num(r['E_beam'], 1e9, 3)} | "
+              f"{num(r['E_zone'], 1e9, 3)} | {num(r['F_max'], 1e-3, 2)} | {num(r['strength'], 1e6, 2)} | "
+              f"{num(st.get('E_load'), 1e9, 3)} | {num(st.get('strength'), 1e6, 2)} | "
               f"{'yes' if r['quasi_static'] else 'NO'} |")
     for i in s["incomplete"]:
         print(f"INCOMPLETE {i['dir']}: {i['reason']}")
     if a.figure:
         shutil.copy2(HERE / "study" / "modulus_strength_vs_copper.png", a.figure)
-    (HERE / "study" / "campaign.json").write_text(json.dumps(s, indent=2, default=float) + "\n")
+    # the analysis ran on a temporary copy: name the archive's folders instead
+    text = json.dumps(s, indent=2, default=float).replace(tmp_root, str(HERE.relative_to(HERE.parents[1])))
+    (HERE / "study" / "campaign.json").write_text(text + "\n")
 
 
 if __name__ == "__main__":

@@ -162,4 +162,7 @@ def test_fourpoint_runs_bring_their_static_path(tmp_path, monkeypatch):
     assert row["static_strength"]["mean"] == pytest.approx(44e6)
     assert row["static_strength"]["std"] == pytest.approx(np.std([42e6, 46e6], ddof=1))
     assert [r["static"] for r in s["runs"] if "other" in r["dir"]] == [None]
+    assert row["static_sources"] == ["bpm fourpoint result.json"]
+    (root / "s2" / "result.json").write_text('{"particles": 10, "static_E')      # half written: skipped
+    assert study.collect_runs(root, tmp_path / "study2")["compositions"][0]["static_E_load"]["n"] == 1
     assert "static strength" in study.campaign_table(s)[0]

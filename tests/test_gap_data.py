@@ -165,3 +165,13 @@ def test_benchmark_campaign_option_is_validated_before_any_twin(tmp_path):
     assert p.returncode == 2, p.stderr
     assert "'seed'" in p.stderr and str(c) in p.stderr
     assert not (out / "twins").exists()
+
+
+def test_calibration_composition_leaves_room_for_the_reference_packing(tmp_path):
+    """coordination's Z_c,cal takes beams at cu_cal + CAL_CONTACT_OFFSETS: a calibrate_at too near 0 or 1 is
+    refused up front, naming the key, instead of failing inside a simulation on a composition nobody asked for."""
+    from liggghts_bpm.gap import effects
+    assert data.CAL_MARGIN == max(abs(d) for d in effects.CAL_CONTACT_OFFSETS)
+    for bad in (0.995, 0.005):
+        c = write(tmp_path, json.dumps({"calibrate_at": [bad]}), "CAMPAIGN.json")
+        expect_error(data.read_campaign, c, file=c, column="calibrate_at", words=("0.01",))

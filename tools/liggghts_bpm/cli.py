@@ -637,7 +637,8 @@ def build_parser():
                    help="flexural strength at 65.5 vol%% (Pa)")
     p.add_argument("--experiment", default=None, help="CSV: vol_percent,E_Pa[,error_Pa]")
     p.add_argument("--static", action="store_true",
-                   help="also solve the static fast path (Hertz rollers) on every run's beam")
+                   help="also solve the static fast path (Hertz rollers) on every run's beam "
+                        "(bpm fourpoint runs bring their own static E and strength)")
     p.add_argument("--quasi-static-only", action="store_true",
                    help="leave runs that fail the quasi-static check out of the means "
                         "(they are named in the table either way)")

@@ -194,11 +194,6 @@ def plot_study(path, rows, experiment, title, targets=None):
     if st_pts:
         ax1.plot([p[0] for p in st_pts], [p[1] / 1e9 for p in st_pts], "o", mfc="none",
                  color="gray", label="static solver, same rollers (uncalibrated)")
-    st = [(xi - 0.12, r["static_strength"]) for xi, r in zip(x, rows) if r.get("static_strength")]
-    if st:
-        ax2.errorbar([p[0] for p in st], [p[1]["mean"] / 1e6 for p in st],
-                     yerr=[p[1]["std"] / 1e6 for p in st], fmt="o", mfc="none", color="gray",
-                     capsize=3, label="static path (sequentially linear), same beams (uncalibrated)")
     for key, ax, unit in (("target_E", ax1, 1e9), ("target_strength", ax2, 1e6)):
         if targets.get(key):
             ax.plot([65.5], [targets[key] / unit], "k*", ms=11, label="calibration target")
@@ -461,7 +456,7 @@ def static_of_run(run_dir, info):
                                     v["nub"], v["Db"], span, roller_radius=v["rroller"],
                                     center=center, load_offset=0.5 * (v["xu2"] - v["xu1"]),
                                     nominal=nominal)
-    return dict(E_load=res["E_load"], E_mid=res["E_mid"], E_zone=res["E_zone"])
+    return dict(E_load=res["E_load"], E_mid=res["E_mid"], E_zone=res["E_zone"], source="static path re-solved")
 
 
 def static_of_fourpoint(run_dir, particles=None):
@@ -470,11 +465,14 @@ def static_of_fourpoint(run_dir, particles=None):
     res = Path(run_dir).parent / "result.json"
     if not res.exists():
         return None
-    r = json.loads(res.read_text())
+    try:
+        r = json.loads(res.read_text())
+    except (OSError, ValueError):       # unreadable or half written: no static figures from it
+        return None
     if r.get("static_E_eq6") is None or (particles is not None and r.get("particles") != particles):
         return None
     return dict(E_load=r["static_E_eq6"], E_zone=r.get("static_E_zone"), strength=r.get("static_strength"),
-                F_max=r.get("static_F_max"), source=str(res))
+                F_max=r.get("static_F_max"), source="bpm fourpoint result.json", file=str(res))
 
 
 def mean_std(values):
@@ -509,7 +507,11 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
     composition's runs. A run directory without a curve (a failed or
     unfinished task) is listed under 'incomplete'; a run that fails the
     quasi-static check is named in the table, and with quasi_static_only left
-    out of the means. Writes campaign.json and
+    out of the means. A `bpm fourpoint` run (OUT/result.json beside OUT/dem)
+    brings its static path's E and strength (static_of_fourpoint); with_static
+    re-solves the static E of the other runs (static_of_run: its own travel and
+    fit, so a figure of another definition: each run's static 'source' says
+    which). Writes campaign.json and
     the Fig. 4-like modulus_strength_vs_copper.png (error bars) in out."""
     from .bending import analyse
     log = log or (lambda m: None)
@@ -568,7 +570,8 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
                          static_E_load=mean_std([r["static"]["E_load"] for r in mine
                                                  if r.get("static")]),
                          static_strength=mean_std([r["static"].get("strength") for r in mine
-                                                   if r.get("static")])))
+                                                   if r.get("static")]),
+                         static_sources=sorted({r["static"]["source"] for r in mine if r.get("static")})))
     summary = dict(root=str(root), runs=runs, incomplete=incomplete, compositions=rows,
                    quasi_static_only=quasi_static_only)
     cal = next((r for r in rows if abs(r["copper_vol_percent"] - 65.5) < 1e-6), None)

@@ -253,8 +253,8 @@ def register(subparsers):
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true", help="a subset in a few minutes")
     p.add_argument("--campaign", default=None,
-                   help="CAMPAIGN.json of the diagnoses (default: the defaults, calibrating E_b and sigma_b), "
-                        "e.g. more packing seeds or another scale")
+                   help="CAMPAIGN.json of the diagnoses, e.g. more packing seeds or another scale (default: "
+                        '{"calibrate": ["E_b", "sigma_b"]}; a file without "calibrate" calibrates E_b only)')
     common(p)
     p.set_defaults(func=_guarded(cmd_benchmark))
     return gap

@@ -32,6 +32,7 @@ REQUIRED_COLUMNS = ("cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n")
 OPTIONAL_COLUMNS = ("strength_MPa", "strength_std_MPa", "curve_file")
 CURVE_COLUMNS = ("deflection_m", "force_N")
 CAMPAIGN_KEYS = ("calibrate_at", "calibrate", "scale", "seeds", "base")
+CAL_MARGIN = 0.01   # = max |effects.CAL_CONTACT_OFFSETS| (tests/test_gap_data.py checks the two agree)
 CALIBRATABLE = ("E_b", "sigma_b")
 COMPOSITION_TOL = 1e-4  # two fractions closer than this are the same composition
 
@@ -316,6 +317,10 @@ def read_campaign(path=None):
     if not isinstance(cal, list) or not cal or not all(_is_number(x) and 0.0 < x < 1.0 for x in cal):
         raise InputError(fname, "calibrate_at must be a non-empty list of fractions in (0, 1), e.g. [0.655]",
                          None, "calibrate_at")
+    if any(not (CAL_MARGIN < x < 1.0 - CAL_MARGIN) for x in cal):
+        raise InputError(fname, f"calibrate_at must lie in ({CAL_MARGIN:g}, {1 - CAL_MARGIN:g}): the coordination "
+                                f"effect's reference packing takes beams {CAL_MARGIN:g} either side of it", None,
+                         "calibrate_at")
 
     calibrate = raw.get("calibrate", ["E_b"])
     if (not isinstance(calibrate, list) or "E_b" not in calibrate

@@ -213,8 +213,8 @@ def calibration_contact_coordination(ctx):
     """Z_c,cal: the contact number of the calibration composition's packing, a property of the packing rather than
     of its few beams: the mean of Z_c over the campaign's seeds at the five copper fractions cu_cal + (-1, -0.5, 0,
     +0.5, +1) vol%. The design is symmetric, so this mean is the least-squares line's value at cu_cal (Z_c is
-    near-linear there: 5.52 / 5.65 / 5.87 at 64 / 65.5 / 67 %). The calibration beams alone (3 seeds) scatter by
-    0.5 % about it, and every other composition's Z then carried that scatter as one step against the calibration
+    near-linear there: 5.52 / 5.65 / 5.87 at 64 / 65.5 / 67 %). The calibration beams alone (3 seeds) were
+    0.6 % below it, and every other composition's Z then carried that offset as one step against the calibration
     composition: E x 1.03 at p = 2 at every held-out composition, which biased the fitted p (bench/results_gap.md)."""
     cu_ref = float(list(ctx.campaign.calibrate_at)[0])
     return float(np.mean([contact_coordination(b["x"], b["r"])
