@@ -626,16 +626,14 @@ def plot_campaign(path, rows, experiment, title, targets=None):
                 ax.errorbar([p[0] for p in pts], [p[1]["mean"] / unit for p in pts],
                             yerr=[p[1]["std"] / unit for p in pts], fmt=marker + "-",
                             capsize=3, label=label)
-    st = [(xi - 0.12, r["static_E_load"]) for xi, r in zip(x, rows) if r.get("static_E_load")]
-    if st:
-        ax1.errorbar([p[0] for p in st], [p[1]["mean"] / 1e9 for p in st],
-                     yerr=[p[1]["std"] / 1e9 for p in st], fmt="o", mfc="none", color="gray",
-                     capsize=3, label="static path, same beams and rollers (uncalibrated)")
-    st = [(xi - 0.12, r["static_strength"]) for xi, r in zip(x, rows) if r.get("static_strength")]
-    if st:
-        ax2.errorbar([p[0] for p in st], [p[1]["mean"] / 1e6 for p in st],
-                     yerr=[p[1]["std"] / 1e6 for p in st], fmt="o", mfc="none", color="gray",
-                     capsize=3, label="static path (sequentially linear), same beams (uncalibrated)")
+    for ax, key, unit, label in ((ax1, "static_E_load", 1e9, "static path, same beams and rollers (uncalibrated)"),
+                                 (ax2, "static_strength", 1e6,
+                                  "static path (sequentially linear), same beams (uncalibrated)")):
+        st = [(xi - 0.12, r[key]) for xi, r in zip(x, rows) if r.get(key)]
+        if st:
+            ax.errorbar([p[0] for p in st], [p[1]["mean"] / unit for p in st],
+                        yerr=[p[1]["std"] / unit for p in st], fmt="o", mfc="none", color="gray",
+                        capsize=3, label=label)
     for key, ax, unit in (("target_E", ax1, 1e9), ("target_strength", ax2, 1e6)):
         if targets.get(key):
             ax.plot([65.5], [targets[key] / unit], "k*", ms=11, label="calibration target")
