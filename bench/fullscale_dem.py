@@ -6,9 +6,14 @@ into bench/fullscale_dem/<cu>_s<seed>/, and the analysis works from that archive
 `tools/bpm collect` (liggghts_bpm.study.collect_runs: the DEM's E by eq. (6), moment zone and strength from each
 curve; the static path's E and strength from the run's result.json) on a copy, mean +- standard deviation per
 composition, the Fig. 4-like plot with DEM and static side by side. Writes bench/fullscale_dem/study/ and prints
-the tables of doc/VERIFICATION.md's full-scale DEM section.
+the tables of doc/VERIFICATION.md's full-scale DEM section: per composition, relative to 65.5 % (what calibration
+at 65.5 % leaves), per run, and the DEM's path to failure against the static path's break sequence (the run's
+static_strength.json).
 
   PYTHONPATH=tools /usr/bin/python3 bench/fullscale_dem.py [--archive /work/fs_study] [--figure PNG]
+
+--reduced: the same for the size-effect comparison at 0.35 x 0.5 x 0.5 (bench/reduced_dem_queue.sh; archive
+bench/reduced_dem/), and the table of reduced / full-scale ratios per composition.
 """
 import argparse
 import json
@@ -16,39 +21,75 @@ import shutil
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from liggghts_bpm import study
 
-HERE = Path(__file__).resolve().parent / "fullscale_dem"
+BENCH = Path(__file__).resolve().parent
+FULL, REDUCED = BENCH / "fullscale_dem", BENCH / "reduced_dem"
 KEEP = ("result.json", "dem/run.json", "dem/curve.txt")
+OPTIONAL = ("static_strength.json",)      # the static path's break sequence (bpm fourpoint since this study)
 
 
-def archive(src):
-    """Copy every finished fourpoint run under src (a result.json beside dem/curve.txt) into the archive."""
+def archive(src, here):
+    """Copy every finished fourpoint run under src (a result.json beside dem/curve.txt) into the archive here."""
     done = []
     for res in sorted(Path(src).glob("*/result.json")):
         run = res.parent
         if not (run / "dem" / "curve.txt").exists():
             continue
-        dst = HERE / run.name
+        dst = here / run.name
         (dst / "dem").mkdir(parents=True, exist_ok=True)
-        for k in KEEP:
+        for k in KEEP + tuple(k for k in OPTIONAL if (run / k).exists()):
             shutil.copy2(run / k, dst / k)
         done.append(run.name)
     return done
+
+
+def failure_paths(here):
+    """DEM against static path to failure, per archived run with a static_strength.json: the first break of
+    each (DEM: the first curve row with a broken bond), the DEM's peak and its broken bonds there, the static
+    load with as many breaks reached under displacement control (the largest F of the record-travel states with
+    at most that many breaks), the static peak and its breaks."""
+    rows = []
+    for run in sorted(p for p in here.iterdir() if (p / "static_strength.json").exists()):
+        r = json.loads((run / "result.json").read_text())
+        seq = json.loads((run / "static_strength.json").read_text())
+        c = np.loadtxt(run / "dem" / "curve.txt")
+        travel, f_lower, broken = c[:, 1], c[:, 3], c[:, 9]
+        i1 = int(np.argmax(broken > 0))
+        n_peak = int(broken[np.argmin(abs(travel - r["d_at_peak"]))])
+        st = seq["states"]
+        reached = [F for F, n, ok in zip(st["F"], st["broken_before"], st["displacement_controlled"])
+                   if ok and n <= n_peak]
+        first = seq["breaks"][0]
+        rows.append(dict(run=run.name, dem_first=(f_lower[i1], travel[i1]), static_first=(first["load"], first["d"]),
+                         dem_peak=(r["F_max"], r["d_at_peak"]), dem_broken_at_peak=n_peak,
+                         static_at_that_count=max(reached), static_peak=(seq["F_max"], seq["d_at_peak"]),
+                         static_broken_at_peak=seq["broken_at_peak"], ratio=r["strength"] / r["static_strength"]))
+    return rows
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--archive", default=None, help="folder of finished `bpm fourpoint` runs to archive first")
     ap.add_argument("--figure", default=None, help="also copy the Fig. 4-like plot here")
+    ap.add_argument("--reduced", action="store_true",
+                    help="the 0.35 x 0.5 x 0.5 archive (bench/reduced_dem/), compared with the full-scale one")
     a = ap.parse_args()
+    here = REDUCED if a.reduced else FULL
+    beam = "0.35 x 0.5 x 0.5 of the Table 1 beam" if a.reduced else "full Table 1 beam"
     if a.archive:
-        print("archived:", ", ".join(archive(a.archive)) or "nothing new")
+        print("archived:", ", ".join(archive(a.archive, here)) or "nothing new")
+    if not here.is_dir():
+        raise SystemExit(f"no archive {here}: run the queue and archive its runs first (--archive OUT)")
     with tempfile.TemporaryDirectory() as tmp:
         tmp_root = str(Path(tmp).resolve())
-        for run in sorted(p for p in HERE.iterdir() if (p / "result.json").exists()):
+        for run in sorted(p for p in here.iterdir() if (p / "result.json").exists()):
             shutil.copytree(run, Path(tmp) / run.name)
-        s = study.collect_runs(tmp_root, HERE / "study")
+        n = sum(1 for _ in Path(tmp).iterdir())
+        s = study.collect_runs(tmp_root, here / "study",
+                               label=f"{beam}, {n} DEM runs of bench/{here.name} (seeds 1-3)")
     for line in study.campaign_table(s):
         print(line)
     print()
@@ -57,11 +98,35 @@ def main():
     print("|---|---|---|---|---|---|---|---|")
 
     def ms(x, unit, nd):
-        return "–" if not x else f"{x['mean'] / unit:.{nd}f} ± {x['std'] / unit:.{nd}f}"
+        if not x:
+            return "–"
+        if x["n"] < 2:          # one seed: no standard deviation
+            return f"{x['mean'] / unit:.{nd}f} (1 seed)"
+        return f"{x['mean'] / unit:.{nd}f} ± {x['std'] / unit:.{nd}f}"
     for r in s["compositions"]:
         print(f"| {r['copper_vol_percent']:g} | {r['runs']} | {ms(r['E_beam'], 1e9, 3)} | {ms(r['E_zone'], 1e9, 3)} | "
               f"{ms(r['strength'], 1e6, 2)} | {ms(r['static_E_load'], 1e9, 3)} | "
               f"{ms(r['static_strength'], 1e6, 2)} | {r['quasi_static']}/{r['runs']} |")
+    # calibration at 65.5 % (linear scaling of E_b and sigma_b, as the paper did) multiplies every composition
+    # alike: what it leaves is each figure relative to 65.5 % (sd by first-order propagation of both means' sd)
+    cal = next((r for r in s["compositions"] if abs(r["copper_vol_percent"] - 65.5) < 1e-6), None)
+    if cal:
+        print()
+        print("| vol% Cu | E/E(65.5 %) DEM | E/E(65.5 %) static | strength/strength(65.5 %) DEM | "
+              "strength/strength(65.5 %) static |")
+        print("|---|---|---|---|---|")
+
+        def rel(x, x0):
+            if not x or not x0 or x["n"] < 2 or x0["n"] < 2:
+                return "–"
+            q = x["mean"] / x0["mean"]
+            sd = q * ((x["std"] / x["mean"]) ** 2 + (x0["std"] / x0["mean"]) ** 2) ** 0.5
+            return f"{q:.3f} ± {sd:.3f}" if x is not x0 else "1"
+        for r in s["compositions"]:
+            print(f"| {r['copper_vol_percent']:g} | {rel(r['E_beam'], cal['E_beam'])} | "
+                  f"{rel(r['static_E_load'], cal['static_E_load'])} | {rel(r['strength'], cal['strength'])} | "
+                  f"{rel(r['static_strength'], cal['static_strength'])} |")
+
     def num(x, unit, nd):
         return "–" if x is None else f"{x / unit:.{nd}f}"
     runs = sorted(s["runs"], key=lambda r: (r["copper_vol_percent"], Path(r["dir"]).parent.name))
@@ -77,11 +142,39 @@ def main():
               f"{'yes' if r['quasi_static'] else 'NO'} |")
     for i in s["incomplete"]:
         print(f"INCOMPLETE {i['dir']}: {i['reason']}")
+    paths = failure_paths(here)
+    if paths:
+        print()
+        print("| run | first break DEM (mN at µm) | static | DEM peak (mN at µm) | DEM broken at its peak | static load "
+              "with as many breaks (mN) | static peak (mN at µm) | static broken at its peak | strength DEM/static |")
+        print("|---|---|---|---|---|---|---|---|---|")
+
+        def fd(x):
+            return f"{x[0] * 1e3:.1f} at {x[1] * 1e6:.1f}"
+        for q in paths:
+            print(f"| {q['run']} | {fd(q['dem_first'])} | {fd(q['static_first'])} | {fd(q['dem_peak'])} | "
+                  f"{q['dem_broken_at_peak']} | {q['static_at_that_count'] * 1e3:.1f} | {fd(q['static_peak'])} | "
+                  f"{q['static_broken_at_peak']} | {q['ratio']:.3f} |")
+    if a.reduced and (FULL / "study" / "campaign.json").exists():
+        full = {r["copper_vol_percent"]: r for r in json.loads((FULL / "study" / "campaign.json").read_text())
+                ["compositions"]}
+        print()
+        print("| vol% Cu | E eq. 6 reduced / full, DEM | static | strength reduced / full, DEM | static |")
+        print("|---|---|---|---|---|")
+
+        def ratio(x, y):
+            return "–" if not x or not y else f"{x['mean'] / y['mean']:.3f}"
+        for r in s["compositions"]:
+            f = full.get(r["copper_vol_percent"])
+            if f:
+                print(f"| {r['copper_vol_percent']:g} | {ratio(r['E_beam'], f['E_beam'])} | "
+                      f"{ratio(r['static_E_load'], f['static_E_load'])} | {ratio(r['strength'], f['strength'])} | "
+                      f"{ratio(r['static_strength'], f['static_strength'])} |")
     if a.figure:
-        shutil.copy2(HERE / "study" / "modulus_strength_vs_copper.png", a.figure)
+        shutil.copy2(here / "study" / "modulus_strength_vs_copper.png", a.figure)
     # the analysis ran on a temporary copy: name the archive's folders instead
-    text = json.dumps(s, indent=2, default=float).replace(tmp_root, str(HERE.relative_to(HERE.parents[1])))
-    (HERE / "study" / "campaign.json").write_text(text + "\n")
+    text = json.dumps(s, indent=2, default=float).replace(tmp_root, str(here.relative_to(here.parents[1])))
+    (here / "study" / "campaign.json").write_text(text + "\n")
 
 
 if __name__ == "__main__":

@@ -104,6 +104,19 @@ def test_calibration_needs_the_calibration_runs(tmp_path, fake_analyse):
         study.collect_runs(tmp_path / "runs", tmp_path / "study", target_E=10e9)
 
 
+def test_generated_beams_group_and_calibrate_by_their_sample(tmp_path, fake_analyse):
+    """A generated beam's own copper fraction is its sample's to within the packing's rounding (65.498 % for
+    sample_65.5 at full scale): the seeds group as one composition, and it is the calibration composition."""
+    make_campaign(tmp_path / "runs")
+    for d, frac in zip(sorted((tmp_path / "runs" / "sample_65.5").iterdir()), (0.65498, 0.655021)):
+        info = json.loads((d / "run.json").read_text())
+        (d / "run.json").write_text(json.dumps(dict(info, copper_vol_fraction=frac)))
+    s = study.collect_runs(tmp_path / "runs", tmp_path / "study", target_E=10e9)
+    assert [r["copper_vol_percent"] for r in s["compositions"]] == [62.0, 65.5]
+    assert s["compositions"][1]["E_beam"]["n"] == 2
+    assert s["calibration"]["factor_E"] == pytest.approx(10 / 8)
+
+
 def test_cli_empty_root_exits_2(tmp_path):
     p = subprocess.run([str(ROOT / "tools" / "bpm"), "collect", str(tmp_path)],
                        capture_output=True, text=True)
@@ -122,21 +135,21 @@ def test_bend_runs_take_their_composition_from_the_beam(tmp_path, monkeypatch):
     run = dict(vars=dict(Eb=6e9, sigma=150e6))
     a = root / "a" / "dem"                      # fourpoint layout, summary one level up
     a.mkdir(parents=True)
-    (root / "a" / "beam.json").write_text(json.dumps(dict(name="sample_64", copper_vol_fraction=0.6401)))
+    (root / "a" / "beam.json").write_text(json.dumps(dict(name="sample_64", copper_vol_fraction=0.6421)))
     b = root / "b"                              # data file with the generator's title line only
     b.mkdir()
-    (b / "beam.data").write_text("copper beam sample_69: 10 particles, 12 bonds, phi_Cu 0.6899, seed 2\n")
+    (b / "beam.data").write_text("copper beam sample_69: 10 particles, 12 bonds, phi_Cu 0.6879, seed 2\n")
     c = root / "c"                              # nothing says the composition
     c.mkdir()
     for d in (a, b, c):
         (d / "run.json").write_text(json.dumps(run))
         (d / "curve.txt").write_text("# stands for a finished run\n")
     s = study.collect_runs(root, tmp_path / "study")
-    assert sorted(r["copper_vol_percent"] for r in s["compositions"]) == [64.01, 68.99]
+    assert sorted(r["copper_vol_percent"] for r in s["compositions"]) == [64.2, 68.8]
     assert [i["dir"] for i in s["incomplete"]] == [str(c)] and "no copper fraction" in s["incomplete"][0]["reason"]
     # and bending.run's own run.json carries it from now on (the summary wins over the title)
-    assert bending.beam_composition(b / "beam.data") == dict(name="sample_69", copper_vol_fraction=0.6899)
-    assert bending.beam_composition(b / "beam.data", root / "a" / "beam.json")["copper_vol_fraction"] == 0.6401
+    assert bending.beam_composition(b / "beam.data") == dict(name="sample_69", copper_vol_fraction=0.6879)
+    assert bending.beam_composition(b / "beam.data", root / "a" / "beam.json")["copper_vol_fraction"] == 0.6421
 
 
 def test_fourpoint_runs_bring_their_static_path(tmp_path, monkeypatch):

@@ -4,6 +4,7 @@ shear, bending and torsion; a simple-cubic lattice beam in four-point
 bending against the lattice's beam theory; the low-rank (Woodbury) bond
 removal against a fresh factorisation; the breakage stresses against the
 C++ kernel (compute bond/musen/local of a LIGGGHTS run)."""
+import json
 import math
 
 import numpy as np
@@ -156,6 +157,12 @@ def test_lattice_beam_first_break_matches_beam_theory():
     assert all(b["z"] == pytest.approx(0.0, abs=1e-12) for b in res["breaks"])
     # supports and load agree (frictionless rollers, statics)
     assert res["steps"][0]["F_support"] == pytest.approx(F1, rel=1e-6)
+    # the path as plain data (the main job's static_strength.json): the same states, breaks and peak
+    seq = json.loads(json.dumps(strength.break_sequence(res)))
+    assert seq["states"]["F"][0] == pytest.approx(F1) and seq["breaks"][0]["bond"] == first["bond"]
+    assert max(seq["states"]["F"]) == pytest.approx(seq["F_max"]) and len(seq["breaks"]) == len(res["breaks"])
+    assert seq["states"]["broken_before"] == [s["broken_before"] for s in res["steps"]]
+    assert seq["states"]["displacement_controlled"][0]
 
 
 def perturbed_lattice(seed=3):

@@ -149,6 +149,7 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
             TABLE1.roller_radius, center=center, load_offset=load_offset)
         if "F_max" not in sla:
             raise ValueError(f"static strength: no critical state found ({sla.get('stop')})")
+        (out / "static_strength.json").write_text(json.dumps(strength.break_sequence(sla)) + "\n")
     else:
         sla = dict(F_max=None, d_at_peak=None, strength=None, broken_at_peak=None)
     seconds["static_strength"] = time.perf_counter() - t1

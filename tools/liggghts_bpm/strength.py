@@ -554,6 +554,24 @@ def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sig
     return out
 
 
+def break_sequence(res):
+    """The SLA's path as plain data (the main job writes it as static_strength.json): per critical state the
+    upper rollers' travel d, the load F and the bonds broken before it; per break the bond, its midpoint, mode,
+    load, travel, zone and face; the peak. Under displacement control only the states at a record travel are
+    reached (a state whose d lies below an earlier one breaks at once): `displacement_controlled` says which."""
+    st = res["steps"]
+    d = np.array([s["d"] for s in st], float)
+    out = {k: res[k] for k in ("F_max", "d_at_peak", "broken_at_peak", "strength", "stop", "L", "a", "b", "h")
+           if k in res}
+    out["states"] = dict(d=d.tolist(), F=[float(s["F"]) for s in st],
+                         broken_before=[int(s["broken_before"]) for s in st],
+                         displacement_controlled=(d >= np.maximum.accumulate(d)).tolist() if len(d) else [])
+    keys = ("bond", "step", "x", "y", "z", "mode", "load", "d", "zone", "face", "sigma", "tau")
+    out["breaks"] = [{k: (v if isinstance(v, (str, int)) else float(v)) for k, v in b.items() if k in keys}
+                     for b in res["breaks"]]
+    return out
+
+
 def crack_summary(breaks):
     """Where a set of breaks lies: fractions in the moment zone, in the lower
     (tension) third, in normal mode; mean x, face height."""

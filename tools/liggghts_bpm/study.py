@@ -497,7 +497,7 @@ def run_composition(run_dir):
 
 
 def collect_runs(root, out=None, target_E=None, target_strength=None, experiment=None,
-                 with_static=False, quasi_static_only=False, log=None):
+                 with_static=False, quasi_static_only=False, log=None, label=None):
     """Analyse every finished run under root (liggghts_bpm.bending.analyse),
     group them by copper fraction and give E (eq. 6), the moment-zone E and
     the flexural strength as mean +- standard deviation over the seeds; with
@@ -511,7 +511,8 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
     brings its static path's E and strength (static_of_fourpoint); with_static
     re-solves the static E of the other runs (static_of_run: its own travel and
     fit, so a figure of another definition: each run's static 'source' says
-    which). Writes campaign.json and
+    which). label: the plot title's description of the runs (default "N runs
+    under ROOT"). Writes campaign.json and
     the Fig. 4-like modulus_strength_vs_copper.png (error bars) in out."""
     from .bending import analyse
     log = log or (lambda m: None)
@@ -537,7 +538,9 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
                                                       "(beam.json) or generator data file says it"))
             continue
         row = dict(dir=str(d), name=info.get("name"),
-                   copper_vol_percent=round(100 * float(info["copper_vol_fraction"]), 3),
+                   # to 0.1 vol%: a generated beam's own fraction (65.498 % of a 65.5 % sample) groups with
+                   # its sample's other seeds and is found as the calibration composition
+                   copper_vol_percent=round(100 * float(info["copper_vol_fraction"]), 1),
                    particles=res["particles"], E_beam=res["E_beam"], E_zone=res["E_zone"],
                    strength=res["strength"], failed=res["failed"], F_max=res["F_max"],
                    quasi_static=res["quasi_static"], broken_bonds=res["broken_bonds"],
@@ -577,7 +580,8 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
     cal = next((r for r in rows if abs(r["copper_vol_percent"] - 65.5) < 1e-6), None)
     if target_E:
         if cal is None:
-            raise ValueError("calibration needs runs at 65.5 vol% Cu")
+            raise ValueError("calibration needs runs at 65.5 vol% Cu (found: "
+                             + ", ".join(f"{r['copper_vol_percent']:g}" for r in rows) + " vol%)")
         if not cal["E_beam"]:
             raise ValueError("no run at 65.5 vol% determined a modulus (no linear range): E_b cannot be "
                              "calibrated")
@@ -600,7 +604,7 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
                           if r["strength"] else None))
     exp = np.loadtxt(experiment, delimiter=",", ndmin=2) if experiment else None
     plot_campaign(out / "modulus_strength_vs_copper.png", rows, exp,
-                  f"{len(runs)} runs under {root}", dict(target_E=target_E,
+                  label or f"{len(runs)} runs under {root}", dict(target_E=target_E,
                                                           target_strength=target_strength))
     (out / "campaign.json").write_text(json.dumps(summary, indent=2, default=float))
     summary["files"] = [str(out / "campaign.json"), str(out / "modulus_strength_vs_copper.png")]
