@@ -70,6 +70,37 @@ def failure_paths(here):
     return rows
 
 
+def size_figure(full, reduced, path):
+    """Fig. 4-like: E (eq. 6) and flexural strength against the copper content, mean +- sd over the seeds, the
+    full-scale DEM and static path beside the 0.35 x 0.5 x 0.5 DEM (the size effect)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.2))
+    series = ((full, "E_beam", "strength", "full Table 1 beam, DEM", dict(fmt="o-", color="C0")),
+              (full, "static_E_load", "static_strength", "full Table 1 beam, static path",
+               dict(fmt="o", mfc="none", color="gray")),
+              (reduced, "E_beam", "strength", "0.35 × 0.5 × 0.5 beam, DEM", dict(fmt="^--", color="C1")))
+    for k, (ax, unit, ylabel) in enumerate(((axes[0], 1e9, "flexural modulus E, eq. (6) (GPa)"),
+                                            (axes[1], 1e6, "flexural strength at the peak load (MPa)"))):
+        for dx, (rows, kE, kS, label, style) in zip((0.0, -0.12, 0.12), series):
+            key = (kE, kS)[k]
+            pts = [(r["copper_vol_percent"] + dx, r[key]) for r in rows if r.get(key)]
+            ax.errorbar([x for x, _ in pts], [v["mean"] / unit for _, v in pts],
+                        yerr=[v["std"] / unit for _, v in pts], capsize=3, label=label, **style)
+        ax.set_xlabel("copper content (vol%)")
+        ax.set_ylabel(ylabel)
+        ax.set_xlim(61, 70)
+        ax.set_ylim(0, 1.15 * ax.get_ylim()[1])
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle("four-point bending of the Table 4 samples, Table 3 bonds (E_PVB 6 GPa, 150 MPa), seeds 1-3: "
+                 "mean ± standard deviation", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--archive", default=None, help="folder of finished `bpm fourpoint` runs to archive first")
@@ -171,7 +202,11 @@ def main():
                       f"{ratio(r['static_E_load'], f['static_E_load'])} | {ratio(r['strength'], f['strength'])} | "
                       f"{ratio(r['static_strength'], f['static_strength'])} |")
     if a.figure:
-        shutil.copy2(here / "study" / "modulus_strength_vs_copper.png", a.figure)
+        reduced = REDUCED / "study" / "campaign.json"
+        if not a.reduced and reduced.exists():
+            size_figure(s["compositions"], json.loads(reduced.read_text())["compositions"], a.figure)
+        else:
+            shutil.copy2(here / "study" / "modulus_strength_vs_copper.png", a.figure)
     # the analysis ran on a temporary copy: name the archive's folders instead
     text = json.dumps(s, indent=2, default=float).replace(tmp_root, str(here.relative_to(here.parents[1])))
     (here / "study" / "campaign.json").write_text(text + "\n")

@@ -102,20 +102,21 @@ def flexural_strength(F_max, L, a, b, h):
     return 3 * F_max * a / (b * h ** 2)
 
 
-def fit_range(F, lo=0.15, hi=0.6, k_peak=None):
+def fit_range(F, lo=0.15, hi=0.6, k_peak=None, k_end=None):
     """Points in the linear part: after the start-up transient (F above lo of
     the pre-failure peak) and before damage (below hi of the peak), up to the
     peak. k_peak: index of the peak (default the largest F; a DEM run passes
     its quasi-static peak, so a dynamic spike at failure does not move the
-    window)."""
+    window). k_end: the last point before the first bond break (a DEM run's
+    curve), so that a break below hi of the peak does not enter the fit."""
     k_peak = int(np.argmax(F)) if k_peak is None else int(k_peak)
     sel = np.zeros(len(F), bool)
-    sel[:k_peak + 1] = True
+    sel[:(k_peak if k_end is None else min(k_peak, int(k_end))) + 1] = True
     peak = F[k_peak]
     return sel & (F >= lo * peak) & (F <= hi * peak)
 
 
-def curve_moduli(c, x_rows, x_rollers, b, h, lo=0.15, hi=0.6, k_peak=None):
+def curve_moduli(c, x_rows, x_rollers, b, h, lo=0.15, hi=0.6, k_peak=None, k_end=None):
     """Moduli from a load-deflection curve c (columns of COLS: droll, F, zl,
     zu, zm, zs1-zs3) by straight-line fits over the linear part (fit_range).
     x_rows: mean x of the particle rows under sup1, sup2, load1, load2;
@@ -130,7 +131,11 @@ def curve_moduli(c, x_rows, x_rollers, b, h, lo=0.15, hi=0.6, k_peak=None):
     d_beam = (c["zl"] - c["zl"][0]) - (c["zu"] - c["zu"][0])
     d_mid = (c["zl"] - c["zl"][0]) - (c["zm"] - c["zm"][0])
     F = c["F"]
-    sel = fit_range(F, lo, hi, k_peak)
+    sel = fit_range(F, lo, hi, k_peak, k_end)
+    fit_past_break = False
+    if k_end is not None and sel.sum() < 4:      # a break before the linear rise: fit up to hi of the peak
+        sel = fit_range(F, lo, hi, k_peak)
+        fit_past_break = bool(np.any(np.nonzero(sel)[0] > k_end))
     linear = True
     if sel.sum() < 4:
         # no linear rise (e.g. a mechanism that carries no load): fit the second half
@@ -148,7 +153,7 @@ def curve_moduli(c, x_rows, x_rollers, b, h, lo=0.15, hi=0.6, k_peak=None):
         E_roller=modulus_from_load_points(slope_roll, 1.0, L_roll, a_roll, b, h),
         E_mid=modulus_from_midspan(slope_mid, 1.0, L_rows, a_rows, b, h),
         E_zone=modulus_from_moment_zone(slope_zone, 1.0, a_rows, xr["load2"] - xr["load1"], b, h),
-        sel=sel, linear=linear, d_beam=d_beam, slope_beam=slope_beam,
+        sel=sel, linear=linear, fit_past_break=fit_past_break, d_beam=d_beam, slope_beam=slope_beam,
         L_roll=L_roll, a_roll=a_roll)
 
 

@@ -397,6 +397,14 @@ def run_section(info):
     return section_record((info["b"], info["h"]), nominal)
 
 
+def last_intact_row(broken):
+    """The last curve row before the broken-bond count first rises (None: no bond breaks): the elastic fit
+    ends there, since a break below 60 % of the peak load would otherwise lower the modulus."""
+    broken = np.asarray(broken)
+    rise = np.nonzero(broken > broken[0])[0]
+    return int(rise[0]) - 1 if len(rise) else None
+
+
 def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     info, c = load(run_dir)
     xr = info["x_rows"]
@@ -405,8 +413,9 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     b, h = sec["b"], sec["h"]
     # the quasi-static peak (rollers balanced), not a dynamic spike at failure
     k_qs, F_qs = quasi_static_peak(c)
+    k_intact = last_intact_row(c["broken"])
     m = curve_moduli(c, xr, dict(sup1=v["xl1"], sup2=v["xl2"], load1=v["xu1"], load2=v["xu2"]),
-                     b, h, lo, hi, k_peak=k_qs)
+                     b, h, lo, hi, k_peak=k_qs, k_end=k_intact)
     sel, linear, d_beam, slope_beam = m["sel"], m["linear"], m["d_beam"], m["slope_beam"]
     L_roll, a_roll = m["L_roll"], m["a_roll"]
     F = c["F"]
@@ -422,6 +431,7 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     broke = c["broken"][-1] > 0 and F[-1] < 0.7 * F_max
     res = dict(
         E_beam=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
+        fit_past_first_break=m["fit_past_break"],
         F_max=F_max, F_max_raw=float(F.max()), d_at_peak=float(c["droll"][k_peak]),
         peak_balanced=k_qs is not None, failed=bool(broke),
         strength=flexural_strength(F_max, L_roll, a_roll, b, h) if broke else None,
