@@ -46,13 +46,27 @@ def archive(src, here):
     return done
 
 
+def recorded_run(run):
+    """A run kept as its result.json alone (no curve: made before the archive, see its recorded.txt) as a
+    collect_runs record: the figures `bpm fourpoint` printed for it, DEM and static path."""
+    r = json.loads((run / "result.json").read_text())
+    return dict(dir=str(run), name=r["sample"], copper_vol_percent=round(100 * r["copper_vol_fraction"], 1),
+                particles=r["particles"], E_beam=r["E_eq6"], E_zone=r["E_zone"], strength=r["strength"],
+                failed=r["failed"], F_max=r["F_max"], quasi_static=r["quasi_static"],
+                broken_bonds=r["broken_bonds"], linear_range_found=True, recorded=True,
+                static=dict(E_load=r["static_E_eq6"], E_zone=r["static_E_zone"], strength=r["static_strength"],
+                            F_max=r["static_F_max"], source="bpm fourpoint result.json",
+                            file=str(run / "result.json")))
+
+
 def failure_paths(here):
     """DEM against static path to failure, per archived run with a static_strength.json: the first break of
     each (DEM: the first curve row with a broken bond), the DEM's peak and its broken bonds there, the static
     load with as many breaks reached under displacement control (the largest F of the record-travel states with
     at most that many breaks), the static peak and its breaks."""
     rows = []
-    for run in sorted(p for p in here.iterdir() if (p / "static_strength.json").exists()):
+    for run in sorted(p for p in here.iterdir()
+                      if (p / "static_strength.json").exists() and (p / "dem" / "curve.txt").exists()):
         r = json.loads((run / "result.json").read_text())
         seq = json.loads((run / "static_strength.json").read_text())
         c = np.loadtxt(run / "dem" / "curve.txt")
@@ -116,11 +130,18 @@ def main():
         raise SystemExit(f"no archive {here}: run the queue and archive its runs first (--archive OUT)")
     with tempfile.TemporaryDirectory() as tmp:
         tmp_root = str(Path(tmp).resolve())
-        for run in sorted(p for p in here.iterdir() if (p / "result.json").exists()):
+        for run in sorted(p for p in here.iterdir() if (p / "dem" / "curve.txt").exists()):
             shutil.copytree(run, Path(tmp) / run.name)
         n = sum(1 for _ in Path(tmp).iterdir())
         s = study.collect_runs(tmp_root, here / "study",
                                label=f"{beam}, {n} DEM runs of bench/{here.name} (seeds 1-3)")
+    recorded = [recorded_run(p) for p in sorted(here.iterdir())
+                if (p / "result.json").exists() and not (p / "dem" / "curve.txt").exists()]
+    if recorded:        # into the means and the plot beside the runs analysed from their curves
+        s["runs"] += recorded
+        s["compositions"] = study.composition_rows(s["runs"])
+        study.plot_campaign(here / "study" / "modulus_strength_vs_copper.png", s["compositions"], None,
+                            f"{beam}, {len(s['runs'])} DEM runs of bench/{here.name} (seeds 1-3)")
     for line in study.campaign_table(s):
         print(line)
     print()
@@ -160,14 +181,16 @@ def main():
 
     def num(x, unit, nd):
         return "–" if x is None else f"{x / unit:.{nd}f}"
-    runs = sorted(s["runs"], key=lambda r: (r["copper_vol_percent"], Path(r["dir"]).parent.name))
+    runs = sorted(s["runs"], key=lambda r: (r["copper_vol_percent"], Path(r["dir"]).parent.name
+                                            if not r.get("recorded") else Path(r["dir"]).name))
     print()
     print("| run | particles | E eq. 6 (GPa) | E zone (GPa) | peak (mN) | strength (MPa) | static E (GPa) | "
           "static strength (MPa) | quasi-static |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in runs:
         st = r.get("static") or {}
-        print(f"| {Path(r['dir']).parent.name} | {r['particles']} | {num(r['E_beam'], 1e9, 3)} | "
+        name = Path(r["dir"]).name + " (result.json only)" if r.get("recorded") else Path(r["dir"]).parent.name
+        print(f"| {name} | {r['particles']} | {num(r['E_beam'], 1e9, 3)} | "
               f"{num(r['E_zone'], 1e9, 3)} | {num(r['F_max'], 1e-3, 2)} | {num(r['strength'], 1e6, 2)} | "
               f"{num(st.get('E_load'), 1e9, 3)} | {num(st.get('strength'), 1e6, 2)} | "
               f"{'yes' if r['quasi_static'] else 'NO'} |")

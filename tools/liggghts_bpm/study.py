@@ -560,21 +560,7 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
     used = [r for r in runs if r["quasi_static"] or not quasi_static_only]
     if not used:
         raise ValueError(f"no quasi-static run under {root} (of {len(runs)} finished)")
-    rows = []
-    for c in sorted({r["copper_vol_percent"] for r in used}):
-        mine = [r for r in used if r["copper_vol_percent"] == c]
-        rows.append(dict(copper_vol_percent=c, runs=len(mine),
-                         quasi_static=sum(r["quasi_static"] for r in mine),
-                         failed=sum(r["failed"] for r in mine),
-                         particles=mean_std([r["particles"] for r in mine]),
-                         E_beam=mean_std([r["E_beam"] for r in mine]),
-                         E_zone=mean_std([r["E_zone"] for r in mine]),
-                         strength=mean_std([r["strength"] for r in mine]),
-                         static_E_load=mean_std([r["static"]["E_load"] for r in mine
-                                                 if r.get("static")]),
-                         static_strength=mean_std([r["static"].get("strength") for r in mine
-                                                   if r.get("static")]),
-                         static_sources=sorted({r["static"]["source"] for r in mine if r.get("static")})))
+    rows = composition_rows(used)
     summary = dict(root=str(root), runs=runs, incomplete=incomplete, compositions=rows,
                    quasi_static_only=quasi_static_only)
     cal = next((r for r in rows if abs(r["copper_vol_percent"] - 65.5) < 1e-6), None)
@@ -609,6 +595,27 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
     (out / "campaign.json").write_text(json.dumps(summary, indent=2, default=float))
     summary["files"] = [str(out / "campaign.json"), str(out / "modulus_strength_vs_copper.png")]
     return summary
+
+
+def composition_rows(runs):
+    """The runs (collect_runs' per-run records) grouped by composition: counts, and mean +- sample standard
+    deviation of particles, E (eq. 6, moment zone), strength and the static path's E and strength."""
+    rows = []
+    for c in sorted({r["copper_vol_percent"] for r in runs}):
+        mine = [r for r in runs if r["copper_vol_percent"] == c]
+        rows.append(dict(copper_vol_percent=c, runs=len(mine),
+                         quasi_static=sum(r["quasi_static"] for r in mine),
+                         failed=sum(r["failed"] for r in mine),
+                         particles=mean_std([r["particles"] for r in mine]),
+                         E_beam=mean_std([r["E_beam"] for r in mine]),
+                         E_zone=mean_std([r["E_zone"] for r in mine]),
+                         strength=mean_std([r["strength"] for r in mine]),
+                         static_E_load=mean_std([r["static"]["E_load"] for r in mine
+                                                 if r.get("static")]),
+                         static_strength=mean_std([r["static"].get("strength") for r in mine
+                                                   if r.get("static")]),
+                         static_sources=sorted({r["static"]["source"] for r in mine if r.get("static")})))
+    return rows
 
 
 def plot_campaign(path, rows, experiment, title, targets=None):
