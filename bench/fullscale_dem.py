@@ -54,9 +54,7 @@ def recorded_run(run):
                 particles=r["particles"], E_beam=r["E_eq6"], E_zone=r["E_zone"], strength=r["strength"],
                 failed=r["failed"], F_max=r["F_max"], quasi_static=r["quasi_static"],
                 broken_bonds=r["broken_bonds"], linear_range_found=True, recorded=True,
-                static=dict(E_load=r["static_E_eq6"], E_zone=r["static_E_zone"], strength=r["static_strength"],
-                            F_max=r["static_F_max"], source="bpm fourpoint result.json",
-                            file=str(run / "result.json")))
+                static=study.static_of_fourpoint(run / "dem", r["particles"]))
 
 
 def failure_paths(here):
@@ -80,7 +78,8 @@ def failure_paths(here):
         rows.append(dict(run=run.name, dem_first=(f_lower[i1], travel[i1]), static_first=(first["load"], first["d"]),
                          dem_peak=(r["F_max"], r["d_at_peak"]), dem_broken_at_peak=n_peak,
                          static_at_that_count=max(reached), static_peak=(seq["F_max"], seq["d_at_peak"]),
-                         static_broken_at_peak=seq["broken_at_peak"], ratio=r["strength"] / r["static_strength"]))
+                         static_broken_at_peak=seq["broken_at_peak"],
+                         ratio=r["strength"] / seq["strength"] if r["strength"] else None))
     return rows
 
 
@@ -206,9 +205,10 @@ def main():
         def fd(x):
             return f"{x[0] * 1e3:.1f} at {x[1] * 1e6:.1f}"
         for q in paths:
+            ratio_text = "– (no failure)" if q["ratio"] is None else f"{q['ratio']:.3f}"
             print(f"| {q['run']} | {fd(q['dem_first'])} | {fd(q['static_first'])} | {fd(q['dem_peak'])} | "
                   f"{q['dem_broken_at_peak']} | {q['static_at_that_count'] * 1e3:.1f} | {fd(q['static_peak'])} | "
-                  f"{q['static_broken_at_peak']} | {q['ratio']:.3f} |")
+                  f"{q['static_broken_at_peak']} | {ratio_text} |")
     if a.reduced and (FULL / "study" / "campaign.json").exists():
         full = {r["copper_vol_percent"]: r for r in json.loads((FULL / "study" / "campaign.json").read_text())
                 ["compositions"]}

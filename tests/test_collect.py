@@ -176,6 +176,13 @@ def test_fourpoint_runs_bring_their_static_path(tmp_path, monkeypatch):
     assert row["static_strength"]["std"] == pytest.approx(np.std([42e6, 46e6], ddof=1))
     assert [r["static"] for r in s["runs"] if "other" in r["dir"]] == [None]
     assert row["static_sources"] == ["bpm fourpoint result.json"]
+    # the static path's own record (static_strength.json: a later re-solve) gives the strength where there is one
+    (root / "s1" / "static_strength.json").write_text(json.dumps(dict(strength=50e6, F_max=2e-3)))
+    again = study.collect_runs(root, tmp_path / "study3")
+    assert again["compositions"][0]["static_strength"]["mean"] == pytest.approx(48e6)
+    (root / "s1" / "static_strength.json").write_text("{")                      # unreadable: result.json's
+    assert study.collect_runs(root, tmp_path / "study4")["compositions"][0]["static_strength"]["mean"] == \
+        pytest.approx(44e6)
     (root / "s2" / "result.json").write_text('{"particles": 10, "static_E')      # half written: skipped
     assert study.collect_runs(root, tmp_path / "study2")["compositions"][0]["static_E_load"]["n"] == 1
     assert "static strength" in study.campaign_table(s)[0]

@@ -337,3 +337,26 @@ def test_cli_static_strength(tmp_path):
     assert p.returncode == 0 and "100 % in the constant-moment zone" in p.stdout, p.stdout
     p = subprocess.run(args + ["--quiet"], capture_output=True, text=True)
     assert p.returncode == 0 and p.stdout == "" and p.stderr == ""
+
+
+def test_stop_rules_displacement_control_and_critical_load():
+    """The SLA stops when the load the beam carries under displacement control falls below drop_fraction of
+    the peak: a state whose critical travel d lies below the largest one so far breaks at once there, carrying
+    F d_record/d. A low critical load alone (one stressed bond) is not failure: on this perturbed lattice the
+    critical-load rule (the gap simulator's) stops at the second state, at 0.47 of the peak, while the beam
+    still carries more than 0.6 of it; the displacement rule goes on, through the same states, until it does
+    not."""
+    x, r, bonds = perturbed_lattice()
+    runs = {rule: strength.bending_strength(x, r, bonds, E, NU, DB, 0.1 * SN, 0.1 * SN, 24 * A_LAT,
+                                            roller_radius=60e-6, stop_rule=rule)
+            for rule in strength.STOP_RULES}
+    crit, disp = runs["critical"]["steps"], runs["displacement"]["steps"]
+    assert len(disp) > len(crit) >= 2
+    assert [s["F"] for s in disp[:len(crit)]] == pytest.approx([s["F"] for s in crit], rel=1e-12)
+    for steps, load in ((crit, lambda F, d, rec: F), (disp, lambda F, d, rec: F * rec / d)):
+        F, d = np.array([s["F"] for s in steps]), np.array([s["d"] for s in steps])
+        peak, rec = np.maximum.accumulate(F), np.maximum.accumulate(d)
+        carried = load(F, d, rec)
+        assert np.all(carried[:-1] >= 0.6 * peak[:-1]) and carried[-1] < 0.6 * peak[-1]
+    with pytest.raises(ValueError, match="stop_rule"):
+        strength.bending_strength(x, r, bonds, E, NU, DB, SN, SN, 24 * A_LAT, stop_rule="load")

@@ -452,8 +452,8 @@ def build_parser():
     p.add_argument("--strength", action="store_true",
                    help="strength by the sequentially linear analysis (liggghts_bpm.strength): "
                         "break the most critical bond (the DEM's criterion, --bond's sigma_n, "
-                        "sigma_t) at its critical load, re-solve, until the load drops below "
-                        "--drop-fraction of the peak")
+                        "sigma_t) at its critical load, re-solve, until the load carried at the largest "
+                        "travel so far drops below --drop-fraction of the peak")
     p.add_argument("--drop-fraction", type=float, default=0.6,
                    help="--strength: stop when the critical load falls below this fraction of "
                         "the peak")

@@ -20,8 +20,13 @@ Cu-Cu contacts). One SLA step:
    slightly non-linear in d);
 4. record (d, load, deflections) and remove that bond -- and every other
    bond within `tie_tol` of the same ratio (symmetric lattices) -- and repeat
-   until the critical load drops below `drop_fraction` of the peak, or a
-   bond-count / travel limit.
+   until the load the network carries under displacement control drops below
+   `drop_fraction` of the peak, or a bond-count / travel limit. That load is
+   the state's secant at the largest travel reached so far, F d_record/d: a
+   state whose critical d lies below d_record breaks at once at d_record (a
+   low critical load alone, one stressed bond at a crack tip, is not failure).
+   stop_rule "critical" stops on the critical load itself instead (the gap
+   simulator's networks, whose linear contacts carry load across a crack).
 
 The envelope of the critical states is the SLA's load-deflection curve
 (it may snap back: d can decrease from one step to the next, where a
@@ -409,8 +414,11 @@ def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40, bisect_tol=1e-6):
     raise RuntimeError(f"critical load not found (ratio {r_b:.9f} after {maxit} iterations)")
 
 
+STOP_RULES = ("displacement", "critical")
+
+
 def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma_n, sigma_t,
-                        d_start, drop_fraction=0.6, max_breaks=None, max_travel=None,
+                        d_start, drop_fraction=0.6, stop_rule="displacement", max_breaks=None, max_travel=None,
                         tie_tol=1e-6, tol=1e-9, progress=None):
     """The SLA loop (module docstring) on a loading (solve(d) -> dict(u, F,
     ...), remove(k)). Returns dict(steps: one record per critical state,
@@ -424,6 +432,8 @@ def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma
         raise ValueError("breakable bonds need positive bond radius, sigma_n and sigma_t")
     if not 0 < drop_fraction < 1:
         raise ValueError(f"drop_fraction {drop_fraction} must lie in (0, 1)")
+    if stop_rule not in STOP_RULES:
+        raise ValueError(f"stop_rule {stop_rule!r}: one of {', '.join(STOP_RULES)}")
     if max_breaks is not None and max_breaks < 1:
         raise ValueError(f"max_breaks {max_breaks} must be at least 1")
     idx = np.where(breakable)[0]
@@ -441,7 +451,7 @@ def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma
         state.update(sigma=sig, tau=tau, normal=normal)
         return np.where(intact, rat, 0.0)
 
-    steps, breaks, peak, d = [], [], 0.0, d_start
+    steps, breaks, peak, d, d_record = [], [], 0.0, d_start, 0.0
     stop = "bond limit"
     t0 = time.perf_counter()
     while len(breaks) < max_breaks:
@@ -455,12 +465,15 @@ def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma
             break
         F = sol["F"]
         peak = max(peak, F)
+        d_record = max(d_record, d)
+        carried = F * d_record / d          # displacement control: this state's load at the largest travel yet
         crit = np.where(intact & (rat >= rat.max() * (1.0 - tie_tol)))[0]
         rec = {k: v for k, v in sol.items() if k != "u"}
-        rec.update(d=d, broken_before=len(breaks), breaking=[int(idx[k]) for k in crit])
+        rec.update(d=d, broken_before=len(breaks), breaking=[int(idx[k]) for k in crit], carried=carried)
         steps.append(rec)
-        if F < drop_fraction * peak:
-            stop = f"load below {drop_fraction:g} of the peak"
+        if (carried if stop_rule == "displacement" else F) < drop_fraction * peak:
+            stop = (f"load at the largest travel below {drop_fraction:g} of the peak" if stop_rule == "displacement"
+                    else f"critical load below {drop_fraction:g} of the peak")
             rec["breaking"] = []
             break
         if max_travel is not None and d > max_travel:
@@ -488,7 +501,7 @@ def bond_network(x, r, bonds, E, nu, Db, length_mode="surface"):
 
 def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sigma_n, sigma_t,
                                 span, roller_radius=TABLE1.roller_radius, load_offset=None,
-                                center=None, drop_fraction=0.6, max_breaks=None,
+                                center=None, drop_fraction=0.6, stop_rule="displacement", max_breaks=None,
                                 max_travel=None, tie_tol=1e-6, tol=1e-9, hertz_c=None,
                                 residual=1e-6, anchor_travel=None, progress=None):
     """Four-point bending to failure by the SLA on the DEM's rollers.
@@ -522,7 +535,7 @@ def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sig
     setup = time.perf_counter() - t0
     res = sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma_n,
                               sigma_t, d_start=1e-3 * span, drop_fraction=drop_fraction,
-                              max_breaks=max_breaks, max_travel=max_travel, tie_tol=tie_tol,
+                              stop_rule=stop_rule, max_breaks=max_breaks, max_travel=max_travel, tie_tol=tie_tol,
                               tol=tol, progress=progress)
     geo = loading.geo
     xr = {k: geo[k]["x"] for k in loading.names}
@@ -597,7 +610,12 @@ def bending_strength(x, r, bonds, E, nu, Db, sigma_n, sigma_t, span, length_mode
 def network_strength(net, sigma_n, sigma_t, span, roller_radius, **kw):
     """sequentially_linear_bending of a gap-simulator Network (duck-typed:
     x, r, bonds, E, nu, D per bond, extra_pairs/extra_blocks the
-    non-breakable contacts); sigma_n, sigma_t scalars or per bond."""
+    non-breakable contacts); sigma_n, sigma_t scalars or per bond. Stops on
+    the critical load (stop_rule "critical") unless told otherwise: the
+    linear contacts go on carrying load across a crack, so the load at the
+    largest travel need not fall and the displacement rule runs on through
+    most of the bonds."""
+    kw.setdefault("stop_rule", "critical")
     M = len(net.bonds)
     blocks, Rb = bond_network(net.x, net.r, net.bonds, net.E, net.nu, net.D)
     pairs, allb = net.bonds, blocks

@@ -461,7 +461,9 @@ def static_of_run(run_dir, info):
 
 def static_of_fourpoint(run_dir, particles=None):
     """The static path's figures that `bpm fourpoint` solved on the same beam (OUT/result.json beside its DEM run
-    OUT/dem): E by eq. (6), moment zone, and the strength of the sequentially linear analysis; None elsewhere."""
+    OUT/dem): E by eq. (6), moment zone, and the strength of the sequentially linear analysis, taken from the
+    analysis' own record OUT/static_strength.json where there is one (a re-solve replaces it there); None
+    elsewhere."""
     res = Path(run_dir).parent / "result.json"
     if not res.exists():
         return None
@@ -471,8 +473,16 @@ def static_of_fourpoint(run_dir, particles=None):
         return None
     if r.get("static_E_eq6") is None or (particles is not None and r.get("particles") != particles):
         return None
-    return dict(E_load=r["static_E_eq6"], E_zone=r.get("static_E_zone"), strength=r.get("static_strength"),
-                F_max=r.get("static_F_max"), source="bpm fourpoint result.json", file=str(res))
+    out = dict(E_load=r["static_E_eq6"], E_zone=r.get("static_E_zone"), strength=r.get("static_strength"),
+               F_max=r.get("static_F_max"), source="bpm fourpoint result.json", file=str(res))
+    seq = res.parent / "static_strength.json"      # the static path's own record (strength.break_sequence)
+    if seq.exists():
+        try:
+            s = json.loads(seq.read_text())
+            out.update(strength=s["strength"], F_max=s["F_max"], strength_file=str(seq))
+        except (OSError, ValueError, KeyError):
+            pass
+    return out
 
 
 def mean_std(values):
