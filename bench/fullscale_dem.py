@@ -40,8 +40,8 @@ def archive(src, here):
             continue
         dst = here / run.name
         (dst / "dem").mkdir(parents=True, exist_ok=True)
-        for k in KEEP + tuple(k for k in OPTIONAL if (run / k).exists()):
-            shutil.copy2(run / k, dst / k)
+        for k in KEEP + tuple(k for k in OPTIONAL if (run / k).exists() and not (dst / k).exists()):
+            shutil.copy2(run / k, dst / k)          # an archived static_strength.json may be a later re-solve
         done.append(run.name)
     return done
 
