@@ -466,7 +466,8 @@ def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma
         F = sol["F"]
         peak = max(peak, F)
         d_record = max(d_record, d)
-        carried = F * d_record / d          # displacement control: this state's load at the largest travel yet
+        # displacement control: this state's load at the largest travel yet (a state at d = 0: its own load)
+        carried = F * d_record / d if d > 0 else F
         crit = np.where(intact & (rat >= rat.max() * (1.0 - tie_tol)))[0]
         rec = {k: v for k, v in sol.items() if k != "u"}
         rec.update(d=d, broken_before=len(breaks), breaking=[int(idx[k]) for k in crit], carried=carried)
