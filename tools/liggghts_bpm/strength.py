@@ -414,7 +414,7 @@ def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40, bisect_tol=1e-6):
     raise RuntimeError(f"critical load not found (ratio {r_b:.9f} after {maxit} iterations)")
 
 
-STOP_RULES = ("displacement", "critical")
+STOP_RULES = {"displacement": "load at the largest travel", "critical": "critical load"}   # what falls
 
 
 def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma_n, sigma_t,
@@ -472,9 +472,8 @@ def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma
         rec = {k: v for k, v in sol.items() if k != "u"}
         rec.update(d=d, broken_before=len(breaks), breaking=[int(idx[k]) for k in crit], carried=carried)
         steps.append(rec)
-        if (carried if stop_rule == "displacement" else F) < drop_fraction * peak:
-            stop = (f"load at the largest travel below {drop_fraction:g} of the peak" if stop_rule == "displacement"
-                    else f"critical load below {drop_fraction:g} of the peak")
+        if {"displacement": carried, "critical": F}[stop_rule] < drop_fraction * peak:
+            stop = f"{STOP_RULES[stop_rule]} below {drop_fraction:g} of the peak"
             rec["breaking"] = []
             break
         if max_travel is not None and d > max_travel:
