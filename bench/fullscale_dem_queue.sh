@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 out=${1:-out/fullscale_dem}
 mkdir -p "$out"
 echo 19 > /proc/self/autogroup 2>/dev/null || true
-for run in 65.5:3 62:1 69:1 62:2 69:2 62:3 69:3 64:1 67:1 64:2 67:2 64:3 67:3 65.5:1 65.5:2; do
+for run in 65.5:3 62:1 69:1 62:2 69:2 62:3 64:1 67:1 64:2 67:2 69:3 67:3 64:3 65.5:1 65.5:2; do
   cu=${run%%:*}; seed=${run##*:}; name=${cu}_s${seed}
   # done: a run that failed (one whose load did not drop within its travel is run again)
   grep -qs '"failed": true' bench/fullscale_dem/$name/result.json && continue
