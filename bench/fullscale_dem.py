@@ -39,9 +39,13 @@ def archive(src, here):
         if not (run / "dem" / "curve.txt").exists():
             continue
         dst = here / run.name
+        # the same run archived before: its archived static_strength.json may be a later re-solve, kept;
+        # a new run (a rerun) replaces everything
+        same_run = (dst / "result.json").exists() and \
+            (dst / "result.json").read_bytes() == (run / "result.json").read_bytes()
         (dst / "dem").mkdir(parents=True, exist_ok=True)
-        for k in KEEP + tuple(k for k in OPTIONAL if (run / k).exists() and not (dst / k).exists()):
-            shutil.copy2(run / k, dst / k)          # an archived static_strength.json may be a later re-solve
+        for k in KEEP + tuple(k for k in OPTIONAL if (run / k).exists() and not (same_run and (dst / k).exists())):
+            shutil.copy2(run / k, dst / k)
         done.append(run.name)
     return done
 

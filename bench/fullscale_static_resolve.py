@@ -16,9 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from liggghts_bpm import bending, generator, strength
+from liggghts_bpm import bending, mainjob, strength
 from liggghts_bpm.io import read_data
-from liggghts_bpm.params import TABLE1, TABLE3
+from liggghts_bpm.params import TABLE3
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
@@ -30,11 +30,7 @@ def beam_of(run, scale, beams, tmp):
     if beams and (Path(beams) / run.name / "beam.data").exists():
         return Path(beams) / run.name / "beam.data", Path(beams) / run.name / "beam.json"
     cu, seed = re.fullmatch(r"([0-9.]+)_s([0-9]+)", run.name).groups()
-    params = generator.load_params(ROOT / "inputs" / f"sample_{cu}.json")
-    params.setdefault("generator", {})["flat_faces"] = True
-    beam = generator.generate(params, seed=int(seed), scale=scale)
-    data, summary = Path(tmp) / "beam.data", Path(tmp) / "beam.json"
-    generator.write_outputs(beam, data, summary)
+    _, data, summary = mainjob.make_beam(ROOT / "inputs" / f"sample_{cu}.json", int(seed), scale, tmp)
     return data, summary
 
 
@@ -48,11 +44,8 @@ def resolve(run, scale, beams=None):
                              f"{result['particles']}: not the run's beam")
         _, center, load_offset, g = bending.resolve_setup(dat, summary=str(summary))
         span = json.loads(Path(summary).read_text())["bending_geometry"]["support_span"]
-    b = TABLE3
     t0 = time.perf_counter()
-    sla = strength.bending_strength(dat["positions"], dat["radii"], dat["bonds"], b.E_b, b.nu_b, b.D_b,
-                                    b.sigma_n, b.sigma_t, span, roller_radius=g.roller_radius or TABLE1.roller_radius,
-                                    center=center, load_offset=load_offset)
+    sla = mainjob.static_strength(dat, span, center, load_offset, g.roller_radius, TABLE3)
     seq = strength.break_sequence(sla)
     old_file = run / "static_strength.json"
     old = json.loads(old_file.read_text()) if old_file.exists() else None

@@ -455,8 +455,8 @@ def build_parser():
                         "sigma_t) at its critical load, re-solve, until the load carried at the largest "
                         "travel so far drops below --drop-fraction of the peak")
     p.add_argument("--drop-fraction", type=float, default=0.6,
-                   help="--strength: stop when the critical load falls below this fraction of "
-                        "the peak")
+                   help="--strength: stop when the load carried at the largest travel so far falls "
+                        "below this fraction of the peak")
     p.add_argument("--max-breaks", type=int, default=None,
                    help="--strength: stop after this many broken bonds (default: no limit)")
     p.add_argument("--travel", type=float, default=None,

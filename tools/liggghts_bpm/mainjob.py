@@ -113,6 +113,26 @@ def dem_travel(static_peak_travel, factor=TRAVEL_FACTOR):
     return factor * static_peak_travel
 
 
+def make_beam(params_path, seed, scale, out, log=None):
+    """The main job's beam: the Table 4 sample `params_path` at `scale` (3 factors) of Table 1, flat faces,
+    bonded, written as out/beam.data and out/beam.json. Returns (beam, data path, summary path)."""
+    sample = generator.load_params(params_path)
+    sample.setdefault("generator", {})["flat_faces"] = True
+    beam = generator.generate(sample, seed=seed, scale=scale, log=log)
+    data, summary = Path(out) / "beam.data", Path(out) / "beam.json"
+    generator.write_outputs(beam, data, summary)
+    return beam, data, summary
+
+
+def static_strength(dat, span, center, load_offset, roller_radius, bond):
+    """The static path's strength on the beam `dat` (read_data) under the DEM's rollers (bending.resolve_setup's
+    center, load offset and roller radius; None: Table 1's): strength.bending_strength with the bond law `bond`."""
+    return strength.bending_strength(
+        dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b, bond.D_b, bond.sigma_n,
+        bond.sigma_t, span, roller_radius=roller_radius or TABLE1.roller_radius, center=center,
+        load_offset=load_offset)
+
+
 def run(o: FourPointOptions, log=None) -> FourPointResult:
     if log is None:
         log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
@@ -122,15 +142,10 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     out.mkdir(parents=True, exist_ok=True)
 
     # 1. beam: Table 4 sample at the reduced scale, flat faces, bonded
-    params = generator.load_params(o.params)
-    params.setdefault("generator", {})["flat_faces"] = True
     scale = tuple(o.scale) if hasattr(o.scale, "__len__") else (float(o.scale),) * 3
     log(f"fourpoint: generating {Path(o.params).name} at scale {' x '.join(map(str, scale))}"
         f" of Table 1, flat faces")
-    beam = generator.generate(params, seed=o.seed, scale=scale,
-                              log=None if o.quiet else log)
-    data, summary = out / "beam.data", out / "beam.json"
-    generator.write_outputs(beam, data, summary)
+    beam, data, summary = make_beam(o.params, o.seed, scale, out, log=None if o.quiet else log)
     s = beam["summary"]
     seconds["generate"] = time.perf_counter() - t0
 
@@ -143,10 +158,7 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     _, center, load_offset, g = bending.resolve_setup(dat, summary=str(summary))
     bond = o.bond
     if o.static_strength:
-        sla = strength.bending_strength(
-            dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b, bond.D_b,
-            bond.sigma_n, bond.sigma_t, span, roller_radius=g.roller_radius or
-            TABLE1.roller_radius, center=center, load_offset=load_offset)
+        sla = static_strength(dat, span, center, load_offset, g.roller_radius, bond)
         if "F_max" not in sla:
             raise ValueError(f"static strength: no critical state found ({sla.get('stop')})")
         (out / "static_strength.json").write_text(json.dumps(strength.break_sequence(sla)) + "\n")
