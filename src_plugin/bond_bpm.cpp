@@ -359,6 +359,16 @@ void BondBPM::init_bond(const LocalBond &b, double *hist)
                   "D_b = %g larger than both particles (d = %g, %g): in 'length "
                   "surface' the bond length sqrt(r^2 - R_b^2) would be undefined",
                   law().name,atom->tag[b.i],atom->tag[b.j],b.type,D,2.0*ri,2.0*rj);
+  const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
+  for (int a = 0; a < 3; a++)
+    if (periodic[a] && fabs(d[a]) > image_reach(a))
+      bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d at its first use: its centre "
+                    "distance along %c (%g, nearest image) is within %g %% of half the "
+                    "periodic box length %g (limit %g): the bond's length is ambiguous in "
+                    "this box; enlarge the box along %c to more than %g",law().name,
+                    atom->tag[b.i],atom->tag[b.j],"xyz"[a],fabs(d[a]),100.0*IMAGE_MARGIN,
+                    domain->prd[a],image_reach(a),"xyz"[a],
+                    2.0*fabs(d[a])/(1.0 - IMAGE_MARGIN));
   const double L0 = init_row(hist,d,ri,rj,b.type);
   const double center = sqrt(d[0]*d[0] + d[1]*d[1] + d[2]*d[2]);
   if (!(L0 > 0.0)) {
@@ -588,11 +598,11 @@ void BondBPM::check_radii()
   }
 }
 
-/* a bond not used yet takes the nearest image of its partner; in a periodic
-   box that is the bond only if the bond is shorter than half the box: the
-   unwrapped coordinates (x + image * box length) of both atoms must give the
-   same vector. Checked for bonds read in (data file, create by commands);
-   bonds made by fix bond/create/musen join the nearest image by design */
+/* a bond takes the nearest image of its partner, as stock bond styles do;
+   init_bond() refuses one whose length is ambiguous in the box. Bonds read
+   in (data file, create commands) whose atoms' image flags (x + image * L)
+   give another vector get one warning for all of them, naming one; bonds
+   made by fix bond/create/musen join the nearest image by design */
 void BondBPM::check_periodic_images()
 {
   if (!domain->xperiodic && !domain->yperiodic && !domain->zperiodic) return;
@@ -630,6 +640,8 @@ void BondBPM::check_periodic_images()
   double **x = atom->x;
   const double *prd = domain->prd;
   const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
+  int nwrong = 0;
+  double first[5] = {0.0, 0.0, 0.0, 0.0, 0.0};   // tags, axis, nearest, unwrapped
   for (int n = 0; n < nlist; n++) {
     const LocalBond &b = list[n];
     const double *h = fix_history->row_ptr(b.row);
@@ -641,16 +653,38 @@ void BondBPM::check_periodic_images()
       if (!periodic[a]) continue;
       const double nearest = x[b.i][a] - x[b.j][a];
       const double unwrapped = all[where[ti]+1+a] - all[where[tj]+1+a];
-      if (fabs(nearest - unwrapped) > 1e-9*prd[a])
-        bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d: its nearest-image vector "
-                      "(%g along %c) differs from the one of the unwrapped coordinates "
-                      "x + image*L (%g), box length %g: either the bond is longer than "
-                      "half the periodic box (enlarge the box) or the atoms' image "
-                      "flags in the data file are inconsistent with the bond (fix "
-                      "them)",law().name,ti,tj,nearest,"xyz"[a],unwrapped,prd[a]);
+      if (fabs(nearest - unwrapped) <= 1e-9*prd[a]) continue;
+      if (nwrong++ == 0) {
+        first[0] = ti; first[1] = tj; first[2] = a;
+        first[3] = nearest; first[4] = unwrapped;
+      }
+      break;
     }
   }
   delete [] where; delete [] all; delete [] counts; delete [] displs; delete [] mine;
+
+  int nwrong_all = 0;
+  MPI_Allreduce(&nwrong,&nwrong_all,1,MPI_INT,MPI_SUM,world);
+  if (nwrong_all == 0) return;
+  int me = comm->me, from = nwrong ? me : nprocs, from_all;
+  MPI_Allreduce(&from,&from_all,1,MPI_INT,MPI_MIN,world);
+  MPI_Bcast(first,5,MPI_DOUBLE,from_all,world);
+  if (me != 0) return;
+  const int a = (int) first[2];
+  char msg[512];
+  snprintf(msg,sizeof(msg),"Bond style %s: %d bond(s) read in join the nearest image of "
+           "their partner, not the one the atoms' image flags give (e.g. bond %d-%d: %g "
+           "along %c by the nearest image, %g by x + image*L, box length %g): they use the "
+           "nearest image, as stock bond styles do; if a bond is meant otherwise, enlarge "
+           "the box",law().name,nwrong_all,(int) first[0],(int) first[1],first[3],"xyz"[a],
+           first[4],prd[a]);
+  error->warning(FLERR,msg);
+}
+
+// the largest centre distance along periodic dimension dim a bond may have
+double BondBPM::image_reach(int dim) const
+{
+  return 0.5*(1.0 - IMAGE_MARGIN)*domain->prd[dim];
 }
 
 /* ----------------------------------------------------------------------

@@ -125,6 +125,11 @@ class BondBPM : public Bond {
   bigint list_ncalls, list_layout;
   bool rest_lengths_stale;      // a D_b changed since the rows' L0 were taken
 
+  // a bond's centre distance along a periodic dimension must stay below
+  // (1 - IMAGE_MARGIN) L/2: nearer to L/2 its nearest image is ambiguous
+  static constexpr double IMAGE_MARGIN = 0.01;
+  double image_reach(int dim) const;
+
   // checks at the setup of every run (all ranks): radii, periodic images,
   // the time step, a timestep reset
   void setup_checks();

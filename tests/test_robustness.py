@@ -259,14 +259,36 @@ run             100
     assert abs(last["b[3]"]) < 1e-30, last["b[3]"]
 
 
-# ---- 6: periodic box shorter than twice the bond -----------------------------
+# ---- 6: a periodic bond whose length is ambiguous in the box ------------------
 
-def test_bond_longer_than_half_periodic_box(driver, tmp_path):
+@pytest.mark.parametrize("np_", [1, 2])
+def test_bond_near_half_periodic_box_refused(driver, tmp_path, np_):
+    """x periodic, L = 100 um: a bond of 49.7 um along x is within 1 % of L/2
+    (limit 49.5 um) and refused at its first use; 49 um runs."""
+    box = ((-50e-6, 50e-6), BOX[1], BOX[2])
+    for distance, ok in ((49.7e-6, False), (49.0e-6, True)):
+        d = tmp_path / f"{distance:.3g}"
+        d.mkdir()
+        pair_data(d / "pair.data", distance=distance, box=box)
+        deck = deck_head("pair.data", boundary="p f f", cutoff=8e-5,
+                         processors=PROCS[np_]) + bonded() + "run 10\n"
+        res = run_deck(d, deck, np_=np_, check=ok)
+        if not ok:
+            expect_error(res, "bond 1-2 at its first use", "along x",
+                         "within 1 % of half the periodic box length 0.0001",
+                         "enlarge the box along x")
+
+
+def test_image_flags_off_the_nearest_image_warned(driver, tmp_path):
+    """atoms 70 um apart along x in a 100 um periodic box, image flags 0: the
+    bond is the nearest image (30 um), as stock bond styles take it; one
+    warning names it"""
     pair_data(tmp_path / "pair.data", distance=70e-6,
               box=((-50e-6, 50e-6), BOX[1], BOX[2]))
     deck = deck_head("pair.data", boundary="p f f", cutoff=8e-5) + bonded() + "run 10\n"
-    res = run_deck(tmp_path, deck, check=False)
-    expect_error(res, "bond 1-2", "half the periodic box", "box length 0.0001")
+    res = run_deck(tmp_path, deck)
+    warn = [l for l in res.output.splitlines() if "WARNING" in l and "image flags" in l]
+    assert len(warn) == 1 and "bond 1-2" in warn[0] and "-3e-05 along x" in warn[0], warn
 
 
 # ---- 4: write_data -> read_data ---------------------------------------------

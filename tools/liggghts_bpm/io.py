@@ -1,6 +1,6 @@
 """LIGGGHTS I/O: data files for `atom_style hybrid sphere molecular`.
 
-Atoms lines: id type x y z diameter density molID
+Atoms lines: id type x y z diameter density molID [ix iy iz]
 Velocities:  id vx vy vz wx wy wz
 Bonds:       id type atom1 atom2   (atom1 owns the bond's history)
 
@@ -50,13 +50,14 @@ def write_data(path, positions, diameters, densities, bonds,
                box, velocities=None, omegas=None, types=None,
                bond_types=None, n_atom_types=None, n_bond_types=None,
                extra_bonds_per_atom=0, molecule_ids=None, bond_coeffs=None,
-               title="liggghts-bpm data file", geometry=None):
+               title="liggghts-bpm data file", geometry=None, images=None):
     """Write a data file.
 
     positions (N,3), diameters (N,), densities (N,) in SI units; bonds (M,2)
     of 0-based particle indices (first index owns the bond); box is
     ((xlo, xhi), (ylo, yhi), (zlo, zhi)); geometry: the beam's bending
-    set-up (dict), written as header comment lines (geometry_lines).
+    set-up (dict), written as header comment lines (geometry_lines);
+    images (N,3) integers: image flags after molID (else none, i.e. 0).
     """
     title = title.replace("\n", " ")
     x = np.asarray(positions, dtype=float)
@@ -68,6 +69,7 @@ def write_data(path, positions, diameters, densities, bonds,
     btypes = (np.ones(len(bonds), dtype=int) if bond_types is None
               else np.asarray(bond_types, dtype=int))
     mol = np.ones(n, dtype=int) if molecule_ids is None else np.asarray(molecule_ids)
+    img = None if images is None else np.asarray(images, dtype=int).reshape(n, 3)
     n_atom_types = int(types.max()) if n_atom_types is None else n_atom_types
     n_bond_types = (int(btypes.max()) if len(btypes) else 1) if n_bond_types is None \
         else n_bond_types
@@ -89,8 +91,9 @@ def write_data(path, positions, diameters, densities, bonds,
             f.write(f"{lo!r} {hi!r} {ax}lo {ax}hi\n")
         f.write("\nAtoms\n\n")
         for k in range(n):
+            flags = "" if img is None else f" {img[k,0]} {img[k,1]} {img[k,2]}"
             f.write(f"{k+1} {types[k]} {x[k,0]!r} {x[k,1]!r} {x[k,2]!r} "
-                    f"{d[k]!r} {rho[k]!r} {mol[k]}\n")
+                    f"{d[k]!r} {rho[k]!r} {mol[k]}{flags}\n")
         if bond_coeffs is not None:
             f.write("\nBond Coeffs\n\n")
             for k, c in enumerate(bond_coeffs):

@@ -1,0 +1,109 @@
+"""Bonds across periodic boundaries and near the box's or the cutoff's
+reach: a wrapped data file with image flags 0 runs as the same block inside
+the box (the nearest image, as stock bond styles take it); a bond stretched
+towards half the periodic box stops the run before its force would flip;
+at np 1 a bond longer than the communication cutoff is a warning, once,
+where np 2 stops."""
+import re
+
+import numpy as np
+import pytest
+
+from bonded_samples import BOND_COEFF, R, RHO, SPACING
+from conftest import bonded_run_setup, deck_head, read_dump, run_deck
+from liggghts_bpm.io import write_data
+
+DT = 1e-9
+HALF = 1e-4                       # box [-HALF, HALF]^3, x periodic
+L = 2 * HALF
+PROCS = {1: "", 2: "processors      2 1 1"}
+DUMP = """dump            fin all custom {every} final.dump id x y z fx fy fz
+dump_modify     fin sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g"
+"""
+IMAGE_WARNING = "image flags"
+
+
+def block(center_x, seed=3):
+    """2x2x2 jittered cluster centred at (center_x, 0, 0), lattice-neighbour
+    bonds, random velocities and spins plus a drift of 5 m/s along x.
+    Returns unwrapped positions, bonds, velocities, spins."""
+    rng = np.random.default_rng(seed)
+    idx = np.array([(i, j, k) for i in range(2) for j in range(2) for k in range(2)])
+    x = (idx - 0.5) * SPACING + rng.uniform(-1e-6, 1e-6, idx.shape)
+    x[:, 0] += center_x
+    bonds = [(a, b) for a in range(8) for b in range(a + 1, 8)
+             if np.abs(idx[a] - idx[b]).sum() == 1]
+    v = rng.normal(0, 5e-2, x.shape)
+    v -= v.mean(axis=0)
+    v[:, 0] += 5.0
+    w = rng.normal(0, 500.0, x.shape)
+    return x, bonds, v, w
+
+
+def write_block(path, x, bonds, v, w, images=None):
+    write_data(path, x, 2 * R, RHO, bonds, box=((-HALF, HALF),) * 3,
+               velocities=v, omegas=w, images=images)
+
+
+def run_block(tmp_path, name, np_, x, bonds, v, w, images=None, nsteps=4000):
+    d = tmp_path / f"{name}_np{np_}"
+    d.mkdir()
+    write_block(d / "block.data", x, bonds, v, w, images)
+    deck = deck_head("block.data", boundary="p f f", processors=PROCS[np_]) + \
+        bonded_run_setup(BOND_COEFF, DT) + "thermo 1000\n" + \
+        DUMP.format(every=nsteps) + f"run {nsteps}\n"
+    res = run_deck(d, deck, np_=np_)
+    _, cols, arr = read_dump(d / "final.dump")[-1]
+    arr = arr[np.argsort(arr[:, cols.index("id")])]
+    pos = arr[:, [cols.index(c) for c in ("x", "y", "z")]]
+    frc = arr[:, [cols.index(c) for c in ("fx", "fy", "fz")]]
+    return pos, frc, res
+
+
+def warnings(res, text):
+    return [l for l in res.output.splitlines() if "WARNING" in l and text in l]
+
+
+# ---- a wrapped block with image flags 0 = the same block inside the box ---------
+
+def test_wrapped_block_with_zero_image_flags_runs_as_inside(driver, tmp_path):
+    shift = HALF + 10e-6            # straddles x = +-HALF; one layer crosses it in the run
+    x_in, bonds, v, w = block(0.0)
+    x_out = x_in + [shift, 0, 0]
+    wrapped = x_out.copy()
+    crossed = wrapped[:, 0] >= HALF
+    wrapped[crossed, 0] -= L
+    assert crossed.sum() == 4 and (~crossed).sum() == 4
+    flags = np.zeros((8, 3), dtype=int)
+    flags[crossed, 0] = 1           # consistent: x + image * L = the unwrapped block
+
+    inside, f_in, res_in = run_block(tmp_path, "inside", 1, x_in, bonds, v, w)
+    assert not warnings(res_in, IMAGE_WARNING)
+    ref_f = None
+    for np_ in (1, 2):
+        pos0, f0, res0 = run_block(tmp_path, "zero", np_, wrapped, bonds, v, w)
+        pos1, f1, res1 = run_block(tmp_path, "flags", np_, wrapped, bonds, v, w, flags)
+        # image flags 0: one warning naming one bond; consistent flags: none
+        warn = warnings(res0, IMAGE_WARNING)
+        assert len(warn) == 1, res0.output[-3000:]
+        assert re.search(r"bond \d+-\d+", warn[0]) and "nearest image" in warn[0]
+        assert not warnings(res1, IMAGE_WARNING)
+        fscale = np.abs(f1).max()
+        assert fscale > 0
+        # same forces and positions whatever the image flags
+        assert np.abs(pos0 - pos1).max() / SPACING < 1e-12
+        assert np.abs(f0 - f1).max() / fscale < 1e-9
+        # and as the block inside the box, moved by the shift (modulo L)
+        dx = pos0 - inside - [shift, 0, 0]
+        dx[:, 0] -= L * np.round(dx[:, 0] / L)
+        print(f"np {np_}: wrapped vs inside |dx|/a {np.abs(dx).max() / SPACING:.1e}, "
+              f"|df|/|f| {np.abs(f0 - f_in).max() / fscale:.1e}")
+        assert np.abs(dx).max() / SPACING < 1e-8
+        assert np.abs(f0 - f_in).max() / fscale < 1e-6
+        if ref_f is None:
+            ref_f = f0
+        else:                       # np 1 = np 2
+            assert np.abs(f0 - ref_f).max() / fscale < 1e-6
+        # the crossing layer really crossed during the run
+        assert np.sum(pos0[:, 0] < 0) != np.sum(wrapped[:, 0] < 0)
+
