@@ -31,7 +31,7 @@ static const int BOND_RESTART_VERSION = 0x42504d02;   // "BPM" 2
 
 BondBPM::BondBPM(LAMMPS *lmp) : Bond(lmp),
   coeffs(NULL), fix_history(NULL), list(NULL), nlist(0),
-  maxlist(0), list_ncalls(-1), list_layout(-1), rest_lengths_stale(false)
+  maxlist(0), list_ncalls(-1), list_layout(-1), rest_lengths_stale(false), nreach(0)
 {
   options.length_mode = BPM::LENGTH_SURFACE;
   options.rotation_mode = BPM::ROTATION_OBJECTIVE;
@@ -401,6 +401,7 @@ void BondBPM::compute(int eflag, int vflag)
   const bool increment = !update->setupflag &&
                          update->ntimestep != fix_history->last_increment_step;
   const unsigned want = eflag_global ? BPM::WANT_ENERGY : 0;
+  set_image_reach();
   compute_bonds(increment,want);
   if (increment) fix_history->last_increment_step = update->ntimestep;
   check_finite_loads();
@@ -685,6 +686,28 @@ void BondBPM::check_periodic_images()
 double BondBPM::image_reach(int dim) const
 {
   return 0.5*(1.0 - IMAGE_MARGIN)*domain->prd[dim];
+}
+
+// the box may change between force calls (fix deform, a barostat)
+void BondBPM::set_image_reach()
+{
+  const int periodic[3] = {domain->xperiodic, domain->yperiodic, domain->zperiodic};
+  nreach = 0;
+  for (int a = 0; a < 3; a++)
+    if (periodic[a]) {
+      reach_dim[nreach] = a;
+      reach_limit[nreach++] = image_reach(a);
+    }
+}
+
+void BondBPM::image_reach_error(const LocalBond &b, int dim, double value)
+{
+  bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d (type %d) has stretched to a centre "
+                "distance of %.9g along %c at step " BIGINT_FORMAT ", within %g %% of half "
+                "the periodic box length %g (limit %.9g): nearer to L/2 the nearest image of "
+                "its partner flips and its force with it; enlarge the box along %c",
+                law().name,atom->tag[b.i],atom->tag[b.j],b.type,std::fabs(value),"xyz"[dim],
+                update->ntimestep,100.0*IMAGE_MARGIN,domain->prd[dim],image_reach(dim),"xyz"[dim]);
 }
 
 /* ----------------------------------------------------------------------

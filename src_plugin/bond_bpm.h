@@ -129,6 +129,11 @@ class BondBPM : public Bond {
   // (1 - IMAGE_MARGIN) L/2: nearer to L/2 its nearest image is ambiguous
   static constexpr double IMAGE_MARGIN = 0.01;
   double image_reach(int dim) const;
+  // the periodic dimensions and their reach in this force call (bond loop)
+  int nreach, reach_dim[3];
+  double reach_limit[3];
+  void set_image_reach();
+  void image_reach_error(const LocalBond &b, int dim, double value);
 
   // checks at the setup of every run (all ranks): radii, periodic images,
   // the time step, a timestep reset
@@ -217,6 +222,14 @@ inline __attribute__((always_inline)) void BondBPM::flush(Batch &batch, const Ty
 {
   if (nb == 0) return;
   batch.n = nb;
+  for (int p = 0; p < nreach; p++) {      // a bond past its reach would flip its image
+    const double *d = batch.d[reach_dim[p]], limit = reach_limit[p];
+    int out = 0;
+    for (int k = 0; k < nb; k++) out |= std::fabs(d[k]) > limit;
+    if (out)
+      for (int k = 0; k < nb; k++)
+        if (std::fabs(d[k]) > limit) image_reach_error(list[which[k]],reach_dim[p],d[k]);
+  }
   KERNEL(batch,options,update->dt,want,increment);
   if (options.damping > 0.0 && !batch.damp_known)    // keep what the kernel computed
     for (int k = 0; k < nb; k++) {

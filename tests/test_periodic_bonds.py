@@ -107,3 +107,52 @@ def test_wrapped_block_with_zero_image_flags_runs_as_inside(driver, tmp_path):
         # the crossing layer really crossed during the run
         assert np.sum(pos0[:, 0] < 0) != np.sum(wrapped[:, 0] < 0)
 
+
+
+# ---- a bond stretched towards half the periodic box stops the run ----------------
+
+PAIR_BOX = ((-150e-6, 150e-6), (-HALF, HALF), (-HALF, HALF))   # x periodic, L = 300 um
+V_PULL = 10.0                     # each atom, m/s: the centre distance grows 20 nm a step
+
+
+def pulled_pair_deck(np_, nsteps):
+    return deck_head("pair.data", boundary="p f f", cutoff=1.8e-4,
+                     processors=PROCS[np_]) + \
+        bonded_run_setup(BOND_COEFF, DT, style="musen/elastic break no").replace(
+            "fix             integ all nve/sphere\n", "") + f"""
+group           a1 id 1
+group           a2 id 2
+fix             m1 a1 move linear {V_PULL} 0 0
+fix             m2 a2 move linear {-V_PULL} 0 0
+variable        dx equal x[1]-x[2]
+variable        fx1 equal fx[1]
+thermo_style    custom step v_dx v_fx1
+thermo_modify   format float %.10g
+thermo          100
+run             {nsteps}
+"""
+
+
+@pytest.mark.parametrize("np_", [1, 2])
+def test_bond_pulled_past_half_the_box_stops_the_run(driver, tmp_path, np_):
+    """Centre distance 100 um -> 170 um along a periodic x of 300 um: at
+    148.5 um ((1 - 0.01) L/2, step 2425) the run stops naming the bond and
+    the step, on the screen and in the log, before the nearest image flips
+    (at 150 um the force on atom 1 would change sign)."""
+    write_data(tmp_path / "pair.data", positions=[(50e-6, 0, 0), (-50e-6, 0, 0)],
+               diameters=2 * R, densities=RHO, bonds=[(0, 1)], box=PAIR_BOX)
+    res = run_deck(tmp_path, pulled_pair_deck(np_, 3500), np_=np_, check=False)
+    out = res.output
+    assert res.returncode != 0 and "ERROR" in out, out[-3000:]
+    m = re.search(r"bond 1-2 .*at step (\d+)", out)
+    assert m, out[-3000:]
+    assert 2424 <= int(m.group(1)) <= 2427, m.group(0)
+    for text in ("half the periodic box", "along x", "box length 0.0003"):
+        assert text in out, out[-3000:]
+    log = (tmp_path / "log.liggghts").read_text()
+    assert "ERROR" in log and "bond 1-2" in log
+    # up to the stop the bond pulled atom 1 back (towards -x), never the other way
+    rows = [l.split() for l in out.splitlines()
+            if re.match(r"\s*\d+ [-0-9.e]+ [-0-9.e]+\s*$", l)]
+    fx1 = np.array([float(r[2]) for r in rows if int(r[0]) > 0])
+    assert len(fx1) >= 20 and np.all(fx1 < 0), fx1
