@@ -11,6 +11,7 @@
 #include "error.h"
 #include "force.h"
 #include "memory.h"
+#include "neighbor.h"
 #include "update.h"
 #include <cstdio>
 #include <cstring>
@@ -30,7 +31,7 @@ const int FixBondHistoryBPM::RESTART_VERSION = 3;
 static double version_tag(int version) { return -1000.0 - version; }
 
 FixBondHistoryBPM::FixBondHistoryBPM(LAMMPS *lmp, int narg, char **arg) :
-  Fix(lmp, narg, arg), layout_version(0), width(0), broken_column(0), slots_per_atom(0),
+  Fix(lmp, narg, arg), layout_version(0), cutoff_warned(false), width(0), broken_column(0), slots_per_atom(0),
   last_increment_step(-1), nbroken_removed(0), nlost(0), partner_column(-1), nmax(0), first_row(NULL),
   nrows_atom(NULL), pool(NULL), nrows(0), maxrows(0)
 {
@@ -77,15 +78,22 @@ int FixBondHistoryBPM::setmask()
    for them: give a message that names the communication cutoff
 ------------------------------------------------------------------------- */
 
-void FixBondHistoryBPM::check_bond_partners(bool check_length)
+void FixBondHistoryBPM::check_bond_partners(bool check_length, bool warn_length)
 {
   const int nlocal = atom->nlocal;
   int *num_bond = atom->num_bond;
   int **bond_atom = atom->bond_atom;
   int **bond_type = atom->bond_type;
   double **x = atom->x;
+  double *radius = atom->radius;
   const double cutghost = comm->cutghost[0];
+  // LIGGGHTS 3.8 takes a granular atom j as a ghost within cut/2 + skin/2 + r_j
+  // of a subdomain: a longer bond loses its partner when its atoms lie on
+  // different ranks
+  const double shell = 0.5*cutghost + 0.5*neighbor->skin;
   double longest = 0.0;
+  struct { double value; int rank; } worst = {-1e300, comm->me}, worst_all;
+  double info[4] = {0.0, 0.0, 0.0, 0.0};   // tags, centre distance, partner radius
   for (int i = 0; i < nlocal; i++)
     for (int m = 0; m < num_bond[i]; m++) {
       if (bond_type[i][m] <= 0) continue;
@@ -98,22 +106,45 @@ void FixBondHistoryBPM::check_bond_partners(bool check_length)
                       force->bond_style,bond_atom[i][m],atom->tag[i],bond_atom[i][m],
                       comm->me,update->ntimestep,cutghost);
       }
-      if (!check_length) continue;
+      if (!check_length && !warn_length) continue;
       j = domain->closest_image(i,j);
       const double dx = x[i][0]-x[j][0], dy = x[i][1]-x[j][1], dz = x[i][2]-x[j][2];
       const double L = sqrt(dx*dx + dy*dy + dz*dz);
       if (L > longest) longest = L;
+      const double rj = radius ? radius[j] : 0.0;
+      if (L - (shell + rj) > worst.value) {
+        worst.value = L - (shell + rj);
+        info[0] = atom->tag[i]; info[1] = bond_atom[i][m]; info[2] = L; info[3] = rj;
+      }
     }
-  if (!check_length) return;
-  double longest_all;
-  MPI_Allreduce(&longest,&longest_all,1,MPI_DOUBLE,MPI_MAX,world);
-  if (longest_all > cutghost) {
-    bpm_error_all(lmp,FLERR,"Bond style %s: the communication cutoff (%g) is "
-                  "shorter than the longest bond (center distance %g): bond partners "
-                  "would be missing on other MPI ranks; use 'communicate single cutoff "
-                  "X vel yes' with X > %g",force->bond_style,cutghost,longest_all,
-                  longest_all);
+  if (!check_length && !warn_length) return;
+  if (check_length) {
+    double longest_all;
+    MPI_Allreduce(&longest,&longest_all,1,MPI_DOUBLE,MPI_MAX,world);
+    if (longest_all > cutghost)
+      bpm_error_all(lmp,FLERR,"Bond style %s: the communication cutoff (%g) is "
+                    "shorter than the longest bond (center distance %g): bond partners "
+                    "would be missing on other MPI ranks; use 'communicate single cutoff "
+                    "X vel yes' with X > %g",force->bond_style,cutghost,longest_all,
+                    longest_all);
   }
+  if (!warn_length) return;
+  MPI_Allreduce(&worst,&worst_all,1,MPI_DOUBLE_INT,MPI_MAXLOC,world);
+  if (!(worst_all.value > 0.0)) return;
+  // it runs on while its atoms are on one rank (always at np 1): say so once
+  MPI_Bcast(info,4,MPI_DOUBLE,worst_all.rank,world);
+  cutoff_warned = true;
+  if (comm->me != 0) return;
+  char msg[640];
+  snprintf(msg,sizeof(msg),"Bond style %s: bond %d-%d has a centre distance of %g at "
+           "step " BIGINT_FORMAT ", longer than the communication cutoff's ghost reach %g "
+           "(cut/2 + skin/2 + partner radius: cutoff %g, skin %g): it runs on while its "
+           "atoms are on one MPI rank (always at np 1), but stops with an error where "
+           "they are not (more ranks); use 'communicate single cutoff X vel yes' with X "
+           "> %g (warned once per run)",force->bond_style,(int) info[0],(int) info[1],
+           info[2],update->ntimestep,shell + info[3],cutghost,neighbor->skin,
+           2.0*(info[2] - info[3]) - neighbor->skin);
+  error->warning(FLERR,msg);
 }
 
 void FixBondHistoryBPM::setup_pre_neighbor()
@@ -121,7 +152,8 @@ void FixBondHistoryBPM::setup_pre_neighbor()
   remove_lost_bonds();
   remove_broken_bonds();
   compact();
-  check_bond_partners(true);
+  cutoff_warned = false;
+  check_bond_partners(true,true);
 }
 
 void FixBondHistoryBPM::pre_neighbor()
@@ -129,7 +161,7 @@ void FixBondHistoryBPM::pre_neighbor()
   remove_lost_bonds();
   remove_broken_bonds();
   compact();
-  check_bond_partners(false);
+  check_bond_partners(false,!cutoff_warned);
 }
 
 /* ----------------------------------------------------------------------

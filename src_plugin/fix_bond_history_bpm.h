@@ -66,8 +66,11 @@ class FixBondHistoryBPM : public Fix {
   // changes whenever rows move (compact, a block outgrown, pool regrown)
   bigint layout_version;
   // error if a bond partner is no ghost, or (check_length) a bond is longer
-  // than the communication cutoff
-  void check_bond_partners(bool check_length);
+  // than the communication cutoff; warn_length: a warning (once per run) for
+  // a bond beyond the ghost reach, which runs on only while its partner is
+  // known (always at np 1)
+  void check_bond_partners(bool check_length, bool warn_length = false);
+  bool cutoff_warned;
 
   int width;                // doubles per bond (the bond law's row)
   int broken_column;        // column of the broken flag

@@ -144,7 +144,7 @@ def test_bond_pulled_past_half_the_box_stops_the_run(driver, tmp_path, np_):
     res = run_deck(tmp_path, pulled_pair_deck(np_, 3500), np_=np_, check=False)
     out = res.output
     assert res.returncode != 0 and "ERROR" in out, out[-3000:]
-    m = re.search(r"bond 1-2 .*at step (\d+)", out)
+    m = re.search(r"ERROR.*bond 1-2 \(type 1\) has stretched .* at step (\d+)", out)
     assert m, out[-3000:]
     assert 2424 <= int(m.group(1)) <= 2427, m.group(0)
     for text in ("half the periodic box", "along x", "box length 0.0003"):
@@ -156,3 +156,55 @@ def test_bond_pulled_past_half_the_box_stops_the_run(driver, tmp_path, np_):
             if re.match(r"\s*\d+ [-0-9.e]+ [-0-9.e]+\s*$", l)]
     fx1 = np.array([float(r[2]) for r in rows if int(r[0]) > 0])
     assert len(fx1) >= 20 and np.all(fx1 < 0), fx1
+
+
+# ---- a bond longer than the communication cutoff: np 1 warns where np 2 stops ------
+
+CUTOFF_WARNING = "longer than the communication cutoff's ghost reach"
+
+
+def outgrowing_pair_deck(np_, nsteps=10000):
+    """Atom 1 held at x = 1 um, atom 2 pulled from x = -39 um to -139 um at
+    10 m/s (np 2: the ranks meet at x = 0); cutoff 100 um, skin 20 um
+    (reneighboring every 1001 steps): LIGGGHTS 3.8's granular ghost reach
+    is cut/2 + skin/2 + r = 75 um."""
+    return deck_head("pair.data", cutoff=1e-4, processors=PROCS[np_]) + \
+        bonded_run_setup(BOND_COEFF, DT, style="musen/elastic break no").replace(
+            "fix             integ all nve/sphere\n", "") + f"""
+group           a1 id 1
+group           a2 id 2
+fix             m1 a1 move linear 0 0 0
+fix             m2 a2 move linear -10 0 0
+variable        dx equal x[1]-x[2]
+thermo_style    custom step v_dx
+thermo          500
+run             {nsteps}
+"""
+
+
+@pytest.mark.parametrize("np_", [1, 2])
+def test_bond_outgrowing_the_cutoff(driver, tmp_path, np_):
+    """np 2 stops at the reneighboring of step 4004 (80 um) with the cutoff
+    error; np 1 runs on to 140 um and warns once, at that same step, naming
+    the bond and the cutoff to use."""
+    write_data(tmp_path / "pair.data", positions=[(1e-6, 0, 0), (-39e-6, 0, 0)],
+               diameters=2 * R, densities=RHO, bonds=[(0, 1)],
+               box=((-2e-4, 2e-4),) * 3)
+    res = run_deck(tmp_path, outgrowing_pair_deck(np_), np_=np_, check=False)
+    warn = warnings(res, CUTOFF_WARNING)
+    if np_ == 1:                    # runs on, warned once, naming the bond
+        assert res.returncode == 0 and "ERROR" not in res.output, res.output[-3000:]
+        assert len(warn) == 1, warn
+        m = re.search(r"bond 1-2 has a centre distance of ([0-9.e-]+) at step (\d+), "
+                      r"longer than the communication cutoff's ghost reach 7.5e-05 "
+                      r"\(cut/2 \+ skin/2 \+ partner radius: cutoff 0.0001, skin 2e-05\)"
+                      r".* with X > ([0-9.e-]+)", warn[0])
+        assert m, warn[0]
+        assert 75e-6 < float(m.group(1)) < 85e-6 and int(m.group(2)) == 4004, warn[0]
+        assert abs(float(m.group(3)) - (2 * (float(m.group(1)) - R) - 2e-5)) < 1e-9
+        assert "Loop time" in res.output and "10000 " in res.output
+        log = (tmp_path / "log.liggghts").read_text()
+        assert sum(CUTOFF_WARNING in l for l in log.splitlines()) == 1
+    else:                           # stops with the cutoff error, as before
+        assert res.returncode != 0 and "ERROR" in res.output, res.output[-3000:]
+        assert "is not known on proc" in res.output and "at step 4004" in res.output
