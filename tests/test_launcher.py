@@ -1,5 +1,6 @@
 """The one LIGGGHTS launcher (liggghts_bpm.launcher): command lines,
 progress events parsed from thermo lines, failures and the timeout."""
+import io
 import sys
 
 import pytest
@@ -49,3 +50,56 @@ def test_timeout_stops_a_silent_job(tmp_path):
     assert res.timed_out and res.failed
     with pytest.raises(launcher.LaunchError, match="timed out"):
         fake_run(tmp_path, "import time; time.sleep(60)", timeout=1)
+
+
+class TtyBuffer(io.StringIO):
+    """A stream that says it is a terminal."""
+    def isatty(self):
+        return True
+
+
+THERMO_RUN = ("print('Step CPULeft v')\n"
+              "for s in range(0, 5001, 50): print(f'{s} {(5000 - s) / 100} {s / 10}')\n"
+              "print('Loop time of 1 on 1 procs')")
+
+
+def test_progress_off_a_terminal_is_plain_lines(tmp_path):
+    """stdout of a batch job or a pipe: a plain line at every 10 % of the run
+    (step, percentage, ETA), no carriage returns (101 thermo lines)."""
+    buf = io.StringIO()
+    show = launcher.progress_printer(lambda ev: f"v {ev.row[2]:g}", stream=buf)
+    fake_run(tmp_path, THERMO_RUN, thermo_columns=3, nsteps=5000, eta_column=1,
+             on_progress=show)
+    show.finish()
+    text = buf.getvalue()
+    assert "\r" not in text
+    lines = text.splitlines()
+    assert len(lines) == 10, lines
+    assert lines[0] == "  step 500/5000 ( 10.0 %), ETA 00:00:45, v 50"
+    assert lines[-1].startswith("  step 5000/5000 (100.0 %), ETA 00:00:00")
+    assert all("ETA" in ln for ln in lines)
+
+
+def test_progress_off_a_terminal_without_step_count(tmp_path):
+    """no step count known: a plain line at most every `every_seconds`."""
+    buf = io.StringIO()
+    show = launcher.progress_printer(stream=buf, every_seconds=1e9)
+    for s in range(0, 1000, 10):
+        show(launcher.Progress(s, None, s / 100, None))
+    assert buf.getvalue() == ""
+    show = launcher.progress_printer(stream=buf, every_seconds=2.0)
+    for s in range(0, 1000, 10):
+        show(launcher.Progress(s, None, s / 100, None))
+    assert "\r" not in buf.getvalue() and len(buf.getvalue().splitlines()) == 4
+
+
+def test_progress_on_a_terminal_updates_one_line(tmp_path):
+    buf = TtyBuffer()
+    show = launcher.progress_printer(stream=buf)
+    fake_run(tmp_path, THERMO_RUN, thermo_columns=3, nsteps=5000, eta_column=1,
+             on_progress=show)
+    text = buf.getvalue()
+    assert text.count("\r") == 101 and "\n" not in text
+    assert text.endswith("\r  step 5000/5000 (100.0 %), ETA 00:00:00   ")
+    show.finish()
+    assert buf.getvalue().endswith("\n")

@@ -325,7 +325,7 @@ def run(o: BendingOptions, log=None):
                       on_progress=show)
     finally:
         if show:
-            sys.stderr.write("\n")
+            show.finish()
     run_info["wall_seconds"] = done.wall_seconds
     (out / "run.json").write_text(json.dumps(run_info, indent=2))
     return analyse(out, plot=True)

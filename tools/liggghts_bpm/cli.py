@@ -355,7 +355,7 @@ def cmd_tension(a):
                      nsteps=a.nsteps or 100000, on_progress=show)
     finally:
         if show:
-            sys.stderr.write("\n")
+            show.finish()
     plot = out / "tension_bar.png"
     r = analyse(out / "curve.txt", out / "bar.json", sigma_n=a.sigma_n, plot=plot)
     return emit(a, r, tension_lines(r, plot))

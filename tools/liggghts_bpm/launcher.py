@@ -137,15 +137,43 @@ def format_eta(seconds):
     return "--:--:--" if seconds is None else time.strftime("%H:%M:%S", time.gmtime(seconds))
 
 
-def progress_printer(describe=None, stream=None):
-    """An on_progress callback printing one updating line on stderr:
-    'step k/n (p %), ETA hh:mm:ss' and describe(event)."""
+def progress_printer(describe=None, stream=None, every=0.1, every_seconds=60.0):
+    """An on_progress callback printing 'step k/n (p %), ETA hh:mm:ss' and
+    describe(event) on stderr. On a terminal one line updated in place
+    (carriage returns); elsewhere (a log file, a batch job's output, a pipe)
+    a plain line at every `every` of the run (every 10 %), or every
+    `every_seconds` of wall time when the step count is unknown. Call
+    show.finish() after the run (ends the terminal's line)."""
     stream = stream or sys.stderr
+    isatty = getattr(stream, "isatty", None)
+    tty = bool(isatty and isatty())
+    due = {"fraction": every, "elapsed": every_seconds}
 
-    def show(ev):
+    def text(ev):
         pct = f" ({100 * ev.fraction:5.1f} %)" if ev.fraction is not None else ""
         extra = (", " + describe(ev)) if describe else ""
-        stream.write(f"\r  step {ev.step}/{ev.nsteps or '?'}{pct}, ETA {format_eta(ev.eta)}"
-                     f"{extra}   ")
+        return f"  step {ev.step}/{ev.nsteps or '?'}{pct}, ETA {format_eta(ev.eta)}{extra}"
+
+    def show(ev):
+        if tty:
+            stream.write(f"\r{text(ev)}   ")
+        elif ev.fraction is not None:
+            if ev.fraction + 1e-12 < due["fraction"]:
+                return
+            while due["fraction"] <= ev.fraction + 1e-12:
+                due["fraction"] += every
+            stream.write(text(ev) + "\n")
+        else:
+            if ev.elapsed < due["elapsed"]:
+                return
+            while due["elapsed"] <= ev.elapsed:
+                due["elapsed"] += every_seconds
+            stream.write(text(ev) + "\n")
         stream.flush()
+
+    def finish():
+        if tty:
+            stream.write("\n")
+            stream.flush()
+    show.finish = finish
     return show
