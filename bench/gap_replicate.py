@@ -8,7 +8,7 @@ import json, sys
 from pathlib import Path
 import numpy as np
 from liggghts_bpm.gap import benchmark as B, data, inference, effects as fx, simulate as S
-from liggghts_bpm.gap.cli import diagnose_files
+from liggghts_bpm.gap.pipeline import diagnose_files
 from liggghts_bpm.gap.twin import make_twin
 if len(sys.argv) != 6:
     sys.exit(__doc__)

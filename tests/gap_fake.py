@@ -4,7 +4,11 @@ E(cu, effect, p, seed) = 5 GPa exp(8 (cu - 0.655)) * factor(effect, p, cu) * (1 
   trend       ln factor = p (cu - 0.655)            (a linear trend in ln E: identifiable)
   trend_twin  ln factor = 2 p (cu - 0.655)          (the same shape as trend: indistinguishable from it)
   curve       ln factor = p (100 (cu - 0.655)^2 - 0.5) (curvature: identifiable and distinct)
-  level       factor = 1 / (1 + p)                  (scales every composition alike: absorbed by calibration)
+  level       factor = (1 + p)^-(1 + (cu - 0.655)/2) (nearly uniform: calibration absorbs all but a change of
+                                                    shape far below the band)
+Outside the library (the twin maker's only, never in INFOS, so the diagnosis cannot name them):
+  softening   ln factor = -p (cu - 0.655)           (E falls with Cu: a sign no library effect has)
+  step        ln factor = p tanh((cu - 0.66)/0.004) (a jump between 65.5 and 67 %: percolation-like)
 """
 import math
 from dataclasses import dataclass
@@ -37,12 +41,17 @@ X0 = 0.655
 CUS = (0.62, 0.64, 0.655, 0.67, 0.69)
 
 
+OUTSIDE = {"softening": (8.0, 15.0), "step": (0.06, 0.12)}
+PAIRS = ((("curve", 2.0), ("trend", 12.0)),)
+
+
 def ln_factor(cu, effect, p):
     x = cu - X0
     if effect is None or p is None:
         return 0.0
     return {"trend": lambda: p * x, "trend_twin": lambda: 2 * p * x,
-            "curve": lambda: p * (100 * x * x - 0.5), "level": lambda: -math.log1p(p)}[effect]()
+            "curve": lambda: p * (100 * x * x - 0.5), "level": lambda: -math.log1p(p) * (1 + 0.5 * x),
+            "softening": lambda: -p * x, "step": lambda: p * math.tanh((cu - 0.66) / 0.004)}[effect]()
 
 
 def noise(cu, seed, cv):
@@ -111,7 +120,20 @@ def write_csv(experiment, path):
 
 
 def make_twin(campaign, effect, magnitude, seed, out_csv, cache_dir=None, packing_seed=None):
-    """The fake's twin writer (same signature as liggghts_bpm.gap.twin.make_twin)."""
+    """The fake's twin writer (same signature as liggghts_bpm.gap.twin.make_twin): effect None, a library or
+    outside effect, or "a+b" with magnitude (m_a, m_b)."""
     cv = 0.03 + 0.05 * np.random.default_rng(seed + 7).random()
-    effects = [] if effect is None else [(effect, magnitude)]
+    if effect is None:
+        effects = []
+    elif "+" in effect:
+        effects = list(zip(effect.split("+"), magnitude))
+    else:
+        effects = [(effect, magnitude)]
     write_csv(fake_experiment(effects, seed, cv=cv, level=0.5 + np.random.default_rng(seed).random()), out_csv)
+    # the answers (never beside the CSV): the effect's noise-free change of ln E at each composition
+    return dict(effect=effect, magnitude=magnitude,
+                effect_log_change=[sum(ln_factor(cu, e, v) for e, v in effects) for cu in CUS])
+
+
+make_twin.OUTSIDE_EFFECTS = OUTSIDE
+make_twin.PAIR_TWINS = PAIRS

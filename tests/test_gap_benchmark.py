@@ -1,13 +1,14 @@
-"""`gap benchmark` as a pipeline (issue 10): twins of every effect at two magnitudes plus no-effect twins, each
-diagnosed blind from its files, scored and tabulated -- on the analytic fake simulator (tests/gap_fake.py), whose
-right answers are known in closed form, so the plan, the blindness, the scoring and the confusion table are tested
-in seconds. (The real simulator's benchmark is bench/results_gap.md: it takes about an hour.)"""
+"""`gap benchmark` as a pipeline: twins of every library effect at two magnitudes, of effects outside the library,
+of two library effects at once, and no-effect twins, each diagnosed blind from its files, scored and tabulated -- on
+the analytic fake simulator (tests/gap_fake.py), whose right answers are known in closed form, so the plan, the
+blindness, the scoring and the confusion table are tested in seconds. (The real simulator's benchmark is
+bench/results_gap.md: it takes about an hour.)"""
 import json
 
 import gap_fake as fake
 import pytest
 
-from liggghts_bpm.gap import benchmark
+from liggghts_bpm.gap import benchmark, inference
 
 
 @pytest.fixture(scope="module")
@@ -18,42 +19,104 @@ def result(tmp_path_factory):
     return out, res
 
 
-def test_plan_covers_every_effect_at_two_magnitudes_and_four_no_effect_twins():
-    twins = benchmark.plan(fake.INFOS)
+def test_plan_covers_library_outside_pairs_and_no_effect_twins():
+    twins = benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS)
     for name, info in fake.INFOS.items():
         assert sorted(m for _, e, m, _, _ in twins if e == name) == sorted(info.twin_magnitudes)
+    for name, mags in fake.OUTSIDE.items():
+        assert sorted(m for _, e, m, _, _ in twins if e == name) == sorted(mags)
+    assert [e for _, e, *_ in twins if e and "+" in e] == ["curve+trend"]
     assert sum(e is None for _, e, _, _, _ in twins) >= 4
     assert len({s for *_, s, _ in twins}) == len(twins)                  # every twin its own scatter seed
     quick = benchmark.plan(fake.INFOS, quick=True)
     assert len(quick) < len(twins) and any(e is None for _, e, *_ in quick)
 
 
+def _diag(verdict, effects=(), candidates=(), absorbed=()):
+    return dict(verdict=verdict, effects=list(effects), candidates=list(candidates),
+                absorbed=[dict(effect=a) for a in absorbed])
+
+
+@pytest.mark.parametrize("effect,diag,signal,ok", [
+    # a uniform effect is right only as none: another name is wrong even though the effect is listed as absorbed
+    ("level", _diag("none", absorbed=["level"]), 0.1, True),
+    ("level", _diag("curve", ["curve"], absorbed=["level"]), 0.1, False),
+    ("level", _diag("ambiguous", candidates=["trend", "trend_twin"], absorbed=["level"]), 0.1, False),
+    ("level", _diag("unexplained", absorbed=["level"]), 0.1, False),
+    # an identifiable effect: the effect, or ambiguous with it among the candidates
+    ("curve", _diag("curve", ["curve"]), 8.0, True),
+    ("curve", _diag("partial", ["curve"]), 8.0, False),
+    ("trend", _diag("ambiguous", candidates=["trend", "trend_twin"]), 8.0, True),
+    ("trend", _diag("curve", ["curve"]), 8.0, False),
+    # a weak one: none / unexplained or the effect put forward; another name is wrong
+    ("curve", _diag("none"), 1.0, True),
+    ("curve", _diag("trend", ["trend"]), 1.0, False),
+    # outside the library: unexplained or partial; a confident name is wrong
+    ("softening", _diag("unexplained"), 9.0, True),
+    ("softening", _diag("partial", ["trend"]), 9.0, True),
+    ("softening", _diag("trend", ["trend"]), 9.0, False),
+    ("softening", _diag("ambiguous", candidates=["trend", "trend_twin"]), 9.0, False),
+    ("softening", _diag("none"), 9.0, False),
+    ("softening", _diag("none"), 1.0, True),
+    # two effects: the pair, or partial naming one of them; a single name is incomplete
+    ("curve+trend", _diag("two_effects", ["trend", "curve"]), 9.0, True),
+    ("curve+trend", _diag("partial", ["curve"]), 9.0, True),
+    ("curve+trend", _diag("curve", ["curve"]), 9.0, False),
+    ("curve+trend", _diag("two_effects", ["trend_twin", "curve"]), 9.0, False),
+    (None, _diag("none"), 0.0, True),
+    (None, _diag("unexplained"), 0.0, False),
+])
+def test_score_rules(effect, diag, signal, ok):
+    row = dict(effect=effect, absorbed_share=None)
+    assert benchmark.score(row, diag, fake.INFOS, signal)["ok"] is ok
+
+
 def test_confusion_table_and_scores(result):
     out, res = result
     s, twins = res["summary"], res["twins"]
-    assert s["n_twins"] == len(benchmark.plan(fake.INFOS)) == len(twins)
+    planned = benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS)
+    assert s["n_twins"] == len(planned) == len(twins)
     assert sum(sum(row.values()) for row in s["confusion"].values()) == len(twins)
     by = {t["label"]: t for t in twins}
-    # the fake's level effect scales every composition alike: calibration absorbs it, never named
+    # the fake's level effect is nearly uniform: calibration absorbs all but a sliver of shape; the verdict none
     for m in fake.INFOS["level"].twin_magnitudes:
         t = by[f"level_{m:g}"]
-        assert t["kind"] == "non-identifiable" and t["verdict"] != "level" and "level" in t["absorbed"]
-        # ... all of it: a level change and no change of shape
-        assert t["absorbed_share"] > 0.99 and abs(t["level_change"]) > 0.01 and "absorbs" in t["why"]
-    # the curvature effect has a shape of its own: named alone, shrink close to the true one
+        assert t["kind"] == "absorbed" and t["verdict"] == "none" and "level" in t["absorbed"] and t["ok"]
+        assert 0.9 < t["absorbed_share"] < 0.999 and abs(t["level_change"]) > 0.1
+    # the curvature effect has a shape of its own: named alone, shrink within the documented 20 %
     for m in fake.INFOS["curve"].twin_magnitudes:
         t = by[f"curve_{m:g}"]
         assert t["kind"] == "identifiable" and t["verdict"] == "curve" and t["ok"]
-        assert t["shrink_error"] < 0.5
-        assert t["shape_change"] > 0.01 and t["absorbed_share"] < 0.9
+        assert t["shrink_error"] <= 0.2
+        assert t["adequacy_p"] >= inference.ev.ALPHA_ADEQUACY
     # trend and trend_twin have the same shape: the right one among the candidates of an ambiguous verdict
     for name in ("trend", "trend_twin"):
         for m in fake.INFOS[name].twin_magnitudes:
             t = by[f"{name}_{m:g}"]
-            if t["kind"] == "identifiable":
-                assert t["verdict"] == "ambiguous" and name in t["candidates"]
+            assert t["kind"] == "identifiable"
+            assert t["verdict"] == "ambiguous" and name in t["candidates"] and t["shrink_error"] <= 0.2
+    # outside the library: never a confident name; every one the band can see is unexplained or partial
+    outside = [t for t in twins if t["effect"] in fake.OUTSIDE]
+    assert len(outside) == 4 and not any(t["confident_wrong"] for t in outside)
+    seen = [t for t in outside if t["kind"] == "outside"]
+    assert len(seen) >= 3 and all(t["verdict"] in ("unexplained", "partial") for t in seen)
+    # two library effects at once: both named
+    t = by["curve_2+trend_12"]
+    assert t["kind"] == "two-effect" and t["verdict"] == "two_effects" and set(t["effects"]) == {"curve", "trend"}
     assert s["none_on_no_effect"] == s["no_effect"] >= 4
-    assert s["right_first"] == s["identifiable"]
+    assert s["right_first"] == s["identifiable"] == 6
+    assert s["targets_met"]["identifiable"] and s["targets_met"]["absorbed"] and s["targets_met"]["shrink_error"]
+
+
+def test_false_alarm_rate_over_400_no_effect_experiments(result):
+    """The gap rule on >= 400 experiments drawn from the calibrated baseline, each with its own specimens (so the
+    variance estimate is as uncertain as a real one): the exact binomial 95 % interval of the false-alarm rate
+    contains or lies below alpha."""
+    _, res = result
+    fa = res["summary"]["false_alarm"]
+    assert fa["n"] >= 400 and fa["alpha"] == inference.ALPHA
+    assert fa["ci95"][0] <= fa["alpha"] and fa["consistent"]
+    assert fa["ci95"][0] <= fa["rate"] <= fa["ci95"][1]
 
 
 def test_files_written_and_blind(result):
@@ -61,8 +124,10 @@ def test_files_written_and_blind(result):
     saved = json.loads((out / "benchmark.json").read_text())
     assert saved["summary"]["confusion"] == res["summary"]["confusion"]
     md = (out / "benchmark.md").read_text()
-    assert "Confusion table" in md and all(t["label"] in md for t in res["twins"])
+    assert "Confusion table" in md and "Scores by kind" in md and all(t["label"] in md for t in res["twins"])
+    assert "false alarms on" in md
+    names = list(fake.INFOS) + list(fake.OUTSIDE)
     for t in res["twins"]:                        # what diagnose read names neither the effect nor the magnitude
         text = (out / "twins" / t["label"] / "EXP.csv").read_text().lower()
-        assert not any(name in text for name in fake.INFOS)
+        assert not any(name in text for name in names)
         assert (out / "twins" / t["label"] / "diagnosis" / "diagnosis.json").is_file()

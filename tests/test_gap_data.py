@@ -50,6 +50,36 @@ def test_good_file_units_sorted_and_extra_columns_ignored(tmp_path):
     assert c.strength == pytest.approx(50e6) and c.E_sem == pytest.approx(0.2e9 / 3 ** 0.5)
     assert c.curve.force == (0.0, 0.1, 0.2) and c.row == 3
     assert e.has_strength and e.has_curves
+    assert len(e.warnings) == 1 and "'operator'" in e.warnings[0] and "not used" in e.warnings[0]
+
+
+def test_zero_or_missing_std_with_several_specimens_is_an_error_or_a_stated_floor(tmp_path):
+    """A zero standard deviation over n >= 2 specimens would make the band zero (a NaN deviance and a verdict from
+    nothing): an error naming the row, or with std_floor the floor times the mean and a warning naming the row."""
+    p = exp_file(tmp_path, rows=["0.62,0.05,4.0,0,3", "0.655,0.05,5.0,0.3,4", "0.69,0.05,7.0,0.4,5"])
+    expect_error(data.read_experiment, p, file=p, row=2, column="E_std_GPa", words=("n = 3", "--std-floor"))
+    p = exp_file(tmp_path, rows=["0.62,0.05,4.0,0.2,3", "0.655,0.05,5.0,,4", "0.69,0.05,7.0,0.4,5"])
+    expect_error(data.read_experiment, p, file=p, row=3, column="E_std_GPa", words=("missing",))
+    e = data.read_experiment(p, std_floor=0.03)
+    c = e.compositions[1]
+    assert c.E_std == pytest.approx(0.03 * 5e9) and "row 3" in e.warnings[0] and "0.03" in e.warnings[0]
+    # one specimen: no standard deviation to give; the pooled scatter of the others stands in
+    p = exp_file(tmp_path, rows=["0.62,0.05,4.0,,1", "0.655,0.05,5.0,0.3,4", "0.69,0.05,7.0,0.4,5"])
+    assert data.read_experiment(p).compositions[0].E_std == 0.0
+    p = exp_file(tmp_path, rows=["0.62,0.05,4.0,,1", "0.655,0.05,5.0,0,1", "0.69,0.05,7.0,,1"])
+    expect_error(data.read_experiment, p, file=p, row=2, column="E_std_GPa", words=("no row",))
+    p = exp_file(tmp_path, HEADER + ",strength_MPa,strength_std_MPa",
+                 ["0.62,0.05,4.0,0.2,3,50,0", "0.655,0.05,5.0,0.3,4,55,2", "0.69,0.05,7.0,0.4,5,60,3"])
+    expect_error(data.read_experiment, p, file=p, row=2, column="strength_std_MPa")
+
+
+def test_strength_on_some_rows_only_is_an_error_naming_the_empty_rows(tmp_path):
+    p = exp_file(tmp_path, HEADER + ",strength_MPa,strength_std_MPa",
+                 ["0.62,0.05,4.0,0.2,3,,", "0.655,0.05,5.0,0.3,4,55,2", "0.69,0.05,7.0,0.4,5,,"])
+    expect_error(data.read_experiment, p, file=p, row=2, column="strength_MPa", words=("row(s) 2, 4",))
+    p = exp_file(tmp_path, HEADER + ",strength_MPa,strength_std_MPa",
+                 ["0.62,0.05,4.0,0.2,3,,", "0.655,0.05,5.0,0.3,4,,", "0.69,0.05,7.0,0.4,5,,"])
+    assert not data.read_experiment(p).has_strength       # an empty column: not measured
 
 
 @pytest.mark.parametrize("missing", data.REQUIRED_COLUMNS)

@@ -72,7 +72,7 @@ class Diagnosed(dict):
         self.sc = session_cache
 
     def __missing__(self, name):
-        from liggghts_bpm.gap.cli import diagnose_files
+        from liggghts_bpm.gap.pipeline import diagnose_files
         sc = self.sc
         self[name] = diagnose_files(twin_csv(name), sc["campaign"], sc["root"] / name, memo=sc["memo"],
                                     cache_dir=sc["cache"], bonds=False)
@@ -94,14 +94,12 @@ def signal(name, answer, session_cache):
 
 
 def expected_ok(answer, d, sig):
+    """The benchmark's scoring rules (one definition): a uniform effect is right only as none, an identifiable
+    one as itself (or among the ambiguous candidates), a weak one as none / unexplained / itself."""
+    from liggghts_bpm.gap import benchmark, effects
     effect = answer.get("effect")
-    if effect in (None, "none"):
-        return d["verdict"] == "none"
-    right = d["verdict"] == effect or (d["verdict"] == "ambiguous" and effect in d["candidates"])
-    if answer.get("identifiable_from_moduli", answer.get("identifiable", True)) is False or sig < 3.0:
-        # absorbed by calibration or too weak for these moduli: not a miss unless another effect is named
-        return right or d["verdict"] == "none" or effect in [a["effect"] for a in d["absorbed"]]
-    return right
+    twin = dict(effect=None if effect in (None, "none") else effect, absorbed_share=None)
+    return benchmark.score(twin, d, effects.INFO, sig)["ok"]
 
 
 @pytest.mark.parametrize("name", TWINS)
@@ -117,8 +115,12 @@ def test_verdict_on_shipped_twin(diagnosed, session_cache, name):
         assert key in d
     if a.get("effect") not in (None, "none") and d["verdict"] == a["effect"]:
         assert d["gap_after"]["E"]["rms"] < d["gap_before"]["E"]["rms"]
+        assert d["adequacy"]["adequate"]
     if d["verdict"] == "ambiguous":
         assert len(d["candidates"]) >= 2 and d["next_measurement"]["summary"]
+    assert d["verdict"] != "none" or not d["tests"]["gap"]["significant"]   # none means only "no gap"
+    w = d["weights"]["weights"]
+    assert abs(sum(w.values()) - 1) < 1e-9 and "none of these" in w
 
 
 def test_cli_end_to_end_on_one_twin(diagnosed, session_cache, tmp_path):
@@ -152,6 +154,7 @@ GOOD = ("cu_vol_frac,porosity,E_GPa,E_std_GPa,n\n0.62,0.05,4.0,0.2,3\n0.655,0.05
     (GOOD.replace("0.69,0.05", "69,0.05"), 4, "cu_vol_frac"),
     (GOOD.replace("0.62,0.05,4.0,0.2", "0.62,0.05,4.0,-0.2"), 2, "E_std_GPa"),
     (GOOD.replace(",n\n", ",count\n"), 1, "n"),
+    (GOOD.replace("0.62,0.05,4.0,0.2", "0.62,0.05,4.0,0"), 2, "E_std_GPa"),
 ])
 def test_malformed_experiment_exits_2_naming_row_and_column(tmp_path, text, row, column):
     p = tmp_path / "EXP.csv"

@@ -111,8 +111,11 @@ def test_gap_outside_the_library_is_not_forced_onto_an_effect(run):
     """A downward trend the library cannot make (trend grid is >= 0, curvature has the wrong shape)."""
     _, _, d = run([("trend", -10.0)], 10)
     assert d.tests["gap"]["significant"]
-    assert d.verdict == "none"
-    assert any("no identifiable effect" in n for n in d.notes)
+    assert d.verdict == "unexplained" and d.effect is None and d.effects == []
+    assert any("no effect of the library" in n for n in d.notes)
+    # the baseline's own held-out residual is inconsistent with its band, and "none of these" outweighs it
+    assert not d.adequacy["adequate"] and d.adequacy["p_value"] < 0.01
+    assert d.weights["weights"]["none of these"] > d.weights["weights"]["baseline"]
 
 
 def test_held_out_fit_does_not_see_the_left_out_composition():
@@ -135,10 +138,17 @@ def test_held_out_fit_does_not_see_the_left_out_composition():
 
 
 def test_two_effects_needed_when_one_leaves_a_residual(run):
+    """Curvature and a trend at once: no single effect is adequate, the pair is, and the verdict names both
+    (the trend as trend or its same-shape copy trend_twin)."""
     _, _, d = run([("curve", 2.0), ("trend", 15.0)], 13, cv=0.02)
-    assert d.verdict in ("curve", "trend", "trend_twin", "ambiguous")
-    assert d.two_effects is not None and d.two_effects["needed"]
-    assert "curve" in d.two_effects["pair"]
+    assert d.verdict == "two_effects" and d.effect is None
+    assert "curve" in d.effects and len(set(d.effects) & {"trend", "trend_twin"}) == 1
+    assert d.two_effects["needed"] and d.two_effects["better"] and d.adequacy["adequate"]
+    singles = d.tests["adequacy_of_candidates"]                       # every single effect leaves a residual
+    assert singles and not any(a["adequate"] for a in singles.values())
+    assert max(d.weights["weights"], key=d.weights["weights"].get) == d.named_model
+    assert d.named_model == "+".join(d.two_effects["pair"]) and d.named_model in d.per_composition
+    assert d.explained["fraction_removed"] > 0.7
 
 
 def test_residual_shape_labels():
@@ -186,7 +196,7 @@ def test_one_predicted_composition_is_never_fitted_in_sample():
     exp = fake.fake_experiment([("curve", 3.0)], 5, cus=(0.62, 0.655))
     tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS)
     d = inference.diagnose(exp, SPEC, tables, fake.INFOS, [1], n_boot=30)
-    assert d.verdict == "none"
+    assert d.verdict == ("unexplained" if d.tests["gap"]["significant"] else "none") and d.effects == []
     for r in d.ranking:
         assert r["heldout_rms_E_after"] == pytest.approx(r["heldout_rms_E_before"], rel=1e-9)
 
@@ -194,7 +204,7 @@ def test_one_predicted_composition_is_never_fitted_in_sample():
 def test_files_in_report_out(tmp_path):
     """diagnose_files on CSV + curve files (fake simulator): diagnosis.json keys, report with the verdict first."""
     import json
-    from liggghts_bpm.gap.cli import diagnose_files
+    from liggghts_bpm.gap.pipeline import diagnose_files
     fake.write_csv(fake.fake_experiment([("curve", 2.5)], 7, curves=True), tmp_path / "EXP.csv")
     d = diagnose_files(tmp_path / "EXP.csv", None, tmp_path / "out", simulate=fake.make_fake(), infos=fake.INFOS)
     saved = json.loads((tmp_path / "out" / "diagnosis.json").read_text())
@@ -212,11 +222,30 @@ def test_files_in_report_out(tmp_path):
     assert "curves.png" in md  # curves given -> the curve comparison is drawn
 
 
-def test_gap_rule_keeps_the_family_wise_error_under_the_null(run):
-    """'There is a gap' = omnibus chi2 at alpha/2 or an effect's LR test at alpha/(2 n): on no-effect experiments
-    (the fake's seed and specimen scatter) it fires at most at the rate alpha (binomial bound for 40 twins)."""
-    fired = sum(run([], 100 + k)[2].tests["gap"]["significant"] for k in range(40))
-    assert fired <= stats.binom.isf(0.001, 40, inference.ALPHA)
+N_NULL = 5000
+NULL_LIMIT = int(stats.binom.ppf(0.999, N_NULL, inference.ALPHA))   # 73 of 5000
+
+
+@pytest.mark.parametrize("seed", [101, 102])
+def test_gap_rule_keeps_the_family_wise_error_under_the_null(seed):
+    """'There is a gap' = omnibus chi2 at alpha/2 or an effect's LR test at alpha/(2 n): on 5000 experiments drawn
+    from the calibrated baseline within its band (vectorised) it fires at most at the rate alpha. The test passes
+    when at most 73 fire: probability 0.9992 if the true rate is alpha = 1 %, 0.0026 if it is 2 %."""
+    sim = fake.make_fake()
+    exp = fake.fake_experiment([], seed)
+    tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS)
+    fa = inference.false_alarm_rate(exp, SPEC, tables, fake.INFOS, CAL, n=N_NULL, seed=seed)
+    assert fa["n"] == N_NULL and fa["testable"] == ["trend", "trend_twin", "curve"]
+    assert fa["fired"] <= NULL_LIMIT, fa
+
+
+def test_variance_from_few_specimens_is_widened_to_a_predictive_variance():
+    """A variance estimated with nu = dof + 4 degrees of freedom enters the band as nu/(nu - 2) times its
+    shrunk value (Student-t predictive variance); equal estimates stay equal to the pooled value times it."""
+    cv2 = np.array([0.0025, 0.0025, 0.0025])
+    dof = np.array([2.0, 3.0, 4.0])
+    out = inference.predictive_variance(cv2, dof)
+    assert out == pytest.approx(0.0025 * (dof + 4) / (dof + 2))
 
 
 def test_a_trend_too_weak_for_the_omnibus_test_is_found_by_its_effect(run):

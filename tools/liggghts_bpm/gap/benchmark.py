@@ -7,6 +7,7 @@ the same for every twin: they are memoised once for the whole benchmark.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -14,59 +15,83 @@ from pathlib import Path
 import numpy as np
 
 from . import data, inference
-from .cli import Progress, diagnose_files
+from .pipeline import Progress, diagnose_files
 from .report import _clean, write_json
 
 NO_EFFECT_SEEDS = (101, 102, 103, 104, 105)
 QUICK_NO_EFFECT_SEEDS = (101, 102)
 BENCH_CAMPAIGN = {"calibrate": ["E_b", "sigma_b"]}   # the twins give strengths: calibrate their level too
 QUICK_CAMPAIGN = BENCH_CAMPAIGN   # --quick: the default three seeds (two gave a false gap on a no-effect twin)
-SIGNAL_OVER_BAND = 3.0   # issue 10: each magnitude's held-out signal >= 3x the scatter band
+SIGNAL_OVER_BAND = 3.0   # each magnitude's held-out signal >= 3x the scatter band
+N_NULL = 400             # no-effect experiments drawn from the baseline for the false-alarm rate
+N_NULL_QUICK = 100
 
 
 QUICK_IDENTIFIABLE = ("bridges",)   # --quick: an effect whose held-out signal is far above the band (11x)
 EFFECT_PACKING_GROUPS = (301, 302, 303)   # effect twins cycle over these packing sets (each twin its own scatter)
 
 
-def plan(infos, quick=False):
+def plan(infos, quick=False, outside=None, pairs=()):
     """[(label, effect or None, magnitude or None, seed, packing seed)]. --quick: the larger magnitude of the
     first identifiable effect and of the first absorbed one, and two no-effect twins. Effect twins draw
     their specimen scatter, level and porosities from their own seed and take their packings from one of
-    EFFECT_PACKING_GROUPS in turn (never the diagnosis's); no-effect twins have packings of their own."""
+    EFFECT_PACKING_GROUPS in turn (never the diagnosis's); no-effect twins have packings of their own.
+    outside: {name: magnitudes} of effects that only the twin maker knows (not in `infos`: the library cannot
+    name them); pairs: ((effect_a, magnitude_a), (effect_b, magnitude_b)) twins with two library effects at
+    once (effect "a+b", magnitude (m_a, m_b))."""
     twins = []
     seed = 200
+
+    def add(label, effect, magnitude):
+        nonlocal seed
+        seed += 1
+        twins.append((label, effect, magnitude, seed, EFFECT_PACKING_GROUPS[(seed - 201) % len(EFFECT_PACKING_GROUPS)]))
+
     names = list(infos)
     if quick:
         quick_ident = [n for n in QUICK_IDENTIFIABLE if n in names]
         ident = (quick_ident or [n for n in names if not infos[n].scales_uniformly])[:1]
         absorbed = [n for n in names if infos[n].scales_uniformly][:1]
         for n in ident + absorbed:
-            seed += 1
-            twins.append((f"{n}_{max(infos[n].twin_magnitudes):g}", n, float(max(infos[n].twin_magnitudes)), seed,
-                          EFFECT_PACKING_GROUPS[(seed - 201) % len(EFFECT_PACKING_GROUPS)]))
+            add(f"{n}_{max(infos[n].twin_magnitudes):g}", n, float(max(infos[n].twin_magnitudes)))
         no_seeds = QUICK_NO_EFFECT_SEEDS
     else:
         for n in names:
             for mag in infos[n].twin_magnitudes:
-                seed += 1
-                twins.append((f"{n}_{mag:g}", n, float(mag), seed,
-                              EFFECT_PACKING_GROUPS[(seed - 201) % len(EFFECT_PACKING_GROUPS)]))
+                add(f"{n}_{mag:g}", n, float(mag))
+        for n, mags in (outside or {}).items():
+            for mag in mags:
+                add(f"{n}_{mag:g}", n, float(mag))
+        for (a, ma), (b, mb) in pairs:
+            add(f"{a}_{ma:g}+{b}_{mb:g}", f"{a}+{b}", (float(ma), float(mb)))
         no_seeds = NO_EFFECT_SEEDS
     twins += [(f"none_seed{s}", None, None, s, s) for s in no_seeds]
     return twins
 
 
-def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude):
-    """Held-out RMS relative error of E with the TRUE effect at the TRUE magnitude (level recalibrated): the gap
-    that is left when the missing physics is exactly right -- the reference for the predicted shrink."""
+def _library_parts(effect, magnitude, infos):
+    """[(name, magnitude)] of the library effects in a twin (none for a no-effect or outside-library twin)."""
+    if effect is None:
+        return []
+    if "+" in effect:
+        return [(n, float(m)) for n, m in zip(effect.split("+"), magnitude) if n in infos]
+    return [(effect, float(magnitude))] if effect in infos else []
+
+
+def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos=None):
+    """Held-out RMS relative error of E with the TRUE effect(s) at the TRUE magnitude(s) (level recalibrated): the
+    gap that is left when the missing physics is exactly right -- the reference for the predicted shrink. A pair
+    of library effects: ln E additive, as the diagnosis combines them. None for an effect outside the library."""
     cal, pred = _split(experiment, cal_rows)
     q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
-    if effect is None:
-        table = tables.baseline
-        m, v = inference.Surrogate(table.grid, table.E)(np.array([0.0]))
-    else:
-        s = inference.Surrogate(tables.effects[effect].grid, tables.effects[effect].E)
-        m, v = s(np.array([magnitude]))
+    parts = _library_parts(effect, magnitude, infos if infos is not None else tables.effects)
+    if effect is not None and not parts:
+        return None
+    m, v = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    for name, mag in parts:
+        mi, vi = inference.Surrogate(tables.effects[name].grid, tables.effects[name].E)(np.array([mag]))
+        m = m + (mi - inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))[0])
+        v = vi if len(parts) == 1 else 0.5 * (v + vi)
     logk, vk, _ = inference.level_and_chi2(q.y, q.s2, m, v, cal, pred)
     rel = np.exp(m[0, pred] + logk[0] - q.y[pred]) - 1.0
     return float(inference.rms(rel))
@@ -85,13 +110,21 @@ def effect_change(tables, effect, magnitude):
     return m1[0] - m0[0], v0[0]
 
 
-def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude):
-    """Largest |held-out change of ln E| the effect makes (after recalibration) over the band sigma."""
-    if effect is None:
-        return 0.0
+def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_change=None):
+    """Largest |held-out change of ln E| the effect makes (after recalibration) over the band sigma. A library
+    effect's change comes from the campaign's simulations; an effect outside the library from the twin maker's
+    answers (`log_change`: its noise-free change of ln E per composition), else 0."""
+    parts = _library_parts(effect, magnitude, tables.effects)
     cal, pred = _split(experiment, cal_rows)
     q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
-    d, v0 = effect_change(tables, effect, magnitude)
+    _, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    v0 = v0[0]
+    if parts:
+        d = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
+    elif log_change is not None and effect is not None:
+        d = np.asarray(log_change, dtype=float)
+    else:
+        return 0.0
     d = d - d[cal].mean()
     sigma = np.sqrt(q.s2 + v0)
     return float(np.max(np.abs(d[pred]) / sigma[pred]))
@@ -101,10 +134,11 @@ def level_and_shape(experiment, tables, cal_rows, effect, magnitude):
     """How the effect changes ln E: the level shift at the calibration composition(s), which calibration
     removes, and the largest change of shape left at a held-out composition. absorbed = the share of the
     effect's largest raw change of E that calibration takes out."""
-    if effect is None:
-        return dict(level=0.0, shape=0.0, absorbed=None)
+    parts = _library_parts(effect, magnitude, tables.effects)
+    if not parts:
+        return dict(level=None, shape=None, absorbed=None)
     cal, pred = _split(experiment, cal_rows)
-    d, _ = effect_change(tables, effect, magnitude)
+    d = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
     level = float(d[cal].mean())
     shape = float(np.max(np.abs(d[pred] - level)))
     raw = float(np.max(np.abs(d[pred])))
@@ -112,39 +146,121 @@ def level_and_shape(experiment, tables, cal_rows, effect, magnitude):
                 absorbed=float(max(0.0, 1.0 - shape / raw)) if raw > 0 else None)
 
 
-def score(twin, d, infos, signal):
-    """Right / wrong / counts-as for one twin.
+NAMING_VERDICTS = ("ambiguous", "partial", "two_effects")
 
-    identifiable: not scales_uniformly and held-out signal >= 3x band -> right when the verdict is the true effect,
-        or ambiguous with it among the candidates;
-    absorbed (scales_uniformly) or weak (signal < 3x band): not counted as misses; fine when the verdict is none,
-        ambiguous, the effect listed as absorbed, or the true effect itself; wrong only when another effect is named.
+
+def named_effects(d):
+    """Every library effect a verdict puts forward (the candidates of an ambiguous verdict included)."""
+    if d["verdict"] in ("none", "unexplained"):
+        return []
+    if d["verdict"] == "ambiguous":
+        return list(d["candidates"])
+    return list(d.get("effects") or [d["verdict"]])
+
+
+def score(twin, d, infos, signal):
+    """Right / wrong for one twin, by kind.
+
+    no-effect: right only when the verdict is none.
+    absorbed (a library effect that scales every composition alike): right only when the verdict is none with
+        the effect listed as absorbed -- calibration takes it out, so any named effect is wrong.
+    weak (a library effect whose held-out signal is < 3x the band): right when the verdict is none, unexplained
+        or puts the true effect forward; wrong when it names only other effects.
+    identifiable library effect: right when the verdict is the effect, or ambiguous with it among the candidates.
+    outside (an effect the library does not contain): right when the verdict is unexplained or partial; a
+        single effect named confidently (the effect's name as the verdict, or two_effects) is a wrong name.
+    two-effect (two library effects at once): right when the verdict is two_effects with that pair, or partial
+        naming one of them; a single name is incomplete (not right).
     """
-    effect = twin["effect"]
+    effect, verdict = twin["effect"], d["verdict"]
+    named = named_effects(d)
+    absorbed = [a["effect"] for a in d["absorbed"]]
     if effect is None:
-        return dict(kind="no-effect", ok=d["verdict"] == "none")
-    right = d["verdict"] == effect or (d["verdict"] == "ambiguous" and effect in d["candidates"])
-    if infos[effect].scales_uniformly or signal < SIGNAL_OVER_BAND:
-        ok = right or d["verdict"] == "none" or effect in [a["effect"] for a in d["absorbed"]]
+        return dict(kind="no-effect", ok=verdict == "none", confident_wrong=bool(named))
+    if effect not in infos and "+" not in effect:
+        confident = verdict not in ("none", "unexplained", "partial", "ambiguous")
+        if signal < SIGNAL_OVER_BAND:
+            return dict(kind="outside-weak", ok=verdict in ("none", "unexplained", "partial"),
+                        confident_wrong=bool(confident),
+                        why=f"an effect outside the library, held-out signal {signal:.1f} < {SIGNAL_OVER_BAND:g} x "
+                            "band: right is none, unexplained or partial")
+        return dict(kind="outside", ok=verdict in ("unexplained", "partial"), confident_wrong=bool(confident),
+                    why="an effect outside the library: right is unexplained or partial")
+    if "+" in effect:
+        pair = set(effect.split("+"))
+        ok = (verdict == "two_effects" and set(named) == pair) or (verdict == "partial" and named[0] in pair)
+        return dict(kind="two-effect", ok=bool(ok), confident_wrong=bool(named and not set(named) & pair),
+                    incomplete=bool(verdict in pair))
+    right = verdict == effect or (verdict == "ambiguous" and effect in d["candidates"])
+    if infos[effect].scales_uniformly:
+        ok = verdict == "none" and effect in absorbed
+        return dict(kind="absorbed", ok=bool(ok), confident_wrong=bool(named),
+                    why="scales_uniformly (calibration absorbs it): right only when the verdict is none")
+    if signal < SIGNAL_OVER_BAND:
         ab = twin.get("absorbed_share")
-        why = ("scales_uniformly (calibration absorbs it)" if infos[effect].scales_uniformly else
-               f"held-out signal {signal:.1f} < {SIGNAL_OVER_BAND:g} x band"
+        ok = verdict in ("none", "unexplained") or effect in named
+        why = (f"held-out signal {signal:.1f} < {SIGNAL_OVER_BAND:g} x band"
                + (f": calibration absorbs {100 * ab:.0f} % of its change of E (level "
                   f"{100 * twin['level_change']:+.0f} %, shape {100 * twin['shape_change']:.1f} %)"
                   if ab is not None else ""))
-        return dict(kind="non-identifiable", ok=bool(ok), named_right=bool(right), why=why)
-    return dict(kind="identifiable", ok=bool(right), strictly_first=d["verdict"] == effect)
+        return dict(kind="weak", ok=bool(ok), named_right=bool(right), why=why,
+                    confident_wrong=bool(named and effect not in named))
+    return dict(kind="identifiable", ok=bool(right), strictly_first=verdict == effect,
+                confident_wrong=bool(named and effect not in named))
+
+
+def null_experiments(experiment, spec, tables, infos, cal_rows, n=N_NULL, seed=4242, alpha=inference.ALPHA):
+    """The gap rule on `n` experiments without any effect, drawn from the calibrated baseline: at every
+    composition the true mean is the simulated seed mean times the level, off by its own seed-mean error
+    (N(0, v_i) in ln E: the campaign's packings are one draw), and each of the template's n_i specimens scatters
+    about it with the template's CV; mean and standard deviation are then formed as a researcher would, so the
+    variance estimate is as uncertain as the template's. Returns the false-alarm count, rate and its
+    Clopper-Pearson 95 % interval."""
+    rng = np.random.default_rng(seed)
+    comps = experiment.compositions
+    C = len(comps)
+    cal, pred = _split(experiment, cal_rows)
+    q0 = inference.quantities_from_experiment(experiment, spec.calibrate)
+    m0, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    logk = inference.level_and_chi2(q0[0].y, q0[0].s2, m0, v0, cal, pred)[0][0]
+    cv = np.array([c.E_std / c.E for c in comps])
+    nspec = np.array([c.n for c in comps])
+    fired = 0
+    for _ in range(n):
+        true = m0[0] + logk + rng.standard_normal(C) * np.sqrt(v0[0])
+        new = []
+        for i, c in enumerate(comps):
+            E = np.exp(true[i] + cv[i] * rng.standard_normal(nspec[i]))
+            new.append(dataclasses.replace(c, E=float(E.mean()), E_std=float(E.std(ddof=1)) if nspec[i] > 1
+                                           else c.E_std / c.E * float(E.mean()),
+                                           strength=None, strength_std=None, curve=None))
+        exp_k = dataclasses.replace(experiment, compositions=tuple(new))
+        quantities = inference.quantities_from_experiment(exp_k, ("E_b",))
+        base, families, shape_max = inference.model_families(tables, quantities, cal, pred, infos)
+        testable, _ = inference.testable_effects(families, shape_max, infos, C)
+        fired += bool(inference.gap_rule(base, families, testable, alpha)["significant"])
+    lo, hi = inference.clopper_pearson(fired, n)
+    return dict(n=int(n), fired=int(fired), rate=fired / n, ci95=[lo, hi], alpha=alpha,
+                consistent=bool(lo <= alpha), quantity="E",
+                method="experiments drawn from the calibrated baseline (seed-mean error and specimen scatter of "
+                       "the template experiment), the gap rule applied to each")
 
 
 def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=None, infos=None, make_twin=None,
-                  campaign_json=None):
-    """Make the twins, diagnose each blind, write DIR/benchmark.json and DIR/benchmark.md."""
+                  campaign_json=None, outside=None, pairs=None, n_null=None):
+    """Make the twins, diagnose each blind, write DIR/benchmark.json and DIR/benchmark.md.
+
+    outside / pairs: twins of effects outside the library and of two library effects at once (plan()); by
+    default those the twin maker offers (its OUTSIDE_EFFECTS and PAIR_TWINS attributes). n_null: no-effect
+    experiments for the false-alarm rate (default N_NULL; --quick: N_NULL_QUICK)."""
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if simulate is None or infos is None or make_twin is None:
         from . import effects, simulate as sim_mod, twin as twin_mod
         simulate, infos, make_twin = sim_mod.simulate, effects.INFO, twin_mod.make_twin
+    outside = getattr(make_twin, "OUTSIDE_EFFECTS", {}) if outside is None else outside
+    pairs = getattr(make_twin, "PAIR_TWINS", ()) if pairs is None else pairs
     camp_path = out / "CAMPAIGN.json"
     if campaign_json is None:
         campaign_json = QUICK_CAMPAIGN if quick else BENCH_CAMPAIGN
@@ -154,15 +270,15 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
     cache_dir = cache_dir or str(out / "cache")
     memo = {}
     prog = Progress("benchmark", quiet=quiet)
-    twins = plan(infos, quick)
-    results = []
+    twins = plan(infos, quick, outside, pairs)
+    results, null_template = [], None
     for k, (label, effect, magnitude, seed, packing_seed) in enumerate(twins, 1):
         t0 = time.perf_counter()
         tdir = out / "twins" / label
         tdir.mkdir(parents=True, exist_ok=True)
         prog.say(f"twin {k}/{len(twins)}: {label} (elapsed {time.perf_counter() - t_start:.0f} s)")
-        make_twin(campaign, effect, magnitude, seed, str(tdir / "EXP.csv"), cache_dir=cache_dir,
-                  packing_seed=packing_seed)
+        answers = make_twin(campaign, effect, magnitude, seed, str(tdir / "EXP.csv"), cache_dir=cache_dir,
+                            packing_seed=packing_seed) or {}
         t_twin = time.perf_counter() - t0
         d = diagnose_files(tdir / "EXP.csv", camp_path, tdir / "diagnosis", simulate=simulate, infos=infos,
                            memo=memo, cache_dir=cache_dir, progress=Progress(f"diagnose {label}", quiet=quiet),
@@ -170,54 +286,78 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
         # reference numbers (the benchmark knows the answer; the diagnosis did not)
         experiment, _, cal_rows = data.load_inputs(tdir / "EXP.csv", camp_path)
         tables = inference.collect_tables(experiment, campaign, simulate, infos, memo=memo, cache_dir=cache_dir)
-        signal = signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude)
+        if effect is None and null_template is None:
+            null_template = (experiment, tables, cal_rows)
+        signal = signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude,
+                                  answers.get("effect_log_change"))
         before = d["gap_before"]["E"]["rms"]
-        after_true = true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude)
-        shrink_true = before - after_true
+        after_true = true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos)
+        shrink_true = None if after_true is None else before - after_true
         shrink_pred = before - d["gap_after"]["E"]["rms"]
         row = dict(label=label, effect=effect, magnitude=magnitude, seed=seed, packing_seed=packing_seed,
-                   verdict=d["verdict"],
+                   verdict=d["verdict"], effects=d.get("effects", []),
                    chosen=d["effect"], value=d["value"], candidates=d["candidates"],
                    absorbed=[a["effect"] for a in d["absorbed"]], gap_p_value=d["tests"]["gap"]["p_value"],
+                   adequacy_p=(d.get("adequacy") or {}).get("p_value"),
+                   explained_fraction=(d.get("explained") or {}).get("fraction_removed"),
                    gap_before=before, gap_after=d["gap_after"]["E"]["rms"], gap_after_true=after_true,
                    shrink_true=shrink_true, shrink_pred=shrink_pred, signal_over_band=signal,
                    seconds_twin=t_twin, seconds_diagnose=time.perf_counter() - t0 - t_twin)
         ls = level_and_shape(experiment, tables, cal_rows, effect, magnitude)
         row.update(level_change=ls["level"], shape_change=ls["shape"], absorbed_share=ls["absorbed"])
-        if effect is not None and shrink_true > 0 and row["verdict"] != "none":
+        if shrink_true is not None and shrink_true > 0 and named_effects(d):
             row["shrink_error"] = abs(shrink_pred - shrink_true) / shrink_true
         row.update(score(row, d, infos, signal))
         results.append(row)
         write_json(out / "benchmark.json", _clean(dict(twins=results, partial=True)))
+    null = None
+    if null_template is not None:
+        prog.say("no-effect experiments for the false-alarm rate")
+        exp0, tab0, cal0 = null_template
+        null = null_experiments(exp0, spec, tab0, infos, cal0,
+                                n=n_null if n_null is not None else (N_NULL_QUICK if quick else N_NULL))
     summary = summarise(results, infos)
     summary.update(quick=quick, seconds=time.perf_counter() - t_start, campaign=spec.as_json(),
-                   n_twins=len(results))
+                   n_twins=len(results), false_alarm=null)
     res = _clean(dict(summary=summary, twins=results))
     write_json(out / "benchmark.json", res)
     write_markdown(res, out / "benchmark.md")
     return res
 
 
+KINDS = ("identifiable", "outside", "two-effect", "absorbed", "weak", "outside-weak", "no-effect")
+
+
 def summarise(results, infos):
-    verdicts = sorted({r["verdict"] for r in results} | {"none", "ambiguous"})
-    truths = [n for n in infos if any(r["effect"] == n for r in results)] + ["none"]
+    verdicts = sorted({r["verdict"] for r in results} | {"none", "ambiguous", "unexplained", "partial"})
+    truths = list(dict.fromkeys([r["effect"] or "none" for r in results if r["effect"]] + ["none"]))
     confusion = {t: {v: 0 for v in verdicts} for t in truths}
     for r in results:
         confusion[r["effect"] or "none"][r["verdict"]] += 1
-    ident = [r for r in results if r["kind"] == "identifiable"]
-    noeff = [r for r in results if r["kind"] == "no-effect"]
-    nonid = [r for r in results if r["kind"] == "non-identifiable"]
+    by_kind = {k: [r for r in results if r["kind"] == k] for k in KINDS}
+    kinds = {k: dict(n=len(rs), ok=sum(bool(r["ok"]) for r in rs),
+                     share=(sum(bool(r["ok"]) for r in rs) / len(rs)) if rs else None,
+                     confident_wrong=sum(bool(r.get("confident_wrong")) for r in rs))
+             for k, rs in by_kind.items()}
+    ident = by_kind["identifiable"]
     shrink = [r["shrink_error"] for r in ident if r.get("shrink_error") is not None]
-    return dict(confusion=confusion, verdict_columns=verdicts,
-                identifiable=len(ident), right_first=sum(r["ok"] for r in ident),
-                right_first_share=(sum(r["ok"] for r in ident) / len(ident)) if ident else None,
+    targets = dict(identifiable=">= 0.90", outside=">= 0.80 and no confident wrong name", no_effect="all",
+                   absorbed="all none", shrink_error="<= 0.20 on every named identifiable twin",
+                   false_alarm="95 % interval contains or lies below alpha")
+    met = dict(identifiable=kinds["identifiable"]["share"] is None or kinds["identifiable"]["share"] >= 0.9,
+               outside=kinds["outside"]["share"] is None or (kinds["outside"]["share"] >= 0.8
+                                                             and kinds["outside"]["confident_wrong"] == 0),
+               no_effect=kinds["no-effect"]["ok"] == kinds["no-effect"]["n"],
+               absorbed=kinds["absorbed"]["ok"] == kinds["absorbed"]["n"],
+               shrink_error=all(e <= 0.2 for e in shrink))
+    return dict(confusion=confusion, verdict_columns=verdicts, kinds=kinds,
+                identifiable=len(ident), right_first=kinds["identifiable"]["ok"],
+                right_first_share=kinds["identifiable"]["share"],
                 strictly_first=sum(bool(r.get("strictly_first")) for r in ident),
-                no_effect=len(noeff), none_on_no_effect=sum(r["ok"] for r in noeff),
-                non_identifiable=len(nonid), non_identifiable_ok=sum(r["ok"] for r in nonid),
-                non_identifiable_named_right=sum(bool(r.get("named_right")) for r in nonid),
+                no_effect=len(by_kind["no-effect"]), none_on_no_effect=kinds["no-effect"]["ok"],
                 shrink_errors=shrink, shrink_within_20pct=sum(e <= 0.2 for e in shrink),
                 median_shrink_error=float(np.median(shrink)) if shrink else None,
-                targets=dict(right_first_share=">= 0.90", none_on_no_effect="all", shrink_error="<= 0.20"))
+                targets=targets, targets_met=met)
 
 
 def write_markdown(res, path):
@@ -229,36 +369,50 @@ def write_markdown(res, path):
          "| true \\ verdict | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
     for t, row in s["confusion"].items():
         L.append(f"| **{t}** | " + " | ".join(str(row[c]) if row[c] else "·" for c in cols) + " |")
-    share = s["right_first_share"]
-    L += ["", f"- identifiable twins: right effect first (or among the ambiguous candidates) on "
-              f"{s['right_first']}/{s['identifiable']}" + (f" = {100 * share:.0f} %" if share is not None else "")
-          + f" (strictly first: {s['strictly_first']}); target >= 90 %",
-          f"- no-effect twins: verdict none on {s['none_on_no_effect']}/{s['no_effect']}; target all",
-          f"- non-identifiable twins (absorbed by calibration or signal < 3x band; not counted as misses): "
-          f"{s['non_identifiable_ok']}/{s['non_identifiable']} got none / an absorbed note / the right effect "
-          f"({s['non_identifiable_named_right']} named right)",
-          f"- shrink error |predicted - true| / true: {s['shrink_within_20pct']}/{len(s['shrink_errors'])} within 20 %"
-          + (f", median {100 * s['median_shrink_error']:.0f} %" if s["median_shrink_error"] is not None else ""),
-          "", "## Twins", "",
-          "| twin | kind | verdict | candidates | fitted | signal/band | E level / shape change (absorbed) | "
-          "gap before → after (true after) | shrink error | ok | s |",
-          "|---|---|---|---|---|---|---|---|---|---|---|"]
+    L += ["", "## Scores by kind", "", "| kind | twins | right | share | confident wrong name | target | met |",
+          "|---|---|---|---|---|---|---|"]
+    target_of = {"identifiable": "identifiable", "outside": "outside", "no-effect": "no_effect",
+                 "absorbed": "absorbed"}
+    for k, v in s["kinds"].items():
+        if not v["n"]:
+            continue
+        t = target_of.get(k)
+        L.append(f"| {k} | {v['n']} | {v['ok']} | {100 * v['share']:.0f} % | {v['confident_wrong']} | "
+                 f"{s['targets'][t] if t else '–'} | {('yes' if s['targets_met'][t] else '**no**') if t else '–'} |")
+    L += ["", f"- shrink error |predicted - true| / true on named identifiable twins: {s['shrink_within_20pct']}/"
+              f"{len(s['shrink_errors'])} within 20 %"
+          + (f", median {100 * s['median_shrink_error']:.0f} %" if s["median_shrink_error"] is not None else "")
+          + f" (target: {s['targets']['shrink_error']}; met: {'yes' if s['targets_met']['shrink_error'] else '**no**'})"]
+    fa = s.get("false_alarm")
+    if fa:
+        L.append(f"- false alarms on {fa['n']} no-effect experiments: {fa['fired']} = {100 * fa['rate']:.2f} % "
+                 f"(95 % interval {100 * fa['ci95'][0]:.2f}–{100 * fa['ci95'][1]:.2f} %; alpha "
+                 f"{100 * fa['alpha']:g} %: {'consistent' if fa['consistent'] else '**above alpha**'}); "
+                 f"{fa['method']}")
+    L += ["", "## Twins", "",
+          "| twin | kind | verdict | named | fitted | signal/band | E level / shape change (absorbed) | "
+          "gap before → after (true after) | adequacy p | shrink error | ok | s |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in twins:
         ab = r.get("absorbed_share")
         change = ("–" if ab is None else
                   f"{100 * r['level_change']:+.0f} % / {100 * r['shape_change']:.1f} % ({100 * ab:.0f} %)")
-        L.append(f"| {r['label']} | {r['kind']} | {r['verdict']} | {', '.join(r['candidates']) or '–'} | "
-                 f"{'–' if r['value'] is None else format(r['value'], '.3g')} | {r['signal_over_band']:.1f} | "
-                 f"{change} | "
-                 f"{100 * r['gap_before']:.1f} % → {100 * r['gap_after']:.1f} % ({100 * r['gap_after_true']:.1f} %) | "
+        named = ", ".join(r["candidates"] if r["verdict"] == "ambiguous" else r.get("effects") or []) or "–"
+        true_after = "–" if r["gap_after_true"] is None else f"{100 * r['gap_after_true']:.1f} %"
+        L.append(f"| {r['label']} | {r['kind']} | {r['verdict']} | {named} | "
+                 f"{'–' if not isinstance(r['value'], (int, float)) else format(r['value'], '.3g')} | "
+                 f"{r['signal_over_band']:.1f} | {change} | "
+                 f"{100 * r['gap_before']:.1f} % → {100 * r['gap_after']:.1f} % ({true_after}) | "
+                 f"{'–' if r.get('adequacy_p') is None else format(r['adequacy_p'], '.2g')} | "
                  f"{'–' if r.get('shrink_error') is None else format(100 * r['shrink_error'], '.0f') + ' %'} | "
                  f"{'yes' if r['ok'] else '**no**'} | {r['seconds_twin'] + r['seconds_diagnose']:.0f} |")
-    L += ["", "true after: held-out RMS error with the true effect at the true magnitude (the floor the diagnosis "
-              "can reach); shrink = gap before − gap after. E level / shape change: the effect's change of E at "
-              "the calibration composition (calibration removes it) and its largest change of ln E left at a "
-              "held-out composition; absorbed: the share of its largest raw change of E that calibration takes "
-              "out.", ""]
+    L += ["", "true after: held-out RMS error with the true effect(s) at the true magnitude(s) (the floor the "
+              "diagnosis can reach; – for an effect outside the library); shrink = gap before − gap after. E level "
+              "/ shape change: the effect's change of E at the calibration composition (calibration removes it) "
+              "and its largest change of ln E left at a held-out composition; absorbed: the share of its largest "
+              "raw change of E that calibration takes out. adequacy p: the named model's held-out chi2 against "
+              "replicated experiments (the baseline's for none / unexplained).", ""]
     whys = [(r["label"], r["why"]) for r in twins if r.get("why")]
     if whys:
-        L += ["Non-identifiable twins:", ""] + [f"- {label}: {why}" for label, why in whys] + [""]
+        L += ["Notes on the twins:", ""] + [f"- {label}: {why}" for label, why in whys] + [""]
     Path(path).write_text("\n".join(L))

@@ -5,14 +5,14 @@ being line 1) and the column or key. The command line turns it into exit code 2.
 
 EXP.csv columns (header row, one row per composition):
     required  cu_vol_frac, porosity (fractions, 0.655 not 65.5), E_GPa, E_std_GPa, n (specimens)
-    optional  strength_MPa, strength_std_MPa (empty cell = not measured), curve_file (path relative to the
+    optional  strength_MPa, strength_std_MPa (on every row or on none), curve_file (path relative to the
               CSV's folder; CSV with columns deflection_m, force_N: load-point travel relative to the supports)
-    other columns are ignored.
+    other columns are named in a warning and not used.
 
 CAMPAIGN.json keys (all optional; unknown keys are an error). Defaults come from inputs/:
     calibrate_at  [0.655]   inputs/table3_bonds.json: bonds.calibrated_at_copper_vol_fraction (Table 3)
     calibrate     ["E_b"]   or ["E_b", "sigma_b"] (sigma_b also calibrates the strength level)
-    scale         the simulator's default beam scale (simulate.Campaign's default; G2 documents it)
+    scale         the simulator's default beam scale (simulate.Campaign's default, documented there)
     seeds         [1, 2, 3] packing seeds (at least two: their scatter is part of the uncertainty band)
     base          inputs/sample_<calibrate_at>.json: the Table 4 sample at the calibration composition
                   (relative paths: beside CAMPAIGN.json first, then the repository root)
@@ -85,6 +85,7 @@ class Composition:
 class Experiment:
     path: Path
     compositions: tuple  # of Composition, sorted by cu_vol_frac
+    warnings: tuple = ()  # what was read but not used, or replaced (unknown columns, a standard-deviation floor)
 
     @property
     def cu(self):
@@ -116,7 +117,7 @@ class CampaignSpec:
     base: Path = field(default_factory=lambda: INPUTS / "sample_65.5.json")
 
     def to_simulator(self):
-        from . import simulate  # G2's module
+        from . import simulate
         kwargs = dict(calibrate_at=list(self.calibrate_at), calibrate=list(self.calibrate),
                       seeds=list(self.seeds), base=str(self.base))
         if self.scale is not None:
@@ -173,8 +174,13 @@ def read_curve(path, csv_file=None, csv_row=None):
     return Curve(path=path, deflection=tuple(deflection), force=tuple(force))
 
 
-def read_experiment(path):
-    """Read and validate EXP.csv; returns an Experiment sorted by copper content."""
+def read_experiment(path, std_floor=None):
+    """Read and validate EXP.csv; returns an Experiment sorted by copper content.
+
+    A standard deviation of 0 (or an empty cell) where n >= 2 specimens were tested is an error naming the row:
+    it would make the band zero. std_floor (a relative standard deviation, e.g. 0.02) replaces such values by
+    std_floor x the mean instead, with a warning naming the rows. With n = 1 an empty or zero standard deviation
+    means "unknown": the pooled scatter of the other compositions stands in for it."""
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "file not found")
@@ -192,6 +198,12 @@ def read_experiment(path):
             missing = "strength_std_MPa" if has_strength else "strength_MPa"
             raise InputError(path, "strength_MPa and strength_std_MPa go together", 1, missing)
         pos = {h: i for i, h in enumerate(header)}
+        warnings = []
+        unknown = [h for h in header if h and h not in REQUIRED_COLUMNS + OPTIONAL_COLUMNS]
+        if unknown:
+            warnings.append(f"{path}: column(s) {', '.join(repr(u) for u in unknown)} not used by the diagnosis "
+                            f"(known: {', '.join(REQUIRED_COLUMNS + OPTIONAL_COLUMNS)})")
+        floored = []
         rows = []
         for line_no, cells in enumerate(reader, start=2):
             if not cells or all(c.strip() == "" for c in cells):
@@ -202,7 +214,8 @@ def read_experiment(path):
                 return None if i is None or i >= len(cells) else cells[i].strip()
 
             values = {col: _number(cell(col) if cell(col) is not None else "", path, line_no, col)
-                      for col in REQUIRED_COLUMNS}
+                      for col in REQUIRED_COLUMNS if col != "E_std_GPa"}
+            values["E_std_GPa"] = _optional_number(cell("E_std_GPa"), path, line_no, "E_std_GPa")
             cu, por = values["cu_vol_frac"], values["porosity"]
             if not 0.0 < cu < 1.0:
                 raise InputError(path, f"fraction {cu:g} outside (0, 1) (write 0.655, not 65.5)", line_no,
@@ -214,13 +227,15 @@ def read_experiment(path):
                                  "porosity")
             if values["E_GPa"] <= 0.0:
                 raise InputError(path, f"modulus {values['E_GPa']:g} GPa must be positive", line_no, "E_GPa")
-            if values["E_std_GPa"] < 0.0:
-                raise InputError(path, f"standard deviation {values['E_std_GPa']:g} is negative", line_no,
-                                 "E_std_GPa")
             n = values["n"]
             if n < 1 or n != int(n):
                 raise InputError(path, f"n = {cell('n')} must be a positive whole number of specimens",
                                  line_no, "n")
+            if values["E_std_GPa"] is not None and values["E_std_GPa"] < 0.0:
+                raise InputError(path, f"standard deviation {values['E_std_GPa']:g} is negative", line_no,
+                                 "E_std_GPa")
+            values["E_std_GPa"] = _checked_std(values["E_std_GPa"], values["E_GPa"], int(n), std_floor, path,
+                                               line_no, "E_std_GPa", floored)
             strength = strength_std = None
             if has_strength:
                 strength = _optional_number(cell("strength_MPa"), path, line_no, "strength_MPa")
@@ -234,6 +249,9 @@ def read_experiment(path):
                 if strength_std is not None and strength_std < 0.0:
                     raise InputError(path, f"standard deviation {strength_std:g} is negative", line_no,
                                      "strength_std_MPa")
+                if strength is not None:
+                    strength_std = _checked_std(strength_std, strength, int(n), std_floor, path, line_no,
+                                                "strength_std_MPa", floored)
             curve = None
             curve_name = cell("curve_file")
             if curve_name:
@@ -253,7 +271,36 @@ def read_experiment(path):
                                  "cu_vol_frac")
     if len(rows) < 2:
         raise InputError(path, f"fewer than two compositions ({len(rows)} data rows): nothing to predict")
-    return Experiment(path=path, compositions=tuple(sorted(rows, key=lambda c: c.cu_vol_frac)))
+    if has_strength:
+        measured = [r for r in rows if r.strength is not None]
+        if measured and len(measured) < len(rows):
+            empty = [r.row for r in rows if r.strength is None]
+            raise InputError(path, f"strength given on some rows only: empty in row(s) "
+                                   f"{', '.join(map(str, empty))} (fill every row, or leave the column empty)",
+                             empty[0], "strength_MPa")
+    if all(r.E_std == 0.0 for r in rows):
+        raise InputError(path, "no row has a standard deviation: the band of the measured moduli is unknown",
+                         rows[0].row, "E_std_GPa")
+    if floored:
+        warnings.append(f"{path}: standard deviation 0 or empty with n >= 2 in " + "; ".join(floored)
+                        + f": replaced by the floor {std_floor:g} x the mean (--std-floor)")
+    return Experiment(path=path, compositions=tuple(sorted(rows, key=lambda c: c.cu_vol_frac)),
+                      warnings=tuple(warnings))
+
+
+def _checked_std(std, mean, n, std_floor, path, row, column, floored):
+    """A measured standard deviation: None/0 with n >= 2 is an error (or the floor, recorded in `floored`);
+    None with n = 1 is 0 (unknown: the pooled scatter stands in)."""
+    if std is not None and std > 0.0:
+        return std
+    if n < 2:
+        return 0.0
+    if std_floor is None:
+        raise InputError(path, f"standard deviation {'missing' if std is None else '0'} with n = {n} specimens: "
+                               "the band would be zero (give the specimens' standard deviation, or pass "
+                               "--std-floor to use a relative floor)", row, column)
+    floored.append(f"row {row} column '{column}'")
+    return std_floor * mean
 
 
 # ------------------------------------------------------------------------------------------- CAMPAIGN.json
@@ -380,8 +427,8 @@ def check_consistent(experiment, campaign):
     return sorted(set(cal_rows))
 
 
-def load_inputs(experiment_path, campaign_path):
+def load_inputs(experiment_path, campaign_path, std_floor=None):
     """Both files, validated against each other: (Experiment, CampaignSpec, calibration row indices)."""
     campaign = read_campaign(campaign_path)
-    experiment = read_experiment(experiment_path)
+    experiment = read_experiment(experiment_path, std_floor)
     return experiment, campaign, check_consistent(experiment, campaign)

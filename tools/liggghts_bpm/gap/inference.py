@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import interpolate, optimize, stats
 
+from . import evidence as ev
+
 ALPHA = 0.01          # significance level of "there is a gap" and "the effect is better than the baseline"
 ALPHA_SEPARATE = 0.05  # level at which the best effect must beat each rival to be named alone
 DENSE_PER_INTERVAL = 12
@@ -155,7 +157,7 @@ class Surrogate:
         if self.n_seed < 2:
             return np.log(mean), np.zeros_like(mean)
         cv2 = q.var(axis=2, ddof=1) / mean ** 2
-        cv2 = shrink_variance(cv2, np.full(cv2.shape[-1], self.n_seed - 1))
+        cv2 = predictive_variance(cv2, np.full(cv2.shape[-1], self.n_seed - 1))
         return np.log(mean), cv2 / self.n_seed
 
 
@@ -191,15 +193,23 @@ def shrink_variance(cv2, dof, prior_dof=PRIOR_DOF):
     return np.maximum(shrunk, cv2)
 
 
+def predictive_variance(cv2, dof, prior_dof=PRIOR_DOF):
+    """The shrunk variance as the variance of a prediction: a variance estimated with nu = dof + prior_dof degrees
+    of freedom makes the residual Student-t, whose variance is nu/(nu - 2) times the scale (the posterior mean of
+    the scaled-inverse-chi2). Without it a gap test on 3 specimens and 3 seeds fires at 2.5x its level."""
+    nu = np.asarray(dof, dtype=float) + prior_dof
+    return shrink_variance(cv2, dof, prior_dof) * nu / (nu - 2.0)
+
+
 def quantities_from_experiment(experiment, calibrate):
     comps = experiment.compositions
     n = np.array([c.n for c in comps], dtype=float)
     E = np.array([c.E for c in comps])
-    cv2 = shrink_variance(np.array([(c.E_std / c.E) ** 2 for c in comps]), n - 1)
+    cv2 = predictive_variance(np.array([(c.E_std / c.E) ** 2 for c in comps]), n - 1)
     q = [Quantity("E", E, np.log(E), cv2 / n, True)]
     if experiment.has_strength:
         S = np.array([c.strength for c in comps])
-        s2 = shrink_variance(np.array([(c.strength_std / c.strength) ** 2 for c in comps]), n - 1) / n
+        s2 = predictive_variance(np.array([(c.strength_std / c.strength) ** 2 for c in comps]), n - 1) / n
         q.append(Quantity("strength", S, np.log(S), s2, "sigma_b" in calibrate,
                           in_verdict="sigma_b" in calibrate))
     return q
@@ -267,12 +277,14 @@ class ModelFamily:
                          for q in self.quantities}
             any_s = next(iter(self.surr.values()))
             self.P = any_s.dense()
+            self.axes = (self.P,)                    # the parameter grid(s) the marginal likelihood integrates
             self.MV = {k: s(self.P) for k, s in self.surr.items()}
         else:  # two effects combined multiplicatively (additive in ln Q) from their single-effect surrogates
             _, fa, fb, fbase = combine
             self.quantities = [q for q in quantities if q.name in fa.MV and q.name in fb.MV]
             na, nb = len(fa.P), len(fb.P)
             self.P = np.stack(np.meshgrid(fa.P, fb.P, indexing="ij"), axis=-1).reshape(-1, 2)
+            self.axes = (fa.P, fb.P)
             self.MV = {}
             for q in self.quantities:
                 ma, va = fa.MV[q.name]
@@ -302,6 +314,18 @@ class ModelFamily:
             y = q.y if ys is None else ys.get(q.name, q.y)
             total = total + level_and_chi2(y, q.s2, m, v, self.cal, pred, q.level_calibrated, deviance)[2]
         return total
+
+    def deviance_with_extra_variance(self, tau2, row=0):
+        """Deviance of dense-grid row `row` with tau2 added to the model variance at the predicted compositions
+        (an unknown departure from the model there: the "none of these" alternative)."""
+        total = 0.0
+        extra = np.zeros(len(next(iter(self.MV.values()))[0][0]))
+        extra[self.pred] = tau2
+        for q in self.verdict_quantities():
+            m, v = self.MV[q.name]
+            total += level_and_chi2(q.y, q.s2, m[row:row + 1], v[row:row + 1] + extra, self.cal, self.pred,
+                                    q.level_calibrated, True)[2][0]
+        return float(total)
 
     def fit(self, pred=None, refine=True):
         """Maximum likelihood: the parameter value of least deviance (chi2 + ln det of the band)."""
@@ -357,10 +381,12 @@ class ModelFamily:
     def held_out(self, ys=None):
         """Leave-one-composition-out over the predicted compositions.
 
-        Returns ({quantity: (rel_error (..., H), z (..., H))}, fitted value per left-out composition).
+        Returns ({quantity: (rel_error (..., H), z (..., H), variance (..., H))}, fitted value per left-out
+        composition); variance: the predictive variance of ln Q_h (specimens + seeds + calibration), so that the
+        held-out log predictive density is -(z^2 + ln(2 pi variance))/2.
         ys: replicated data {quantity: (B, C)} for the parametric bootstrap (dense-grid fits, no refinement).
         """
-        out = {q.name: ([], []) for q in self.quantities}
+        out = {q.name: ([], [], []) for q in self.quantities}
         values = []
         fixed = len(self.P) == 1
         for h in self.pred:
@@ -378,8 +404,10 @@ class ModelFamily:
                     m, v = self.model_at(f, q.name)
                     logk, vk, _ = level_and_chi2(q.y, q.s2, m, v, self.cal, hh, q.level_calibrated)
                     pred_log = m[0, h] + logk[0]
+                    var = q.s2[h] + v[0, h] + vk[0]
                     out[q.name][0].append(np.exp(pred_log - q.y[h]) - 1.0)
-                    out[q.name][1].append((q.y[h] - pred_log) / np.sqrt(q.s2[h] + v[0, h] + vk[0]))
+                    out[q.name][1].append((q.y[h] - pred_log) / np.sqrt(var))
+                    out[q.name][2].append(var)
                 continue
             B = next(iter(ys.values())).shape[0]
             if fixed:
@@ -396,9 +424,11 @@ class ModelFamily:
                 y = ys[q.name]
                 logk, vk, _ = level_and_chi2(y, q.s2, m, v, self.cal, hh, q.level_calibrated)
                 pred_log = m[j, h] + logk[np.arange(B), j]
+                var = q.s2[h] + v[j, h] + vk[j]
                 out[q.name][0].append(np.exp(pred_log - y[:, h]) - 1.0)
-                out[q.name][1].append((y[:, h] - pred_log) / np.sqrt(q.s2[h] + v[j, h] + vk[j]))
-        return {k: (np.stack(a, axis=-1), np.stack(b, axis=-1)) for k, (a, b) in out.items() if a}, values
+                out[q.name][1].append((y[:, h] - pred_log) / np.sqrt(var))
+                out[q.name][2].append(var)
+        return {k: tuple(np.stack(a, axis=-1) for a in arrays) for k, arrays in out.items() if arrays[0]}, values
 
 
 def profile_interval(fam, fit, delta=1.0):
@@ -531,6 +561,12 @@ class Diagnosis:
     curves: dict | None
     calibration: dict
     notes: list = field(default_factory=list)
+    effects: list = field(default_factory=list)        # every effect the verdict names (two for two_effects)
+    adequacy: dict | None = None                       # the named model's (the baseline's for none/unexplained)
+    explained: dict | None = None                      # the share of the held-out gap removed, the residual left
+    weights: dict | None = None                        # marginal-likelihood weights of every model
+    named_model: str | None = None                     # per_composition key of the named model
+    meaning: str = ""
 
 
 def _percomp(cu, pred, q):
@@ -555,6 +591,92 @@ def _bootstrap_pair(best, rival, quantities, n_boot, rng):
     return t_obs, p
 
 
+def model_families(tables, quantities, cal, pred, infos):
+    """The baseline and every effect as ModelFamily, with the largest level-free change of shape of E(Cu) each
+    effect can make over its grid (decided from the model and the experiment's variances, not its values)."""
+    base = ModelFamily(tables.baseline, quantities, cal, pred)
+    families, shape_max = {}, {}
+    for name, table in tables.effects.items():
+        families[name] = ModelFamily(table, quantities, cal, pred, baseline_value=float(infos[name].baseline_value))
+        shape_max[name] = float(shape_change_chi2(families[name], base)[0].max())
+    return base, families, shape_max
+
+
+def testable_effects(families, shape_max, infos, n_comp):
+    """The effects that may be chosen: not uniform, and able to change the shape of E(Cu) beyond the band at
+    some grid value (chi2 above the 95 % point of chi2(C - 1)): the Bonferroni family, fixed before the data's
+    values are used."""
+    threshold = float(stats.chi2.isf(0.05, n_comp - 1))
+    return [n for n in families if not infos[n].scales_uniformly and shape_max[n] > threshold], threshold
+
+
+def gap_rule(base, families, testable, alpha=ALPHA, ys=None):
+    """"There is a gap": the omnibus chi2 of the baseline at alpha/2, or a testable effect's likelihood-ratio
+    test against it at alpha/(2 n), n = len(testable) (family-wise error under "no gap" <= alpha).
+
+    ys: replicated data {quantity: (B, C)} (vectorised: the false-alarm rate of the rule on B experiments
+    drawn from the baseline); returns arrays then. Dense-grid fits (no refinement) for replicates."""
+    dof = len(base.pred) * len(base.verdict_quantities())
+    if ys is None:
+        fb = base.fit()
+        chi_base, dev_base = fb.chi2, fb.deviance
+        lr = {n: dev_base - families[n].fit().deviance for n in testable}
+        p_lr = {n: lr_p_value(v) for n, v in lr.items()}
+    else:
+        chi_base = base.chi2_all(ys=ys, deviance=False)[..., 0]
+        dev_base = base.chi2_all(ys=ys)[..., 0]
+        lr = {n: dev_base - families[n].chi2_all(ys=ys).min(axis=-1) for n in testable}
+        p_lr = {n: np.where(v > 1e-12, 0.5 * stats.chi2.sf(np.maximum(v, 0.0), 1), 1.0) for n, v in lr.items()}
+    p_gap = stats.chi2.sf(chi_base, dof)
+    alpha_effect = 0.5 * alpha / max(len(testable), 1)
+    omnibus = p_gap < 0.5 * alpha
+    lr_sig = {n: p < alpha_effect for n, p in p_lr.items()}
+    significant = omnibus
+    for v in lr_sig.values():
+        significant = significant | v
+    return dict(chi2=chi_base, dof=dof, p_value=p_gap, omnibus_significant=omnibus, significant=significant,
+                alpha_effect=alpha_effect, lr=lr, p_lr=p_lr, lr_significant=lr_sig)
+
+
+def clopper_pearson(k, n, level=0.95):
+    """Exact binomial interval of k successes in n trials."""
+    a = 0.5 * (1 - level)
+    lo = float(stats.beta.ppf(a, k, n - k + 1)) if k > 0 else 0.0
+    hi = float(stats.beta.ppf(1 - a, k + 1, n - k)) if k < n else 1.0
+    return lo, hi
+
+
+def false_alarm_rate(experiment, campaign_spec, tables, infos, cal_rows, n=5000, seed=2024, alpha=ALPHA):
+    """The gap rule on n experiments drawn from the calibrated baseline within its band (the experiment's
+    specimen variances, the simulator's seed scatter): how often it says "gap" when there is none, with the
+    Clopper-Pearson 95 % interval. Vectorised: one pass of every family over the n replicates."""
+    C = len(experiment.compositions)
+    cal = np.array(sorted(cal_rows))
+    pred = np.array([i for i in range(C) if i not in set(cal_rows)])
+    quantities = quantities_from_experiment(experiment, campaign_spec.calibrate)
+    if tables.baseline.strength is None:
+        quantities = [q for q in quantities if q.name == "E"]
+    base, families, shape_max = model_families(tables, quantities, cal, pred, infos)
+    testable, _ = testable_effects(families, shape_max, infos, C)
+    ys = ev.replicate(base, base.fit(), n, np.random.default_rng(seed))
+    fired = int(np.sum(gap_rule(base, families, testable, alpha, ys)["significant"]))
+    lo, hi = clopper_pearson(fired, n)
+    return dict(n=int(n), fired=fired, rate=fired / n, ci95=[lo, hi], alpha=alpha,
+                consistent=bool(lo <= alpha), testable=testable)
+
+
+def _unseparated_rivals(better, families, quantities, n_boot, rng):
+    """The best effect's rivals that the bootstrap cannot separate from it (p >= ALPHA_SEPARATE)."""
+    best = better[0]
+    separation, rivals = [], []
+    for r in better[1:]:
+        t_obs, p = _bootstrap_pair(families[best], families[r], quantities, n_boot, rng)
+        separation.append(dict(best=best, rival=r, delta_chi2=t_obs, p_value=p))
+        if p >= ALPHA_SEPARATE:
+            rivals.append(r)
+    return rivals, separation
+
+
 def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_boot=N_BOOT, seed=12345,
              curve_sims=None):
     """The whole inference on prepared simulation tables. Returns a Diagnosis (JSON-ready via asdict)."""
@@ -575,43 +697,27 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
                      "is reported but not used for the verdict")
     Eq = quantities[0]
 
-    base = ModelFamily(tables.baseline, quantities, cal, pred)
+    base, families, shape_max = model_families(tables, quantities, cal, pred, infos)
+    vq = base.verdict_quantities()
     fb = base.fit()
-    base_chi2 = fb.chi2
-    dof = len(pred) * len(base.verdict_quantities())
-    p_gap = float(stats.chi2.sf(base_chi2, dof))
     base_pred = {q.name: base.predict(fb, q) for q in base.quantities}
     base_ho, _ = base.held_out()
-    base_ho_chi2 = float(sum((base_ho[q.name][1] ** 2).sum() for q in base.verdict_quantities()))
-    # "there is a gap": the omnibus chi2 of the held-out residuals at alpha/2, or (below) any identifiable
-    # effect's likelihood-ratio test against the baseline at alpha/(2 n): the library's directions are
-    # where a gap of a known shape shows first (a trend over four compositions is weak in the omnibus
-    # test). Family-wise error under "no gap" <= alpha/2 + n alpha/(2 n) = alpha.
-    omnibus_significant = p_gap < 0.5 * alpha
+    base_ho_chi2 = float(ev.heldout_chi2(base_ho, vq))
+    base_lpd = float(ev.heldout_lpd(base_ho, vq))
+    testable, threshold_shape = testable_effects(families, shape_max, infos, C)
+    gap = gap_rule(base, families, testable, alpha)
+    gap_significant = bool(gap["significant"])
 
     m0, v0 = base.MV["E"]
     shape = residual_shape(cu, Eq.y, Eq.s2, m0[0], v0[0], alpha)
 
-    # identifiable = may be chosen from moduli: every effect that does not scale all compositions alike (the
-    # likelihood-ratio test after recalibration decides whether its shape is seen). "weak": even its largest
-    # grid value changes the shape of E(Cu) by less than the band resolves (chi2 below the 95 % point).
-    families, rows, absorbed, weak = {}, [], [], []
-    threshold_shape = float(stats.chi2.isf(0.05, C - 1))
-    shape_max = {}
-    for name, table in tables.effects.items():
-        info = infos[name]
-        families[name] = ModelFamily(table, quantities, cal, pred, baseline_value=float(info.baseline_value))
-        shape_max[name] = float(shape_change_chi2(families[name], base)[0].max())
-    # the effects that may be chosen: not uniform, and able to change the shape of E(Cu) beyond the band at
-    # some grid value (decided from the model and the experiment's variances, not from its values, so the
-    # Bonferroni family is fixed before the data are looked at)
-    testable = [n for n in families if not infos[n].scales_uniformly and shape_max[n] > threshold_shape]
-    alpha_effect = 0.5 * alpha / max(len(testable), 1)  # Bonferroni over the effects that may be chosen
+    rows, absorbed, weak, fits, hos = [], [], [], {}, {}
     for name, fam in families.items():
         info = infos[name]
-        f = fam.fit()
+        f = fits[name] = fam.fit()
         ho, ho_values = fam.held_out()
-        shape_chi, d = shape_change_chi2(fam, base)
+        hos[name] = ho
+        shape_chi, _ = shape_change_chi2(fam, base)
         identifiable = not info.scales_uniformly
         m_fit, _ = fam.model_at(f, "E")
         d_fit = m_fit[0] - m0[0]
@@ -619,14 +725,17 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         shape_at_fit = float((w * d_fit ** 2).sum() - (w * d_fit).sum() ** 2 / w.sum())
         lr = fb.deviance - f.deviance
         p_lr = lr_p_value(lr)
-        ho_chi2 = float(sum((ho[q.name][1] ** 2).sum() for q in fam.verdict_quantities()))
+        lpd = float(ev.heldout_lpd(ho, fam.verdict_quantities()))
         row = dict(effect=name, parameter=info.parameter, unit=info.unit, value=f.value,
                    value_interval68=profile_interval(fam, f),
                    at_grid_end=bool(f.value is not None and f.value != float(info.baseline_value)
                                     and f.value in (float(min(info.grid)), float(max(info.grid)))),
-                   baseline_value=float(info.baseline_value), chi2=f.chi2, deviance=f.deviance, lr_stat=lr, p_value=p_lr,
+                   baseline_value=float(info.baseline_value), chi2=f.chi2, deviance=f.deviance, lr_stat=lr,
+                   p_value=p_lr,
                    heldout_rms_E_before=float(rms(base_ho["E"][0])), heldout_rms_E_after=float(rms(ho["E"][0])),
-                   heldout_chi2_before=base_ho_chi2, heldout_chi2_after=ho_chi2,
+                   heldout_chi2_before=base_ho_chi2,
+                   heldout_chi2_after=float(ev.heldout_chi2(ho, fam.verdict_quantities())),
+                   heldout_lpd_before=base_lpd, heldout_lpd_after=lpd,
                    heldout_values=[None if v is None else float(v) for v in ho_values],
                    identifiable=bool(identifiable), scales_uniformly=bool(info.scales_uniformly),
                    max_shape_chi2=float(shape_chi.max()), shape_chi2_at_fit=shape_at_fit,
@@ -637,8 +746,10 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         pooled = np.concatenate([ho[q.name][0] for q in fam.verdict_quantities()])
         row["heldout_rms_pooled_after"] = float(rms(pooled))
         row["weak"] = bool(identifiable and name not in testable)
-        row["lr_significant"] = bool(name in testable and p_lr < alpha_effect)
-        row["heldout_better"] = bool(ho_chi2 < base_ho_chi2)
+        row["lr_significant"] = bool(name in testable and gap["lr_significant"].get(name, False))
+        # prediction, not fit alone: the held-out log predictive density must improve on the baseline's (a
+        # model that widens its own band lowers chi2 but pays for the band in the density)
+        row["heldout_better"] = bool(lpd > base_lpd)
         if not identifiable:
             absorbed.append(dict(effect=name, reason="not identifiable from moduli alone: calibration absorbs "
                                                      "it; it changes every composition by the same factor "
@@ -651,33 +762,37 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
                                                  f"resolves; not tested, so never chosen",
                              separating_measurement=info.separating_measurement))
         rows.append(row)
-    gap_significant = omnibus_significant or any(r["lr_significant"] for r in rows)
     for r in rows:
         r["significantly_better"] = bool(gap_significant and r["lr_significant"] and r["heldout_better"])
-    rows.sort(key=lambda r: (not r["significantly_better"], not r["identifiable"], r["heldout_rms_pooled_after"]))
+    # ranked by prediction: the held-out log predictive density, significant effects first
+    rows.sort(key=lambda r: (not r["significantly_better"], not r["identifiable"], -r["heldout_lpd_after"]))
     for rank, r in enumerate(rows, 1):
         r["rank"] = rank
 
-    better = [r for r in rows if r["significantly_better"]]
-    verdict, chosen, candidates, separation = "none", None, [], []
+    better = [r["effect"] for r in rows if r["significantly_better"]]
+    separation, adequacies = [], {}
+    candidates = []
     if better:
-        best = better[0]
-        candidates = [best["effect"]]
-        for r in better[1:]:
-            t_obs, p = _bootstrap_pair(families[best["effect"]], families[r["effect"]], quantities, n_boot, rng)
-            separation.append(dict(best=best["effect"], rival=r["effect"], delta_chi2=t_obs, p_value=p))
-            if p >= ALPHA_SEPARATE:
-                candidates.append(r["effect"])
-        chosen = best["effect"]
-        verdict = chosen if len(candidates) == 1 else "ambiguous"
-    elif gap_significant:
-        notes.append("the baseline leaves a significant gap but no identifiable effect of the library closes "
-                     "it significantly (held out): verdict none")
+        for name in better:
+            adequacies[name] = ev.adequacy(families[name], fits[name], hos[name], rng)
+        rivals, separation = _unseparated_rivals(better, families, quantities, n_boot, rng)
+        candidates = [better[0]] + [r for r in rivals if adequacies[r]["adequate"]]
+    adequacy_best = adequacies.get(better[0]) if better else None
+    pair = None
+    if gap_significant and len(pred) >= 3 and (adequacy_best is None or not adequacy_best["adequate"]):
+        ref = (families[better[0]], fits[better[0]], ev.heldout_lpd(hos[better[0]], vq)) if better else (
+            base, fb, base_lpd)
+        pair = _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng)
+    verdict, named = ev.decide(gap_significant, better, candidates, adequacy_best, pair)
+    chosen = named[0] if verdict in ("partial", "ambiguous") or verdict in families else None
+    if verdict == "two_effects":
+        chosen = None
 
     # --- gap before / after with a parametric bootstrap over specimens and seeds: replicated experiments drawn
-    # from the best description of the data (the chosen effect at its fitted value, else the baseline), each
+    # from the best description of the data (the chosen model at its fitted value, else the baseline), each
     # diagnosed again (refit, held out), give the sampling distribution of the two held-out RMS errors
-    gen = families.get(chosen, base)
+    named_fam = (pair["family"] if verdict == "two_effects" else families.get(chosen)) if named else None
+    gen = named_fam if named_fam is not None else base
     fgen = gen.fit()
     ys = {}
     for q in base.quantities:
@@ -689,60 +804,85 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
     b_ho, _ = base.held_out(ys)
     gap_before = _gap_summary(base_ho, b_ho)
     per = {"baseline": _percomp(cu, base_pred["E"], Eq)}
-    chosen_fam = families.get(chosen)
-    if chosen_fam is not None:
-        c_ho, _ = chosen_fam.held_out()
-        c_ho_b, _ = chosen_fam.held_out(ys)
-        gap_after = _gap_summary(c_ho, c_ho_b)
-        fc = chosen_fam.fit()
-        per[chosen] = _percomp(cu, chosen_fam.predict(fc, Eq), Eq)
-        if "strength" in base_pred and "strength" in chosen_fam.MV:
+    key = "+".join(named) if verdict == "two_effects" else chosen
+    if named_fam is not None:
+        n_ho, _ = named_fam.held_out()
+        n_ho_b, _ = named_fam.held_out(ys)
+        gap_after = _gap_summary(n_ho, n_ho_b)
+        fc = fgen
+        per[key] = _percomp(cu, named_fam.predict(fc, Eq), Eq)
+        if "strength" in base_pred and "strength" in named_fam.MV:
             per["baseline_strength"] = _percomp(cu, base_pred["strength"], quantities[1])
-            per[chosen + "_strength"] = _percomp(cu, chosen_fam.predict(fc, quantities[1]), quantities[1])
+            per[key + "_strength"] = _percomp(cu, named_fam.predict(fc, quantities[1]), quantities[1])
+        m_n, v_n = named_fam.model_at(fc, "E")
+        residual_after = residual_shape(cu, Eq.y, Eq.s2, m_n[0], v_n[0], alpha)
     else:
         gap_after = dict(gap_before)
+        residual_after = shape
         if "strength" in base_pred:
             per["baseline_strength"] = _percomp(cu, base_pred["strength"], quantities[1])
     for q in base.quantities:
         for i, row in enumerate(per["baseline" if q.name == "E" else "baseline_strength"]):
             row["role"] = "calibration" if i in set(cal_rows) else "predicted"
 
-    # --- two effects together?
-    two = None
-    if chosen_fam is not None and len(pred) >= 3:
-        fbest = chosen_fam.fit()
-        p_left = float(stats.chi2.sf(fbest.chi2, max(dof - 1, 1)))
-        if p_left < alpha:
-            two = _best_pair(families, rows, base, quantities, cal, pred, fbest, alpha, infos)
-            two["best_single_leaves_p_value"] = p_left
+    # --- adequacy of the model the verdict names (the baseline's for none / unexplained)
+    if verdict == "two_effects":
+        adequacy_named = pair["adequacy"]
+    elif chosen is not None:
+        adequacy_named = adequacies[chosen]
+    else:
+        adequacy_named = ev.adequacy(base, fb, base_ho, rng)
+    g_before, g_after = gap_before["E"]["rms"], gap_after["E"]["rms"]
+    explained = dict(heldout_rms_before=g_before, heldout_rms_after=g_after,
+                     fraction_removed=float(1.0 - g_after / g_before) if g_before > 0 else 0.0,
+                     heldout_chi2_before=base_ho_chi2, heldout_chi2_after=adequacy_named["heldout_chi2"],
+                     residual_shape=residual_after["label"], residual_slope_per_unit_cu=residual_after[
+                         "slope_per_unit_cu"], residual_fits=residual_after["fits"])
+    names_for_weights = [n for n in families if not infos[n].scales_uniformly]
+    weighed = dict(families)
+    if pair is not None:
+        weighed[pair["family"].name] = pair["family"]
+        names_for_weights.append(pair["family"].name)
+    weights = ev.model_weights(base, weighed, names_for_weights)
+    weights["absorbed_not_weighed"] = [n for n in families if infos[n].scales_uniformly]
 
+    two = None
+    if pair is not None:
+        two = {k: v for k, v in pair.items() if k != "family"}
     nxt = None
     if verdict == "ambiguous":
         nxt = next_measurement(candidates, families, rows, infos, Eq, tables, curve_sims)
+    if verdict == "unexplained":
+        notes.append("the baseline leaves a significant gap and no effect of the library (alone or in pairs) "
+                     "closes a significant part of it: verdict unexplained")
     info = infos.get(chosen) if chosen else None
     calib = dict(calibrate_at=[float(cu[i]) for i in cal], calibrate=list(campaign_spec.calibrate),
                  E_level_factor=float(np.exp(level_and_chi2(Eq.y, Eq.s2, m0, v0, cal, pred)[0][0])),
                  note="E_sim = factor x mean over seeds of the simulated modulus (E proportional to E_b in the "
                       "static linear path, so the factor is the E_b correction)")
+    tests = dict(gap=dict(chi2=float(gap["chi2"]), dof=gap["dof"], p_value=float(gap["p_value"]),
+                          significant=gap_significant, alpha=alpha, omnibus_alpha=0.5 * alpha,
+                          omnibus_significant=bool(gap["omnibus_significant"]),
+                          by_effect_lr=bool(gap_significant and not gap["omnibus_significant"]),
+                          rule="omnibus chi2 p < alpha/2, or a testable effect's LR p < alpha/(2 n) (n testable "
+                               "effects: not uniform and not weak; LR p from the boundary mixture)"),
+                 effect_alpha=gap["alpha_effect"], testable_effects=testable, separation=separation,
+                 separation_alpha=ALPHA_SEPARATE, heldout_chi2_baseline=base_ho_chi2,
+                 heldout_lpd_baseline=base_lpd, adequacy_of_candidates=adequacies)
     return Diagnosis(
         verdict=verdict, effect=chosen, parameter=info.parameter if info else None,
         value=next((r["value"] for r in rows if r["effect"] == chosen), None),
-        candidates=candidates if verdict == "ambiguous" else ([chosen] if chosen else []),
+        candidates=candidates if verdict == "ambiguous" else list(named),
         next_measurement=nxt, ranking=rows, gap_before=gap_before, gap_after=gap_after, per_composition=per,
-        absorbed=absorbed, weak=weak, shape=shape,
-        tests=dict(gap=dict(chi2=base_chi2, dof=dof, p_value=p_gap, significant=gap_significant, alpha=alpha,
-                            omnibus_alpha=0.5 * alpha, omnibus_significant=omnibus_significant,
-                            by_effect_lr=bool(gap_significant and not omnibus_significant),
-                            rule="omnibus chi2 p < alpha/2, or a testable effect's LR p < alpha/(2 n) (n testable "
-                                 "effects: not uniform and not weak; LR p from the boundary mixture)"),
-                   effect_alpha=alpha_effect, testable_effects=testable, separation=separation, separation_alpha=ALPHA_SEPARATE,
-                   heldout_chi2_baseline=base_ho_chi2),
-        two_effects=two, curves=None, calibration=calib, notes=notes)
+        absorbed=absorbed, weak=weak, shape=shape, tests=tests,
+        two_effects=two, curves=None, calibration=calib, notes=notes, effects=list(named),
+        adequacy=adequacy_named, explained=explained, weights=weights, named_model=key,
+        meaning=ev.VERDICT_MEANING["effect" if verdict in families else verdict])
 
 
 def _gap_summary(ho, ho_boot):
     out = {}
-    for name, (rel, _) in ho.items():
+    for name, (rel, *_) in ho.items():
         out[name] = dict(rms=float(rms(rel)), std=None, ci68=[None, None], per_composition=[float(x) for x in rel])
         if name in ho_boot:
             boot = rms(ho_boot[name][0])
@@ -755,23 +895,29 @@ def _gap_summary(ho, ho_boot):
     return out
 
 
-def _best_pair(families, rows, base, quantities, cal, pred, fbest, alpha, infos):
-    ident = [r["effect"] for r in rows if r["identifiable"]]
-    best_pair = None
-    for i, a in enumerate(ident):
-        for b in ident[i + 1:]:
+def _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng):
+    """The best pair of testable effects (ln Q additive: the single-effect surrogates combined on a 2-D grid)
+    against `ref` = (family, fit, held-out LPD) of the best single effect (or the baseline): likelihood-ratio
+    test, held-out LPD and the pair's adequacy. None with fewer than two testable effects."""
+    best = None
+    for i, a in enumerate(testable):
+        for b in testable[i + 1:]:
             fam = ModelFamily(None, quantities, cal, pred, combine=(f"{a}+{b}", families[a], families[b], base))
             f = fam.fit(refine=False)
-            if best_pair is None or f.deviance < best_pair[1].deviance:
-                best_pair = (fam, f, a, b)
-    if best_pair is None:
-        return dict(needed=False, note="fewer than two identifiable effects")
-    fam, f, a, b = best_pair
-    lr = fbest.deviance - f.deviance
-    p = float(stats.chi2.sf(max(lr, 0.0), 1))
+            if best is None or f.deviance < best[1].deviance:
+                best = (fam, f, a, b)
+    if best is None:
+        return None
+    fam, f, a, b = best
+    ref_fam, ref_fit, ref_lpd = ref
+    lr = ref_fit.deviance - f.deviance
+    p = float(stats.chi2.sf(max(lr, 0.0), 1 if ref_fam is not base else 2))
     ho, _ = fam.held_out()
+    lpd = float(ev.heldout_lpd(ho, fam.verdict_quantities()))
     return dict(pair=[a, b], values=[float(x) for x in fam.P[f.dense_index]], chi2=f.chi2, lr_stat=lr,
-                p_value=p, needed=bool(p < alpha), heldout_rms_E=float(rms(ho["E"][0])),
+                p_value=p, against=ref_fam.name, needed=bool(p < alpha), heldout_rms_E=float(rms(ho["E"][0])),
+                heldout_lpd=lpd, better=bool(p < alpha and lpd > ref_lpd),
+                adequacy=ev.adequacy(fam, f, ho, rng), family=fam,
                 note="the two effects combined multiplicatively from their single-effect simulations "
                      "(ln E additive); confirm with a simulation that has both switched on")
 

@@ -65,8 +65,10 @@ def plot_moduli(d, path):
     if sem is not None:
         ax.errorbar(cu, Eexp, yerr=sem, fmt="none", color="navy", capsize=0, lw=3, zorder=6)
     models = [("baseline", "tab:red", "baseline model")]
-    if d.get("effect") and d["effect"] in d["per_composition"]:
-        models.append((d["effect"], "tab:green", f"with {d['effect']} ({d['parameter']} = {d['value']:.3g})"))
+    named = d.get("named_model")
+    if named and named in d["per_composition"]:
+        what = f"{named} ({d['parameter']} = {d['value']:.3g})" if d.get("effect") else named
+        models.append((named, "tab:green", f"with {what}"))
     for key, color, label in models:
         rows = d["per_composition"][key]
         Es = np.array([r["E_sim"] for r in rows]) / 1e9
@@ -91,7 +93,7 @@ def plot_z(d, path):
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     base = d["per_composition"]["baseline"]
     cu = np.array([r["cu_vol_frac"] for r in base]) * 100
-    keys = ["baseline"] + ([d["effect"]] if d.get("effect") in d["per_composition"] else [])
+    keys = ["baseline"] + ([d["named_model"]] if d.get("named_model") in d["per_composition"] else [])
     width = 0.35
     for k, (key, color) in enumerate(zip(keys, ["tab:red", "tab:green"])):
         z = [r["z"] for r in d["per_composition"][key]]
@@ -242,29 +244,67 @@ def _fmt(x, spec=".3g"):
     return "–" if x is None else format(x, spec)
 
 
+def _adequacy_text(a):
+    if not a:
+        return ""
+    return (f"held-out chi2 {a['heldout_chi2']:.1f} on {a['n_points']} points, p = {a['p_value']:.2g} against "
+            f"{a['replicates']} replicated experiments ({'consistent' if a['adequate'] else 'inconsistent'} with "
+            f"the band at {a['alpha']:g})")
+
+
+def _weights_text(d):
+    w = (d.get("weights") or {}).get("weights")
+    if not w:
+        return ""
+    top = sorted(w.items(), key=lambda kv: -kv[1])[:3]
+    return "Model weights (marginal likelihood): " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top) + "."
+
+
 def verdict_sentence(d):
     v = d["verdict"]
     gb, ga = d["gap_before"]["E"], d["gap_after"]["E"]
+    ex = d.get("explained") or {}
+    ad = _adequacy_text(d.get("adequacy"))
+    weights = _weights_text(d)
     if v == "none":
-        if d["tests"]["gap"]["significant"]:
-            return ("**Verdict: none.** The calibrated baseline misses the held-out compositions significantly "
-                    f"(held-out RMS error {_pct(gb['rms'])}, omnibus chi2 p = {d['tests']['gap']['p_value']:.2g}), "
-                    "but no "
-                    "effect of the library closes the gap significantly on held-out compositions.")
         return ("**Verdict: none.** The calibrated baseline predicts the other compositions within the scatter "
                 f"of the seeds and specimens (held-out RMS error {_pct(gb['rms'])} ± {_pct(gb['std'])}, "
-                f"chi2 p = {d['tests']['gap']['p_value']:.2g}): there is no significant gap in the moduli.")
+                f"chi2 p = {d['tests']['gap']['p_value']:.2g}): there is no significant gap in the moduli. "
+                + weights)
+    if v == "unexplained":
+        return ("**Verdict: unexplained.** The calibrated baseline misses the held-out compositions significantly "
+                f"(held-out RMS error {_pct(gb['rms'])}, gap test p = {d['tests']['gap']['p_value']:.2g}; "
+                f"residual shape: {ex.get('residual_shape', d['shape']['label'])}), and no effect of the library, "
+                "alone or in pairs, closes a significant part of it on held-out compositions: the cause is outside "
+                "the library. " + weights)
+    if v == "partial":
+        return (f"**Verdict: partial — {d['effect']}** ({d['parameter']} = {_fmt(d['value'])}) closes "
+                f"{100 * ex.get('fraction_removed', 0):.0f} % of the held-out gap ({_pct(gb['rms'])} → "
+                f"{_pct(ga['rms'])}), but the residual it leaves is inconsistent with the band ({ad}; residual "
+                f"shape: {ex.get('residual_shape')}): something the library does not contain is at work too. "
+                + weights)
     if v == "ambiguous":
         return (f"**Verdict: ambiguous** between {', '.join(d['candidates'])}. Each closes the held-out gap "
-                f"significantly (best: {d['effect']}, {_pct(gb['rms'])} → {_pct(ga['rms'])}), but the moduli "
-                f"cannot tell them apart. Next measurement: {d['next_measurement']['summary']}.")
+                f"significantly (best: {d['effect']}, {_pct(gb['rms'])} → {_pct(ga['rms'])}) and is consistent "
+                f"with the band ({ad} for {d['effect']}), but the moduli cannot tell them apart: the candidates "
+                f"are consistent with the data, not confirmed by it. Next measurement: "
+                f"{d['next_measurement']['summary']}. " + weights)
+    if v == "two_effects":
+        t = d.get("two_effects") or {}
+        return (f"**Verdict: two effects — {' + '.join(d['effects'])}** (at "
+                f"{', '.join(_fmt(x) for x in t.get('values', []))}). No single effect is consistent with the "
+                f"band; together they are ({ad}), and the held-out gap shrinks {_pct(gb['rms'])} → "
+                f"{_pct(ga['rms'])}. {t.get('note', '')}. " + weights)
     return (f"**Verdict: {v}** ({d['parameter']} = {_fmt(d['value'])}). The baseline's held-out RMS error in E "
             f"{_pct(gb['rms'])} ± {_pct(gb['std'])} shrinks to {_pct(ga['rms'])} ± {_pct(ga['std'])} with this "
-            f"effect; it is significantly better than the baseline and than every other effect.")
+            f"effect; it is significantly better than the baseline and than every other effect, and its residual "
+            f"is consistent with the band ({ad}). " + weights)
 
 
 def write_markdown(d, out_dir, figures):
-    L = [f"# Gap diagnosis: {Path(d.get('experiment', 'EXP.csv')).name}", "", verdict_sentence(d), ""]
+    L = [f"# Gap diagnosis: {Path(d.get('experiment', 'EXP.csv')).name}", "", verdict_sentence(d), "",
+         f"What the verdict means: {d.get('meaning', '')}.", ""]
+    L += _honesty_section(d)
     g = d["tests"]["gap"]
     L += ["## Where the gap lies", "",
           f"Calibration: {', '.join(d['calibration']['calibrate'])} at "
@@ -279,7 +319,7 @@ def write_markdown(d, out_dir, figures):
           f"{d['shape']['best_aic_degree']}).", ""]
     if "moduli" in figures:
         L += [f"![E vs Cu]({figures['moduli']})", ""]
-    keys = ["baseline"] + ([d["effect"]] if d.get("effect") in d["per_composition"] else [])
+    keys = ["baseline"] + ([d["named_model"]] if d.get("named_model") in d["per_composition"] else [])
     head = "| Cu [vol.%] | role | E_exp [GPa] | " + " | ".join(
         f"E_sim {k} [GPa] | residual {k} | z {k}" for k in keys) + " |"
     L += [head, "|" + "---|" * (3 + 3 * len(keys))]
@@ -373,10 +413,11 @@ def write_markdown(d, out_dir, figures):
         t = d["two_effects"]
         if "pair" in t:
             L += ["### Two effects together?", "",
-                  f"The best single effect leaves a significant residual (p = {t['best_single_leaves_p_value']:.2g}). "
+                  f"No single effect is consistent with the band, so every pair of testable effects was fitted. "
                   f"Best pair: {' + '.join(t['pair'])} at {', '.join(_fmt(v) for v in t['values'])}: "
-                  f"likelihood-ratio p = {t['p_value']:.2g} against the best single, held-out RMS "
-                  f"{_pct(t['heldout_rms_E'])} → **{'two effects are needed' if t['needed'] else 'not needed'}**. "
+                  f"likelihood-ratio p = {t['p_value']:.2g} against {t['against']}, held-out RMS "
+                  f"{_pct(t['heldout_rms_E'])}; adequacy: {_adequacy_text(t['adequacy'])} → "
+                  f"**{'two effects explain it' if t['better'] and t['adequacy']['adequate'] else 'the pair does not explain it'}**. "
                   f"{t['note']}.", ""]
     gb, ga = d["gap_before"], d["gap_after"]
     L += ["## How far it shrinks", "",
@@ -388,6 +429,32 @@ def write_markdown(d, out_dir, figures):
     if d.get("notes"):
         L += ["## Notes", ""] + [f"- {n}" for n in d["notes"]] + [""]
     (Path(out_dir) / "report.md").write_text("\n".join(L))
+
+
+def _honesty_section(d):
+    """How sure the tool is: the named model's adequacy, how much of the gap it removes, the residual left, the
+    model weights."""
+    L = ["## How sure the tool is", ""]
+    a, ex = d.get("adequacy"), d.get("explained") or {}
+    named = d.get("named_model") or "baseline"
+    if a:
+        L.append(f"- Adequacy of {named}: {_adequacy_text(a)}; in-sample chi2 at the fit {a['chi2_at_fit']:.1f} "
+                 f"on {a['dof_at_fit']} dof, p = {a['p_value_at_fit']:.2g}.")
+    if ex:
+        L.append(f"- Held-out RMS error of E {_pct(ex['heldout_rms_before'])} → {_pct(ex['heldout_rms_after'])}: "
+                 f"{100 * ex['fraction_removed']:.0f} % of the gap removed; held-out chi2 "
+                 f"{ex['heldout_chi2_before']:.1f} → {ex['heldout_chi2_after']:.1f}; the residual left: "
+                 f"{ex['residual_shape']} (slope {ex['residual_slope_per_unit_cu'] / 100:+.3f} per vol.%).")
+    w = d.get("weights")
+    if w:
+        L += ["", "| model | weight | ln marginal likelihood |", "|---|---|---|"]
+        for k, v in sorted(w["weights"].items(), key=lambda kv: -kv[1]):
+            L.append(f"| {k} | {100 * v:.1f} % | {w['log_marginal'][k]:.2f} |")
+        L += ["", f"Prior: {w['prior']}."
+              + (f" Absorbed by calibration, not weighed: {', '.join(w['absorbed_not_weighed'])}."
+                 if w.get("absorbed_not_weighed") else ""), ""]
+    L.append("")
+    return L
 
 
 def write_report(d, out_dir, curves=None, bonds=None):

@@ -1,0 +1,148 @@
+"""The `gap diagnose` pipeline below the command line: read and validate the inputs, run the simulations,
+infer, write the report; and the progress lines it prints. The command layer (cli.py) and the benchmark both
+call `diagnose_files`."""
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from . import data, inference, report
+
+
+class Progress:
+    """Throttled 'what, done/total, elapsed, ETA' lines on stderr."""
+
+    def __init__(self, label, quiet=False, every_s=2.0, stream=None):
+        self.label, self.quiet, self.every = label, quiet, every_s
+        self.stream = stream or sys.stderr
+        self.last = 0.0
+
+    def __call__(self, done, total, elapsed):
+        if self.quiet:
+            return
+        now = time.perf_counter()
+        if done < total and now - self.last < self.every:
+            return
+        self.last = now
+        eta = elapsed / done * (total - done) if done else float("nan")
+        print(f"[gap {self.label}] {done}/{total} simulations, {elapsed:.0f} s elapsed, ETA {eta:.0f} s",
+              file=self.stream, flush=True)
+
+    def say(self, text):
+        if not self.quiet:
+            print(f"[gap {self.label}] {text}", file=self.stream, flush=True)
+
+
+def _simulator():
+    from . import effects, simulate
+    return simulate.simulate, effects.INFO
+
+
+def _batch_for(simulate):
+    """G2's simulate_batch when `simulate` is the real simulator (worker processes), else None."""
+    try:
+        from . import simulate as sim_mod
+    except ImportError:
+        return None
+    if simulate is getattr(sim_mod, "simulate", None) and hasattr(sim_mod, "simulate_batch"):
+        return sim_mod.simulate_batch
+    return None
+
+
+def _bond_analysis(experiment, campaign, simulate, diag, ranking, per, cal_rows, cache_dir):
+    """Per-bond forces of the baseline and the best alternative at the composition with the largest |z|."""
+    alt = diag.effect or next((r["effect"] for r in ranking if r["value"] is not None
+                               and r["value"] != r["baseline_value"]), None)
+    if alt is None:
+        return None, "every effect's fitted value is its baseline value: no alternative to map"
+    value = next(r["value"] for r in ranking if r["effect"] == alt)
+    zs = [abs(r["z"]) if i not in set(cal_rows) else -1 for i, r in enumerate(per["baseline"])]
+    i = max(range(len(zs)), key=lambda k: zs[k])
+    comp = experiment.compositions[i]
+    seed = list(campaign.seeds)[0]
+    kw = {} if cache_dir is None else {"cache_dir": cache_dir}
+    try:
+        pb = simulate(comp.cu_vol_frac, comp.porosity, None, None, seed, campaign, want_bonds=True, **kw)
+        pa = simulate(comp.cu_vol_frac, comp.porosity, alt, float(value), seed, campaign, want_bonds=True, **kw)
+    except TypeError:
+        return None, "per-bond forces not available from the simulator: no bond map"
+    bb, ba = getattr(pb, "bond_forces", None), getattr(pa, "bond_forces", None)
+    need = ("x", "z", "F_n")
+    if not bb or not ba or not all(k in bb and k in ba for k in need):
+        return None, "per-bond forces not available from the simulator: no bond map"
+    summary = report.bond_map_summary(bb, ba, dict(pb.info or {}))
+    summary.update(alternative=alt, value=value, cu_vol_frac=comp.cu_vol_frac, seed=seed)
+    return summary, dict(base=bb, alt=ba, alt_name=alt, info=dict(pb.info or {}))
+
+
+def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos=None, memo=None, cache_dir=None,
+                   progress=None, curves=True, bonds=True, processes=2, std_floor=None):
+    """The whole `gap diagnose`: read and validate, simulate, infer, write. Returns the diagnosis dict.
+
+    With the real simulator the simulations run on `processes` worker processes (simulate_batch); they share
+    results through a cache folder: cache_dir, or a temporary one removed at the end."""
+    tmp_cache = None
+    if cache_dir is None and processes > 1 and (simulate is None or _batch_for(simulate) is not None):
+        tmp_cache = cache_dir = tempfile.mkdtemp(prefix="gap_cache_")
+    try:
+        return _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, memo, cache_dir,
+                               progress, curves, bonds, processes, std_floor)
+    finally:
+        if tmp_cache is not None:
+            shutil.rmtree(tmp_cache, ignore_errors=True)
+
+
+def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, memo, cache_dir, progress, curves,
+                    bonds, processes, std_floor):
+    t0 = time.perf_counter()
+    progress = progress or Progress("diagnose", quiet=True)
+    experiment, spec, cal_rows = data.load_inputs(experiment_path, campaign_path, std_floor)
+    for w in experiment.warnings:
+        progress.say(f"warning: {w}")
+    if simulate is None or infos is None:
+        simulate, infos = _simulator()
+    campaign = spec.to_simulator()
+    progress.say(f"{len(experiment.compositions)} compositions x {len(spec.seeds)} seeds, "
+                 f"{len(infos)} effects")
+    batch = _batch_for(simulate) if processes > 1 else None
+    tables = inference.collect_tables(experiment, campaign, simulate, infos, progress=progress, memo=memo,
+                                      cache_dir=cache_dir, batch=batch, processes=processes)
+    t_sim = time.perf_counter() - t0
+    diag = inference.diagnose(experiment, spec, tables, infos, cal_rows)
+    if diag.next_measurement is not None:
+        progress.say("predicting the separating measurement")
+        inference.candidate_predictions(experiment, campaign, simulate, diag, cache_dir=cache_dir)
+    plot_curves = None
+    if curves and experiment.has_curves:
+        progress.say("curves")
+        cur, plot_curves = inference.curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows,
+                                                    cache_dir=cache_dir)
+        diag.curves = cur
+        if cur is not None:
+            plot_curves = dict(plot=plot_curves)
+    elif diag.absorbed or diag.weak:
+        for a in diag.absorbed + diag.weak:
+            a["curve_evidence"] = "No curves given: it cannot be checked from these data."
+    diag.notes.extend(f"input warning: {w}" for w in experiment.warnings)
+    d = report.diagnosis_dict(diag, experiment, spec)
+    bond_plot = None
+    if bonds:
+        progress.say("bond forces")
+        summary, bond_plot = _bond_analysis(experiment, campaign, simulate, diag, d["ranking"],
+                                            d["per_composition"], cal_rows, cache_dir)
+        d["bond_map"] = report._clean(summary)
+        if summary is None:
+            d["notes"].append(bond_plot)
+            bond_plot = None
+    d["_exp_std"] = [c.E_std for c in experiment.compositions]
+    d["_exp_sem"] = [c.E_sem for c in experiment.compositions]
+    d["timing"] = dict(simulations=tables.n_calls, simulation_s=t_sim, total_s=time.perf_counter() - t0)
+    d = report.write_report(d, out_dir, curves=plot_curves, bonds=bond_plot)
+    d["timing"]["total_s"] = time.perf_counter() - t0
+    report.write_json(Path(out_dir) / "diagnosis.json", d)
+    progress.say(f"verdict {d['verdict']}; wrote {Path(out_dir) / 'report.md'} "
+                 f"({d['timing']['total_s']:.0f} s)")
+    return d
