@@ -205,3 +205,56 @@ def test_calibration_composition_leaves_room_for_the_reference_packing(tmp_path)
     for bad in (0.995, 0.005):
         c = write(tmp_path, json.dumps({"calibrate_at": [bad]}), "CAMPAIGN.json")
         expect_error(data.read_campaign, c, file=c, column="calibrate_at", words=("0.01",))
+
+
+def test_setup_columns_and_repeated_compositions(tmp_path):
+    """span_mm, b_mm, h_mm, rate_mm_s per row (empty: Table 1's beam at 10 mm/s); a copper content may repeat at
+    another porosity or in another test, never in the same one; the calibration row is the one in the default
+    test at the base sample's porosity."""
+    head = HEADER + ",span_mm,b_mm,h_mm,rate_mm_s"
+    p = exp_file(tmp_path, head, ["0.62,0.05,4.0,0.2,3,,,,", "0.655,0.05,5.0,0.3,4,,,,", "0.655,0.12,4.5,0.3,4,,,,",
+                                  "0.655,0.05,4.6,0.3,4,2.52,,,", "0.69,0.05,7.0,0.4,5,,,,1"])
+    e = data.read_experiment(p)
+    assert len(e.compositions) == 5
+    by_row = {c.row: c for c in e.compositions}
+    assert by_row[2].setup.is_default and by_row[2].setup.measurement() is None
+    assert by_row[5].setup.span == pytest.approx(2.52e-3)
+    assert by_row[5].setup.measurement() == pytest.approx(dict(span_factor=0.7, rate_factor=1.0, b_factor=1.0,
+                                                               h_factor=1.0))
+    assert by_row[6].setup.measurement()["rate_factor"] == pytest.approx(0.1)
+    assert e.compositions[e.index_of(0.655, 0.05)].row == 3          # default test, base porosity
+    c = write(tmp_path, "{}", "CAMPAIGN.json")
+    _, _, cal = data.load_inputs(p, c)
+    assert [e.compositions[i].row for i in cal] == [3]
+    p = exp_file(tmp_path, head, ["0.62,0.05,4.0,0.2,3,,,,", "0.655,0.05,5.0,0.3,4,3.6,,,",
+                                  "0.655,0.05,5.1,0.3,4,,,,"])
+    expect_error(data.read_experiment, p, file=p, row=4, column="cu_vol_frac", words=("row 3", "same set-up"))
+    p = exp_file(tmp_path, head, ["0.62,0.05,4.0,0.2,3,-1,,,", "0.655,0.05,5.0,0.3,4,,,,"])
+    expect_error(data.read_experiment, p, file=p, row=2, column="span_mm", words=("positive",))
+
+
+def test_a_test_the_simulator_cannot_run_is_named(tmp_path):
+    """A span the simulated beam cannot hold: an input error naming the row and the column (exit code 2)."""
+    from liggghts_bpm.gap import pipeline, simulate
+    p = exp_file(tmp_path, HEADER + ",span_mm", ["0.62,0.05,4.0,0.2,3,", "0.655,0.05,5.0,0.3,4,9.0"])
+    e = data.read_experiment(p)
+    with pytest.raises(InputError) as info:
+        pipeline.check_rows(e, simulate.simulate)
+    assert info.value.row == 3 and info.value.column == "span_mm" and "span_factor" in str(info.value)
+
+
+def test_rows_file_and_merge(tmp_path):
+    rows = write(tmp_path, "cu_vol_frac,porosity,span_mm,n\n0.655,0.02,,5\n0.655,0.12,2.52,4\n", "rows.csv")
+    r = data.read_rows(rows)
+    assert r[0]["span_mm"] == pytest.approx(3.6) and r[1]["span_mm"] == pytest.approx(2.52) and r[1]["n"] == 4
+    bad = write(tmp_path, "cu_vol_frac,porosity\n1.2,0.02\n", "bad.csv")
+    expect_error(data.read_rows, bad, file=bad, row=2, column="cu_vol_frac")
+    a = exp_file(tmp_path)
+    (tmp_path / "sub").mkdir()
+    curve = write(tmp_path / "sub", "deflection_m,force_N\n0,0\n1e-6,0.1\n2e-6,0.2\n", "c.csv")
+    b = write(tmp_path / "sub", HEADER + ",span_mm,curve_file\n0.655,0.12,4.5,0.3,4,2.52," + curve.name + "\n",
+              "EXP_b.csv")
+    m = data.merge_experiments([a, b], tmp_path / "out" / "EXP.csv")
+    assert len(m.compositions) == 4
+    moved = next(c for c in m.compositions if c.curve is not None)
+    assert moved.curve.path.resolve() == curve.resolve() and moved.setup.span == pytest.approx(2.52e-3)

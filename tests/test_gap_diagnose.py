@@ -7,7 +7,6 @@ by the command-line run.
 """
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -187,3 +186,39 @@ def test_campaign_unknown_key_and_unknown_effect_exit_2(tmp_path):
     assert proc.returncode == 2 and "'calibrate_on'" in proc.stderr and "unknown key" in proc.stderr
     proc = run_cli(["twin", "--effect", "gremlins", "--magnitude", "1", "--out", str(tmp_path / "t.csv")])
     assert proc.returncode == 2 and "gremlins" in proc.stderr
+
+
+def test_the_measurement_loop_turns_an_ambiguous_twin_into_the_right_effect(session_cache, tmp_path):
+    """Moduli alone cannot tell coordination from bridges on a coordination twin: ambiguous, with the separating
+    measurement as EXP.csv rows (two porosities at the calibration composition: bridges depend on the polymer
+    fraction, coordination does not). `gap twin --rows` makes those rows with the same withheld effect and seed,
+    `gap merge` adds them, and the diagnosis of the merged file names coordination alone."""
+    from liggghts_bpm.gap import data, twin
+    from liggghts_bpm.gap.pipeline import diagnose_files
+    camp = tmp_path / "CAMPAIGN.json"
+    camp.write_text("{}\n")                                   # moduli decide: E_b calibrated only
+    spec = data.read_campaign(camp)
+    kw = dict(memo=session_cache["memo"], cache_dir=session_cache["cache"], bonds=False, curves=False)
+    twin.make_twin(spec.to_simulator(), "coordination", 3.0, 7, tmp_path / "EXP.csv",
+                   cache_dir=session_cache["cache"])
+    d1 = diagnose_files(tmp_path / "EXP.csv", camp, tmp_path / "d1", **kw)
+    assert d1["verdict"] == "ambiguous" and set(d1["candidates"]) == {"coordination", "bridges"}
+    rows = d1["next_measurement"]["rows"]
+    assert rows and all(r["cu_vol_frac"] == 0.655 for r in rows)
+    assert sorted(r["porosity"] for r in rows) == [0.02, 0.12]
+    (tmp_path / "rows.csv").write_text(d1["next_measurement"]["rows_csv"])
+    proc = subprocess.run(CLI + ["twin", "--effect", "coordination", "--magnitude", "3", "--seed", "7", "--rows",
+                                 str(tmp_path / "rows.csv"), "--out", str(tmp_path / "EXP_rows.csv"), "--cache-dir",
+                                 str(session_cache["cache"]), "--quiet"],
+                          cwd=ROOT, env=env(), capture_output=True, text=True, timeout=1200)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    proc = subprocess.run(CLI + ["merge", str(tmp_path / "EXP.csv"), str(tmp_path / "EXP_rows.csv"), "--out",
+                                 str(tmp_path / "EXP_all.csv")], cwd=ROOT, env=env(), capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    merged = data.read_experiment(tmp_path / "EXP_all.csv")
+    assert len(merged.compositions) == 7 and sum(c.cu_vol_frac == 0.655 for c in merged.compositions) == 3
+    d2 = diagnose_files(tmp_path / "EXP_all.csv", camp, tmp_path / "d2", **kw)
+    assert d2["verdict"] == "coordination" and d2["adequacy"]["adequate"]
+    w1, w2 = d1["weights"]["weights"], d2["weights"]["weights"]
+    assert w2["coordination"] > max(w1["coordination"], 0.9) and w2["bridges"] < w1["bridges"]

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from liggghts_bpm.gap import effects as fx
+from liggghts_bpm.gap import common
 from liggghts_bpm.gap import simulate as sim
 
 CAMPAIGN = sim.Campaign(seeds=[1])                                  # default scale (~900-1000 particles)
@@ -117,21 +118,38 @@ def test_bridges_closed_form_and_direction():
     assert E(0.62, "bridges", 1.0).E < lo.E and E(0.69, "bridges", 1.0).E > hi.E
 
 
-def test_compliance_is_series_compliance_and_hurts_stiffer_beams_more():
-    C = 4e-5
-    ratios, ks = [], []
+# Table 1's beam by hand, load points at L/4 (eq. 6): k/E = b h^3 / (a^2 (3L - 4a))
+#   L = 3.6 mm, a = 0.9 mm, b = 0.256 mm, h = 0.235 mm: b h^3 = 3.32233e-15 m^4, a^2 (3L - 4a) = 5.832e-9 m^3
+K_OVER_E_TABLE1 = 2.56e-4 * 2.35e-4 ** 3 / (9e-4 ** 2 * (3 * 3.6e-3 - 4 * 9e-4))          # 5.6967e-7 m
+#   the same specimen on a 0.7x span: L = 2.52 mm, a = 0.63 mm: a^2 (3L - 4a) = 2.000376e-9 m^3
+K_OVER_E_SPAN07 = 2.56e-4 * 2.35e-4 ** 3 / (6.3e-4 ** 2 * (3 * 2.52e-3 - 4 * 6.3e-4))     # 1.66085e-6 m
+
+
+def test_compliance_is_series_compliance_of_the_table1_specimen():
+    """E_app = E/(1 + C k_spec), k_spec = E k/E of the row's specimen (Table 1's beam unless EXP.csv says
+    otherwise) computed by hand above -- not from the code's own C_sim; a shorter span and a stiffer beam pay more."""
+    assert K_OVER_E_TABLE1 == pytest.approx(5.6967e-7, rel=1e-4) and K_OVER_E_SPAN07 == pytest.approx(1.66085e-6,
+                                                                                                       rel=1e-4)
+    C = 4e-4
+    ratios = []
     for cu in (0.62, 0.69):
         base = E(cu, want_curve=True)
         p = E(cu, "compliance", C, want_curve=True)
+        assert p.E / base.E == pytest.approx(1 / (1 + C * base.E * K_OVER_E_TABLE1), rel=5e-3)
         d, F = base.curve
-        k = sim.machine_slope(d, F)                      # the simulated beam's F/d
-        c_sim = p.info["C_sim"]
-        assert p.E / base.E == pytest.approx(1 / (1 + c_sim * k), rel=5e-3)   # E/(1 + C k)
-        assert np.allclose(p.curve[0], d + c_sim * (F - F[0]))      # reported travel d + C F (from the preload)
+        assert np.allclose(p.curve[0], d + p.info["C_sim"] * (F - F[0]))   # reported travel d + C F (from preload)
         ratios.append(p.E / base.E)
-        ks.append(k)
-    assert ratios[0] < 1 and ratios[1] < 1
-    assert (ratios[1] < ratios[0]) == (ks[1] > ks[0])
+    assert ratios[1] < ratios[0] < 1                       # the stiffer (69 %) beam loses more
+    m = dict(span_factor=0.7)
+    b07 = E(0.655, measurement=m)
+    r07 = E(0.655, "compliance", C, measurement=m).E / b07.E
+    assert r07 == pytest.approx(1 / (1 + C * b07.E * K_OVER_E_SPAN07), rel=5e-3)
+    # a specimen twice as high and as wide (k ~ b h^3: 16x stiffer) at the same span
+    m2 = dict(b_factor=2.0, h_factor=2.0)
+    b2 = E(0.655, measurement=m2)
+    assert b2.E == E(0.655).E                              # the simulated beam is the same; only C k_spec changes
+    r2 = E(0.655, "compliance", C, measurement=m2).E / b2.E
+    assert r2 == pytest.approx(1 / (1 + C * b2.E * 16 * K_OVER_E_TABLE1), rel=5e-3)
 
 
 def test_sls_hereditary_integral_matches_closed_form():
@@ -153,7 +171,7 @@ def test_viscoelastic_stiffens_uniformly_within_sls_bounds_and_relaxes_at_a_slow
         d, F = base.curve
         t = d / d[-1]
         closed = F[-1] / t[-1] * (t + beta * fx.TAU_OVER_LOADING_TIME * (1 - np.exp(-t / fx.TAU_OVER_LOADING_TIME)))
-        f_closed = sim.machine_slope(d, closed) / sim.machine_slope(d, F[-1] / t[-1] * t)
+        f_closed = common.machine_slope(d, closed) / common.machine_slope(d, F[-1] / t[-1] * t)
         assert f == pytest.approx(f_closed, rel=0.02)
         assert p.info["E_second_rate"] < p.E and p.info["curve_concavity"] > 0
     assert E(0.69, "viscoelastic", beta).E / E(0.69).E == pytest.approx(f, rel=0.02)
@@ -193,9 +211,9 @@ def test_bad_input():
 
 def test_second_measurement_span_and_rate():
     # a shorter span makes the specimen stiffer (k ~ 1/L^3): the same compliance costs more modulus
-    r1 = E(0.655, "compliance", 4e-5).E / E(0.655).E
+    r1 = E(0.655, "compliance", 4e-4).E / E(0.655).E
     m = dict(span_factor=0.7)
-    r07 = E(0.655, "compliance", 4e-5, measurement=m).E / E(0.655, measurement=m).E
+    r07 = E(0.655, "compliance", 4e-4, measurement=m).E / E(0.655, measurement=m).E
     assert r07 < r1 < 1
     # a 10x slower test of the viscoelastic beam is what the first test predicts for it
     v = E(0.655, "viscoelastic", 0.5)
@@ -229,7 +247,7 @@ def test_bond_forces_bending_pattern():
 def test_porosity_column_enters_only_the_effects_that_use_it():
     """Voids and bridge geometry follow the reported porosity; contacts, coordination and the measurement
     effects do not (their solves are shared between experiments with different porosity columns)."""
-    for effect, value in (("contacts", 0.25), ("coordination", 2.0), ("compliance", 4e-5)):
+    for effect, value in (("contacts", 0.25), ("coordination", 2.0), ("compliance", 4e-4)):
         assert E(0.64, effect, value, porosity=0.09, campaign=TINY).E == E(0.64, effect, value, campaign=TINY).E
     assert E(0.64, "pores", 1.0, porosity=0.09, campaign=TINY).E < E(0.64, "pores", 1.0, porosity=0.03,
                                                                       campaign=TINY).E

@@ -7,12 +7,16 @@ from pathlib import Path
 from .. import beam_theory as _theory
 from .. import bondlaw as _law
 from .. import generator as _gen
+from .. import params as _params
 from .. import static as _static
 from .. import strength as _strength
 
 _TOOLS = Path(__file__).resolve().parents[2]          # tools/
 REPO_ROOT = _TOOLS.parent
 INPUTS = REPO_ROOT / "inputs"
+
+# the seed paper's Table 1 beam and test (support span, width, height, roller speed): EXP.csv's default specimen
+TABLE1 = _params.TABLE1
 
 # generator
 load_params = _gen.load_params

@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import benchmark, data
+from . import benchmark, data, effects, outside, twin
 from .data import InputError
 from .pipeline import Progress, diagnose_files
 
@@ -48,21 +48,31 @@ def cmd_diagnose(args):
 
 
 def cmd_twin(args):
-    from . import effects, twin
     spec = data.read_campaign(args.campaign)
     name = args.effect
-    if name != "none" and name not in effects.INFO:
-        raise InputError("--effect", f"unknown effect '{name}' (one of: none, {', '.join(effects.INFO)})")
-    if name != "none" and args.magnitude is None:
-        raise InputError("--magnitude", f"effect '{name}' needs a magnitude")
+    known = ["none", *effects.INFO, *outside.IMPLEMENTATIONS]
+    try:
+        outside_impl = None if name in known else outside.implementation(name)
+    except ValueError as err:
+        raise InputError("--effect", str(err)) from None
+    if name not in known and outside_impl is None:
+        raise InputError("--effect", f"unknown effect '{name}' (one of: {', '.join(known)}, or a pair 'a+b' of "
+                                     "library effects)")
+    mags = args.magnitude or []
+    want = 0 if name == "none" else (2 if "+" in name else 1)
+    if len(mags) != want:
+        raise InputError("--magnitude", f"effect '{name}' needs {want} magnitude(s), got {len(mags)}")
+    magnitude = None if want == 0 else (tuple(mags) if want == 2 else float(mags[0]))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     kw = {} if args.cache_dir is None else {"cache_dir": args.cache_dir}
     if not args.quiet:
-        print(f"[gap twin] simulating {name} at {args.magnitude} (seed {args.seed}) at the five Table 4 "
-              "compositions ...", file=sys.stderr, flush=True)
+        print(f"[gap twin] simulating {name} at {args.magnitude} (seed {args.seed}) at "
+              + (f"the rows of {args.rows}" if args.rows else "the five Table 4 compositions") + " ...",
+              file=sys.stderr, flush=True)
+    rows = data.read_rows(args.rows) if args.rows else None
     try:
-        twin.make_twin(spec.to_simulator(), None if name == "none" else name,
-                       None if name == "none" else float(args.magnitude), int(args.seed), args.out, **kw)
+        twin.make_twin(spec.to_simulator(), None if name == "none" else name, magnitude, int(args.seed), args.out,
+                       rows=rows, **kw)
     except ValueError as err:   # e.g. a magnitude the effect does not accept
         raise InputError("--magnitude", str(err)) from None
     if args.json:
@@ -82,6 +92,13 @@ def cmd_benchmark(args):
         print(json.dumps(res["summary"], indent=2))
     elif not args.quiet:
         print((Path(args.out) / "benchmark.md").read_text())
+    return 0
+
+
+def cmd_merge(args):
+    e = data.merge_experiments(args.files, args.out)
+    if not args.quiet:
+        print(f"wrote {args.out}: {len(e.compositions)} rows", file=sys.stderr)
     return 0
 
 
@@ -122,12 +139,25 @@ def register(subparsers):
 
     p = sub.add_parser("twin", help="write a pseudo-experiment with one effect switched on")
     p.add_argument("--campaign", default=None)
-    p.add_argument("--effect", required=True, help="effect name or 'none'")
-    p.add_argument("--magnitude", type=float, default=None)
+    p.add_argument("--effect", required=True,
+                   help="a library effect, an effect outside the library (" + ", ".join(outside.IMPLEMENTATIONS)
+                        + "), a pair 'a+b' of library effects, or 'none'")
+    p.add_argument("--magnitude", type=float, nargs="+", default=None,
+                   help="the effect's parameter value (two values for a pair 'a+b')")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--out", required=True, help="EXP.csv to write (curve files beside it)")
+    p.add_argument("--rows", default=None,
+                   help="CSV of rows to make instead of the five Table 4 compositions (cu_vol_frac, porosity, "
+                        "optional span_mm, b_mm, h_mm, rate_mm_s, n): e.g. a diagnosis's recommended rows; the same "
+                        "--seed gives the same level and scatter as the twin's first file")
     common(p)
     p.set_defaults(func=_guarded(cmd_twin))
+
+    p = sub.add_parser("merge", help="one EXP.csv from several (e.g. a diagnosis's recommended rows, measured)")
+    p.add_argument("files", nargs="+", help="EXP.csv files")
+    p.add_argument("--out", required=True, help="the merged EXP.csv")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_guarded(cmd_merge))
 
     p = sub.add_parser("benchmark", help="blind diagnosis of twins of every effect; confusion table")
     p.add_argument("--out", required=True)

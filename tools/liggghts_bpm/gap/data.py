@@ -25,11 +25,14 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .backend import TABLE1
+
 REPO_ROOT = Path(__file__).resolve().parents[3]
 INPUTS = REPO_ROOT / "inputs"
 
 REQUIRED_COLUMNS = ("cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n")
-OPTIONAL_COLUMNS = ("strength_MPa", "strength_std_MPa", "curve_file")
+SETUP_COLUMNS = ("span_mm", "b_mm", "h_mm", "rate_mm_s")   # the row's test: specimen and loading speed
+OPTIONAL_COLUMNS = ("strength_MPa", "strength_std_MPa", "curve_file") + SETUP_COLUMNS
 CURVE_COLUMNS = ("deflection_m", "force_N")
 CAMPAIGN_KEYS = ("calibrate_at", "calibrate", "scale", "seeds", "base")
 CAL_MARGIN = 0.01   # = max |effects.CAL_CONTACT_OFFSETS| (tests/test_gap_data.py checks the two agree)
@@ -58,7 +61,47 @@ class Curve:
 
 
 @dataclass(frozen=True)
+class Setup:
+    """A row's test: the specimen's support span, width and height [m] and the crosshead speed [m/s]; the
+    default is the seed paper's Table 1 beam at 10 mm/s."""
+    span: float = TABLE1.support_span
+    b: float = TABLE1.width
+    h: float = TABLE1.height
+    rate: float = TABLE1.upper_roller_velocity
+
+    def __post_init__(self):
+        # 12 significant digits: 3.6 mm read as 3.6e-3 m is Table 1's span, not 3.6000000000000003e-3
+        for key in ("span", "b", "h", "rate"):
+            object.__setattr__(self, key, float(f"{float(getattr(self, key)):.12g}"))
+
+    @property
+    def is_default(self):
+        return self == Setup()
+
+    def measurement(self):
+        """The simulator's description of this test relative to Table 1 (simulate.check_measurement); None for
+        the default test."""
+        if self.is_default:
+            return None
+        d = Setup()
+        return dict(span_factor=self.span / d.span, rate_factor=self.rate / d.rate, b_factor=self.b / d.b,
+                    h_factor=self.h / d.h)
+
+    def columns(self):
+        return dict(span_mm=self.span * 1e3, b_mm=self.b * 1e3, h_mm=self.h * 1e3, rate_mm_s=self.rate * 1e3)
+
+    def describe(self):
+        d, parts = Setup(), []
+        for key, unit, scale in (("span", "mm", 1e3), ("b", "mm", 1e3), ("h", "mm", 1e3), ("rate", "mm/s", 1e3)):
+            if getattr(self, key) != getattr(d, key):
+                parts.append(f"{key} {getattr(self, key) * scale:.4g} {unit}")
+        return ", ".join(parts)
+
+
+@dataclass(frozen=True)
 class Composition:
+    """One row of EXP.csv: a copper content and porosity tested in one set-up (rows may repeat a copper content
+    at another porosity or in another set-up)."""
     row: int                    # line number in EXP.csv
     cu_vol_frac: float
     porosity: float
@@ -68,6 +111,13 @@ class Composition:
     strength: float | None = None      # Pa
     strength_std: float | None = None  # Pa
     curve: Curve | None = None
+    setup: Setup = field(default_factory=Setup)
+
+    @property
+    def label(self):
+        extra = self.setup.describe()
+        return f"{100 * self.cu_vol_frac:.1f} % Cu, porosity {100 * self.porosity:.1f} %" + (
+            f", {extra}" if extra else "")
 
     @property
     def E_sem(self):
@@ -99,11 +149,16 @@ class Experiment:
     def has_curves(self):
         return any(c.curve is not None for c in self.compositions)
 
-    def index_of(self, cu_vol_frac):
-        for i, c in enumerate(self.compositions):
-            if abs(c.cu_vol_frac - cu_vol_frac) <= COMPOSITION_TOL:
-                return i
-        return None
+    def index_of(self, cu_vol_frac, porosity=None):
+        """The row at this copper content tested in the default set-up (of several porosities the one nearest
+        `porosity`); else the first row at it; None if there is none."""
+        rows = [i for i, c in enumerate(self.compositions) if abs(c.cu_vol_frac - cu_vol_frac) <= COMPOSITION_TOL]
+        if not rows:
+            return None
+        default = [i for i in rows if self.compositions[i].setup.is_default] or rows
+        if porosity is None:
+            return default[0]
+        return min(default, key=lambda i: abs(self.compositions[i].porosity - porosity))
 
 
 @dataclass(frozen=True)
@@ -174,7 +229,7 @@ def read_curve(path, csv_file=None, csv_row=None):
     return Curve(path=path, deflection=tuple(deflection), force=tuple(force))
 
 
-def read_experiment(path, std_floor=None):
+def read_experiment(path, std_floor=None, min_rows=2):
     """Read and validate EXP.csv; returns an Experiment sorted by copper content.
 
     A standard deviation of 0 (or an empty cell) where n >= 2 specimens were tested is an error naming the row:
@@ -252,6 +307,7 @@ def read_experiment(path, std_floor=None):
                 if strength is not None:
                     strength_std = _checked_std(strength_std, strength, int(n), std_floor, path, line_no,
                                                 "strength_std_MPa", floored)
+            setup = _read_setup(cell, path, line_no)
             curve = None
             curve_name = cell("curve_file")
             if curve_name:
@@ -263,13 +319,16 @@ def read_experiment(path, std_floor=None):
                 row=line_no, cu_vol_frac=cu, porosity=por, E=values["E_GPa"] * 1e9,
                 E_std=values["E_std_GPa"] * 1e9, n=int(n),
                 strength=None if strength is None else strength * 1e6,
-                strength_std=None if strength_std is None else strength_std * 1e6, curve=curve))
+                strength_std=None if strength_std is None else strength_std * 1e6, curve=curve, setup=setup))
     for i, a in enumerate(rows):
         for b in rows[:i]:
-            if abs(a.cu_vol_frac - b.cu_vol_frac) <= COMPOSITION_TOL:
-                raise InputError(path, f"composition {a.cu_vol_frac:g} already given in row {b.row}", a.row,
+            if (abs(a.cu_vol_frac - b.cu_vol_frac) <= COMPOSITION_TOL and abs(a.porosity - b.porosity)
+                    <= COMPOSITION_TOL and a.setup == b.setup):
+                raise InputError(path, f"composition {a.cu_vol_frac:g} at porosity {a.porosity:g} in the same "
+                                       f"set-up already given in row {b.row} (a repeated copper content needs "
+                                       f"another porosity or another span_mm, b_mm, h_mm or rate_mm_s)", a.row,
                                  "cu_vol_frac")
-    if len(rows) < 2:
+    if len(rows) < min_rows:
         raise InputError(path, f"fewer than two compositions ({len(rows)} data rows): nothing to predict")
     if has_strength:
         measured = [r for r in rows if r.strength is not None]
@@ -288,6 +347,17 @@ def read_experiment(path, std_floor=None):
                       warnings=tuple(warnings))
 
 
+def _read_setup(cell, path, row):
+    """span_mm, b_mm, h_mm, rate_mm_s of a row (empty or absent: Table 1's value), positive."""
+    d, values = Setup(), {}
+    for col, key in zip(SETUP_COLUMNS, ("span", "b", "h", "rate")):
+        v = _optional_number(cell(col), path, row, col)
+        if v is not None and v <= 0.0:
+            raise InputError(path, f"{v:g} must be positive", row, col)
+        values[key] = getattr(d, key) if v is None else v * 1e-3
+    return Setup(**values)
+
+
 def _checked_std(std, mean, n, std_floor, path, row, column, floored):
     """A measured standard deviation: None/0 with n >= 2 is an error (or the floor, recorded in `floored`);
     None with n = 1 is 0 (unknown: the pooled scatter stands in)."""
@@ -301,6 +371,76 @@ def _checked_std(std, mean, n, std_floor, path, row, column, floored):
                                "--std-floor to use a relative floor)", row, column)
     floored.append(f"row {row} column '{column}'")
     return std_floor * mean
+
+
+def read_rows(path):
+    """Rows to measure (the `next_measurement` rows of a diagnosis, for `gap twin --rows`): cu_vol_frac, porosity
+    required; span_mm, b_mm, h_mm, rate_mm_s (empty: Table 1's) and n optional. Returns a list of dicts."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "file not found")
+    with open(path, newline="") as fh:
+        reader = csv.reader(fh)
+        header = [h.strip() for h in (next(reader, None) or [])]
+        for col in ("cu_vol_frac", "porosity"):
+            if col not in header:
+                raise InputError(path, "missing required column", 1, col)
+        pos = {h: i for i, h in enumerate(header)}
+        out = []
+        for line_no, cells in enumerate(reader, start=2):
+            if not cells or all(c.strip() == "" for c in cells):
+                continue
+
+            def cell(col):
+                i = pos.get(col)
+                return None if i is None or i >= len(cells) else cells[i].strip()
+            cu = _number(cell("cu_vol_frac") or "", path, line_no, "cu_vol_frac")
+            por = _number(cell("porosity") or "", path, line_no, "porosity")
+            if not 0.0 < cu < 1.0 or not 0.0 <= por < 1.0 or cu + por >= 1.0:
+                raise InputError(path, f"cu_vol_frac {cu:g} and porosity {por:g} must be fractions with "
+                                       "cu + porosity < 1", line_no, "cu_vol_frac")
+            setup = _read_setup(cell, path, line_no)
+            n = _optional_number(cell("n"), path, line_no, "n")
+            if n is not None and (n < 2 or n != int(n)):
+                raise InputError(path, f"n = {n:g} must be a whole number >= 2", line_no, "n")
+            out.append(dict(cu_vol_frac=cu, porosity=por, **setup.columns(), n=int(n or 5)))
+    if not out:
+        raise InputError(path, "no rows")
+    return out
+
+
+def merge_experiments(paths, out):
+    """Write the rows of several EXP.csv files into one (`gap merge`): the union of their columns (an empty cell
+    where a file has none: Table 1's test, no strength), curve_file paths made relative to the new file's
+    folder. Every input is validated first; the merged file is validated again (duplicate rows are an error)."""
+    out = Path(out)
+    for p in paths:
+        read_experiment(p, min_rows=1)
+    header, rows = [], []
+    for p in paths:
+        p = Path(p)
+        with open(p, newline="") as fh:
+            reader = csv.DictReader(fh)
+            for h in reader.fieldnames or []:
+                if h.strip() and h.strip() not in header:
+                    header.append(h.strip())
+            for r in reader:
+                r = {k.strip(): (v or "").strip() for k, v in r.items() if k}
+                if r.get("curve_file"):
+                    c = Path(r["curve_file"])
+                    c = c if c.is_absolute() else (p.parent / c).resolve()
+                    try:
+                        r["curve_file"] = str(c.relative_to(out.parent.resolve()))
+                    except ValueError:
+                        r["curve_file"] = str(c)
+                rows.append(r)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        for r in rows:
+            w.writerow([r.get(h, "") for h in header])
+    return read_experiment(out)
 
 
 # ------------------------------------------------------------------------------------------- CAMPAIGN.json
@@ -408,8 +548,9 @@ def read_campaign(path=None):
 def check_consistent(experiment, campaign):
     """The calibration compositions must be rows of EXP.csv and leave at least one to predict."""
     cal_rows = []
+    base_porosity = _base_porosity(campaign.base)
     for frac in campaign.calibrate_at:
-        i = experiment.index_of(frac)
+        i = experiment.index_of(frac, base_porosity)
         if i is None:
             raise InputError(experiment.path, f"calibration composition {frac:g} (calibrate_at in "
                                               f"{campaign.path or 'the campaign defaults'}) is absent",
@@ -425,6 +566,13 @@ def check_consistent(experiment, campaign):
                 raise InputError(experiment.path, 'calibrate has "sigma_b" but the calibration composition has '
                                                   'no strength', c.row, "strength_MPa")
     return sorted(set(cal_rows))
+
+
+def _base_porosity(base):
+    try:
+        return float(json.loads(Path(base).read_text()).get("porosity", 0.05))
+    except (OSError, ValueError, TypeError):
+        return 0.05
 
 
 def load_inputs(experiment_path, campaign_path, std_floor=None):

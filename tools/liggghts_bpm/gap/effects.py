@@ -20,6 +20,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from . import backend
+from .common import base_path, modulus_from_curve
 
 EFFECTS = ("contacts", "pores", "coordination", "bridges", "viscoelastic", "compliance", "size")
 
@@ -35,6 +36,7 @@ class EffectInfo:
     scales_uniformly: bool
     separating_measurement: str
     description: str
+    separating_rows: tuple = ()   # the separating measurement as EXP.csv rows (effects.separating_rows)
 
 
 @dataclass
@@ -52,14 +54,15 @@ class Context:
     bend: Callable
     solve_at_scale: Callable
     beam_at: Callable = None          # (cu_vol_frac, seed) -> the generated beam of another composition
-    span_factor: float = 1.0          # second measurement: support span x this
-    rate_factor: float = 1.0          # second measurement: crosshead speed x this
+    span_factor: float = 1.0          # the row's test: support span x this (relative to Table 1)
+    rate_factor: float = 1.0          # crosshead speed x this
+    b_factor: float = 1.0             # specimen width x this
+    h_factor: float = 1.0             # specimen height x this
 
 
-# material constants (Table 2) and the full-size specimen (the paper: the simulated beam is ~10x smaller)
+# material constants (Table 2); the specimen of an EXP.csv row is Table 1's beam unless the row says otherwise
 E_CU, NU_CU = 1.2e11, 0.34
-SPECIMEN_OVER_TABLE1 = 10.0
-TABLE1 = dict(span=3.6e-3, width=2.56e-4, height=2.35e-4)
+TABLE1 = dict(span=backend.TABLE1.support_span, width=backend.TABLE1.width, height=backend.TABLE1.height)
 CONTACT_GAP_TOL = 0.001          # touching: surface gap below 0.1 % of the mean diameter
 TAU_OVER_LOADING_TIME = 1.0      # viscoelastic: relaxation time = the test's time to the end of the curve
 SIZE_FACTOR = 1.5                # size: second beam, every side x 1.5
@@ -264,7 +267,6 @@ def apply_bridges(value, ctx):
     bonds; beta = 1: fully gap-controlled bridges (k_n ~ s_vol/s_len^2: about +30 % from 62 to 69 %)."""
     net = ctx.network()
     bp = ctx.beam()["params"]
-    from .simulate import base_path
     ref = backend.load_params(base_path(ctx.campaign))      # the calibration sample (Table 4: 65.5 %, 5 %)
     ref_cu, ref_po = float(ref["copper_vol_fraction"]), float(ref.get("porosity", 0.05))
     s_len, s_vol = bridge_factors(ctx.cu_vol_frac, ctx.porosity, ref_cu, ref_po)
@@ -306,7 +308,6 @@ def viscoelastic_curve(t_travel, F, beta, loading_time_factor=1.0):
 def apply_viscoelastic(value, ctx):
     """Rate-dependent PVB bonds, standard linear solid E(t) = E_inf (1 + beta exp(-t/tau)), E_inf the
     calibrated bond modulus, tau the test's loading time; parameter beta = E_1/E_inf."""
-    from .simulate import modulus_from_curve
     b = ctx.baseline
     # time runs with the crosshead travel t (constant speed); the reported deflection d is unchanged
     Fv = viscoelastic_curve(b["t"], b["F"], value, 1.0 / ctx.rate_factor)
@@ -346,30 +347,24 @@ def beam_geometry_stiffness(L, a, b, h):
     return b * h ** 3 / (a ** 2 * (3 * L - 4 * a))
 
 
-def specimen_compliance_scale(L, a, b, h, span_factor=1.0):
-    """C_sim/C: the simulated beam is smaller than the tested specimen (SPECIMEN_OVER_TABLE1 x Table 1),
-    so a machine compliance C of the real test is the relative compliance C k_specimen; on the simulated
-    beam (stiffness k_sim) the same relative compliance is C k_spec/k_sim."""
-    s = SPECIMEN_OVER_TABLE1
-    Ls, bs, hs = TABLE1["span"] * s * span_factor, TABLE1["width"] * s, TABLE1["height"] * s
-    return beam_geometry_stiffness(Ls, Ls / 4, bs, hs) / beam_geometry_stiffness(L, a, b, h)
+def specimen_stiffness_over_E(span_factor=1.0, b_factor=1.0, h_factor=1.0):
+    """k/E of the row's specimen: Table 1's beam with its span, width and height scaled, load points at L/4."""
+    L = TABLE1["span"] * span_factor
+    return beam_geometry_stiffness(L, L / 4, TABLE1["width"] * b_factor, TABLE1["height"] * h_factor)
 
 
 def apply_compliance(value, ctx):
-    """Machine + roller-indentation compliance C [m/N] of the real test in series with the specimen:
-    the reported travel is d + C F, so E_app = E/(1 + C k_specimen) (k = F/d of the specimen, larger for
-    stiffer beams)."""
-    from .simulate import modulus_from_curve
+    """Machine + roller-indentation compliance C [m/N] in series with the row's specimen (EXP.csv span_mm, b_mm,
+    h_mm; default Table 1's beam): the reported travel is d + C F, so E_app = E/(1 + C k_specimen) (k = F/d of
+    the specimen, larger for stiffer and shorter beams). On the simulated beam (stiffness k_sim) the same
+    relative compliance is C k_spec/k_sim."""
     b = ctx.baseline
-    c_sim = value * specimen_compliance_scale(b["L"], b["a"], b["b"], b["h"], ctx.span_factor)
+    k_spec_over_E = specimen_stiffness_over_E(ctx.span_factor, ctx.b_factor, ctx.h_factor)
+    c_sim = value * k_spec_over_E / beam_geometry_stiffness(b["L"], b["a"], b["b"], b["h"])
     F = np.asarray(b["F"])
     d_meas = np.asarray(b["d"]) + c_sim * (F - F[0])        # the curve is zeroed at its preload
     res = dict(b, d=d_meas, E_app=modulus_from_curve(d_meas, b["F"], b["L"], b["a"], b["b"], b["h"]))
-    Ls = TABLE1["span"] * SPECIMEN_OVER_TABLE1 * ctx.span_factor
-    k_spec = b["E_app"] * beam_geometry_stiffness(Ls, Ls / 4,
-                                                  TABLE1["width"] * SPECIMEN_OVER_TABLE1,
-                                                  TABLE1["height"] * SPECIMEN_OVER_TABLE1)
-    res["effect_info"] = dict(C_sim=c_sim, C_times_k_specimen=value * k_spec)
+    res["effect_info"] = dict(C_sim=c_sim, C_times_k_specimen=value * b["E_app"] * k_spec_over_E)
     return res
 
 
@@ -400,7 +395,7 @@ def apply_size(value, ctx):
     d_mean = 2 * np.mean(ctx.beam()["r"])
     n1 = np.mean([s["h"] for s in small]) / d_mean
     n2 = SIZE_FACTOR * n1
-    E_S, E_inf, c = size_extrapolation(E1, n1, E2, n2, value)
+    E_S, E_inf, c = size_extrapolation(E1, n1, E2, n2, value * ctx.h_factor)   # the row's specimen height
     f = E_S / E1
     b = ctx.baseline
     res = dict(b, F=np.asarray(b["F"]) * f, E_app=b["E_app"] * f, E_crosshead=b["E_crosshead"] * f,
@@ -411,7 +406,7 @@ def apply_size(value, ctx):
         # the strength through the same two sizes: S(n) = S_inf (1 - c_s/n) (c_s < 0: weaker when larger)
         S1 = np.mean([s["strength"] for s in small])
         S2 = np.mean([ctx.solve_at_scale(cu_ref, sc2, s)["strength"] for s in seeds])
-        S_S, S_inf, c_s = size_extrapolation(S1, n1, S2, n2, value)
+        S_S, S_inf, c_s = size_extrapolation(S1, n1, S2, n2, value * ctx.h_factor)
         res["strength"] = b["strength"] * S_S / S1
         res["effect_info"].update(size_strength_factor=S_S / S1, size_strength_c=c_s)
     return res
@@ -463,10 +458,11 @@ INFO = {
         "Standard-linear-solid PVB bonds, E(t) = E_inf (1 + beta exp(-t/tau)), tau = the loading time: "
         "a uniform stiffening that calibration absorbs in E_b; seen in curve shape and rate."),
     "compliance": EffectInfo(
-        "compliance", "machine_compliance", "m/N", 0.0, (0.0, 2e-5, 4e-5, 8e-5, 1.6e-4), (8e-5, 1.6e-4),
+        "compliance", "machine_compliance", "m/N", 0.0, (0.0, 2e-4, 4e-4, 8e-4, 1.6e-3), (8e-4, 1.6e-3),
         False, "a deflectometer (midspan deflection) or a second span",
-        "Machine and roller-indentation compliance C in the reported crosshead travel of the real "
-        "specimen (10x Table 1): E_app = E/(1 + C k_specimen), more for stiffer beams. Weak in moduli: its "
+        "Machine and roller-indentation compliance C in the reported crosshead travel of the row's "
+        "specimen (EXP.csv span_mm, b_mm, h_mm; Table 1's beam by default): E_app = E/(1 + C k_specimen), more "
+        "for stiffer and shorter beams. Weak in moduli: its "
         "composition signal is bounded by the baseline's own rise of E with Cu (~10 %)."),
     "size": EffectInfo(
         "size", "specimen_size_ratio", "-", 1.0, (1.0, 2.0, 5.0, 10.0), (5.0, 10.0),
@@ -474,3 +470,17 @@ INFO = {
         "A specimen value x the simulated beam: E(n) = E_inf (1 - c/n) from solves at two beam sizes; the "
         "surface layer matters less in a larger beam. Nearly uniform across compositions."),
 }
+
+
+# The separating measurement of each effect as rows a researcher can add to EXP.csv: "at" the calibration
+# composition or at every composition of the experiment, with the row's porosity or test changed. Effects whose
+# separating measurement is a strength or a curve (columns of the existing rows) have none.
+SEPARATING_ROWS = {
+    "pores": (dict(at="calibration", porosity=0.02), dict(at="calibration", porosity=0.12)),
+    "bridges": (dict(at="calibration", porosity=0.02), dict(at="calibration", porosity=0.12)),
+    "compliance": (dict(at="all", span_factor=0.7),),
+    "viscoelastic": (dict(at="all", rate_factor=0.1),),
+    "size": (dict(at="all", h_factor=2.0),),
+}
+INFO = {name: dataclasses.replace(info, separating_rows=SEPARATING_ROWS.get(name, ())) for name, info in INFO.items()}
+

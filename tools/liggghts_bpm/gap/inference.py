@@ -26,6 +26,7 @@ import numpy as np
 from scipy import interpolate, optimize, stats
 
 from . import evidence as ev
+from .data import Setup
 
 ALPHA = 0.01          # significance level of "there is a gap" and "the effect is better than the baseline"
 ALPHA_SEPARATE = 0.05  # level at which the best effect must beat each rival to be named alone
@@ -54,9 +55,22 @@ class SimTables:
     seconds: float = 0.0
 
 
-def _sim_key(cu, porosity, effect, value, seed):
+def _sim_key(cu, porosity, effect, value, seed, kwargs=None):
+    meas = None if not kwargs or not kwargs.get("measurement") else tuple(sorted(kwargs["measurement"].items()))
     return (round(float(cu), 6), round(float(porosity), 6), effect,
-            None if value is None else round(float(value), 12), int(seed))
+            None if value is None else round(float(value), 12), int(seed), meas)
+
+
+def row_requests(experiment, seeds, jobs):
+    """(cu, porosity, effect, value, seed, kwargs) of every row x seed x (effect, value): each row simulated in its
+    own test (EXP.csv span_mm, b_mm, h_mm, rate_mm_s as simulate's measurement; none for Table 1's test)."""
+    out = []
+    for c in experiment.compositions:
+        meas = c.setup.measurement()
+        kw = {} if meas is None else {"measurement": meas}
+        out += [(float(c.cu_vol_frac), float(c.porosity), effect, value, int(s), kw) for s in seeds
+                for effect, value in jobs]
+    return out
 
 
 def collect_tables(experiment, campaign, simulate, infos, progress=None, memo=None, cache_dir=None,
@@ -76,8 +90,7 @@ def collect_tables(experiment, campaign, simulate, infos, progress=None, memo=No
     jobs = [(None, None)] + [(name, float(v)) for name in names for v in sorted(infos[name].grid)]
     total = len(jobs) * len(cu) * len(seeds)
     t0, calls = time.perf_counter(), 0
-    requests = [(float(c), float(p), effect, value, int(s)) for c, p in zip(cu, por) for s in seeds
-                for effect, value in jobs]
+    requests = row_requests(experiment, seeds, jobs)
     done = sum(_sim_key(*r) in memo for r in requests)
     missing = [r for r in requests if _sim_key(*r) not in memo]
     kwargs = {} if cache_dir is None else {"cache_dir": cache_dir}
@@ -98,7 +111,7 @@ def collect_tables(experiment, campaign, simulate, infos, progress=None, memo=No
                 progress(done, total, time.perf_counter() - t0)
     else:
         for r in missing:
-            memo[_sim_key(*r)] = simulate(*r, campaign, **kwargs)
+            memo[_sim_key(*r)] = simulate(*r[:5], campaign, **kwargs, **r[5])
             calls += 1
             done += 1
             if progress is not None:
@@ -107,10 +120,13 @@ def collect_tables(experiment, campaign, simulate, infos, progress=None, memo=No
         progress(total, total, time.perf_counter() - t0)
     results = {_sim_key(*r): memo[_sim_key(*r)] for r in requests}
 
+    kws = [{} if c.setup.measurement() is None else {"measurement": c.setup.measurement()}
+           for c in experiment.compositions]
+
     def table(name, effect, values):
-        E = np.array([[[results[_sim_key(c, p, effect, v, s)].E for s in seeds] for c, p in zip(cu, por)]
-                      for v in values], dtype=float)
-        S = [[[results[_sim_key(c, p, effect, v, s)].strength for s in seeds] for c, p in zip(cu, por)]
+        E = np.array([[[results[_sim_key(c, p, effect, v, s, kw)].E for s in seeds]
+                       for c, p, kw in zip(cu, por, kws)] for v in values], dtype=float)
+        S = [[[results[_sim_key(c, p, effect, v, s, kw)].strength for s in seeds] for c, p, kw in zip(cu, por, kws)]
              for v in values]
         S = None if any(x is None for a in S for b in a for x in b) else np.array(S, dtype=float)
         return ModelTable(name=name, grid=np.array([0.0 if v is None else v for v in values]), E=E, strength=S)
@@ -566,6 +582,7 @@ class Diagnosis:
     explained: dict | None = None                      # the share of the held-out gap removed, the residual left
     weights: dict | None = None                        # marginal-likelihood weights of every model
     named_model: str | None = None                     # per_composition key of the named model
+    band: dict | None = None                           # what limits the diagnosis, and what more seeds would buy
     meaning: str = ""
 
 
@@ -665,14 +682,23 @@ def false_alarm_rate(experiment, campaign_spec, tables, infos, cal_rows, n=5000,
                 consistent=bool(lo <= alpha), testable=testable)
 
 
+BAYES_FACTOR_SEPARATE = 10.0   # the named effect's marginal likelihood must exceed each rival's this many times
+
+
 def _unseparated_rivals(better, families, quantities, n_boot, rng):
-    """The best effect's rivals that the bootstrap cannot separate from it (p >= ALPHA_SEPARATE)."""
+    """The best effect's rivals that the data do not separate from it: the parametric bootstrap under "the rival
+    is true" gives p >= ALPHA_SEPARATE, or the marginal likelihoods' ratio (Bayes factor, uniform priors on the
+    parameters' grids) is below BAYES_FACTOR_SEPARATE (Jeffreys: weaker than "strong" evidence)."""
     best = better[0]
     separation, rivals = [], []
+    ml_best = ev.log_marginal(families[best])
     for r in better[1:]:
         t_obs, p = _bootstrap_pair(families[best], families[r], quantities, n_boot, rng)
-        separation.append(dict(best=best, rival=r, delta_chi2=t_obs, p_value=p))
-        if p >= ALPHA_SEPARATE:
+        bf = float(np.exp(min(ml_best - ev.log_marginal(families[r]), 700.0)))
+        separated = p < ALPHA_SEPARATE and bf >= BAYES_FACTOR_SEPARATE
+        separation.append(dict(best=best, rival=r, delta_chi2=t_obs, p_value=p, bayes_factor=bf,
+                               separated=bool(separated)))
+        if not separated:
             rivals.append(r)
     return rivals, separation
 
@@ -845,6 +871,9 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         names_for_weights.append(pair["family"].name)
     weights = ev.model_weights(base, weighed, names_for_weights)
     weights["absorbed_not_weighed"] = [n for n in families if infos[n].scales_uniformly]
+    pair_names = [r["effect"] for r in rows if r["significantly_better"]][:4]
+    band = band_report(base, families, Eq, cu, cal, pred, len(tables.seeds), fits,
+                       [(a, b) for i, a in enumerate(pair_names) for b in pair_names[i + 1:]])
 
     two = None
     if pair is not None:
@@ -867,7 +896,8 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
                           rule="omnibus chi2 p < alpha/2, or a testable effect's LR p < alpha/(2 n) (n testable "
                                "effects: not uniform and not weak; LR p from the boundary mixture)"),
                  effect_alpha=gap["alpha_effect"], testable_effects=testable, separation=separation,
-                 separation_alpha=ALPHA_SEPARATE, heldout_chi2_baseline=base_ho_chi2,
+                 separation_alpha=ALPHA_SEPARATE, bayes_factor_separate=BAYES_FACTOR_SEPARATE,
+                 heldout_chi2_baseline=base_ho_chi2,
                  heldout_lpd_baseline=base_lpd, adequacy_of_candidates=adequacies)
     return Diagnosis(
         verdict=verdict, effect=chosen, parameter=info.parameter if info else None,
@@ -877,7 +907,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         absorbed=absorbed, weak=weak, shape=shape, tests=tests,
         two_effects=two, curves=None, calibration=calib, notes=notes, effects=list(named),
         adequacy=adequacy_named, explained=explained, weights=weights, named_model=key,
-        meaning=ev.VERDICT_MEANING["effect" if verdict in families else verdict])
+        meaning=ev.VERDICT_MEANING["effect" if verdict in families else verdict], band=band)
 
 
 def _gap_summary(ho, ho_boot):
@@ -893,6 +923,44 @@ def _gap_summary(ho, ho_boot):
                      "experiments replicated from the chosen model within the specimen and seed scatter and "
                      "diagnosed again")
     return out
+
+
+BAND_SEEDS = (3, 5, 10, 20)
+BAND_SPECIMENS_FACTOR = (1, 2)
+
+
+def band_report(base, families, q, cu, cal, pred, n_seed, fits, pairs):
+    """The band of E per row (specimens, packing seeds, calibration) and what more seeds or specimens would buy:
+    the seed part scales as 1/S, the specimen part as 1/n. For every pair of significant effects, the separating
+    chi2 of their level-free predictions at their fitted values, sum_h (Delta_h)^2 / (s_h^2 + v_a,h + v_b,h) over
+    the predicted rows, at S seeds and f x the experiment's specimens (> chi2_1(0.95) = 3.84: the campaign can tell
+    them apart at 5 %)."""
+    m0, v0 = base.MV["E"]
+    _, vk, _ = level_and_chi2(q.y, q.s2, m0, v0, cal, pred)
+    rows = [dict(cu_vol_frac=float(cu[i]), role="calibration" if i in set(cal) else "predicted",
+                 specimen_sd=float(np.sqrt(q.s2[i])), seed_sd=float(np.sqrt(v0[0, i])),
+                 total_sd=float(np.sqrt(q.s2[i] + v0[0, i] + (vk[0] if i in set(pred) else 0.0))))
+            for i in range(len(cu))]
+    seeds_table = [dict(seeds=S, specimens_factor=f,
+                        band_sd_mean=float(np.mean(np.sqrt(q.s2[pred] / f + v0[0, pred] * n_seed / S + vk[0]))))
+                   for S in BAND_SEEDS for f in BAND_SPECIMENS_FACTOR]
+    separation = []
+    for a, b in pairs:
+        ma, va = families[a].model_at(fits[a], "E")
+        mb, vb = families[b].model_at(fits[b], "E")
+        d = (ma[0] - mb[0]) - np.mean(ma[0][cal] - mb[0][cal])
+        out = []
+        for S in BAND_SEEDS:
+            for f in BAND_SPECIMENS_FACTOR:
+                var = q.s2[pred] / f + (va[0][pred] + vb[0][pred]) * n_seed / S
+                out.append(dict(seeds=S, specimens_factor=f, chi2=float(np.sum(d[pred] ** 2 / var))))
+        separation.append(dict(pair=[a, b], level_free_difference=[float(x) for x in d], by_campaign=out,
+                               separable_at=next((dict(seeds=o["seeds"], specimens_factor=o["specimens_factor"])
+                                                  for o in out if o["chi2"] > 3.84), None)))
+    return dict(rows=rows, seeds=n_seed, by_campaign=seeds_table, separation=separation,
+                note="the seed part of the band scales as 1/seeds (choose them with CAMPAIGN.json \"seeds\"), "
+                     "the specimen part as 1/specimens; a larger beam has a smaller packing scatter per seed "
+                     "(not extrapolated here)")
 
 
 def _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng):
@@ -1080,6 +1148,101 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
     return dict(table=table, chi2_baseline=chi_b, n=n_b, p_value_baseline=p_b, mismatch=bool(mismatch),
                 feature_std=[float(x) for x in np.sqrt(var)], evidence=evidence, explaining=explaining,
                 summary=summary), plot
+
+
+ROW_SPECIMENS = 5    # specimens suggested per recommended row
+
+
+def rows_for(spec, experiment, cal_rows):
+    """The EXP.csv rows (dicts of cu_vol_frac, porosity, span_mm, b_mm, h_mm, rate_mm_s) of one separating row
+    spec (effects.SEPARATING_ROWS): at the calibration composition, or at every row in the default test."""
+    base = [experiment.compositions[i] for i in cal_rows] if spec["at"] == "calibration" else [
+        c for c in experiment.compositions if c.setup.is_default]
+    out = []
+    for c in base:
+        d = Setup()
+        setup = Setup(span=d.span * spec.get("span_factor", 1.0), b=d.b * spec.get("b_factor", 1.0),
+                      h=d.h * spec.get("h_factor", 1.0), rate=d.rate * spec.get("rate_factor", 1.0))
+        por = float(spec.get("porosity", c.porosity))
+        if abs(por - c.porosity) < 1e-9 and setup.is_default:
+            continue
+        out.append(dict(cu_vol_frac=float(c.cu_vol_frac), porosity=por, **setup.columns(), n=ROW_SPECIMENS,
+                        _setup=setup))
+    return out
+
+
+def recommend_rows(experiment, campaign, simulate, diag, infos, cal_rows, cache_dir=None):
+    """The separating measurement as EXP.csv rows, chosen by the simulator: every candidate's separating rows
+    (effects.SEPARATING_ROWS) are simulated for every candidate at its fitted value (seed means, level calibrated
+    as in the diagnosis), and the set of rows whose level-free predicted difference between two candidates is
+    largest against the band (seed scatter + the experiment's pooled specimen scatter at ROW_SPECIMENS specimens)
+    is recommended. Sets diag.next_measurement["rows"] (EXP.csv form), ["rows_csv"], ["separation"]."""
+    nm = diag.next_measurement
+    if nm is None:
+        return None
+    kw = {} if cache_dir is None else {"cache_dir": cache_dir}
+    seeds = list(campaign.seeds)
+    values = {r["effect"]: r["value"] for r in diag.ranking}
+    cands = [c for c in nm["candidates"] if values.get(c) is not None]
+    comps = experiment.compositions
+    cv2 = float(np.mean([(c.E_std / c.E) ** 2 for c in comps if c.E_std > 0]))
+    cal_c = [comps[i] for i in cal_rows]
+
+    def ln_mean(c_cu, por, meas, effect):
+        E = [simulate(c_cu, por, effect, float(values[effect]), s, campaign, measurement=meas, **kw).E
+             for s in seeds]
+        return float(np.log(np.mean(E))), float(np.var(E, ddof=1) / np.mean(E) ** 2 / len(seeds))
+
+    options, seen = [], []
+    for owner in nm["candidates"]:
+        specs = tuple(getattr(infos.get(owner), "separating_rows", ()))
+        if not specs or specs in seen:
+            continue
+        seen.append(specs)
+        rows = [r for spec in specs for r in rows_for(spec, experiment, cal_rows)]
+        if not rows:
+            continue
+        spec = list(specs)
+        pred, var = {}, {}
+        for e in cands:
+            cal = np.mean([ln_mean(c.cu_vol_frac, c.porosity, c.setup.measurement(), e)[0] for c in cal_c])
+            got = [ln_mean(r["cu_vol_frac"], r["porosity"], r["_setup"].measurement(), e) for r in rows]
+            pred[e] = np.array([g[0] for g in got]) - cal
+            var[e] = np.array([g[1] for g in got])
+        best = None
+        for i, a in enumerate(cands):
+            for b in cands[i + 1:]:
+                z = np.abs(pred[a] - pred[b]) / np.sqrt(var[a] + var[b] + cv2 / ROW_SPECIMENS)
+                k = int(np.argmax(z))
+                if best is None or z[k] > best[0]:
+                    best = (float(z[k]), a, b, k, float(pred[a][k] - pred[b][k]))
+        if best is not None:
+            options.append(dict(effect=owner, spec=spec, rows=rows, separation=best[0],
+                                pair=[best[1], best[2]], at_row=best[3], predicted_difference=best[4],
+                                predicted={e: [float(x) for x in pred[e]] for e in cands}))
+    if not options:
+        nm["rows"] = []
+        nm["rows_note"] = ("no separating measurement of these candidates can be written as rows: "
+                           + nm.get("summary", ""))
+        return nm
+    top = max(options, key=lambda o: o["separation"])
+    nm["rows"] = [{k: v for k, v in r.items() if not k.startswith("_")} for r in top["rows"]]
+    nm["rows_csv"] = rows_csv(nm["rows"])
+    nm["row_options"] = [{k: (v if k != "rows" else [{kk: vv for kk, vv in r.items() if not kk.startswith("_")}
+                                                     for r in v]) for k, v in o.items()} for o in options]
+    lead = (f"add these rows to EXP.csv (measure them, ROW_SPECIMENS specimens each): the simulator predicts "
+            f"{top['pair'][0]} and {top['pair'][1]} to differ by {100 * top['predicted_difference']:+.1f} % in the "
+            f"level-free modulus there, {top['separation']:.1f} x the expected band")
+    others = sorted({infos[c].separating_measurement for c in nm["candidates"] if c in infos})
+    nm["summary"] = (lead.replace("ROW_SPECIMENS", str(ROW_SPECIMENS))
+                     + ("; other measurements that separate them: " + "; ".join(others) if others else ""))
+    return nm
+
+
+def rows_csv(rows):
+    """Rows in EXP.csv form (header + lines; E_GPa, E_std_GPa to be measured)."""
+    cols = ("cu_vol_frac", "porosity", "span_mm", "b_mm", "h_mm", "rate_mm_s", "n")
+    return "\n".join([",".join(cols)] + [",".join(f"{r[c]:.6g}" for c in cols) for r in rows]) + "\n"
 
 
 SECOND_MEASUREMENTS = (("second span (support span x 0.7)", {"span_factor": 0.7}),

@@ -95,6 +95,27 @@ def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos
             shutil.rmtree(tmp_cache, ignore_errors=True)
 
 
+SETUP_COLUMN_OF = {"span_factor": "span_mm", "rate_factor": "rate_mm_s", "b_factor": "b_mm", "h_factor": "h_mm"}
+
+
+def check_rows(experiment, simulate):
+    """Every row's test must be one the simulator can run (it says so through simulate.check_measurement;
+    a simulator without it runs any); an InputError names the row and the column."""
+    check = getattr(simulate, "check_measurement", None)
+    if check is None:
+        return
+    for c in experiment.compositions:
+        meas = c.setup.measurement()
+        if meas is None:
+            continue
+        try:
+            check(meas)
+        except ValueError as err:
+            key = next((k for k in SETUP_COLUMN_OF if k in str(err)), "span_factor")
+            raise data.InputError(experiment.path, f"the simulator cannot run this test: {err} (relative to "
+                                                   f"Table 1's)", c.row, SETUP_COLUMN_OF[key]) from None
+
+
 def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, memo, cache_dir, progress, curves,
                     bonds, processes, std_floor):
     t0 = time.perf_counter()
@@ -104,8 +125,9 @@ def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, me
         progress.say(f"warning: {w}")
     if simulate is None or infos is None:
         simulate, infos = _simulator()
+    check_rows(experiment, simulate)
     campaign = spec.to_simulator()
-    progress.say(f"{len(experiment.compositions)} compositions x {len(spec.seeds)} seeds, "
+    progress.say(f"{len(experiment.compositions)} rows x {len(spec.seeds)} seeds, "
                  f"{len(infos)} effects")
     batch = _batch_for(simulate) if processes > 1 else None
     tables = inference.collect_tables(experiment, campaign, simulate, infos, progress=progress, memo=memo,
@@ -115,6 +137,7 @@ def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, me
     if diag.next_measurement is not None:
         progress.say("predicting the separating measurement")
         inference.candidate_predictions(experiment, campaign, simulate, diag, cache_dir=cache_dir)
+        inference.recommend_rows(experiment, campaign, simulate, diag, infos, cal_rows, cache_dir=cache_dir)
     plot_curves = None
     if curves and experiment.has_curves:
         progress.say("curves")

@@ -382,10 +382,13 @@ def write_markdown(d, out_dir, figures):
     if "ranking" in figures:
         L += [f"![ranking]({figures['ranking']})", ""]
     if d["tests"]["separation"]:
-        L += ["Best vs each other significant effect (parametric bootstrap under 'the rival is true'):", ""]
+        L += ["Best vs each other significant effect (parametric bootstrap under 'the rival is true', and the ratio "
+              "of the marginal likelihoods):", ""]
         for s in d["tests"]["separation"]:
-            L.append(f"- {s['best']} vs {s['rival']}: delta chi2 = {s['delta_chi2']:.2f}, p = {s['p_value']:.3f} "
-                     f"({'separated' if s['p_value'] < d['tests']['separation_alpha'] else 'not separated'})")
+            L.append(f"- {s['best']} vs {s['rival']}: delta chi2 = {s['delta_chi2']:.2f}, p = {s['p_value']:.3f}, "
+                     f"Bayes factor {s['bayes_factor']:.3g} "
+                     f"({'separated' if s['separated'] else 'not separated'}: needs p < "
+                     f"{d['tests']['separation_alpha']} and a Bayes factor >= {d['tests']['bayes_factor_separate']:g})")
         L.append("")
     if d["absorbed"]:
         L += ["### Absorbed by calibration (not identifiable from moduli alone)", ""]
@@ -409,6 +412,11 @@ def write_markdown(d, out_dir, figures):
         for line in n.get("predicted", []):
             L.append(f"- {line}")
         L.append("")
+        if n.get("rows"):
+            L += ["The recommended measurement as EXP.csv rows (measure E_GPa, E_std_GPa and add them to the file):",
+                  "", "```", n["rows_csv"].rstrip(), "```", ""]
+        elif n.get("rows_note"):
+            L += [n["rows_note"] + ".", ""]
     if d.get("two_effects"):
         t = d["two_effects"]
         if "pair" in t:
@@ -453,8 +461,28 @@ def _honesty_section(d):
         L += ["", f"Prior: {w['prior']}."
               + (f" Absorbed by calibration, not weighed: {', '.join(w['absorbed_not_weighed'])}."
                  if w.get("absorbed_not_weighed") else ""), ""]
+    b = d.get("band")
+    if b:
+        L += ["", "What limits the diagnosis — the band of E (relative sd): "
+              + ", ".join(f"{100 * r['cu_vol_frac']:.1f} %: specimens {100 * r['specimen_sd']:.1f} %, seeds "
+                          f"{100 * r['seed_sd']:.1f} %" for r in b["rows"])
+              + f" ({b['seeds']} seeds). Mean band of a predicted row with more seeds (specimens x1 / x2): "
+              + ", ".join(f"{S} seeds {100 * x1:.1f} / {100 * x2:.1f} %" for S, x1, x2 in _band_pairs(b)) + "."]
+        for sp in b["separation"]:
+            at = sp["separable_at"]
+            L.append(f"- {sp['pair'][0]} vs {sp['pair'][1]}: separating chi2 "
+                     + ", ".join(f"{o['chi2']:.1f}" for o in sp["by_campaign"] if o["specimens_factor"] == 1)
+                     + f" at {', '.join(str(S) for S in sorted({o['seeds'] for o in sp['by_campaign']}))} seeds; "
+                     + (f"separable (chi2 > 3.84) from {at['seeds']} seeds and {at['specimens_factor']} x the "
+                        "specimens" if at else "not separable by more seeds or twice the specimens: measure the "
+                                               "recommended rows"))
     L.append("")
     return L
+
+
+def _band_pairs(b):
+    by = {(o["seeds"], o["specimens_factor"]): o["band_sd_mean"] for o in b["by_campaign"]}
+    return [(S, by[(S, 1)], by[(S, 2)]) for S in sorted({o["seeds"] for o in b["by_campaign"]})]
 
 
 def write_report(d, out_dir, curves=None, bonds=None):

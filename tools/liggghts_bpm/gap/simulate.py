@@ -40,6 +40,7 @@ import scipy.sparse as sp
 
 from . import backend
 from . import effects as fx
+from .common import base_path, modulus_from_curve
 
 def _source_hash(*paths):
     h = hashlib.sha1()
@@ -50,7 +51,8 @@ def _source_hash(*paths):
 
 _HERE = Path(__file__).resolve().parent
 # cache keys change whenever the simulator's code (or the generator's, for beams) changes
-CODE_VERSION = "gap-sim-4-" + _source_hash(_HERE / "simulate.py", _HERE / "effects.py",
+CODE_VERSION = "gap-sim-5-" + _source_hash(_HERE / "simulate.py", _HERE / "effects.py", _HERE / "common.py",
+                                           _HERE / "outside.py",
                                            _HERE / "backend.py", backend._static.__file__,
                                            backend._theory.__file__, backend._strength.__file__)
 BEAM_VERSION = "gap-beam-1-" + _source_hash(backend._gen.__file__)
@@ -87,15 +89,6 @@ class SimPoint:
 
 
 # --------------------------------------------------------------------------- parameters
-
-def base_path(campaign):
-    p = Path(campaign.base)
-    if not p.is_absolute() and not p.exists():
-        p = backend.REPO_ROOT / p
-    if not p.exists():
-        raise FileNotFoundError(f"campaign base parameter file not found: {campaign.base}")
-    return p
-
 
 def composition_params(cu_vol_frac, porosity, campaign):
     """The base sample's parameters with the composition replaced: copper fraction, porosity and
@@ -350,19 +343,6 @@ def flexural_strength(net, span, roller_radius):
                                    seconds=float(res["seconds"])))
 
 
-def machine_slope(deflection, F, lo=0.15, hi=0.6):
-    """Least-squares slope dF/dd over the linear part of a curve (fit_range of the DEM analysis)."""
-    sel = backend.fit_range(np.asarray(F), lo, hi)
-    if sel.sum() < 4:
-        raise RuntimeError("load-deflection curve has fewer than 4 points in its linear range")
-    return float(np.polyfit(np.asarray(deflection)[sel], np.asarray(F)[sel], 1)[0])
-
-
-def modulus_from_curve(deflection, F, L, a, b, h):
-    """Eq. (6), general four-point form, with the curve's fitted slope F/d."""
-    return float(backend.modulus_from_load_points(machine_slope(deflection, F), 1.0, L, a, b, h))
-
-
 def bond_forces(net, blocks, u):
     """Per-bond forces of the solution u for the maps: centres (x, z), axial force F_n (tension > 0), shear
     force and bending-moment magnitudes, and the breakage stress sigma = F_n/A + M_b R/I (signed axial part,
@@ -386,14 +366,17 @@ def geometry(scale, span_factor=1.0):
     return span, ROLLER_RADIUS_FULL * sx
 
 
-MEASUREMENT_KEYS = {"span_factor": (0.5, 1.15), "rate_factor": (1e-3, 1e3)}
+MEASUREMENT_KEYS = {"span_factor": (0.5, 1.15), "rate_factor": (1e-3, 1e3), "b_factor": (0.1, 100.0),
+                    "h_factor": (0.1, 100.0)}
 
 
 def check_measurement(measurement):
-    """A second measurement: {"span_factor": f} (support span x f, load points at L/4, same rollers;
-    f in [0.5, 1.15]: the beam must hold the span) and/or {"rate_factor": q} (crosshead speed x q; only
-    rate-dependent effects respond)."""
-    m = dict(span_factor=1.0, rate_factor=1.0)
+    """The test of an EXP.csv row relative to Table 1's (data.Setup.measurement): "span_factor" f (support span
+    x f, load points at L/4, same rollers; f in [0.5, 1.15]: the simulated beam must hold the span),
+    "rate_factor" q (crosshead speed x q; only rate-dependent effects respond), "b_factor", "h_factor" (the
+    specimen's width and height: the machine compliance acts on the specimen's stiffness, the size effect on its
+    height). None: Table 1's test."""
+    m = dict(span_factor=1.0, rate_factor=1.0, b_factor=1.0, h_factor=1.0)
     for k, v in (measurement or {}).items():
         if k not in MEASUREMENT_KEYS:
             raise ValueError(f"measurement: unknown key {k!r} (known: {', '.join(MEASUREMENT_KEYS)})")
@@ -416,13 +399,17 @@ def baseline_solve(cu_vol_frac, seed, campaign, cache_dir=None, scale=None, span
 
 
 def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=False,
-             want_bonds=False, cache_dir=None, measurement=None):
+             want_bonds=False, cache_dir=None, measurement=None, effect_impl=None):
     """Apparent flexural modulus of one composition and packing seed with one effect switched on
     (effect None or value == INFO[effect].baseline_value: the baseline). Deterministic; cached in
-    memory and under cache_dir. measurement: a second test set-up (check_measurement: span_factor,
-    rate_factor) for the separating measurement; None = the campaign's test."""
+    memory and under cache_dir. measurement: the row's test (check_measurement: span_factor,
+    rate_factor, b_factor, h_factor); None = Table 1's test. effect_impl: an effect the library does not
+    have (a twin's: outside.implementation(effect)), (value, ctx) -> solve, under a name not in the library."""
     t0 = time.perf_counter()
-    if effect in (None, "none"):
+    if effect_impl is not None:
+        if effect in fx.EFFECTS or effect in (None, "none"):
+            raise ValueError(f"effect_impl is for effects outside the library, not {effect!r}")
+    elif effect in (None, "none"):
         effect, value = None, None
     elif effect not in fx.EFFECTS:
         raise ValueError(f"unknown effect {effect!r}; known: {', '.join(fx.EFFECTS)}")
@@ -434,7 +421,7 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
     meas = check_measurement(measurement)
     sf = meas["span_factor"]
     base = baseline_solve(cu, seed, campaign, cache_dir, span_factor=sf)
-    if effect is None or value == fx.INFO[effect].baseline_value:
+    if effect_impl is None and (effect is None or value == fx.INFO[effect].baseline_value):
         res = base
     else:
         ctx = fx.Context(cu_vol_frac=cu, porosity=po, seed=seed, scale=sc, campaign=campaign,
@@ -442,16 +429,20 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
                          rate_factor=meas["rate_factor"],
                          beam=lambda: make_beam(cu, seed, sc, campaign, cache_dir),
                          network=lambda: base_network(make_beam(cu, seed, sc, campaign, cache_dir)),
+                         b_factor=meas["b_factor"], h_factor=meas["h_factor"],
                          bend=lambda net: bend(net, *geometry(sc, sf)),
                          solve_at_scale=lambda c, s, sd: baseline_solve(c, sd, campaign, cache_dir, s, sf),
                          beam_at=lambda c, sd: make_beam(c, sd, sc, campaign, cache_dir))
         # size and coordination: a reference from the calibration composition's seeds
-        extra = [list(campaign.seeds), list(campaign.calibrate_at)] if effect in ("size", "coordination") else []
+        extra = [list(campaign.seeds), list(campaign.calibrate_at)] if (
+            effect in ("size", "coordination") or effect_impl is not None) else []
         # the composition's porosity enters only the effects that use it (voids, bridge geometry): the
         # others share their solves between experiments that report different porosities
-        po_key = po if effect in POROSITY_EFFECTS else None
-        res = cached("solve", [cu, po_key, effect, value, seed, sc, base_path(campaign).read_text(), extra, meas],
-                     lambda: fx.apply(effect, value, ctx), cache_dir)
+        po_key = po if effect in POROSITY_EFFECTS or effect_impl is not None else None
+        run = (lambda: fx.apply(effect, value, ctx)) if effect_impl is None else (lambda: effect_impl(value, ctx))
+        key_value = value if effect_impl is None else list(np.atleast_1d(np.asarray(value, dtype=float)))
+        res = cached("solve", [cu, po_key, effect, key_value, seed, sc, base_path(campaign).read_text(), extra,
+                               meas], run, cache_dir)
     bm_summary = make_beam(cu, seed, sc, campaign, cache_dir)["summary"]
     info = dict(particles=res["particles"], bonds=res["bonds"], Z=res["Z"],
                 contacts=res.get("contacts", 0), b=res["b"], h=res["h"], height=res["h"], span=res["L"],
@@ -466,6 +457,9 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
     return SimPoint(cu_vol_frac=cu, porosity=po, effect=effect, value=value, seed=seed,
                     E=float(res["E_app"]), strength=res.get("strength"), curve=curve,
                     bond_forces=res.get("bond_forces") if want_bonds else None, info=info)
+
+
+simulate.check_measurement = check_measurement     # what a row's test may be (the pipeline asks the simulator)
 
 
 # --------------------------------------------------------------------------- batches on several cores
