@@ -27,6 +27,7 @@ depth would need a beam 1.7x longer), one baseline solve ~0.3 s, one beam genera
 """
 from __future__ import annotations
 
+import ast
 import dataclasses
 import hashlib
 import json
@@ -49,13 +50,38 @@ def _source_hash(*paths):
     return h.hexdigest()[:10]
 
 
+def package_dependencies(path):
+    """Every module of the package that `path` imports, directly or through others (relative imports, read by
+    `ast`, so the answer does not depend on what else happens to be imported), `path` included, sorted."""
+    pkg_root = Path(__file__).resolve().parents[1]          # tools/liggghts_bpm
+    seen, todo = set(), [Path(path).resolve()]
+    while todo:
+        f = todo.pop()
+        if f in seen or not f.is_file():
+            continue
+        seen.add(f)
+        for node in ast.walk(ast.parse(f.read_text())):
+            if not isinstance(node, ast.ImportFrom) or node.level == 0:
+                continue
+            base = f.parent
+            for _ in range(node.level - 1):
+                base = base.parent
+            if node.module:
+                base = base.joinpath(*node.module.split("."))
+                todo += [base.with_suffix(".py"), base / "__init__.py"]
+            for alias in node.names:
+                todo += [(base / alias.name).with_suffix(".py"), base / alias.name / "__init__.py"]
+    return sorted(p for p in seen if pkg_root in p.parents)
+
+
 _HERE = Path(__file__).resolve().parent
-# cache keys change whenever the simulator's code (or the generator's, for beams) changes
-CODE_VERSION = "gap-sim-5-" + _source_hash(_HERE / "simulate.py", _HERE / "effects.py", _HERE / "common.py",
-                                           _HERE / "outside.py",
-                                           _HERE / "backend.py", backend._static.__file__,
-                                           backend._theory.__file__, backend._strength.__file__)
-BEAM_VERSION = "gap-beam-1-" + _source_hash(backend._gen.__file__)
+# cache keys change whenever any module a simulation runs through changes (the bond blocks of bondlaw.py and the
+# defaults of params.py included), or any of the input tables; the beams' whenever the generator or its imports do
+SIMULATION_SOURCES = (package_dependencies(__file__) + [_HERE / "outside.py"]
+                      + sorted(backend.INPUTS.glob("*.json")))
+CODE_VERSION = "gap-sim-6-" + _source_hash(*SIMULATION_SOURCES)
+BEAM_VERSION = "gap-beam-2-" + _source_hash(*package_dependencies(backend._gen.__file__),
+                                            *sorted(backend.INPUTS.glob("*.json")))
 DEFAULT_SCALE = (0.3, 0.4, 0.5)
 ROLLER_RADIUS_FULL = 0.25e-3            # Table 1 / run_bending default, scaled with the beam's x scale
 TRAVEL_OVER_SPAN = 0.005                # run_bending's default travel
