@@ -252,3 +252,35 @@ def test_porosity_column_enters_only_the_effects_that_use_it():
     assert E(0.64, "pores", 1.0, porosity=0.09, campaign=TINY).E < E(0.64, "pores", 1.0, porosity=0.03,
                                                                       campaign=TINY).E
     assert E(0.64, "bridges", 1.0, porosity=0.09, campaign=TINY).E != E(0.64, "bridges", 1.0, campaign=TINY).E
+
+
+def test_level_scaled_contacts_are_the_re_solved_contacts_at_a_rescaled_radius():
+    """The calibration scales E by the level k. The network is homogeneous of degree one in its stiffnesses but for
+    the steel rollers' Hertz contacts, so E(k E_b, a) = k E(E_b, a/k): the level-scaled contacts family is the
+    re-solved one at a_true = k a (effects.INFO level_exponent 1), to within the rollers' share (< 1 %)."""
+    import dataclasses
+    camp = sim.Campaign()
+    beam = sim.make_beam(0.655, 1, sim.DEFAULT_SCALE, camp)
+    span, R = sim.geometry(sim.DEFAULT_SCALE)
+
+    def modulus(eb_factor, a):
+        net = sim.base_network(beam)
+        net = dataclasses.replace(net, E=net.E * eb_factor)
+        pairs = fx.touching_pairs(net.x, net.r)
+        net.extra_pairs, net.extra_blocks = pairs, fx.contact_blocks(net.x, net.r, pairs, a)
+        return sim.bend(net, span, R, want_bonds=False, want_strength=False)["E_app"]
+    for a in (0.25, 1.0):
+        assert modulus(2.0, a) == pytest.approx(2 * modulus(1.0, a / 2), rel=0.01)
+    assert fx.INFO["contacts"].level_exponent == 1 and fx.INFO["compliance"].level_exponent == -1
+    # compliance in series with a specimen whose E_b is k x Table 3's: the family at C k, scaled by k
+    k, C = 0.36, 4e-4
+
+    def with_compliance(eb_factor, c):
+        net = sim.base_network(beam)
+        base = sim.bend(dataclasses.replace(net, E=net.E * eb_factor), span, R, want_bonds=False,
+                        want_strength=False)
+        ctx = fx.Context(cu_vol_frac=0.655, porosity=0.05, seed=1, scale=sim.DEFAULT_SCALE, campaign=camp,
+                         cache_dir=None, baseline=base, beam=None, network=None, bend=None, solve_at_scale=None)
+        return fx.apply("compliance", c, ctx)["E_app"]
+    assert with_compliance(k, C) == pytest.approx(k * with_compliance(1.0, C * k), rel=0.01)
+

@@ -37,6 +37,7 @@ class EffectInfo:
     separating_measurement: str
     description: str
     separating_rows: tuple = ()   # the separating measurement as EXP.csv rows (effects.separating_rows)
+    level_exponent: int = 0       # the physical value at the calibrated level k: value x k^level_exponent
 
 
 @dataclass
@@ -482,5 +483,12 @@ SEPARATING_ROWS = {
     "viscoelastic": (dict(at="all", rate_factor=0.1),),
     "size": (dict(at="all", h_factor=2.0),),
 }
-INFO = {name: dataclasses.replace(info, separating_rows=SEPARATING_ROWS.get(name, ())) for name, info in INFO.items()}
+# The calibration scales the simulated E by the level k (E_b x k). The static network is homogeneous of degree one in
+# its stiffnesses (but for the steel rollers' Hertz contacts: 0.2-0.6 %, tests/test_gap_effects.py), so a family
+# scaled by k is the family re-solved at E_b x k with its parameter rescaled: contact springs (k_n ~ a) at
+# a_true = k a, a machine compliance in series (E/(1 + C k_spec), k_spec ~ E) at C_true = C/k. The other
+# parameters are geometric (exponent 0).
+LEVEL_EXPONENT = {"contacts": 1, "compliance": -1}
+INFO = {name: dataclasses.replace(info, separating_rows=SEPARATING_ROWS.get(name, ()),
+                                  level_exponent=LEVEL_EXPONENT.get(name, 0)) for name, info in INFO.items()}
 

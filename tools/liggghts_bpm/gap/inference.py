@@ -745,8 +745,10 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         hos[name] = ho
         shape_chi, _ = shape_change_chi2(fam, base)
         identifiable = not info.scales_uniformly
-        m_fit, _ = fam.model_at(f, "E")
+        m_fit, v_fit = fam.model_at(f, "E")
         d_fit = m_fit[0] - m0[0]
+        level_fit = float(np.exp(level_and_chi2(Eq.y, Eq.s2, m_fit, v_fit, cal, pred)[0][0]))
+        exponent = int(getattr(info, "level_exponent", 0))
         w = 1.0 / (Eq.s2 + v0[0])
         shape_at_fit = float((w * d_fit ** 2).sum() - (w * d_fit).sum() ** 2 / w.sum())
         lr = fb.deviance - f.deviance
@@ -756,6 +758,8 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
                    value_interval68=profile_interval(fam, f),
                    at_grid_end=bool(f.value is not None and f.value != float(info.baseline_value)
                                     and f.value in (float(min(info.grid)), float(max(info.grid)))),
+                   value_physical=None if f.value is None else float(f.value * level_fit ** exponent),
+                   level_at_fit=level_fit, level_exponent=exponent,
                    baseline_value=float(info.baseline_value), chi2=f.chi2, deviance=f.deviance, lr_stat=lr,
                    p_value=p_lr,
                    heldout_rms_E_before=float(rms(base_ho["E"][0])), heldout_rms_E_after=float(rms(ho["E"][0])),

@@ -371,7 +371,9 @@ def write_markdown(d, out_dir, figures):
         extra = ""
         if r.get("heldout_rms_strength_after") is not None:
             extra = f" (strength {_pct(r['heldout_rms_strength_before'])} → {_pct(r['heldout_rms_strength_after'])})"
-        L.append(f"| {r['rank']} | {r['effect']} | {r['parameter']} [{r['unit']}] | {_fmt(r['value'])}"
+        phys = (f" (at the calibrated level: {_fmt(r['value_physical'])})"
+                if r.get("level_exponent") and r.get("value_physical") is not None else "")
+        L.append(f"| {r['rank']} | {r['effect']} | {r['parameter']} [{r['unit']}] | {_fmt(r['value'])}{phys}"
                  f"{' (grid end)' if r.get('at_grid_end') else ''} | "
                  f"{_pct(r['heldout_rms_E_before'])} → {_pct(r['heldout_rms_E_after'])}{extra} | "
                  f"{r['p_value']:.2g} | {'yes' if r['identifiable'] else 'no'} | "
