@@ -323,3 +323,16 @@ def test_fit_is_not_drawn_to_a_wide_seed_band():
     assert np.mean(chi2_only == grid[-1]) > 0.5              # the failure this guards against
     assert 3.5 < np.median(fitted) < 6.5
     assert np.mean(fitted > 10.0) < 0.05
+
+
+def test_seed_correlation_across_rows_is_measured():
+    """A common seed factor (every row's packing alike) gives a pooled correlation near 1 and is flagged;
+    independent seeds are consistent with independence."""
+    rng = np.random.default_rng(4)
+    common = rng.standard_normal(20)
+    shared = 0.05 * common[None, :] + 0.005 * rng.standard_normal((5, 20))
+    c = inference.seed_correlation(shared)
+    assert c["rho"] > 0.9 and not c["consistent_with_independent"]
+    indep = 0.05 * rng.standard_normal((5, 20))
+    c = inference.seed_correlation(indep)
+    assert abs(c["rho"]) < 2 * c["resolution"] and c["consistent_with_independent"]

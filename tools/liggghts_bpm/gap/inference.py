@@ -961,10 +961,28 @@ def band_report(base, families, q, cu, cal, pred, n_seed, fits, pairs):
         separation.append(dict(pair=[a, b], level_free_difference=[float(x) for x in d], by_campaign=out,
                                separable_at=next((dict(seeds=o["seeds"], specimens_factor=o["specimens_factor"])
                                                   for o in out if o["chi2"] > 3.84), None)))
-    return dict(rows=rows, seeds=n_seed, by_campaign=seeds_table, separation=separation,
+    corr = seed_correlation(base.surr["E"].logQ[0]) if base.surr is not None else None
+    return dict(rows=rows, seeds=n_seed, by_campaign=seeds_table, separation=separation, seed_correlation=corr,
                 note="the seed part of the band scales as 1/seeds (choose them with CAMPAIGN.json \"seeds\"), "
                      "the specimen part as 1/specimens; a larger beam has a smaller packing scatter per seed "
                      "(not extrapolated here)")
+
+
+def seed_correlation(lnq):
+    """The pooled correlation of the packing seeds' deviations across rows (lnq: (C, S) of ln Q): a seed draws
+    the same random stream at every composition, so its packings could be alike across them. The band treats them
+    as independent; this says whether the campaign's own seeds contradict that (with S seeds a pooled |rho| below
+    about 1/sqrt((S - 1) C/2) is not distinguishable from 0)."""
+    r = lnq - lnq.mean(axis=1, keepdims=True)
+    C, S = r.shape
+    if S < 3 or C < 2:
+        return None
+    c = np.corrcoef(r)
+    iu = np.triu_indices(C, 1)
+    rho = float(np.nanmean(c[iu]))
+    se = float(1.0 / np.sqrt(max((S - 1) * C / 2.0, 1.0)))
+    return dict(rho=rho, resolution=se, consistent_with_independent=bool(abs(rho) < 2 * se),
+                note="pooled over the pairs of rows of the baseline's seeds; not in the covariance")
 
 
 def _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng):

@@ -470,6 +470,12 @@ def _honesty_section(d):
                           f"{100 * r['seed_sd']:.1f} %" for r in b["rows"])
               + f" ({b['seeds']} seeds). Mean band of a predicted row with more seeds (specimens x1 / x2): "
               + ", ".join(f"{S} seeds {100 * x1:.1f} / {100 * x2:.1f} %" for S, x1, x2 in _band_pairs(b)) + "."]
+        sc = b.get("seed_correlation")
+        if sc:
+            L.append(f"- The band treats the packing seeds as independent across rows; their pooled correlation in "
+                     f"this campaign is {sc['rho']:+.2f} (resolution ±{sc['resolution']:.2f}: "
+                     f"{'consistent with independent' if sc['consistent_with_independent'] else 'NOT independent'}"
+                     f").")
         for sp in b["separation"]:
             at = sp["separable_at"]
             L.append(f"- {sp['pair'][0]} vs {sp['pair'][1]}: separating chi2 "
