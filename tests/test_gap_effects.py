@@ -284,3 +284,45 @@ def test_level_scaled_contacts_are_the_re_solved_contacts_at_a_rescaled_radius()
         return fx.apply("compliance", c, ctx)["E_app"]
     assert with_compliance(k, C) == pytest.approx(k * with_compliance(1.0, C * k), rel=0.01)
 
+
+
+# ---------------------------------------------------------------------------- twin-only effects (gap/outside.py)
+def test_outside_effects_move_E_the_physical_way():
+    """starved_bridges softens where bonded particles touch -- more of them at high Cu, so the 69 % beam loses
+    more; plasticizer scales every bond by (V_p/V_p,cal)^-q, so E follows that factor (the network is homogeneous
+    in its stiffnesses up to the rollers: within 1 %)."""
+    from liggghts_bpm.gap import outside
+    impl = outside.implementation
+    ratio = {}
+    for cu in (0.62, 0.69):
+        p = E(cu, "starved_bridges", 0.9, effect_impl=impl("starved_bridges"))
+        ratio[cu] = p.E / E(cu).E
+        assert ratio[cu] < 1 and 0 < p.info["starved_bonds_fraction"] < 1
+    assert ratio[0.69] < ratio[0.62]
+    for cu in (0.62, 0.69):
+        q = 2.0
+        p = E(cu, "plasticizer", q, effect_impl=impl("plasticizer"))
+        factor = ((1 - cu - 0.05) / (1 - 0.655 - 0.05)) ** -q
+        assert p.info["polymer_modulus_factor"] == pytest.approx(factor, rel=1e-12)
+        assert p.E / E(cu).E == pytest.approx(factor, rel=0.01)
+    with pytest.raises(ValueError, match="starved_bridges"):
+        E(0.62, "starved_bridges", 1.5, effect_impl=impl("starved_bridges"))
+    with pytest.raises(ValueError, match="outside the library"):
+        E(0.62, "pores", 1.0, effect_impl=impl("plasticizer"))
+
+
+def test_two_library_effects_in_one_simulation():
+    """A measurement effect acts on the network effect's solve (compliance on coordination's beam:
+    E/(1 + C E K_spec/E) with Table 1's hand-computed K); two network effects chain their networks (bridges on the
+    porous network: the pores' bond count, the bridges' stiffening)."""
+    from liggghts_bpm.gap import outside
+    pair = outside.implementation("coordination+compliance")
+    p = E(0.69, "coordination+compliance", (3.0, 4e-4), effect_impl=pair)
+    coord = E(0.69, "coordination", 3.0)
+    assert p.E == pytest.approx(coord.E / (1 + 4e-4 * coord.E * K_OVER_E_TABLE1), rel=5e-3)
+    both = E(0.69, "pores+bridges", (1.0, 2.0), effect_impl=outside.implementation("pores+bridges"))
+    pores, bridges = E(0.69, "pores", 1.0), E(0.69, "bridges", 2.0)
+    assert both.info["bonds"] == pores.info["bonds"] < E(0.69).info["bonds"]
+    assert both.E > pores.E and bridges.E > E(0.69).E               # bridges stiffen the porous beam too
+    with pytest.raises(ValueError, match="pair"):
+        outside.implementation("pores+pores")

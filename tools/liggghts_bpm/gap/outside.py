@@ -6,9 +6,10 @@ Each implementation has the signature of an effect (value, ctx) -> solve dict (e
 simulator's own pieces (the context's network and bend), so a twin with it is one more switchable extension of
 the same simulator -- only the diagnosis cannot switch it.
 
-  starved_bridges  p in [0, 1]: where two bonded copper particles touch (surface gap below effects.CONTACT_GAP_TOL
-                   of the mean diameter), the polymer is squeezed out of the bridge: its modulus E_b x (1 - p).
-                   The share of touching bonds rises with the copper content, so high-Cu beams soften.
+  starved_bridges  p in [0, 1]: where two bonded copper particles are pressed into each other (the packing's
+                   overlap deeper than STARVED_OVERLAP of the mean diameter), the polymer is squeezed out of the
+                   bridge: its modulus E_b x (1 - p). The generator's packings overlap more at high Cu (median
+                   2.4 % of d at 62 %, 5.5 % at 69 %), so high-Cu beams soften.
   plasticizer      q >= 0: the polymer's own modulus depends on how much of it there is (confinement, plasticizer
                    uptake): every bond E_b x (V_p/V_p,cal)^-q, V_p = 1 - Cu - porosity, V_p,cal the calibration
                    sample's. Less polymer, stiffer bonds; bond strength and geometry unchanged.
@@ -27,16 +28,19 @@ from . import effects as fx
 from .common import base_path
 
 
+STARVED_OVERLAP = 0.05
+
+
 def apply_starved_bridges(value, ctx):
     if not 0.0 <= value <= 1.0:
         raise ValueError(f"starved_bridges: p = {value} must lie in [0, 1]")
     net = ctx.network()
     i, j = net.bonds[:, 0], net.bonds[:, 1]
     gap = np.linalg.norm(net.x[i] - net.x[j], axis=1) - net.r[i] - net.r[j]
-    touching = gap <= fx.CONTACT_GAP_TOL * 2 * np.mean(net.r)
-    net = dataclasses.replace(net, E=np.where(touching, net.E * (1.0 - value), net.E))
+    starved = gap < -STARVED_OVERLAP * 2 * np.mean(net.r)
+    net = dataclasses.replace(net, E=np.where(starved, net.E * (1.0 - value), net.E))
     res = ctx.bend(net)
-    res["effect_info"] = dict(starved_bonds_fraction=float(touching.mean()))
+    res["effect_info"] = dict(starved_bonds_fraction=float(starved.mean()))
     return res
 
 
