@@ -229,6 +229,19 @@ def read_curve(path, csv_file=None, csv_row=None):
     return Curve(path=path, deflection=tuple(deflection), force=tuple(force))
 
 
+def _data_rows(reader, pos):
+    """(line number, cell(column) -> stripped text or None) of every non-blank data row of a CSV reader whose
+    header gave the column positions `pos`."""
+    for line_no, cells in enumerate(reader, start=2):
+        if not cells or all(c.strip() == "" for c in cells):
+            continue
+
+        def cell(col, cells=cells):
+            i = pos.get(col)
+            return None if i is None or i >= len(cells) else cells[i].strip()
+        yield line_no, cell
+
+
 def read_experiment(path, std_floor=None, min_rows=2):
     """Read and validate EXP.csv; returns an Experiment sorted by copper content.
 
@@ -260,14 +273,7 @@ def read_experiment(path, std_floor=None, min_rows=2):
                             f"(known: {', '.join(REQUIRED_COLUMNS + OPTIONAL_COLUMNS)})")
         floored = []
         rows = []
-        for line_no, cells in enumerate(reader, start=2):
-            if not cells or all(c.strip() == "" for c in cells):
-                continue
-
-            def cell(col):
-                i = pos.get(col)
-                return None if i is None or i >= len(cells) else cells[i].strip()
-
+        for line_no, cell in _data_rows(reader, pos):
             values = {col: _number(cell(col) if cell(col) is not None else "", path, line_no, col)
                       for col in REQUIRED_COLUMNS if col != "E_std_GPa"}
             values["E_std_GPa"] = _optional_number(cell("E_std_GPa"), path, line_no, "E_std_GPa")
@@ -387,13 +393,7 @@ def read_rows(path):
                 raise InputError(path, "missing required column", 1, col)
         pos = {h: i for i, h in enumerate(header)}
         out = []
-        for line_no, cells in enumerate(reader, start=2):
-            if not cells or all(c.strip() == "" for c in cells):
-                continue
-
-            def cell(col):
-                i = pos.get(col)
-                return None if i is None or i >= len(cells) else cells[i].strip()
+        for line_no, cell in _data_rows(reader, pos):
             cu = _number(cell("cu_vol_frac") or "", path, line_no, "cu_vol_frac")
             por = _number(cell("porosity") or "", path, line_no, "porosity")
             if not 0.0 < cu < 1.0 or not 0.0 <= por < 1.0 or cu + por >= 1.0:
