@@ -1,13 +1,15 @@
 """fix bend/roller: Hertzian sphere-cylinder contact of a rigid roller.
 
 All expected values are closed forms (Hertz with the equivalent radius
-R_e = sqrt(R' R''), Hertz impact time, Mindlin tangential stiffness,
-Coulomb limit), never the code's own output. Set BPM_DRIVER to run the
+R_e = sqrt(R' R''), Hertz impact time (exact quadrature), Mindlin tangential stiffness,
+Coulomb limit) or an independent ODE solve (damped restitution), never the
+code's own output. Set BPM_DRIVER to run the
 decks with another build of the driver (default: build/liggghts-bpm).
 """
 
 import numpy as np
 import pytest
+from scipy.integrate import quad, solve_ivp
 
 from conftest import copper_mass, deck_head, read_dump, run_deck
 from liggghts_bpm.io import write_data
@@ -176,6 +178,47 @@ def test_moving_roller_load_deflection(exe, tmp_path):
 
 
 # ---------------------------------------------------------------- 3. impact
+def contact_time(v0):
+    """Hertz impact time t_c = 2.87 (m^2/(R_e E*^2 v0))^(1/5)."""
+    return 2.87 * (MASS ** 2 / (R_E * E_STAR ** 2 * v0)) ** 0.2
+
+
+def elastic_rebound_error_bound(v0, dt):
+    """|v_out/v0 - 1| of velocity Verlet on a Hertz impact: the shadow energy
+    is exact at delta = 0, so what is left comes from the two steps straddling
+    entry and exit, where the force k (v dt)^1.5 acts for part of a step:
+    (omega dt)^2 (dt/t_c)^(1/2), omega = pi/t_c (measured: ~dt^2.5)."""
+    t_c = contact_time(v0)
+    return (np.pi * dt / t_c) ** 2 * np.sqrt(dt / t_c)
+
+
+def damped_restitution_error_bound(v0, dt, beta):
+    """nve/sphere evaluates forces with the half-step velocity v(t) - a dt/2,
+    so the dashpot 2 BETA sqrt(k_n m) v_n is off by ~ omega dt/2 of itself:
+    relative error of e ~ BETA omega dt, omega = pi/t_c."""
+    return beta * np.pi * dt / contact_time(v0)
+
+
+def hertz_restitution_ode(beta, v0):
+    """Restitution of the damped Hertz law of bpm_roller_contact.h by an
+    independent ODE solve: m u' = -max(0, 4/3 E* sqrt(R_e) delta^1.5
+    + BETA 2 sqrt(k_n m) u), k_n = 2 E* sqrt(R_e delta), u = d(delta)/dt = -v_n,
+    from delta = 0, u = v0 until delta = 0 again."""
+    def rhs(t, y):
+        delta, u = max(y[0], 0.0), y[1]
+        k_n = 2 * E_STAR * np.sqrt(R_E * delta)
+        F_n = hertz(delta) + beta * 2 * np.sqrt(k_n * MASS) * u
+        return [u, -max(F_n, 0.0) / MASS]
+
+    def separated(t, y):
+        return y[0]
+    separated.terminal, separated.direction = True, -1
+    sol = solve_ivp(rhs, (0.0, 3 * contact_time(v0)), [0.0, v0], method="DOP853",
+                    rtol=1e-10, atol=[1e-22, 1e-14], events=separated)
+    assert sol.status == 1                              # ended by separation
+    return -sol.y_events[0][0][1] / v0
+
+
 def test_elastic_impact_rebound_and_contact_time(exe, tmp_path):
     v0, dt, nsteps = 1.0, 1e-10, 2500
     gap = 1e-9
@@ -186,23 +229,26 @@ fix             integ all nve/sphere
 variable        vz equal vz[1]
 variable        vx equal vx[1]
 thermo_style    custom step f_roll[1] f_roll[2] f_roll[3] f_roll[4] f_roll[5] f_roll[6] v_vz v_vx
+thermo_modify   format float %.17g
 run             {nsteps}
 """, dt=dt)
     th = run_deck(tmp_path, text, executable=exe).thermo()
     Fz = -th["roll[3]"]                       # force on the sphere, +z
     in_contact = Fz > 0
     t_c = in_contact.sum() * dt
-    t_c_theory = 2.87 * (MASS ** 2 / (R_E * E_STAR ** 2 * v0)) ** 0.2
-    v_out = th["vz"][-1]
     # peak force from energy balance: delta_max = (15 m v^2 / (16 E* sqrt(R_e)))^(2/5)
     d_max = (15 * MASS * v0 ** 2 / (16 * E_STAR * np.sqrt(R_E))) ** 0.4
-    print(f"rebound {v_out:.9f} m/s (in {v0}); contact {t_c:.4e} s, "
+    # exact Hertz impact time: t_c = 2 delta_max/v0 int_0^1 dx / sqrt(1 - x^2.5)
+    t_c_theory = 2 * d_max / v0 * quad(lambda x: 1 / np.sqrt(1 - x ** 2.5), 0, 1)[0]
+    v_out = th["vz"][-1]
+    print(f"rebound {v_out:.12f} m/s (in {v0}); contact {t_c:.4e} s, "
           f"Hertz {t_c_theory:.4e} s ({(t_c / t_c_theory - 1) * 100:+.2f} %); "
-          f"F_max {Fz.max():.5e} N, Hertz {hertz(d_max):.5e} N")
+          f"F_max {Fz.max():.9e} N, Hertz {hertz(d_max):.9e} N")
     assert not in_contact[-1] and in_contact.any()
-    assert abs(v_out - v0) < 0.01 * v0
-    assert abs(t_c / t_c_theory - 1) < 0.03
-    assert abs(Fz.max() / hertz(d_max) - 1) < 0.01
+    assert abs(v_out / v0 - 1) < elastic_rebound_error_bound(v0, dt)
+    assert abs(t_c - t_c_theory) <= 2 * dt        # steps counted: one at each end
+    # peak sampled within a step of it, Verlet's shadow energy: O((omega dt)^2)
+    assert abs(Fz.max() / hertz(d_max) - 1) < (np.pi * dt / t_c_theory) ** 2
     assert np.all(th["vx"] == 0.0)
 
 
@@ -213,6 +259,7 @@ def rebound_speed(exe, tmp_path, v0, extra, nsteps=4000, dt=1e-10):
 fix             integ all nve/sphere
 variable        vz equal vz[1]
 thermo_style    custom step f_roll[3] v_vz
+thermo_modify   format float %.17g
 run             {nsteps}
 """, dt=dt, every=nsteps)
     th = run_deck(tmp_path, text, executable=exe).thermo()
@@ -220,20 +267,38 @@ run             {nsteps}
     return th["vz"][-1]
 
 
-def test_damping_restitution_independent_of_speed(exe, tmp_path):
-    """F = k delta^1.5 + c delta^0.25 d(delta)/dt is scale invariant
-    (delta ~ v^0.8, t ~ v^-0.2): the restitution coefficient of the damped
-    contact must not depend on the impact speed, and must drop with BETA."""
+def test_elastic_rebound_at_half_time_step(exe, tmp_path):
+    """The undamped rebound speed at dt and dt/2 both within the integrator's
+    error bound (which shrinks ~6x from dt to dt/2)."""
+    v0 = 1.0
+    for dt, nsteps in ((1e-10, 2000), (5e-11, 4000)):
+        d = tmp_path / f"dt{dt:g}"
+        d.mkdir()
+        e = rebound_speed(exe, d, v0, "", nsteps=nsteps, dt=dt) / v0
+        bound = elastic_rebound_error_bound(v0, dt)
+        print(f"dt {dt:g}: |e - 1| = {abs(e - 1):.2e}, bound {bound:.2e}")
+        assert abs(e - 1) < bound
+
+
+def test_damping_restitution_vs_ode(exe, tmp_path):
+    """Restitution of the damped contact against the same damped Hertz law
+    integrated by solve_ivp (rtol 1e-10), within the half-step dashpot error
+    BETA omega dt. F = k delta^1.5 + c delta^0.25 d(delta)/dt is scale invariant
+    (delta ~ v^0.8, t ~ v^-0.2): e does not depend on the impact speed."""
+    dt = 1e-10
     e = {}
     for beta in (0.05, 0.2):
+        e_ode = hertz_restitution_ode(beta, 1.0)
         for v0 in (0.5, 2.0):
             d = tmp_path / f"b{beta}_v{v0}"
             d.mkdir()
-            e[beta, v0] = rebound_speed(exe, d, v0, f"damping {beta}") / v0
-    print("restitution:", {k: round(v, 5) for k, v in e.items()})
+            e[beta, v0] = rebound_speed(exe, d, v0, f"damping {beta}", dt=dt) / v0
+            assert abs(hertz_restitution_ode(beta, v0) / e_ode - 1) < 1e-8
+            bound = damped_restitution_error_bound(v0, dt, beta)
+            print(f"BETA {beta} v0 {v0}: e = {e[beta, v0]:.9f}, ODE {e_ode:.9f}, "
+                  f"relative error {e[beta, v0] / e_ode - 1:+.2e} (bound {bound:.2e})")
+            assert abs(e[beta, v0] / e_ode - 1) < bound
     assert 0.3 < e[0.2, 0.5] < e[0.05, 0.5] < 0.99
-    for beta in (0.05, 0.2):
-        assert abs(e[beta, 0.5] / e[beta, 2.0] - 1) < 2e-3
 
 
 # ---------------------------------------------------------------- 4. MPI
