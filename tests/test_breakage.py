@@ -138,6 +138,50 @@ run             1000
     assert row[9] < 1e-6 * E * strain and row[10] == 0
 
 
+@pytest.mark.parametrize("rotation", ["objective", "musen"])
+def test_local_compute_reports_shear_bending_torsion(driver, tmp_path, rotation):
+    """compute bond/musen/local columns 6-10 on a pair with fixed centres and
+    constant spins (no integrator), d = Lc x: omega_i = (w_tor, 0, w_bend + w_sh),
+    omega_j = (-w_tor, 0, -w_bend + w_sh). After n steps (eq. 4):
+      slip (w_i + w_j) x d/2 = w_sh Lc per unit time -> |F_t| = G A/L0 w_sh Lc n dt
+      bending  2 w_bend n dt about z                 -> |M_t| = E I/L0 2 w_bend n dt
+      torsion  2 w_tor n dt about x (the axis)       -> |M_n| = G J/L0 2 w_tor n dt
+    sigma = |M_t| R_b/I (F_n = 0), tau = |F_t|/A + |M_n| R_b/J."""
+    w_tor, w_bend, w_sh, nsteps = 250.0, 100.0, 40.0, 1000
+    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+               diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
+               box=((-2e-4, 2e-4),) * 3,
+               omegas=[(w_tor, 0, w_bend + w_sh), (-w_tor, 0, -w_bend + w_sh)])
+    deck = deck_head("pair.data") + f"""
+bond_style      musen/elastic rotation {rotation}
+bond_coeff      1 {E} {NU} {HUGE} {HUGE} {DB}
+pair_style      none
+timestep        {DT}
+compute         bl all bond/musen/local
+dump            dl all local {nsteps} bonds.dump c_bl[1] c_bl[2] c_bl[3] c_bl[4] c_bl[5] c_bl[6] c_bl[7] c_bl[8] c_bl[9] c_bl[10] c_bl[11]
+dump_modify     dl format "%g %g %g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %g"
+run             {nsteps}
+"""
+    run_deck(tmp_path, deck)
+    lines = (tmp_path / "bonds.dump").read_text().splitlines()
+    k = max(i for i, l in enumerate(lines) if l.startswith("ITEM: TIMESTEP"))
+    assert int(lines[k + 1]) == nsteps
+    row = [float(t) for t in lines[k + 9].split()]
+    t = nsteps * DT
+    Ft = G * A / L0 * w_sh * LC * t
+    Mt = E * I / L0 * 2 * w_bend * t
+    Mn = G * J / L0 * 2 * w_tor * t
+    print(f"{rotation}: |F_t| {row[5]:.12e} ({Ft:.12e}), |M_n| {row[6]:.12e} ({Mn:.12e}), "
+          f"|M_t| {row[7]:.12e} ({Mt:.12e})")
+    assert row[0:3] == [1, 2, 1] and row[10] == 0
+    assert row[3] == pytest.approx(1.0, abs=1e-14) and abs(row[4]) < 1e-12 * Ft
+    assert row[5] == pytest.approx(Ft, rel=1e-11)
+    assert row[6] == pytest.approx(Mn, rel=1e-11)
+    assert row[7] == pytest.approx(Mt, rel=1e-11)
+    assert row[8] == pytest.approx(Mt * RB / I, rel=1e-11)
+    assert row[9] == pytest.approx(Ft / A + Mn * RB / J, rel=1e-11)
+
+
 @pytest.mark.parametrize("np_", [1, 2])
 def test_broken_bond_leaves_topology(driver, tmp_path, np_):
     """After breaking, the pair flies apart far beyond the ghost cutoff: the

@@ -207,6 +207,13 @@ void Bond::check_batch_agrees(const Particle &a, const Particle &b, const double
     EXPECT_NEAR(B.tau[col], r.tau, 1e-10*std::fabs(r.tau) + 1e-14*t.E);
     EXPECT_NEAR(B.normal_force[col], r.normal_force, 1e-10*std::fabs(r.normal_force) + Ffloor);
     EXPECT_NEAR(B.stretch[col], r.strain, 1e-14);
+    // |F_t|, |M_n|, |M_t| (compute bond/musen/local): norms of the oracle's stored loads
+    const double Ft_abs = std::sqrt(vdot(h + H_FT, h + H_FT));
+    const double Mn_abs = std::sqrt(vdot(h + H_MN, h + H_MN));
+    const double Mt_abs = std::sqrt(vdot(h + H_MT, h + H_MT));
+    EXPECT_NEAR(B.Ft_abs[col], Ft_abs, 1e-10*Ft_abs + Ffloor) << "|F_t|";
+    EXPECT_NEAR(B.Mn_abs[col], Mn_abs, 1e-10*Mn_abs + Mfloor) << "|M_n|";
+    EXPECT_NEAR(B.Mt_abs[col], Mt_abs, 1e-10*Mt_abs + Mfloor) << "|M_t|";
   }
 }
 
