@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import bonded_run_setup, deck_head, run_deck
+from conftest import bonded_run_setup, deck_head, read_dump, run_deck
 from liggghts_bpm.io import write_data
 
 R, LC, DB = 15e-6, 40e-6, 20e-6
@@ -136,6 +136,93 @@ run             1000
     assert abs(row[5]) < 1e-12 and abs(row[6]) < 1e-20 and abs(row[7]) < 1e-20
     assert abs(row[8] - E * strain) < 1e-9 * E * strain
     assert row[9] < 1e-6 * E * strain and row[10] == 0
+
+
+def fixed_geometry_loading(mode):
+    """Kinematics whose load grows exactly linearly (d stays along x), reaching
+    the strength at step TARGET: (fix move velocity of atom 1, spins of atoms
+    1 and 2, local-compute column of the load, its rate per step, stress
+    column, strength, atom force per load, atom torque per load)."""
+    t_break = DT * TARGET
+    if mode == "tension":      # F_n = E A (2 v t)/L0
+        v = SN * L0 / E / (2 * t_break)
+        return (v, 0, 0), (0, 0, 0), (0, 0, 0), 4, E * A / L0 * 2 * v * DT, 8, SN, 1.0, 0.0
+    if mode == "shear":        # equal spins w z: slip w Lc, F_t = G A/L0 w Lc t
+        w = ST * L0 / (G * LC * t_break)
+        return None, (0, 0, w), (0, 0, w), 5, G * A / L0 * w * LC * DT, 9, ST, 1.0, LC / 2
+    if mode == "bending":      # +-w about z: M_t = E I/L0 2 w t
+        w = SN * I / RB * L0 / (E * I * 2 * t_break)
+        return None, (0, 0, w), (0, 0, -w), 7, E * I / L0 * 2 * w * DT, 8, SN, 0.0, 1.0
+    # torsion: +-w about x: M_n = G J/L0 2 w t
+    w = ST * J / RB * L0 / (G * J * 2 * t_break)
+    return None, (w, 0, 0), (-w, 0, 0), 6, G * J / L0 * 2 * w * DT, 9, ST, 0.0, 1.0
+
+
+@pytest.mark.parametrize("mode", ["tension", "shear", "bending", "torsion"])
+def test_break_no_keeps_carrying_load(driver, tmp_path, mode):
+    """'break no' with finite strengths: loaded to twice its strength the bond
+    is never counted broken and its load (local compute and the atoms' force
+    and torque) keeps growing linearly; the same deck with 'break yes' breaks
+    at the predicted step."""
+    move, w1, w2, col, rate, stress_col, strength, f_per_load, t_per_load = \
+        fixed_geometry_loading(mode)
+    nsteps, every = 2 * int(TARGET), 100
+    first_broken = {}
+    for breakable in ("no", "yes"):
+        d = tmp_path / breakable
+        d.mkdir()
+        write_data(d / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+                   diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
+                   box=((-2e-4, 2e-4),) * 3, omegas=[w1, w2])
+        fix = ""
+        if move is not None:
+            vx, vy, vz = move
+            fix = f"""group           a1 id 1
+group           a2 id 2
+fix             m1 a1 move linear {vx!r} {vy!r} {vz!r}
+fix             m2 a2 move linear {-vx!r} {-vy!r} {-vz!r}
+"""
+        deck = deck_head("pair.data") + f"""
+bond_style      musen/elastic break {breakable}
+bond_coeff      1 {E} {NU} {SN} {ST} {DB}
+pair_style      none
+{fix}timestep        {DT}
+compute         b all bond/musen
+compute         bl all bond/musen/local
+thermo_style    custom step c_b[1] c_b[2]
+thermo          1
+dump            dl all local {every} bonds.dump c_bl[1] c_bl[2] c_bl[3] c_bl[4] c_bl[5] c_bl[6] c_bl[7] c_bl[8] c_bl[9] c_bl[10] c_bl[11]
+dump_modify     dl format "%g %g %g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %g"
+dump            da all custom {every} atoms.dump id fx fy fz tqx tqy tqz
+dump_modify     da sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g"
+run             {nsteps}
+"""
+        th = run_deck(d, deck).thermo()
+        broken = th["b[2]"]
+        first_broken[breakable] = (int(th["Step"][np.argmax(broken > 0.5)])
+                                   if broken.max() > 0 else None)
+        if breakable == "yes":
+            continue
+        assert np.all(th["b[1]"] == 1) and np.all(broken == 0)
+        lines = (d / "bonds.dump").read_text().splitlines()
+        rows = {int(lines[k + 1]): [float(t) for t in lines[k + 9].split()]
+                for k, l in enumerate(lines) if l.startswith("ITEM: TIMESTEP")}
+        atoms = {step: arr for step, _, arr in read_dump(d / "atoms.dump")}
+        assert sorted(rows) == list(range(0, nsteps + 1, every))
+        tol = 1e-11 * rate * nsteps          # round-off of the summed increments
+        for step, row in rows.items():
+            load = rate * step
+            assert row[10] == 0
+            assert abs(row[col] - load) <= tol, (step, row[col], load)
+            f, tq = atoms[step][0, 1:4], atoms[step][0, 4:7]
+            assert abs(np.linalg.norm(f) - f_per_load * load) <= tol * max(f_per_load, 1 / LC)
+            assert abs(np.linalg.norm(tq) - t_per_load * load) <= tol * max(t_per_load, LC)
+        stress_end = rows[nsteps][stress_col]
+        assert stress_end > 1.9 * strength
+    print(f"{mode}: break no: stress {stress_end / strength:.4f} x strength at step "
+          f"{nsteps}, never broken; break yes: broken at step {first_broken['yes']}")
+    assert first_broken["no"] is None
+    assert abs(first_broken["yes"] - math.ceil(TARGET)) <= 1
 
 
 @pytest.mark.parametrize("rotation", ["objective", "musen"])
