@@ -89,7 +89,7 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
         if any(not 2 <= n <= MAX_SPECIMENS for *_, n, _ in plan):
             raise ValueError(f"twin rows: n must be 2..{MAX_SPECIMENS} specimens")
     else:
-        if effect == "pores":
+        if effect is not None and "pores" in effect.split("+"):      # the pores' signal is the porosity column
             porosities = rng.permutation(np.round(np.linspace(*PORE_POROSITY_RANGE, len(compositions)), 4))
         else:
             porosities = np.full(len(compositions), 0.05)
