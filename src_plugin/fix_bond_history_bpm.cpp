@@ -494,18 +494,32 @@ void FixBondHistoryBPM::write_restart(FILE *fp)
 void FixBondHistoryBPM::restart(char *buf)
 {
   double *list = (double *) buf;
-  if (list[0] != version_tag(RESTART_VERSION))
+  if (list[0] != version_tag(RESTART_VERSION)) {
+    // tag -1000 - v: version v; an unversioned block began with a step >= -1
+    const double v = -1000.0 - list[0];
+    char found[64];
+    if (list[0] >= -1.0) snprintf(found,sizeof(found),"an unversioned block");
+    else if (v >= 1.0 && v < RESTART_VERSION && v == std::floor(v))
+      snprintf(found,sizeof(found),"version %d",static_cast<int>(v));
+    else snprintf(found,sizeof(found),"an unknown tag %g",list[0]);
     bpm_error_all(lmp,FLERR,"Fix bond/history/bpm: the restart file's bond history "
                   "has no version %d block (found %s): it was written by an older "
                   "liggghts-bpm; rerun the deck that wrote it with this version",
-                  RESTART_VERSION,list[0] >= -1.0 ? "an unversioned block" :
-                  "an unknown version");
+                  RESTART_VERSION,found);
+  }
   const int w = static_cast<int>(list[1]), col = static_cast<int>(list[2]);
   if (w != width || col != broken_column)
     bpm_error_all(lmp,FLERR,"Fix bond/history/bpm: the restart file's bond history "
                   "has rows of %d doubles (broken flag in column %d), bond style %s "
                   "expects %d (column %d): the restart was written with another bond "
                   "law",w,col,force->bond_style,width,broken_column);
+  // per-atom blocks hold up to the writer's slots per atom; more than this
+  // run has do not fit
+  const int slots = static_cast<int>(list[4]);
+  if (slots != list[4] || slots < 1 || slots > slots_per_atom)
+    bpm_error_all(lmp,FLERR,"Fix bond/history/bpm: the restart file's bond history "
+                  "has %g bond slots per atom, this run has %d: the file is damaged or "
+                  "was written with another bond count per atom",list[4],slots_per_atom);
   last_increment_step = static_cast<bigint>(list[3]);
   nbroken_removed = static_cast<bigint>(list[5]);
   nlost = static_cast<bigint>(list[6]);
