@@ -56,8 +56,10 @@ def deck_cutoff(positions, radii, bonds, skin=DECK_SKIN):
     return max(1.2 * float(length.max()), 4 * float(np.mean(r)), 1.05 * float(reach.max()))
 
 
+# curve.txt columns (in.loading); "broken" and "lost" are compute bond/musen's [2] and [4]: bonds that broke,
+# and bonds whose partner atom is gone (left the box), never one count for both
 COLS = ["step", "droll", "F", "Fsup", "zl", "zu", "zm", "kin", "ebond", "broken",
-        "zs1", "zs2", "zs3"]
+        "zs1", "zs2", "zs3", "lost"]
 
 
 @dataclass
@@ -93,6 +95,9 @@ class BendingOptions:
     mass_scale: float = 1.0
     points: int = 400
     dumps: int = 0
+    # stop the loading at the first curve point where a bond has broken and the load is below this fraction of
+    # its peak so far (in.runto_failure); None: the whole travel
+    stop_fraction: float | None = None
     executable: str = str(DEFAULT_EXECUTABLE)
     quiet: bool = False
     timeout: float | None = None
@@ -191,6 +196,9 @@ def run(o: BendingOptions, log=None):
         log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     if not (o.mass_scale > 0 and math.isfinite(o.mass_scale)):
         raise ValueError(f"mass_scale (density scaling factor) must be positive, got {o.mass_scale}")
+    if o.stop_fraction is not None and not 0 < o.stop_fraction < 1:
+        raise ValueError(f"stop_fraction (of the peak load, to stop after failure) must lie in (0, 1), "
+                         f"got {o.stop_fraction}")
     out = Path(o.out)
     out.mkdir(parents=True, exist_ok=True)
     dat = read_data(o.data)
@@ -283,7 +291,10 @@ def run(o: BendingOptions, log=None):
                anchor="xy" if o.anchor else "none",
                anc1=hertz["anchors"][0] + 1, anc2=hertz["anchors"][1] + 1,
                relax="damped" if relax else "none", relaxsteps=relax_steps,
-               relaxgamma=relax_gamma, relaxevery=max(1, relax_steps // 200))
+               relaxgamma=relax_gamma, relaxevery=max(1, relax_steps // 200),
+               runto="failure" if o.stop_fraction else "travel")
+    if o.stop_fraction:
+        var["stopfraction"] = o.stop_fraction
     run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
                           for k, v in var.items()},
                     **beam_composition(o.data, o.summary),
@@ -301,6 +312,7 @@ def run(o: BendingOptions, log=None):
                     section_x=section_x,
                     omega1_estimate=omega1, viscous_zeta=o.viscous,
                     mass_scale=o.mass_scale, dt_real=dt, dt_run=dt_run, nsteps=nsteps,
+                    stop_fraction=o.stop_fraction,
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
                             for k in ("sup1", "sup2", "load1", "load2")})
@@ -316,12 +328,16 @@ def run(o: BendingOptions, log=None):
         f"dt = {dt_run:.3e} s, {nsteps} steps to {deflection * 1e6:.2f} um at "
         f"{vload * 1e3:g} mm/s on {o.np} ranks"
         + (f", density (mass) scaling x{o.mass_scale:g} (dt {dt:.3e} s at the real density)"
-           if o.mass_scale != 1 else ""))
+           if o.mass_scale != 1 else "")
+        + (f"; stops once the load has fallen below {o.stop_fraction:g} of its peak after a bond broke"
+           if o.stop_fraction else ""))
     show = None if o.quiet else progress_printer(
         lambda ev: f"roller {ev.row[2] * 1e6:7.3f} um, F {ev.row[3] * 1e3:8.4f} mN, "
                    f"broken {int(ev.row[6])}")
     try:
-        done = launch(cmd, out, timeout=o.timeout, thermo_columns=8, nsteps=nsteps, eta_column=1,
+        # in chunks (stop_fraction) LIGGGHTS's CPULeft is the chunk's: the ETA from the rate instead
+        done = launch(cmd, out, timeout=o.timeout, thermo_columns=8, nsteps=nsteps,
+                      eta_column=None if o.stop_fraction else 1,
                       on_progress=show)
     finally:
         if show:
@@ -380,9 +396,33 @@ def quasi_static_peak(c, tol=0.01):
 
 
 def load(run_dir):
+    """(run.json, curve.txt as a dict of COLS); a curve written before the "lost" column has no "lost" key."""
     run_dir = Path(run_dir)
     info = json.loads((run_dir / "run.json").read_text())
-    return info, read_curve(run_dir / "curve.txt", COLS)
+    return info, read_curve_columns(run_dir / "curve.txt")
+
+
+def read_curve_columns(path):
+    """curve.txt of in.loading as a dict of COLS; without "lost" when the file predates that column."""
+    data = read_curve(path)
+    if data.shape[1] not in (len(COLS), len(COLS) - 1):
+        raise ValueError(f"{path}: {data.shape[1]} columns, expected {len(COLS)} ({' '.join(COLS)}) or "
+                         f"{len(COLS) - 1} (a curve written before the lost column)")
+    return {c: data[:, k] for k, c in enumerate(COLS[:data.shape[1]])}
+
+
+STOP_LINE = re.compile(r"^in\.runto_failure: loading stopped at step (\d+)", re.M)
+
+
+def stopped_after_failure(run_dir, info, c):
+    """True when in.runto_failure ended the run before its travel: its line in the log, else (no log kept) the
+    curve ending a curve point or more before run.json's nsteps (the loading starts at step 0)."""
+    if not info.get("stop_fraction"):
+        return False
+    log = Path(run_dir) / "log.liggghts"
+    if log.exists():
+        return STOP_LINE.search(log.read_text(errors="replace")) is not None
+    return int(c["step"][-1]) <= int(info["nsteps"]) - int(info["vars"]["every"])
 
 
 def run_section(info):
@@ -433,9 +473,13 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         E_beam=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
         fit_past_first_break=m["fit_past_break"],
         F_max=F_max, F_max_raw=float(F.max()), d_at_peak=float(c["droll"][k_peak]),
+        d_end=float(c["droll"][-1]),
         peak_balanced=k_qs is not None, failed=bool(broke),
         strength=flexural_strength(F_max, L_roll, a_roll, b, h) if broke else None,
         broken_bonds=int(c["broken"][-1]), bonds=info["bonds"],
+        # partner atom gone (left the box): counted apart from the broken ones; None for a curve without the column
+        lost_bonds=int(c["lost"][-1]) if "lost" in c else None,
+        stop_fraction=info.get("stop_fraction"), stopped_after_failure=stopped_after_failure(run_dir, info, c),
         # kinetic energy against the work the upper rollers have done so far
         kinetic_fraction=float(c["kin"][k_kin] / max(np.trapz(F[:k_kin + 1], c["droll"][:k_kin + 1]), 1e-300)),
         # lower vs upper rollers: their load slopes agree when the beam is
@@ -506,6 +550,16 @@ def stock_lines(res):
     return out
 
 
+def bond_count_line(res):
+    """Broken and lost bonds at the end of a run, each from its own count (compute bond/musen [2], [4])."""
+    lost = res.get("lost_bonds")
+    line = (f"broken bonds: {res['broken_bonds']} at the end of the run; lost bonds (partner atom gone): "
+            + ("not recorded (curve without the lost column)" if lost is None else str(lost)))
+    if res.get("stopped_after_failure"):
+        line += f" (loading stopped once the load fell below {res['stop_fraction']:g} of its peak)"
+    return line
+
+
 def plot_curve(path, c, d_beam, sel, res):
     import matplotlib
     matplotlib.use("Agg")
@@ -553,10 +607,10 @@ def report(res):
               f"{', held in the DEM too' if res.get('anchor') else ''})")
     if res["failed"]:
         print(f"flexural strength 3 F_max L/(4 b h^2) = {res['strength'] / 1e6:.2f} MPa "
-              f"(F_max {res['F_max'] * 1e3:.3f} mN, {res['broken_bonds']} bonds broken)")
+              f"(F_max {res['F_max'] * 1e3:.3f} mN)")
     else:
-        print(f"no failure in this run (F_max {res['F_max'] * 1e3:.3f} mN, "
-              f"{res['broken_bonds']} bonds broken)")
+        print(f"no failure in this run (F_max {res['F_max'] * 1e3:.3f} mN)")
+    print(bond_count_line(res))
     if res.get("mass_scale", 1.0) != 1.0:
         print(f"density (mass) scaling x{res['mass_scale']:g} (time step {res['dt']:.3e} s), "
               f"roller speed {res['vload'] * 1e3:g} mm/s")

@@ -226,6 +226,7 @@ def bending_options(a):
     keys = BendingOptions.__dataclass_fields__
     o = BendingOptions(**{k: getattr(a, k) for k in keys if hasattr(a, k) and k != "relax"})
     o.relax = {"auto": None, "yes": True, "no": False}[getattr(a, "relax", "auto")]
+    o.stop_fraction = o.stop_fraction or None        # 0: the whole travel
     return o
 
 
@@ -268,7 +269,8 @@ def cmd_fourpoint(a):
     o = mainjob.FourPointOptions(
         params=a.params, out=a.out, scale=scale_arg(a.scale), seed=a.seed, bond=a.bond,
         mass_scale=a.mass_scale, vload=a.vload, travel_factor=a.travel_factor,
-        travel=a.travel, dumps=a.dumps, np=a.np, static_strength=not a.no_static_strength,
+        travel=a.travel, stop_fraction=a.stop_fraction or None, dumps=a.dumps, np=a.np,
+        static_strength=not a.no_static_strength,
         executable=a.executable, quiet=a.quiet, timeout=a.timeout)
     r = mainjob.run(o, log=log_for(a))
     return emit(a, asdict(r), mainjob.report_lines(r))
@@ -526,6 +528,9 @@ def build_parser():
                         "and fix viscous x sqrt(S); default 1 (none); %g for runs to failure "
                         "(bpm fourpoint's default, shown harmless there)" % MASS_SCALE)
     p.add_argument("--points", type=int, default=400, help="curve points")
+    p.add_argument("--stop-fraction", type=float, default=None, metavar="F",
+                   help="stop the loading at the first curve point where a bond has broken and the load is "
+                        "below F x its peak (in.runto_failure); default: the whole --deflection")
     p.add_argument("--dumps", type=int, default=0,
                    help="particle/bond dumps at this many load levels (pictures, VTK)")
     p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
@@ -575,6 +580,10 @@ def build_parser():
                    help="DEM roller travel as a multiple of the static path's travel at its peak")
     p.add_argument("--travel", type=float, default=None,
                    help="DEM roller travel (m), overrides --travel-factor")
+    p.add_argument("--stop-fraction", type=float, default=mainjob.STOP_FRACTION, metavar="F",
+                   help="stop the DEM once a bond has broken and the load is below F x its peak, so the "
+                        f"pieces of the failed beam stay in the box (default {mainjob.STOP_FRACTION:g}; "
+                        "0: the whole travel)")
     p.add_argument("--dumps", type=int, default=mainjob.DUMPS,
                    help="particle/bond dumps over the run (the side-view panels are chosen among them)")
     p.add_argument("--no-static-strength", action="store_true",

@@ -11,12 +11,12 @@ run(FourPointOptions) -> FourPointResult:
      examples/four_point_bending/in.4pb) with the quasi-static acceleration
      of issue 11 section 2 (density scaling, loading speed) to a roller
      travel of TRAVEL_FACTOR x the static path's travel at its peak load,
-     so the run stops by itself well past the peak (a fixed travel: no
-     stop condition inside LIGGGHTS to go wrong); the result says loudly
-     when the load did not drop;
+     stopped once the beam has failed (STOP_FRACTION: the load below that
+     fraction of its peak after a bond broke), so the pieces stay in the box;
+     the result says loudly when the load did not drop;
   4. the load-deflection plot and the Fig. 3-like bond-force side view at
      half the peak load, at the peak and after failure, with the cumulative
-     broken-bond count in the panel titles (liggghts_bpm.pictures).
+     broken and lost bond counts in the panel titles (liggghts_bpm.pictures).
 
 The acceleration defaults (MASS_SCALE, VLOAD) are shown harmless on this
 beam in bench/results_bending.md: E (eq. 6) and the peak load within 2 % of
@@ -42,6 +42,7 @@ SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
 MASS_SCALE = params.MASS_SCALE    # density scaling factor (time step x 3): bench/results_bending.md
 VLOAD = 0.01                  # upper roller speed (m/s): Table 1 (the same lever as the mass)
 TRAVEL_FACTOR = 1.6           # DEM roller travel / static path's travel at its peak
+STOP_FRACTION = 0.2           # stop the DEM once the load is below this fraction of its peak after a bond broke
 DUMPS = 40                    # particle/bond dumps over the run (pictures)
 
 
@@ -57,6 +58,7 @@ class FourPointOptions:
     vload: float = VLOAD
     travel_factor: float = TRAVEL_FACTOR
     travel: float | None = None        # roller travel (m); None: travel_factor x static peak's
+    stop_fraction: float | None = STOP_FRACTION   # None: the whole travel
     dumps: int = DUMPS
     np: int = 1                        # one rank: faster than two for ~1000 particles on a shared 2-core VM
     static_strength: bool = True
@@ -88,7 +90,11 @@ class FourPointResult:
     strength: float | None             # DEM flexural strength 3 F_max a/(b h^2)
     failed: bool                       # the load dropped after the peak
     peak_balanced: bool                # F_max is a point where the rollers balance
-    broken_bonds: int                  # cumulative, at the end of the run
+    broken_bonds: int                  # cumulative, at the end of the run (compute bond/musen [2])
+    lost_bonds: int | None             # partner atom gone (left the box), at the end ([4]); never in broken_bonds
+    stopped_after_failure: bool        # the loading ended before `travel`: the load fell below stop_fraction
+    d_end: float                       # DEM roller travel at the end of the run
+    stop_fraction: float | None
     quasi_static: bool
     kinetic_fraction: float
     force_balance: float
@@ -172,6 +178,7 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     res = bending.run(bending.BendingOptions(
         data=str(data), out=str(out / "dem"), summary=str(summary), bond=bond,
         vload=o.vload, deflection=travel, mass_scale=o.mass_scale, dumps=o.dumps, np=o.np,
+        stop_fraction=o.stop_fraction,
         executable=o.executable, quiet=o.quiet, timeout=o.timeout), log=log)
     seconds["dem"] = time.perf_counter() - t2
 
@@ -207,7 +214,9 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
         E_eq6=res["E_beam"], E_zone=res["E_zone"], E_roller=res["E_roller"],
         F_max=res["F_max"], d_at_peak=res["d_at_peak"], strength=res["strength"],
         failed=res["failed"], peak_balanced=res["peak_balanced"],
-        broken_bonds=res["broken_bonds"], quasi_static=res["quasi_static"],
+        broken_bonds=res["broken_bonds"], lost_bonds=res["lost_bonds"],
+        stopped_after_failure=res["stopped_after_failure"], d_end=res["d_end"], stop_fraction=o.stop_fraction,
+        quasi_static=res["quasi_static"],
         kinetic_fraction=res["kinetic_fraction"], force_balance=res["force_balance"],
         static_E_eq6=hertz["E_load"], static_E_zone=hertz["E_zone"],
         static_F_max=sla["F_max"], static_d_at_peak=sla["d_at_peak"],
@@ -225,7 +234,9 @@ def report_lines(r: FourPointResult):
         f"particles, {r.bonds} bonds; span {r.span * 1e3:.3f} mm, b {r.b * 1e6:.1f} um, "
         f"h {r.h * 1e6:.1f} um ({r.section})",
         f"DEM: density (mass) scaling x{r.mass_scale:g}, time step {r.dt:.3e} s, rollers at "
-        f"{r.vload * 1e3:g} mm/s to {r.travel * 1e6:.2f} um of travel",
+        f"{r.vload * 1e3:g} mm/s to {r.travel * 1e6:.2f} um of travel"
+        + (f", stopped after failure at {r.d_end * 1e6:.2f} um (load below {r.stop_fraction:g} x its peak)"
+           if r.stopped_after_failure else ""),
         f"E (eq. 6)        DEM {r.E_eq6 / 1e9:.3f} GPa   static (Hertz supports) "
         f"{r.static_E_eq6 / 1e9:.3f} GPa   DEM/static {r.E_eq6 / r.static_E_eq6:.4f}",
         f"E (moment zone)  DEM {r.E_zone / 1e9:.3f} GPa   static (Hertz supports) "
@@ -242,13 +253,14 @@ def report_lines(r: FourPointResult):
     else:
         lines.append(f"NO FAILURE: the load did not drop within {r.travel * 1e6:.2f} um "
                      f"(peak {r.F_max * 1e3:.2f} mN); raise --travel-factor")
-    lines.append(f"broken bonds: {r.broken_bonds} at the end of the run")
+    lines.append(f"broken bonds: {r.broken_bonds} at the end of the run; lost bonds (partner atom gone): "
+                 + ("not recorded" if r.lost_bonds is None else f"{r.lost_bonds}"))
     lines.append(f"quasi-static: {'yes' if r.quasi_static else 'NO (the figures above are not quasi-static)'} "
                  f"(kinetic energy/work of the rollers {r.kinetic_fraction:.2e}, "
                  f"|dF_lower/dF_upper - 1| {r.force_balance:.2e})")
-    lines.append("side-view panels (cumulative broken bonds): " + ", ".join(
-        f"{p['broken']} at {p['F'] * 1e3:.1f} mN" for p in r.panels)
-        + " (half the peak, the peak, the end)")
+    lines.append("side-view panels (cumulative broken / lost bonds): " + ", ".join(
+        f"{p['broken']} / {'?' if p.get('lost') is None else p['lost']} at {p['F'] * 1e3:.1f} mN"
+        for p in r.panels) + " (half the peak, the peak, the end)")
     lines.append(f"wrote {r.load_deflection_png}, {r.side_view_png}, {Path(r.out) / 'result.json'}")
     sec = r.seconds
     lines.append(f"wall time {sec['total']:.0f} s (generation {sec['generate']:.1f} s, static "

@@ -73,21 +73,51 @@ def load_level_steps(step, F, snap_steps, fraction=0.5, k_peak=None):
     return sorted({int(part), int(at_peak), int(snaps[-1])})
 
 
-def broken_bond_count(bonds_initial, bond_dump):
-    """Cumulative broken bonds at a snapshot from the bond-count drop: the
-    bonds the beam started with minus the intact ones in the dump (a broken
-    bond leaves the dump at the next reneighboring, so counting the dump's
-    broken flags undercounts)."""
+def missing_bond_count(bonds_initial, bond_dump):
+    """Bonds not intact at a snapshot: the bonds the beam started with minus
+    the intact ones in the dump. Broken bonds, lost ones (partner atom gone)
+    and bonds that left with their atoms together; a broken bond leaves the
+    dump at the next reneighboring, so counting its broken flags undercounts."""
     return int(bonds_initial - np.count_nonzero(np.asarray(bond_dump["broken"]) == 0))
+
+
+def bond_counts(curve, step, bonds_initial, bond_dump):
+    """(broken, lost, missing) at a snapshot step: broken and lost from the
+    curve row of that step (the bond style's counts, compute bond/musen [2]
+    and [4]; None without a row or a lost column), missing = missing_bond_count
+    (None without the initial count)."""
+    broken = lost = None
+    if curve is not None:
+        k = np.nonzero(curve["step"] == step)[0]
+        if len(k):
+            broken = int(curve["broken"][k[0]])
+            lost = int(curve["lost"][k[0]]) if curve.get("lost") is not None else None
+    missing = missing_bond_count(bonds_initial, bond_dump) if bonds_initial else None
+    return broken, lost, missing
+
+
+def count_title(broken, lost, missing):
+    """Panel title's bond counts: broken and lost each from its own count;
+    bonds gone without being counted as either (left with their atoms) named
+    apart; without a curve row only the dump's missing bonds."""
+    if broken is None:
+        return (f", bonds not intact {missing} (broken or lost: no curve row)" if missing is not None
+                else ", broken bonds unknown (no curve row, no initial bond count)")
+    text = f", broken bonds {broken} (cumulative)"
+    if lost is not None:
+        text += f", lost {lost}"
+        gone = None if missing is None else missing - broken - lost
+        if gone:
+            text += f", {gone} more gone with their atoms"
+    return text
 
 
 def side_view(path, snaps, run_info=None, levels=3, steps=None):
     """Fig. 3-like panels: x-z projection, bonds coloured by F_n; `steps`
     picks the snapshots (default: `levels` evenly spaced). Panel titles
-    give the load, the roller travel and the cumulative broken-bond count
-    (broken_bond_count; run_info["bonds"] is the initial count, else the
-    curve's broken column, the bond style's own count); returns one dict
-    per panel (step, F, droll, broken, title)."""
+    give the load, the roller travel and the cumulative broken and lost
+    bond counts, each from its own column of the curve (bond_counts); returns
+    one dict per panel (step, F, droll, broken, lost, title)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -112,8 +142,9 @@ def side_view(path, snaps, run_info=None, levels=3, steps=None):
                              sharex=True, squeeze=False, constrained_layout=True)
     curve = None
     if run_info is not None:
-        c = read_curve(Path(run_info["dir"]) / "curve.txt")
-        curve = dict(step=c[:, 0], F=c[:, 2], d=c[:, 1], broken=c[:, 9])
+        from .bending import read_curve_columns
+        c = read_curve_columns(Path(run_info["dir"]) / "curve.txt")
+        curve = dict(step=c["step"], F=c["F"], d=c["droll"], broken=c["broken"], lost=c.get("lost"))
     panels = []
     for ax, (step, p, b) in zip(axes[:, 0], data):
         ids = p["id"].astype(int)
@@ -145,14 +176,9 @@ def side_view(path, snaps, run_info=None, levels=3, steps=None):
             k = int(np.argmin(np.abs(curve["step"] - step)))
             panel.update(F=float(curve["F"][k]), droll=float(curve["d"][k]))
             title += f": load {curve['F'][k] * 1e3:.2f} mN, roller {curve['d'][k] * 1e6:.2f} µm"
-        if run_info is not None and run_info.get("bonds"):
-            panel["broken"] = broken_bond_count(run_info["bonds"], b)
-        elif k is not None:
-            panel["broken"] = int(curve["broken"][k])
-        else:
-            panel["broken"] = None
-        title += (f", broken bonds {panel['broken']} (cumulative)" if panel["broken"] is not None
-                  else ", broken bonds unknown (no initial bond count)")
+        initial = run_info.get("bonds") if run_info is not None else None
+        panel["broken"], panel["lost"], panel["not_intact"] = bond_counts(curve, step, initial, b)
+        title += count_title(panel["broken"], panel["lost"], panel["not_intact"])
         panel["title"] = title
         panels.append(panel)
         ax.set_title(title, fontsize=9, loc="left")
@@ -208,8 +234,8 @@ def make_pictures(run_dir, levels=3, at_load_levels=False):
     side = run_dir / "side_view_bond_forces.png"
     steps = None
     if at_load_levels:
-        from .bending import COLS, quasi_static_peak
-        c = read_curve(run_dir / "curve.txt", COLS)
+        from .bending import quasi_static_peak, read_curve_columns
+        c = read_curve_columns(run_dir / "curve.txt")
         k_peak, _ = quasi_static_peak(c)
         steps = load_level_steps(c["step"], c["F"], [s for s, _, _ in snaps], k_peak=k_peak)
     panels = side_view(side, snaps, run_info=info, levels=levels, steps=steps)

@@ -554,6 +554,7 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
                    particles=res["particles"], E_beam=res["E_beam"], E_zone=res["E_zone"],
                    strength=res["strength"], failed=res["failed"], F_max=res["F_max"],
                    quasi_static=res["quasi_static"], broken_bonds=res["broken_bonds"],
+                   lost_bonds=res.get("lost_bonds"),
                    linear_range_found=bool(res.get("linear_range_found", True)),
                    E_b=info["vars"]["Eb"], sigma=info["vars"]["sigma"])
         if not row["linear_range_found"]:     # no modulus at all: never in the E means
