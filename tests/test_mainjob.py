@@ -2,8 +2,9 @@
 to end on a small beam: density scaling does not change the modulus, the
 DEM modulus and strength agree with the static path (an independent solver
 on the same rollers), and the Fig. 3-like panels give the cumulative
-broken-bond count of the bond style (compute bond/musen), not the bonds
-still in the dump."""
+broken-bond count of the bond style (compute bond/musen [2]), not the bonds
+missing from the dump, and its lost count ([4]) apart
+(tests/test_broken_lost.py: the two numbers, the stop after failure)."""
 import json
 import re
 
@@ -37,7 +38,7 @@ def test_runs_to_failure_and_matches_the_static_path(job):
     assert r.static_F_max > 0 and abs(r.F_max / r.static_F_max - 1) < 0.08
     assert r.d_at_peak < r.travel
     c = read_curve(d / "dem" / "curve.txt", bending.COLS)
-    assert c["F"][-1] < 0.5 * r.F_max          # the run went on past the peak by itself
+    assert c["F"][-1] < 0.5 * r.F_max          # the run went past the peak and stopped after failure
     assert (d / "dem" / "load_deflection.png").stat().st_size > 0
     # the run says which sample it bent (bpm collect groups fourpoint runs by it)
     info = json.loads((d / "dem" / "run.json").read_text())
@@ -55,10 +56,10 @@ def test_panel_titles_count_every_broken_bond(job):
     assert last["step"] > c["step"][np.argmax(c["F"])]     # after the peak
     assert last["broken"] > 0
     for p in r.panels:
-        # the bond style's own cumulative count at that step
+        # the bond style's own cumulative counts at that step: broken, and lost apart (not added to it)
         k = int(np.where(c["step"] == p["step"])[0][0])
-        assert p["broken"] == int(c["broken"][k])
-        assert f"broken bonds {p['broken']} " in p["title"]
+        assert p["broken"] == int(c["broken"][k]) and p["lost"] == int(c["lost"][k])
+        assert f"broken bonds {p['broken']} (cumulative), lost {p['lost']}" in p["title"]
     assert [p["broken"] for p in r.panels] == sorted(p["broken"] for p in r.panels)
 
 
