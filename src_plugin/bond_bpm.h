@@ -133,7 +133,9 @@ class BondBPM : public Bond {
   int nreach, reach_dim[3];
   double reach_limit[3];
   void set_image_reach();
-  void image_reach_error(const LocalBond &b, int dim, double value);
+  // error if a bond of a batch is past its reach (out of line: the bond loop
+  // of a box without periodic dimensions stays as it is)
+  void check_image_reach(const BPM::Lanes3 &d, int nb, const int *which);
 
   // checks at the setup of every run (all ranks): radii, periodic images,
   // the time step, a timestep reset
@@ -222,14 +224,7 @@ inline __attribute__((always_inline)) void BondBPM::flush(Batch &batch, const Ty
 {
   if (nb == 0) return;
   batch.n = nb;
-  for (int p = 0; p < nreach; p++) {      // a bond past its reach would flip its image
-    const double *d = batch.d[reach_dim[p]], limit = reach_limit[p];
-    int out = 0;
-    for (int k = 0; k < nb; k++) out |= std::fabs(d[k]) > limit;
-    if (out)
-      for (int k = 0; k < nb; k++)
-        if (std::fabs(d[k]) > limit) image_reach_error(list[which[k]],reach_dim[p],d[k]);
-  }
+  if (nreach) check_image_reach(batch.d,nb,which);   // periodic box
   KERNEL(batch,options,update->dt,want,increment);
   if (options.damping > 0.0 && !batch.damp_known)    // keep what the kernel computed
     for (int k = 0; k < nb; k++) {
