@@ -66,6 +66,58 @@ def test_bad_parameters(driver, tmp_path, case):
     expect_error(tmp_path, deck(**kw), message)
 
 
+# bond_coeff of every musen style: the shared checks name the style in use,
+# each law's own coefficients are checked with the value found
+ELASTIC5 = "6e9 0.3 150e6 150e6 20e-6"
+STYLE_COEFF_CASES = {
+    "kelvin_td_negative": ("musen/kelvin", f"1 {ELASTIC5} -1e-8",
+                           "Bond coeff musen/kelvin: retardation time t_d must be >= 0 (got -1e-08)"),
+    "kelvin_count": ("musen/kelvin", f"1 {ELASTIC5}",
+                     "Bond coeff for musen/kelvin needs 7 values: N E_b nu_b sigma_n sigma_t D_b t_d"),
+    "kelvin_E_zero": ("musen/kelvin", "1 0 0.3 150e6 150e6 20e-6 1e-8",
+                      "Bond coeff musen/kelvin: E_b must be > 0"),
+    "kelvin_diameter_zero": ("musen/kelvin", "1 6e9 0.3 150e6 150e6 0 1e-8",
+                             "Bond coeff musen/kelvin: bond diameter D_b must be > 0"),
+    "viscoelastic_nu": ("musen/viscoelastic", "1 6e9 0.5 150e6 150e6 20e-6 1e-7 0.5",
+                        "Bond coeff musen/viscoelastic: nu_b must lie in (-1, 0.5)"),
+    "viscoelastic_sigma_n": ("musen/viscoelastic", "1 6e9 0.3 0 150e6 20e-6 1e-7 0.5",
+                             "Bond coeff musen/viscoelastic: sigma_n must be > 0"),
+    "viscoelastic_sigma_t": ("musen/viscoelastic", "1 6e9 0.3 150e6 -2 20e-6 1e-7 0.5",
+                             "Bond coeff musen/viscoelastic: sigma_t must be > 0"),
+    "viscoelastic_tau_negative": ("musen/viscoelastic", f"1 {ELASTIC5} -1e-7 0.5",
+                                  "relaxation time tau must be > 0 (got -1e-07)"),
+    "viscoelastic_ratio_negative": ("musen/viscoelastic", f"1 {ELASTIC5} 1e-7 -0.1",
+                                    "modulus ratio E_1/E_b must lie in [0, 1) (got -0.1"),
+    "viscoelastic_count": ("musen/viscoelastic", f"1 {ELASTIC5} 1e-7 0.5 3",
+                           "Bond coeff for musen/viscoelastic needs 8 values"),
+    "elastic_too_many": ("musen/elastic", f"1 {ELASTIC5} 1e-8", "needs 6 values"),
+    "elastic_nu_minus_one": ("musen/elastic", "1 6e9 -1.5 150e6 150e6 20e-6",
+                             "Bond coeff musen/elastic: nu_b must lie in (-1, 0.5)"),
+    "not_a_number": ("musen/elastic", "1 6e9 0.3 abc 150e6 20e-6",
+                     "Expected floating point parameter"),
+    "type_out_of_range": ("musen/elastic", f"2 {ELASTIC5}", "Numeric index is out of bounds"),
+}
+
+
+@pytest.mark.parametrize("case", list(STYLE_COEFF_CASES))
+def test_bad_bond_coeff_of_each_style(driver, tmp_path, case):
+    style, coeff, message = STYLE_COEFF_CASES[case]
+    expect_error(tmp_path, deck(style=style, coeff=coeff), message)
+
+
+@pytest.mark.parametrize("style, coeff", [("musen/elastic", f"1 {ELASTIC5}"),
+                                          ("musen/kelvin", f"1 {ELASTIC5} 1e-8"),
+                                          ("musen/viscoelastic", f"1 {ELASTIC5} 1e-7 0.5")])
+def test_bond_type_without_coefficients(driver, tmp_path, style, coeff):
+    """Two bond types, coefficients for type 1 only: the run does not start."""
+    write_data(tmp_path / "pair.data", positions=[(20e-6, 0, 0), (-20e-6, 0, 0)],
+               diameters=30e-6, densities=8930.0, bonds=[(0, 1)], n_bond_types=2,
+               box=((-1e-4, 1e-4),) * 3)
+    res = run_deck(tmp_path, deck(style=style, coeff=coeff), check=False)
+    assert "ERROR" in res.output and "All bond coeffs are not set" in res.output, \
+        res.output[-2000:]
+
+
 def test_overlapping_pair_has_no_surface_length(driver, tmp_path):
     # centers 20 um apart, r = 15 um, R_b = 10 um: L0 = 20 - 2*11.18 um < 0
     expect_error(tmp_path, deck(), "initial length", distance=20e-6)

@@ -474,6 +474,55 @@ BAD = {
 }
 
 
+def test_per_type_particle_modulus_must_be_positive(exe, tmp_path):
+    """Per-type constants from fix property/global: a modulus <= 0 or a
+    Poisson ratio outside (-1, 0.5) is named with its atom type."""
+    z = R_R + R_P + 1e-5
+    write_data(tmp_path / "s.data", positions=[(0.0, 0.0, z), (3e-5, 0.0, z)],
+               diameters=2 * R_P, densities=RHO, bonds=[], box=BOX, types=[1, 2])
+    modulus = "particle Young's modulus of atom type 2 must be > 0"
+    ratio = "particle Poisson's ratio of atom type 2 must lie in (-1, 0.5)"
+    for E2, NU2, message in ((0.0, 0.3, modulus + " (got 0)"),
+                             (-5e9, 0.3, modulus + " (got -5e+09)"),
+                             (1e11, 0.5, ratio + " (got 0.5)")):
+        props = f"""fix             m1 all property/global youngsModulus peratomtype {E_P!r} {E2!r}
+fix             m2 all property/global poissonsRatio peratomtype {NU_P!r} {NU2!r}
+"""
+        text = deck("s.data", roller_args(1, (0.0, 0.0)), "run 1\n")
+        text = text.replace("pair_style      none\n", "pair_style      none\n" + props)
+        res = run_deck(tmp_path, text, check=False, executable=exe)
+        assert "ERROR" in res.output and message in res.output, res.output[-2000:]
+
+
+@pytest.mark.parametrize("np_", [1, 2])
+def test_atom_on_the_roller_axis(exe, tmp_path, np_):
+    """A particle centre on the axis has no contact normal: an error naming the
+    atom and the step, on the rank that owns it."""
+    axis_pos = (1e-4, -2e-4)
+    spheres_data(tmp_path / "s.data", [(-3e-4, 0.0, 0.0), (axis_pos[0], 3e-4, axis_pos[1])])
+    procs = "processors      1 2 1" if np_ == 2 else ""
+    res = run_deck(tmp_path, deck("s.data", roller_args(1, axis_pos, PARTICLE), "run 1\n",
+                                  processors=procs),
+                   np_=np_, check=False, executable=exe)
+    assert res.returncode != 0
+    assert "center of atom 2 lies on the roller axis (step 0)" in res.output, res.output[-2000:]
+
+
+def test_damping_needs_masses_is_unreachable_in_liggghts_38(exe, tmp_path):
+    """Every LIGGGHTS 3.8 atom style with a per-atom radius also has masses:
+    the ones without masses have no radius and stop at that check first, so
+    the 'damping requires masses' error guards a style LIGGGHTS lacks."""
+    for style in ("line", "tri", "ellipsoid", "sph"):
+        text = f"""units           si
+atom_style      {style}
+region          box block -1e-3 1e-3 -1e-3 1e-3 -1e-3 1e-3
+create_box      1 box
+fix             roll all bend/roller {GOOD} damping 0.1
+"""
+        res = run_deck(tmp_path, text, check=False, executable=exe)
+        assert "requires an atom style with a per-atom radius" in res.output, res.output[-2000:]
+
+
 @pytest.mark.parametrize("case", list(BAD))
 def test_bad_input(exe, tmp_path, case):
     args, message = BAD[case]
