@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import stats
 
 from liggghts_bpm.gap import effects as fx
 from liggghts_bpm.gap import simulate as sim
@@ -62,10 +63,33 @@ def test_shipped_twins_and_answers():
             se_s = a["strength_specimen_sigma"] / np.sqrt(int(r["n"]))
             assert abs(np.log(float(r["strength_MPa"]) / t["strength_true_MPa"])) < 4 * se_s + \
                 0.5 * a["strength_specimen_sigma"] ** 2
-        # issue 10: realistic specimen scatter, CV 3-8 % (pooled over the compositions; a CV from 3-5
-        # specimens scatters by ~35 % of itself, hence the wider bounds)
-        cv = np.sqrt(np.mean([(float(r["E_std_GPa"]) / float(r["E_GPa"])) ** 2 for r in rows]))
-        assert 0.6 * twin.TOTAL_CV_RANGE[0] < cv < 1.6 * twin.TOTAL_CV_RANGE[1], (name, cv)
+        # the scatter each twin was made with: per composition its packings' CV topped up by the specimen
+        # factor (log-std specimen_sigma), so the pooled variance of the n - 1 degrees of freedom follows
+        # chi2(dof)/dof about the pooled expected CV^2 (two-sided 99.9 %)
+        dof = np.array([int(r["n"]) - 1 for r in rows])
+        measured = np.array([(float(r["E_std_GPa"]) / float(r["E_GPa"])) ** 2 for r in rows])
+        expected = np.array([t["packing_cv"] ** 2 + t["specimen_sigma"] ** 2 for t in a["compositions"]])
+        ratio = (dof * measured).sum() / (dof * expected).sum()
+        lo, hi = stats.chi2.ppf([0.0005, 0.9995], dof.sum()) / dof.sum()
+        assert lo < ratio < hi, (name, ratio, lo, hi)
+        target = np.sqrt(np.maximum(a["total_cv_target"] ** 2, [t["packing_cv"] ** 2 + 0.01 ** 2
+                                                                   for t in a["compositions"]]))
+        assert np.allclose(np.sqrt(expected), target, rtol=1e-9)      # the top-up reaches the twin's own target
+
+
+def test_a_shipped_twin_is_regenerated_byte_for_byte(tmp_path):
+    """The shipped no-effect twin (twin_02: seed 12, the benchmark's packing set 101) made again by today's code:
+    every file equal to the byte, so the shipped answers describe what the generator makes."""
+    answers = json.loads((DATA / "gap_answers.json").read_text())
+    a = answers["twin_02"]
+    name, effect, mag, seed, packing = next(t for t in twin.SHIPPED if t[0] == "twin_02")
+    assert effect is None and a["effect"] is None and a["seed"] == seed
+    twin.make_twin(sim.Campaign(), effect, mag, seed, tmp_path / "EXP.csv", packing_seed=packing,
+                   cache_dir=tmp_path / "cache")
+    shipped = sorted((DATA / "gap" / "twin_02").iterdir())
+    assert len(shipped) == 6
+    for f in shipped:
+        assert (tmp_path / f.name).read_bytes() == f.read_bytes(), f.name
 
 
 def test_make_twin_format_determinism_and_seed(tmp_path):
