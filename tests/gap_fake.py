@@ -137,3 +137,8 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, cache_dir=None, packin
 
 make_twin.OUTSIDE_EFFECTS = OUTSIDE
 make_twin.PAIR_TWINS = PAIRS
+
+
+# the interface of `tools/bpm gap benchmark --simulator tests/gap_fake.py`
+simulate = make_fake()
+

@@ -131,3 +131,28 @@ def test_files_written_and_blind(result):
         text = (out / "twins" / t["label"] / "EXP.csv").read_text().lower()
         assert not any(name in text for name in names)
         assert (out / "twins" / t["label"] / "diagnosis" / "diagnosis.json").is_file()
+
+
+def test_benchmark_through_the_command_line_on_the_fake(tmp_path):
+    """`tools/bpm gap benchmark --simulator tests/gap_fake.py --json`: the same pipeline from the command line, its
+    summary on stdout and its files written; a simulator file without the interface exits 2 naming it."""
+    import subprocess
+    from conftest import ROOT
+    out = tmp_path / "bench"
+    camp = tmp_path / "C.json"
+    camp.write_text('{"calibrate": ["E_b"]}')
+    p = subprocess.run([str(ROOT / "tools" / "bpm"), "gap", "benchmark", "--simulator", str(ROOT / "tests" /
+                        "gap_fake.py"), "--campaign", str(camp), "--out", str(out), "--json", "--quiet"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    s = json.loads(p.stdout)
+    assert s["n_twins"] == len(benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS))
+    assert s["kinds"]["identifiable"]["ok"] == s["kinds"]["identifiable"]["n"] == 6
+    assert s["none_on_no_effect"] == s["no_effect"] and s["false_alarm"]["consistent"]
+    assert (out / "benchmark.md").is_file() and (out / "benchmark.json").is_file()
+    bad = tmp_path / "bad.py"
+    bad.write_text("simulate = None\n")
+    p = subprocess.run([str(ROOT / "tools" / "bpm"), "gap", "benchmark", "--simulator", str(bad), "--out",
+                        str(tmp_path / "b2")], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "INFOS" in p.stderr and str(bad) in p.stderr
+

@@ -82,12 +82,31 @@ def cmd_twin(args):
     return 0
 
 
+def load_simulator(path):
+    """A simulator from a Python file (`--simulator FILE.py`): it defines `simulate` (simulate.simulate's
+    signature), `INFOS` (name -> EffectInfo-like) and `make_twin` (twin.make_twin's signature) -- e.g. the analytic
+    fake of the tests, or another model of the same specimens."""
+    import importlib.util
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "simulator file not found")
+    spec = importlib.util.spec_from_file_location(f"gap_simulator_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    missing = [n for n in ("simulate", "INFOS", "make_twin") if not hasattr(module, n)]
+    if missing:
+        raise InputError(path, f"a simulator file must define simulate, INFOS and make_twin (missing: "
+                               f"{', '.join(missing)})")
+    return module.simulate, module.INFOS, module.make_twin
+
+
 def cmd_benchmark(args):
     campaign_json = None
     if args.campaign:
         campaign_json = data.read_campaign(args.campaign).as_json()   # validated: unknown keys are an error
+    sim = load_simulator(args.simulator) if args.simulator else (None, None, None)
     res = benchmark.run_benchmark(args.out, quick=args.quick, quiet=args.quiet, cache_dir=args.cache_dir,
-                                  campaign_json=campaign_json)
+                                  campaign_json=campaign_json, simulate=sim[0], infos=sim[1], make_twin=sim[2])
     if args.json:
         print(json.dumps(res["summary"], indent=2))
     elif not args.quiet:
@@ -162,6 +181,9 @@ def register(subparsers):
     p = sub.add_parser("benchmark", help="blind diagnosis of twins of every effect; confusion table")
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true", help="a subset in a few minutes")
+    p.add_argument("--simulator", default=None, metavar="FILE.py",
+                   help="benchmark another simulator: a Python file defining simulate, INFOS and make_twin "
+                        "(default: the static fast path and its effect library)")
     p.add_argument("--campaign", default=None,
                    help="CAMPAIGN.json of the diagnoses, e.g. more packing seeds or another scale (default: "
                         '{"calibrate": ["E_b", "sigma_b"]}; a file without "calibrate" calibrates E_b only)')
