@@ -73,7 +73,7 @@ def load_level_steps(step, F, snap_steps, fraction=0.5, k_peak=None):
     return sorted({int(part), int(at_peak), int(snaps[-1])})
 
 
-def missing_bond_count(bonds_initial, bond_dump):
+def not_intact_count(bonds_initial, bond_dump):
     """Bonds not intact at a snapshot: the bonds the beam started with minus
     the intact ones in the dump. Broken bonds, lost ones (partner atom gone)
     and bonds that left with their atoms together; a broken bond leaves the
@@ -82,31 +82,31 @@ def missing_bond_count(bonds_initial, bond_dump):
 
 
 def bond_counts(curve, step, bonds_initial, bond_dump):
-    """(broken, lost, missing) at a snapshot step: broken and lost from the
+    """(broken, lost, not_intact) at a snapshot step: broken and lost from the
     curve row of that step (the bond style's counts, compute bond/musen [2]
-    and [4]; None without a row or a lost column), missing = missing_bond_count
-    (None without the initial count)."""
+    and [4]; None without a row or a lost column), not_intact_count (None
+    without the initial count)."""
     broken = lost = None
     if curve is not None:
         k = np.nonzero(curve["step"] == step)[0]
         if len(k):
             broken = int(curve["broken"][k[0]])
             lost = int(curve["lost"][k[0]]) if curve.get("lost") is not None else None
-    missing = missing_bond_count(bonds_initial, bond_dump) if bonds_initial else None
-    return broken, lost, missing
+    not_intact = not_intact_count(bonds_initial, bond_dump) if bonds_initial else None
+    return broken, lost, not_intact
 
 
-def count_title(broken, lost, missing):
+def count_title(broken, lost, not_intact):
     """Panel title's bond counts: broken and lost each from its own count;
     bonds gone without being counted as either (left with their atoms) named
-    apart; without a curve row only the dump's missing bonds."""
+    apart; without a curve row only the dump's bonds not intact."""
     if broken is None:
-        return (f", bonds not intact {missing} (broken or lost: no curve row)" if missing is not None
+        return (f", bonds not intact {not_intact} (broken or lost: no curve row)" if not_intact is not None
                 else ", broken bonds unknown (no curve row, no initial bond count)")
     text = f", broken bonds {broken} (cumulative)"
     if lost is not None:
         text += f", lost {lost}"
-        gone = None if missing is None else missing - broken - lost
+        gone = None if not_intact is None else not_intact - broken - lost
         if gone:
             text += f", {gone} more gone with their atoms"
     return text
