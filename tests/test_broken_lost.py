@@ -127,3 +127,12 @@ def test_lost_bonds_never_count_as_broken(tmp_path):
                        run_info=dict(dir=str(tmp_path), bonds=len(chain)))
     assert (panels[1]["broken"], panels[1]["lost"]) == (5, None)
     assert "broken bonds 5 (cumulative)" in panels[1]["title"] and "lost" not in panels[1]["title"]
+
+
+@pytest.mark.parametrize("fraction", [0.0, 1.0, -0.2, 1.5])
+def test_bad_stop_fraction(tmp_path, fraction):
+    with pytest.raises(ValueError, match=r"stop_fraction .* must lie in \(0, 1\)"):
+        mainjob.run(mainjob.FourPointOptions(out=str(tmp_path), stop_fraction=fraction, quiet=True))
+    with pytest.raises(ValueError, match=r"stop_fraction .* must lie in \(0, 1\)"):
+        bending.run(bending.BendingOptions(data=str(tmp_path / "missing.data"), out=str(tmp_path),
+                                           span=1e-3, stop_fraction=fraction))

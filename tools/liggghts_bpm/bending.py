@@ -196,9 +196,7 @@ def run(o: BendingOptions, log=None):
         log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     if not (o.mass_scale > 0 and math.isfinite(o.mass_scale)):
         raise ValueError(f"mass_scale (density scaling factor) must be positive, got {o.mass_scale}")
-    if o.stop_fraction is not None and not 0 < o.stop_fraction < 1:
-        raise ValueError(f"stop_fraction (of the peak load, to stop after failure) must lie in (0, 1), "
-                         f"got {o.stop_fraction}")
+    check_stop_fraction(o.stop_fraction)
     out = Path(o.out)
     out.mkdir(parents=True, exist_ok=True)
     dat = read_data(o.data)
@@ -346,6 +344,13 @@ def run(o: BendingOptions, log=None):
     (out / "run.json").write_text(json.dumps(run_info, indent=2))
     return analyse(out, plot=True)
 
+
+
+def check_stop_fraction(fraction):
+    """None (the whole travel) or a fraction of the peak load in (0, 1); else ValueError."""
+    if fraction is not None and not 0 < fraction < 1:
+        raise ValueError(f"stop_fraction (of the peak load, to stop after failure) must lie in (0, 1), "
+                         f"got {fraction}")
 
 
 def beam_composition(data, summary=None):

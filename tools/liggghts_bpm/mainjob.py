@@ -142,6 +142,7 @@ def static_strength(dat, span, center, load_offset, roller_radius, bond):
 def run(o: FourPointOptions, log=None) -> FourPointResult:
     if log is None:
         log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    bending.check_stop_fraction(o.stop_fraction)
     t0 = time.perf_counter()
     seconds = {}
     out = Path(o.out)
