@@ -416,18 +416,21 @@ def read_curve_columns(path):
     return {c: data[:, k] for k, c in enumerate(COLS[:data.shape[1]])}
 
 
-STOP_LINE = re.compile(r"^in\.runto_failure: loading stopped at step (\d+)", re.M)
+STOP_LINE = re.compile(r"^in\.runto_failure: loading stopped at step (\d+): the load \S+ N is below (\S+) x", re.M)
 
 
-def stopped_after_failure(run_dir, info, c):
-    """True when in.runto_failure ended the run before its travel: its line in the log, else (no log kept) the
-    curve ending a curve point or more before run.json's nsteps (the loading starts at step 0)."""
-    if not info.get("stop_fraction"):
-        return False
+def stop_record(run_dir, info, c):
+    """(stopped_after_failure, stop_fraction) of a run: in.runto_failure's line in the log (also for the paper
+    decks, whose run.json does not know the stop), else, with no log kept, run.json's stop_fraction and the
+    curve ending a curve point or more before its nsteps (the loading starts at step 0)."""
+    fraction = info.get("stop_fraction")
     log = Path(run_dir) / "log.liggghts"
     if log.exists():
-        return STOP_LINE.search(log.read_text(errors="replace")) is not None
-    return int(c["step"][-1]) <= int(info["nsteps"]) - int(info["vars"]["every"])
+        m = STOP_LINE.search(log.read_text(errors="replace"))
+        return (True, fraction or float(m.group(2))) if m else (False, fraction)
+    if not fraction:
+        return False, fraction
+    return int(c["step"][-1]) <= int(info["nsteps"]) - int(info["vars"]["every"]), fraction
 
 
 def run_section(info):
@@ -474,6 +477,7 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     k_peak = k_qs if k_qs is not None else int(np.argmax(F))
     F_max = float(F[k_peak])
     broke = c["broken"][-1] > 0 and F[-1] < 0.7 * F_max
+    stopped, stop_fraction = stop_record(run_dir, info, c)
     res = dict(
         E_beam=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
         fit_past_first_break=m["fit_past_break"],
@@ -484,7 +488,7 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         broken_bonds=int(c["broken"][-1]), bonds=info["bonds"],
         # partner atom gone (left the box): counted apart from the broken ones; None for a curve without the column
         lost_bonds=int(c["lost"][-1]) if "lost" in c else None,
-        stop_fraction=info.get("stop_fraction"), stopped_after_failure=stopped_after_failure(run_dir, info, c),
+        stopped_after_failure=stopped, stop_fraction=stop_fraction,
         # kinetic energy against the work the upper rollers have done so far
         kinetic_fraction=float(c["kin"][k_kin] / max(np.trapz(F[:k_kin + 1], c["droll"][:k_kin + 1]), 1e-300)),
         # lower vs upper rollers: their load slopes agree when the beam is
