@@ -283,7 +283,7 @@ def cmd_study(a):
                            check_strength=a.check_strength, fail_all=a.fail_all,
                            target_E=a.target_E, target_strength=a.target_strength,
                            predict=a.predict, samples=a.samples, experiment=a.experiment,
-                           anchor=a.anchor, np=a.np, quiet=a.quiet)
+                           anchor=a.anchor, np=a.np, quiet=a.quiet, executable=a.executable)
     s = study.paper_study(o, log=log_for(a))
     return emit(a, s, study.study_table(s) + [f"wrote {', '.join(s['files'])} "
                                               f"({s['seconds']:.0f} s)"])
@@ -344,7 +344,8 @@ def cmd_tension(a):
     out.mkdir(parents=True, exist_ok=True)
     make_bar(lattice_options(a), out / "bar.data", out / "bar.json")
     deck = ROOT / "examples" / "tension_bar" / "in.tension_bar"
-    variables = {"data": "bar.data"}
+    # the bond the closed forms assume (--E-b, --D-b, --sigma-n), not the deck's defaults
+    variables = {"data": "bar.data", "Eb": float(a.E_b), "Db": float(a.D_b), "sigma": float(a.sigma_n)}
     if a.nsteps:
         variables["nsteps"] = a.nsteps
     cmd = launcher.mpirun_command(a.np, launcher.liggghts_command(a.executable, deck, variables))
@@ -616,6 +617,8 @@ def build_parser():
                         "uncalibrated runs")
     p.add_argument("--anchor", action="store_true", help="bend --anchor for every run")
     p.add_argument("--np", type=int, default=2)
+    p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"),
+                   help="the LIGGGHTS driver of every run")
 
     p = command(sub, "predict", cmd_predict,
                     help="static fast-path modulus at the paper's compositions",
@@ -668,7 +671,9 @@ def build_parser():
     p.add_argument("--out", default=str(ROOT / "out" / "tension_bar"))
     p.add_argument("--np", type=int, default=2)
     p.add_argument("--nsteps", type=int, default=None, help="deck steps (default: the deck's)")
-    p.add_argument("--sigma-n", type=float, default=TABLE3.sigma_n)
+    p.add_argument("--sigma-n", type=float, default=TABLE3.sigma_n,
+                   help="bond normal (and shear) strength (Pa) of the run and of the expected peak load, "
+                        "default Table 3; --E-b and --D-b are the run's bond too")
     p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
     p.add_argument("--timeout", type=float, default=None)
 

@@ -55,7 +55,7 @@ import numpy as np
 from . import generator, static
 from .bending import BendingOptions, MissingGeometry
 from .bending import run as run_bending
-from .launcher import format_eta
+from .launcher import DEFAULT_EXECUTABLE, format_eta
 from .params import TABLE1, TABLE3, BeamGeometry, BondParams, load_params, sample_path
 from .pictures import make_pictures, snapshots
 
@@ -128,15 +128,17 @@ class StudyOptions:
     anchor: bool = False
     np: int = 2
     quiet: bool = False
+    executable: str = str(DEFAULT_EXECUTABLE)     # the LIGGGHTS driver of every run
 
 
-def bend(data, out, bond, geometry, deflection, np_, dumps=0, quiet=True, anchor=False):
+def bend(data, out, bond, geometry, deflection, np_, dumps=0, quiet=True, anchor=False,
+         executable=str(DEFAULT_EXECUTABLE)):
     """One DEM bending run of `data` (reused when done before with the same
-    options); returns its analysis."""
+    options, whichever driver ran it); returns its analysis."""
     opts = BendingOptions(data=str(data), out=str(out), geometry=geometry, bond=bond,
                           deflection=deflection, np=np_, dumps=dumps, anchor=anchor,
-                          quiet=quiet)
-    key = {k: v for k, v in asdict(opts).items() if k != "quiet"}
+                          quiet=quiet, executable=str(executable))
+    key = {k: v for k, v in asdict(opts).items() if k not in ("quiet", "executable")}
     key = json.loads(json.dumps(key, default=str))
     sig = Path(out) / "study_args.json"
     if (Path(out) / "result.json").exists() and sig.exists() and \
@@ -240,7 +242,7 @@ def paper_study(o: StudyOptions, log=None):
             f"{summ['bonds']} bonds, phi {summ['copper_vol_fraction']:.4f}: bending "
             f"(uncalibrated) to {o.deflection * span * 1e6:.1f} um ...")
         res = bend(data, out / f"{name}_uncal", bond, geo, o.deflection * span, o.np,
-                   anchor=o.anchor)
+                   anchor=o.anchor, executable=o.executable)
         eta.step()
         row = dict(sample=s, copper_vol_percent=100 * summ["copper_vol_fraction"],
                    particles=summ["particles"], bonds=summ["bonds"], data=str(data),
@@ -250,7 +252,7 @@ def paper_study(o: StudyOptions, log=None):
         if o.failure_deflection > 0 and (s == CALIBRATION or o.fail_all):
             log(f"{eta}     ... and to failure ({o.failure_deflection * span * 1e6:.1f} um)")
             f = bend(data, out / f"{name}_fail", bond, geo, o.failure_deflection * span, o.np,
-                     dumps=3, anchor=o.anchor)
+                     dumps=3, anchor=o.anchor, executable=o.executable)
             eta.step()
             row["failure"] = f
             res["strength"] = f.get("strength")
@@ -270,11 +272,12 @@ def paper_study(o: StudyOptions, log=None):
         log(f"{eta} calibrated: E_b {bond_cal.E_b / 1e9:.3f} GPa, sigma_n {bond_cal.sigma_n / 1e6:.1f} "
             f"MPa, sigma_t {bond_cal.sigma_t / 1e6:.1f} MPa; checking at 65.5 % ...")
         chk = bend(cal["data"], out / "sample_65.5_cal", bond_cal, cal_geo,
-                   o.deflection * cal["span"], o.np, anchor=o.anchor)
+                   o.deflection * cal["span"], o.np, anchor=o.anchor, executable=o.executable)
         eta.step()
         if o.check_strength:
             f = bend(cal["data"], out / "sample_65.5_cal_fail", bond_cal, cal_geo,
-                     o.failure_deflection * cal["span"], o.np, dumps=3, anchor=o.anchor)
+                     o.failure_deflection * cal["span"], o.np, dumps=3, anchor=o.anchor,
+                     executable=o.executable)
             eta.step()
             chk["strength"] = f.get("strength")
         cal["calibrated"] = chk
@@ -296,7 +299,8 @@ def paper_study(o: StudyOptions, log=None):
                 log(f"{eta} {Path(r['sample']).stem}: calibrated run ...")
                 r["calibrated"] = bend(r["data"], out / f"{Path(r['sample']).stem}_cal", bond_cal,
                                        geo, (o.failure_deflection if o.fail_all else
-                                             o.deflection) * r["span"], o.np, anchor=o.anchor)
+                                             o.deflection) * r["span"], o.np, anchor=o.anchor,
+                                       executable=o.executable)
                 eta.step()
             else:
                 u = r["uncalibrated"]
