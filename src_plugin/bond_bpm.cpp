@@ -700,26 +700,16 @@ void BondBPM::set_image_reach()
     }
 }
 
-void BondBPM::check_image_reach(const BPM::Lanes3 &d, int nb, const int *which)
+void BondBPM::image_reach_error(const LocalBond &b, int dim, double value)
 {
-  for (int p = 0; p < nreach; p++) {
-    const double *dp = d[reach_dim[p]], limit = reach_limit[p];
-    int out = 0;
-    for (int k = 0; k < nb; k++) out |= std::fabs(dp[k]) > limit;
-    if (!out) continue;
-    int k = 0;
-    while (!(std::fabs(dp[k]) > limit)) k++;
-    const LocalBond &b = list[which[k]];
-    const int dim = reach_dim[p];
-    const double value = dp[k];
-    bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d (type %d) has stretched to a "
-                  "centre distance of %.9g along %c at step " BIGINT_FORMAT ", within %g %% "
-                  "of half the periodic box length %g (limit %.9g): nearer to L/2 the "
-                  "nearest image of its partner flips and its force with it; enlarge the "
-                  "box along %c",law().name,atom->tag[b.i],atom->tag[b.j],b.type,
-                  std::fabs(value),"xyz"[dim],update->ntimestep,100.0*IMAGE_MARGIN,
-                  domain->prd[dim],image_reach(dim),"xyz"[dim]);
-  }
+  bpm_error_one(lmp,FLERR,"Bond style %s: bond %d-%d (type %d) has stretched to a "
+                "centre distance of %.9g along %c at step " BIGINT_FORMAT ", within %g %% "
+                "of half the periodic box length %g (limit %.9g): nearer to L/2 the "
+                "nearest image of its partner flips and its force with it; enlarge the "
+                "box along %c",law().name,atom->tag[b.i],atom->tag[b.j],b.type,
+                std::fabs(value),"xyz"[dim],update->ntimestep,100.0*IMAGE_MARGIN,
+                domain->prd[dim],image_reach(dim),"xyz"[dim]);
+  std::abort();   // bpm_error_one does not return
 }
 
 /* ----------------------------------------------------------------------

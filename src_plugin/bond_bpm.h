@@ -133,9 +133,9 @@ class BondBPM : public Bond {
   int nreach, reach_dim[3];
   double reach_limit[3];
   void set_image_reach();
-  // error if a bond of a batch is past its reach (out of line: the bond loop
-  // of a box without periodic dimensions stays as it is)
-  void check_image_reach(const BPM::Lanes3 &d, int nb, const int *which);
+  // the error of a bond past its reach (never returns)
+  __attribute__((noreturn, cold))
+  void image_reach_error(const LocalBond &b, int dim, double value);
 
   // checks at the setup of every run (all ranks): radii, periodic images,
   // the time step, a timestep reset
@@ -162,7 +162,12 @@ class BondBPM : public Bond {
             void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
   void run_batches(const Type *types, bool increment, unsigned want);
   template <class Batch, class Type,
-            void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
+            void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool),
+            bool REACH>
+  void run_batches_loop(const Type *types, bool increment, unsigned want);
+  template <class Batch, class Type,
+            void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool),
+            bool REACH>
   void flush(Batch &batch, const Type *types, int &nb, const int *which, bool increment,
              unsigned want);
   template <class Batch, class Type,
@@ -218,14 +223,26 @@ inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b)
 }
 
 template <class Batch, class Type,
-          void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
+          void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool),
+          bool REACH>
 inline __attribute__((always_inline)) void BondBPM::flush(Batch &batch, const Type * /*types*/, int &nb, const int *which,
                            bool increment, unsigned want)
 {
   if (nb == 0) return;
   batch.n = nb;
-  if (nreach) check_image_reach(batch.d,nb,which);   // periodic box
   KERNEL(batch,options,update->dt,want,increment);
+  if (REACH) {          // periodic box: no bond past its reach (lanes padded by the kernel)
+    int out = 0;
+    for (int p = 0; p < nreach; p++) {
+      const double *d = batch.d[reach_dim[p]], limit = reach_limit[p];
+      for (int k = 0; k < BPM::BATCH_SIZE; k++) out |= std::fabs(d[k]) > limit;
+    }
+    if (out)
+      for (int p = 0; p < nreach; p++)
+        for (int k = 0; k < nb; k++)
+          if (std::fabs(batch.d[reach_dim[p]][k]) > reach_limit[p])
+            image_reach_error(list[which[k]],reach_dim[p],batch.d[reach_dim[p]][k]);
+  }
   if (options.damping > 0.0 && !batch.damp_known)    // keep what the kernel computed
     for (int k = 0; k < nb; k++) {
       LocalBond &b = list[which[k]];
@@ -253,6 +270,16 @@ template <class Batch, class Type,
           void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
 void BondBPM::run_batches(const Type *types, bool increment, unsigned want)
 {
+  // a box without periodic dimensions runs the loop without the reach check
+  if (nreach) run_batches_loop<Batch,Type,KERNEL,true>(types,increment,want);
+  else run_batches_loop<Batch,Type,KERNEL,false>(types,increment,want);
+}
+
+template <class Batch, class Type,
+          void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool),
+          bool REACH>
+void BondBPM::run_batches_loop(const Type *types, bool increment, unsigned want)
+{
   static const int PREFETCH_AHEAD = 8;   // bonds ahead whose history rows are prefetched
   const int width = fix_history->width, broken_column = fix_history->broken_column;
   double *radius = atom->radius;
@@ -275,17 +302,17 @@ void BondBPM::run_batches(const Type *types, bool increment, unsigned want)
         fresh.load(nf,types[b.type],radius[b.i],radius[b.j],hist);
         which_fresh[nf++] = n;
         if (nf == BPM::BATCH_SIZE)
-          flush<Batch,Type,KERNEL>(fresh,types,nf,which_fresh,false,want);
+          flush<Batch,Type,KERNEL,REACH>(fresh,types,nf,which_fresh,false,want);
         continue;
       }
     }
     load_lane(batch,nb,b);
     batch.load(nb,types[b.type],radius[b.i],radius[b.j],hist);
     which[nb++] = n;
-    if (nb == BPM::BATCH_SIZE) flush<Batch,Type,KERNEL>(batch,types,nb,which,increment,want);
+    if (nb == BPM::BATCH_SIZE) flush<Batch,Type,KERNEL,REACH>(batch,types,nb,which,increment,want);
   }
-  flush<Batch,Type,KERNEL>(batch,types,nb,which,increment,want);
-  flush<Batch,Type,KERNEL>(fresh,types,nf,which_fresh,false,want);
+  flush<Batch,Type,KERNEL,REACH>(batch,types,nb,which,increment,want);
+  flush<Batch,Type,KERNEL,REACH>(fresh,types,nf,which_fresh,false,want);
 }
 
 // reported quantities of n bonds (computes, single()): the kernel without
