@@ -1,5 +1,5 @@
-"""Domain decomposition of a bonded beam as LIGGGHTS 3.8 does it (issue 11 §6,
-bench/scaling_projection.py): the default `processors * * *` grid, the atoms,
+"""Domain decomposition of a bonded beam as LIGGGHTS 3.8 does it
+(bench/scaling_projection.py): the default `processors * * *` grid, the atoms,
 bonds and ghost atoms of each rank, the bonds crossing rank boundaries, and a
 per-rank cost model of the step time.
 

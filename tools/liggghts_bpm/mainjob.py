@@ -9,7 +9,7 @@ run(FourPointOptions) -> FourPointResult:
      strength by the sequentially linear analysis (liggghts_bpm.strength);
   3. the DEM four-point bending (liggghts_bpm.bending.run, deck
      examples/four_point_bending/in.4pb) with the quasi-static acceleration
-     of issue 11 section 2 (density scaling, loading speed) to a roller
+     (density scaling, loading speed; bench/results_bending.md) to a roller
      travel of TRAVEL_FACTOR x the static path's travel at its peak load,
      stopped once the beam has failed (STOP_FRACTION: the load below that
      fraction of its peak after a bond broke), so the pieces stay in the box;

@@ -1,4 +1,4 @@
-"""A fair comparison with the stock LIGGGHTS models (issue 11 section 5).
+"""A fair comparison with the stock LIGGGHTS models (bench/results_stock.md).
 
 - harmonic_bond_types: stock `bond_style harmonic` (E = K (r - r0)^2, one K and
   r0 per bond type) with every bond at its own rest length: the bonds are

@@ -1,4 +1,5 @@
-"""Gap diagnosis (issue 10): which missing physics explains the model-vs-experiment gap of E(Cu content).
+"""Gap diagnosis: which missing physics explains the model-vs-experiment gap of E(Cu content).
 
-Simulator side (G2): backend, simulate, effects, twin. Inference side (G1): data, inference, report, cli, benchmark.
+Simulator: backend, common, simulate, effects, outside (twin-only effects), twin. Inference: data, evidence,
+inference, report, pipeline, benchmark; the command line: cli.
 """

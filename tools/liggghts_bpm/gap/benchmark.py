@@ -1,4 +1,4 @@
-"""Blind benchmark of the gap diagnosis (issue 10): twins of every effect at its two magnitudes plus no-effect
+"""Blind benchmark of the gap diagnosis: twins of every effect at its two magnitudes plus no-effect
 twins, each diagnosed from its CSV files only; confusion table, right-first share, shrink error.
 
 The benchmark knows the answers because it made the twins; `diagnose` does not see them (it reads EXP.csv and

@@ -1,4 +1,4 @@
-"""`gap` command group (issue 10): diagnose, twin, benchmark.
+"""`gap` command group: diagnose, twin, benchmark.
 
     tools/bpm gap diagnose  --experiment EXP.csv --campaign CAMPAIGN.json --out DIR
     tools/bpm gap twin      --campaign CAMPAIGN.json --effect NAME --magnitude X --seed K --out EXP.csv
@@ -135,7 +135,7 @@ def _guarded(fn):
 
 def register(subparsers):
     """Add the `gap` group to a parent argparse subparsers object (tools/bpm and main() below)."""
-    gap = subparsers.add_parser("gap", help="sim-to-real gap diagnosis (issue 10)",
+    gap = subparsers.add_parser("gap", help="sim-to-real gap diagnosis",
                                 description="Where the model departs from the experiment, which unmodelled effect "
                                             "causes it and how far it shrinks.")
     sub = gap.add_subparsers(dest="gap_command", required=True)

@@ -1,4 +1,4 @@
-"""Reading and validating the gap-diagnosis inputs: EXP.csv (+ curve files) and CAMPAIGN.json (issue 10).
+"""Reading and validating the gap-diagnosis inputs: EXP.csv (+ curve files) and CAMPAIGN.json.
 
 Every problem raises `InputError`, whose message names the file, the row (line number in the file, the header
 being line 1) and the column or key. The command line turns it into exit code 2.

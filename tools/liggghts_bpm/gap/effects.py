@@ -1,4 +1,4 @@
-"""The effect library of the gap diagnosis (issue 10): seven switchable extensions of the static simulator,
+"""The effect library of the gap diagnosis: seven switchable extensions of the static simulator,
 each with ONE physical parameter. At the parameter's baseline value every effect is off and simulate()
 returns the baseline solve itself (bit-for-bit).
 

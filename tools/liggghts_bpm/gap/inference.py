@@ -1,4 +1,4 @@
-"""Inference of the gap diagnosis (issue 10): calibration, held-out prediction, ranking, significance, verdict.
+"""Inference of the gap diagnosis: calibration, held-out prediction, ranking, significance, verdict.
 
 Pure functions on arrays and dataclasses; the simulator enters only through `collect_tables`, which calls a
 `simulate(cu, porosity, effect, value, seed, campaign, ...)` function and returns `SimTables`.
@@ -814,9 +814,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
             base, fb, base_lpd)
         pair = _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng)
     verdict, named = ev.decide(gap_significant, better, candidates, adequacy_best, pair)
-    chosen = named[0] if verdict in ("partial", "ambiguous") or verdict in families else None
-    if verdict == "two_effects":
-        chosen = None
+    chosen = named[0] if named and verdict != "two_effects" else None     # the one effect a verdict names
 
     # --- gap before / after with a parametric bootstrap over specimens and seeds: replicated experiments drawn
     # from the best description of the data (the chosen model at its fitted value, else the baseline), each
@@ -839,12 +837,11 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         n_ho, _ = named_fam.held_out()
         n_ho_b, _ = named_fam.held_out(ys)
         gap_after = _gap_summary(n_ho, n_ho_b)
-        fc = fgen
-        per[key] = _percomp(cu, named_fam.predict(fc, Eq), Eq)
+        per[key] = _percomp(cu, named_fam.predict(fgen, Eq), Eq)
         if "strength" in base_pred and "strength" in named_fam.MV:
             per["baseline_strength"] = _percomp(cu, base_pred["strength"], quantities[1])
-            per[key + "_strength"] = _percomp(cu, named_fam.predict(fc, quantities[1]), quantities[1])
-        m_n, v_n = named_fam.model_at(fc, "E")
+            per[key + "_strength"] = _percomp(cu, named_fam.predict(fgen, quantities[1]), quantities[1])
+        m_n, v_n = named_fam.model_at(fgen, "E")
         residual_after = residual_shape(cu, Eq.y, Eq.s2, m_n[0], v_n[0], alpha)
     else:
         gap_after = dict(gap_before)

@@ -42,7 +42,7 @@ def _simulator():
 
 
 def _batch_for(simulate):
-    """G2's simulate_batch when `simulate` is the real simulator (worker processes), else None."""
+    """The simulator's simulate_batch when `simulate` is the real simulator (worker processes), else None."""
     try:
         from . import simulate as sim_mod
     except ImportError:

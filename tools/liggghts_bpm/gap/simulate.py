@@ -1,6 +1,6 @@
 """The simulator of the gap diagnosis: one composition, one packing seed, one effect -> apparent E.
 
-Static fast path (issue 10, "use the static fast path where it is valid"): the flat-faced reduced beam of
+Static fast path (valid for the linear modulus and the sequentially linear strength): the flat-faced reduced beam of
 the generator (generate_beam.generate with generator.flat_faces) at the campaign's scale, its bonded network
 linearised (musen/elastic bond blocks, per-bond E and D), four-point bending on the DEM's supports
 (four frictionless Hertz steel rollers, HertzSupports), the upper rollers driven down in equal steps.

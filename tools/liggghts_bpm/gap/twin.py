@@ -1,4 +1,4 @@
-"""Pseudo-experiments ("twins") for the blind proof of the gap diagnosis (issue 10).
+"""Pseudo-experiments ("twins") for the blind proof of the gap diagnosis.
 
 make_twin runs the full simulator with one effect switched on at a magnitude at the five Table 4 compositions,
 on packings the diagnosis never sees (seeds 1000 + 10 seed + j), adds realistic specimen scatter and an arbitrary
@@ -7,7 +7,7 @@ representative force-deflection curve per composition beside it (deflection_m,fo
 relative to the supports from a 1 % preload, simulate.bend; compliance included). The files name neither the effect nor the
 magnitude; the answers are returned (and written to answers_json when given), never put beside the CSV.
 
-Scatter model (issue 10: n = 3-5 specimens, CV 3-8 %): each composition has n = 3..5 specimens; specimen j is its
+Scatter model (n = 3-5 specimens, CV 3-8 %): each composition has n = 3..5 specimens; specimen j is its
 own packing (seed 1000 + 10 seed + j, the same j-th seed at every composition, as the diagnosis's seeds) times a
 lognormal specimen factor exp(s z) (machining, density). The twin draws its total CV target c in [0.03, 0.08] and
 per composition s = sqrt(max(c^2 - cv_pack^2, 0.01^2)), cv_pack the CV of that composition's packings, so
@@ -39,7 +39,7 @@ from .simulate import simulate_batch
 TWIN_COMPOSITIONS = (0.62, 0.64, 0.655, 0.67, 0.69)
 PACKINGS = 3
 LEVEL_RANGE = (0.3, 3.0)
-TOTAL_CV_RANGE = (0.03, 0.08)          # issue 10: realistic specimen scatter
+TOTAL_CV_RANGE = (0.03, 0.08)          # realistic specimen scatter
 STRENGTH_SIGMA_RANGE = (0.04, 0.10)
 MAX_SPECIMENS = 5
 SPARE_PACKINGS = 2
