@@ -12,3 +12,4 @@
 #include "compute_bond_musen_local.h"
 #include "fix_bend_roller.h"
 #include "fix_bond_create_musen.h"
+#include "fix_restart_forces.h"

@@ -22,6 +22,11 @@
 #                which comes near 2 % of the span)
 #   BPM_VARS     further deck variables, e.g. "-var cutbend 8e-5 -var pairstyle gran"
 #   BPM_PYTHON   Python with numpy, scipy, matplotlib (default: python3)
+#   BPM_CHECKPOINT  loading steps between restart files (default 100000: ~2 min of a
+#                full-scale beam on 16 ranks, ~4 min on 8; 0: none). A task that finds
+#                a complete checkpoint in its folder (requeued after preemption or a
+#                wall-time limit: sbatch --requeue, or submitted again) continues
+#                from it (tools/bpm bend --resume) instead of starting over.
 set -euo pipefail
 
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
@@ -36,6 +41,7 @@ scale=${BPM_SCALE:-1}
 travel=${BPM_TRAVEL:-0.025}
 out=${BPM_OUT:-$root/out/cluster}
 python=${BPM_PYTHON:-python3}
+every=${BPM_CHECKPOINT:-100000}
 read -r -a mpirun <<< "${BPM_MPIRUN:-srun}"
 read -r -a extra <<< "${BPM_VARS:-}"
 
@@ -73,8 +79,16 @@ deflection=$(awk -v t="$travel" -v s="$scale" 'BEGIN { printf "%.6e", t * 3.6e-3
 echo "run_task.sh: task $task -> sample $sample, seed $seed, scale $scale, travel $deflection m, in $dir"
 echo "run_task.sh: ${mpirun[*]} $exe -in $deck ${seedvars[*]+${seedvars[*]}} ${extra[*]+${extra[*]}}"
 cd "$dir"
-"${mpirun[@]}" "$exe" -in "$deck" -log none -echo none \
-    -var root "$root" -var dir "$dir" -var scale "$scale" -var deflection "$deflection" \
-    ${seedvars[@]+"${seedvars[@]}"} ${extra[@]+"${extra[@]}"}
+if [[ -f run.json ]] && compgen -G "checkpoint.*" > /dev/null \
+   && "$python" "$root/tools/bpm" bend --resume "$dir" --mpirun "${mpirun[*]}" --executable "$exe" --quiet; then
+    echo "run_task.sh: task $task continued from its checkpoint (${SLURM_RESTART_COUNT:-0} requeues)"
+else
+    # a fresh start: no checkpoint yet, or none complete (then the continuation above said why)
+    rm -f checkpoint.* curve.resume.* log.resume.*
+    "${mpirun[@]}" "$exe" -in "$deck" -log none -echo none \
+        -var root "$root" -var dir "$dir" -var scale "$scale" -var deflection "$deflection" \
+        -var checkpoint "$every" ${seedvars[@]+"${seedvars[@]}"} ${extra[@]+"${extra[@]}"}
+    rm -f checkpoint.*
+fi
 "$python" "$root/tools/bpm" analyse "$dir" --json "$dir/analyse.json" \
     || echo "run_task.sh: WARNING: the analysis of $dir failed (the run itself finished; tools/bpm collect lists it)" >&2

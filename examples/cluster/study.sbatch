@@ -13,6 +13,8 @@
 #SBATCH --mem-per-cpu=1G         # a full-scale run needs ~30 MB per rank
 #SBATCH --time=48:00:00          # to failure at full scale: see README.md "Cost"
 #SBATCH --output=out/cluster/logs/%x_%A_%a.out
+#SBATCH --open-mode=append       # a requeued task's output goes on in the same file
+#SBATCH --requeue                # preempted or failed node: run again, from the task's last checkpoint
 # Site-specific lines (uncomment and adapt):
 ##SBATCH --partition=compute
 ##SBATCH --account=PROJECT

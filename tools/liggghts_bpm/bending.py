@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import checkpoint
 from . import static as static_solver
 from .beam_theory import (beam_section, curve_moduli, flexural_strength, section_record,
                           section_statement)
@@ -40,6 +41,7 @@ from . import stock
 
 ROOT = Path(__file__).resolve().parents[2]
 DECK_DIR = ROOT / "examples" / "four_point_bending"
+PAPER_DIR = ROOT / "examples" / "paper"
 DECK_SKIN = 5e-6   # in.4pb: neighbor 5e-6 bin
 
 
@@ -103,6 +105,9 @@ class BendingOptions:
     timeout: float | None = None
     section: str | None = None          # b, h of eq. (6): None = nominal when the beam carries it
     nominal: tuple | None = None        # the beam's nominal (b, h); None: from its geometry
+    # restart files during the loading (liggghts_bpm.checkpoint): wall time ('5min'), steps ('20000steps')
+    # or 'off'; None: params.CHECKPOINT_EVERY (musen bonds without contacts; other models: off)
+    checkpoint_every: str | None = None
 
 
 class MissingGeometry(ValueError):
@@ -199,6 +204,8 @@ def run(o: BendingOptions, log=None):
     check_stop_fraction(o.stop_fraction)
     out = Path(o.out)
     out.mkdir(parents=True, exist_ok=True)
+    for stale in checkpoint.leftovers(out) + [out / "result.json"]:   # a former run's, not this one's
+        stale.unlink(missing_ok=True)
     dat = read_data(o.data)
     bond = o.bond
     E_b, nu_b, D_b = bond.E_b, bond.nu_b, bond.D_b
@@ -293,8 +300,8 @@ def run(o: BendingOptions, log=None):
                runto="failure" if o.stop_fraction else "travel")
     if o.stop_fraction:
         var["stopfraction"] = o.stop_fraction
-    run_info = dict(vars={k: (float(v) if isinstance(v, (int, float, np.floating)) else v)
-                          for k, v in var.items()},
+    var["checkpoint"] = checkpoint_steps(o, pair, len(types), every)
+    run_info = dict(vars={k: plain_number(v) for k, v in var.items()},
                     **beam_composition(o.data, o.summary),
                     span=span, geometry_source=geometry_source(dat, o), b=sec["b"], h=sec["h"], section=sec,
                     particles=len(types),
@@ -314,13 +321,13 @@ def run(o: BendingOptions, log=None):
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
                             for k in ("sup1", "sup2", "load1", "load2")})
-    (out / "run.json").write_text(json.dumps(run_info, indent=2))
     command = liggghts_command(o.executable, "in.4pb", var)
-    cmd = mpirun_command(o.np, command)
+    run_info.update(executable=str(o.executable), checkpoint_steps=var["checkpoint"])
     if o.prepare_only:
         run_info["command"] = command
         run_info["nsteps"], run_info["dt"] = nsteps, dt_run
-        (out / "run.json").write_text(json.dumps(run_info, indent=2))
+    (out / "run.json").write_text(json.dumps(run_info, indent=2))
+    if o.prepare_only:
         return run_info
     log(f"four-point bending: {len(types)} particles, {len(dat['bonds'])} bonds, "
         f"dt = {dt_run:.3e} s, {nsteps} steps to {deflection * 1e6:.2f} um at "
@@ -328,20 +335,94 @@ def run(o: BendingOptions, log=None):
         + (f", density (mass) scaling x{o.mass_scale:g} (dt {dt:.3e} s at the real density)"
            if o.mass_scale != 1 else "")
         + (f"; stops once the load has fallen below {o.stop_fraction:g} of its peak after a bond broke"
-           if o.stop_fraction else ""))
-    show = None if o.quiet else progress_printer(
+           if o.stop_fraction else "")
+        + (f"; a checkpoint every {var['checkpoint']} steps" if var["checkpoint"] else ""))
+    done = launch_dem(mpirun_command(o.np, command), out, nsteps, o.stop_fraction, o.quiet, o.timeout)
+    checkpoint.remove_files(out)                  # the run is complete: its checkpoints are not needed
+    run_info["wall_seconds"] = done.wall_seconds
+    (out / "run.json").write_text(json.dumps(run_info, indent=2))
+    return analyse(out, plot=True)
+
+
+def plain_number(v):
+    """A deck variable as run.json keeps it: ints stay ints (LIGGGHTS reads `thermo 500.0` as an error)."""
+    if isinstance(v, (bool, str)) or v is None:
+        return v
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v)
+    return v
+
+
+def checkpoint_steps(o, pair, particles, every):
+    """Loading steps between the run's restart files (0: none). Continuing a run needs every style's state
+    in the restart file: musen bonds without contacts; asked for elsewhere, ValueError."""
+    interval = checkpoint.parse_interval(o.checkpoint_every)
+    if interval.off:
+        return 0
+    if o.model != "musen" or pair != "none":
+        if o.checkpoint_every is None:
+            return 0
+        raise ValueError(f"checkpoints (--checkpoint-every {o.checkpoint_every}) are supported for the musen "
+                         f"bond model without contacts (--pair none), not for model {o.model} with pair "
+                         f"{pair}: give --checkpoint-every off")
+    return checkpoint.interval_steps(interval, particles, o.np, every)
+
+
+def launch_dem(cmd, out, nsteps, stop_fraction, quiet, timeout, first_step=0):
+    """Run the bending deck (mpirun command `cmd`) in `out` with progress lines; the RunResult."""
+    show = None if quiet else progress_printer(
         lambda ev: f"roller {ev.row[2] * 1e6:7.3f} um, F {ev.row[3] * 1e3:8.4f} mN, "
                    f"broken {int(ev.row[6])}")
     try:
         # in chunks (stop_fraction) LIGGGHTS's CPULeft is the chunk's: the ETA from the rate instead
-        done = launch(cmd, out, timeout=o.timeout, thermo_columns=8, nsteps=nsteps,
-                      eta_column=None if o.stop_fraction else 1,
-                      on_progress=show)
+        return launch(cmd, out, timeout=timeout, thermo_columns=checkpoint.THERMO_COLUMNS, nsteps=nsteps,
+                      eta_column=None if stop_fraction else 1, on_progress=show, first_step=first_step)
     finally:
         if show:
             show.finish()
-    run_info["wall_seconds"] = done.wall_seconds
-    (out / "run.json").write_text(json.dumps(run_info, indent=2))
+
+
+def resume(run_dir, quiet=False, timeout=None, log=None, np_=None, launcher=None, executable=None):
+    """Continue the killed run in run_dir (`bpm bend --resume`: a `bpm bend` run, or a paper deck's,
+    examples/paper/in.paper) from its newest complete checkpoint to the end of its loading; returns
+    analyse()'s result, as run() does. np_, launcher (an MPI launcher command, e.g. "srun"), executable:
+    instead of the run's own (a paper deck's run.json has none of them: default 1 rank, build/liggghts-bpm)."""
+    if log is None:
+        log = (lambda msg: None) if quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    out = Path(run_dir)
+    if not (out / "run.json").exists():
+        raise ValueError(f"{out}: no run.json: not the directory of a `bpm bend` run or a paper deck's")
+    info = json.loads((out / "run.json").read_text())
+    steps = info.get("checkpoint_steps", info["vars"].get("checkpoint", 0))
+    if not steps:
+        raise ValueError(f"{out}: the run wrote no checkpoints (checkpoint 0): run it again")
+    variables = dict(info["vars"])
+    stop = info.get("stop_fraction")
+    if str(info.get("deck", "")).endswith("in.paper"):
+        # the paper deck's loading stage (in.loading) under in.4pb: the run's dt and gamma are scaled already
+        variables.update(decks=str(DECK_DIR), pairdecks=str(PAPER_DIR), massscale=1, dumpdir=str(out))
+        stop = variables["stopfraction"] if variables.get("runto") == "failure" else None
+    cont = checkpoint.continuation(out, info, stop)
+    if cont is None:
+        raise ValueError(f"{out}: no complete checkpoint yet (checkpoint.<step> with its thermo line in the "
+                         f"log; one every {steps} steps): run it again")
+    log(f"four-point bending: continuing {out} from checkpoint step {cont.step} of {cont.end_step}")
+    kept = checkpoint.dump_files_at(out, cont.step)
+    deck = "in.4pb" if (out / "in.4pb").exists() else str(DECK_DIR / "in.4pb")
+    command = liggghts_command(executable or info.get("executable", DEFAULT_EXECUTABLE), deck,
+                               dict(variables, **cont.variables), log=f"log.resume.{cont.step}.liggghts")
+    cmd = (launcher.split() + command if launcher
+           else mpirun_command(np_ or info.get("np", 1), command))
+    done = launch_dem(cmd, out, cont.end_step, stop, quiet, timeout, first_step=cont.step)
+    for path, content in kept.items():
+        path.write_bytes(content)
+    checkpoint.merge_curves(out)
+    checkpoint.remove_files(out)
+    info.setdefault("continued", []).append(dict(step=cont.step, wall_seconds=done.wall_seconds))
+    info["wall_seconds"] = info.get("wall_seconds", 0.0) + done.wall_seconds
+    (out / "run.json").write_text(json.dumps(info, indent=2))
     return analyse(out, plot=True)
 
 
@@ -424,9 +505,9 @@ def stop_record(run_dir, info, c):
     decks, whose run.json does not know the stop), else, with no log kept, run.json's stop_fraction and the
     curve ending a curve point or more before its nsteps (the loading starts at step 0)."""
     fraction = info.get("stop_fraction")
-    log = Path(run_dir) / "log.liggghts"
-    if log.exists():
-        m = STOP_LINE.search(log.read_text(errors="replace"))
+    logs = checkpoint.logs(run_dir)            # the first run's log and its continuations'
+    if logs:
+        m = STOP_LINE.search("".join(p.read_text(errors="replace") for p in logs))
         return (True, fraction or float(m.group(2))) if m else (False, fraction)
     if not fraction:
         return False, fraction

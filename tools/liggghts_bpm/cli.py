@@ -221,17 +221,37 @@ def static_strength(a, dat, span, center, load_offset, geo, rr):
         f"  {res['particles']} particles, {res['solves']} solves, {res['seconds']:.2f} s"])
 
 
+def add_checkpoint_arguments(p, name):
+    from .params import CHECKPOINT_EVERY
+    p.add_argument("--checkpoint-every", default=None, metavar="INTERVAL",
+                   help="restart files during the loading: wall time ('5min', '300s', '2h'; steps from the "
+                        "cost per particle-step of the project's 2-core VM), steps ('20000steps') or 'off' "
+                        f"(default {CHECKPOINT_EVERY}; the musen bonds without contacts)")
+    p.add_argument("--resume", metavar="DIR", default=None,
+                   help=f"continue the killed `bpm {name}` run in DIR from its newest complete checkpoint "
+                        "(the other options are the run's own)" + (
+                            "; DIR is its --out" if name == "fourpoint" else ""))
+
+
 def bending_options(a):
     from .bending import BendingOptions
     keys = BendingOptions.__dataclass_fields__
     o = BendingOptions(**{k: getattr(a, k) for k in keys if hasattr(a, k) and k != "relax"})
     o.relax = {"auto": None, "yes": True, "no": False}[getattr(a, "relax", "auto")]
     o.stop_fraction = o.stop_fraction or None        # 0: the whole travel
+    o.np = o.np or 2
+    o.executable = o.executable or str(ROOT / "build" / "liggghts-bpm")
     return o
 
 
 def cmd_bend(a):
     from . import bending
+    if a.resume:
+        res = bending.resume(a.resume, quiet=a.quiet, timeout=a.timeout, log=log_for(a),
+                             np_=a.np, launcher=a.mpirun, executable=a.executable)
+        return emit(a, res, report_lines(res))
+    if not a.data:
+        raise SystemExit("bpm bend: give --data (a bonded beam), or --resume DIR to continue a killed run")
     res = bending.run(bending_options(a), log=log_for(a))
     if a.prepare_only:
         return emit(a, res, [f"prepared {a.out}: {res['nsteps']} steps, dt {res['dt']:.3e} s; "
@@ -267,9 +287,10 @@ def cmd_fourpoint(a):
     from dataclasses import asdict
     from . import mainjob
     o = mainjob.FourPointOptions(
-        params=a.params, out=a.out, scale=scale_arg(a.scale), seed=a.seed, bond=a.bond,
+        params=a.params, out=a.resume or a.out, scale=scale_arg(a.scale), seed=a.seed, bond=a.bond,
         mass_scale=a.mass_scale, vload=a.vload, travel_factor=a.travel_factor,
         travel=a.travel, stop_fraction=a.stop_fraction or None, dumps=a.dumps, np=a.np,
+        checkpoint_every=a.checkpoint_every, resume=bool(a.resume),
         static_strength=not a.no_static_strength,
         executable=a.executable, quiet=a.quiet, timeout=a.timeout)
     r = mainjob.run(o, log=log_for(a))
@@ -472,8 +493,9 @@ def build_parser():
                     description="Run examples/four_point_bending/in.4pb on a bonded beam "
                                 "(liggghts_bpm.bending.run): rollers placed on the beam, static "
                                 "references, mpirun with progress/ETA, analysis.")
-    p.add_argument("--data", required=True)
+    p.add_argument("--data", help="the bonded beam (LIGGGHTS data file); required unless --resume")
     p.add_argument("--out", default="out/bending")
+    add_checkpoint_arguments(p, "bend")
     p.add_argument("--summary", help="generator summary JSON (bending_geometry) of the beam")
     p.add_argument("--span", type=float, default=None,
                    help="support span (m); default the beam's own geometry")
@@ -519,7 +541,7 @@ def build_parser():
                    help="write the run directory (data, decks, run.json with the "
                         "LIGGGHTS command) and stop")
     add_section_arguments(p)
-    p.add_argument("--np", type=int, default=2, help="MPI ranks")
+    p.add_argument("--np", type=int, default=None, help="MPI ranks (default 2; with --resume: the run's own)")
     p.add_argument("--dt", type=float, default=None,
                    help="time step for the real masses (default: stable estimate); the run "
                         "uses dt x sqrt(--mass-scale)")
@@ -534,7 +556,10 @@ def build_parser():
                         "below F x its peak (in.runto_failure); default: the whole --deflection")
     p.add_argument("--dumps", type=int, default=0,
                    help="particle/bond dumps at this many load levels (pictures, VTK)")
-    p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
+    p.add_argument("--executable", default=None,
+                   help="LIGGGHTS executable (default build/liggghts-bpm; with --resume: the run's own)")
+    p.add_argument("--mpirun", default=None, metavar="COMMAND",
+                   help="with --resume: the MPI launcher instead of mpirun -np N, e.g. 'srun' in a batch job")
     p.add_argument("--timeout", type=float, default=None, help="stop LIGGGHTS after this many s")
 
     p = command(sub, "analyse", cmd_analyse,
@@ -589,6 +614,7 @@ def build_parser():
                    help="particle/bond dumps over the run (the side-view panels are chosen among them)")
     p.add_argument("--no-static-strength", action="store_true",
                    help="skip the static strength (then give --travel)")
+    add_checkpoint_arguments(p, "fourpoint")
     p.add_argument("--np", type=int, default=1, help="MPI ranks")
     p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))
     p.add_argument("--timeout", type=float, default=None, help="stop LIGGGHTS after this many s")

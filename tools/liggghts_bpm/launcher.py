@@ -76,11 +76,13 @@ class RunResult:
 
 
 def run(command, cwd, env=None, timeout=None, thermo_columns=None, nsteps=None,
-        eta_column=None, on_progress=None, tail_lines=60, output_file=None, check=True):
+        eta_column=None, on_progress=None, tail_lines=60, output_file=None, check=True,
+        first_step=0):
     """Run `command` in cwd; env: variables added to os.environ. With
     thermo_columns (the count of columns of the deck's thermo lines)
     every thermo line becomes a Progress event for on_progress;
-    eta_column: the index of a CPULeft column. output_file: keep the whole
+    eta_column: the index of a CPULeft column, else the ETA from the rate
+    since first_step (a continued run's start). output_file: keep the whole
     output there. check: raise LaunchError when it failed."""
     e = dict(os.environ)
     e.update(env or {})
@@ -111,8 +113,8 @@ def run(command, cwd, env=None, timeout=None, thermo_columns=None, nsteps=None,
                 step, el = int(row[0]), time.time() - t0
                 if eta_column is not None:
                     eta = row[eta_column]
-                elif nsteps and step > 0:
-                    eta = el * (nsteps - step) / step
+                elif nsteps and step > first_step:
+                    eta = el * (nsteps - step) / (step - first_step)
                 else:
                     eta = None
                 on_progress(Progress(step, nsteps, el, eta, row))

@@ -30,7 +30,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from . import bending, generator, params, strength
+from . import bending, checkpoint, generator, params, strength
 from . import static as static_solver
 from .io import read_data
 from .launcher import DEFAULT_EXECUTABLE
@@ -65,6 +65,29 @@ class FourPointOptions:
     executable: str = str(DEFAULT_EXECUTABLE)
     quiet: bool = False
     timeout: float | None = None
+    checkpoint_every: str | None = None   # DEM restart files (bending.BendingOptions); None: params' default
+    resume: bool = False               # continue the killed run in `out` with its own options (OPTIONS_FILE)
+
+
+OPTIONS_FILE = "fourpoint.json"        # the options of the run in `out`, for --resume
+
+
+def save_options(o: FourPointOptions, out):
+    d = asdict(o)
+    d["bond"] = asdict(o.bond)
+    d["scale"] = list(o.scale) if hasattr(o.scale, "__len__") else o.scale
+    (Path(out) / OPTIONS_FILE).write_text(json.dumps(d, indent=2) + "\n")
+
+
+def resumed_options(o: FourPointOptions) -> FourPointOptions:
+    """The options of the run in o.out (its OPTIONS_FILE), with this call's quiet and timeout."""
+    path = Path(o.out) / OPTIONS_FILE
+    if not path.exists():
+        raise ValueError(f"{o.out}: no {OPTIONS_FILE}: not the --out of a `bpm fourpoint` run")
+    d = json.loads(path.read_text())
+    d.update(bond=BondParams(**d["bond"]), scale=tuple(d["scale"]) if isinstance(d["scale"], list)
+             else d["scale"], resume=True, quiet=o.quiet, timeout=o.timeout, out=o.out)
+    return FourPointOptions(**d)
 
 
 @dataclass
@@ -142,18 +165,27 @@ def static_strength(dat, span, center, load_offset, roller_radius, bond):
 def run(o: FourPointOptions, log=None) -> FourPointResult:
     if log is None:
         log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    if o.resume:
+        o = resumed_options(o)
     bending.check_stop_fraction(o.stop_fraction)
     t0 = time.perf_counter()
     seconds = {}
     out = Path(o.out)
     out.mkdir(parents=True, exist_ok=True)
+    if not o.resume:
+        save_options(o, out)
 
-    # 1. beam: Table 4 sample at the reduced scale, flat faces, bonded
+    # 1. beam: Table 4 sample at the reduced scale, flat faces, bonded (a resumed run's own)
     scale = tuple(o.scale) if hasattr(o.scale, "__len__") else (float(o.scale),) * 3
-    log(f"fourpoint: generating {Path(o.params).name} at scale {' x '.join(map(str, scale))}"
-        f" of Table 1, flat faces")
-    beam, data, summary = make_beam(o.params, o.seed, scale, out, log=None if o.quiet else log)
-    s = beam["summary"]
+    data, summary = out / "beam.data", out / "beam.json"
+    if o.resume and data.exists() and summary.exists():
+        log(f"fourpoint: resuming {out}")
+        s = json.loads(summary.read_text())
+    else:
+        log(f"fourpoint: generating {Path(o.params).name} at scale {' x '.join(map(str, scale))}"
+            f" of Table 1, flat faces")
+        beam, data, summary = make_beam(o.params, o.seed, scale, out, log=None if o.quiet else log)
+        s = beam["summary"]
     seconds["generate"] = time.perf_counter() - t0
 
     # 2. static path: strength by the sequentially linear analysis (its
@@ -164,7 +196,9 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     dat = read_data(data)
     _, center, load_offset, g = bending.resolve_setup(dat, summary=str(summary))
     bond = o.bond
-    if o.static_strength:
+    if o.static_strength and o.resume and (out / "static_strength.json").exists():
+        sla = json.loads((out / "static_strength.json").read_text())
+    elif o.static_strength:
         sla = static_strength(dat, span, center, load_offset, g.roller_radius, bond)
         if "F_max" not in sla:
             raise ValueError(f"static strength: no critical state found ({sla.get('stop')})")
@@ -176,11 +210,17 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
 
     # 3. DEM to failure
     t2 = time.perf_counter()
-    res = bending.run(bending.BendingOptions(
-        data=str(data), out=str(out / "dem"), summary=str(summary), bond=bond,
-        vload=o.vload, deflection=travel, mass_scale=o.mass_scale, dumps=o.dumps, np=o.np,
-        stop_fraction=o.stop_fraction,
-        executable=o.executable, quiet=o.quiet, timeout=o.timeout), log=log)
+    dem = out / "dem"
+    if o.resume and (dem / "result.json").exists():
+        res = bending.analyse(dem, plot=True)            # the DEM had finished
+    elif o.resume and dem.exists() and checkpoint.complete_checkpoints(dem):
+        res = bending.resume(dem, quiet=o.quiet, timeout=o.timeout, log=log)
+    else:
+        res = bending.run(bending.BendingOptions(
+            data=str(data), out=str(dem), summary=str(summary), bond=bond,
+            vload=o.vload, deflection=travel, mass_scale=o.mass_scale, dumps=o.dumps, np=o.np,
+            stop_fraction=o.stop_fraction, checkpoint_every=o.checkpoint_every,
+            executable=o.executable, quiet=o.quiet, timeout=o.timeout), log=log)
     seconds["dem"] = time.perf_counter() - t2
 
     # static E on the same rollers over the same loads: the linear network

@@ -217,4 +217,9 @@ MASS_SCALE = 9.0
 # and up to 1.8 give E, the peak load and the travel at the peak within 0.6 % of real masses at dt 0.3/omega
 # (bench/results_bending.md, "time step"); 1.2 keeps a factor 1.5-2 below the unstable ones.
 TIMESTEP_SAFETY = 1.2
+# checkpoints of DEM runs (liggghts_bpm.checkpoint): the default interval, and the wall time per particle-step
+# and rank that turns it into steps: full-scale runs to failure on the 2-core VM, ~15,000 particles,
+# 0.5-0.65 M steps in 590-680 s on 2 ranks (bench/fullscale_dem/*/result.json) -> 1.45e-7 s
+CHECKPOINT_EVERY = "5min"
+DEM_RANK_SECONDS_PER_PARTICLE_STEP = 1.45e-7
 TABLE3 = table3_bonds()
