@@ -175,3 +175,13 @@ def test_center_length_accepts_wide_bond(driver, tmp_path):
     pair_data(tmp_path / "pair.data")
     run_deck(tmp_path, deck(style="musen/elastic length center",
                             coeff="1 6e9 0.3 150e6 150e6 40e-6"))
+
+
+@pytest.mark.parametrize("extra,message", [
+    ("fix keep all restart/forces\nfix visc all viscous 1e-6",
+     "fix visc (viscous) adds forces and is defined after it"),
+    ("fix keep all restart/forces now", "Fix restart/forces takes no arguments"),
+    ("group one id 1\nfix keep one restart/forces", "must be applied to group all"),
+])
+def test_restart_forces_misuse(driver, tmp_path, extra, message):
+    expect_error(tmp_path, deck(extra=extra), message)
