@@ -247,8 +247,10 @@ def null_experiments(experiment, spec, tables, infos, cal_rows, n=N_NULL, seed=4
 
 
 def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=None, infos=None, make_twin=None,
-                  campaign_json=None, outside=None, pairs=None, n_null=None):
+                  campaign_json=None, outside=None, pairs=None, n_null=None, processes=2, scheduler=None):
     """Make the twins, diagnose each blind, write DIR/benchmark.json and DIR/benchmark.md.
+
+    processes / scheduler: where the simulations run (workers.Workers: local processes, or a Dask scheduler).
 
     outside / pairs: twins of effects outside the library and of two library effects at once (plan()); by
     default those the twin maker offers (its OUTSIDE_EFFECTS and PAIR_TWINS attributes). n_null: no-effect
@@ -271,6 +273,8 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
     memo = {}
     prog = Progress("benchmark", quiet=quiet)
     twins = plan(infos, quick, outside, pairs)
+    # the twin maker's workers (an outside simulator's make_twin may not take them)
+    where = {} if scheduler is None and processes == 2 else dict(processes=processes, scheduler=scheduler)
     results, null_template = [], None
     for k, (label, effect, magnitude, seed, packing_seed) in enumerate(twins, 1):
         t0 = time.perf_counter()
@@ -278,11 +282,11 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
         tdir.mkdir(parents=True, exist_ok=True)
         prog.say(f"twin {k}/{len(twins)}: {label} (elapsed {time.perf_counter() - t_start:.0f} s)")
         answers = make_twin(campaign, effect, magnitude, seed, str(tdir / "EXP.csv"), cache_dir=cache_dir,
-                            packing_seed=packing_seed) or {}
+                            packing_seed=packing_seed, **where) or {}
         t_twin = time.perf_counter() - t0
         d = diagnose_files(tdir / "EXP.csv", camp_path, tdir / "diagnosis", simulate=simulate, infos=infos,
                            memo=memo, cache_dir=cache_dir, progress=Progress(f"diagnose {label}", quiet=quiet),
-                           bonds=False)
+                           bonds=False, processes=processes, scheduler=scheduler)
         # reference numbers (the benchmark knows the answer; the diagnosis did not)
         experiment, _, cal_rows = data.load_inputs(tdir / "EXP.csv", camp_path)
         tables = inference.collect_tables(experiment, campaign, simulate, infos, memo=memo, cache_dir=cache_dir)

@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import benchmark, data, effects, outside, twin
+from . import benchmark, data, effects, outside, twin, workers
 from .data import InputError
 from .pipeline import Progress, diagnose_files
 
@@ -26,7 +26,7 @@ def cmd_diagnose(args):
                                         "e.g. 0.02")
     prog = Progress("diagnose", quiet=args.quiet)
     d = diagnose_files(args.experiment, args.campaign, args.out, progress=prog, cache_dir=args.cache_dir,
-                       processes=args.processes, std_floor=args.std_floor)
+                       processes=args.processes, std_floor=args.std_floor, scheduler=args.scheduler)
     if args.json:
         print(json.dumps(d, indent=2))
     elif not args.quiet:
@@ -72,7 +72,7 @@ def cmd_twin(args):
     rows = data.read_rows(args.rows) if args.rows else None
     try:
         twin.make_twin(spec.to_simulator(), None if name == "none" else name, magnitude, int(args.seed), args.out,
-                       rows=rows, **kw)
+                       rows=rows, processes=args.processes, scheduler=args.scheduler, **kw)
     except ValueError as err:   # e.g. a magnitude the effect does not accept
         raise InputError("--magnitude", str(err)) from None
     if args.json:
@@ -106,7 +106,8 @@ def cmd_benchmark(args):
         campaign_json = data.read_campaign(args.campaign).as_json()   # validated: unknown keys are an error
     sim = load_simulator(args.simulator) if args.simulator else (None, None, None)
     res = benchmark.run_benchmark(args.out, quick=args.quick, quiet=args.quiet, cache_dir=args.cache_dir,
-                                  campaign_json=campaign_json, simulate=sim[0], infos=sim[1], make_twin=sim[2])
+                                  campaign_json=campaign_json, simulate=sim[0], infos=sim[1], make_twin=sim[2],
+                                  processes=args.processes, scheduler=args.scheduler)
     if args.json:
         print(json.dumps(res["summary"], indent=2))
     elif not args.quiet:
@@ -133,6 +134,13 @@ def _guarded(fn):
     return wrapper
 
 
+def _scheduler_arg(text):
+    try:
+        return workers.check_scheduler(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def register(subparsers):
     """Add the `gap` group to a parent argparse subparsers object (tools/bpm and main() below)."""
     gap = subparsers.add_parser("gap", help="sim-to-real gap diagnosis",
@@ -145,6 +153,10 @@ def register(subparsers):
         p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
         p.add_argument("--cache-dir", default=None, help="on-disk simulation cache (default: a temporary one)")
         p.add_argument("--processes", type=int, default=2, help="worker processes for the simulations (default 2)")
+        p.add_argument("--scheduler", default=None, type=_scheduler_arg, metavar="ADDRESS",
+                       help="run the simulations on a Dask distributed cluster instead: its scheduler's address "
+                            "(tcp://host:8786) or scheduler file (.json), or local:N for one started here with N "
+                            "workers (their PYTHONPATH must reach tools/; --cache-dir a folder every worker sees)")
 
     p = sub.add_parser("diagnose", help="diagnose an experiment against the simulator")
     p.add_argument("--experiment", required=True, help="EXP.csv")

@@ -3,6 +3,7 @@ infer, write the report; and the progress lines it prints. The command layer (cl
 call `diagnose_files`."""
 from __future__ import annotations
 
+import functools
 import shutil
 import sys
 import tempfile
@@ -10,6 +11,7 @@ import time
 from pathlib import Path
 
 from . import data, inference, report
+from .workers import Workers
 
 
 class Progress:
@@ -79,17 +81,19 @@ def _bond_analysis(experiment, campaign, simulate, diag, ranking, per, cal_rows,
 
 
 def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos=None, memo=None, cache_dir=None,
-                   progress=None, curves=True, bonds=True, processes=2, std_floor=None):
+                   progress=None, curves=True, bonds=True, processes=2, std_floor=None, scheduler=None):
     """The whole `gap diagnose`: read and validate, simulate, infer, write. Returns the diagnosis dict.
 
-    With the real simulator the simulations run on `processes` worker processes (simulate_batch); they share
-    results through a cache folder: cache_dir, or a temporary one removed at the end."""
+    With the real simulator the simulations run on `processes` worker processes, or on the workers of the Dask
+    scheduler `scheduler` (simulate_batch, workers.Workers); they share results through a cache folder:
+    cache_dir (on a cluster: one every worker sees), or a temporary one removed at the end."""
     tmp_cache = None
-    if cache_dir is None and processes > 1 and (simulate is None or _batch_for(simulate) is not None):
+    pool = Workers(processes, scheduler)
+    if cache_dir is None and pool.parallel and (simulate is None or _batch_for(simulate) is not None):
         tmp_cache = cache_dir = tempfile.mkdtemp(prefix="gap_cache_")
     try:
         return _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, memo, cache_dir,
-                               progress, curves, bonds, processes, std_floor)
+                               progress, curves, bonds, pool, std_floor)
     finally:
         if tmp_cache is not None:
             shutil.rmtree(tmp_cache, ignore_errors=True)
@@ -117,7 +121,7 @@ def check_rows(experiment, simulate):
 
 
 def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, memo, cache_dir, progress, curves,
-                    bonds, processes, std_floor):
+                    bonds, pool, std_floor):
     t0 = time.perf_counter()
     progress = progress or Progress("diagnose", quiet=True)
     experiment, spec, cal_rows = data.load_inputs(experiment_path, campaign_path, std_floor)
@@ -129,9 +133,12 @@ def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, me
     campaign = spec.to_simulator()
     progress.say(f"{len(experiment.compositions)} rows x {len(spec.seeds)} seeds, "
                  f"{len(infos)} effects")
-    batch = _batch_for(simulate) if processes > 1 else None
+    batch = _batch_for(simulate) if pool.parallel else None
+    if batch is not None and pool.scheduler is not None:
+        batch = functools.partial(batch, scheduler=pool.scheduler)
+        progress.say(f"simulations on the Dask scheduler {pool.scheduler} ({pool.count()} workers)")
     tables = inference.collect_tables(experiment, campaign, simulate, infos, progress=progress, memo=memo,
-                                      cache_dir=cache_dir, batch=batch, processes=processes)
+                                      cache_dir=cache_dir, batch=batch, processes=pool.count())
     t_sim = time.perf_counter() - t0
     diag = inference.diagnose(experiment, spec, tables, infos, cal_rows)
     if diag.next_measurement is not None:

@@ -31,8 +31,11 @@ import ast
 import dataclasses
 import hashlib
 import json
+import os
 import pickle
+import socket
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,6 +45,7 @@ import scipy.sparse as sp
 from . import backend
 from . import effects as fx
 from .common import base_path, modulus_from_curve
+from .workers import Workers
 
 def _source_hash(*paths):
     h = hashlib.sha1()
@@ -168,12 +172,26 @@ def cached(kind, parts, compute, cache_dir=None):
     val = compute()
     _MEMO[key] = val
     if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".tmp{id(val)}")
+        write_entry(path, val)
+    return val
+
+
+def write_entry(path, val):
+    """One cache entry, safe for several writers and readers on a shared file system: written whole under a
+    name of its own (host, process, random), flushed to disk, then renamed onto the entry (atomic on POSIX, on
+    NFS too); a reader sees the old entry, none, or the whole new one. Two writers of one key write the same
+    value (the key hashes every input), so the last rename is as good as the first."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{socket.gethostname()}.{os.getpid()}.{uuid.uuid4().hex}.tmp")
+    try:
         with open(tmp, "wb") as fh:
             pickle.dump(val, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        tmp.replace(path)
-    return val
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def clear_memory_cache():
@@ -509,20 +527,21 @@ def _size_prerequisite(args):
     return True
 
 
-def simulate_batch(requests, campaign, cache_dir=None, processes=2, skip_failures=False):
+def simulate_batch(requests, campaign, cache_dir=None, processes=2, skip_failures=False, scheduler=None):
     """simulate() for many requests (tuples (cu, porosity, effect, value, seed[, kwargs dict])) on
-    `processes` worker processes; returns the SimPoints in request order. Requests are grouped by
-    (composition, seed) so that each beam is generated once; the size effect's larger beams are solved
-    first as tasks of their own. Results are identical to serial calls (deterministic). Without a
-    cache_dir the workers' results are still returned, but nothing is shared between groups."""
+    `processes` worker processes, or on the workers of the Dask scheduler `scheduler` (workers.Workers);
+    returns the SimPoints in request order. Requests are grouped by (composition, seed) so that each beam is
+    generated once; the size effect's larger beams are solved first as tasks of their own. Results are
+    identical to serial calls (deterministic). Without a cache_dir the workers' results are still returned,
+    but nothing is shared between groups."""
+    pool = Workers(processes, scheduler)
     reqs = []
     for k, r in enumerate(requests):
         r = tuple(r)
         kw = dict(r[5]) if len(r) > 5 else {}
         reqs.append((k, (float(r[0]), float(r[1]), r[2], r[3], int(r[4]), kw)))
-    if processes <= 1 or len(reqs) < 2:
+    if not pool.parallel or len(reqs) < 2:
         return [p for _, p in sorted(_run_group((campaign, cache_dir, reqs, skip_failures)), key=lambda t: t[0])]
-    import multiprocessing as mp
     groups = {}
     for k, r in reqs:
         groups.setdefault((r[0], r[4]), []).append((k, r))
@@ -534,10 +553,8 @@ def simulate_batch(requests, campaign, cache_dir=None, processes=2, skip_failure
                for sc in (big, scale3(campaign.scale))]
     # largest groups first (better balance)
     order = sorted(groups.values(), key=len, reverse=True)
-    ctx = mp.get_context("fork")
-    with ctx.Pool(processes) as pool:
-        if pre and cache_dir is not None:
-            pool.map(_size_prerequisite, pre, chunksize=1)
-        results = pool.map(_run_group, [(campaign, cache_dir, g, skip_failures) for g in order], chunksize=1)
+    if pre and cache_dir is not None:
+        pool.map(_size_prerequisite, pre)
+    results = pool.map(_run_group, [(campaign, cache_dir, g, skip_failures) for g in order])
     flat = sorted((t for grp in results for t in grp), key=lambda t: t[0])
     return [p for _, p in flat]

@@ -55,7 +55,7 @@ ROW_PACKING_OFFSET = 500000   # packings of added rows (--rows): other beams tha
 
 
 def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, compositions=TWIN_COMPOSITIONS,
-              cache_dir=None, processes=2, packing_seed=None, rows=None):
+              cache_dir=None, processes=2, packing_seed=None, rows=None, scheduler=None):
     """Write a twin EXP.csv (+ curve files) for `effect` (None/"none": no effect) at `magnitude`; returns
     the answers dict (effect, magnitude, level, porosity, noise-free E per composition). seed: the twin's
     scatter, level and porosity draws, and its packings unless packing_seed is given (the benchmark lets
@@ -100,7 +100,7 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
     spare = twin_seeds(pseed, MAX_SPECIMENS + SPARE_PACKINGS)
 
     def run(requests):      # simulate_batch runs serially for processes <= 1
-        return simulate_batch(requests, twin_campaign, cache_dir=cache_dir, processes=processes,
+        return simulate_batch(requests, twin_campaign, cache_dir=cache_dir, processes=processes, scheduler=scheduler,
                               skip_failures=True)
     got = [[] for _ in plan]
     tried = [0] * len(plan)
