@@ -24,4 +24,5 @@ args=()
 [[ -n ${BPM_EXPERIMENT:-} ]] && args+=(--experiment "$BPM_EXPERIMENT")
 [[ -n ${BPM_STATIC:-} ]] && args+=(--static)
 [[ -n ${BPM_QUASI_STATIC_ONLY:-} ]] && args+=(--quasi-static-only)
+echo "collect.sbatch: started at $(date +%s.%N)"
 "$python" "$root/tools/bpm" collect "$out" --out "$out/study" --json "$out/study/summary.json" ${args[@]+"${args[@]}"}

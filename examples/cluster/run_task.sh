@@ -92,3 +92,4 @@ else
 fi
 "$python" "$root/tools/bpm" analyse "$dir" --json "$dir/analyse.json" \
     || echo "run_task.sh: WARNING: the analysis of $dir failed (the run itself finished; tools/bpm collect lists it)" >&2
+echo "run_task.sh: task $task ended at $(date +%s.%N)"

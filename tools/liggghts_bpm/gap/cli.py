@@ -25,8 +25,18 @@ def cmd_diagnose(args):
         raise InputError("--std-floor", f"{args.std_floor:g} must be a relative standard deviation in (0, 1), "
                                         "e.g. 0.02")
     prog = Progress("diagnose", quiet=args.quiet)
+    simulate, infos = None, None
+    if args.effects:
+        from . import simulate as sim_mod
+        names = [n.strip() for n in args.effects.split(",") if n.strip()]
+        unknown = [n for n in names if n not in effects.INFO]
+        if unknown or not names:
+            raise InputError("--effects", f"unknown effect(s) {', '.join(unknown) or '(none given)'} (the library: "
+                                          f"{', '.join(effects.INFO)})")
+        simulate, infos = sim_mod.simulate, {n: effects.INFO[n] for n in names}
     d = diagnose_files(args.experiment, args.campaign, args.out, progress=prog, cache_dir=args.cache_dir,
-                       processes=args.processes, std_floor=args.std_floor, scheduler=args.scheduler)
+                       processes=args.processes, std_floor=args.std_floor, scheduler=args.scheduler,
+                       simulate=simulate, infos=infos)
     if args.json:
         print(json.dumps(d, indent=2))
     elif not args.quiet:
@@ -162,6 +172,9 @@ def register(subparsers):
     p.add_argument("--experiment", required=True, help="EXP.csv")
     p.add_argument("--campaign", default=None, help="CAMPAIGN.json (default: all defaults from inputs/)")
     p.add_argument("--out", required=True, help="output folder (diagnosis.json, report.md, PNGs)")
+    p.add_argument("--effects", default=None, metavar="A,B",
+                   help="weigh only these effects of the library (default: all); 'none of these' then means none "
+                        "of the ones named")
     p.add_argument("--std-floor", type=float, default=None, metavar="CV",
                    help="replace a standard deviation of 0 (or empty) on a row with n >= 2 by CV x the mean, with a "
                         "warning (default: such a row is an error)")
