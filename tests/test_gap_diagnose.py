@@ -186,6 +186,10 @@ def test_campaign_unknown_key_and_unknown_effect_exit_2(tmp_path):
     assert proc.returncode == 2 and "'calibrate_on'" in proc.stderr and "unknown key" in proc.stderr
     proc = run_cli(["twin", "--effect", "gremlins", "--magnitude", "1", "--out", str(tmp_path / "t.csv")])
     assert proc.returncode == 2 and "gremlins" in proc.stderr
+    proc = run_cli(["diagnose", "--experiment", str(p), "--out", str(tmp_path / "o"), "--effects", "bridges,gremlins"])
+    assert proc.returncode == 2 and "unknown effect(s) gremlins" in proc.stderr and "bridges" in proc.stderr
+    proc = run_cli(["diagnose", "--experiment", str(p), "--out", str(tmp_path / "o"), "--scheduler", "local:0"])
+    assert proc.returncode == 2 and "local:N needs a worker count" in proc.stderr
 
 
 def test_the_measurement_loop_turns_an_ambiguous_twin_into_the_right_effect(session_cache, tmp_path):
