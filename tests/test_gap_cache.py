@@ -63,3 +63,25 @@ def test_a_cache_hit_is_the_fresh_solve(tmp_path):
     hit = sim.simulate(0.655, 0.05, "pores", 1.0, 2, camp, cache_dir=tmp_path)   # read back from disk
     assert hit.E == first.E == fresh.E and hit.strength == fresh.strength
     assert np.array_equal(hit.info["beam"]["particles"], fresh.info["beam"]["particles"])
+
+
+def test_groups_are_cut_for_many_workers():
+    groups = [[(k, ("a", k)) for k in range(10)], [(k, ("b", k)) for k in range(10, 13)]]
+    tasks, cut = sim.split_groups(groups, 6)
+    assert sorted(t for task in tasks for t in task) == sorted(t for g in groups for t in g)   # nothing lost
+    assert len(tasks) >= 5 and max(len(t) for t in tasks) <= 3 and cut == [("a", 0)]   # b fits in one task
+    assert sim.split_groups(groups, 2) == (groups, [])            # as many groups as tasks: none cut
+
+
+def test_a_cut_group_gives_the_serial_results(tmp_path):
+    """One (composition, seed) group of six requests on two processes is cut into four tasks, which share the
+    beam through the cache: the same SimPoints as one after the other in this process."""
+    camp = sim.Campaign()
+    reqs = [(0.655, 0.05, None, None, 1)] + [(0.655, 0.05, "pores", v, 1) for v in (0.5, 1.0, 1.5)] + \
+        [(0.655, 0.05, "bridges", v, 1) for v in (0.9, 1.2)]
+    sim._MEMO.clear()
+    serial = sim.simulate_batch(reqs, camp, processes=1)
+    sim._MEMO.clear()
+    cut = sim.simulate_batch(reqs, camp, cache_dir=tmp_path, processes=2)
+    assert [p.E for p in cut] == [p.E for p in serial] and [p.strength for p in cut] == [p.strength for p in serial]
+    assert len({p.E for p in serial}) >= 3                         # not one point six times

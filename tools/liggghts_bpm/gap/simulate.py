@@ -521,10 +521,27 @@ def _run_group(args):
     return out
 
 
-def _size_prerequisite(args):
+def _prepare_beam(args):
     cu, seed, scale, campaign, cache_dir = args
     baseline_solve(cu, seed, campaign, cache_dir, scale)
     return True
+
+
+def split_groups(groups, tasks):
+    """Groups of requests cut into about `tasks` tasks (at least one per group, none cut when there are as many
+    groups): many workers need more tasks than (composition, seed) groups. Returns (tasks, one request per
+    group that was cut: its beam is prepared first)."""
+    if len(groups) >= tasks:
+        return groups, []
+    total = sum(len(g) for g in groups)
+    size = max(1, -(-total // tasks))
+    out, cut = [], []
+    for g in groups:
+        parts = [g[k:k + size] for k in range(0, len(g), size)]
+        if len(parts) > 1:
+            cut.append(g[0][1])
+        out += parts
+    return sorted(out, key=len, reverse=True), cut
 
 
 def simulate_batch(requests, campaign, cache_dir=None, processes=2, skip_failures=False, scheduler=None):
@@ -553,8 +570,12 @@ def simulate_batch(requests, campaign, cache_dir=None, processes=2, skip_failure
                for sc in (big, scale3(campaign.scale))]
     # largest groups first (better balance)
     order = sorted(groups.values(), key=len, reverse=True)
+    if cache_dir is not None:
+        order, beams = split_groups(order, 2 * pool.count())
+        # each beam and its baseline solved once, before its group's tasks share them through the cache
+        pre += [(r[0], r[4], scale3(campaign.scale), campaign, cache_dir) for r in beams]
     if pre and cache_dir is not None:
-        pool.map(_size_prerequisite, pre)
+        pool.map(_prepare_beam, pre)
     results = pool.map(_run_group, [(campaign, cache_dir, g, skip_failures) for g in order])
     flat = sorted((t for grp in results for t in grp), key=lambda t: t[0])
     return [p for _, p in flat]
