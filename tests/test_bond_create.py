@@ -642,12 +642,16 @@ def test_in_deck_generation_of_a_tiny_beam(exe, tmp_path):
     sizes = np.unique(np.round(2 * d["radii"] * 1e6))
     assert list(sizes) == [20, 26, 32, 40]
     # compacted between flat walls on the four long faces (y = 0, b and
-    # z = 0, h): every particle inside them up to its Hertz overlap with a
-    # wall; the ends (x) are cut, particles protrude there
+    # z = 0, h) and relaxed against them as rigid walls: every particle
+    # inside them, so the section of the particles is the nominal b x h (a
+    # particle pressed into a face would move the outer fibre out); the ends
+    # (x) are cut, particles protrude there
     x, r = d["positions"], d["radii"]
     for axis in (1, 2):
         pen = np.r_[r - x[:, axis], x[:, axis] + r - beam[axis]]
-        assert pen.max() < 0.25 * 2 * r.min(), (axis, pen.max())
+        assert pen.max() <= 1e-9 * beam[axis], (axis, pen.max())
+        extent = np.max(x[:, axis] + r) - np.min(x[:, axis] - r)
+        assert extent == pytest.approx(beam[axis], rel=1e-6)
     assert np.min(x[:, 0] - r) < -0.5 * r.min() or np.max(x[:, 0] + r) > beam[0] + 0.5 * r.min()
     # bonds inside the gap window of the deck (-4 um .. 10 um), no duplicates,
     # every particle bonded into one network (connect yes)

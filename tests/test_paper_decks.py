@@ -4,7 +4,9 @@ in one LIGGGHTS run, on 2 MPI ranks.
 * the in-deck packing of a small beam reaches its copper fraction, every
   particle is bonded into one network (fix bond/create/musen connect yes);
 * the in-deck packing is compacted between flat walls on the four long
-  faces: every particle inside them up to its Hertz wall overlap;
+  faces and relaxed against them as rigid walls: every particle inside
+  them, the particles' extents the nominal section (as bpm generate
+  --flat-faces);
 * beams generated in the deck and by `bpm generate --flat-faces` (same PSD,
   fraction, coordination, three seeds each) have moduli (quasi-static
   linear solver with the DEM's Hertz rollers, liggghts_bpm.static; nominal
@@ -139,25 +141,27 @@ def test_deck_packing_reaches_the_fraction_and_bonds_every_particle(deck_beams):
         assert ncomp == 1 and s["parts"] == 1
         # all four size fractions
         assert list(np.unique(np.round(2 * d["radii"] * 1e6))) == [20, 26, 32, 40]
-        # flat faces: the walls at y = 0, b and z = 0, h held every particle
-        # (up to its Hertz overlap with a wall, a few % of a diameter); the
-        # beam ends are cut (particles protrude there by up to a radius)
+        # flat faces: rigid walls at y = 0, b and z = 0, h hold every particle
+        # inside (a particle pressed into a face moves the outer fibre out and
+        # stiffens the bent beam), so the particles' extents are the nominal
+        # section; the beam ends are cut (particles protrude there by up to a radius)
         x, r = d["positions"], d["radii"]
         assert (s["bnom"], s["hnom"]) == pytest.approx((b, h), rel=1e-9)
         for axis, size in ((1, b), (2, h)):
             pen = np.r_[r - x[:, axis], x[:, axis] + r - size]
-            assert pen.max() < 0.25 * 2 * r.min(), (axis, pen.max())
-        assert s["bmeas"] / b - 1 < 0.06 and s["hmeas"] / h - 1 < 0.06
+            assert pen.max() <= 1e-9 * size, (axis, pen.max())
+        assert (s["bmeas"], s["hmeas"]) == pytest.approx((b, h), rel=1e-6)
         assert np.min(x[:, 0] - r) < -0.5 * r.min() or np.max(x[:, 0] + r) > L + 0.5 * r.min()
 
 
 def test_deck_and_python_beams_have_the_same_modulus(deck_beams, python_beams):
-    """Means of three seeds each agree within 10 % (issue 11), in E (eq. 6)
-    and in the moment-zone E, both flat-faced and reduced with the nominal
-    section. (Within the seed scatter they do not: the deck's Hertz walls
-    let the outer particles press 0.8 um on average into the faces, which
-    puts their centres further out than the Python generator's rigid walls
-    do; the deck beams come out 7-10 % stiffer, doc/VERIFICATION.md.)"""
+    """One recipe (PSD, fraction, coordination, flat faces, nominal
+    section), two generators: the means of three seeds each are one
+    material's, in E (eq. 6) and in the moment-zone E: within the packing
+    scatter (2 standard errors of the difference) and within 4 %. A die
+    pressing along the beam axis only, between Hertz walls the particles
+    press into, made the deck's beams 6-7 % stiffer (2.7 standard errors;
+    doc/VERIFICATION.md, "The two routes to a paper beam")."""
     deck = np.array([moduli(b["dir"] / "beam.data") for b in deck_beams])
     py = np.array([moduli(b["data"]) for b in python_beams])
     for p in python_beams:
@@ -173,7 +177,7 @@ def test_deck_and_python_beams_have_the_same_modulus(deck_beams, python_beams):
               f"{mp / 1e9:.3f} +- {sp / 1e9:.3f} GPa "
               f"({', '.join(f'{v / 1e9:.3f}' for v in py[:, k])}), "
               f"difference {(md - mp) / 1e9:+.3f} GPa = {(md - mp) / se:+.2f} standard errors")
-        assert abs(md / mp - 1) < 0.10
+        assert abs(md - mp) < 2 * se and abs(md / mp - 1) < 0.04
 
 
 def check_bending_run(run_dir, nsteps, particles):
