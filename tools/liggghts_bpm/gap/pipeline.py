@@ -3,7 +3,9 @@ infer, write the report; and the progress lines it prints. The command layer (cl
 call `diagnose_files`."""
 from __future__ import annotations
 
+import copy
 import functools
+import json
 import shutil
 import sys
 import tempfile
@@ -99,6 +101,38 @@ def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos
             shutil.rmtree(tmp_cache, ignore_errors=True)
 
 
+class _Requested:
+    """What a recording simulator returns: any positive numbers will do (the recording pass is thrown away)."""
+    E = 1.0
+    strength = 1.0
+    bond_forces = None
+    info = None
+
+
+def prefetch(steps, diag, batch, campaign, cache_dir, processes):
+    """Run every simulation the steps (callables (simulate, diag)) will ask for on the workers first: each step
+    runs once on a copy of diag with a simulator that only records its requests, which then go to `batch`
+    (into the shared cache), so that the real steps, one simulation after the other in this process, only read
+    the cache."""
+    requests, seen = [], set()
+
+    def record(cu, porosity, effect, value, seed, campaign_, **kw):
+        extra = {k: v for k, v in kw.items() if k != "cache_dir"}
+        key = (float(cu), float(porosity), effect, value, int(seed), json.dumps(extra, sort_keys=True, default=str))
+        if key not in seen:
+            seen.add(key)
+            requests.append((float(cu), float(porosity), effect, value, int(seed), extra))
+        return _Requested()
+    for step in steps:
+        try:
+            step(record, copy.deepcopy(diag))
+        except (ArithmeticError, ValueError, TypeError):   # a recording pass on placeholder numbers
+            pass
+    if requests:
+        batch(requests, campaign, cache_dir=cache_dir, processes=processes)
+    return len(requests)
+
+
 SETUP_COLUMN_OF = {"span_factor": "span_mm", "rate_factor": "rate_mm_s", "b_factor": "b_mm", "h_factor": "h_mm"}
 
 
@@ -143,8 +177,14 @@ def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, me
     diag = inference.diagnose(experiment, spec, tables, infos, cal_rows)
     if diag.next_measurement is not None:
         progress.say("predicting the separating measurement")
-        inference.candidate_predictions(experiment, campaign, simulate, diag, cache_dir=cache_dir)
-        inference.recommend_rows(experiment, campaign, simulate, diag, infos, cal_rows, cache_dir=cache_dir)
+        predictions = (
+            lambda sim, d: inference.candidate_predictions(experiment, campaign, sim, d, cache_dir=cache_dir),
+            lambda sim, d: inference.recommend_rows(experiment, campaign, sim, d, infos, cal_rows, cache_dir=cache_dir))
+        if batch is not None and cache_dir is not None:
+            n = prefetch(predictions, diag, batch, campaign, cache_dir, pool.count())
+            progress.say(f"  {n} simulations of the predictions run on the workers")
+        for predict in predictions:
+            predict(simulate, diag)
     plot_curves = None
     if curves and experiment.has_curves:
         progress.say("curves")
