@@ -97,14 +97,15 @@ def fourpoint_command(out, np_, driver, *extra):
             *extra]
 
 
-def kill_at(out, step, command, timeout=300):
-    """Start `command` in its own session, kill -9 all of it once the DEM curve has reached `step`."""
+def kill_at(curve, step, command, env=None, timeout=900):
+    """Start `command` in its own session, kill -9 all of it once the curve file has reached `step`;
+    returns the step reached (None: the run ended first)."""
     proc = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    curve, t0, reached = Path(out) / "dem" / "curve.txt", time.time(), None
+                            stderr=subprocess.DEVNULL, env=env)
+    t0, reached = time.time(), None
     while proc.poll() is None and time.time() - t0 < timeout:
         try:
-            rows = [l for l in curve.read_text().splitlines() if l.strip() and not l.startswith("#")]
+            rows = [l for l in Path(curve).read_text().splitlines() if l.strip() and not l.startswith("#")]
             if rows and int(rows[-1].split()[0]) >= step:
                 reached = int(rows[-1].split()[0])
                 kill_session(proc.pid)
@@ -138,7 +139,8 @@ def runs(request, tmp_path_factory, driver):
     subprocess.run(fourpoint_command(whole, np_, driver, "--checkpoint-every", EVERY), check=True,
                    capture_output=True)
     end = int(np.loadtxt(whole / "dem" / "curve.txt")[-1, 0])
-    reached = kill_at(killed, end // 2, fourpoint_command(killed, np_, driver, "--checkpoint-every", EVERY))
+    reached = kill_at(killed / "dem" / "curve.txt", end // 2,
+                      fourpoint_command(killed, np_, driver, "--checkpoint-every", EVERY))
     assert reached is not None, "the run ended before it could be killed"
     before = dict(result=(killed / "result.json").exists(),
                   checkpoints=checkpoint.complete_checkpoints(killed / "dem"), reached=reached, end=end)
@@ -216,20 +218,7 @@ def test_a_requeued_cluster_task_continues_from_its_checkpoint(tmp_path, driver)
     run = Path("sample_65.5") / "seed1"
     a = np.loadtxt(tmp_path / "whole" / run / "curve.txt")
     cmd, env = task(tmp_path / "killed", driver)
-    proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
-    curve, reached = tmp_path / "killed" / run / "curve.txt", None
-    while proc.poll() is None:
-        try:
-            rows = [l for l in curve.read_text().splitlines() if l.strip() and not l.startswith("#")]
-            if rows and int(rows[-1].split()[0]) >= a[-1, 0] // 2:
-                reached = int(rows[-1].split()[0])
-                kill_session(proc.pid)
-                break
-        except (OSError, ValueError, IndexError):
-            pass
-        time.sleep(0.005)
-    proc.wait()
+    reached = kill_at(tmp_path / "killed" / run / "curve.txt", a[-1, 0] // 2, cmd, env=env)
     assert reached is not None and not (tmp_path / "killed" / run / "result.json").exists()
     again = subprocess.run(cmd, env=env, capture_output=True, text=True)
     assert again.returncode == 0, again.stderr[-3000:]
