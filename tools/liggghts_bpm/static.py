@@ -41,6 +41,29 @@ def assemble_blocks(n_particles, bonds, K):
     return sp.csr_matrix((K.ravel(), (rows, cols)), shape=(n, n))
 
 
+class ScaledLU:
+    """Sparse factorisation of a symmetric positive definite stiffness A, as the LU of D A D with
+    D = diag(A)^-1/2 (Jacobi scaling: the translations' and rotations' stiffnesses differ by ~1e10 in SI units,
+    and the Woodbury capacitance needs accurate solves), in SuperLU's symmetric mode: diagonal pivots and the
+    minimum-degree ordering of A + A^T (on a full-scale beam 2.9x less fill and 3x faster than COLAMD with
+    partial pivoting: bench/results_fullscale_static.md). solve(B) = A^-1 B."""
+
+    def __init__(self, A):
+        A = sp.csc_matrix(A)
+        dg = A.diagonal()
+        if np.any(dg <= 0):
+            raise ValueError("stiffness matrix with a non-positive diagonal entry "
+                             "(a DOF without stiffness: hold it or connect it)")
+        self.D = 1.0 / np.sqrt(dg)
+        Ds = sp.diags(self.D)
+        self.lu = spla.splu((Ds @ A @ Ds).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                            options=dict(SymmetricMode=True))
+
+    def solve(self, B):
+        D = self.D if B.ndim == 1 else self.D[:, None]
+        return D * self.lu.solve(D * B)
+
+
 def solve_constrained(K, fixed_dofs, fixed_values):
     """Solve K u = f with u[fixed] prescribed and f = 0 elsewhere; returns
     u and the reaction forces at the fixed DOFs."""
@@ -51,7 +74,7 @@ def solve_constrained(K, fixed_dofs, fixed_values):
     u[fixed_dofs] = fixed_values
     Kff = K[free][:, free].tocsc()
     rhs = -K[free][:, fixed_dofs] @ u[fixed_dofs]
-    u[free] = spla.spsolve(Kff, rhs)   # COLAMD ordering (MMD is 100x slower here)
+    u[free] = ScaledLU(Kff).solve(rhs)
     reactions = K[fixed_dofs] @ u
     return u, reactions
 
@@ -378,8 +401,8 @@ class HertzSupports:
         self.v_prev = None
 
     def factorise(self, A):
-        """Sparse LU of K'' (an object with solve(B))."""
-        return spla.splu(A, permc_spec="COLAMD")
+        """Sparse factorisation of K'' (an object with solve(B))."""
+        return ScaledLU(A)
 
     def keep_columns(self, X):
         """Hook: the new contact DOFs' full columns of K''^-1 (subclasses keep them)."""

@@ -50,11 +50,10 @@ import time
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from .beam_theory import flexural_strength
 from .bondlaw import bond_blocks, bond_geometry, bond_section
-from .static import (HertzSupports, assemble_blocks, hertz_coefficient, roller_anchors,
+from .static import (HertzSupports, ScaledLU, assemble_blocks, hertz_coefficient, roller_anchors,
                      roller_geometry)
 from .params import TABLE1
 
@@ -117,26 +116,6 @@ def removal_columns(block, dofs, pos, residual):
     big = lam > 1e-12 * max(lam.max(initial=0.0), 1e-300)
     V = (Q[:, big] / s[:, None]) * np.sqrt(lam[big] * (1.0 - residual))
     return pos[dofs][keep], V
-
-
-class ScaledLU:
-    """Sparse LU of D A D with D = diag(A)^-1/2 (Jacobi scaling: the
-    translations' and rotations' stiffnesses differ by ~1e10 in SI units,
-    and the Woodbury capacitance needs accurate solves); solve(B) = A^-1 B."""
-
-    def __init__(self, A):
-        A = sp.csc_matrix(A)
-        dg = A.diagonal()
-        if np.any(dg <= 0):
-            raise ValueError("stiffness matrix with a non-positive diagonal entry "
-                             "(a DOF without stiffness: hold it or connect it)")
-        self.D = 1.0 / np.sqrt(dg)
-        Ds = sp.diags(self.D)
-        self.lu = spla.splu((Ds @ A @ Ds).tocsc(), permc_spec="COLAMD")
-
-    def solve(self, B):
-        D = self.D if B.ndim == 1 else self.D[:, None]
-        return D * self.lu.solve(D * B)
 
 
 class UpdatedFactor:
