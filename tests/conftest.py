@@ -38,6 +38,19 @@ neigh_modify    delay 0 every 1 check yes
 """
 
 
+def kill_session(leader):
+    """SIGKILL every process of the session `leader` started (mpirun's ranks, a Dask worker's nanny and
+    worker), as a batch system's preemption does."""
+    import signal
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[3]) == leader:
+                os.kill(int(stat.parent.name), signal.SIGKILL)
+        except (OSError, ValueError, IndexError):
+            pass
+
+
 def ensure_build():
     """Configure and build the plugin and driver once per test session."""
     if not (BUILD / "CMakeCache.txt").exists():

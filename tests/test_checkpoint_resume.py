@@ -6,7 +6,6 @@ and result equal the uninterrupted run's; the checkpoint arithmetic and the
 curve pieced together from the run's segments are checked on their own."""
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -15,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import kill_session
 from liggghts_bpm import checkpoint
 from liggghts_bpm.io import read_data
 from liggghts_bpm.params import DEM_RANK_SECONDS_PER_PARTICLE_STEP
@@ -80,17 +80,6 @@ def test_a_checkpoint_counts_once_its_thermo_line_is_in_the_log(tmp_path):
 
 
 # ------------------------------------------------------------ kill and resume
-def kill_session(leader):
-    """SIGKILL every process of the session `leader` started (mpirun's ranks too)."""
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            if int(fields[3]) == leader:
-                os.kill(int(stat.parent.name), signal.SIGKILL)
-        except (OSError, ValueError, IndexError):
-            pass
-
-
 def fourpoint_command(out, np_, driver, *extra):
     return [sys.executable, str(ROOT / "tools" / "bpm"), "fourpoint", "--out", str(out), "--scale",
             *map(str, SCALE), "--np", str(np_), "--dumps", "10", "--quiet", "--executable", str(driver),

@@ -5,13 +5,14 @@ Dask workers, one on local processes: four writers) both give it too, and the ca
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+
+from conftest import kill_session
 
 ROOT = Path(__file__).resolve().parents[1]
 TOOLS = ROOT / "tools"
@@ -45,13 +46,7 @@ def start(cmd, log):
 
 def kill(proc):
     """SIGKILL the process and everything it started (a worker's nanny and its worker process)."""
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            if int(fields[3]) == proc.pid:
-                os.kill(int(stat.parent.name), signal.SIGKILL)
-        except (OSError, ValueError, IndexError):
-            pass
+    kill_session(proc.pid)
     proc.wait()
 
 

@@ -322,7 +322,7 @@ def run(o: BendingOptions, log=None):
                     x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
                             for k in ("sup1", "sup2", "load1", "load2")})
     command = liggghts_command(o.executable, "in.4pb", var)
-    run_info.update(executable=str(o.executable), checkpoint_steps=var["checkpoint"])
+    run_info["executable"] = str(o.executable)
     if o.prepare_only:
         run_info["command"] = command
         run_info["nsteps"], run_info["dt"] = nsteps, dt_run
@@ -395,7 +395,7 @@ def resume(run_dir, quiet=False, timeout=None, log=None, np_=None, launcher=None
     if not (out / "run.json").exists():
         raise ValueError(f"{out}: no run.json: not the directory of a `bpm bend` run or a paper deck's")
     info = json.loads((out / "run.json").read_text())
-    steps = info.get("checkpoint_steps", info["vars"].get("checkpoint", 0))
+    steps = info["vars"].get("checkpoint", 0)
     if not steps:
         raise ValueError(f"{out}: the run wrote no checkpoints (checkpoint 0): run it again")
     variables = dict(info["vars"])

@@ -27,6 +27,7 @@ THERMO_COLUMNS = 8          # in.loading's thermo_style: step cpuremain droll Fl
 CURVE = "curve.txt"
 FILE = re.compile(r"^checkpoint\.(\d+)$")
 SEGMENT = re.compile(r"^curve\.resume\.(\d+)\.txt$")
+RESUME_LOG = re.compile(r"^log\.resume\.(\d+)\.liggghts$")
 SPEC = re.compile(r"^\s*(\d+(?:\.\d*)?|\.\d+)\s*(steps?|s|sec|min|h)?\s*$")
 UNIT_SECONDS = {"s": 1.0, "sec": 1.0, "min": 60.0, "h": 3600.0}
 
@@ -81,8 +82,8 @@ def interval_steps(interval: CheckpointInterval, particles, ranks, every):
 def logs(run_dir):
     """The run's LIGGGHTS logs: the first run's, then each continuation's by its start step."""
     run_dir = Path(run_dir)
-    cont = sorted(run_dir.glob("log.resume.*.liggghts"), key=lambda p: int(p.name.split(".")[2]))
-    return [p for p in [run_dir / "log.liggghts"] + cont if p.exists()]
+    cont = sorted(((int(m.group(1)), p) for p in run_dir.iterdir() if (m := RESUME_LOG.match(p.name))))
+    return [p for p in [run_dir / "log.liggghts"] + [p for _, p in cont] if p.exists()]
 
 
 def thermo_steps(run_dir):
@@ -187,7 +188,7 @@ def leftovers(run_dir):
     """A former run's checkpoints, continuation logs and curves in run_dir."""
     run_dir = Path(run_dir)
     return [p for p in run_dir.iterdir()
-            if FILE.match(p.name) or SEGMENT.match(p.name) or re.match(r"^log\.resume\.\d+\.liggghts$", p.name)]
+            if FILE.match(p.name) or SEGMENT.match(p.name) or RESUME_LOG.match(p.name)]
 
 
 def dump_files_at(run_dir, step):
