@@ -1,4 +1,4 @@
-"""The effect library of the gap diagnosis (issue 10): each effect, switched on in the simulator, changes the
+"""The effect library of the gap diagnosis: each effect, switched on in the simulator, changes the
 apparent modulus in the physically expected direction; at its baseline value it reproduces the baseline
 bit-for-bit; closed forms (series compliance, SLS hereditary integral, E(n) extrapolation, contact springs)
 checked independently of the simulator's own numbers."""
@@ -177,27 +177,61 @@ def test_viscoelastic_stiffens_uniformly_within_sls_bounds_and_relaxes_at_a_slow
     assert E(0.69, "viscoelastic", beta).E / E(0.69).E == pytest.approx(f, rel=0.02)
 
 
-def test_size_extrapolation_closed_form():
+def test_size_constant_closed_form():
+    """c of E(n) = E_inf (1 - c/n) from two sizes, its delta-method error against a finite difference, and the
+    factor E(ratio n1)/E(n1)."""
     E_inf, c = 5.0e9, 1.3
     n1, n2 = 4.0, 6.0
-    got, Ei, cc = fx.size_extrapolation(E_inf * (1 - c / n1), n1, E_inf * (1 - c / n2), n2, 10.0)
-    assert Ei == pytest.approx(E_inf) and cc == pytest.approx(c)
-    assert got == pytest.approx(E_inf * (1 - c / (10 * n1)))
+    E1, E2 = E_inf * (1 - c / n1), E_inf * (1 - c / n2)
+    got, se = fx.size_constant(E1, E2, n1, n2, 1e7, 2e7)
+    assert got == pytest.approx(c)
+    h = 1e3
+    d1 = (fx.size_constant(E1 + h, E2, n1, n2)[0] - fx.size_constant(E1 - h, E2, n1, n2)[0]) / (2 * h)
+    d2 = (fx.size_constant(E1, E2 + h, n1, n2)[0] - fx.size_constant(E1, E2 - h, n1, n2)[0]) / (2 * h)
+    assert se == pytest.approx(np.hypot(d1 * 1e7, d2 * 2e7), rel=1e-5)
+    assert fx.size_factor(c, n1, 10.0) * E1 == pytest.approx(E_inf * (1 - c / (10 * n1)))
 
 
-def test_size_follows_the_direct_solve_at_the_larger_beam_and_is_uniform():
+def _size_data(c_of_cu, cu, n1, n2, noise, seeds, rng):
+    E_inf = 5.0e9
+    small = [E_inf * (1 - c_of_cu(x) / n1) * (1 + noise * rng.standard_normal(seeds)) for x in cu]
+    big = [E_inf * (1 - c_of_cu(x) / n2) * (1 + noise * rng.standard_normal(seeds)) for x in cu]
+    return small, big
+
+
+def test_size_trend_resolved_only_beyond_its_error():
+    """A trend of c in Cu far above the seeds' scatter is recovered; the same trend under a scatter that hides it
+    is not put into the effect (one c, the weighted mean); without seed scatter (one seed) one plain mean."""
+    rng = np.random.default_rng(5)
+    cu, n1, n2 = (0.62, 0.655, 0.69), 4.5, 6.75
+    line = lambda x: 1.0 - 20.0 * (x - 0.655)             # c 1.7 -> 0.3 from 62 to 69 %
+    small, big = _size_data(line, cu, n1, n2, 1e-4, 6, rng)
+    t = fx.size_trend(cu, small, big, n1, n2)
+    assert t["resolved"] and t["c1"] == pytest.approx(-20.0, rel=0.02)
+    assert fx.size_at(t, 0.62) == pytest.approx(line(0.62), abs=0.02)
+    small, big = _size_data(line, cu, n1, n2, 0.08, 3, rng)
+    t = fx.size_trend(cu, small, big, n1, n2)
+    assert not t["resolved"] and t["c1"] == 0.0 and abs(t["c1_fitted"]) < 2 * t["c1_se"]
+    assert fx.size_at(t, 0.62) == fx.size_at(t, 0.69) == t["c0"]
+    t1 = fx.size_trend(cu, [s[:1] for s in small], [b[:1] for b in big], n1, n2)
+    assert not t1["resolved"] and t1["c1_se"] is None
+
+
+def test_size_follows_the_direct_solve_at_the_larger_beam():
     """The size effect extrapolates E(n) = E_inf (1 - c/n) through the campaign's beam and one 1.5x larger: its
-    factor moves in the direction of the direct solve of the larger beam (with four walled faces a walled layer
-    can make the small beam stiffer or softer), grows with the ratio, and is the same at every composition."""
+    factor moves in the direction of the direct solves of the larger beams (with four walled faces a walled
+    layer can make the small beam stiffer or softer), grows with the ratio, and with one seed (no scatter to
+    resolve a trend) it is the same at every composition, so calibration absorbs it."""
     base_lo, base_hi = E(0.62, campaign=TINY), E(0.69, campaign=TINY)
     lo, hi = E(0.62, "size", 10.0, campaign=TINY), E(0.69, "size", 10.0, campaign=TINY)
     big = tuple(fx.SIZE_FACTOR * s for s in TINY.scale)
-    direct = (sim.baseline_solve(0.655, 1, TINY, scale=big)["E_app"]
-              / sim.baseline_solve(0.655, 1, TINY)["E_app"])
+    direct = np.mean([sim.baseline_solve(cu, 1, TINY, scale=big)["E_app"] / sim.baseline_solve(cu, 1, TINY)["E_app"]
+                      for cu in fx.SIZE_COMPOSITIONS])
     f10, f2 = lo.E / base_lo.E, E(0.62, "size", 2.0, campaign=TINY).E / base_lo.E
     assert (f10 - 1) * (direct - 1) > 0 and (f2 - 1) * (direct - 1) > 0
     assert abs(f2 - 1) < abs(f10 - 1)
     assert lo.E / base_lo.E == pytest.approx(hi.E / base_hi.E, rel=1e-12)
+    assert "one c for all" in lo.info["effect_note"]
 
 
 def test_bad_input():

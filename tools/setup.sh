@@ -7,6 +7,7 @@ cd "$(dirname "$0")/.."
 PACKAGES=(liggghts libliggghts-dev libopenmpi-dev openmpi-bin cmake g++ make
           libgtest-dev python3-numpy python3-scipy python3-pytest python3-matplotlib
           python3-statsmodels python3-distributed slurm-wlm munge
+          python3-setuptools python3-venv python3-pip
           ccache xz-utils dpkg-dev)
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -192,10 +192,11 @@ def score(twin, d, infos, signal):
         return dict(kind="two-effect", ok=bool(ok), confident_wrong=bool(named and not set(named) & pair),
                     incomplete=bool(verdict in pair))
     right = verdict == effect or (verdict == "ambiguous" and effect in d["candidates"])
-    if infos[effect].scales_uniformly:
+    if infos[effect].scales_uniformly or twin.get("uniform_on_campaign"):
         ok = verdict == "none" and effect in absorbed
         return dict(kind="absorbed", ok=bool(ok), confident_wrong=bool(named),
-                    why="scales_uniformly (calibration absorbs it): right only when the verdict is none")
+                    why="one factor at every composition (calibration absorbs it): right only when the verdict "
+                        "is none")
     if signal < SIGNAL_OVER_BAND:
         ab = twin.get("absorbed_share")
         ok = verdict in ("none", "unexplained") or effect in named
@@ -237,7 +238,7 @@ def null_experiments(experiment, spec, tables, infos, cal_rows, n=N_NULL, seed=4
         exp_k = dataclasses.replace(experiment, compositions=tuple(new))
         quantities = inference.quantities_from_experiment(exp_k, ("E_b",))
         base, families, shape_max = inference.model_families(tables, quantities, cal, pred, infos)
-        testable, _ = inference.testable_effects(families, shape_max, infos, C)
+        testable, _ = inference.testable_effects(families, shape_max, inference.absorbed_effects(tables, infos), C)
         fired += bool(inference.gap_rule(base, families, testable, alpha)["significant"])
     lo, hi = inference.clopper_pearson(fired, n)
     return dict(n=int(n), fired=int(fired), rate=fired / n, ci95=[lo, hi], alpha=alpha,
@@ -307,6 +308,7 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
                    gap_before=before, gap_after=d["gap_after"]["E"]["rms"], gap_after_true=after_true,
                    shrink_true=shrink_true, shrink_pred=shrink_pred, signal_over_band=signal,
                    seconds_twin=t_twin, seconds_diagnose=time.perf_counter() - t0 - t_twin)
+        row["uniform_on_campaign"] = bool(effect in inference.absorbed_effects(tables, infos))
         ls = level_and_shape(experiment, tables, cal_rows, effect, magnitude)
         row.update(level_change=ls["level"], shape_change=ls["shape"], absorbed_share=ls["absorbed"])
         if shrink_true is not None and shrink_true > 0 and named_effects(d):

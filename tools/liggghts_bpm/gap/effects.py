@@ -67,6 +67,8 @@ TABLE1 = dict(span=backend.TABLE1.support_span, width=backend.TABLE1.width, heig
 CONTACT_GAP_TOL = 0.001          # touching: surface gap below 0.1 % of the mean diameter
 TAU_OVER_LOADING_TIME = 1.0      # viscoelastic: relaxation time = the test's time to the end of the curve
 SIZE_FACTOR = 1.5                # size: second beam, every side x 1.5
+SIZE_COMPOSITIONS = (0.62, 0.655, 0.69)   # size: both ends of the paper's range and its calibration composition
+SIZE_TREND_Z = 2.0               # size: c's slope in Cu used only where it exceeds 2 standard errors
 SECOND_RATE = 0.1                # viscoelastic: the separating test at a 10x slower crosshead
 
 
@@ -371,45 +373,108 @@ def apply_compliance(value, ctx):
 
 # =========================================================================== size
 
-def size_extrapolation(E1, n1, E2, n2, ratio):
-    """E(n) = E_inf (1 - c/n), n the particles through the depth, through two sizes; the modulus at
-    ratio x n1: E_inf (1 - c/(ratio n1)). Returns (E(ratio), E_inf, c)."""
-    E_inf = (E2 * n2 - E1 * n1) / (n2 - n1)
-    c = n1 * (1 - E1 / E_inf)
-    return E_inf * (1 - c / (ratio * n1)), E_inf, c
+def size_constant(E1, E2, n1, n2, se1=None, se2=None):
+    """c of E(n) = E_inf (1 - c/n) through the seed means E1 (n1 diameters deep) and E2 (n2), and its standard
+    error from theirs (delta method; None without them). With k = n2/n1, E_inf = (k E2 - E1)/(k - 1) and
+    c = n1 (1 - g), g = E1/E_inf = (k - 1) E1/(k E2 - E1)."""
+    k = n2 / n1
+    den = k * E2 - E1
+    c = n1 * (1.0 - (k - 1.0) * E1 / den)
+    if se1 is None or se2 is None:
+        return c, None
+    dc_dE1 = -n1 * (k - 1.0) * k * E2 / den ** 2
+    dc_dE2 = n1 * (k - 1.0) * k * E1 / den ** 2
+    return c, float(np.hypot(dc_dE1 * se1, dc_dE2 * se2))
+
+
+def size_trend(cu, small, big, n1, n2, z=None):
+    """The size constant as a line in the copper content, c(Cu) = c0 + c1 (Cu - cu0), from per-composition seed
+    values at two sizes (small[j], big[j]: one value per packing seed at composition cu[j]). Each composition's c
+    from its seed means, weighted by 1/SE^2 (SE from the seeds' scatter); the slope is kept only where it exceeds
+    z standard errors (default SIZE_TREND_Z), else c is one constant (the weighted mean) -- a trend the seeds do
+    not resolve is not put into the verdict. With one seed there is no scatter: one constant, the plain mean."""
+    z = SIZE_TREND_Z if z is None else z
+    cu = np.asarray(cu, dtype=float)
+    per = []
+    for s, b in zip(small, big):
+        s, b = np.asarray(s, dtype=float), np.asarray(b, dtype=float)
+        if len(s) >= 2 and len(b) >= 2:
+            se_s, se_b = s.std(ddof=1) / np.sqrt(len(s)), b.std(ddof=1) / np.sqrt(len(b))
+            per.append(size_constant(s.mean(), b.mean(), n1, n2, se_s, se_b))
+        else:
+            per.append(size_constant(s.mean(), b.mean(), n1, n2))
+    c = np.array([v for v, _ in per])
+    se = [e for _, e in per]
+    if any(e is None or not e > 0 for e in se):
+        return dict(c0=float(c.mean()), c1=0.0, c1_se=None, cu0=float(cu.mean()), resolved=False,
+                    c=c.tolist(), c_se=None, cu=cu.tolist())
+    w = 1.0 / np.asarray(se) ** 2
+    cu0 = float((w * cu).sum() / w.sum())
+    x = cu - cu0
+    c0 = float((w * c).sum() / w.sum())
+    c1 = float((w * x * c).sum() / (w * x * x).sum())
+    c1_se = float(1.0 / np.sqrt((w * x * x).sum()))
+    resolved = bool(abs(c1) >= z * c1_se)
+    return dict(c0=c0, c1=c1 if resolved else 0.0, c1_fitted=c1, c1_se=c1_se, cu0=cu0, resolved=resolved,
+                c=c.tolist(), c_se=[float(e) for e in se], cu=cu.tolist())
+
+
+def size_at(trend, cu):
+    """c(Cu) of a size_trend."""
+    return trend["c0"] + trend["c1"] * (cu - trend["cu0"])
+
+
+def size_factor(c, n1, ratio):
+    """E(ratio n1)/E(n1) of E(n) = E_inf (1 - c/n)."""
+    return (1.0 - c / (ratio * n1)) / (1.0 - c / n1)
+
+
+def size_note(trend, n_seeds):
+    """One sentence on what the seeds resolve of the size constant's trend in Cu."""
+    cu = ", ".join(f"{100 * x:g}" for x in trend["cu"])
+    if trend["c1_se"] is None:
+        return (f"size constant c = {trend['c0']:.2f} from beams at {cu} vol.% and {SIZE_FACTOR:g}x their size, "
+                f"{n_seeds} seed: no seed scatter to resolve a trend in Cu, one c for all")
+    slope = 0.01 * trend["c1_fitted"]
+    se = 0.01 * trend["c1_se"]
+    return (f"size constant c of E(n) = E_inf (1 - c/n) from beams at {cu} vol.% and {SIZE_FACTOR:g}x their "
+            f"size, {n_seeds} seeds: slope {slope:+.3f} +- {se:.3f} per vol.% Cu, "
+            + ("resolved: c follows Cu" if trend["resolved"] else
+               f"not resolved (below {SIZE_TREND_Z:g} standard errors): one c = {trend['c0']:.2f} for all"))
 
 
 def apply_size(value, ctx):
     """A specimen `value` x the simulated beam (all sides). E(n) = E_inf (1 - c/n), n the mean diameters
-    through the depth, from the beam at the campaign's scale and at SIZE_FACTOR x it, each averaged over
-    the campaign's packing seeds, at the calibration composition. One c for every composition: with the
-    same size distribution and rollers the surface layer does not depend on the copper content to the
-    precision three seeds give (per composition the extrapolation amplifies the seed scatter ~3x: at
-    value 10 the per-composition factors 1.30/1.54/1.34 at 62/65.5/69 % are noise, not a trend), so the
-    effect is a uniform factor E(value)/E(1) on this seed's baseline (calibration absorbs it)."""
+    through the depth, from the beam at the campaign's scale and at SIZE_FACTOR x it, on the campaign's packing
+    seeds, at SIZE_COMPOSITIONS (the paper's range ends and its middle). c may depend on the copper content
+    (the surface layer of a loose packing is not that of a dense one): a line c(Cu) through the three, its slope
+    kept only where the seeds resolve it (size_trend; at 3 seeds of the default beam one composition's c carries
+    ~+-0.5, so the slope is not resolved and the effect is uniform: calibration absorbs it). The strength
+    through the same two sizes, S(n) = S_inf (1 - c_s/n) (c_s < 0: weaker when larger), with its own line."""
     seeds = list(getattr(ctx.campaign, "seeds", [ctx.seed]))
-    cu_ref = float(list(getattr(ctx.campaign, "calibrate_at", [ctx.cu_vol_frac]))[0])
     sc2 = tuple(SIZE_FACTOR * s for s in ctx.scale)
-    small = [ctx.solve_at_scale(cu_ref, ctx.scale, s) for s in seeds]
-    E1 = np.mean([s["E_app"] for s in small])
-    E2 = np.mean([ctx.solve_at_scale(cu_ref, sc2, s)["E_app"] for s in seeds])
+    small = [[ctx.solve_at_scale(cu, ctx.scale, s) for s in seeds] for cu in SIZE_COMPOSITIONS]
+    big = [[ctx.solve_at_scale(cu, sc2, s) for s in seeds] for cu in SIZE_COMPOSITIONS]
     d_mean = 2 * np.mean(ctx.beam()["r"])
-    n1 = np.mean([s["h"] for s in small]) / d_mean
+    n1 = float(np.mean([s["h"] for s in small[0]]) / d_mean)
     n2 = SIZE_FACTOR * n1
-    E_S, E_inf, c = size_extrapolation(E1, n1, E2, n2, value * ctx.h_factor)   # the row's specimen height
-    f = E_S / E1
+    ratio = value * ctx.h_factor                                    # the row's specimen height
+    trend = size_trend(SIZE_COMPOSITIONS, [[s["E_app"] for s in row] for row in small],
+                       [[s["E_app"] for s in row] for row in big], n1, n2)
+    c = size_at(trend, ctx.cu_vol_frac)
+    f = size_factor(c, n1, ratio)
     b = ctx.baseline
     res = dict(b, F=np.asarray(b["F"]) * f, E_app=b["E_app"] * f, E_crosshead=b["E_crosshead"] * f,
                bond_forces=scaled_forces(b.get("bond_forces"), f))
-    res["effect_info"] = dict(size_E_inf_over_E1=E_inf / E1, size_c=c, size_n1=n1, size_factor=f,
-                              size_seeds=seeds, size_reference_cu=cu_ref)
+    res["effect_info"] = dict(size_c=c, size_n1=n1, size_factor=f, size_seeds=seeds,
+                              size_compositions=list(SIZE_COMPOSITIONS), size_trend=trend,
+                              effect_note=size_note(trend, len(seeds)))
     if b.get("strength") is not None:
-        # the strength through the same two sizes: S(n) = S_inf (1 - c_s/n) (c_s < 0: weaker when larger)
-        S1 = np.mean([s["strength"] for s in small])
-        S2 = np.mean([ctx.solve_at_scale(cu_ref, sc2, s)["strength"] for s in seeds])
-        S_S, S_inf, c_s = size_extrapolation(S1, n1, S2, n2, value * ctx.h_factor)
-        res["strength"] = b["strength"] * S_S / S1
-        res["effect_info"].update(size_strength_factor=S_S / S1, size_strength_c=c_s)
+        trend_s = size_trend(SIZE_COMPOSITIONS, [[s["strength"] for s in row] for row in small],
+                             [[s["strength"] for s in row] for row in big], n1, n2)
+        fs = size_factor(size_at(trend_s, ctx.cu_vol_frac), n1, ratio)
+        res["strength"] = b["strength"] * fs
+        res["effect_info"].update(size_strength_factor=fs, size_strength_trend=trend_s)
     return res
 
 
@@ -467,9 +532,10 @@ INFO = {
         "composition signal is bounded by the baseline's own rise of E with Cu (~10 %)."),
     "size": EffectInfo(
         "size", "specimen_size_ratio", "-", 1.0, (1.0, 2.0, 5.0, 10.0), (5.0, 10.0),
-        True, "a second specimen size (thickness)",
-        "A specimen value x the simulated beam: E(n) = E_inf (1 - c/n) from solves at two beam sizes; the "
-        "surface layer matters less in a larger beam. Nearly uniform across compositions."),
+        False, "a second specimen size (thickness)",
+        "A specimen value x the simulated beam: E(n) = E_inf (1 - c/n) from solves at two beam sizes at 62, "
+        "65.5 and 69 vol.%; the surface layer matters less in a larger beam. c follows the copper content where "
+        "the campaign's seeds resolve its slope, else it is one constant (uniform: calibration absorbs it)."),
 }
 
 

@@ -31,6 +31,7 @@ from .data import Setup
 ALPHA = 0.01          # significance level of "there is a gap" and "the effect is better than the baseline"
 ALPHA_SEPARATE = 0.05  # level at which the best effect must beat each rival to be named alone
 DENSE_PER_INTERVAL = 12
+UNIFORM_TOL = 1e-9    # |change of ln E between compositions| below which an effect is one factor for all
 N_BOOT = 300
 
 
@@ -42,6 +43,14 @@ class ModelTable:
     grid: np.ndarray          # parameter values (one dummy value for the baseline)
     E: np.ndarray
     strength: np.ndarray | None = None
+    note: str | None = None   # what the simulator says about the family on this campaign (its "effect_note")
+
+    @property
+    def uniform(self):
+        """Every grid value changes every composition by one factor (seed by seed): calibration absorbs it."""
+        logE = np.log(self.E)
+        d = logE - logE[:1]
+        return bool(np.all(np.abs(d - d[:, :1, :]) <= UNIFORM_TOL))
 
 
 @dataclass
@@ -129,7 +138,10 @@ def collect_tables(experiment, campaign, simulate, infos, progress=None, memo=No
         S = [[[results[_sim_key(c, p, effect, v, s, kw)].strength for s in seeds] for c, p, kw in zip(cu, por, kws)]
              for v in values]
         S = None if any(x is None for a in S for b in a for x in b) else np.array(S, dtype=float)
-        return ModelTable(name=name, grid=np.array([0.0 if v is None else v for v in values]), E=E, strength=S)
+        last = results[_sim_key(cu[0], por[0], effect, values[-1], seeds[0], kws[0])]
+        note = (getattr(last, "info", None) or {}).get("effect_note")
+        return ModelTable(name=name, grid=np.array([0.0 if v is None else v for v in values]), E=E, strength=S,
+                          note=note)
 
     base = table("baseline", None, [None])
     effs = {name: table(name, name, sorted(float(v) for v in infos[name].grid)) for name in names}
@@ -619,12 +631,18 @@ def model_families(tables, quantities, cal, pred, infos):
     return base, families, shape_max
 
 
-def testable_effects(families, shape_max, infos, n_comp):
-    """The effects that may be chosen: not uniform, and able to change the shape of E(Cu) beyond the band at
+def absorbed_effects(tables, infos):
+    """The effects calibration absorbs: uniform by their physics (scales_uniformly), or uniform on this
+    campaign's simulations (ModelTable.uniform: e.g. `size` where the seeds do not resolve its trend in Cu)."""
+    return [n for n, t in tables.effects.items() if infos[n].scales_uniformly or t.uniform]
+
+
+def testable_effects(families, shape_max, absorbed, n_comp):
+    """The effects that may be chosen: not absorbed, and able to change the shape of E(Cu) beyond the band at
     some grid value (chi2 above the 95 % point of chi2(C - 1)): the Bonferroni family, fixed before the data's
     values are used."""
     threshold = float(stats.chi2.isf(0.05, n_comp - 1))
-    return [n for n in families if not infos[n].scales_uniformly and shape_max[n] > threshold], threshold
+    return [n for n in families if n not in absorbed and shape_max[n] > threshold], threshold
 
 
 def gap_rule(base, families, testable, alpha=ALPHA, ys=None):
@@ -674,7 +692,7 @@ def false_alarm_rate(experiment, campaign_spec, tables, infos, cal_rows, n=5000,
     if tables.baseline.strength is None:
         quantities = [q for q in quantities if q.name == "E"]
     base, families, shape_max = model_families(tables, quantities, cal, pred, infos)
-    testable, _ = testable_effects(families, shape_max, infos, C)
+    testable, _ = testable_effects(families, shape_max, absorbed_effects(tables, infos), C)
     ys = ev.replicate(base, base.fit(), n, np.random.default_rng(seed))
     fired = int(np.sum(gap_rule(base, families, testable, alpha, ys)["significant"]))
     lo, hi = clopper_pearson(fired, n)
@@ -730,7 +748,8 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
     base_ho, _ = base.held_out()
     base_ho_chi2 = float(ev.heldout_chi2(base_ho, vq))
     base_lpd = float(ev.heldout_lpd(base_ho, vq))
-    testable, threshold_shape = testable_effects(families, shape_max, infos, C)
+    uniform = absorbed_effects(tables, infos)
+    testable, threshold_shape = testable_effects(families, shape_max, uniform, C)
     gap = gap_rule(base, families, testable, alpha)
     gap_significant = bool(gap["significant"])
 
@@ -744,7 +763,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         ho, ho_values = fam.held_out()
         hos[name] = ho
         shape_chi, _ = shape_change_chi2(fam, base)
-        identifiable = not info.scales_uniformly
+        identifiable = name not in uniform
         m_fit, v_fit = fam.model_at(f, "E")
         d_fit = m_fit[0] - m0[0]
         level_fit = float(np.exp(level_and_chi2(Eq.y, Eq.s2, m_fit, v_fit, cal, pred)[0][0]))
@@ -767,7 +786,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
                    heldout_chi2_after=float(ev.heldout_chi2(ho, fam.verdict_quantities())),
                    heldout_lpd_before=base_lpd, heldout_lpd_after=lpd,
                    heldout_values=[None if v is None else float(v) for v in ho_values],
-                   identifiable=bool(identifiable), scales_uniformly=bool(info.scales_uniformly),
+                   identifiable=bool(identifiable), scales_uniformly=bool(not identifiable),
                    max_shape_chi2=float(shape_chi.max()), shape_chi2_at_fit=shape_at_fit,
                    E_ratio_at_fit=[float(x) for x in np.exp(d_fit)])
         if "strength" in ho and "strength" in base_ho:
@@ -781,9 +800,12 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         # model that widens its own band lowers chi2 but pays for the band in the density)
         row["heldout_better"] = bool(lpd > base_lpd)
         if not identifiable:
+            why = ("(scales_uniformly)" if info.scales_uniformly else
+                   "on this campaign's simulations")
+            note = tables.effects[name].note
             absorbed.append(dict(effect=name, reason="not identifiable from moduli alone: calibration absorbs "
-                                                     "it; it changes every composition by the same factor "
-                                                     "(scales_uniformly)",
+                                                     f"it; it changes every composition by the same factor {why}"
+                                                     + (f" ({note})" if note else ""),
                                  separating_measurement=info.separating_measurement))
         elif row["weak"]:
             weak.append(dict(effect=name, reason=f"weakly identifiable from these moduli: even at its largest "
@@ -865,13 +887,13 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
                      heldout_chi2_before=base_ho_chi2, heldout_chi2_after=adequacy_named["heldout_chi2"],
                      residual_shape=residual_after["label"], residual_slope_per_unit_cu=residual_after[
                          "slope_per_unit_cu"], residual_fits=residual_after["fits"])
-    names_for_weights = [n for n in families if not infos[n].scales_uniformly]
+    names_for_weights = [n for n in families if n not in uniform]
     weighed = dict(families)
     if pair is not None:
         weighed[pair["family"].name] = pair["family"]
         names_for_weights.append(pair["family"].name)
     weights = ev.model_weights(base, weighed, names_for_weights)
-    weights["absorbed_not_weighed"] = [n for n in families if infos[n].scales_uniformly]
+    weights["absorbed_not_weighed"] = [n for n in families if n in uniform]
     pair_names = [r["effect"] for r in rows if r["significantly_better"]][:4]
     band = band_report(base, families, Eq, cu, cal, pred, len(tables.seeds), fits,
                        [(a, b) for i, a in enumerate(pair_names) for b in pair_names[i + 1:]])

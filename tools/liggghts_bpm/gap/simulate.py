@@ -477,7 +477,7 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
                          bend=lambda net: bend(net, *geometry(sc, sf)),
                          solve_at_scale=lambda c, s, sd: baseline_solve(c, sd, campaign, cache_dir, s, sf),
                          beam_at=lambda c, sd: make_beam(c, sd, sc, campaign, cache_dir))
-        # size and coordination: a reference from the calibration composition's seeds
+        # size and coordination: a reference from the campaign's seeds (size: at fx.SIZE_COMPOSITIONS)
         extra = [list(campaign.seeds), list(campaign.calibrate_at)] if (
             effect in ("size", "coordination") or effect_impl is not None) else []
         # the composition's porosity enters only the effects that use it (voids, bridge geometry): the
@@ -565,8 +565,7 @@ def simulate_batch(requests, campaign, cache_dir=None, processes=2, skip_failure
     pre = []
     if any(r[2] == "size" and r[3] != fx.INFO["size"].baseline_value for _, r in reqs):
         big = tuple(fx.SIZE_FACTOR * s for s in scale3(campaign.scale))
-        cu_ref = float(list(campaign.calibrate_at)[0])
-        pre = [(cu_ref, int(s), sc, campaign, cache_dir) for s in campaign.seeds
+        pre = [(cu, int(s), sc, campaign, cache_dir) for cu in fx.SIZE_COMPOSITIONS for s in campaign.seeds
                for sc in (big, scale3(campaign.scale))]
     # largest groups first (better balance)
     order = sorted(groups.values(), key=len, reverse=True)

@@ -80,7 +80,7 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, com
     if rows is not None:          # more rows of the same twin (same level and scatter), on packings of their own
         pseed = ROW_PACKING_OFFSET + int(pseed)
     seeds = twin_seeds(pseed)
-    # the size effect's one factor comes from the campaign's seeds: the twin's first PACKINGS ones
+    # the size effect's constant comes from the campaign's seeds: the twin's first PACKINGS ones
     twin_campaign = dataclasses.replace(campaign, seeds=seeds[:PACKINGS])
     out_csv = Path(out_csv)
     out_csv.parent.mkdir(parents=True, exist_ok=True)
