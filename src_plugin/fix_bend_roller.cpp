@@ -11,9 +11,11 @@
 #include "domain.h"
 #include "error.h"
 #include "fix_property_global.h"
+#include "input.h"
 #include "memory.h"
 #include "modify.h"
 #include "update.h"
+#include "variable.h"
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -47,13 +49,17 @@ double FixBendRoller::read_value(int narg, char **arg, int iarg,
 }
 
 FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
-  Fix(lmp, narg, arg), axis(1), radius(0.0), E_r(200.0e9), nu_r(0.3),
+  Fix(lmp, narg, arg), axis(1), radius(0.0), vel_varying(false), E_r(200.0e9), nu_r(0.3),
   E_p_kw(-1.0), nu_p_kw(-2.0), mu(0.0), beta(0.0), E_p(NULL), nu_p(NULL),
   ntypes_alloc(0), last_move_step(0), last_increment_step(-1), force_flag(0),
   shear(NULL), nmax(0)
 {
+  for (int k = 0; k < 3; k++) {
+    vstr[k] = NULL;
+    vvar[k] = -1;
+  }
   const char *usage = "fix ID group bend/roller axis x|y|z C1 V1 C2 V2 radius R "
-    "[velocity VX VY VZ] [youngs E poisson NU] [particle_youngs E particle_poisson NU] "
+    "[velocity VX VY VZ (numbers or v_name)] [youngs E poisson NU] [particle_youngs E particle_poisson NU] "
     "[friction MU] [damping BETA]";
 
   if (!atom->radius_flag)
@@ -96,7 +102,19 @@ FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
   while (iarg < narg) {
     const char *kw = arg[iarg];
     if (strcmp(kw,"velocity") == 0) {
-      for (int k = 0; k < 3; k++) vel[k] = read_value(narg,arg,iarg,kw,k + 1,3);
+      if (iarg + 3 >= narg) read_value(narg,arg,iarg,kw,1,3);   // the "needs 3 values" error
+      for (int k = 0; k < 3; k++) {
+        const char *s = arg[iarg + 1 + k];
+        if (strncmp(s,"v_",2) == 0 && s[2] != '\0') {   // an equal-style variable, evaluated every step
+          delete [] vstr[k];
+          vstr[k] = new char[strlen(s + 2) + 1];
+          strcpy(vstr[k],s + 2);
+          vel[k] = 0.0;
+          vel_varying = true;
+        } else {
+          vel[k] = read_value(narg,arg,iarg,kw,k + 1,3);
+        }
+      }
       iarg += 4;
     } else if (strcmp(kw,"youngs") == 0) {
       E_r = read_value(narg,arg,iarg,kw,1,1);
@@ -174,6 +192,7 @@ FixBendRoller::~FixBendRoller()
   delete [] nu_p;
   delete [] extlist;
   extlist = NULL;
+  for (int k = 0; k < 3; k++) delete [] vstr[k];
 }
 
 int FixBendRoller::setmask()
@@ -191,6 +210,18 @@ int FixBendRoller::setmask()
 void FixBendRoller::init()
 {
   char str[512];
+  for (int k = 0; k < 3; k++) {
+    if (!vstr[k]) continue;
+    vvar[k] = input->variable->find(vstr[k]);
+    if (vvar[k] < 0) {
+      bpm_error_all(lmp,FLERR,"Fix bend/roller: variable '%s' of the velocity does not exist",
+                    vstr[k]);
+    }
+    if (!input->variable->equalstyle(vvar[k])) {
+      bpm_error_all(lmp,FLERR,"Fix bend/roller: variable '%s' of the velocity must be an "
+                    "equal-style variable",vstr[k]);
+    }
+  }
   const int ntypes = atom->ntypes;
   delete [] E_p;
   delete [] nu_p;
@@ -255,10 +286,26 @@ void FixBendRoller::post_force(int /*vflag*/)
    nor the tangential springs advance, so run N + run M == run N+M.
 ------------------------------------------------------------------------- */
 
+void FixBendRoller::update_velocity()
+{
+  modify->clearstep_compute();
+  for (int k = 0; k < 3; k++) {
+    if (!vstr[k]) continue;
+    vel[k] = input->variable->compute_equal(vvar[k]);
+    if (!std::isfinite(vel[k])) {
+      bpm_error_all(lmp,FLERR,"Fix bend/roller: variable '%s' of the velocity is not a finite "
+                    "number at step " BIGINT_FORMAT,vstr[k],update->ntimestep);
+    }
+  }
+  modify->addstep_compute(update->ntimestep + 1);
+}
+
 void FixBendRoller::apply(bool increment)
 {
   const bigint step = update->ntimestep;
   const double dt = update->dt;
+  // the roller moves from step n-1 to n with the velocity of step n
+  if (vel_varying) update_velocity();
   if (increment && step > last_move_step)
     for (int k = 0; k < 3; k++) disp[k] += vel[k]*dt*(double)(step - last_move_step);
   last_move_step = step;

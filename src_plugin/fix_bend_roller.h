@@ -50,13 +50,17 @@ class FixBendRoller : public Fix {
 
  private:
   void apply(bool increment);
+  void update_velocity();
   double read_value(int narg, char **arg, int iarg, const char *keyword, int k, int need);
 
   int axis;                  // 0, 1, 2 = x, y, z
   int perp[2];               // the two other dimensions, ascending
   double c0[2];              // axis position in those dimensions at definition
   double radius;             // R
-  double vel[3];             // roller velocity
+  double vel[3];             // roller velocity (this step's where given by variables)
+  char *vstr[3];             // name of the equal-style variable of a velocity component, else NULL
+  int vvar[3];               // its index (init())
+  bool vel_varying;          // some component is a variable
   double E_r, nu_r;          // roller elastic constants
   double E_p_kw, nu_p_kw;    // particle constants from keywords (< 0: unset)
   double mu;                 // Coulomb friction coefficient

@@ -177,6 +177,44 @@ def test_moving_roller_load_deflection(exe, tmp_path):
     assert abs(slope - 1.5) < 1e-3
 
 
+def test_roller_velocity_from_a_variable(exe, tmp_path):
+    """velocity v_name: an equal-style variable evaluated every step, the roller moving from step n-1 to n with
+    v(n). A loading plan (fast, a linear ramp down, slow) gives the displacement sum_n v(n) dt, in closed form,
+    and the same Hertz force on the sphere as a constant-speed roller at the same displacement."""
+    dt, v_slow, factor, n_a, n_b, nsteps = 1e-9, 0.5, 4.0, 100, 200, 400
+    gap = 2e-7
+    z0 = R_R + R_P + gap
+    spheres_data(tmp_path / "s.data", [(0.0, 0.0, 0.0)])
+    plan = (f"variable vz equal -{v_slow!r}*(1+({factor!r}-1)*((step<={n_a})+(step>{n_a})*(step<{n_b})*"
+            f"({n_b}-step)/({n_b}-{n_a})))\n")
+    text = deck("s.data", roller_args(1, (0.0, z0), "velocity 0 0 v_vz " + PARTICLE),
+                f"run {nsteps}\n", dt=dt, every=1).replace("fix             roll", plan + "fix             roll", 1)
+    th = run_deck(tmp_path, text, executable=exe).thermo()
+    n = np.arange(1, nsteps + 1)
+    ramp = np.where(n <= n_a, 1.0, np.where(n < n_b, (n_b - n) / (n_b - n_a), 0.0))
+    v = v_slow * (1 + (factor - 1) * ramp)
+    expected = -np.concatenate([[0.0], np.cumsum(v * dt)])[th["Step"].astype(int)]
+    D, F = roller_disp(th), roller_force(th)
+    assert np.allclose(D[:, 2], expected, rtol=1e-12, atol=1e-22)
+    push = -D[:, 2] - gap
+    touching = push > 1e-9
+    assert touching.sum() > 50
+    assert np.allclose(F[touching, 2], hertz(push[touching]), rtol=1e-6)
+
+
+def test_roller_velocity_variable_errors(exe, tmp_path):
+    cases = {"": "variable 'vz' of the velocity does not exist",
+             "variable vz atom x\n": "variable 'vz' of the velocity must be an equal-style variable",
+             "variable vz equal exp(1000)\n": "velocity is not a finite number"}
+    for k, (define, message) in enumerate(cases.items()):
+        text = deck("s.data", GOOD + " velocity 0 0 v_vz", "run 1\n").replace(
+            "fix             roll", define + "fix             roll", 1)
+        (tmp_path / str(k)).mkdir()
+        spheres_data(tmp_path / str(k) / "s.data", [(0.0, 0.0, 0.0)])
+        res = run_deck(tmp_path / str(k), text, check=False, executable=exe)
+        assert "ERROR" in res.output and message in res.output, res.output[-2000:]
+
+
 # ---------------------------------------------------------------- 3. impact
 def contact_time(v0):
     """Hertz impact time t_c = 2.87 (m^2/(R_e E*^2 v0))^(1/5)."""
