@@ -13,6 +13,7 @@ import pytest
 
 from conftest import ROOT
 from liggghts_bpm import bending, mainjob
+from liggghts_bpm.loading import LoadingPlan
 from liggghts_bpm.io import read_curve
 from liggghts_bpm.pictures import load_level_steps
 
@@ -113,3 +114,23 @@ def test_no_quasi_static_peak_while_the_supports_carry_nothing():
     # the same curve carried by the supports (a constant drag of 1 % of the peak): its maximum is the peak
     c = {"F": F, "Fsup": F - 1e-6}
     assert bending.quasi_static_peak(c)[0] == 199
+
+
+def test_loading_plan_keeps_modulus_and_strength(job, tmp_path, driver):
+    """The loading plan (5 x faster until 0.9 x the static path's first-break travel, then Table 1's speed) on the
+    same beam: the rollers travel exactly as the plan says (the deck's variable velocity against the closed form),
+    and E, the peak load and the strength stay close to the constant-speed run's."""
+    r0, _ = job
+    r = mainjob.run(mainjob.FourPointOptions(out=str(tmp_path), scale=SCALE, np=1, dumps=5, speedup=5.0,
+                                             executable=str(driver), quiet=True))
+    plan = r.loading_plan
+    assert plan["speedup"] == 5.0 and plan["switch_step"] > 0
+    info = json.loads((tmp_path / "dem" / "run.json").read_text())
+    c = read_curve(tmp_path / "dem" / "curve.txt", bending.COLS)
+    p = LoadingPlan(vload=plan["vload"], speedup=plan["speedup"], ramp_steps=plan["ramp_steps"],
+                    switch_step=plan["switch_step"])
+    expected = np.array([p.travel(int(s), info["dt_run"]) for s in c["step"]])
+    assert np.allclose(c["droll"], expected, rtol=1e-9, atol=0)
+    assert r.failed and r.quasi_static and r.seconds["dem"] < r0.seconds["dem"] * 1.5
+    assert abs(r.E_eq6 / r0.E_eq6 - 1) < 0.03 and abs(r.E_zone / r0.E_zone - 1) < 0.03
+    assert abs(r.F_max / r0.F_max - 1) < 0.02 and abs(r.strength / r0.strength - 1) < 0.02

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import checkpoint
+from . import checkpoint, loading
 from . import static as static_solver
 from .beam_theory import (beam_section, curve_moduli, flexural_strength, section_record,
                           section_statement)
@@ -108,6 +108,10 @@ class BendingOptions:
     # restart files during the loading (liggghts_bpm.checkpoint): wall time ('5min'), steps ('20000steps')
     # or 'off'; None: params.CHECKPOINT_EVERY (musen bonds without contacts; other models: off)
     checkpoint_every: str | None = None
+    # the loading plan (liggghts_bpm.loading): speedup x vload until params.PLAN_SWITCH x first_break_travel
+    # (the static path's travel at its first bond break), then vload; 1 or no first_break_travel: constant speed
+    speedup: float = 1.0
+    first_break_travel: float | None = None
 
 
 class MissingGeometry(ValueError):
@@ -245,8 +249,7 @@ def run(o: BendingOptions, log=None):
     dt = o.dt or dt                      # for the real masses: the deck's dt variable
     dt_run = scaled_timestep(dt, o.mass_scale)
     deflection = o.deflection or 0.005 * span
-    nsteps = o.steps or int(math.ceil(deflection / (vload * dt_run)))
-    every = max(1, nsteps // o.points)
+    plan, nsteps, every = loading_steps(o, vload, dt_run, deflection)
     # reference with the DEM's own supports: the same rollers, frictionless
     # Hertz contacts with every particle, the same roller travel (up to the
     # last curve point) and the same fit (static_solver.four_point_bending_hertz);
@@ -261,7 +264,7 @@ def run(o: BendingOptions, log=None):
             dat["positions"], dat["radii"], dat["bonds"], E_b, nu_b, D_b, span,
             roller_radius=roller_radius, supports="hertz", center=center,
             load_offset=load_offset, nominal=nominal, section=o.section,
-            travel=(nsteps // every) * every * vload * dt_run, section_x=section_x)
+            travel=plan.travel((nsteps // every) * every, dt_run), section_x=section_x)
     mass = dat["densities"] * 4 / 3 * np.pi * dat["radii"] ** 3
     length = (dat["positions"][:, 0] + dat["radii"]).max() - \
         (dat["positions"][:, 0] - dat["radii"]).min()
@@ -301,6 +304,8 @@ def run(o: BendingOptions, log=None):
     if o.stop_fraction:
         var["stopfraction"] = o.stop_fraction
     var["checkpoint"] = checkpoint_steps(o, pair, len(types), every)
+    if not plan.constant:
+        var.update(plan.deck_vars())
     run_info = dict(vars={k: plain_number(v) for k, v in var.items()},
                     **beam_composition(o.data, o.summary),
                     span=span, geometry_source=geometry_source(dat, o), b=sec["b"], h=sec["h"], section=sec,
@@ -317,7 +322,7 @@ def run(o: BendingOptions, log=None):
                     section_x=section_x,
                     omega1_estimate=omega1, viscous_zeta=o.viscous,
                     mass_scale=o.mass_scale, dt_real=dt, dt_run=dt_run, nsteps=nsteps,
-                    stop_fraction=o.stop_fraction,
+                    stop_fraction=o.stop_fraction, loading_plan=plan.record(dt_run),
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
                             for k in ("sup1", "sup2", "load1", "load2")})
@@ -332,6 +337,7 @@ def run(o: BendingOptions, log=None):
     log(f"four-point bending: {len(types)} particles, {len(dat['bonds'])} bonds, "
         f"dt = {dt_run:.3e} s, {nsteps} steps to {deflection * 1e6:.2f} um at "
         f"{vload * 1e3:g} mm/s on {o.np} ranks"
+        + ("" if plan.constant else f" ({plan.describe(dt_run)})")
         + (f", density (mass) scaling x{o.mass_scale:g} (dt {dt:.3e} s at the real density)"
            if o.mass_scale != 1 else "")
         + (f"; stops once the load has fallen below {o.stop_fraction:g} of its peak after a bond broke"
@@ -342,6 +348,21 @@ def run(o: BendingOptions, log=None):
     run_info["wall_seconds"] = done.wall_seconds
     (out / "run.json").write_text(json.dumps(run_info, indent=2))
     return analyse(out, plot=True)
+
+
+def loading_steps(o, vload, dt_run, deflection):
+    """(plan, nsteps, curve interval) of a run: at constant speed, or the loading plan to the static path's
+    first break (liggghts_bpm.loading), its switch on a curve point of the plan's own interval."""
+    plan = loading.constant_speed(vload)
+    nsteps = o.steps or plan.steps_to(deflection, dt_run)
+    every = max(1, nsteps // o.points)
+    if o.speedup > 1 and o.first_break_travel:
+        # the interval from the plan's (fewer) steps, then the plan again with its switch on that interval
+        first = loading.plan_to_first_break(vload, dt_run, every, o.first_break_travel, o.speedup)
+        every = max(1, (o.steps or first.steps_to(deflection, dt_run)) // o.points)
+        plan = loading.plan_to_first_break(vload, dt_run, every, o.first_break_travel, o.speedup)
+        nsteps = o.steps or plan.steps_to(deflection, dt_run)
+    return plan, nsteps, every
 
 
 def plain_number(v):
@@ -543,6 +564,12 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     # the quasi-static peak (rollers balanced), not a dynamic spike at failure
     k_qs, F_qs = quasi_static_peak(c)
     k_intact = last_intact_row(c["broken"])
+    switch = v.get("planswitch", 0) if v.get("vfactor", 1) != 1 else 0
+    if switch:
+        # the fit ends at the loading plan's switch: the speed change's transient is not elasticity
+        before = np.nonzero(c["step"] < switch)[0]
+        k_switch = int(before[-1]) if len(before) else 0
+        k_intact = k_switch if k_intact is None else min(k_intact, k_switch)
     m = curve_moduli(c, xr, dict(sup1=v["xl1"], sup2=v["xl2"], load1=v["xu1"], load2=v["xu2"]),
                      b, h, lo, hi, k_peak=k_qs, k_end=k_intact)
     sel, linear, d_beam, slope_beam = m["sel"], m["linear"], m["d_beam"], m["slope_beam"]

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import MASS_SCALE, TABLE1, TABLE3, BondParams
+from .params import MASS_SCALE, PLAN_SPEEDUP, PLAN_SWITCH, TABLE1, TABLE3, BondParams
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -290,7 +290,7 @@ def cmd_fourpoint(a):
         params=a.params, out=a.resume or a.out, scale=scale_arg(a.scale), seed=a.seed, bond=a.bond,
         mass_scale=a.mass_scale, vload=a.vload, travel_factor=a.travel_factor,
         travel=a.travel, stop_fraction=a.stop_fraction or None, dumps=a.dumps, np=a.np,
-        checkpoint_every=a.checkpoint_every, resume=bool(a.resume),
+        checkpoint_every=a.checkpoint_every, resume=bool(a.resume), speedup=a.speedup,
         static_strength=not a.no_static_strength,
         executable=a.executable, quiet=a.quiet, timeout=a.timeout)
     r = mainjob.run(o, log=log_for(a))
@@ -614,6 +614,11 @@ def build_parser():
                    help="particle/bond dumps over the run (the side-view panels are chosen among them)")
     p.add_argument("--no-static-strength", action="store_true",
                    help="skip the static strength (then give --travel)")
+    p.add_argument("--speedup", type=float, default=1.0, metavar="S",
+                   help="loading plan: the upper rollers at S x --vload until "
+                        f"{PLAN_SWITCH:g} x the static path's travel at its first bond break, then "
+                        "--vload through every break (liggghts_bpm.loading; default 1: constant speed; "
+                        f"{PLAN_SPEEDUP:g} was tried at full scale, doc/fourpoint.md)")
     add_checkpoint_arguments(p, "fourpoint")
     p.add_argument("--np", type=int, default=1, help="MPI ranks")
     p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))

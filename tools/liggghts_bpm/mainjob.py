@@ -66,6 +66,9 @@ class FourPointOptions:
     quiet: bool = False
     timeout: float | None = None
     checkpoint_every: str | None = None   # DEM restart files (bending.BendingOptions); None: params' default
+    # loading plan (liggghts_bpm.loading): the upper rollers `speedup` x faster until params.PLAN_SWITCH x the
+    # static path's first-break travel; 1: constant speed (needs the static strength, whose first break places it)
+    speedup: float = 1.0
     resume: bool = False               # continue the killed run in `out` with its own options (OPTIONS_FILE)
 
 
@@ -132,6 +135,7 @@ class FourPointResult:
     side_view_png: str
     out: str
     seconds: dict                      # wall time per stage
+    loading_plan: dict | None = None   # liggghts_bpm.loading.LoadingPlan.record (speedup 1: constant speed)
 
 
 def dem_travel(static_peak_travel, factor=TRAVEL_FACTOR):
@@ -140,6 +144,19 @@ def dem_travel(static_peak_travel, factor=TRAVEL_FACTOR):
     if not static_peak_travel or static_peak_travel <= 0:
         raise ValueError("the static path found no peak load: cannot size the DEM travel")
     return factor * static_peak_travel
+
+
+def plan_speedup(speedup):
+    """The loading plan's speed-up, checked (1: constant speed)."""
+    if not speedup >= 1.0:
+        raise ValueError(f"the loading plan's speed-up must be >= 1 (1: constant speed), not {speedup}")
+    return float(speedup)
+
+
+def first_break_travel(sla):
+    """The static path's roller travel at its first bond break (None without a static strength)."""
+    breaks = sla.get("breaks") or []
+    return float(breaks[0]["d"]) if breaks else None
 
 
 def make_beam(params_path, seed, scale, out, log=None):
@@ -207,6 +224,8 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
         sla = dict(F_max=None, d_at_peak=None, strength=None, broken_at_peak=None)
     seconds["static_strength"] = time.perf_counter() - t1
     travel = o.travel or dem_travel(sla["d_at_peak"], o.travel_factor)
+    speedup = plan_speedup(o.speedup)
+    first_break = first_break_travel(sla)
 
     # 3. DEM to failure
     t2 = time.perf_counter()
@@ -220,6 +239,7 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
             data=str(data), out=str(dem), summary=str(summary), bond=bond,
             vload=o.vload, deflection=travel, mass_scale=o.mass_scale, dumps=o.dumps, np=o.np,
             stop_fraction=o.stop_fraction, checkpoint_every=o.checkpoint_every,
+            speedup=speedup, first_break_travel=first_break,
             executable=o.executable, quiet=o.quiet, timeout=o.timeout), log=log)
     seconds["dem"] = time.perf_counter() - t2
 
@@ -263,7 +283,7 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
         static_F_max=sla["F_max"], static_d_at_peak=sla["d_at_peak"],
         static_strength=sla["strength"], static_broken_at_peak=sla["broken_at_peak"],
         panels=pics["panels"], load_deflection_png=str(out / "dem" / "load_deflection.png"),
-        side_view_png=pics["side_view"], out=str(out), seconds=seconds)
+        side_view_png=pics["side_view"], out=str(out), seconds=seconds, loading_plan=info.get("loading_plan"))
     (out / "result.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
     return result
 
@@ -276,6 +296,9 @@ def report_lines(r: FourPointResult):
         f"h {r.h * 1e6:.1f} um ({r.section})",
         f"DEM: density (mass) scaling x{r.mass_scale:g}, time step {r.dt:.3e} s, rollers at "
         f"{r.vload * 1e3:g} mm/s to {r.travel * 1e6:.2f} um of travel"
+        + (f" ({r.loading_plan['speedup']:g} x faster to {r.loading_plan['switch_travel'] * 1e6:.2f} um, "
+           f"where the static path's first bond break is {params.PLAN_SWITCH:g} x away)"
+           if r.loading_plan and r.loading_plan.get("speedup", 1) != 1 else "")
         + (f", stopped after failure at {r.d_end * 1e6:.2f} um (load below {r.stop_fraction:g} x its peak)"
            if r.stopped_after_failure else ""),
         f"E (eq. 6)        DEM {r.E_eq6 / 1e9:.3f} GPa   static (Hertz supports) "

@@ -222,4 +222,13 @@ TIMESTEP_SAFETY = 1.2
 # 0.5-0.65 M steps in 590-680 s on 2 ranks (bench/fullscale_dem/*/result.json) -> 1.45e-7 s
 CHECKPOINT_EVERY = "5min"
 DEM_RANK_SECONDS_PER_PARTICLE_STEP = 1.45e-7
+# the loading plan of DEM runs to failure (liggghts_bpm.loading, `bpm fourpoint --speedup S`; default off): the
+# upper rollers at S x Table 1's speed until PLAN_SWITCH x the static path's travel at its first bond break (the
+# DEM's first break came at 1.004-1.013 x it on the 15 archived full-scale beams), the first PLAN_RAMP of that
+# travel a linear speed-up; then Table 1's speed through every break. PLAN_SPEEDUP is the factor tried at full
+# scale (bench/results_loading_plan.md: within 1 % on a 62 % beam, E -2.1 % and the kinetic check failed on a
+# 69 % one), so it is not the default.
+PLAN_SPEEDUP = 5.0
+PLAN_SWITCH = 0.9
+PLAN_RAMP = 0.2
 TABLE3 = table3_bonds()

@@ -748,8 +748,8 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
     base_ho, _ = base.held_out()
     base_ho_chi2 = float(ev.heldout_chi2(base_ho, vq))
     base_lpd = float(ev.heldout_lpd(base_ho, vq))
-    uniform = absorbed_effects(tables, infos)
-    testable, threshold_shape = testable_effects(families, shape_max, uniform, C)
+    uniform_names = absorbed_effects(tables, infos)
+    testable, threshold_shape = testable_effects(families, shape_max, uniform_names, C)
     gap = gap_rule(base, families, testable, alpha)
     gap_significant = bool(gap["significant"])
 
@@ -763,7 +763,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
         ho, ho_values = fam.held_out()
         hos[name] = ho
         shape_chi, _ = shape_change_chi2(fam, base)
-        identifiable = name not in uniform
+        identifiable = name not in uniform_names
         m_fit, v_fit = fam.model_at(f, "E")
         d_fit = m_fit[0] - m0[0]
         level_fit = float(np.exp(level_and_chi2(Eq.y, Eq.s2, m_fit, v_fit, cal, pred)[0][0]))
@@ -887,13 +887,13 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
                      heldout_chi2_before=base_ho_chi2, heldout_chi2_after=adequacy_named["heldout_chi2"],
                      residual_shape=residual_after["label"], residual_slope_per_unit_cu=residual_after[
                          "slope_per_unit_cu"], residual_fits=residual_after["fits"])
-    names_for_weights = [n for n in families if n not in uniform]
+    names_for_weights = [n for n in families if n not in uniform_names]
     weighed = dict(families)
     if pair is not None:
         weighed[pair["family"].name] = pair["family"]
         names_for_weights.append(pair["family"].name)
     weights = ev.model_weights(base, weighed, names_for_weights)
-    weights["absorbed_not_weighed"] = [n for n in families if n in uniform]
+    weights["absorbed_not_weighed"] = [n for n in families if n in uniform_names]
     pair_names = [r["effect"] for r in rows if r["significantly_better"]][:4]
     band = band_report(base, families, Eq, cu, cal, pred, len(tables.seeds), fits,
                        [(a, b) for i, a in enumerate(pair_names) for b in pair_names[i + 1:]])

@@ -1,0 +1,112 @@
+"""The loading plan at full scale (liggghts_bpm.loading): full-scale beams of the archived study (bench/fullscale_dem/,
+Table 1's beam, bent to failure at a constant 10 mm/s) bent again by `tools/bpm fourpoint --scale 1 --np 2` with its
+loading plan (--speedup, default params.PLAN_SPEEDUP, until PLAN_SWITCH x the static path's first-break travel,
+then 10 mm/s), and compared:
+E (eq. 6 and moment zone), the load at the first bond break, the peak load and the strength, each against the
+archived run of the same beam (same sample and seed: the generator is deterministic), with the quasi-static checks
+and the DEM's wall time.
+
+    PYTHONPATH=tools /usr/bin/python3 bench/loading_plan.py --runs /work/plan_runs [--run 62_s1 65.5_s2 69_s3]
+
+--run makes the runs (tools/bpm fourpoint into RUNS/<name>; each about 8 minutes here, of which the static
+strength ~3); without it the finished runs under RUNS are compared. Writes bench/results_loading_plan.md.
+"""
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from liggghts_bpm import bending, params
+
+BENCH = Path(__file__).resolve().parent
+ROOT = BENCH.parent
+ARCHIVE = BENCH / "fullscale_dem"
+FIELDS = (("E_eq6", "E (eq. 6)", 1e-9, "GPa"), ("E_zone", "E (zone)", 1e-9, "GPa"),
+          ("F_first", "first-break load", 1e3, "mN"), ("F_max", "peak load", 1e3, "mN"),
+          ("strength", "strength", 1e-6, "MPa"))
+
+
+def first_break_load(curve):
+    """The upper rollers' load at the first curve point with a broken bond (curve.txt of in.loading)."""
+    a = np.loadtxt(curve)
+    k = int(np.argmax(a[:, 9] > 0))
+    return float(a[k, 2]) if a[k, 9] > 0 else None
+
+
+def record(run, reanalyse=False):
+    """A run's figures: its result.json; reanalyse: the DEM part analysed again with today's bending.analyse
+    (a planned run's fit ends at the switch)."""
+    r = json.loads((run / "result.json").read_text())
+    if reanalyse:
+        dem = bending.analyse(run / "dem")
+        r.update(E_eq6=dem["E_beam"], E_zone=dem["E_zone"], F_max=dem["F_max"], strength=dem["strength"],
+                 quasi_static=dem["quasi_static"], kinetic_fraction=dem["kinetic_fraction"],
+                 force_balance=dem["force_balance"])
+    r["F_first"] = first_break_load(run / "dem" / "curve.txt")
+    return r
+
+
+def make_run(name, runs, speedup):
+    cu, seed = name.split("_s")
+    out = runs / name
+    cmd = [sys.executable, str(ROOT / "tools" / "bpm"), "fourpoint", "--scale", "1", "--np", "2",
+           "--speedup", str(speedup), "--travel-factor", "1.15", "--seed", seed, "--params", str(ROOT / "inputs" / f"sample_{cu}.json"), "--out", str(out)]
+    t0 = time.time()
+    with open(runs / f"{name}.log", "w") as log:
+        subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT)
+    return time.time() - t0
+
+
+def compare(runs, names):
+    rows, lines = [], []
+    for name in names:
+        new_dir, old_dir = runs / name, ARCHIVE / name
+        if not (new_dir / "result.json").exists():
+            continue
+        new, old = record(new_dir, reanalyse=True), record(old_dir)
+        row = dict(name=name, particles=new["particles"], seconds_new=new["seconds"]["dem"],
+                   seconds_old=old["seconds"]["dem"], quasi_static=new["quasi_static"],
+                   kinetic=new["kinetic_fraction"], balance=new["force_balance"], plan=new.get("loading_plan"))
+        for key, *_ in FIELDS:
+            row[key] = (old[key], new[key], new[key] / old[key] - 1 if old[key] and new[key] else None)
+        rows.append(row)
+    head = "| beam | particles | " + " | ".join(f"{label} archived → planned" for _, label, *_ in FIELDS) + \
+        " | quasi-static (kinetic, balance) | DEM s archived → planned |"
+    lines += [head, "|" + "---|" * (len(FIELDS) + 4)]
+    for r in rows:
+        cells = []
+        for key, _, f, unit in FIELDS:
+            o, n, d = r[key]
+            cells.append(f"{o * f:.4g} → {n * f:.4g} {unit} ({100 * d:+.2f} %)" if d is not None else "–")
+        lines.append(f"| {r['name']} | {r['particles']} | " + " | ".join(cells)
+                     + f" | {'yes' if r['quasi_static'] else 'NO'} ({r['kinetic']:.1e}, {r['balance']:.1e}) | "
+                       f"{r['seconds_old']:.0f} → {r['seconds_new']:.0f} |")
+    worst = max((abs(r[key][2]) for r in rows for key, *_ in FIELDS if r[key][2] is not None), default=None)
+    return rows, lines, worst
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", type=Path, required=True)
+    ap.add_argument("--run", nargs="*", default=None, help="beams to run first (e.g. 62_s1 65.5_s2 69_s3)")
+    ap.add_argument("--names", nargs="*", default=["62_s1", "65.5_s2", "69_s3"])
+    ap.add_argument("--md", type=Path, default=None, help="write the table here")
+    ap.add_argument("--speedup", type=float, default=params.PLAN_SPEEDUP, help="the plan's speed-up")
+    a = ap.parse_args(argv)
+    a.runs.mkdir(parents=True, exist_ok=True)
+    for name in a.run or []:
+        print(f"{name}: {make_run(name, a.runs, a.speedup):.0f} s", flush=True)
+    rows, lines, worst = compare(a.runs, a.names)
+    print("\n".join(lines))
+    print(f"largest |planned/archived - 1|: {100 * worst:.2f} %" if worst is not None else "no runs")
+    if a.md:
+        a.md.write_text("\n".join(lines) + "\n")
+    return 0 if worst is not None and worst <= 0.02 and all(r["quasi_static"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

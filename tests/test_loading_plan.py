@@ -1,0 +1,49 @@
+"""The loading plan (liggghts_bpm.loading): its travel is the sum of its speeds, step by step (the deck moves the
+rollers with v(n) from step n - 1 to n); the fewest steps to a travel; the switch on a curve point and at the
+asked fraction of the first-break travel; a speed-up of 1 is the constant speed of Table 1."""
+import math
+
+import numpy as np
+import pytest
+
+from liggghts_bpm import loading
+
+DT, V = 1.3e-8, 0.01
+
+
+def test_travel_is_the_sum_of_the_speeds():
+    p = loading.LoadingPlan(vload=V, speedup=4.0, ramp_steps=700, switch_step=3000)
+    n = np.arange(1, 5001)
+    cumulative = np.cumsum([p.speed(k) * DT for k in n])
+    for k in (1, 2, 699, 700, 701, 2999, 3000, 3001, 5000):
+        assert p.travel(k, DT) == pytest.approx(cumulative[k - 1], rel=1e-12)
+    assert p.speed(1) == pytest.approx(V * (1 + 3.0 / 700)) and p.speed(700) == pytest.approx(4 * V)
+    assert p.speed(2999) == pytest.approx(4 * V) and p.speed(3000) == V
+
+
+def test_steps_to_a_travel_are_the_fewest():
+    p = loading.LoadingPlan(vload=V, speedup=5.0, ramp_steps=400, switch_step=2000)
+    for travel in (1e-9, 3e-7, p.travel(1999, DT), p.travel(1999, DT) * 1.0001, 2e-6, 5e-6):
+        n = p.steps_to(travel, DT)
+        assert p.travel(n, DT) >= travel * (1 - 1e-12) and p.travel(n - 1, DT) < travel
+
+
+def test_plan_to_first_break():
+    d1, every = 40e-6, 1500
+    p = loading.plan_to_first_break(V, DT, every, d1, speedup=5.0, switch=0.9, ramp=0.2)
+    assert p.switch_step % every == 0
+    # the switch lies within one curve interval of fast travel below 0.9 d1
+    assert 0.9 * d1 - 5 * V * DT * every <= p.travel(p.switch_step, DT) <= 0.9 * d1 * (1 + 1e-9)
+    assert p.travel(p.ramp_steps, DT) == pytest.approx(0.2 * 0.9 * d1, rel=1e-3)
+    # far fewer steps than at constant speed to a travel past the first break
+    const = loading.constant_speed(V)
+    assert const.steps_to(60e-6, DT) == math.ceil(60e-6 / (V * DT))
+    saved = const.steps_to(60e-6, DT) - p.steps_to(60e-6, DT)
+    assert saved == pytest.approx((0.9 * d1) / (V * DT) * (1 - 1 / 5.0), rel=0.12)
+
+
+def test_no_plan_without_a_first_break_or_speedup():
+    assert loading.plan_to_first_break(V, DT, 100, None).constant
+    assert loading.plan_to_first_break(V, DT, 100, 40e-6, speedup=1.0).constant
+    c = loading.constant_speed(V)
+    assert c.travel(1234, DT) == V * DT * 1234 and c.deck_vars()["vfactor"] == 1.0
