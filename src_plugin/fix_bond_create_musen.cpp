@@ -321,7 +321,7 @@ void FixBondCreateMusen::select_by_coordination(std::vector<Candidate> &cand,
    gathered pairs. With 'connect yes' first the minimum spanning tree of the
    candidate network in the global order (gap, ID_i, ID_j), i.e. Kruskal's
    algorithm in the order the selection takes the pairs (as
-   tools/generate_beam.py does): its edges that are not among the ntarget
+   tools/bpm generate does): its edges that are not among the ntarget
    smallest gaps ("joining bonds") are added and as many of the largest-gap
    selected pairs outside the tree are dropped, so the bond count stays
    ntarget (unless the tree alone needs more). Every atom of the group then

@@ -1,4 +1,4 @@
-"""Small bonded samples for the deck tests (written with tools/liggghts_data)."""
+"""Small bonded samples for the deck tests (written with liggghts_bpm.io)."""
 import numpy as np
 
 from liggghts_bpm.io import write_data

@@ -1,5 +1,5 @@
 """`tools/bpm`: every subcommand has --help; --json - gives the result on
-stdout, --quiet nothing; the old script paths are shims of the same command."""
+stdout, --quiet nothing."""
 import json
 import subprocess
 
@@ -12,8 +12,8 @@ COMMANDS = ["generate", "static", "bend", "fourpoint", "analyse", "pictures", "s
             "collect", "lattice", "tension", "tension-analyse"]
 
 
-def bpm(*args, cwd=None, exe=BPM):
-    return subprocess.run([str(exe), *map(str, args)], capture_output=True, text=True, cwd=cwd)
+def bpm(*args, cwd=None):
+    return subprocess.run([str(BPM), *map(str, args)], capture_output=True, text=True, cwd=cwd)
 
 
 @pytest.mark.parametrize("command", COMMANDS)
@@ -24,7 +24,7 @@ def test_help(command):
     assert "--quiet" in p.stdout and "--json FILE" in p.stdout
 
 
-def test_json_quiet_and_shim(tmp_path):
+def test_json_and_quiet(tmp_path):
     args = ["lattice", "--shape", "5", "3", "3", "--out", tmp_path / "a.data",
             "--summary", tmp_path / "a.json"]
     p = bpm(*args, "--json", "-")
@@ -34,6 +34,4 @@ def test_json_quiet_and_shim(tmp_path):
     assert res == json.loads((tmp_path / "a.json").read_text())
     q = bpm(*args, "--quiet")
     assert q.returncode == 0 and q.stdout == "" and q.stderr == ""
-    old = bpm(*args[1:], exe=ROOT / "tools" / "make_lattice_bar.py")
-    assert old.returncode == 0 and "closed-form lattice modulus" in old.stdout
     assert bpm("static", "--data", tmp_path / "missing.data").returncode == 2

@@ -1,5 +1,5 @@
 """`length center rotation musen` against an independent Python reference of
-MUSEN's time stepping (tools/musen_reference.py, written from the equations).
+MUSEN's time stepping (liggghts_bpm.musen_reference, written from the equations).
 Same start-up convention: identical to round-off. MUSEN's own start-up (bond
 history incremented with the initial velocities in the half-kick step): the
 history carries one extra step's increment, a self-equilibrated load f0 =

@@ -1,4 +1,4 @@
-"""The static solver's elastic roller supports (static_beam: Hertz contacts
+"""The static solver's elastic roller supports (liggghts_bpm.static: Hertz contacts
 of rigid rollers with every particle, as fix bend/roller) against finite
 differences, closed-form Hertz and the rigid-row supports."""
 import numpy as np

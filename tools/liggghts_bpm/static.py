@@ -563,7 +563,7 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
     liggghts_bpm.bending (roller_geometry: each just touching the beam) in
     frictionless Hertz contact with every particle (HertzSupports); the
     upper rollers move down in `steps` equal increments up to `travel`
-    (default 0.5 % of the span, run_bending's default). The load-deflection
+    (default 0.5 % of the span, tools/bpm bend's default). The load-deflection
     curve (the DEM's curve columns: roller travel, load on the upper and on
     the lower rollers, mean z of the rows, midspan and sections) is reduced
     with the DEM analysis' own fits (curve_moduli): E_load

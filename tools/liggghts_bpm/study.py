@@ -18,7 +18,7 @@ uncalibrated runs, which the check run justifies).
     tools/bpm study --out out/paper_study --scale 0.35 0.5 0.5 \\
         --target-E 5e9 [--target-strength 60e6] [--experiment exp.csv]
 
-Every sample gets an elastic run (modulus, fitted as in analyse_bending over
+Every sample gets an elastic run (modulus, fitted as in tools/bpm analyse over
 the same load window); the calibration sample also a run to failure
 (strength), every sample with --fail-all (a run to failure takes about four
 times as long).

@@ -1,13 +1,13 @@
 """The simulator of the gap diagnosis: one composition, one packing seed, one effect -> apparent E.
 
 Static fast path (valid for the linear modulus and the sequentially linear strength): the flat-faced reduced beam of
-the generator (generate_beam.generate with generator.flat_faces) at the campaign's scale, its bonded network
+the generator (generator.generate with generator.flat_faces) at the campaign's scale, its bonded network
 linearised (musen/elastic bond blocks, per-bond E and D), four-point bending on the DEM's supports
 (four frictionless Hertz steel rollers, HertzSupports), the upper rollers driven down in equal steps.
 The reported modulus is eq. (6) in its general four-point form E = F a^2 (3L - 4a)/(b h^3 d) with d the
 load-point travel relative to the supports: the mean z travel of the particle rows under the load rollers
 relative to the rows on the supports (the DEM analysis' E_beam), L and a the rows' x positions, F/d the
-least-squares slope over the curve's linear part (analyse_bending.fit_range, 15-60 % of the peak). The
+least-squares slope over the curve's linear part (beam_theory.fit_range, 15-60 % of the peak). The
 steel rollers' indentation into the tiny beam's 1-3 surface particles is NOT in d: on the ~10x larger real
 specimen it is a different, averaged quantity, and it belongs to the `compliance` effect (machine + roller
 indentation); the crosshead-travel modulus is reported as info["E_crosshead"] (it adds ~8 % softening and
@@ -87,8 +87,8 @@ CODE_VERSION = "gap-sim-6-" + _source_hash(*SIMULATION_SOURCES)
 BEAM_VERSION = "gap-beam-2-" + _source_hash(*package_dependencies(backend._gen.__file__),
                                             *sorted(backend.INPUTS.glob("*.json")))
 DEFAULT_SCALE = (0.3, 0.4, 0.5)
-ROLLER_RADIUS_FULL = 0.25e-3            # Table 1 / run_bending default, scaled with the beam's x scale
-TRAVEL_OVER_SPAN = 0.005                # run_bending's default travel
+ROLLER_RADIUS_FULL = 0.25e-3            # Table 1 / tools/bpm bend default, scaled with the beam's x scale
+TRAVEL_OVER_SPAN = 0.005                # tools/bpm bend's default travel
 STEPS = 30
 POROSITY_EFFECTS = ("pores", "bridges")   # effects whose network depends on the porosity column
 PRELOAD = 0.01          # the curve starts at a preload of 1 % of the final load (toe compensation)
@@ -276,7 +276,7 @@ def stiffness(net, blocks=None):
 
 def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True, want_strength=True):
     """Quasi-static four-point bending of `net` on frictionless Hertz rollers (the DEM's supports, as
-    static_beam.four_point_bending_hertz, with the stiffness assembled here so that effects can change
+    static.four_point_bending_hertz, with the stiffness assembled here so that effects can change
     it). Returns the curve (d: load-point rows' travel relative to the support rows, t: crosshead
     travel (proportional to time), F: load), E_app (eq. 6 on d), E_crosshead (eq. 6 on t, roller
     indentation included), per-bond forces."""

@@ -1,2 +1,0 @@
-"""Old import name of liggghts_bpm.musen_reference."""
-from liggghts_bpm.musen_reference import *  # noqa: F401,F403

@@ -1,3 +1,0 @@
-#!/usr/bin/python3
-"""Old path of `tools/bpm study` (kept as a shim; see `tools/bpm study --help`)."""
-import sys; from liggghts_bpm.cli import main; sys.exit(main(["study", *sys.argv[1:]])) if __name__ == "__main__" else None  # noqa: E401,E702
