@@ -180,12 +180,6 @@ inline void apply_rotation(const ObjectiveRotation &R, double *X)
   }
 }
 
-inline void rotate_objective(double *X, const double *n_prev, const double *n,
-                             double spin_angle)
-{
-  apply_rotation(objective_rotation(n_prev, n, spin_angle), X);
-}
-
 // rotation musen: MUSEN 1.74's arithmetic, X <- (I + [t]x)(I - [Phi]x) X,
 // t = d_prev x d (not normalised), Phi = n (n.(w_i+w_j)) dt/2.
 inline void rotate_musen(double *X, const double *t, const double *Phi)

@@ -147,7 +147,7 @@ FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
 
   disp[0] = disp[1] = disp[2] = 0.0;
   last_move_step = update->ntimestep;
-  for (int k = 0; k < 6; k++) force_local[k] = force_all[k] = 0.0;
+  for (int k = 0; k < 3; k++) force_local[k] = force_all[k] = 0.0;
 
   vector_flag = 1;
   size_vector = 6;
@@ -284,7 +284,7 @@ void FixBendRoller::apply(bool increment)
   int *mask = atom->mask;
   const int nlocal = atom->nlocal;
 
-  for (int k = 0; k < 6; k++) force_local[k] = 0.0;
+  for (int k = 0; k < 3; k++) force_local[k] = 0.0;
   force_flag = 0;
   const bool periodic = domain->xperiodic || domain->yperiodic || domain->zperiodic;
 
@@ -319,7 +319,6 @@ void FixBendRoller::apply(bool increment)
       force_local[k] -= c.F[k];
     }
     if (mu > 0.0) for (int k = 0; k < 3; k++) torque[i][k] += c.T[k];
-    force_local[3] += 1.0;
   }
 }
 
@@ -331,7 +330,7 @@ double FixBendRoller::compute_vector(int n)
 {
   if (n >= 3) return disp[n - 3];
   if (force_flag == 0) {
-    MPI_Allreduce(force_local,force_all,4,MPI_DOUBLE,MPI_SUM,world);
+    MPI_Allreduce(force_local,force_all,3,MPI_DOUBLE,MPI_SUM,world);
     force_flag = 1;
   }
   return force_all[n];

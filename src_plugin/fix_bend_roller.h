@@ -69,8 +69,8 @@ class FixBendRoller : public Fix {
   bigint last_move_step;     // step the displacement corresponds to
   bigint last_increment_step;// step whose friction increments are applied
 
-  double force_local[6];     // [0-2] force on the roller, [3] contacts
-  double force_all[6];
+  double force_local[3];     // force of the particles on the roller, this rank
+  double force_all[3];       // the same summed over the ranks
   int force_flag;
 
   double **shear;            // per-atom tangential spring displacement [3]

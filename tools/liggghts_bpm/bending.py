@@ -32,7 +32,7 @@ from . import checkpoint
 from . import static as static_solver
 from .beam_theory import (beam_section, curve_moduli, flexural_strength, section_record,
                           section_statement)
-from .bondlaw import normal_stiffness, stable_timestep  # noqa: F401
+from .bondlaw import stable_timestep
 from .io import read_curve, read_data, write_data
 from .launcher import DEFAULT_EXECUTABLE, liggghts_command, mpirun_command, progress_printer
 from .launcher import run as launch
@@ -548,7 +548,6 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     sel, linear, d_beam, slope_beam = m["sel"], m["linear"], m["d_beam"], m["slope_beam"]
     L_roll, a_roll = m["L_roll"], m["a_roll"]
     F = c["F"]
-    xs = info["section_x"]
     # the kinetic check at the end of the fit window, but before the first bond break in it: a break's burst of
     # kinetic energy is failure, not loading-rate inertia (the same point as k_end when nothing breaks there)
     fit_idx = np.where(sel)[0]

@@ -65,7 +65,7 @@ from scipy.spatial import cKDTree
 from .beam_theory import beam_section
 from .bondlaw import surface_length
 from .io import write_data
-from .params import COPPER, _deep_merge, load_params, scaled_geometry  # noqa: F401
+from .params import COPPER, load_params, scaled_geometry  # noqa: F401  (load_params: generator.load_params)
 
 UM = 1e-6  # the packing works in micrometres
 FLAT_FACE_AXES = (1, 2)  # flat_faces: walls on the four long faces (y = 0, b and z = 0, h)

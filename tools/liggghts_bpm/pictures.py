@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import BOND_COLS, read_bond_dump, read_curve, read_dump, read_particle_dump  # noqa: F401
+from .io import read_bond_dump, read_particle_dump
 
 
 def snapshots(run_dir):

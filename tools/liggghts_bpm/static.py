@@ -19,10 +19,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .beam_theory import (beam_section, curve_moduli, flexural_strength,  # noqa: F401
-                          modulus_from_load_points, modulus_from_midspan,
+from .beam_theory import (beam_section, curve_moduli, modulus_from_load_points, modulus_from_midspan,
                           modulus_from_moment_zone)
-from .bondlaw import bond_blocks, bond_geometry, skew  # noqa: F401
+from .bondlaw import bond_blocks
 from .params import COPPER, STEEL, TABLE1
 
 

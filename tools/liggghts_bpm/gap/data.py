@@ -124,12 +124,6 @@ class Composition:
         """Standard error of the measured mean modulus."""
         return self.E_std / math.sqrt(self.n)
 
-    @property
-    def strength_sem(self):
-        if self.strength is None or self.strength_std is None:
-            return None
-        return self.strength_std / math.sqrt(self.n)
-
 
 @dataclass(frozen=True)
 class Experiment:

@@ -194,10 +194,6 @@ def write_entry(path, val):
             tmp.unlink()
 
 
-def clear_memory_cache():
-    _MEMO.clear()
-
-
 # --------------------------------------------------------------------------- beams and networks
 
 def make_beam(cu_vol_frac, seed, scale, campaign, cache_dir=None):

@@ -217,21 +217,3 @@ SHIPPED = (("twin_01", "bridges", 2.0, 11, 301), ("twin_02", None, None, 12, 101
            ("twin_05", "viscoelastic", 1.0, 15, 301), ("twin_06", "pores", 2.0, 16, 302),
            ("twin_07", "coordination", 3.0, 17, 303), ("twin_08", None, None, 18, 102),
            ("twin_09", "size", 10.0, 19, 301))
-
-
-def make_shipped_twins(out_dir, answers_json, campaign=None, cache_dir=None, names=None):
-    """Regenerate the shipped twin set (tests/data/gap/<name>/EXP.csv) and its answers file."""
-    from .simulate import Campaign
-    campaign = Campaign() if campaign is None else campaign
-    answers = {}
-    p = Path(answers_json)
-    if p.exists():
-        answers = json.loads(p.read_text())
-    for name, effect, mag, seed, packing_seed in SHIPPED:
-        if names and name not in names:
-            continue
-        answers[name] = make_twin(campaign, effect, mag, seed, Path(out_dir) / name / "EXP.csv",
-                                  cache_dir=cache_dir, packing_seed=packing_seed)
-        answers[name]["csv"] = f"{name}/EXP.csv"
-        p.write_text(json.dumps(answers, indent=2, sort_keys=True) + "\n")
-    return answers
