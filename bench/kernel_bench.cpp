@@ -1,6 +1,6 @@
-// Micro-benchmark of one bond update (bpm_bond_kernel.h), no LIGGGHTS:
+// Micro-benchmark of one bond update (the scalar update_bond of tests/kernel/bpm_bond_scalar.h), no LIGGGHTS:
 //   g++ -O3 -march=native -I src_plugin bench/kernel_bench.cpp -o /tmp/kb && /tmp/kb
-#include "bpm_bond_kernel.h"
+#include "../tests/kernel/bpm_bond_scalar.h"
 #include <chrono>
 #include <cstdio>
 #include <random>

@@ -731,7 +731,7 @@ BondModes bond_mode_frequencies(double E, double G, const BPM::BondSection &s, d
                                 double center, double mi, double mj, double ri, double rj)
 {
   const double m_red = mi*mj/(mi + mj);
-  const double Ii = 0.4*mi*ri*ri, Ij = 0.4*mj*rj*rj;
+  const double Ii = BPM::SPHERE_INERTIA*mi*ri*ri, Ij = BPM::SPHERE_INERTIA*mj*rj*rj;
   const double inv_I = 1.0/Ii + 1.0/Ij;
   BondModes m;
   m.omega2[0] = E*s.A/L0/m_red;

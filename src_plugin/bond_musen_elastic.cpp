@@ -72,7 +72,8 @@ void BondMusenElastic::report_bonds(const LocalBond *bonds, int n, BondReport *o
   report_batches<BPM::BondBatch,BPM::BondType,BPM::update_batch>(params,bonds,n,out);
 }
 
-// instantaneous moduli (the stiffest response, which limits the time step)
+// instantaneous moduli (the stiffest response, which limits the time step); also
+// musen/kelvin's and musen/viscoelastic's, whose per-type records copy params[type]
 void BondMusenElastic::type_moduli(int type, double &E, double &G) const
 {
   E = params[type].E; G = params[type].G;

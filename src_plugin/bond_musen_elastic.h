@@ -5,8 +5,8 @@
    total normal force from the bond's length change, incremental tangential
    force, bending and torsion moments rotated with the bond every step,
    breakage on normal or shear stress. The law is the batched kernel
-   BPM::update_batch (bpm_bond_batch.h); bpm_bond_kernel.h's one-bond
-   update_bond is its test oracle. Everything else is in BondBPM.
+   BPM::update_batch (bpm_bond_batch.h); the one-bond update_bond of
+   tests/kernel/bpm_bond_scalar.h is its test oracle. Everything else is in BondBPM.
 ------------------------------------------------------------------------- */
 
 #ifdef BOND_CLASS

@@ -56,9 +56,3 @@ void BondMusenKelvin::report_bonds(const LocalBond *bonds, int n, BondReport *ou
   report_batches<BPM::KelvinBatch,BPM::KelvinType,BPM::update_batch_kelvin>(kelvin,bonds,n,
                                                                            out);
 }
-
-// instantaneous moduli (the stiffest response, which limits the time step)
-void BondMusenKelvin::type_moduli(int type, double &E, double &G) const
-{
-  E = kelvin[type].elastic.E; G = kelvin[type].elastic.G;
-}

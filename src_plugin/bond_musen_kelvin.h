@@ -26,7 +26,7 @@ class BondMusenKelvin : public BondMusenElastic {
   BondMusenKelvin(class LAMMPS *);
   virtual ~BondMusenKelvin();
   virtual const BondLaw &law() const;
-  virtual void type_moduli(int type, double &E, double &G) const;
+  // type_moduli: musen/elastic's (the springs' E_b, G_b: kelvin[t].elastic is params[t])
   virtual void report_bonds(const LocalBond *bonds, int n, BondReport *out);
 
  protected:

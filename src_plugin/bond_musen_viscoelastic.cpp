@@ -68,9 +68,3 @@ void BondMusenViscoelastic::report_bonds(const LocalBond *bonds, int n, BondRepo
 {
   report_batches<BPM::ViscoBatch,BPM::ViscoType,BPM::update_batch_visco>(visco,bonds,n,out);
 }
-
-// instantaneous moduli (the stiffest response, which limits the time step)
-void BondMusenViscoelastic::type_moduli(int type, double &E, double &G) const
-{
-  E = visco[type].elastic.E; G = visco[type].elastic.G;
-}

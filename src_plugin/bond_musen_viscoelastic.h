@@ -29,7 +29,7 @@ class BondMusenViscoelastic : public BondMusenElastic {
   BondMusenViscoelastic(class LAMMPS *);
   virtual ~BondMusenViscoelastic();
   virtual const BondLaw &law() const;
-  virtual void type_moduli(int type, double &E, double &G) const;
+  // type_moduli: musen/elastic's (the instantaneous E_b, G_b: visco[t].elastic is params[t])
   virtual void report_bonds(const LocalBond *bonds, int n, BondReport *out);
 
  protected:

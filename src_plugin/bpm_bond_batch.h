@@ -1,6 +1,6 @@
 /* ----------------------------------------------------------------------
    liggghts-bpm: the production kernel of bond_style musen/elastic, the
-   one-bond update of bpm_bond_kernel.h for a batch of bonds at once
+   one-bond update (tests/kernel/bpm_bond_scalar.h) for a batch of bonds at once
    (structure of arrays), and the stage functions every batched bond law
    is built from (bpm_bond_viscoelastic.h reuses them).
 
@@ -178,8 +178,8 @@ inline void batch_rotation(const BondBatch &b, const BatchFrame &f, double dt,
     rot.c[0][k] = q1*n2 - q2*n1; rot.c[1][k] = q2*n0 - q0*n2; rot.c[2][k] = q0*n1 - q1*n0;
     const double ca = q0*n0 + q1*n1 + q2*n2;
     rot.cosa[k] = ca;
-    rot.align[k] = ca > -0.999999 ? 1.0 : 0.0;
-    rot.f_align[k] = ca > -0.999999 ? 1.0/(1.0 + ca) : 0.0;
+    rot.align[k] = ca > FLIPPED_BOND_COS ? 1.0 : 0.0;
+    rot.f_align[k] = ca > FLIPPED_BOND_COS ? 1.0/(1.0 + ca) : 0.0;
     const double ph = (f.wsum[0][k]*n0 + f.wsum[1][k]*n1 + f.wsum[2][k]*n2)*0.5*dt;
     phi[k] = ph;
     const double p2h = ph*ph;
@@ -347,7 +347,7 @@ inline void batch_damping_coefficients(BondBatch &b, const BatchFrame &f, const 
     const double L0 = b.L0[k];
     const double kn = b.E[k]*f.A[k]/L0;
     const double m_red = b.mi[k]*b.mj[k]/(b.mi[k] + b.mj[k]);
-    const double Ii = 0.4*b.mi[k]*b.ri[k]*b.ri[k], Ij = 0.4*b.mj[k]*b.rj[k]*b.rj[k];
+    const double Ii = SPHERE_INERTIA*b.mi[k]*b.ri[k]*b.ri[k], Ij = SPHERE_INERTIA*b.mj[k]*b.rj[k]*b.rj[k];
     const double I_red = Ii*Ij/(Ii + Ij);
     b.c_n[k] = beta2*std::sqrt(kn*m_red);
     b.c_t[k] = beta2*std::sqrt(b.G[k]*f.A[k]/L0*m_red);

@@ -6,7 +6,7 @@
    Companion fix created by the bond style (ID FixBondHistoryBPM::ID). It
    keeps WIDTH doubles per bond of each owning atom, the row layout of the
    bond law (column 0: L0, > 0 once the bond is used; BROKEN_COLUMN != 0
-   once it broke), as rows of one pool,
+   once it broke), as rows of one pool (WIDTH doubles each,
    a block of num_bond rows per owned atom; ghosts hold none), and copies,
    migrates (exchange) and restarts them with the atom. At every
    reneighboring the pool is rebuilt in the order of the local bond list, so
@@ -93,7 +93,7 @@ class FixBondHistoryBPM : public Fix {
   int nmax;
   int *first_row;           // [nmax] first pool row of the atom's block, -1 none
   int *nrows_atom;          // [nmax] rows in the atom's block
-  double *pool;             // [maxrows][HISTORY_SIZE]
+  double *pool;             // [maxrows][width]: one row of the bond law's width per bond
   int nrows, maxrows;       // rows in use / allocated
   int new_block(int n);     // n zeroed rows at the end of the pool
   void ensure_rows(int i, int n);

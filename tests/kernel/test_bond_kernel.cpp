@@ -1,6 +1,7 @@
 /* ----------------------------------------------------------------------
-   Unit tests of the one-bond kernel src_plugin/bpm_bond_kernel.h
-   (MUSEN ModelSBElastic, seed paper eqs. 1-5).
+   Unit tests of the one-bond kernel (src_plugin/bpm_bond_kernel.h and the
+   scalar update_bond of tests/kernel/bpm_bond_scalar.h; MUSEN
+   ModelSBElastic, seed paper eqs. 1-5).
 
    Every expected value is derived by hand from the model's formulas
    (written out next to each check), never copied from the kernel's output.
@@ -16,6 +17,7 @@
 
 #include "bpm_bond_kernel.h"
 #include "bpm_bond_batch.h"
+#include "bpm_bond_scalar.h"
 
 using namespace BPM;
 
