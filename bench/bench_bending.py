@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Paper-scale four-point bending benchmark (issue 3).
+"""Paper-scale four-point bending benchmark.
 
 Generates the calibration beam of the paper at full scale (inputs/sample_65.5.json,
 flat faces, seed 1: ~15,900 polydisperse copper spheres, ~47,800 musen/elastic
@@ -110,7 +110,7 @@ def build_report(a, summary, runs, started):
     m = bb.machine_info()
     r0 = runs[0]
     lines = [
-        "# Paper-scale four-point bending benchmark (issues 3, 11 §7)", "",
+        "# Paper-scale four-point bending benchmark", "",
         f"Date: {started:%Y-%m-%d %H:%M} UTC  ",
         f"Machine: {m['model']}, {m['cpus']} CPUs ({m['threads_per_core']} thread/core), "
         f"{m['mem_total']}, Linux {m['kernel']}  ",

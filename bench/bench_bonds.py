@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Paper-scale bond benchmark for liggghts-bpm (issue 5).
+"""Paper-scale bond benchmark for liggghts-bpm.
 
 One invocation:
   1. builds a jittered fcc lattice of 17,269 copper spheres filling a
@@ -14,7 +14,7 @@ One invocation:
                            and the memory baseline for the bond history)
   3. parses LIGGGHTS's "Loop time" and timing breakdown, the memory line and
      /usr/bin/time -v's max RSS, prints a table with throughputs, ratios and
-     the issue's targets, and writes it to bench/results.md (and into the
+     the benchmark's targets, and writes it to bench/results.md (and into the
      results section of bench/README.md);
   4. optionally (--profile) profiles a shorter np 1 run of (c) with perf
      (valgrind --tool=callgrind if perf cannot record) into
@@ -532,7 +532,7 @@ def build_report(sample, runs, args, minfo, started, binfo, prof_top):
                    f"{pool:.0f} B)", hist, hist <= 200))
 
     out = []
-    out.append("# Bond benchmark results (issue 5)\n")
+    out.append("# Bond benchmark results\n")
     out.append(f"Date: {started}  ")
     out.append(f"Machine: {minfo['model']}, {minfo['cpus']} CPUs "
                f"({minfo['threads_per_core']} thread/core), {minfo['mem_total']}, "
@@ -600,7 +600,7 @@ def build_report(sample, runs, args, minfo, started, binfo, prof_top):
     out.append("## Memory\n")
     out.extend(f"- {x}" for x in mem_lines)
     out.append("")
-    out.append("## Targets (issue 5)\n")
+    out.append("## Targets\n")
     out.append("| target | measured | result |")
     out.append("|---|---|---|")
     for name, val, ok in checks:

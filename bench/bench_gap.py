@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Timing of the gap diagnosis (issue 10): one `gap diagnose` (five compositions x three seeds, every effect's
+"""Timing of the gap diagnosis: one `gap diagnose` (five compositions x three seeds, every effect's
 grid), `gap benchmark --quick` and, with --full, the full benchmark.
 
     /usr/bin/python3 bench/bench_gap.py [--full] [--out bench/out/gap]

@@ -1,4 +1,4 @@
-"""The paper's study at full scale by DEM (issue 11 section 4): the five Table 4 samples at the full Table 1 size,
+"""The paper's study at full scale by DEM (the size effect of the reduced beams): the five Table 4 samples at the full Table 1 size,
 seeds 1-3, each bent to failure by `tools/bpm fourpoint --scale 1 --np 2 --travel-factor 1.15 --seed K` (which
 also solves the static path on the same beam). A run takes about 18 minutes on this 2-core machine, so the study
 is kept run by run: --archive copies a finished run's result.json, dem/run.json and dem/curve.txt (13 kB + 90 kB)

@@ -1,5 +1,5 @@
 #!/bin/bash
-# The full-scale DEM study of issue 11 section 4, one run after another (11-15 min each on 2 ranks of the
+# The full-scale DEM study (the paper's study at full scale), one run after another (11-15 min each on 2 ranks of the
 # 2-core VM), skipping every run that failed (a finished test) in bench/fullscale_dem/ or under OUT:
 #   bash bench/fullscale_dem_queue.sh [OUT]          (default OUT: out/fullscale_dem)
 # then `PYTHONPATH=tools /usr/bin/python3 bench/fullscale_dem.py --archive OUT` archives and tabulates.

@@ -1,5 +1,5 @@
 """Static-path E (eq. 6 and the moment zone; Hertz rollers, flat faces, Table 3 bonds, uncalibrated) of the five
-Table 4 samples at full scale and at the study's 0.35 x 0.5 x 0.5, seeds 1-3 (issue 11 section 4, static path
+Table 4 samples at full scale and at the study's 0.35 x 0.5 x 0.5, seeds 1-3 (static path
 only): the size effect of the reduced beams. Writes OUT/rows.json and prints the table of
 bench/results_fullscale_static.md.
 

@@ -1,5 +1,5 @@
 """Static-path flexural strength (sequentially linear analysis on the DEM's frictionless Hertz rollers, Table 3
-bonds, uncalibrated) of the five Table 4 samples at full scale, seeds 1-3 (issue 11 section 4, static path): the
+bonds, uncalibrated) of the five Table 4 samples at full scale, seeds 1-3 (the paper's study at full scale, static path): the
 peak load, the travel at the peak, eq. (7), how many bonds had broken at the peak and where the first cracks
 opened. The beams are the ones `tools/bpm fourpoint --scale 1 --seed K` bends by DEM (generator, flat faces).
 Writes OUT/rows.json (after every beam, so an interrupted run keeps what it did) and prints the table of

@@ -1,4 +1,4 @@
-"""Quasi-static acceleration levers of the main job (issue 11 section 2) on
+"""Quasi-static acceleration levers of the main job on
 one beam: DEM four-point bending to failure (`bpm bend`) at several density
 (mass) scaling factors and roller speeds; E (eq. 6), moment-zone E, peak
 load and travel at the peak against the unaccelerated run (mass scale 1,

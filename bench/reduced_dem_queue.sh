@@ -1,5 +1,5 @@
 #!/bin/bash
-# The size-effect comparison of issue 11 section 4: the same five Table 4 samples and seeds 1-3 as
+# The size-effect comparison of the paper's study at full scale: the same five Table 4 samples and seeds 1-3 as
 # bench/fullscale_dem_queue.sh, bent to failure by the same `tools/bpm fourpoint` at 0.35 x 0.5 x 0.5 of the
 # Table 1 beam (about 1,400 particles, under a minute a run on one rank):
 #   bash bench/reduced_dem_queue.sh [OUT]          (default OUT: out/reduced_dem)

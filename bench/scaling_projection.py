@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Strong-scaling projection of the full-scale bending run (issue 11 §6).
+"""Strong-scaling projection of the full-scale bending run.
 
 A model, not a measurement. It takes the full-scale calibration beam
 (inputs/sample_65.5.json at scale 1, flat faces, seed 1: ~15,900 particles,
@@ -208,7 +208,7 @@ def build_report(a, meta, runs, costs, rows, checks, started, cost_sets, timings
         meas = tm[2]["loop"] / tm[2]["steps"]
         return f"{model * 1e3:.3f} vs {meas * 1e3:.3f} ms ({100 * (model / meas - 1):+.0f} %)"
     lines = [
-        "# Strong-scaling projection of the full-scale bending run (issue 11 §6)",
+        "# Strong-scaling projection of the full-scale bending run",
         "",
         "**This is a model, not a measurement.** Only np 1 and np 2 were timed (on this 2-core "
         "machine); np 4 was run oversubscribed for its processor grid and ghost counts only. "

@@ -1,4 +1,4 @@
-"""Stock LIGGGHTS models beside musen/elastic on the same beams (issue 11 section 5).
+"""Stock LIGGGHTS models beside musen/elastic on the same beams (the fair comparison).
 
     PYTHONPATH=tools /usr/bin/python3 bench/stock_comparison.py [--out out/stock] [--np 1]
         [--deflection 1.5e-6] [--compositions 62 69] [--report-only]

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """Static strength (sequentially linear analysis, liggghts_bpm.strength) against
-DEM four-point bending to failure on the same reduced-scale beams (issue 11, section 3).
+DEM four-point bending to failure on the same reduced-scale beams.
 
 For each sample and seed: generate the flat-faced beam (`tools/bpm generate`), run the
 DEM to failure (`tools/bpm bend --deflection D --dumps N`, np 2; skipped when the run's

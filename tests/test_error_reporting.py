@@ -1,4 +1,4 @@
-"""Issue 12, item 1: every error line, stock or plugin, from any rank,
+"""Error reporting: every error line, stock or plugin, from any rank,
 reaches stdout/stderr and the log, and the log keeps everything written
 before the error, whether output goes to a terminal, a file or a pipe; through
 the driver and through LD_PRELOAD into the stock liggghts, at np 1 and np 2.

@@ -1,4 +1,4 @@
-"""EXP.csv / CAMPAIGN.json validation (issue 10): every malformed case names file, row and column. No simulation."""
+"""EXP.csv / CAMPAIGN.json validation: every malformed case names file, row and column. No simulation."""
 import json
 
 import pytest

@@ -84,7 +84,7 @@ def diagnosed(session_cache):
 
 
 def signal(name, answer, session_cache):
-    """Held-out signal of the twin's true effect over the band (the benchmark's criterion, issue 10: >= 3)."""
+    """Held-out signal of the twin's true effect over the band (the benchmark's criterion: >= 3)."""
     from liggghts_bpm.gap import benchmark, data, inference, effects, simulate
     experiment, spec, cal_rows = data.load_inputs(twin_csv(name), session_cache["campaign"])
     tables = inference.collect_tables(experiment, spec.to_simulator(), simulate.simulate, effects.INFO,

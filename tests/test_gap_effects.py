@@ -108,7 +108,7 @@ def test_coordination_follows_the_contact_number():
 def test_bridges_closed_form_and_direction():
     s_len, s_vol = fx.bridge_factors(0.62, 0.05, 0.655, 0.05)
     assert s_len == pytest.approx(((1 + 0.33 / 0.62) ** (1 / 3) - 1) / ((1 + 0.295 / 0.655) ** (1 / 3) - 1))
-    # gap-controlled bridge: k_n ~ V/L^2 stiffens by ~+30 % from 62 to 69 vol% (issue 10: ~36 % for k ~ 1/L)
+    # gap-controlled bridge: k_n ~ V/L^2 stiffens by ~+30 % from 62 to 69 vol% (~36 % for k ~ 1/L)
     l62, v62 = fx.bridge_factors(0.62, 0.05, 0.655, 0.05)
     l69, v69 = fx.bridge_factors(0.69, 0.05, 0.655, 0.05)
     assert (l62 / l69) == pytest.approx(1.36, abs=0.02)

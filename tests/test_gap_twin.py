@@ -1,4 +1,4 @@
-"""Twins of the gap diagnosis: the EXP.csv format of issue 10, blindness (nothing names the effect), scatter and
+"""Twins of the gap diagnosis: the EXP.csv format, blindness (nothing names the effect), scatter and
 level as documented, determinism; the shipped set in tests/data/gap/ with its answers file."""
 import csv
 import json

@@ -1,4 +1,4 @@
-"""MPI correctness beyond 2 ranks (issue 11 §6): a generated, bonded
+"""MPI correctness beyond 2 ranks: a generated, bonded
 polydisperse Cu beam vibrating freely gives the same trajectory on 1 rank
 and on 4 ranks (oversubscribed on this 2-core machine), cut along the beam
 (4 1 1) and across it (2 2 1), with atoms migrating between the ranks; and

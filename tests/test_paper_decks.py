@@ -16,7 +16,7 @@ in one LIGGGHTS run, on 2 MPI ranks.
   reads), also with 'source python' on a generator file;
 * bad input stops with a clear error.
 
-The small beam is the issue-11 case, the Table 1 beam at scale 0.4
+The small beam is the walled-faces case, the Table 1 beam at scale 0.4
 (1.708 x 0.1024 x 0.094 mm, about 1020 particles, span 1.44 mm; the
 Python generator's periodic packing needs sides of at least
 2 (d_max + 0.2 r_mean) = 85 um, i.e. scale >= 0.37). BPM_DRIVER=path runs

@@ -1,4 +1,4 @@
-"""Issue 12 items 2-11: nothing silent. Each case is a tiny deck that went on
+"""Reliability: nothing silent. Each case is a tiny deck that went on
 wrong (or stopped with the wrong reason) before the fix; np 1 and np 2 where
 ranks matter."""
 import math

@@ -1,4 +1,4 @@
-"""A fair stock comparison (issue 11 section 5): the harmonic path gives
+"""A fair stock comparison: the harmonic path gives
 every bond its own rest length and the musen/elastic normal stiffness, and
 a bending summary refuses to print a modulus when the curve has no linear
 range or the run is not quasi-static."""
