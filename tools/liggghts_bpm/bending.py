@@ -22,7 +22,6 @@ import json
 import math
 import re
 import shutil
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,12 +33,11 @@ from .beam_theory import (beam_section, curve_moduli, flexural_strength, section
                           section_statement)
 from .bondlaw import stable_timestep
 from .io import read_curve, read_data, write_data
-from .launcher import DEFAULT_EXECUTABLE, liggghts_command, mpirun_command, progress_printer
+from .launcher import DEFAULT_EXECUTABLE, default_log, liggghts_command, mpirun_command, progress_printer
 from .launcher import run as launch
-from .params import TABLE1, TABLE3, BeamGeometry, BondParams
+from .params import ROOT, TABLE1, TABLE3, TRAVEL_OVER_SPAN, BeamGeometry, BondParams
 from . import stock
 
-ROOT = Path(__file__).resolve().parents[2]
 DECK_DIR = ROOT / "examples" / "four_point_bending"
 PAPER_DIR = ROOT / "examples" / "paper"
 DECK_SKIN = 5e-6   # in.4pb: neighbor 5e-6 bin
@@ -198,7 +196,7 @@ def run(o: BendingOptions, log=None):
     result (or, with prepare_only, the run information). log: a callable
     for messages (default: stderr unless o.quiet)."""
     if log is None:
-        log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+        log = default_log(o.quiet)
     if not (o.mass_scale > 0 and math.isfinite(o.mass_scale)):
         raise ValueError(f"mass_scale (density scaling factor) must be positive, got {o.mass_scale}")
     check_stop_fraction(o.stop_fraction)
@@ -244,7 +242,7 @@ def run(o: BendingOptions, log=None):
     dt, longest = stable_timestep(dat, E_b, D_b)
     dt = o.dt or dt                      # for the real masses: the deck's dt variable
     dt_run = scaled_timestep(dt, o.mass_scale)
-    deflection = o.deflection or 0.005 * span
+    deflection = o.deflection or TRAVEL_OVER_SPAN * span
     nsteps = o.steps or int(math.ceil(deflection / (vload * dt_run)))
     every = max(1, nsteps // o.points)
     # reference with the DEM's own supports: the same rollers, frictionless
@@ -390,7 +388,7 @@ def resume(run_dir, quiet=False, timeout=None, log=None, np_=None, launcher=None
     analyse()'s result, as run() does. np_, launcher (an MPI launcher command, e.g. "srun"), executable:
     instead of the run's own (a paper deck's run.json has none of them: default 1 rank, build/liggghts-bpm)."""
     if log is None:
-        log = (lambda msg: None) if quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+        log = default_log(quiet)
     out = Path(run_dir)
     if not (out / "run.json").exists():
         raise ValueError(f"{out}: no run.json: not the directory of a `bpm bend` run or a paper deck's")

@@ -22,9 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import MASS_SCALE, TABLE1, TABLE3, BondParams
-
-ROOT = Path(__file__).resolve().parents[2]
+from .params import MASS_SCALE, ROOT, TABLE1, TABLE3, TRAVEL_OVER_SPAN, BondParams
 
 
 # --------------------------------------------------------------------------
@@ -54,9 +52,8 @@ def add_output(p):
 
 
 def log_for(a):
-    if a.quiet:
-        return lambda msg: None
-    return lambda msg: print(msg, file=sys.stderr, flush=True)
+    from .launcher import default_log
+    return default_log(a.quiet)
 
 
 def _plain(obj):
@@ -627,7 +624,7 @@ def build_parser():
     add_samples_args(p, "out/paper_study", " (uncalibrated)")
     p.add_argument("--scale", type=float, nargs="+", default=[0.35, 0.5, 0.5],
                    help="beam scale (one value or x y z); the span scales with x")
-    p.add_argument("--deflection", type=float, default=0.005,
+    p.add_argument("--deflection", type=float, default=TRAVEL_OVER_SPAN,
                    help="roller travel as a fraction of the span (elastic runs)")
     p.add_argument("--failure-deflection", type=float, default=0.02,
                    help="roller travel of the calibration sample's run to failure, as a "

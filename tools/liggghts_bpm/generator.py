@@ -65,7 +65,7 @@ from scipy.spatial import cKDTree
 from .beam_theory import beam_section
 from .bondlaw import surface_length
 from .io import write_data
-from .params import COPPER, load_params, scaled_geometry  # noqa: F401  (load_params: generator.load_params)
+from .params import COPPER, load_params, scale3, scaled_geometry  # noqa: F401  (load_params: generator.load_params)
 
 UM = 1e-6  # the packing works in micrometres
 FLAT_FACE_AXES = (1, 2)  # flat_faces: walls on the four long faces (y = 0, b and z = 0, h)
@@ -120,15 +120,6 @@ def largest_remainder(p, n):
     if rest:
         c[np.argsort(-(raw - c), kind="stable")[:rest]] += 1
     return c
-
-
-def _scale3(scale):
-    s = np.atleast_1d(np.asarray(scale, dtype=float))
-    if s.size == 1:
-        s = np.repeat(s, 3)
-    if s.shape != (3,) or np.any(s <= 0):
-        raise ValueError("scale: one positive number or three")
-    return s
 
 
 # --------------------------------------------------------------------------
@@ -350,7 +341,7 @@ def particle_counts(params, scale=1.0):
     fraction) of a parameter set: N is the count whose integer fractions
     (largest remainder of the number shares) give the copper volume closest
     to copper_vol_fraction * box volume, unless "n_particles" is given."""
-    sc = _scale3(scale)
+    sc = np.asarray(scale3(scale))
     beam = params["beam"]
     box = np.array([beam["length"], beam["width"], beam["height"]], float) * sc
     vbox = float(np.prod(box))

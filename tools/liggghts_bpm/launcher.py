@@ -10,13 +10,26 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from .io import thermo_row
+from .params import ROOT
 
-ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_EXECUTABLE = ROOT / "build" / "liggghts-bpm"
 MPIRUN = ("mpirun", "--allow-run-as-root", "--oversubscribe")
+
+
+def stderr_log(msg):
+    """The tools' message log: one line on stderr, flushed."""
+    print(msg, file=sys.stderr, flush=True)
+
+
+def no_log(msg):
+    """The message log of a quiet run."""
+
+
+def default_log(quiet=False):
+    """The message log of a tool whose caller gives none: stderr_log, or no_log if quiet."""
+    return no_log if quiet else stderr_log
 
 
 class LaunchError(RuntimeError):

@@ -25,7 +25,6 @@ the unaccelerated run.
 from __future__ import annotations
 
 import json
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -33,10 +32,9 @@ from pathlib import Path
 from . import bending, checkpoint, generator, params, strength
 from . import static as static_solver
 from .io import read_data
-from .launcher import DEFAULT_EXECUTABLE
-from .params import TABLE1, TABLE3, BondParams
+from .launcher import DEFAULT_EXECUTABLE, default_log
+from .params import ROOT, TABLE1, TABLE3, BondParams
 
-ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "inputs" / "sample_65.5.json"
 SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
 MASS_SCALE = params.MASS_SCALE    # density scaling factor (time step x 3): bench/results_bending.md
@@ -164,7 +162,7 @@ def static_strength(dat, span, center, load_offset, roller_radius, bond):
 
 def run(o: FourPointOptions, log=None) -> FourPointResult:
     if log is None:
-        log = (lambda msg: None) if o.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+        log = default_log(o.quiet)
     if o.resume:
         o = resumed_options(o)
     bending.check_stop_fraction(o.stop_fraction)

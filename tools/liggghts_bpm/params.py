@@ -18,8 +18,19 @@ from dataclasses import asdict, dataclass
 from functools import lru_cache
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]      # the checkout: inputs/, examples/, build/, out/
 INPUTS = ROOT / "inputs"
+
+
+def scale3(scale):
+    """A beam scale as (sx, sy, sz): one positive number for all three, or three."""
+    s = np.atleast_1d(np.asarray(scale, float))
+    s = np.repeat(s, 3) if s.size == 1 else s
+    if s.shape != (3,) or np.any(s <= 0):
+        raise ValueError(f"scale must be one positive number or three, not {scale!r}")
+    return tuple(float(v) for v in s)
 
 
 def _deep_merge(base, over):
@@ -222,4 +233,7 @@ TIMESTEP_SAFETY = 1.2
 # 0.5-0.65 M steps in 590-680 s on 2 ranks (bench/fullscale_dem/*/result.json) -> 1.45e-7 s
 CHECKPOINT_EVERY = "5min"
 DEM_RANK_SECONDS_PER_PARTICLE_STEP = 1.45e-7
+# the default roller travel of an elastic bending test: 0.5 % of the support span (bpm bend, bpm static's
+# four_point_bending_hertz, bpm study's --deflection, the gap diagnosis' simulations)
+TRAVEL_OVER_SPAN = 0.005
 TABLE3 = table3_bonds()

@@ -22,7 +22,7 @@ import scipy.sparse.linalg as spla
 from .beam_theory import (beam_section, curve_moduli, modulus_from_load_points, modulus_from_midspan,
                           modulus_from_moment_zone)
 from .bondlaw import bond_blocks
-from .params import COPPER, STEEL, TABLE1
+from .params import COPPER, STEEL, TABLE1, TRAVEL_OVER_SPAN
 
 
 def assemble(x, r, bonds, E, nu, Db, length_mode="surface"):
@@ -573,7 +573,7 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
     an end in y (`anchors`; `anchor_reaction_rel` is their largest force
     relative to the load: what the DEM's beam lacks without them)."""
     t0 = time.time()
-    travel = 0.005 * span if travel is None else travel
+    travel = TRAVEL_OVER_SPAN * span if travel is None else travel
     geo = roller_geometry(x, r, span, roller_radius, load_offset, center)
     names = ("sup1", "sup2", "load1", "load2")
     rollers = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))

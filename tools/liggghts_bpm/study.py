@@ -45,7 +45,6 @@ inputs/ (Table 3 bonds).
 from __future__ import annotations
 
 import json
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -55,17 +54,13 @@ import numpy as np
 from . import generator, static
 from .bending import BendingOptions, MissingGeometry
 from .bending import run as run_bending
-from .launcher import DEFAULT_EXECUTABLE, format_eta
-from .params import TABLE1, TABLE3, BeamGeometry, BondParams, load_params, sample_path
+from .launcher import DEFAULT_EXECUTABLE, default_log, format_eta, no_log
+from .params import TABLE1, TABLE3, TRAVEL_OVER_SPAN, BeamGeometry, BondParams, load_params, sample_path
 from .pictures import make_pictures, snapshots
 
 SAMPLES = ["sample_62.json", "sample_64.json", "sample_65.5.json", "sample_67.json",
            "sample_69.json"]
 CALIBRATION = "sample_65.5.json"
-
-
-def _stderr(msg):
-    print(msg, file=sys.stderr, flush=True)
 
 
 def geometry_of(summary, where):
@@ -116,7 +111,7 @@ class StudyOptions:
     scale: list = field(default_factory=lambda: [0.35, 0.5, 0.5])
     seed: int = 1
     bond: BondParams = field(default_factory=lambda: TABLE3)
-    deflection: float = 0.005
+    deflection: float = TRAVEL_OVER_SPAN
     failure_deflection: float = 0.02
     check_strength: bool = False
     fail_all: bool = False
@@ -223,7 +218,7 @@ def paper_study(o: StudyOptions, log=None):
     """Generate, bend, calibrate and predict (module doc); writes
     study.json and modulus_strength_vs_copper.png in o.out and returns the
     summary. log: progress messages (default: stderr unless o.quiet)."""
-    log = log or ((lambda m: None) if o.quiet else _stderr)
+    log = log or default_log(o.quiet)
     out = Path(o.out)
     out.mkdir(parents=True, exist_ok=True)
     scale = o.scale if len(o.scale) == 3 else o.scale[0]
@@ -384,7 +379,7 @@ def predict_compositions(o: PredictOptions, log=None):
     """Generate every sample, optionally calibrate E_b at the calibration
     sample, solve each; writes compositions.json and modulus_vs_copper.png."""
     from .pictures import modulus_vs_copper
-    log = log or ((lambda m: None) if o.quiet else _stderr)
+    log = log or default_log(o.quiet)
     out = Path(o.out)
     out.mkdir(parents=True, exist_ok=True)
     E_b, nu_b, D_b = o.bond.E_b, o.bond.nu_b, o.bond.D_b
@@ -529,7 +524,7 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
     under ROOT"). Writes campaign.json and
     the Fig. 4-like modulus_strength_vs_copper.png (error bars) in out."""
     from .bending import analyse
-    log = log or (lambda m: None)
+    log = log or no_log
     out = Path(out or Path(root) / "study")
     out.mkdir(parents=True, exist_ok=True)
     runs, incomplete = [], []

@@ -2,8 +2,6 @@
 solver, bond law, beam-theory reductions): the names the gap modules use, in one list."""
 from __future__ import annotations
 
-from pathlib import Path
-
 from .. import beam_theory as _theory
 from .. import bondlaw as _law
 from .. import generator as _gen
@@ -11,12 +9,16 @@ from .. import params as _params
 from .. import static as _static
 from .. import strength as _strength
 
-_TOOLS = Path(__file__).resolve().parents[2]          # tools/
-REPO_ROOT = _TOOLS.parent
-INPUTS = REPO_ROOT / "inputs"
+REPO_ROOT = _params.ROOT
+INPUTS = _params.INPUTS
 
-# the seed paper's Table 1 beam and test (support span, width, height, roller speed): EXP.csv's default specimen
+# the seed paper's Table 1 beam and test (support span, width, height, roller speed, roller radius): EXP.csv's
+# default specimen
 TABLE1 = _params.TABLE1
+# the default roller travel, as a fraction of the support span
+TRAVEL_OVER_SPAN = _params.TRAVEL_OVER_SPAN
+# a beam scale as (sx, sy, sz)
+scale3 = _params.scale3
 
 # generator
 load_params = _gen.load_params
@@ -28,6 +30,7 @@ psd_moments = _gen.psd_moments
 
 # static solver
 bond_blocks = _law.bond_blocks
+assemble_blocks = _static.assemble_blocks
 bond_geometry = _law.bond_geometry
 skew = _law.skew
 roller_geometry = _static.roller_geometry

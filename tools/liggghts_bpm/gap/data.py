@@ -25,10 +25,8 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .backend import TABLE1
+from .backend import INPUTS, REPO_ROOT, TABLE1
 
-REPO_ROOT = Path(__file__).resolve().parents[3]
-INPUTS = REPO_ROOT / "inputs"
 
 REQUIRED_COLUMNS = ("cu_vol_frac", "porosity", "E_GPa", "E_std_GPa", "n")
 SETUP_COLUMNS = ("span_mm", "b_mm", "h_mm", "rate_mm_s")   # the row's test: specimen and loading speed

@@ -40,7 +40,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse as sp
 
 from . import backend
 from . import effects as fx
@@ -87,8 +86,6 @@ CODE_VERSION = "gap-sim-6-" + _source_hash(*SIMULATION_SOURCES)
 BEAM_VERSION = "gap-beam-2-" + _source_hash(*package_dependencies(backend._gen.__file__),
                                             *sorted(backend.INPUTS.glob("*.json")))
 DEFAULT_SCALE = (0.3, 0.4, 0.5)
-ROLLER_RADIUS_FULL = 0.25e-3            # Table 1 / tools/bpm bend default, scaled with the beam's x scale
-TRAVEL_OVER_SPAN = 0.005                # tools/bpm bend's default travel
 STEPS = 30
 POROSITY_EFFECTS = ("pores", "bridges")   # effects whose network depends on the porosity column
 PRELOAD = 0.01          # the curve starts at a preload of 1 % of the final load (toe compensation)
@@ -134,12 +131,7 @@ def composition_params(cu_vol_frac, porosity, campaign):
     return params
 
 
-def scale3(scale):
-    s = np.atleast_1d(np.asarray(scale, float))
-    s = np.repeat(s, 3) if s.size == 1 else s
-    if s.shape != (3,) or np.any(s <= 0):
-        raise ValueError(f"scale must be one positive number or three, not {scale!r}")
-    return tuple(float(v) for v in s)
+scale3 = backend.scale3         # (sx, sy, sz) of a campaign's scale: params.scale3
 
 
 # --------------------------------------------------------------------------- caching
@@ -245,16 +237,6 @@ def base_network(beam):
                    sigma_n=float(b["sigma_n"]), sigma_t=float(b.get("sigma_t", b["sigma_n"])))
 
 
-def scatter_blocks(n_particles, pairs, blocks):
-    """Global sparse stiffness from 12x12 blocks (DOF order u_i, th_i, u_j, th_j)."""
-    i, j = pairs[:, 0], pairs[:, 1]
-    dof = np.concatenate([6 * i[:, None] + np.arange(6), 6 * j[:, None] + np.arange(6)], axis=1)
-    rows = np.repeat(dof, 12, axis=1).ravel()
-    cols = np.tile(dof, (1, 12)).ravel()
-    n = 6 * n_particles
-    return sp.csr_matrix((blocks.ravel(), (rows, cols)), shape=(n, n))
-
-
 def network_blocks(net):
     return backend.bond_blocks(net.x, net.r, net.bonds, net.E, net.nu, net.D)
 
@@ -265,7 +247,7 @@ def stiffness(net, blocks=None):
     if len(net.extra_pairs):
         pairs = np.concatenate([net.bonds, net.extra_pairs])
         allb = np.concatenate([blocks, net.extra_blocks])
-    return scatter_blocks(len(net.x), pairs, allb)
+    return backend.assemble_blocks(len(net.x), pairs, allb)
 
 
 # --------------------------------------------------------------------------- four-point bending
@@ -278,7 +260,7 @@ def bend(net, span, roller_radius, travel=None, steps=STEPS, want_bonds=True, wa
     indentation included), per-bond forces."""
     t0 = time.perf_counter()
     x, r = net.x, net.r
-    travel = TRAVEL_OVER_SPAN * span if travel is None else travel
+    travel = backend.TRAVEL_OVER_SPAN * span if travel is None else travel
     geo = backend.roller_geometry(x, r, span, roller_radius)
     names = ("sup1", "sup2", "load1", "load2")
     rollers = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))
@@ -400,10 +382,10 @@ def bond_forces(net, blocks, u):
 # --------------------------------------------------------------------------- simulate
 
 def geometry(scale, span_factor=1.0):
-    """Support span (Table 1's 3.6 mm x scale_x x span_factor) and roller radius (0.25 mm x scale_x)."""
+    """Support span (Table 1's 3.6 mm x scale_x x span_factor) and roller radius (Table 1's 0.25 mm x scale_x)."""
     sx = scale3(scale)[0]
-    span = 3.6e-3 * sx * span_factor
-    return span, ROLLER_RADIUS_FULL * sx
+    span = backend.TABLE1.support_span * sx * span_factor
+    return span, backend.TABLE1.roller_radius * sx
 
 
 MEASUREMENT_KEYS = {"span_factor": (0.5, 1.15), "rate_factor": (1e-3, 1e3), "b_factor": (0.1, 100.0),
