@@ -76,6 +76,9 @@ def make_fake(seed_cv=0.02, strength=True):
         S = 6e7 * (1 + 2 * (cu - X0)) * noise(cu, seed + 100, seed_cv) if strength else None
         curve = fake_curve(E, effect, value, seed, cu) if want_curve else None
         return SimpleNamespace(E=E, strength=S, curve=curve, bond_forces=None, info={})
+    # what it does beyond E (liggghts_bpm.gap.inference.supports): curves, and a second test (which leaves E as
+    # it is); no per-bond forces
+    simulate.supports = frozenset({"curve", "measurement"})
     return simulate
 
 

@@ -336,3 +336,15 @@ def test_seed_correlation_across_rows_is_measured():
     indep = 0.05 * rng.standard_normal((5, 20))
     c = inference.seed_correlation(indep)
     assert abs(c["rho"]) < 2 * c["resolution"] and c["consistent_with_independent"]
+
+
+def test_simulators_say_what_they_support():
+    """The pipeline asks a simulator what it does beyond E (its `supports`), never tries and catches: the real
+    simulator gives curves, per-bond forces and other tests; the fake curves and other tests; a bare function
+    nothing."""
+    from liggghts_bpm.gap import simulate
+    assert all(inference.supports(simulate.simulate, f) for f in ("curve", "bonds", "measurement"))
+    sim = fake.make_fake()
+    assert inference.supports(sim, "measurement") and inference.supports(sim, "curve")
+    assert not inference.supports(sim, "bonds")
+    assert not inference.supports(lambda *a, **k: None, "measurement")

@@ -94,8 +94,9 @@ def cmd_twin(args):
 
 def load_simulator(path):
     """A simulator from a Python file (`--simulator FILE.py`): it defines `simulate` (simulate.simulate's
-    signature), `INFOS` (name -> EffectInfo-like) and `make_twin` (twin.make_twin's signature) -- e.g. the analytic
-    fake of the tests, or another model of the same specimens."""
+    signature; `simulate.supports` says what it does beyond E, inference.supports), `INFOS` (name ->
+    EffectInfo-like) and `make_twin` (twin.make_twin's signature) -- e.g. the analytic fake of the tests, or
+    another model of the same specimens."""
     import importlib.util
     path = Path(path)
     if not path.is_file():

@@ -1290,6 +1290,13 @@ SECOND_MEASUREMENTS = (("second span (support span x 0.7)", {"span_factor": 0.7}
                        ("second loading rate (10x slower)", {"rate_factor": 0.1}))
 
 
+def supports(simulate, feature):
+    """Whether a simulator does `feature` beyond E of Table 1's test: it says so in its `supports` attribute,
+    a set of "curve" (want_curve=True), "bonds" (want_bonds=True: per-bond forces), "measurement"
+    (measurement=: another test, within simulate.check_measurement's range); a simulator without one does none."""
+    return feature in getattr(simulate, "supports", ())
+
+
 def candidate_predictions(experiment, campaign, simulate, diag, cache_dir=None):
     """The separating measurement, predicted by the simulator: each candidate at its fitted value at a second
     span and a second loading rate (SimPoint measurement=...), as the level-free ratio E(second)/E(first) per
@@ -1303,7 +1310,7 @@ def candidate_predictions(experiment, campaign, simulate, diag, cache_dir=None):
     sims = {}
     for name in diag.next_measurement["candidates"]:
         v = values.get(name)
-        if v is None:
+        if v is None or not supports(simulate, "measurement"):
             continue
         for label, meas in SECOND_MEASUREMENTS:
             ratios = []
@@ -1312,7 +1319,7 @@ def candidate_predictions(experiment, campaign, simulate, diag, cache_dir=None):
                     r = [simulate(c.cu_vol_frac, c.porosity, name, float(v), s, campaign, measurement=meas, **kw).E /
                          simulate(c.cu_vol_frac, c.porosity, name, float(v), s, campaign, **kw).E for s in seeds]
                     ratios.append(float(np.mean(r)))
-            except (TypeError, ValueError):
+            except ValueError:                 # a second test outside what the simulator can run
                 continue
             sims.setdefault(label, {})[name] = ratios
     lines, best = [], None

@@ -68,11 +68,10 @@ def _bond_analysis(experiment, campaign, simulate, diag, ranking, per, cal_rows,
     comp = experiment.compositions[i]
     seed = list(campaign.seeds)[0]
     kw = {} if cache_dir is None else {"cache_dir": cache_dir}
-    try:
-        pb = simulate(comp.cu_vol_frac, comp.porosity, None, None, seed, campaign, want_bonds=True, **kw)
-        pa = simulate(comp.cu_vol_frac, comp.porosity, alt, float(value), seed, campaign, want_bonds=True, **kw)
-    except TypeError:
+    if not inference.supports(simulate, "bonds"):
         return None, "per-bond forces not available from the simulator: no bond map"
+    pb = simulate(comp.cu_vol_frac, comp.porosity, None, None, seed, campaign, want_bonds=True, **kw)
+    pa = simulate(comp.cu_vol_frac, comp.porosity, alt, float(value), seed, campaign, want_bonds=True, **kw)
     bb, ba = getattr(pb, "bond_forces", None), getattr(pa, "bond_forces", None)
     need = ("x", "z", "F_n")
     if not bb or not ba or not all(k in bb and k in ba for k in need):
@@ -109,11 +108,11 @@ class _Requested:
     info = None
 
 
-def prefetch(steps, diag, batch, campaign, cache_dir, processes):
+def prefetch(steps, diag, batch, campaign, cache_dir, processes, supports=()):
     """Run every simulation the steps (callables (simulate, diag)) will ask for on the workers first: each step
     runs once on a copy of diag with a simulator that only records its requests, which then go to `batch`
     (into the shared cache), so that the real steps, one simulation after the other in this process, only read
-    the cache."""
+    the cache. supports: what the real simulator does (its `supports`), which the recorder says it does too."""
     requests, seen = [], set()
 
     def record(cu, porosity, effect, value, seed, campaign_, **kw):
@@ -123,6 +122,7 @@ def prefetch(steps, diag, batch, campaign, cache_dir, processes):
             seen.add(key)
             requests.append((float(cu), float(porosity), effect, value, int(seed), extra))
         return _Requested()
+    record.supports = frozenset(supports)
     for step in steps:
         try:
             step(record, copy.deepcopy(diag))
@@ -181,7 +181,8 @@ def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, me
             lambda sim, d: inference.candidate_predictions(experiment, campaign, sim, d, cache_dir=cache_dir),
             lambda sim, d: inference.recommend_rows(experiment, campaign, sim, d, infos, cal_rows, cache_dir=cache_dir))
         if batch is not None and cache_dir is not None:
-            n = prefetch(predictions, diag, batch, campaign, cache_dir, pool.count())
+            n = prefetch(predictions, diag, batch, campaign, cache_dir, pool.count(),
+                         supports=getattr(simulate, "supports", ()))
             progress.say(f"  {n} simulations of the predictions run on the workers")
         for predict in predictions:
             predict(simulate, diag)

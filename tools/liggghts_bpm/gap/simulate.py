@@ -482,6 +482,7 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
 
 
 simulate.check_measurement = check_measurement     # what a row's test may be (the pipeline asks the simulator)
+simulate.supports = frozenset({"curve", "bonds", "measurement"})   # beyond E: inference.supports
 
 
 # --------------------------------------------------------------------------- batches on several cores
