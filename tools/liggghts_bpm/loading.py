@@ -6,8 +6,8 @@ stays at s v until `switch_step`, and is v from then on (in.loading's vplan: v(n
 for n < N_s, v after). fix viscous keeps its gamma (the first mode's damping ratio): its drag on the beam
 (gamma x speed) is s times larger in the fast part, a constant offset of the load there that leaves the slope of
 the elastic fit alone; the fit ends before the switch (bending.analyse). The abrupt drop of the speed at the
-switch sets the rollers' contacts ringing (at full scale still there at the first break: bench/
-results_loading_plan.md). s = 1: the constant speed of Table 1 (no switch)."""
+switch sets the rollers' contacts ringing (at full scale still there at the first break:
+bench/results_loading_plan.md). s = 1: the constant speed of Table 1 (no switch)."""
 from __future__ import annotations
 
 import math
