@@ -102,7 +102,8 @@ FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
   while (iarg < narg) {
     const char *kw = arg[iarg];
     if (strcmp(kw,"velocity") == 0) {
-      if (iarg + 3 >= narg) read_value(narg,arg,iarg,kw,1,3);   // the "needs 3 values" error
+      if (iarg + 3 >= narg)
+        bpm_error_all(lmp,FLERR,"Fix bend/roller: keyword 'velocity' needs 3 values");
       for (int k = 0; k < 3; k++) {
         const char *s = arg[iarg + 1 + k];
         if (strncmp(s,"v_",2) == 0 && s[2] != '\0') {   // an equal-style variable, evaluated every step
