@@ -16,7 +16,7 @@ file (liggghts_bpm.static, Hertz rollers, nominal section), the particles'
 extents against the nominal section, the largest wall overlap.
 
     PYTHONPATH=tools /usr/bin/python3 bench/paper_routes.py --out out/paper_routes \\
-        [--seeds 1 2 3] [--scale 0.4] [--np 2] [--analyse-only]
+        [--seeds 1 2 3 4 5 6] [--scale 0.4] [--np 2] [--analyse-only]
 
 Not a test (a DEM run takes about 2 min on 2 ranks); results in bench/paper_routes.md.
 """
@@ -94,7 +94,7 @@ def beam_record(data, scale):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "paper_routes")
-    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4, 5, 6])
     ap.add_argument("--scale", type=float, default=0.4)
     ap.add_argument("--np", type=int, default=2)
     ap.add_argument("--exe", type=Path, default=ROOT / "build" / "liggghts-bpm")
