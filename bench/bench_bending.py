@@ -69,7 +69,7 @@ def main(argv=None):
     runs = []
     for np_ in a.np:
         rdir = out / f"np{np_}"
-        info = bending.run(bending.BendingOptions(
+        info = bending.bend(bending.BendingOptions(
             data=str(data), out=str(rdir), summary=str(summ_path), steps=a.steps,
             no_static=True, prepare_only=True, np=np_, mass_scale=a.mass_scale,
             # one curve point: a real run writes ~400 over millions of steps, so output is not

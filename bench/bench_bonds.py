@@ -53,7 +53,7 @@ import numpy as np
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 try:
-    from liggghts_bpm.io import write_data
+    from liggghts_bpm.io import DataFile, write_data
     from liggghts_bpm.launcher import liggghts_command, mpirun_command
 except ImportError:
     sys.exit("bench/bench_bonds.py uses the liggghts_bpm package (tools/): run it as "
@@ -142,8 +142,8 @@ def build_sample(path, seed=20240605, jitter=0.01, dscale=1.0, vsigma=0.05):
     w = rng.normal(0.0, vsigma / (diam / 2), size=x.shape)
     margin = 2 * diam
     box = [(x[:, k].min() - margin, x[:, k].max() + margin) for k in range(3)]
-    write_data(path, x, diam, DENSITY, bonds, box, velocities=v, omegas=w,
-               title="liggghts-bpm bond benchmark: jittered fcc copper beam")
+    write_data(path, DataFile(x, diam, DENSITY, bonds, box, velocities=v, omegas=w,
+               title="liggghts-bpm bond benchmark: jittered fcc copper beam"))
 
     r = diam / 2
     rb = min(D_B, diam) / 2

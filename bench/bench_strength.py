@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from liggghts_bpm import generator, strength
+from liggghts_bpm.model import BreakableNetwork
 from liggghts_bpm.params import TABLE3, BeamGeometry
 
 
@@ -41,8 +42,9 @@ def run(beam, loading_cls, geo):
     t0 = time.perf_counter()
     load = loading_cls(x, r, bonds, blocks, geo.support_span, geo.roller_radius, geo.load_offset,
                        geo.center)
-    res = strength.sequentially_linear(load, x, bonds, blocks, True, Rb, TABLE3.sigma_n,
-                                       TABLE3.sigma_t, d_start=1e-3 * geo.support_span)
+    network = BreakableNetwork(x, bonds, blocks, Rb, TABLE3.sigma_n, TABLE3.sigma_t)
+    res = strength.sequentially_linear(load, network,
+                                       d_start=1e-3 * geo.support_span)
     return res, time.perf_counter() - t0
 
 

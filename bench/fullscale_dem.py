@@ -136,8 +136,8 @@ def main():
         for run in sorted(p for p in here.iterdir() if (p / "dem" / "curve.txt").exists()):
             shutil.copytree(run, Path(tmp) / run.name)
         n = sum(1 for _ in Path(tmp).iterdir())
-        s = study.collect_runs(tmp_root, here / "study",
-                               label=f"{beam}, {n} DEM runs of bench/{here.name} (seeds 1-3)")
+        s = study.collect_runs(tmp_root, here / "study", study.CollectOptions(
+            label=f"{beam}, {n} DEM runs of bench/{here.name} (seeds 1-3)"))
     recorded = [recorded_run(p) for p in sorted(here.iterdir())
                 if (p / "result.json").exists() and not (p / "dem" / "curve.txt").exists()]
     if recorded:        # into the means and the plot beside the runs analysed from their curves

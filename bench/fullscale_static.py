@@ -24,7 +24,7 @@ def run(out, seeds):
         for name, sc in SCALES.items():
             for s in study.SAMPLES:
                 t0 = time.time()
-                r = study.predict(s, sc, seed, TABLE3.E_b, TABLE3.nu_b, TABLE3.D_b, None, "hertz")
+                r = study.predict(s, sc, seed, TABLE3, None, "hertz")
                 r = {k: v for k, v in r.items() if isinstance(v, (int, float, str))}
                 r.update(sample=s, seed=seed, scale=name, seconds=time.time() - t0)
                 rows.append(r)

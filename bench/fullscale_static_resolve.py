@@ -16,7 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from liggghts_bpm import bending, mainjob, strength
+from liggghts_bpm import inputs, mainjob, strength
+from liggghts_bpm.model import Beam, Rollers
 from liggghts_bpm.io import read_data
 from liggghts_bpm.params import TABLE3
 
@@ -42,10 +43,10 @@ def resolve(run, scale, beams=None):
         if len(dat["radii"]) != result["particles"]:
             raise SystemExit(f"{run.name}: the beam has {len(dat['radii'])} particles, the run "
                              f"{result['particles']}: not the run's beam")
-        _, center, load_offset, g = bending.resolve_setup(dat, summary=str(summary))
+        _, center, load_offset, g = inputs.resolve_setup(dat, summary=str(summary))
         span = json.loads(Path(summary).read_text())["bending_geometry"]["support_span"]
     t0 = time.perf_counter()
-    sla = mainjob.static_strength(dat, span, center, load_offset, g.roller_radius, TABLE3)
+    sla = mainjob.static_strength(Beam.from_data(dat), Rollers(span, center, load_offset, g.roller_radius), TABLE3)
     seq = strength.break_sequence(sla)
     old_file = run / "static_strength.json"
     old = json.loads(old_file.read_text()) if old_file.exists() else None

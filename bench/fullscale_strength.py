@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from liggghts_bpm import bending, generator, strength, study
+from liggghts_bpm import generator, inputs, strength, study
+from liggghts_bpm.model import Beam, Rollers
 from liggghts_bpm.io import read_data
 from liggghts_bpm.params import TABLE1, TABLE3, sample_path
 
@@ -27,12 +28,10 @@ def strength_row(sample, seed, work, scale=(1.0, 1.0, 1.0)):
     data, summary = work / "beam.data", work / "beam.json"
     generator.write_outputs(beam, data, summary)
     dat = read_data(data)
-    span, center, load_offset, g = bending.resolve_setup(dat, summary=str(summary))
+    span, center, load_offset, g = inputs.resolve_setup(dat, summary=str(summary))
     t1 = time.time()
-    sla = strength.bending_strength(dat["positions"], dat["radii"], dat["bonds"], TABLE3.E_b, TABLE3.nu_b,
-                                    TABLE3.D_b, TABLE3.sigma_n, TABLE3.sigma_t, span,
-                                    roller_radius=g.roller_radius or TABLE1.roller_radius, center=center,
-                                    load_offset=load_offset)
+    sla = strength.bending_strength(Beam.from_data(dat), TABLE3,
+                                    Rollers(span, center, load_offset, g.roller_radius or TABLE1.roller_radius))
     if "F_max" not in sla:
         raise RuntimeError(f"{sample} seed {seed}: no critical state found ({sla.get('stop')})")
     first = sla.get("first_cracks", {})

@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from liggghts_bpm.gap import benchmark, data, effects, inference, outside, twin
-from liggghts_bpm.gap.pipeline import Progress, diagnose_files
+from liggghts_bpm.gap.pipeline import DiagnoseOptions, Progress, diagnose_files
 
 
 def main():
@@ -29,13 +29,13 @@ def main():
         tdir.mkdir(parents=True, exist_ok=True)
         seed = 401 + k
         campaign = data.read_campaign(None).to_simulator()
-        answers = twin.make_twin(campaign, effect, mag, seed, tdir / "EXP.csv", cache_dir=args.cache_dir,
-                                 packing_seed=benchmark.EFFECT_PACKING_GROUPS[k % 3])
+        answers = twin.make_twin(campaign, effect, mag, seed, tdir / "EXP.csv", twin.TwinOptions(
+            cache_dir=args.cache_dir, packing_seed=benchmark.EFFECT_PACKING_GROUPS[k % 3]))
         for mode, camp in (("moduli", {}), ("strength", {"calibrate": ["E_b", "sigma_b"]})):
             cp = tdir / f"CAMPAIGN_{mode}.json"
             cp.write_text(json.dumps(camp) + "\n")
-            d = diagnose_files(tdir / "EXP.csv", cp, tdir / mode, cache_dir=args.cache_dir,
-                               progress=Progress(f"{label} {mode}", quiet=True), bonds=False)
+            d = diagnose_files(tdir / "EXP.csv", cp, tdir / mode, DiagnoseOptions(
+                cache_dir=args.cache_dir, progress=Progress(f"{label} {mode}", quiet=True), bonds=False))
             experiment, spec, cal = data.load_inputs(tdir / "EXP.csv", cp)
             sig = benchmark.signal_over_band(experiment, spec, _tables(experiment, spec, args.cache_dir), cal,
                                              effect, mag, answers.get("effect_log_change"))
@@ -56,7 +56,7 @@ def main():
 def _tables(experiment, spec, cache_dir):
     from liggghts_bpm.gap import simulate
     return inference.collect_tables(experiment, spec.to_simulator(), simulate.simulate, effects.INFO,
-                                    cache_dir=cache_dir)
+                                    inference.SimulationRuns(cache_dir=cache_dir))
 
 
 if __name__ == "__main__":

@@ -8,8 +8,8 @@ import json, sys
 from pathlib import Path
 import numpy as np
 from liggghts_bpm.gap import benchmark as B, data, inference, effects as fx, simulate as S
-from liggghts_bpm.gap.pipeline import diagnose_files
-from liggghts_bpm.gap.twin import make_twin
+from liggghts_bpm.gap.pipeline import DiagnoseOptions, diagnose_files
+from liggghts_bpm.gap.twin import TwinOptions, make_twin
 if len(sys.argv) != 6:
     sys.exit(__doc__)
 effect, magnitude = sys.argv[1], float(sys.argv[2]); seeds = [int(s) for s in sys.argv[3].split(",")]
@@ -21,10 +21,12 @@ memo = {}; rows = []
 for k, seed in enumerate(seeds):
     label = f"{effect}_{magnitude:g}_s{seed}"
     csv = out / label / "EXP.csv"
-    make_twin(campaign, effect, magnitude, seed, csv, cache_dir=cache, packing_seed=B.EFFECT_PACKING_GROUPS[k % 3])
-    d = diagnose_files(csv, camp_path, out / label / "diagnosis", memo=memo, cache_dir=cache, progress=None, bonds=False)
+    make_twin(campaign, effect, magnitude, seed, csv, TwinOptions(cache_dir=cache,
+                                                                   packing_seed=B.EFFECT_PACKING_GROUPS[k % 3]))
+    d = diagnose_files(csv, camp_path, out / label / "diagnosis",
+                       DiagnoseOptions(memo=memo, cache_dir=cache, progress=None, bonds=False))
     experiment, _, cal_rows = data.load_inputs(csv, camp_path)
-    tables = inference.collect_tables(experiment, campaign, S.simulate, fx.INFO, memo=memo, cache_dir=cache)
+    tables = inference.collect_tables(experiment, campaign, S.simulate, fx.INFO, inference.SimulationRuns(memo, cache))
     sig = B.signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude)
     before = d["gap_before"]["E"]["rms"]; after = d["gap_after"]["E"]["rms"]
     at = B.true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude)

@@ -32,7 +32,7 @@ print("| twin | gap before | after (held out) | true after | shrink error | fitt
 print("|---|---|---|---|---|---|---|")
 for csv, effect, magnitude in items:
     experiment, _, cal_rows = data.load_inputs(csv, camp)
-    tables = inference.collect_tables(experiment, campaign, S.simulate, fx.INFO, memo=memo, cache_dir=cache)
+    tables = inference.collect_tables(experiment, campaign, S.simulate, fx.INFO, inference.SimulationRuns(memo, cache))
     qs = inference.quantities_from_experiment(experiment, spec.calibrate)
     cal, pred = B._split(experiment, cal_rows)
     base = inference.ModelFamily(tables.baseline, qs, cal, pred)

@@ -42,7 +42,7 @@ def record(run, reanalyse=False):
     (a planned run's fit ends at the switch)."""
     r = json.loads((run / "result.json").read_text())
     if reanalyse:
-        dem = bending.analyse(run / "dem")
+        dem = bending.analyse_dir(run / "dem")
         r.update(E_eq6=dem["E_beam"], E_zone=dem["E_zone"], F_max=dem["F_max"], strength=dem["strength"],
                  quasi_static=dem["quasi_static"], kinetic_fraction=dem["kinetic_fraction"],
                  force_balance=dem["force_balance"])

@@ -21,7 +21,8 @@ import subprocess
 import time
 from pathlib import Path
 
-from liggghts_bpm import bending, generator, strength
+from liggghts_bpm import bending, generator, inputs, strength
+from liggghts_bpm.model import Beam, Rollers
 from liggghts_bpm.io import read_data
 from liggghts_bpm.params import TABLE3
 
@@ -51,12 +52,9 @@ def main():
         generator.write_outputs(generator.generate(params, seed=a.seed, scale=tuple(a.scale)),
                                 data, summary)
     dat = read_data(data)
-    span, center, load_offset, g = bending.resolve_setup(dat, summary=str(summary))
+    span, center, load_offset, g = inputs.resolve_setup(dat, summary=str(summary))
     b = TABLE3
-    sla = strength.bending_strength(dat["positions"], dat["radii"], dat["bonds"], b.E_b, b.nu_b,
-                                    b.D_b, b.sigma_n, b.sigma_t, span,
-                                    roller_radius=g.roller_radius, center=center,
-                                    load_offset=load_offset)
+    sla = strength.bending_strength(Beam.from_data(dat), b, Rollers(span, center, load_offset, g.roller_radius))
     travel = a.travel or a.travel_factor * sla["d_at_peak"]
     rows = []
     for spec in a.runs:
@@ -66,13 +64,13 @@ def main():
         dt_real = dtf * bending.stable_timestep(dat, b.E_b, b.D_b)[0] if dtf != 1.0 else None
         if not (d / "result.json").exists():
             t0 = time.perf_counter()
-            bending.run(bending.BendingOptions(data=str(data), out=str(d), summary=str(summary),
+            bending.bend(bending.BendingOptions(data=str(data), out=str(d), summary=str(summary),
                                                vload=v, deflection=travel, mass_scale=ms,
                                                dt=dt_real, np=a.np, quiet=True))
             info = json.loads((d / "run.json").read_text())
             info["wall_seconds_total"] = time.perf_counter() - t0
             (d / "run.json").write_text(json.dumps(info, indent=2))
-        res = bending.analyse(d)          # re-analysed with the current code
+        res = bending.analyse_dir(d)          # re-analysed with the current code
         info = json.loads((d / "run.json").read_text())
         rows.append((ms, v, dtf, res, info))
     ref = rows[0][3]

@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from liggghts_bpm import bending, static
+from liggghts_bpm.model import Beam, Loading, Rollers, SolveOptions
+from liggghts_bpm.params import TABLE3
 from liggghts_bpm.io import read_data
 from liggghts_bpm.launcher import MPIRUN
 
@@ -82,8 +84,8 @@ def beam_record(data, scale):
     d = read_data(data)
     x, r, bonds = d["positions"], d["radii"], d["bonds"]
     b, h = TABLE1[1] * scale, TABLE1[2] * scale
-    s = static.four_point_bending(x, r, bonds, EB, NUB, DB, SPAN0 * scale, supports="hertz",
-                                  nominal=(b, h), steps=40)
+    s = static.four_point_bending(Beam(x, r, bonds), TABLE3.replace(E_b=EB, nu_b=NUB, D_b=DB), Rollers(SPAN0 * scale),
+                                  Loading(steps=40), SolveOptions(nominal=(b, h)), supports="hertz")
     pen = max(np.max(np.r_[r - x[:, a], x[:, a] + r - size]) for a, size in ((1, b), (2, h)))
     return dict(static_E=s["E_load"], static_zone=s["E_zone"], particles=len(r), bonds=len(bonds),
                 b_ratio=float(np.ptp(np.r_[x[:, 1] - r, x[:, 1] + r]) / b),
@@ -114,7 +116,7 @@ def main(argv=None):
                 a.out / f"python_seed{k}.log")
         for route, run_dir, data in (("deck", deck_dir, deck_dir / "beam.data"),
                                      ("python", py_dir, py_data)):
-            res = bending.analyse(run_dir)
+            res = bending.analyse_dir(run_dir)
             rows.append(dict(seed=k, route=route, E=res["E_beam"], zone=res["E_zone"],
                              qs=res["quasi_static"], **beam_record(data, a.scale)))
     print("| seed | route | particles | extents b, h / nominal | wall overlap (um) | E eq. 6 (GPa) "

@@ -17,7 +17,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
-from liggghts_bpm import bending, mainjob  # noqa: E402
+from liggghts_bpm import bending, inputs, mainjob  # noqa: E402
+from liggghts_bpm.model import Beam, Loading, Rollers, SolveOptions  # noqa: E402
 from liggghts_bpm import static as static_solver  # noqa: E402
 from liggghts_bpm.io import read_data  # noqa: E402
 from liggghts_bpm.params import TABLE1, TABLE3  # noqa: E402
@@ -53,17 +54,17 @@ def main():
     _, data, summary = mainjob.make_beam(a.sample, a.seed, (1.0, 1.0, 1.0), out)
     print(f"beam: {a.sample}, seed {a.seed}, full scale, generated in {time.perf_counter() - t0:.1f} s")
     dat = read_data(data)
-    geo = bending.resolve_setup(dat, summary=str(summary))
+    geo = inputs.resolve_setup(dat, summary=str(summary))
     span, center, load_offset, g = geo
     bond, R = TABLE3, g.roller_radius or TABLE1.roller_radius
     print(f"{len(dat['radii'])} particles, {len(dat['bonds'])} bonds, span {span * 1e3:.3f} mm")
     nominal = bending.nominal_section(dat, bending.BendingOptions(data=str(data), summary=str(summary)))
+    beam, rollers = Beam.from_data(dat), Rollers(span, center, load_offset, R)
     sla, t_strength = profiled("static strength (strength.bending_strength)", lambda: mainjob.static_strength(
-        dat, span, center, load_offset, R, bond), a.top)
+        beam, rollers, bond), a.top)
     hertz, t_modulus = profiled("static modulus (static.four_point_bending, Hertz rollers)", lambda: (
-        static_solver.four_point_bending(dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b,
-                                         bond.D_b, span, roller_radius=R, supports="hertz", center=center,
-                                         load_offset=load_offset, nominal=nominal, travel=sla["d_at_peak"])), a.top)
+        static_solver.four_point_bending(beam, bond, rollers, Loading(travel=sla["d_at_peak"]),
+                                         SolveOptions(nominal=nominal), supports="hertz")), a.top)
     print(f"\nE (eq. 6) {hertz['E_load'] / 1e9:.4f} GPa in {t_modulus:.1f} s; strength "
           f"{sla['strength'] / 1e6:.2f} MPa in {t_strength:.1f} s ({len(sla['breaks'])} breaks)")
 

@@ -175,7 +175,7 @@ def measure(data, summary, np_, steps, out, bindir, env, log, quiet_cores=0.25,
         res.update(np=np_, wall=None, cutoff=float(info["vars"]["cutoff"]), busy_cores=None,
                    command="(reused)", data=info["vars"]["data"])
         return res
-    info = bending.run(bending.BendingOptions(
+    info = bending.bend(bending.BendingOptions(
         data=str(data), out=str(rdir), summary=str(summary), steps=steps,
         no_static=True, prepare_only=True, np=np_, points=max(1, steps // 100),
         executable=str(bindir / "liggghts-bpm"), quiet=True))
@@ -474,15 +474,15 @@ def main(argv=None):
     longest = float(np.max(np.linalg.norm(x[bonds[:, 0]] - x[bonds[:, 1]], axis=1)))
     geo = dict(radii=radii, skin=skin)
 
-    d1 = decomposition(x, bonds, lo, hi, 1, cutoff, **geo)
+    d1 = decomposition(x, bonds, (lo, hi), 1, cutoff, **geo)
     checks = {}
     for n, r in runs.items():
-        d = decomposition(x, bonds, lo, hi, n, cutoff, **geo)
+        d = decomposition(x, bonds, (lo, hi), n, cutoff, **geo)
         checks[n] = dict(grid=d["grid"], ghosts_ave=float(d["ghosts"].mean()),
                          ghosts_max=int(d["ghosts"].max()))
         if tuple(d["grid"]) != tuple(r["grid"]):
             log(f"WARNING np {n}: model grid {d['grid']} != LIGGGHTS {r['grid']}")
-    d2 = decomposition(x, bonds, lo, hi, 2, cutoff, **geo)
+    d2 = decomposition(x, bonds, (lo, hi), 2, cutoff, **geo)
     measured = {n: dict(loop=runs[n]["loop"], Bond=runs[n]["times"]["Bond"],
                         Comm=runs[n]["times"].get("Comm", 0.0), steps=a.steps) for n in (1, 2)}
     bench = bench_bending_times(a.bench_results)
@@ -519,8 +519,8 @@ def main(argv=None):
     rows = []
     split = cost_sets.get("split")
     for P in a.ranks:
-        d = decomposition(x, bonds, lo, hi, P, cutoff, **geo)
-        dp = decomposition(x, bonds, lo, hi, P, PAPER_DECK_CUTOFF, **geo)
+        d = decomposition(x, bonds, (lo, hi), P, cutoff, **geo)
+        dp = decomposition(x, bonds, (lo, hi), P, PAPER_DECK_CUTOFF, **geo)
         row = dict(P=P, d=d, dp=dp, d1=d1, cutoff=cutoff,
                    up=step_time(d, costs), up_a=step_time(d, costs, a.latency),
                    paper_up_a=step_time(dp, costs, a.latency))

@@ -27,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from liggghts_bpm import bending, strength
+from liggghts_bpm import bending, inputs, strength
+from liggghts_bpm.model import Beam, Rollers, StrengthOptions
+from liggghts_bpm.params import BondParams
 from liggghts_bpm.beam_theory import flexural_strength
 from liggghts_bpm.io import read_data, read_dump_snapshots
 
@@ -79,7 +81,7 @@ def dem_slide(run_dir, x0):
 
 
 def dem_summary(run_dir, bonds):
-    res = bending.analyse(run_dir)
+    res = bending.analyse_dir(run_dir)
     info, c = bending.load(run_dir)
     # the quasi-static peak: the largest load while the upper and lower rollers balance
     # (within 2 %); at the instant of failure the upper rollers see a dynamic spike
@@ -108,13 +110,12 @@ def dem_summary(run_dir, bonds):
 def compare(data, run_dir, log):
     dat = read_data(data)
     x, r, bonds = dat["positions"], dat["radii"], dat["bonds"]
-    span, center, load_offset, geo = bending.resolve_setup(dat, None, None, None, data)
+    span, center, load_offset, geo = inputs.resolve_setup(dat, None, None, None, data)
     info = json.loads((Path(run_dir) / "run.json").read_text())
     v = info["vars"]
-    sla = strength.bending_strength(x, r, bonds, v["Eb"], v["nub"], v["Db"], v["sigma"],
-                                    v["sigmat"], span, roller_radius=v["rroller"],
-                                    center=center, load_offset=load_offset,
-                                    anchor_travel=info["static_hertz"]["travel"])
+    sla = strength.bending_strength(Beam(x, r, bonds), BondParams(v["Eb"], v["nub"], v["sigma"], v["sigmat"], v["Db"]),
+                                    Rollers(span, center, load_offset, v["rroller"]),
+                                    StrengthOptions(anchor_travel=info["static_hertz"]["travel"]))
     if info.get("anchor") and sla["anchors"] != info["static_hertz"]["anchors"]:
         raise RuntimeError(f"anchors differ: SLA {sla['anchors']}, DEM {info['static_hertz']['anchors']}")
     dem = dem_summary(run_dir, bonds)

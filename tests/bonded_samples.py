@@ -1,7 +1,7 @@
 """Small bonded samples for the deck tests (written with liggghts_bpm.io)."""
 import numpy as np
 
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 R = 15e-6
 SPACING = 40e-6
@@ -28,8 +28,8 @@ def lattice_cluster(path, shape=(3, 3, 2), v_rms=1e-3, w_rms=10.0, seed=1,
     v -= v.mean(axis=0)
     v += np.asarray(drift)
     w = rng.normal(0, w_rms, x.shape)
-    write_data(path, x, 2 * R, RHO, bonds, box=((-box, box),) * 3,
-               velocities=v, omegas=w)
+    write_data(path, DataFile(x, 2 * R, RHO, bonds, box=((-box, box),) * 3,
+               velocities=v, omegas=w))
     return x, np.array(bonds)
 
 
@@ -46,6 +46,6 @@ def chain(path, n=10, box=(-3e-4, 3e-4), drift=10.0, v_rms=1e-3, w_rms=10.0,
     v -= v.mean(axis=0)
     v[:, 0] += drift
     w = rng.normal(0, w_rms, x.shape)
-    write_data(path, x, 2 * R, RHO, bonds,
-               box=(box, (-1e-4, 1e-4), (-1e-4, 1e-4)), velocities=v, omegas=w)
+    write_data(path, DataFile(x, 2 * R, RHO, bonds,
+               box=(box, (-1e-4, 1e-4), (-1e-4, 1e-4)), velocities=v, omegas=w))
     return x, np.array(bonds)

@@ -122,9 +122,9 @@ def write_csv(experiment, path):
     path.write_text("\n".join(lines) + "\n")
 
 
-def make_twin(campaign, effect, magnitude, seed, out_csv, cache_dir=None, packing_seed=None):
-    """The fake's twin writer (same signature as liggghts_bpm.gap.twin.make_twin): effect None, a library or
-    outside effect, or "a+b" with magnitude (m_a, m_b)."""
+def make_twin(campaign, effect, magnitude, seed, out_csv, options=None):
+    """The fake's twin writer (same signature as liggghts_bpm.gap.twin.make_twin; the options do not matter
+    here): effect None, a library or outside effect, or "a+b" with magnitude (m_a, m_b)."""
     cv = 0.03 + 0.05 * np.random.default_rng(seed + 7).random()
     if effect is None:
         effects = []

@@ -2,15 +2,15 @@
 import pytest
 
 from conftest import deck_head, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 GOOD_COEFF = "1 6e9 0.3 150e6 150e6 20e-6"
 
 
 def pair_data(path, distance=40e-6, radius=15e-6):
-    write_data(path, positions=[(distance / 2, 0, 0), (-distance / 2, 0, 0)],
+    write_data(path, DataFile(positions=[(distance / 2, 0, 0), (-distance / 2, 0, 0)],
                diameters=2 * radius, densities=8930.0, bonds=[(0, 1)],
-               box=((-1e-4, 1e-4),) * 3)
+               box=((-1e-4, 1e-4),) * 3))
 
 
 def deck(style="musen/elastic", coeff=GOOD_COEFF, head=None, extra=""):
@@ -110,9 +110,9 @@ def test_bad_bond_coeff_of_each_style(driver, tmp_path, case):
                                           ("musen/viscoelastic", f"1 {ELASTIC5} 1e-7 0.5")])
 def test_bond_type_without_coefficients(driver, tmp_path, style, coeff):
     """Two bond types, coefficients for type 1 only: the run does not start."""
-    write_data(tmp_path / "pair.data", positions=[(20e-6, 0, 0), (-20e-6, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(20e-6, 0, 0), (-20e-6, 0, 0)],
                diameters=30e-6, densities=8930.0, bonds=[(0, 1)], n_bond_types=2,
-               box=((-1e-4, 1e-4),) * 3)
+               box=((-1e-4, 1e-4),) * 3))
     res = run_deck(tmp_path, deck(style=style, coeff=coeff), check=False)
     assert "ERROR" in res.output and "All bond coeffs are not set" in res.output, \
         res.output[-2000:]

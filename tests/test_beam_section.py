@@ -14,6 +14,7 @@ import pytest
 from conftest import ROOT
 from liggghts_bpm import beam_theory, bending, generator, io, static
 from liggghts_bpm.params import TABLE3
+from liggghts_bpm.model import Beam, Loading, Rollers, SolveOptions
 
 BPM = str(ROOT / "tools" / "bpm")
 SCALE = [0.3, 0.45, 0.45]
@@ -71,8 +72,8 @@ def test_four_walled_faces_nominal_and_measured_agree_within_2_percent(flat, cut
     out = {}
     for use in ("nominal", "measured"):
         out[use] = static.four_point_bending(
-            g["positions"], g["radii"], g["bonds"], TABLE3.E_b, TABLE3.nu_b, TABLE3.D_b, span,
-            supports="hertz", nominal=nominal, section=use, steps=20)
+            Beam(g["positions"], g["radii"], g["bonds"]), TABLE3, Rollers(span), Loading(steps=20),
+            SolveOptions(nominal=nominal, section=use), supports="hertz")
         assert out[use]["section"]["section"] == use
     n, m = out["nominal"], out["measured"]
     assert (n["b"], n["h"]) == pytest.approx(nominal, rel=1e-12)
@@ -104,7 +105,7 @@ def test_beam_without_nominal_section_uses_the_measured_one(flat, tmp_path):
     section, and asking for the nominal one is an error naming the problem."""
     d = io.read_data(flat["data"])
     path = tmp_path / "bare.data"
-    io.write_data(path, d["positions"], 2 * d["radii"], d["densities"], d["bonds"], d["box"])
+    io.write_data(path, io.DataFile(d["positions"], 2 * d["radii"], d["densities"], d["bonds"], d["box"]))
     span = flat["g"]["summary"]["bending_geometry"]["support_span"]
     o = bending.BendingOptions(data=str(path), span=span)
     assert bending.nominal_section(io.read_data(path), o) is None
@@ -124,7 +125,7 @@ def test_dem_run_records_and_analysis_reports_the_section(flat, tmp_path):
     the curve with it (a synthetic linear curve: E from eq. 6 by hand)."""
     o = bending.BendingOptions(data=str(flat["data"]), out=str(tmp_path / "run"),
                                prepare_only=True, quiet=True)
-    info = bending.run(o)
+    info = bending.bend(o)
     assert info["section"]["section"] == "nominal"
     assert (info["b"], info["h"]) == pytest.approx(flat["nominal"], rel=1e-12)
     # a beam's linear response, written as the deck's curve file
@@ -141,7 +142,7 @@ def test_dem_run_records_and_analysis_reports_the_section(flat, tmp_path):
     rows[:, col["zs1"]] = rows[:, col["zs3"]] = -d
     rows[:, col["zs2"]] = -1.05 * d
     np.savetxt(tmp_path / "run" / "curve.txt", rows)
-    res = bending.analyse(tmp_path / "run")
+    res = bending.analyse_dir(tmp_path / "run")
     assert res["section"]["section"] == "nominal"
     b, h = flat["nominal"]
     L, a = res["L_rows"], res["a_rows"]
@@ -164,13 +165,13 @@ def test_rigid_rows_clamp_a_walled_beam(flat):
     and the 0.1 one (a row across the width) above 1.5x the Hertz E."""
     g, nominal = flat["g"], flat["nominal"]
     span = g["summary"]["bending_geometry"]["support_span"]
-    args = (g["positions"], g["radii"], g["bonds"], TABLE3.E_b, TABLE3.nu_b, TABLE3.D_b, span)
+    args = (Beam(g["positions"], g["radii"], g["bonds"]), TABLE3, Rollers(span))
     rm = np.mean(g["radii"])
-    hz = static.four_point_bending(*args, nominal=nominal, steps=20)["E_load"]
-    near = static.four_point_bending(*args, supports="rows", contact_reach=0.01 * rm,
-                                     nominal=nominal)
-    row = static.four_point_bending(*args, supports="rows", contact_reach=0.1 * rm,
-                                    nominal=nominal)
+    hz = static.four_point_bending(*args, Loading(steps=20), SolveOptions(nominal=nominal))["E_load"]
+    near = static.four_point_bending(*args, options=SolveOptions(nominal=nominal), supports="rows",
+                                     contact_reach=0.01 * rm)
+    row = static.four_point_bending(*args, options=SolveOptions(nominal=nominal), supports="rows",
+                                    contact_reach=0.1 * rm)
     print(f"rigid rows: reach 0.01 r {near['rollers_rows']} E {near['E_load'] / 1e9:.3f} GPa, "
           f"0.1 r {row['rollers_rows']} E {row['E_load'] / 1e9:.3f} GPa; Hertz {hz / 1e9:.3f} GPa")
     assert min(row["rollers_rows"]) > max(near["rollers_rows"])

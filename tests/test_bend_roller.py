@@ -12,7 +12,7 @@ import pytest
 from scipy.integrate import quad, solve_ivp
 
 from conftest import copper_mass, deck_head, read_dump, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 # copper sphere, steel roller
 R_P, E_P, NU_P, RHO = 15e-6, 120e9, 0.34, 8930.0
@@ -54,8 +54,8 @@ def roller_args(axis, pos, extra=""):
 
 def spheres_data(path, positions, velocities=None, omegas=None):
     positions = np.atleast_2d(positions)
-    write_data(path, positions=positions, diameters=2 * R_P, densities=RHO,
-               bonds=[], box=BOX, velocities=velocities, omegas=omegas)
+    write_data(path, DataFile(positions=positions, diameters=2 * R_P, densities=RHO,
+               bonds=[], box=BOX, velocities=velocities, omegas=omegas))
 
 
 def deck(data, fix, body, processors="", skin=2e-5, dt=1e-9, every=1):
@@ -516,8 +516,8 @@ def test_per_type_particle_modulus_must_be_positive(exe, tmp_path):
     """Per-type constants from fix property/global: a modulus <= 0 or a
     Poisson ratio outside (-1, 0.5) is named with its atom type."""
     z = R_R + R_P + 1e-5
-    write_data(tmp_path / "s.data", positions=[(0.0, 0.0, z), (3e-5, 0.0, z)],
-               diameters=2 * R_P, densities=RHO, bonds=[], box=BOX, types=[1, 2])
+    write_data(tmp_path / "s.data", DataFile(positions=[(0.0, 0.0, z), (3e-5, 0.0, z)],
+               diameters=2 * R_P, densities=RHO, bonds=[], box=BOX, types=[1, 2]))
     modulus = "particle Young's modulus of atom type 2 must be > 0"
     ratio = "particle Poisson's ratio of atom type 2 must lie in (-1, 0.5)"
     for E2, NU2, message in ((0.0, 0.3, modulus + " (got 0)"),

@@ -23,7 +23,7 @@ def beam(tmp_path_factory):
 def runs(beam, driver):
     out = {}
     for np_ in (1, 2):
-        out[np_] = bending.run(bending.BendingOptions(
+        out[np_] = bending.bend(bending.BendingOptions(
             data=str(beam / "beam.data"), out=str(beam / f"np{np_}"), np=np_,
             dumps=2 if np_ == 2 else 0, **OPTIONS))
     return out

@@ -29,7 +29,7 @@ def result(tmp_path_factory, driver):
     # the frictionless rollers leave sliding in x and y and turning about z to
     # the background drag only; --anchor holds the same particles the static
     # solver holds (its anchor force is a few % of the load on this beam)
-    res = bending.run(bending.BendingOptions(
+    res = bending.bend(bending.BendingOptions(
         data=str(d / "beam.data"), out=str(d / "run"), span=span, bond=bond,
         deflection=1e-6, damping=0.1, roller_damping=0.5, viscous=0.7, anchor=True,
         np=2, quiet=True))

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import DRIVER, ROOT, deck_head, run_deck
-from liggghts_bpm.io import read_data, write_data
+from liggghts_bpm.io import DataFile, read_data, write_data
 
 R0 = 10e-6
 DB = 15e-6
@@ -50,8 +50,8 @@ def fcc(n=(4, 4, 8), dnn=2 * R0 * 1.03, jitter=0.4e-6, rel_spread=0.1, seed=1,
 
 
 def write_sample(path, x, r, box, extra=14, n_bond_types=1):
-    write_data(path, x, 2 * r, 8930.0, [], box=box, n_bond_types=n_bond_types,
-               extra_bonds_per_atom=extra)
+    write_data(path, DataFile(x, 2 * r, 8930.0, [], box=box, n_bond_types=n_bond_types,
+               extra_bonds_per_atom=extra))
 
 
 def owner_first(ri, rj, ti, tj):
@@ -244,8 +244,8 @@ def test_existing_bonds_are_not_duplicated(exe, tmp_path, np_):
     ref = reference_pairs(x, r, GMIN, GMAX)
     # every 3rd of the 200 closest pairs, stored on the atom the fix would not use
     given = [(b - 1, a - 1) for _, a, b in ref[:200:3]]
-    write_data(tmp_path / "s.data", x, 2 * r, 8930.0, given, box=box,
-               extra_bonds_per_atom=14)
+    write_data(tmp_path / "s.data", DataFile(x, 2 * r, 8930.0, given, box=box,
+               extra_bonds_per_atom=14))
     head = deck_head("s.data", cutoff=6e-5, skin=2e-6,
                      processors="processors 1 1 2" if np_ == 2 else "")
     deck = head + f"""
@@ -389,8 +389,8 @@ def test_connect_counts_existing_bonds(exe, tmp_path):
     ref = reference_pairs(x, r, GMIN, GMAX)
     # the closest pair of the first shrunk atom, given in the data file
     g, a, b = next(p for p in ref if shrunk[0] + 1 in p[1:])
-    write_data(tmp_path / "s.data", x, 2 * r, 8930.0, [(a - 1, b - 1)], box=box,
-               extra_bonds_per_atom=14)
+    write_data(tmp_path / "s.data", DataFile(x, 2 * r, 8930.0, [(a - 1, b - 1)], box=box,
+               extra_bonds_per_atom=14))
     res = run_deck(tmp_path, bond_deck("s.data", f"btype 1 gap {GMIN} {GMAX} "
                                        "coordination 4 connect yes"), executable=exe)
     _, pairs_ = bond_set(tmp_path / "out.data")
@@ -426,8 +426,8 @@ def test_created_bond_has_the_stiffness_of_the_bond_style(exe, tmp_path, separat
     RB = 10e-6
     A = math.pi * RB ** 2
     L0 = LC - 2 * math.sqrt(R ** 2 - RB ** 2)
-    write_data(tmp_path / "pair.data", [(LC / 2, 0, 0), (-LC / 2, 0, 0)], 2 * R, 8930.0,
-               [], box=((-2e-4, 2e-4),) * 3, n_bond_types=1, extra_bonds_per_atom=1)
+    write_data(tmp_path / "pair.data", DataFile([(LC / 2, 0, 0), (-LC / 2, 0, 0)], 2 * R, 8930.0,
+               [], box=((-2e-4, 2e-4),) * 3, n_bond_types=1, extra_bonds_per_atom=1))
     first = "run 0\n" if separate_run else ""
     deck = deck_head("pair.data") + f"""
 bond_style      musen/elastic

@@ -10,7 +10,7 @@ import pytest
 
 from bonded_samples import BOND_COEFF, lattice_cluster
 from conftest import bonded_run_setup, deck_head, read_dump, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 R, LC, DB = 15e-6, 32e-6, 20e-6
 E, NU = 6e9, 0.3
@@ -51,8 +51,8 @@ run             2000
 
 
 def pair_data(path):
-    write_data(path, positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)], diameters=2 * R,
-               densities=8930.0, bonds=[(0, 1)], box=((-2e-4, 2e-4),) * 3)
+    write_data(path, DataFile(positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)], diameters=2 * R,
+               densities=8930.0, bonds=[(0, 1)], box=((-2e-4, 2e-4),) * 3))
 
 
 STRETCH = f"""group           a1 id 1

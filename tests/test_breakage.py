@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import bonded_run_setup, deck_head, read_dump, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 R, LC, DB = 15e-6, 40e-6, 20e-6
 E, NU = 6e9, 0.3
@@ -40,9 +40,9 @@ def cases():
 def test_break_at_predicted_load(driver, tmp_path, mode):
     c = cases()[mode]
     w = np.array(c["spin"])
-    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
                diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
-               box=((-2e-4, 2e-4),) * 3, omegas=[w, -w])
+               box=((-2e-4, 2e-4),) * 3, omegas=[w, -w]))
     move = ""
     if c["move"] is not None:
         vx, vy, vz = c["move"]
@@ -82,9 +82,9 @@ def test_compression_does_not_break_in_tension_criterion(driver, tmp_path):
     """s = -1 in compression: pushing the pair together by the tensile
     breaking strain must not break the bond."""
     v = SN * L0 / E / (2 * DT * TARGET)
-    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
                diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
-               box=((-2e-4, 2e-4),) * 3)
+               box=((-2e-4, 2e-4),) * 3))
     deck = deck_head("pair.data") + f"""
 bond_style      musen/elastic
 bond_coeff      1 {E} {NU} {SN} {HUGE} {DB}
@@ -107,9 +107,9 @@ def test_local_compute_reports_the_stretched_bond(driver, tmp_path):
     """compute bond/musen/local (dump local): at step n of a prescribed
     stretch, L/L0 = 1 + 2 v n dt/L0, Fn = E A (L-L0)/L0, sigma = Fn/A."""
     v = 0.05
-    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
                diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
-               box=((-2e-4, 2e-4),) * 3)
+               box=((-2e-4, 2e-4),) * 3))
     deck = deck_head("pair.data") + f"""
 bond_style      musen/elastic
 bond_coeff      1 {E} {NU} {SN} {ST} {DB}
@@ -171,9 +171,9 @@ def test_break_no_keeps_carrying_load(driver, tmp_path, mode):
     for breakable in ("no", "yes"):
         d = tmp_path / breakable
         d.mkdir()
-        write_data(d / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+        write_data(d / "pair.data", DataFile(positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
                    diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
-                   box=((-2e-4, 2e-4),) * 3, omegas=[w1, w2])
+                   box=((-2e-4, 2e-4),) * 3, omegas=[w1, w2]))
         fix = ""
         if move is not None:
             vx, vy, vz = move
@@ -235,10 +235,10 @@ def test_local_compute_reports_shear_bending_torsion(driver, tmp_path, rotation)
       torsion  2 w_tor n dt about x (the axis)       -> |M_n| = G J/L0 2 w_tor n dt
     sigma = |M_t| R_b/I (F_n = 0), tau = |F_t|/A + |M_n| R_b/J."""
     w_tor, w_bend, w_sh, nsteps = 250.0, 100.0, 40.0, 1000
-    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
                diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
                box=((-2e-4, 2e-4),) * 3,
-               omegas=[(w_tor, 0, w_bend + w_sh), (-w_tor, 0, -w_bend + w_sh)])
+               omegas=[(w_tor, 0, w_bend + w_sh), (-w_tor, 0, -w_bend + w_sh)]))
     deck = deck_head("pair.data") + f"""
 bond_style      musen/elastic rotation {rotation}
 bond_coeff      1 {E} {NU} {HUGE} {HUGE} {DB}
@@ -274,10 +274,10 @@ def test_broken_bond_leaves_topology(driver, tmp_path, np_):
     """After breaking, the pair flies apart far beyond the ghost cutoff: the
     run (and a second run) goes on, the broken bond is counted once and is
     gone from the topology (write_data has no bonds)."""
-    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
                diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
                box=((-2e-3, 2e-3), (-2e-4, 2e-4), (-2e-4, 2e-4)),
-               velocities=[(20.0, 0, 0), (-20.0, 0, 0)])
+               velocities=[(20.0, 0, 0), (-20.0, 0, 0)]))
     procs = "processors      2 1 1" if np_ == 2 else ""
     deck = deck_head("pair.data", processors=procs) + f"""
 {bonded_run_setup(f"1 {E} {NU} {SN} {ST} {DB}", DT)}compute         b all bond/musen

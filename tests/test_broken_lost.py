@@ -81,7 +81,7 @@ def test_np2_stops_at_the_same_step(job, tmp_path, driver):
     """The stop rule on two ranks: the same curve to the same stop."""
     r, d = job
     info = json.loads((d / "dem" / "run.json").read_text())
-    res = bending.run(bending.BendingOptions(
+    res = bending.bend(bending.BendingOptions(
         data=str(d / "beam.data"), out=str(tmp_path / "np2"), summary=str(d / "beam.json"),
         deflection=r.travel, mass_scale=r.mass_scale, vload=r.vload, np=2, no_static=True,
         E_estimate=info["static_E_load"], stop_fraction=mainjob.STOP_FRACTION,
@@ -134,5 +134,5 @@ def test_bad_stop_fraction(tmp_path, fraction):
     with pytest.raises(ValueError, match=r"stop_fraction .* must lie in \(0, 1\)"):
         mainjob.run(mainjob.FourPointOptions(out=str(tmp_path), stop_fraction=fraction, quiet=True))
     with pytest.raises(ValueError, match=r"stop_fraction .* must lie in \(0, 1\)"):
-        bending.run(bending.BendingOptions(data=str(tmp_path / "missing.data"), out=str(tmp_path),
+        bending.bend(bending.BendingOptions(data=str(tmp_path / "missing.data"), out=str(tmp_path),
                                            span=1e-3, stop_fraction=fraction))

@@ -38,13 +38,13 @@ def fake_analyse(monkeypatch):
         return dict(particles=1000, E_beam=E, E_zone=Ez, strength=S, failed=S is not None,
                     F_max=1e-3, quasi_static=(c, run_dir.name) != (62.0, "seed3"),
                     broken_bonds=10 if S else 0)
-    monkeypatch.setattr(bending, "analyse", analyse)
+    monkeypatch.setattr(bending, "analyse_dir", analyse)
 
 
 def test_mean_std_calibration_and_incomplete(tmp_path, fake_analyse):
     unfinished = make_campaign(tmp_path / "runs")
-    s = study.collect_runs(tmp_path / "runs", tmp_path / "study", target_E=10e9,
-                           target_strength=100e6)
+    s = study.collect_runs(tmp_path / "runs", tmp_path / "study",
+                           study.CollectOptions(target_E=10e9, target_strength=100e6))
     rows = {r["copper_vol_percent"]: r for r in s["compositions"]}
     assert sorted(rows) == [62.0, 65.5]
     r62, r655 = rows[62.0], rows[65.5]
@@ -71,7 +71,7 @@ def test_mean_std_calibration_and_incomplete(tmp_path, fake_analyse):
 
 def test_quasi_static_only_leaves_failed_checks_out(tmp_path, fake_analyse):
     make_campaign(tmp_path / "runs")
-    s = study.collect_runs(tmp_path / "runs", tmp_path / "study", quasi_static_only=True)
+    s = study.collect_runs(tmp_path / "runs", tmp_path / "study", study.CollectOptions(quasi_static_only=True))
     r62 = s["compositions"][0]
     assert r62["runs"] == 2 and r62["E_beam"] == pytest.approx(dict(mean=4.5e9, std=np.sqrt(0.5) * 1e9, n=2))
     assert len(s["runs"]) == 5          # every finished run is still listed
@@ -88,7 +88,7 @@ def test_a_run_without_a_linear_range_gives_no_modulus(tmp_path, monkeypatch):
         return dict(particles=1000, E_beam=E, E_zone=Ez, strength=S, failed=S is not None, F_max=1e-3,
                     quasi_static=True, broken_bonds=10 if S else 0,
                     linear_range_found=(c, run_dir.name) != (62.0, "seed1"))
-    monkeypatch.setattr(bending, "analyse", analyse)
+    monkeypatch.setattr(bending, "analyse_dir", analyse)
     s = study.collect_runs(tmp_path / "runs", tmp_path / "study")
     r62 = s["compositions"][0]
     assert r62["runs"] == 3 and r62["E_beam"] == pytest.approx(dict(mean=5.5e9, std=np.sqrt(0.5) * 1e9, n=2))
@@ -101,7 +101,7 @@ def test_calibration_needs_the_calibration_runs(tmp_path, fake_analyse):
     for d in (tmp_path / "runs" / "sample_65.5").iterdir():
         (d / "curve.txt").unlink()
     with pytest.raises(ValueError, match="65.5"):
-        study.collect_runs(tmp_path / "runs", tmp_path / "study", target_E=10e9)
+        study.collect_runs(tmp_path / "runs", tmp_path / "study", study.CollectOptions(target_E=10e9))
 
 
 def test_generated_beams_group_and_calibrate_by_their_sample(tmp_path, fake_analyse):
@@ -111,7 +111,7 @@ def test_generated_beams_group_and_calibrate_by_their_sample(tmp_path, fake_anal
     for d, frac in zip(sorted((tmp_path / "runs" / "sample_65.5").iterdir()), (0.65498, 0.655021)):
         info = json.loads((d / "run.json").read_text())
         (d / "run.json").write_text(json.dumps(dict(info, copper_vol_fraction=frac)))
-    s = study.collect_runs(tmp_path / "runs", tmp_path / "study", target_E=10e9)
+    s = study.collect_runs(tmp_path / "runs", tmp_path / "study", study.CollectOptions(target_E=10e9))
     assert [r["copper_vol_percent"] for r in s["compositions"]] == [62.0, 65.5]
     assert s["compositions"][1]["E_beam"]["n"] == 2
     assert s["calibration"]["factor_E"] == pytest.approx(10 / 8)
@@ -130,7 +130,7 @@ def test_bend_runs_take_their_composition_from_the_beam(tmp_path, monkeypatch):
     def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         return dict(particles=10, E_beam=5e9, E_zone=5e9, strength=40e6, failed=True, F_max=1e-3,
                     quasi_static=True, broken_bonds=3)
-    monkeypatch.setattr(bending, "analyse", analyse)
+    monkeypatch.setattr(bending, "analyse_dir", analyse)
     root = tmp_path / "runs"
     run = dict(vars=dict(Eb=6e9, sigma=150e6))
     a = root / "a" / "dem"                      # fourpoint layout, summary one level up
@@ -159,7 +159,7 @@ def test_fourpoint_runs_bring_their_static_path(tmp_path, monkeypatch):
     def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         return dict(particles=10, E_beam=5e9, E_zone=5e9, strength=40e6, failed=True, F_max=1e-3,
                     quasi_static=True, broken_bonds=3)
-    monkeypatch.setattr(bending, "analyse", analyse)
+    monkeypatch.setattr(bending, "analyse_dir", analyse)
     root = tmp_path / "runs"
     for name, particles, E_st, S_st in (("s1", 10, 6e9, 42e6), ("s2", 10, 8e9, 46e6), ("other", 11, 1e9, 1e6)):
         d = root / name / "dem"

@@ -14,7 +14,7 @@ import subprocess
 import pytest
 
 from conftest import DECK_HEAD, MPIRUN, PLUGIN
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 BEFORE = "this line was printed before the error"
 
@@ -100,9 +100,9 @@ def test_error_reaches_screen_and_log(exe, tmp_path, route, mode, np_, which):
     if which == "stock":
         deck, message = STOCK_DECK, STOCK_MESSAGE
     else:
-        write_data(tmp_path / "pair.data", positions=[(6e-5, 0, 0), (1e-4, 0, 0)],
+        write_data(tmp_path / "pair.data", DataFile(positions=[(6e-5, 0, 0), (1e-4, 0, 0)],
                    diameters=3e-5, densities=8930.0, bonds=[(0, 1)],
-                   box=((-1.5e-4, 1.5e-4),) * 3)
+                   box=((-1.5e-4, 1.5e-4),) * 3))
         deck, message = PLUGIN_DECK, PLUGIN_MESSAGE
     (tmp_path / "in.deck").write_text(deck)
     cmd, env = command(route, np_, exe)

@@ -14,8 +14,9 @@ from liggghts_bpm.gap import benchmark, inference
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
-    res = benchmark.run_benchmark(out, quiet=True, simulate=fake.make_fake(), infos=fake.INFOS,
-                                  make_twin=fake.make_twin, campaign_json={"calibrate": ["E_b"]})
+    res = benchmark.run_benchmark(out, benchmark.BenchmarkOptions(
+        quiet=True, simulate=fake.make_fake(), infos=fake.INFOS, make_twin=fake.make_twin,
+        campaign_json={"calibrate": ["E_b"]}))
     return out, res
 
 

@@ -28,8 +28,9 @@ from liggghts_bpm.gap import effects, pipeline, simulate
 out, cache, campaign, processes = sys.argv[1:5]
 scheduler = sys.argv[5] if len(sys.argv) > 5 else None
 infos = {k: effects.INFO[k] for k in %r}
-d = pipeline.diagnose_files(%r, campaign, out, simulate=simulate.simulate, infos=infos, cache_dir=cache,
-                            processes=int(processes), scheduler=scheduler, bonds=False, curves=False)
+d = pipeline.diagnose_files(%r, campaign, out, pipeline.DiagnoseOptions(
+    simulate=simulate.simulate, infos=infos, cache_dir=cache, processes=int(processes), scheduler=scheduler,
+    bonds=False, curves=False))
 print(d["verdict"])
 """ % (EFFECTS, str(EXPERIMENT))
 NOT_RESULTS = {"timing", "figures", "experiment", "campaign"}   # wall times and the files' own paths

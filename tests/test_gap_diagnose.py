@@ -71,10 +71,10 @@ class Diagnosed(dict):
         self.sc = session_cache
 
     def __missing__(self, name):
-        from liggghts_bpm.gap.pipeline import diagnose_files
+        from liggghts_bpm.gap.pipeline import DiagnoseOptions, diagnose_files
         sc = self.sc
-        self[name] = diagnose_files(twin_csv(name), sc["campaign"], sc["root"] / name, memo=sc["memo"],
-                                    cache_dir=sc["cache"], bonds=False)
+        self[name] = diagnose_files(twin_csv(name), sc["campaign"], sc["root"] / name,
+                                    DiagnoseOptions(memo=sc["memo"], cache_dir=sc["cache"], bonds=False))
         return self[name]
 
 
@@ -88,7 +88,7 @@ def signal(name, answer, session_cache):
     from liggghts_bpm.gap import benchmark, data, inference, effects, simulate
     experiment, spec, cal_rows = data.load_inputs(twin_csv(name), session_cache["campaign"])
     tables = inference.collect_tables(experiment, spec.to_simulator(), simulate.simulate, effects.INFO,
-                                      memo=session_cache["memo"], cache_dir=session_cache["cache"])
+                                      inference.SimulationRuns(session_cache["memo"], session_cache["cache"]))
     return benchmark.signal_over_band(experiment, spec, tables, cal_rows, answer["effect"], answer["magnitude"])
 
 
@@ -198,14 +198,15 @@ def test_the_measurement_loop_turns_an_ambiguous_twin_into_the_right_effect(sess
     fraction, coordination does not). `gap twin --rows` makes those rows with the same withheld effect and seed,
     `gap merge` adds them, and the diagnosis of the merged file names coordination alone."""
     from liggghts_bpm.gap import data, twin
-    from liggghts_bpm.gap.pipeline import diagnose_files
+    from liggghts_bpm.gap.pipeline import DiagnoseOptions, diagnose_files
     camp = tmp_path / "CAMPAIGN.json"
     camp.write_text("{}\n")                                   # moduli decide: E_b calibrated only
     spec = data.read_campaign(camp)
-    kw = dict(memo=session_cache["memo"], cache_dir=session_cache["cache"], bonds=False, curves=False)
+    options = DiagnoseOptions(memo=session_cache["memo"], cache_dir=session_cache["cache"], bonds=False,
+                              curves=False)
     twin.make_twin(spec.to_simulator(), "coordination", 3.0, 7, tmp_path / "EXP.csv",
-                   cache_dir=session_cache["cache"])
-    d1 = diagnose_files(tmp_path / "EXP.csv", camp, tmp_path / "d1", **kw)
+                   twin.TwinOptions(cache_dir=session_cache["cache"]))
+    d1 = diagnose_files(tmp_path / "EXP.csv", camp, tmp_path / "d1", options)
     assert d1["verdict"] == "ambiguous" and set(d1["candidates"]) == {"coordination", "bridges"}
     rows = d1["next_measurement"]["rows"]
     assert rows and all(r["cu_vol_frac"] == 0.655 for r in rows)
@@ -222,7 +223,7 @@ def test_the_measurement_loop_turns_an_ambiguous_twin_into_the_right_effect(sess
     assert proc.returncode == 0, proc.stderr
     merged = data.read_experiment(tmp_path / "EXP_all.csv")
     assert len(merged.compositions) == 7 and sum(c.cu_vol_frac == 0.655 for c in merged.compositions) == 3
-    d2 = diagnose_files(tmp_path / "EXP_all.csv", camp, tmp_path / "d2", **kw)
+    d2 = diagnose_files(tmp_path / "EXP_all.csv", camp, tmp_path / "d2", options)
     assert d2["verdict"] == "coordination" and d2["adequacy"]["adequate"]
     w1, w2 = d1["weights"]["weights"], d2["weights"]["weights"]
     assert w2["coordination"] > max(w1["coordination"], 0.9) and w2["bridges"] < w1["bridges"]

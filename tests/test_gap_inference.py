@@ -20,8 +20,8 @@ def run():
 
     def diagnose(effects, seed, **kw):
         exp = fake.fake_experiment(effects, seed, **kw)
-        tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS, memo=memo)
-        return exp, tables, inference.diagnose(exp, SPEC, tables, fake.INFOS, CAL, n_boot=100)
+        tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS, inference.SimulationRuns(memo))
+        return exp, tables, inference.diagnose(exp, SPEC, tables, fake.INFOS, CAL, inference.Resampling(n_boot=100))
     return diagnose
 
 
@@ -178,7 +178,7 @@ def test_curves_reveal_the_absorbed_effect_only_when_present(effects, expect):
     sim = fake.make_fake()
     exp = fake.fake_experiment(effects, 21, curves=True)
     tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS)
-    d = inference.diagnose(exp, SPEC, tables, fake.INFOS, CAL, n_boot=50)
+    d = inference.diagnose(exp, SPEC, tables, fake.INFOS, CAL, inference.Resampling(n_boot=50))
     assert d.verdict == "none"  # never chosen from moduli
     cur, plot = inference.curve_evidence(exp, SPEC, sim, fake.INFOS, d, CAL)
     assert cur["mismatch"] is expect and len(plot) == 5
@@ -195,7 +195,7 @@ def test_one_predicted_composition_is_never_fitted_in_sample():
     sim = fake.make_fake()
     exp = fake.fake_experiment([("curve", 3.0)], 5, cus=(0.62, 0.655))
     tables = inference.collect_tables(exp, SPEC, sim, fake.INFOS)
-    d = inference.diagnose(exp, SPEC, tables, fake.INFOS, [1], n_boot=30)
+    d = inference.diagnose(exp, SPEC, tables, fake.INFOS, [1], inference.Resampling(n_boot=30))
     assert d.verdict == ("unexplained" if d.tests["gap"]["significant"] else "none") and d.effects == []
     for r in d.ranking:
         assert r["heldout_rms_E_after"] == pytest.approx(r["heldout_rms_E_before"], rel=1e-9)
@@ -204,9 +204,10 @@ def test_one_predicted_composition_is_never_fitted_in_sample():
 def test_files_in_report_out(tmp_path):
     """diagnose_files on CSV + curve files (fake simulator): diagnosis.json keys, report with the verdict first."""
     import json
-    from liggghts_bpm.gap.pipeline import diagnose_files
+    from liggghts_bpm.gap.pipeline import DiagnoseOptions, diagnose_files
     fake.write_csv(fake.fake_experiment([("curve", 2.5)], 7, curves=True), tmp_path / "EXP.csv")
-    d = diagnose_files(tmp_path / "EXP.csv", None, tmp_path / "out", simulate=fake.make_fake(), infos=fake.INFOS)
+    d = diagnose_files(tmp_path / "EXP.csv", None, tmp_path / "out", DiagnoseOptions(simulate=fake.make_fake(),
+                                                                                    infos=fake.INFOS))
     saved = json.loads((tmp_path / "out" / "diagnosis.json").read_text())
     for key in ("verdict", "effect", "parameter", "value", "candidates", "next_measurement", "ranking",
                 "gap_before", "gap_after", "per_composition"):

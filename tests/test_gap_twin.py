@@ -84,8 +84,8 @@ def test_a_shipped_twin_is_regenerated_byte_for_byte(tmp_path):
     a = answers["twin_02"]
     name, effect, mag, seed, packing = next(t for t in twin.SHIPPED if t[0] == "twin_02")
     assert effect is None and a["effect"] is None and a["seed"] == seed
-    twin.make_twin(sim.Campaign(), effect, mag, seed, tmp_path / "EXP.csv", packing_seed=packing,
-                   cache_dir=tmp_path / "cache")
+    twin.make_twin(sim.Campaign(), effect, mag, seed, tmp_path / "EXP.csv",
+                   twin.TwinOptions(cache_dir=tmp_path / "cache", packing_seed=packing))
     shipped = sorted((DATA / "gap" / "twin_02").iterdir())
     assert len(shipped) == 6
     for f in shipped:
@@ -94,12 +94,12 @@ def test_a_shipped_twin_is_regenerated_byte_for_byte(tmp_path):
 
 def test_make_twin_format_determinism_and_seed(tmp_path):
     comps = (0.62, 0.69)
-    a1 = twin.make_twin(TINY, "compliance", 6e-5, 3, tmp_path / "a" / "EXP.csv", compositions=comps)
-    a2 = twin.make_twin(TINY, "compliance", 6e-5, 3, tmp_path / "b" / "EXP.csv", compositions=comps)
+    a1 = twin.make_twin(TINY, "compliance", 6e-5, 3, tmp_path / "a" / "EXP.csv", twin.TwinOptions(compositions=comps))
+    a2 = twin.make_twin(TINY, "compliance", 6e-5, 3, tmp_path / "b" / "EXP.csv", twin.TwinOptions(compositions=comps))
     assert (tmp_path / "a" / "EXP.csv").read_text() == (tmp_path / "b" / "EXP.csv").read_text()
     assert a1["level"] == a2["level"] and 0.3 <= a1["level"] <= 3.0
     assert all(s >= 1000 for s in a1["packing_seeds"])          # never the diagnosis's own packings
-    b = twin.make_twin(TINY, "none", None, 4, tmp_path / "c" / "EXP.csv", compositions=comps)
+    b = twin.make_twin(TINY, "none", None, 4, tmp_path / "c" / "EXP.csv", twin.TwinOptions(compositions=comps))
     assert b["effect"] is None and b["level"] != a1["level"]
     header, rows = read_csv(tmp_path / "a" / "EXP.csv")
     assert header == HEADER and len(rows) == 2

@@ -28,8 +28,8 @@ def test_progress_events_from_thermo_lines(tmp_path):
               "for s in (0, 50, 100): print(f'{s} {100 - s}.0 {s / 10}')\n"
               "print('Loop time of 1 on 1 procs')")
     events = []
-    res = fake_run(tmp_path, script, thermo_columns=3, nsteps=100, eta_column=1,
-                   on_progress=events.append, output_file=tmp_path / "out.txt")
+    res = fake_run(tmp_path, script, watch=launcher.ThermoWatch(3, 100, 1, events.append),
+                   output_file=tmp_path / "out.txt")
     assert [e.step for e in events] == [0, 50, 100]
     assert [e.eta for e in events] == [100.0, 50.0, 0.0]
     assert events[1].fraction == 0.5 and events[2].row == [100.0, 0.0, 10.0]
@@ -68,8 +68,7 @@ def test_progress_off_a_terminal_is_plain_lines(tmp_path):
     (step, percentage, ETA), no carriage returns (101 thermo lines)."""
     buf = io.StringIO()
     show = launcher.progress_printer(lambda ev: f"v {ev.row[2]:g}", stream=buf)
-    fake_run(tmp_path, THERMO_RUN, thermo_columns=3, nsteps=5000, eta_column=1,
-             on_progress=show)
+    fake_run(tmp_path, THERMO_RUN, watch=launcher.ThermoWatch(3, 5000, 1, show))
     show.finish()
     text = buf.getvalue()
     assert "\r" not in text
@@ -96,8 +95,7 @@ def test_progress_off_a_terminal_without_step_count(tmp_path):
 def test_progress_on_a_terminal_updates_one_line(tmp_path):
     buf = TtyBuffer()
     show = launcher.progress_printer(stream=buf)
-    fake_run(tmp_path, THERMO_RUN, thermo_columns=3, nsteps=5000, eta_column=1,
-             on_progress=show)
+    fake_run(tmp_path, THERMO_RUN, watch=launcher.ThermoWatch(3, 5000, 1, show))
     text = buf.getvalue()
     assert text.count("\r") == 101 and "\n" not in text
     assert text.endswith("\r  step 5000/5000 (100.0 %), ETA 00:00:00   ")

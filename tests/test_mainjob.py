@@ -76,7 +76,7 @@ def test_mass_scaling_leaves_the_modulus(job, tmp_path, driver):
     r, d = job
     E = {}
     for ms in (1.0, mainjob.MASS_SCALE):
-        res = bending.run(bending.BendingOptions(
+        res = bending.bend(bending.BendingOptions(
             data=str(d / "beam.data"), out=str(tmp_path / f"ms{ms:g}"), summary=str(d / "beam.json"),
             deflection=0.3 * r.static_d_at_peak, mass_scale=ms, np=1,
             executable=str(driver), quiet=True))
@@ -100,7 +100,7 @@ def test_mass_scale_appears_in_the_log(job):
 
 def test_bad_mass_scale(tmp_path):
     with pytest.raises(ValueError, match="mass_scale"):
-        bending.run(bending.BendingOptions(data=str(ROOT / "tests" / "data" / "missing.data"),
+        bending.bend(bending.BendingOptions(data=str(ROOT / "tests" / "data" / "missing.data"),
                                            out=str(tmp_path), mass_scale=-1, span=1e-3))
 
 

@@ -12,7 +12,7 @@ from conftest import bonded_run_setup, deck_head, read_dump, run_deck
 from liggghts_bpm.decomposition import decomposition
 from liggghts_bpm.generator import generate
 from liggghts_bpm.params import load_params
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 ROOT_INPUTS = "inputs/sample_65.5.json"
 DT = 1e-9
@@ -36,8 +36,8 @@ def beam(tmp_path_factory):
     lo, hi = x.min(axis=0) - 1e-4, x.max(axis=0) + 1e-4
     lo[0], hi[0] = lo[0] - 2e-4, hi[0] + 2e-4
     d = tmp_path_factory.mktemp("np4")
-    write_data(d / "beam.data", x, 2 * r, 8930.0, bonds,
-               box=tuple(zip(lo, hi)), velocities=v, omegas=w)
+    write_data(d / "beam.data", DataFile(x, 2 * r, 8930.0, bonds,
+               box=tuple(zip(lo, hi)), velocities=v, omegas=w))
     longest = float(np.max(np.linalg.norm(x[bonds[:, 0]] - x[bonds[:, 1]], axis=1)))
     return d, x, len(bonds), longest
 
@@ -109,7 +109,7 @@ def bending_beam(tmp_path_factory):
     geo = g["summary"]["bending_geometry"]
     lo, hi = x.min(axis=0) - 1e-4, x.max(axis=0) + 1e-4
     d = tmp_path_factory.mktemp("np4_bend")
-    write_data(d / "beam.data", x, 2 * r, 8930.0, bonds, box=tuple(zip(lo, hi)))
+    write_data(d / "beam.data", DataFile(x, 2 * r, 8930.0, bonds, box=tuple(zip(lo, hi))))
     zlo, zhi = float(np.min(x[:, 2] - r)), float(np.max(x[:, 2] + r))
     press = 0.05e-6
     rollers = dict(sup1=(geo["support_x"][0], zlo - R_ROLLER + press, ""),
@@ -199,7 +199,7 @@ def test_decomposition_model_matches_liggghts(bending_beam):
                                                 out)[-1])
         ave, mx, mn = (float(v) for v in re.findall(
             r"Nghost:\s+(\S+) ave (\S+) max (\S+) min", out)[-1])
-        model = decomposition(dat["positions"], dat["bonds"], lo, hi, 4, cutoff,
+        model = decomposition(dat["positions"], dat["bonds"], (lo, hi), 4, cutoff,
                               radii=dat["radii"], skin=skin, grid=grid if procs else None)
         g = model["ghosts"]
         print(f"{name}: LIGGGHTS grid {grid}, Nghost {ave} / {mx} / {mn}; model grid "

@@ -15,9 +15,11 @@ import pytest
 
 from bonded_samples import R, RHO, SPACING
 from conftest import bonded_run_setup, copper_mass, deck_head, read_dump, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 from liggghts_bpm import bondlaw, musen_reference
+from liggghts_bpm.model import Beam
+from liggghts_bpm.params import TABLE3
 
 E, NU, DB, DT, NSTEPS = 6e9, 0.3, 20e-6, 1e-9, 3000
 
@@ -37,8 +39,8 @@ def sample():
 def liggghts_positions(sample, tmp_path_factory):
     x, v, w, bonds = sample
     tmp = tmp_path_factory.mktemp("musen")
-    write_data(tmp / "s.data", x, 2 * R, RHO, bonds, box=((-2e-4, 2e-4),) * 3,
-               velocities=v, omegas=w)
+    write_data(tmp / "s.data", DataFile(x, 2 * R, RHO, bonds, box=((-2e-4, 2e-4),) * 3,
+               velocities=v, omegas=w))
     deck = deck_head("s.data") + f"""
 {bonded_run_setup(f"1 {E} {NU} 1e15 1e15 {DB}", DT, style="musen/elastic length center rotation musen")}dump            d all custom {NSTEPS} final.dump id x y z
 dump_modify     d sort id format "%d %.17g %.17g %.17g"
@@ -52,7 +54,7 @@ def reference(sample, startup_increment):
     x, v, w, bonds = sample
     r = np.full(len(x), R)
     m = copper_mass(r, RHO)
-    return musen_reference.run(x, v, w, r, m, bonds, E, NU, DB, DT, NSTEPS,
+    return musen_reference.run(Beam(x, r, bonds), v, w, m, TABLE3.replace(E_b=E, nu_b=NU, D_b=DB), DT, NSTEPS,
                                startup_increment=startup_increment), x
 
 

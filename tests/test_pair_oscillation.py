@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from conftest import bonded_run_setup, copper_mass, deck_head, read_dump, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 R = 15e-6          # particle radius
 LC = 40e-6         # center distance
@@ -108,10 +108,10 @@ def test_two_particle_period(driver, tmp_path, mode):
     m = copper_mass(R, RHO)
     ip = 0.4 * m * R ** 2
     v1, w1, v2, w2, col = MODES[mode](m, ip)
-    write_data(tmp_path / "pair.data",
+    write_data(tmp_path / "pair.data",DataFile(
                positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
                diameters=2 * R, densities=RHO, bonds=[(0, 1)],
-               box=((-1e-4, 1e-4),) * 3, velocities=[v1, v2], omegas=[w1, w2])
+               box=((-1e-4, 1e-4),) * 3, velocities=[v1, v2], omegas=[w1, w2]))
     deck = deck_head("pair.data") + f"""
 {bonded_run_setup(f"1 {E} {NU} 1e12 1e12 {DB}", DT)}dump            d all custom 1 traj.dump id vx vy omegax omegaz
 dump_modify     d sort id
@@ -147,9 +147,9 @@ def test_bond_damping_is_a_fraction_of_critical_before_and_after_a_mass_change(d
     (as in.mass_scale does) must give coefficients of the new masses: the ratio stays BETA (stale ones
     from the old masses would give BETA/2 at four times the density) and the period doubles."""
     beta = 0.05
-    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
                diameters=2 * R, densities=RHO, bonds=[(0, 1)], box=((-1e-4, 1e-4),) * 3,
-               velocities=[(1e-3, 0, 0), (-1e-3, 0, 0)], omegas=[(0, 0, 0), (0, 0, 0)])
+               velocities=[(1e-3, 0, 0), (-1e-3, 0, 0)], omegas=[(0, 0, 0), (0, 0, 0)]))
     w = closed_form("axial")
     steps = int(round(6 * 2 * np.pi / w / DT))
     deck = deck_head("pair.data") + f"""

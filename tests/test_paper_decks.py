@@ -35,6 +35,7 @@ from conftest import MPIRUN, ROOT
 
 from liggghts_bpm.io import read_data
 from liggghts_bpm import bending, generator, params, static
+from liggghts_bpm.model import Beam, Loading, Rollers, SolveOptions
 
 DECK = ROOT / "examples" / "paper" / "in.sample_65.5"
 PHI = 0.655
@@ -85,8 +86,9 @@ def summary(output):
 
 def moduli(path):
     d = read_data(path)
-    r = static.four_point_bending(d["positions"], d["radii"], d["bonds"], EB, NUB, DB,
-                                  SPAN, supports="hertz", nominal=BEAM[1:], steps=40)
+    r = static.four_point_bending(Beam(d["positions"], d["radii"], d["bonds"]),
+                                  params.TABLE3.replace(E_b=EB, nu_b=NUB, D_b=DB), Rollers(SPAN),
+                                  Loading(steps=40), SolveOptions(nominal=BEAM[1:]), supports="hertz")
     assert r["section"]["section"] == "nominal"
     return r["E_load"], r["E_zone"]
 
@@ -203,7 +205,7 @@ def check_bending_run(run_dir, nsteps, particles):
     # down at vload; the beam carries load on the upper and the lower rollers
     assert c["droll"][-1] == pytest.approx(last * v["dt"] * v["vload"], rel=1e-6)
     assert 0 < c["F"][0] < c["F"][-1] and c["Fsup"].max() > 0 and c["broken"][-1] == 0
-    res = bending.analyse(run_dir)
+    res = bending.analyse_dir(run_dir)
     assert np.isfinite(res["E_zone"]) and res["particles"] == particles
     # eq. (6) with the nominal section (the deck's b, h), the extents beside it
     assert res["section"]["section"] == "nominal"

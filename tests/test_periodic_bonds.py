@@ -11,7 +11,7 @@ import pytest
 
 from bonded_samples import BOND_COEFF, R, RHO, SPACING
 from conftest import bonded_run_setup, deck_head, read_dump, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 DT = 1e-9
 HALF = 1e-4                       # box [-HALF, HALF]^3, x periodic
@@ -41,8 +41,8 @@ def block(center_x, seed=3):
 
 
 def write_block(path, x, bonds, v, w, images=None):
-    write_data(path, x, 2 * R, RHO, bonds, box=((-HALF, HALF),) * 3,
-               velocities=v, omegas=w, images=images)
+    write_data(path, DataFile(x, 2 * R, RHO, bonds, box=((-HALF, HALF),) * 3,
+               velocities=v, omegas=w, images=images))
 
 
 def run_block(tmp_path, name, np_, x, bonds, v, w, images=None, nsteps=4000):
@@ -139,8 +139,8 @@ def test_bond_pulled_past_half_the_box_stops_the_run(driver, tmp_path, np_):
     148.5 um ((1 - 0.01) L/2, step 2425) the run stops naming the bond and
     the step, on the screen and in the log, before the nearest image flips
     (at 150 um the force on atom 1 would change sign)."""
-    write_data(tmp_path / "pair.data", positions=[(50e-6, 0, 0), (-50e-6, 0, 0)],
-               diameters=2 * R, densities=RHO, bonds=[(0, 1)], box=PAIR_BOX)
+    write_data(tmp_path / "pair.data", DataFile(positions=[(50e-6, 0, 0), (-50e-6, 0, 0)],
+               diameters=2 * R, densities=RHO, bonds=[(0, 1)], box=PAIR_BOX))
     res = run_deck(tmp_path, pulled_pair_deck(np_, 3500), np_=np_, check=False)
     out = res.output
     assert res.returncode != 0 and "ERROR" in out, out[-3000:]
@@ -187,9 +187,9 @@ def test_bond_outgrowing_the_cutoff(driver, tmp_path, np_):
     """np 2 stops at the reneighboring of step 4004 (80 um) with the cutoff
     error; np 1 runs on to 140 um and warns once, at that same step, naming
     the bond and the cutoff to use."""
-    write_data(tmp_path / "pair.data", positions=[(1e-6, 0, 0), (-39e-6, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(1e-6, 0, 0), (-39e-6, 0, 0)],
                diameters=2 * R, densities=RHO, bonds=[(0, 1)],
-               box=((-2e-4, 2e-4),) * 3)
+               box=((-2e-4, 2e-4),) * 3))
     res = run_deck(tmp_path, outgrowing_pair_deck(np_), np_=np_, check=False)
     warn = warnings(res, CUTOFF_WARNING)
     if np_ == 1:                    # runs on, warned once, naming the bond

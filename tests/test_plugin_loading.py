@@ -7,7 +7,7 @@ import sys
 import numpy as np
 
 from conftest import BUILD, PLUGIN, bonded_run_setup, deck_head, read_dump, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 DECK = deck_head("pair.data") + f"""
 {bonded_run_setup("1 6e9 0.3 150e6 150e6 20e-6", "1e-9")}compute         b all bond/musen
@@ -20,9 +20,9 @@ run             500
 
 
 def pair(tmp_path):
-    write_data(tmp_path / "pair.data", positions=[(20e-6, 0, 0), (-20e-6, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(20e-6, 0, 0), (-20e-6, 0, 0)],
                diameters=30e-6, densities=8930.0, bonds=[(0, 1)],
-               box=((-1e-4, 1e-4),) * 3, velocities=[(0.05, 0, 0), (-0.05, 0, 0)])
+               box=((-1e-4, 1e-4),) * 3, velocities=[(0.05, 0, 0), (-0.05, 0, 0)]))
 
 
 def test_ld_preload_into_stock_liggghts_matches_driver(driver, tmp_path):

@@ -10,7 +10,7 @@ import pytest
 
 from bonded_samples import BOND_COEFF
 from conftest import bonded_run_setup, deck_head, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 NCOEFF = 5                    # E_b nu_b sigma_n sigma_t D_b
 HISTORY_VERSION = 3           # fix bond/history/bpm's restart block
@@ -19,9 +19,9 @@ HISTORY_VERSION = 3           # fix bond/history/bpm's restart block
 @pytest.fixture(scope="module")
 def good_restart(driver, tmp_path_factory):
     d = tmp_path_factory.mktemp("good")
-    write_data(d / "pair.data", positions=[(16e-6, 0, 0), (-16e-6, 0, 0)],
+    write_data(d / "pair.data", DataFile(positions=[(16e-6, 0, 0), (-16e-6, 0, 0)],
                diameters=30e-6, densities=8930.0, bonds=[(0, 1)],
-               box=((-2e-4, 2e-4),) * 3, velocities=[(0.01, 0, 0), (-0.01, 0, 0)])
+               box=((-2e-4, 2e-4),) * 3, velocities=[(0.01, 0, 0), (-0.01, 0, 0)]))
     deck = deck_head("pair.data") + bonded_run_setup(BOND_COEFF, 1e-9) + \
         "run 10\nwrite_restart   good.restart\n"
     run_deck(d, deck)

@@ -8,7 +8,7 @@ import pytest
 
 from bonded_samples import BOND_COEFF, R, RHO, SPACING, lattice_cluster
 from conftest import bonded_run_setup, deck_head, read_dump, run_deck
-from liggghts_bpm.io import write_data
+from liggghts_bpm.io import DataFile, write_data
 
 DT = 1e-9
 BOX = ((-1e-4, 1e-4),) * 3
@@ -29,8 +29,8 @@ def thermo_last(res):
 
 def pair_data(path, distance=40e-6, radius=R, diameters=None, box=BOX):
     d = 2 * radius if diameters is None else diameters
-    write_data(path, positions=[(distance / 2, 0, 0), (-distance / 2, 0, 0)],
-               diameters=d, densities=RHO, bonds=[(0, 1)], box=box)
+    write_data(path, DataFile(positions=[(distance / 2, 0, 0), (-distance / 2, 0, 0)],
+               diameters=d, densities=RHO, bonds=[(0, 1)], box=box))
 
 
 def bonded(coeff=BOND_COEFF, dt=DT, style="musen/elastic"):
@@ -170,9 +170,9 @@ run             20
 
 def chain4(path, box_x=(-1e-4, 1e-4), velocities=None, bond_types=None):
     x = [(-60e-6 + 40e-6 * k, 0, 0) for k in range(4)]
-    write_data(path, positions=x, diameters=2 * R, densities=RHO,
+    write_data(path, DataFile(positions=x, diameters=2 * R, densities=RHO,
                bonds=[(0, 1), (1, 2), (2, 3)], box=(box_x, BOX[1], BOX[2]),
-               velocities=velocities, bond_types=bond_types)
+               velocities=velocities, bond_types=bond_types))
 
 
 @pytest.mark.parametrize("np_", [1, 2])
@@ -211,9 +211,9 @@ def test_atom_lost_through_f_boundary(driver, tmp_path, np_):
 
 def star_data(path):
     """atom 1 owns bond 1-2 (40 um, type 1) and bond 1-3 (60 um, type 2)."""
-    write_data(path, positions=[(0, 0, 0), (40e-6, 0, 0), (0, -60e-6, 0)],
+    write_data(path, DataFile(positions=[(0, 0, 0), (40e-6, 0, 0), (0, -60e-6, 0)],
                diameters=2 * R, densities=RHO, bonds=[(0, 1), (0, 2)],
-               bond_types=[1, 2], box=BOX)
+               bond_types=[1, 2], box=BOX))
 
 
 def star_deck(edit):
@@ -315,9 +315,9 @@ def test_write_data_round_trip(driver, tmp_path):
 
 def test_bond_create_keeps_history(driver, tmp_path):
     """fix bond/create/musen adds bond 1-2 beside the used bond 1-3: both at rest."""
-    write_data(tmp_path / "s.data", positions=[(0, 0, 0), (40e-6, 0, 0), (0, -60e-6, 0)],
+    write_data(tmp_path / "s.data", DataFile(positions=[(0, 0, 0), (40e-6, 0, 0), (0, -60e-6, 0)],
                diameters=2 * R, densities=RHO, bonds=[(0, 2)], box=BOX,
-               extra_bonds_per_atom=2)
+               extra_bonds_per_atom=2))
     deck = deck_head("s.data") + bonded(style="musen/elastic length center") + COUNTS + """
 thermo          10
 run             10

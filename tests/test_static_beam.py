@@ -3,6 +3,8 @@ import numpy as np
 import pytest
 
 from liggghts_bpm import bondlaw, lattice, static
+from liggghts_bpm.model import Beam, Rollers
+from liggghts_bpm.params import TABLE3
 from test_pair_oscillation import LC, R, DB, E, NU, linearised_stiffness
 
 A_LAT = 40e-6
@@ -42,8 +44,8 @@ def test_rigid_body_modes_carry_no_force():
 
 def test_lattice_tension_modulus_is_kn_over_a():
     idx, x, bonds = lattice.lattice_bar(30, 4, 4, A_LAT)
-    res = static.tension(x, np.full(len(x), R), bonds, E, NU, DB,
-                              area=16 * A_LAT ** 2)
+    res = static.tension(Beam(x, np.full(len(x), R), bonds), TABLE3.replace(E_b=E, nu_b=NU, D_b=DB),
+                         area=16 * A_LAT ** 2)
     E_lat, _, _ = lattice.closed_form_modulus(E, DB, R, A_LAT)
     assert abs(res["E"] / E_lat - 1) < 1e-9
 
@@ -56,9 +58,10 @@ def test_slender_lattice_beam_four_point_bending_matches_euler_bernoulli():
     nx, ny, nz = 191, 3, 6          # odd: centre and rollers (span 180 a) over columns
     idx, x, bonds = lattice.lattice_bar(nx, ny, nz, A_LAT)
     r = np.full(len(x), R)
-    E_lat = static.tension(x, r, bonds, E, NU, DB, area=ny * nz * A_LAT ** 2)["E"]
+    beam, bond = Beam(x, r, bonds), TABLE3.replace(E_b=E, nu_b=NU, D_b=DB)
+    E_lat = static.tension(beam, bond, area=ny * nz * A_LAT ** 2)["E"]
     span = 30 * nz * A_LAT
-    res = static.four_point_bending(x, r, bonds, E, NU, DB, span=span, supports="rows")
+    res = static.four_point_bending(beam, bond, Rollers(span), supports="rows")
     b, h = ny * A_LAT, nz * A_LAT
     z = (np.arange(nz) - (nz - 1) / 2) * A_LAT
     I_lattice = ny * A_LAT ** 2 * np.sum(z ** 2)
@@ -83,8 +86,9 @@ def test_calibration_premise_modulus_linear_in_bond_modulus():
     x = x + rng.uniform(-2e-6, 2e-6, x.shape)
     r = rng.uniform(13e-6, 16e-6, len(x))
     span = 1.3e-3
-    e1 = static.four_point_bending(x, r, bonds, 6e9, NU, DB, span, supports="rows")["E_load"]
-    e2 = static.four_point_bending(x, r, bonds, 9e9, NU, DB, span, supports="rows")["E_load"]
-    e3 = static.four_point_bending(x, r, bonds, 6e9, NU, 1.2 * DB, span, supports="rows")["E_load"]
+    beam, bond = Beam(x, r, bonds), TABLE3.replace(E_b=6e9, nu_b=NU, D_b=DB)
+    e1 = static.four_point_bending(beam, bond, Rollers(span), supports="rows")["E_load"]
+    e2 = static.four_point_bending(beam, bond.replace(E_b=9e9), Rollers(span), supports="rows")["E_load"]
+    e3 = static.four_point_bending(beam, bond.replace(D_b=1.2 * DB), Rollers(span), supports="rows")["E_load"]
     assert abs(e2 / e1 - 1.5) < 1e-9
     assert e3 > 1.1 * e1

@@ -1,12 +1,16 @@
 """The static solver's elastic roller supports (liggghts_bpm.static: Hertz contacts
 of rigid rollers with every particle, as fix bend/roller) against finite
 differences, closed-form Hertz and the rigid-row supports."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
 from liggghts_bpm import static
 from liggghts_bpm.lattice import lattice_bar
+from liggghts_bpm.model import Beam, Loading, Rollers
+from liggghts_bpm.params import COPPER, STEEL, TABLE3
 
 R_ROLL = 0.25e-3
 E_P, NU_P, E_R, NU_R = 1.2e11, 0.34, 200e9, 0.3       # the deck's copper and steel
@@ -98,12 +102,13 @@ def test_lattice_hertz_supports_approach_rigid_rows(lattice):
     converge to the rigid-row E."""
     x, r, bonds, span = lattice
     E, NU, DB = 6e9, 0.3, 20e-6
-    rows = static.four_point_bending(x, r, bonds, E, NU, DB, span, supports="rows")
+    beam, bond = Beam(x, r, bonds), TABLE3.replace(E_b=E, nu_b=NU, D_b=DB)
+    rows = static.four_point_bending(beam, bond, Rollers(span), supports="rows")
     errs_roll, errs_load = [], []
     for scale in (1, 1e2, 1e4):
-        hz = static.four_point_bending(x, r, bonds, E, NU, DB, span, supports="hertz",
-                                            travel=2e-7, steps=30, E_particle=E_P * scale,
-                                            E_roller=E_R * scale)
+        rollers = Rollers(span, particle=replace(COPPER, youngs_modulus=E_P * scale),
+                          roller=replace(STEEL, youngs_modulus=E_R * scale))
+        hz = static.four_point_bending(beam, bond, rollers, Loading(travel=2e-7, steps=30), supports="hertz")
         assert hz["rollers_rows"] == rows["rollers_rows"] == [3] * 4
         assert hz["active_contacts"] == [3] * 4            # the rows, nothing else
         assert hz["contact_set"] == 12
@@ -124,14 +129,14 @@ def test_hertz_is_the_default_and_rows_reject_hertz_arguments(lattice):
     """supports='hertz' is the default; 'rows' rejects Hertz-only arguments
     and an unknown support model is an error."""
     x, r, bonds, span = lattice
-    a = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, steps=10)
-    b = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="hertz", steps=10)
+    beam, bond = Beam(x, r, bonds), TABLE3.replace(E_b=6e9, nu_b=0.3, D_b=20e-6)
+    a = static.four_point_bending(beam, bond, Rollers(span), Loading(steps=10))
+    b = static.four_point_bending(beam, bond, Rollers(span), Loading(steps=10), supports="hertz")
     assert a["E_load"] == b["E_load"] and "active_contacts" in a
     with pytest.raises(ValueError):
-        static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="rows",
-                                  travel=1e-7)
+        static.four_point_bending(beam, bond, Rollers(span), Loading(travel=1e-7), supports="rows")
     with pytest.raises(ValueError, match="rows | hertz"):
-        static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="knife")
+        static.four_point_bending(beam, bond, Rollers(span), supports="knife")
 
 
 def test_rigid_rows_hold_the_particles_within_contact_distance(lattice):
@@ -142,8 +147,8 @@ def test_rigid_rows_hold_the_particles_within_contact_distance(lattice):
     an error."""
     x, r, bonds, span = lattice
     R = 250e-6
-    res = static.four_point_bending(x, r, bonds, 6e9, 0.3, 20e-6, span, supports="rows",
-                                    roller_radius=R)
+    res = static.four_point_bending(Beam(x, r, bonds), TABLE3.replace(E_b=6e9, nu_b=0.3, D_b=20e-6),
+                                    Rollers(span, radius=R), supports="rows")
     assert res["rollers_rows"] == [3] * 4 and res["contact_reach"] == pytest.approx(0.1 * 15e-6)
     xc = 0.5 * (x[:, 0].min() + x[:, 0].max())
     X0, Z0 = xc - span / 2, (x[:, 2] - r).min() - R

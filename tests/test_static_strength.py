@@ -12,7 +12,9 @@ import pytest
 
 from conftest import deck_head, read_dump, run_deck
 from liggghts_bpm import lattice, strength
-from liggghts_bpm.io import write_data
+from liggghts_bpm.model import Beam, BreakableNetwork, Rollers, StrengthOptions
+from liggghts_bpm.params import BondParams
+from liggghts_bpm.io import DataFile, write_data
 
 R, LC, DB = 15e-6, 40e-6, 20e-6
 E, NU = 6e9, 0.3
@@ -34,8 +36,8 @@ def chain(n):
 def sla_prescribed(x, r, bonds, driven, pattern, held, sn=SN, st=ST, **kw):
     blocks, Rb = strength.bond_network(x, r, bonds, E, NU, DB)
     load = strength.PrescribedDisplacement(len(x), bonds, blocks, driven, pattern, held)
-    return strength.sequentially_linear(load, x, bonds, blocks, True, Rb, sn, st,
-                                        d_start=1e-9, **kw)
+    return strength.sequentially_linear(load, BreakableNetwork(x, bonds, blocks, Rb, sn, st, True),
+                                        d_start=1e-9, options=StrengthOptions(**kw))
 
 
 def all_dofs(p):
@@ -136,8 +138,8 @@ def test_lattice_beam_first_break_matches_beam_theory():
     idx, x, r, bonds = lattice_beam()
     span = 48 * A_LAT
     sn = 0.1 * SN
-    res = strength.bending_strength(x, r, bonds, E, NU, DB, sn, HUGE, span,
-                                    roller_radius=60e-6, max_breaks=3)
+    res = strength.bending_strength(Beam(x, r, bonds), BondParams(E, NU, sn, HUGE, DB),
+                                    Rollers(span, radius=60e-6), StrengthOptions(max_breaks=3))
     z = (np.arange(NZ) - (NZ - 1) / 2) * A_LAT
     zb = z.max()
     M = sn * NY * np.sum(A * z ** 2 + I) / (zb + RB)
@@ -214,10 +216,10 @@ def test_non_breakable_blocks_carry_load_but_never_break():
     allb = np.concatenate([blocks, eb])
     brk = np.r_[np.ones(len(bonds), bool), np.zeros(len(extra), bool)]
     R_all = np.r_[Rb, np.full(len(extra), RB)]
-    res = strength.sequentially_linear_bending(x, r, pairs, allb, brk, R_all, SN, ST, span,
-                                               roller_radius=60e-6, max_breaks=15)
-    plain = strength.sequentially_linear_bending(x, r, bonds, blocks, True, Rb, SN, ST, span,
-                                                 roller_radius=60e-6, max_breaks=1)
+    res = strength.sequentially_linear_bending(BreakableNetwork(x, pairs, allb, R_all, SN, ST, brk, r),
+                                               Rollers(span, radius=60e-6), StrengthOptions(max_breaks=15))
+    plain = strength.sequentially_linear_bending(BreakableNetwork(x, bonds, blocks, Rb, SN, ST, True, r),
+                                                 Rollers(span, radius=60e-6), StrengthOptions(max_breaks=1))
     assert all(b["bond"] < len(bonds) for b in res["breaks"])
     # stiffer network: more load at the same travel
     k_with = res["steps"][0]["F"] / res["steps"][0]["d"]
@@ -242,9 +244,9 @@ def test_bad_input_is_named():
     blocks, Rb = strength.bond_network(x, r, bonds, E, NU, DB)
     load = strength.PrescribedDisplacement(3, bonds, blocks, [12], 1.0, all_dofs(0))
     with pytest.raises(ValueError, match="sigma_n"):
-        strength.sequentially_linear(load, x, bonds, blocks, True, Rb, -1.0, ST, 1e-9)
+        strength.sequentially_linear(load, BreakableNetwork(x, bonds, blocks, Rb, -1.0, ST, True), 1e-9)
     with pytest.raises(ValueError, match="no breakable"):
-        strength.sequentially_linear(load, x, bonds, blocks, False, Rb, SN, ST, 1e-9)
+        strength.sequentially_linear(load, BreakableNetwork(x, bonds, blocks, Rb, SN, ST, False), 1e-9)
 
 
 # --------------------------------------------------------------------------- the C++ kernel
@@ -254,10 +256,10 @@ def kernel_stresses(tmp_path, driver, v, w, nsteps, dt, move):
     nsteps: particle 1 (at +LC/2) moves with velocity v (fix move linear) or,
     without `move`, keeps velocity v and spin w with no integrator (the
     positions stay, the bond's increments use v and w)."""
-    write_data(tmp_path / "pair.data", positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
+    write_data(tmp_path / "pair.data", DataFile(positions=[(LC / 2, 0, 0), (-LC / 2, 0, 0)],
                diameters=2 * R, densities=8930.0, bonds=[(0, 1)],
                box=((-2e-4, 2e-4),) * 3, velocities=None if move else [v, (0, 0, 0)],
-               omegas=[w, (0, 0, 0)])
+               omegas=[w, (0, 0, 0)]))
     mv = (f"group a1 id 1\nfix m1 a1 move linear {v[0]!r} {v[1]!r} {v[2]!r}\n") if move else ""
     deck = deck_head("pair.data") + f"""
 bond_style      musen/elastic
@@ -316,8 +318,8 @@ def test_cli_static_strength(tmp_path):
     import subprocess
     from conftest import ROOT
     idx, x, r, bonds = lattice_beam()
-    write_data(tmp_path / "beam.data", x, 2 * r, np.full(len(x), 8930.0), bonds,
-               ((-1e-4, NX * A_LAT), (-1e-4, NY * A_LAT), (-1e-4, NZ * A_LAT)))
+    write_data(tmp_path / "beam.data", DataFile(x, 2 * r, np.full(len(x), 8930.0), bonds,
+               ((-1e-4, NX * A_LAT), (-1e-4, NY * A_LAT), (-1e-4, NZ * A_LAT))))
     span = 48 * A_LAT
     sn = 0.1 * SN
     args = [str(ROOT / "tools" / "bpm"), "static", "--data", str(tmp_path / "beam.data"),
@@ -347,8 +349,8 @@ def test_stop_rules_displacement_control_and_critical_load():
     still carries more than 0.6 of it; the displacement rule goes on, through the same states, until it does
     not."""
     x, r, bonds = perturbed_lattice()
-    runs = {rule: strength.bending_strength(x, r, bonds, E, NU, DB, 0.1 * SN, 0.1 * SN, 24 * A_LAT,
-                                            roller_radius=60e-6, stop_rule=rule)
+    runs = {rule: strength.bending_strength(Beam(x, r, bonds), BondParams(E, NU, 0.1 * SN, 0.1 * SN, DB),
+                                            Rollers(24 * A_LAT, radius=60e-6), StrengthOptions(stop_rule=rule))
             for rule in strength.STOP_RULES}
     crit, disp = runs["critical"]["steps"], runs["displacement"]["steps"]
     assert len(disp) > len(crit) >= 2
@@ -359,4 +361,5 @@ def test_stop_rules_displacement_control_and_critical_load():
         carried = load(F, d, rec)
         assert np.all(carried[:-1] >= 0.6 * peak[:-1]) and carried[-1] < 0.6 * peak[-1]
     with pytest.raises(ValueError, match="stop_rule"):
-        strength.bending_strength(x, r, bonds, E, NU, DB, SN, SN, 24 * A_LAT, stop_rule="load")
+        strength.bending_strength(Beam(x, r, bonds), BondParams(E, NU, SN, SN, DB), Rollers(24 * A_LAT),
+                                  StrengthOptions(stop_rule="load"))

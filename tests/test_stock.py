@@ -44,7 +44,7 @@ def test_prepared_harmonic_deck_has_every_bond_at_its_rest_length(beam, tmp_path
     k_n; the run states the maximum pre-strain."""
     o = bending.BendingOptions(data=str(beam), out=str(tmp_path / "run"), model="harmonic",
                                prepare_only=True, no_static=True, quiet=True)
-    info = bending.run(o)
+    info = bending.bend(o)
     d = io.read_data(tmp_path / "run" / "beam.data")
     coeffs = stock.read_harmonic_coeffs(tmp_path / "run" / "harmonic_coeffs.in")
     btypes = np.array([int(w.split()[1]) for w in bond_lines(tmp_path / "run" / "beam.data")])
@@ -148,7 +148,7 @@ def test_summary_refuses_a_modulus_without_linear_range(tmp_path):
     F = 2e3 * d
     F[1:4] = [14e-3, 9e-3, 3e-3]                 # 14 mN spike against 2 mN at the end
     run, _ = fake_run(tmp_path, F, d)
-    res = bending.analyse(run)
+    res = bending.analyse_dir(run)
     assert res["linear_range_found"] is False and res["E_determined"] is False
     text = summary(res)
     assert "E: NOT DETERMINED (no linear range" in text
@@ -163,7 +163,7 @@ def test_summary_refuses_a_modulus_of_a_dynamic_run(tmp_path):
     d = np.linspace(0, 1e-6, 80)
     F = 2e3 * d
     run, _ = fake_run(tmp_path, F, d, Fsup=0.5 * F)
-    res = bending.analyse(run)
+    res = bending.analyse_dir(run)
     assert res["linear_range_found"] is True and res["quasi_static"] is False
     text = summary(res)
     assert "E: NOT DETERMINED (run not quasi-static" in text and "E (eq. 6" not in text
@@ -175,7 +175,7 @@ def test_summary_prints_the_modulus_of_a_quasi_static_linear_run(tmp_path):
     k = 2e3
     d = np.linspace(0, 1e-6, 80)
     run, (L, a, b, h) = fake_run(tmp_path, k * d, d)
-    res = bending.analyse(run)
+    res = bending.analyse_dir(run)
     assert res["E_determined"] is True
     assert res["E_beam"] == pytest.approx(k * a ** 2 * (3 * L - 4 * a) / (b * h ** 3), rel=1e-6)
     assert f"E (eq. 6, beam deflection at the load rows) = {res['E_beam'] / 1e9:.3f} GPa" in summary(res)
@@ -214,7 +214,7 @@ def test_granular_contacts_act_on_bonded_pairs_despite_special_bonds(exe, tmp_pa
     pair none it stays at rest to round-off."""
     from conftest import deck_head, run_deck
     x = np.array([[0.0, 0.0, 0.0], [18e-6, 0.0, 0.0]])
-    io.write_data(tmp_path / "two.data", x, 2e-5, 8930.0, [(0, 1)], box=((-1e-4, 1e-4),) * 3)
+    io.write_data(tmp_path / "two.data", io.DataFile(x, 2e-5, 8930.0, [(0, 1)], box=((-1e-4, 1e-4),) * 3))
     contacts = ("hard_particles  yes\npair_style      gran model hertz tangential history\n"
                 "pair_coeff      * *\nspecial_bonds   lj/coul 0.0 0.0 0.0\n"
                 "fix m1 all property/global youngsModulus peratomtype 1.2e11\n"

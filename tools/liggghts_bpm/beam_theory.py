@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .params import FIT_WINDOW
+
 
 def measured_section(x, r):
     """(b, h) of a beam from its particles' extents in y and z."""
@@ -102,7 +104,7 @@ def flexural_strength(F_max, L, a, b, h):
     return 3 * F_max * a / (b * h ** 2)
 
 
-def fit_range(F, lo=0.15, hi=0.6, k_peak=None, k_end=None):
+def fit_range(F, lo=FIT_WINDOW[0], hi=FIT_WINDOW[1], k_peak=None, k_end=None):
     """Points in the linear part: after the start-up transient (F above lo of
     the pre-failure peak) and before damage (below hi of the peak), up to the
     peak. k_peak: index of the peak (default the largest F; a DEM run passes
@@ -116,14 +118,16 @@ def fit_range(F, lo=0.15, hi=0.6, k_peak=None, k_end=None):
     return sel & (F >= lo * peak) & (F <= hi * peak)
 
 
-def curve_moduli(c, x_rows, x_rollers, b, h, lo=0.15, hi=0.6, k_peak=None, k_end=None):
+def curve_moduli(c, x_rows, x_rollers, b, h, fit=FIT_WINDOW, k_peak=None, k_end=None):
     """Moduli from a load-deflection curve c (columns of COLS: droll, F, zl,
     zu, zm, zs1-zs3) by straight-line fits over the linear part (fit_range).
     x_rows: mean x of the particle rows under sup1, sup2, load1, load2;
-    x_rollers: the roller axes (same keys). Shared by the DEM analysis and
+    x_rollers: the roller axes (same keys); fit: (lo, hi), the fit window's fractions of the peak load.
+    Shared by the DEM analysis and
     the static solver with Hertz supports (static.four_point_bending_hertz), so both curves are
     reduced in the same way."""
     xr, xl = x_rows, x_rollers
+    lo, hi = fit
     L_rows = xr["sup2"] - xr["sup1"]
     a_rows = 0.5 * ((xr["load1"] - xr["sup1"]) + (xr["sup2"] - xr["load2"]))
     L_roll = xl["sup2"] - xl["sup1"]

@@ -1,19 +1,21 @@
 """Four-point bending of a bonded beam with LIGGGHTS, and its analysis.
 
-run(BendingOptions): from a data file (liggghts_bpm.generator or any bonded
+bend(BendingOptions): from a data file (liggghts_bpm.generator or any bonded
 packing) places the four rollers (support span L, load points L/4 from each
 support unless the beam's geometry says otherwise, rollers just touching the
 beam), marks the particles under the rollers and at midspan by atom type,
 picks a stable time step, computes the static reference (the DEM's rollers
 as frictionless Hertz contacts; it also sets the background damping), runs examples/four_point_bending/in.4pb with mpirun
-(launcher: progress and ETA on stderr) and analyses the curve (analyse).
+(launcher: progress and ETA on stderr) and analyses the curve: three steps with one RunSetup passed
+between them, prepare(beam, rollers, loading, options) -> RunSetup, run(setup) -> RunResult (the
+launch), analyse(setup, result).
 
 The span and roller positions come from BendingOptions.span (explicit), else
 from the beam itself: the data file's bpm-geometry header lines (generator), else
 BendingOptions.geometry / the generator's summary JSON; without any of them
-run() stops with a clear error (no silent fallback to Table 1).
+bend() stops with a clear error (no silent fallback to Table 1).
 
-analyse(run_dir): modulus, strength and quasi-static checks of a run
+analyse_dir(run_dir): modulus, strength and quasi-static checks of a run
 (curve.txt + run.json); load-deflection plot; report(res) prints them.
 """
 from __future__ import annotations
@@ -32,10 +34,14 @@ from . import static as static_solver
 from .beam_theory import (beam_section, curve_moduli, flexural_strength, section_record,
                           section_statement)
 from .bondlaw import stable_timestep
-from .io import read_curve, read_data, write_data
+from .io import DataFile, read_curve, write_data
 from .launcher import DEFAULT_EXECUTABLE, default_log, liggghts_command, mpirun_command, progress_printer
+from .launcher import ThermoWatch
 from .launcher import run as launch
-from .params import ROOT, TABLE1, TABLE3, TRAVEL_OVER_SPAN, BeamGeometry, BondParams
+from .inputs import beam_inputs, nominal_of, own_geometry
+from .loading import check_stop_fraction
+from .model import Beam, Loading, Rollers, SolveOptions
+from .params import FIT_WINDOW, ROOT, TABLE1, TABLE3, TRAVEL_OVER_SPAN, BeamGeometry, BondParams
 from . import stock
 
 DECK_DIR = ROOT / "examples" / "four_point_bending"
@@ -112,122 +118,69 @@ class BendingOptions:
     first_break_travel: float | None = None
 
 
-class MissingGeometry(ValueError):
-    """A beam without its bending set-up and no explicit span."""
-
-
-def beam_geometry(dat, geometry=None, summary=None, where="the beam"):
-    """The bending set-up that travels with a beam: `geometry` if given, else
-    the data file's bpm-geometry header lines, else the generator summary's
-    bending_geometry; None if there is none."""
-    if geometry is not None:
-        return geometry
-    if dat.get("geometry"):
-        return BeamGeometry.from_dict(dat["geometry"], source="data file")
-    if summary:
-        s = json.loads(Path(summary).read_text())
-        if s.get("bending_geometry"):
-            return BeamGeometry.from_dict(s["bending_geometry"], source=str(summary))
-        raise MissingGeometry(f"{summary} has no 'bending_geometry' (support span and "
-                              f"roller positions): regenerate the beam with `bpm generate`, "
-                              f"or give --span")
-    return None
-
-
-def resolve_setup(dat, span=None, geometry=None, summary=None, where="the beam"):
-    """(span, centre, load offset, geometry) of a beam: an explicit span
-    (rollers symmetric about the particles' extent, load points at L/4),
-    else the beam's own geometry; else MissingGeometry."""
-    if span is not None:
-        if span <= 0:
-            raise ValueError(f"span must be positive, got {span}")
-        return span, None, None, None
-    g = beam_geometry(dat, geometry, summary, where)
-    if g is None:
-        raise MissingGeometry(
-            f"{where} carries no bending geometry (support span, roller positions): "
-            f"its data file has no bpm-geometry header lines and no generator summary was "
-            f"given; give --span (and --summary beam.json for the roller positions), or "
-            f"regenerate it with `bpm generate`. Table 1's full-scale 3.6 mm span is not "
-            f"used silently.")
-    return g.support_span, g.center, g.load_offset, g
-
-
-def beam_setup(dat, o):
-    """(span, centre, load offset, roller radius) of run o."""
-    span, center, load_offset, g = resolve_setup(dat, o.span, o.geometry, o.summary, o.data)
-    radius = o.roller_radius or (g.roller_radius if g else TABLE1.roller_radius)
-    return span, center, load_offset, radius
-
-
 def nominal_section(dat, o):
     """The beam's nominal (b, h): width and height of its bending geometry
     (data file bpm-geometry lines, BendingOptions.geometry or the summary),
     or None when it carries none; BendingOptions.nominal overrides it."""
-    if o.nominal:
-        return tuple(float(v) for v in o.nominal)
-    try:
-        g = beam_geometry(dat, o.geometry, o.summary, o.data)
-    except MissingGeometry:
-        g = None
-    if g is None or not (g.width > 0 and g.height > 0):
-        return None
-    return (g.width, g.height)
+    return nominal_of(None if o.nominal else own_geometry(dat, o), o.nominal)
 
 
-def geometry_source(dat, o):
-    if o.span is not None:
-        return "explicit span"
-    return beam_geometry(dat, o.geometry, o.summary).source
-
-
-def setup_geometry(dat, span, roller_radius, load_offset=None, center=None):
-    """Roller axes (x, z) and the rows they touch first (static.roller_geometry)."""
-    return static_solver.roller_geometry(dat["positions"], dat["radii"], span, roller_radius,
-                                  load_offset, center)
-
-
-def section_vars(dat, xs):
+def section_vars(beam, xs):
     out = {}
     for k, X in enumerate(xs, start=1):
-        w = static_solver.section_halfwidth(dat["positions"], dat["radii"], X)
+        w = static_solver.section_halfwidth(beam.positions, beam.radii, X)
         out[f"xs{k}lo"], out[f"xs{k}hi"] = X - w, X + w
     return out
 
 
-def run(o: BendingOptions, log=None):
-    """Prepare and run one DEM four-point bending test; returns analyse()'s
+@dataclass(frozen=True, eq=False)
+class RunSetup:
+    """A DEM four-point bending run set up in `out`: the beam and its rollers, the loading (plan, steps,
+    time step), the static reference on the DEM's rollers (static.four_point_bending_hertz; None without
+    one), the deck's command and the run record (run.json's content, `info`)."""
+    options: BendingOptions
+    out: Path
+    beam: Beam
+    rollers: Rollers
+    plan: loading.LoadingPlan
+    nsteps: int
+    dt: float                    # for the real masses
+    dt_run: float                # with the density scaling
+    deflection: float
+    static: dict | None
+    command: list
+    info: dict
+
+
+def bend(o: BendingOptions, log=None):
+    """One DEM four-point bending test: prepare, run, analyse; returns analyse()'s
     result (or, with prepare_only, the run information). log: a callable
     for messages (default: stderr unless o.quiet)."""
-    if log is None:
-        log = default_log(o.quiet)
-    if not (o.mass_scale > 0 and math.isfinite(o.mass_scale)):
-        raise ValueError(f"mass_scale (density scaling factor) must be positive, got {o.mass_scale}")
-    check_stop_fraction(o.stop_fraction)
-    out = Path(o.out)
-    out.mkdir(parents=True, exist_ok=True)
-    for stale in checkpoint.leftovers(out) + [out / "result.json"]:   # a former run's, not this one's
-        stale.unlink(missing_ok=True)
-    dat = read_data(o.data)
-    bond = o.bond
-    E_b, nu_b, D_b = bond.E_b, bond.nu_b, bond.D_b
-    span, center, load_offset, roller_radius = beam_setup(dat, o)
-    vload = o.vload or TABLE1.upper_roller_velocity
-    geo = setup_geometry(dat, span, roller_radius, load_offset, center)
-    nominal = nominal_section(dat, o)
-    sec = beam_section(dat["positions"], dat["radii"], nominal, o.section)
-    load_x = load_offset if load_offset is not None else span / 4
-    types = np.ones(len(dat["radii"]), dtype=int)
+    check_options(o)
+    beam, rollers, load = beam_inputs(o)
+    setup = prepare(beam, rollers, load, o, log)
+    if o.prepare_only:
+        return setup.info
+    return analyse(setup, run(setup, log))
+
+
+def write_beam_data(out, beam: Beam, geo, o: BendingOptions, log):
+    """out/beam.data of run o: atom types 2 under the lower rollers, 3 under the upper ones, 4 at midspan
+    (geo: static.roller_geometry), the bonds of its model (stock harmonic: one bond type per rest length,
+    their coefficients in out/harmonic_coeffs.in; cohesion: none). Returns (pair style, harmonic record or
+    None, atom types)."""
+    dat, bond = beam.as_data(), o.bond
+    types = np.ones(len(beam.radii), dtype=int)
     types[geo["mid"]] = 4
     for name, t in (("sup1", 2), ("sup2", 2), ("load1", 3), ("load2", 3)):
         types[geo[name]["rows"]] = t
     # contacts as in the musen run: none (LIGGGHTS's pair gran would also push
     # the overlapping bonded pairs apart: its granular lists ignore special_bonds)
     pair = o.pair or {"musen": "none", "harmonic": "none", "cohesion": "gran_cohesion"}[o.model]
-    bonds, btypes, nbt, harmonic = dat["bonds"], None, None, None
+    bonds, btypes, nbt, harmonic = beam.bonds, None, None, None
     if o.model == "harmonic":
         # stock bond_style harmonic, every bond at its own rest length (stock.py)
-        ht = stock.harmonic_bond_types(dat, E_b, D_b, ntypes=o.harmonic_types)
+        ht = stock.harmonic_bond_types(dat, bond.E_b, bond.D_b, ntypes=o.harmonic_types)
         btypes, nbt = ht["types"], ht["ntypes"]
         harmonic = {k: ht[k] for k in ("ntypes", "max_prestrain", "max_stiffness_dev")}
         (out / "harmonic_coeffs.in").write_text(stock.harmonic_coeff_lines(ht["coeffs"]))
@@ -235,42 +188,66 @@ def run(o: BendingOptions, log=None):
             f"K within {ht['max_stiffness_dev']:.1e} of k_n/2")
     elif o.model == "cohesion":
         bonds = np.zeros((0, 2), dtype=int)
-    write_data(out / "beam.data", dat["positions"], 2 * dat["radii"], dat["densities"],
-               bonds, dat["box"], types=types, n_atom_types=4, bond_types=btypes,
+    write_data(out / "beam.data", DataFile(beam.positions, 2 * beam.radii, beam.densities,
+               bonds, beam.box, types=types, n_atom_types=4, bond_types=btypes,
                n_bond_types=nbt,
-               title="beam for four-point bending: types 2 lower rows, 3 upper rows, 4 midspan")
+               title="beam for four-point bending: types 2 lower rows, 3 upper rows, 4 midspan"))
+    return pair, harmonic, types
+
+
+def background_damping(beam: Beam, span, sec, E, zeta):
+    """(omega1, gamma) of fix viscous (F = -gamma v, real masses; in.mass_scale scales it with the masses):
+    the first bending mode's angular frequency of the beam with modulus E and section sec over the span, and
+    the damping `zeta` of it on the mean particle mass."""
+    mass = beam.densities * 4 / 3 * np.pi * beam.radii ** 3
+    length = (beam.positions[:, 0] + beam.radii).max() - \
+        (beam.positions[:, 0] - beam.radii).min()
+    EI = E * sec["b"] * sec["h"] ** 3 / 12
+    omega1 = (math.pi / span) ** 2 * math.sqrt(EI / (mass.sum() / length))
+    return omega1, 2 * zeta * omega1 * mass.mean()
+
+
+def check_options(o: BendingOptions):
+    """ValueError for a mass scale or stop fraction out of range."""
+    if not (o.mass_scale > 0 and math.isfinite(o.mass_scale)):
+        raise ValueError(f"mass_scale (density scaling factor) must be positive, got {o.mass_scale}")
+    check_stop_fraction(o.stop_fraction)
+
+
+def prepare(beam: Beam, rollers: Rollers, load: Loading, o: BendingOptions, log=None) -> RunSetup:
+    """Set up the run in o.out: its data file (atom types under the rollers and at midspan), a stable time
+    step, the static reference (it also sets the background damping), the deck variables and the deck files;
+    writes run.json."""
+    if log is None:
+        log = default_log(o.quiet)
+    check_options(o)
+    out = Path(o.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in checkpoint.leftovers(out) + [out / "result.json"]:   # a former run's, not this one's
+        stale.unlink(missing_ok=True)
+    dat = beam.as_data()
+    bond = o.bond
+    span, center, load_offset, roller_radius = rollers.span, rollers.center, rollers.load_offset, rollers.radius
+    vload = load.speed or TABLE1.upper_roller_velocity
+    geo = static_solver.roller_geometry(beam.positions, beam.radii, span, roller_radius, load_offset, center)
+    nominal = nominal_of(beam.geometry, o.nominal)
+    sec = beam_section(beam.positions, beam.radii, nominal, o.section)
+    load_x = load_offset if load_offset is not None else span / 4
+    pair, harmonic, types = write_beam_data(out, beam, geo, o, log)
     # cross-section slabs at the load lines and at midspan (as the static solver's)
-    xcc = 0.5 * (dat["positions"][:, 0].min() + dat["positions"][:, 0].max()) \
+    xcc = 0.5 * (beam.positions[:, 0].min() + beam.positions[:, 0].max()) \
         if center is None else center
     section_x = [xcc - load_x, xcc, xcc + load_x]
-    dt, longest = stable_timestep(dat, E_b, D_b)
+    dt, longest = stable_timestep(dat, bond.E_b, bond.D_b)
     dt = o.dt or dt                      # for the real masses: the deck's dt variable
     dt_run = scaled_timestep(dt, o.mass_scale)
-    deflection = o.deflection or TRAVEL_OVER_SPAN * span
-    plan, nsteps, every = loading_steps(o, vload, dt_run, deflection)
-    # reference with the DEM's own supports: the same rollers, frictionless
-    # Hertz contacts with every particle, the same roller travel (up to the
-    # last curve point) and the same fit (static_solver.four_point_bending_hertz);
-    # it also sets the background damping
-    if o.no_static:
-        if o.anchor:
-            raise ValueError("--anchor needs the static solution (drop --no-static)")
-        hertz = dict(E_load=None, E_mid=None, E_zone=None, E_roller=None,
-                     anchor_reaction_rel=0.0, anchors=[0, 0])
-    else:
-        hertz = static_solver.four_point_bending(
-            dat["positions"], dat["radii"], dat["bonds"], E_b, nu_b, D_b, span,
-            roller_radius=roller_radius, supports="hertz", center=center,
-            load_offset=load_offset, nominal=nominal, section=o.section,
-            travel=plan.travel((nsteps // every) * every, dt_run), section_x=section_x)
-    mass = dat["densities"] * 4 / 3 * np.pi * dat["radii"] ** 3
-    length = (dat["positions"][:, 0] + dat["radii"]).max() - \
-        (dat["positions"][:, 0] - dat["radii"]).min()
-    E_damping = o.E_estimate if o.no_static else hertz["E_load"]
-    EI = E_damping * sec["b"] * sec["h"] ** 3 / 12
-    omega1 = (math.pi / span) ** 2 * math.sqrt(EI / (mass.sum() / length))
-    gamma = 2 * o.viscous * omega1 * mass.mean()      # fix viscous: F = -gamma v (real masses;
-                                                      # in.mass_scale scales it with the masses)
+    deflection = load.travel or TRAVEL_OVER_SPAN * span
+    plan, nsteps, every = loading_steps(load, o, vload, dt_run, deflection)
+    hertz = static_reference(beam, rollers, o, nominal, plan.travel((nsteps // every) * every, dt_run),
+                             section_x)
+    mass = beam.densities * 4 / 3 * np.pi * beam.radii ** 3
+    omega1, gamma = background_damping(beam, span, sec, o.E_estimate if o.no_static else hertz["E_load"],
+                                       o.viscous)
     relax = o.relax if o.relax is not None else (o.model != "musen" or pair != "none")
     relax_gamma, relax_steps = stock.relaxation(omega1, mass.mean(), dt)
     if hertz["anchor_reaction_rel"] > 0.02 and not o.anchor and not o.quiet:
@@ -280,16 +257,16 @@ def run(o: BendingOptions, log=None):
               f"back only by fix viscous")
     for f in DECK_DIR.glob("in.*"):
         shutil.copy(f, out / f.name)
-    var = dict(data="beam.data", Eb=E_b, nub=nu_b, sigma=bond.sigma_n, sigmat=bond.sigma_t,
-               Db=D_b, damping=o.damping,
+    var = dict(data="beam.data", Eb=bond.E_b, nub=bond.nu_b, sigma=bond.sigma_n, sigmat=bond.sigma_t,
+               Db=bond.D_b, damping=o.damping,
                rdamping=o.roller_damping, gamma=gamma,
-               cutoff=deck_cutoff(dat["positions"], dat["radii"], dat["bonds"]), dt=dt,
+               cutoff=deck_cutoff(beam.positions, beam.radii, beam.bonds), dt=dt,
                massscale=o.mass_scale, nsteps=nsteps,
                every=every, vload=vload, rroller=roller_radius,
                xl1=geo["sup1"]["x"], xl2=geo["sup2"]["x"], xu1=geo["load1"]["x"],
                xu2=geo["load2"]["x"], zl1=geo["sup1"]["z"], zl2=geo["sup2"]["z"],
                zu1=geo["load1"]["z"], zu2=geo["load2"]["z"],
-               **section_vars(dat, section_x),
+               **section_vars(beam, section_x),
                model=o.model, pairstyle=pair, ced=o.cohesion_energy_density,
                output="dumps" if o.dumps else "none",
                # dumps on curve points, so each snapshot has its curve row
@@ -306,9 +283,9 @@ def run(o: BendingOptions, log=None):
         var.update(plan.deck_vars())
     run_info = dict(vars={k: plain_number(v) for k, v in var.items()},
                     **beam_composition(o.data, o.summary),
-                    span=span, geometry_source=geometry_source(dat, o), b=sec["b"], h=sec["h"], section=sec,
+                    span=span, geometry_source=geometry_source(beam, o), b=sec["b"], h=sec["h"], section=sec,
                     particles=len(types),
-                    bonds=len(dat["bonds"]), np=o.np, model=o.model, pair=pair,
+                    bonds=len(beam.bonds), np=o.np, model=o.model, pair=pair,
                     harmonic=harmonic, relax_steps=relax_steps if relax else 0,
                     static_E_load=hertz["E_load"], static_E_mid=hertz["E_mid"],
                     static_E_zone=hertz["E_zone"], static_E_roller=hertz["E_roller"],
@@ -322,7 +299,7 @@ def run(o: BendingOptions, log=None):
                     mass_scale=o.mass_scale, dt_real=dt, dt_run=dt_run, nsteps=nsteps,
                     stop_fraction=o.stop_fraction, loading_plan=plan.record(dt_run),
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
-                    x_rows={k: float(np.mean(dat["positions"][geo[k]["rows"], 0]))
+                    x_rows={k: float(np.mean(beam.positions[geo[k]["rows"], 0]))
                             for k in ("sup1", "sup2", "load1", "load2")})
     command = liggghts_command(o.executable, "in.4pb", var)
     run_info["executable"] = str(o.executable)
@@ -330,36 +307,66 @@ def run(o: BendingOptions, log=None):
         run_info["command"] = command
         run_info["nsteps"], run_info["dt"] = nsteps, dt_run
     (out / "run.json").write_text(json.dumps(run_info, indent=2))
-    if o.prepare_only:
-        return run_info
-    log(f"four-point bending: {len(types)} particles, {len(dat['bonds'])} bonds, "
-        f"dt = {dt_run:.3e} s, {nsteps} steps to {deflection * 1e6:.2f} um at "
-        f"{vload * 1e3:g} mm/s on {o.np} ranks"
+    return RunSetup(o, out, beam, rollers, plan, nsteps, dt, dt_run, deflection,
+                    None if o.no_static else hertz, command, run_info)
+
+
+def geometry_source(beam, o):
+    """Where run o's rollers come from: its explicit span or the beam's own geometry."""
+    if o.span is not None or beam.geometry is None:
+        return "explicit span"
+    return beam.geometry.source
+
+
+def static_reference(beam, rollers, o, nominal, travel, section_x):
+    """The static reference of run o with the DEM's own supports: the same rollers, frictionless Hertz
+    contacts with every particle, the same roller travel (up to the last curve point) and the same fit
+    (static.four_point_bending_hertz); placeholders with o.no_static."""
+    if o.no_static:
+        if o.anchor:
+            raise ValueError("--anchor needs the static solution (drop --no-static)")
+        return dict(E_load=None, E_mid=None, E_zone=None, E_roller=None,
+                    anchor_reaction_rel=0.0, anchors=[0, 0])
+    return static_solver.four_point_bending(
+        beam, o.bond, rollers, Loading(travel=travel),
+        SolveOptions(nominal=nominal, section=o.section, section_x=section_x), supports="hertz")
+
+
+def run(setup: RunSetup, log=None):
+    """Launch the prepared run (mpirun, progress lines); the launcher's RunResult. The run's checkpoints are
+    removed once it is complete and run.json gets its wall time."""
+    o, out, info = setup.options, setup.out, setup.info
+    if log is None:
+        log = default_log(o.quiet)
+    plan, dt_run, nsteps, checkpoint_every = setup.plan, setup.dt_run, setup.nsteps, info["vars"]["checkpoint"]
+    log(f"four-point bending: {info['particles']} particles, {info['bonds']} bonds, "
+        f"dt = {dt_run:.3e} s, {nsteps} steps to {setup.deflection * 1e6:.2f} um at "
+        f"{info['vars']['vload'] * 1e3:g} mm/s on {o.np} ranks"
         + ("" if plan.constant else f" ({plan.describe(dt_run)})")
-        + (f", density (mass) scaling x{o.mass_scale:g} (dt {dt:.3e} s at the real density)"
+        + (f", density (mass) scaling x{o.mass_scale:g} (dt {setup.dt:.3e} s at the real density)"
            if o.mass_scale != 1 else "")
         + (f"; stops once the load has fallen below {o.stop_fraction:g} of its peak after a bond broke"
            if o.stop_fraction else "")
-        + (f"; a checkpoint every {var['checkpoint']} steps" if var["checkpoint"] else ""))
-    done = launch_dem(mpirun_command(o.np, command), out, nsteps, o.stop_fraction, o.quiet, o.timeout)
+        + (f"; a checkpoint every {checkpoint_every} steps" if checkpoint_every else ""))
+    done = launch_dem(mpirun_command(o.np, setup.command), out, nsteps, o.stop_fraction, o.quiet, o.timeout)
     checkpoint.remove_files(out)                  # the run is complete: its checkpoints are not needed
-    run_info["wall_seconds"] = done.wall_seconds
-    (out / "run.json").write_text(json.dumps(run_info, indent=2))
-    return analyse(out, plot=True)
+    info["wall_seconds"] = done.wall_seconds
+    (out / "run.json").write_text(json.dumps(info, indent=2))
+    return done
 
 
-def loading_steps(o, vload, dt_run, deflection):
+def loading_steps(load, o, vload, dt_run, deflection):
     """(plan, nsteps, curve interval) of a run: at constant speed, or the loading plan to the static path's
     first break (liggghts_bpm.loading), its switch on a curve point of the plan's own interval."""
     plan = loading.constant_speed(vload)
-    nsteps = o.steps or plan.steps_to(deflection, dt_run)
+    nsteps = load.steps or plan.steps_to(deflection, dt_run)
     every = max(1, nsteps // o.points)
     if o.speedup > 1 and o.first_break_travel:
         # the interval from the plan's (fewer) steps, then the plan again with its switch on that interval
         first = loading.plan_to_first_break(vload, dt_run, every, o.first_break_travel, o.speedup)
-        every = max(1, (o.steps or first.steps_to(deflection, dt_run)) // o.points)
+        every = max(1, (load.steps or first.steps_to(deflection, dt_run)) // o.points)
         plan = loading.plan_to_first_break(vload, dt_run, every, o.first_break_travel, o.speedup)
-        nsteps = o.steps or plan.steps_to(deflection, dt_run)
+        nsteps = load.steps or plan.steps_to(deflection, dt_run)
     return plan, nsteps, every
 
 
@@ -396,8 +403,8 @@ def launch_dem(cmd, out, nsteps, stop_fraction, quiet, timeout, first_step=0):
                    f"broken {int(ev.row[6])}")
     try:
         # in chunks (stop_fraction) LIGGGHTS's CPULeft is the chunk's: the ETA from the rate instead
-        return launch(cmd, out, timeout=timeout, thermo_columns=checkpoint.THERMO_COLUMNS, nsteps=nsteps,
-                      eta_column=None if stop_fraction else 1, on_progress=show, first_step=first_step)
+        return launch(cmd, out, timeout=timeout, watch=ThermoWatch(
+            checkpoint.THERMO_COLUMNS, nsteps, None if stop_fraction else 1, show, first_step))
     finally:
         if show:
             show.finish()
@@ -442,15 +449,8 @@ def resume(run_dir, quiet=False, timeout=None, log=None, np_=None, launcher=None
     info.setdefault("continued", []).append(dict(step=cont.step, wall_seconds=done.wall_seconds))
     info["wall_seconds"] = info.get("wall_seconds", 0.0) + done.wall_seconds
     (out / "run.json").write_text(json.dumps(info, indent=2))
-    return analyse(out, plot=True)
+    return analyse_dir(out, plot=True)
 
-
-
-def check_stop_fraction(fraction):
-    """None (the whole travel) or a fraction of the peak load in (0, 1); else ValueError."""
-    if fraction is not None and not 0 < fraction < 1:
-        raise ValueError(f"stop_fraction (of the peak load, to stop after failure) must lie in (0, 1), "
-                         f"got {fraction}")
 
 
 def beam_composition(data, summary=None):
@@ -553,8 +553,24 @@ def last_intact_row(broken):
     return int(rise[0]) - 1 if len(rise) else None
 
 
-def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
+def analyse(setup: RunSetup, result=None, plot=True):
+    """The analysis of a run this process prepared (setup: its record, without reading run.json back) and
+    ran (result: the launcher's RunResult, its wall time already in the record); see reduce_run."""
+    info = setup.info
+    if result is not None:
+        info["wall_seconds"] = result.wall_seconds
+    return reduce_run(setup.out, info, read_curve_columns(setup.out / "curve.txt"), plot)
+
+
+def analyse_dir(run_dir, plot=False, lo=FIT_WINDOW[0], hi=FIT_WINDOW[1]):
+    """The analysis of the finished run in run_dir (its run.json and curve.txt); see reduce_run."""
     info, c = load(run_dir)
+    return reduce_run(Path(run_dir), info, c, plot, lo, hi)
+
+
+def reduce_run(run_dir, info, c, plot=False, lo=FIT_WINDOW[0], hi=FIT_WINDOW[1]):
+    """Modulus, strength and quasi-static checks of a run (its record `info` and curve `c`, fitted between
+    lo and hi of the peak load); writes result.json (and with plot, load_deflection.png) in run_dir."""
     xr = info["x_rows"]
     v = info["vars"]
     sec = run_section(info)
@@ -569,7 +585,7 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         k_switch = int(before[-1]) if len(before) else 0
         k_intact = k_switch if k_intact is None else min(k_intact, k_switch)
     m = curve_moduli(c, xr, dict(sup1=v["xl1"], sup2=v["xl2"], load1=v["xu1"], load2=v["xu2"]),
-                     b, h, lo, hi, k_peak=k_qs, k_end=k_intact)
+                     b, h, (lo, hi), k_peak=k_qs, k_end=k_intact)
     sel, linear, d_beam, slope_beam = m["sel"], m["linear"], m["d_beam"], m["slope_beam"]
     L_roll, a_roll = m["L_roll"], m["a_roll"]
     F = c["F"]

@@ -22,7 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import MASS_SCALE, PLAN_SPEEDUP, PLAN_SWITCH, ROOT, TABLE1, TABLE3, TRAVEL_OVER_SPAN, BondParams
+from .model import Beam, Loading, Rollers, SolveOptions, StrengthOptions
+from .params import (FIT_WINDOW, MASS_SCALE, PLAN_SPEEDUP, PLAN_SWITCH, ROOT, SLA_DROP_FRACTION, STATIC_STEPS,
+                     TABLE1, TABLE3, TRAVEL_OVER_SPAN, BondParams)
 
 
 # --------------------------------------------------------------------------
@@ -145,7 +147,7 @@ def cmd_generate(a):
 def cmd_static(a):
     from . import static
     from .beam_theory import section_statement
-    from .bending import resolve_setup
+    from .inputs import resolve_setup
     from .io import read_data
     dat = read_data(a.data)
     span, center, load_offset, geo = resolve_setup(dat, a.span, None, a.summary, a.data)
@@ -153,17 +155,13 @@ def cmd_static(a):
     rr = a.roller_radius or (geo.roller_radius if geo else TABLE1.roller_radius)
     if a.strength:
         return static_strength(a, dat, span, center, load_offset, geo, rr)
-    extra = {}
-    if a.supports == "hertz":
-        extra = dict(travel=a.travel, steps=a.steps)
-        if not a.quiet:
-            extra["progress"] = step_printer("load step")
     nominal = tuple(a.nominal) if a.nominal else nominal_section_of(dat, a)
-    res = static.four_point_bending(dat["positions"], dat["radii"], dat["bonds"], bond.E_b,
-                                    bond.nu_b, bond.D_b, span, a.length, rr,
-                                    center=center, load_offset=load_offset,
-                                    supports=a.supports, nominal=nominal, section=a.section,
-                                    **extra)
+    hertz = a.supports == "hertz"
+    options = SolveOptions(length_mode=a.length, nominal=nominal, section=a.section,
+                           progress=step_printer("load step") if hertz and not a.quiet else None)
+    res = static.four_point_bending(Beam.from_data(dat), bond, Rollers(span, center, load_offset, rr),
+                                    Loading(travel=a.travel, steps=a.steps) if hertz else None, options,
+                                    supports=a.supports)
     res["geometry_source"] = geo.source if geo else "explicit span"
     at = f"roller travel {res['travel']:.2e} m, {sum(res['active_contacts'])} contacts"
     return emit(a, res, [
@@ -188,11 +186,10 @@ def static_strength(a, dat, span, center, load_offset, geo, rr):
                          "(--supports hertz, the default with --strength)")
     bond = a.bond
     res = strength.bending_strength(
-        dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b, bond.D_b,
-        bond.sigma_n, bond.sigma_t, span, a.length, roller_radius=rr, center=center,
-        load_offset=load_offset, drop_fraction=a.drop_fraction, max_breaks=a.max_breaks,
-        progress=None if a.quiet else lambda k, n, el: sys.stderr.write(
-            f"\r  sequentially linear: {k} bonds broken ({el:.1f} s)   "))
+        Beam.from_data(dat), bond, Rollers(span, center, load_offset, rr), StrengthOptions(
+            drop_fraction=a.drop_fraction, max_breaks=a.max_breaks, length_mode=a.length,
+            progress=None if a.quiet else lambda k, n, el: sys.stderr.write(
+                f"\r  sequentially linear: {k} bonds broken ({el:.1f} s)   ")))
     if not a.quiet:
         sys.stderr.write("\n")
     res["geometry_source"] = geo.source if geo else "explicit span"
@@ -249,7 +246,7 @@ def cmd_bend(a):
         return emit(a, res, report_lines(res))
     if not a.data:
         raise SystemExit("bpm bend: give --data (a bonded beam), or --resume DIR to continue a killed run")
-    res = bending.run(bending_options(a), log=log_for(a))
+    res = bending.bend(bending_options(a), log=log_for(a))
     if a.prepare_only:
         return emit(a, res, [f"prepared {a.out}: {res['nsteps']} steps, dt {res['dt']:.3e} s; "
                              f"command in {Path(a.out) / 'run.json'}"])
@@ -267,8 +264,8 @@ def report_lines(res):
 
 
 def cmd_analyse(a):
-    from .bending import analyse
-    res = analyse(a.run_dir, plot=not a.no_plot, lo=a.fit[0], hi=a.fit[1])
+    from .bending import analyse_dir
+    res = analyse_dir(a.run_dir, plot=not a.no_plot, lo=a.fit[0], hi=a.fit[1])
     return emit(a, res, report_lines(res))
 
 
@@ -318,9 +315,9 @@ def cmd_predict(a):
 
 def cmd_collect(a):
     from . import study
-    s = study.collect_runs(a.root, a.out, a.target_E, a.target_strength, a.experiment,
-                           with_static=a.static, quasi_static_only=a.quasi_static_only,
-                           log=log_for(a))
+    s = study.collect_runs(a.root, a.out, study.CollectOptions(
+        a.target_E, a.target_strength, a.experiment, with_static=a.static,
+        quasi_static_only=a.quasi_static_only), log=log_for(a))
     return emit(a, s, study.campaign_table(s) + [f"wrote {', '.join(s['files'])}"])
 
 
@@ -372,8 +369,8 @@ def cmd_tension(a):
         lambda ev: f"elongation {ev.row[4] * 1e6:.3f} um, force {ev.row[5] * 1e3:.3f} mN, "
                    f"broken {int(ev.row[3])}")
     try:
-        launcher.run(cmd, out, timeout=a.timeout, thermo_columns=6, eta_column=1,
-                     nsteps=a.nsteps or 100000, on_progress=show)
+        launcher.run(cmd, out, timeout=a.timeout, watch=launcher.ThermoWatch(
+            6, nsteps=a.nsteps or 100000, eta_column=1, on_progress=show))
     finally:
         if show:
             show.finish()
@@ -475,14 +472,14 @@ def build_parser():
                         "break the most critical bond (the DEM's criterion, --bond's sigma_n, "
                         "sigma_t) at its critical load, re-solve, until the load carried at the largest "
                         "travel so far drops below --drop-fraction of the peak")
-    p.add_argument("--drop-fraction", type=float, default=0.6,
+    p.add_argument("--drop-fraction", type=float, default=SLA_DROP_FRACTION,
                    help="--strength: stop when the load carried at the largest travel so far falls "
                         "below this fraction of the peak")
     p.add_argument("--max-breaks", type=int, default=None,
                    help="--strength: stop after this many broken bonds (default: no limit)")
     p.add_argument("--travel", type=float, default=None,
                    help="hertz: upper roller travel (m), default 0.5 %% of the span")
-    p.add_argument("--steps", type=int, default=80, help="hertz: load steps")
+    p.add_argument("--steps", type=int, default=STATIC_STEPS, help="hertz: load steps")
     add_section_arguments(p)
 
     p = command(sub, "bend", cmd_bend,
@@ -564,7 +561,7 @@ def build_parser():
                     description="Analyse a run directory of `bpm bend` (curve.txt, run.json): "
                                 "writes result.json and load_deflection.png.")
     p.add_argument("run_dir")
-    p.add_argument("--fit", type=float, nargs=2, default=(0.15, 0.6), metavar=("LO", "HI"),
+    p.add_argument("--fit", type=float, nargs=2, default=FIT_WINDOW, metavar=("LO", "HI"),
                    help="fit window as fractions of the pre-failure peak load")
     p.add_argument("--no-plot", action="store_true")
 

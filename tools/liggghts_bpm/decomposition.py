@@ -56,14 +56,14 @@ def ghost_reach(radii, cutoff, skin):
     return 0.5 * cutoff + 0.5 * skin + radii
 
 
-def decomposition(x, bonds, lo, hi, nprocs, cutoff, radii=None, skin=0.0, grid=None):
-    """Per-rank owned atoms, bonds, ghosts and crossing bonds of the default
+def decomposition(x, bonds, box, nprocs, cutoff, radii=None, skin=0.0, grid=None):
+    """Per-rank owned atoms, bonds, ghosts and crossing bonds in the box (lo, hi) on the default
     grid (or the given one; see the module doc); radii given: LIGGGHTS's granular ghost reach
     (ghost_reach), else the plain cutoff. 'missing' counts the bonds whose
     second atom is not among the ghosts of the rank that owns the first one
     (the bond is stored with its first atom, newton_bond on): a run on this
     grid would stop with the bond style's cutoff error."""
-    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    lo, hi = (np.asarray(v, float) for v in box)
     reach = (np.full(len(x), cutoff) if radii is None
              else ghost_reach(np.asarray(radii), cutoff, skin))[:, None]
     lengths = hi - lo

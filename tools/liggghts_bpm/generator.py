@@ -54,6 +54,7 @@ import json
 import math
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +65,7 @@ from scipy.spatial import cKDTree
 
 from .beam_theory import beam_section
 from .bondlaw import surface_length
-from .io import write_data
+from .io import DataFile, write_data
 from .params import COPPER, load_params, scale3, scaled_geometry  # noqa: F401  (load_params: generator.load_params)
 
 UM = 1e-6  # the packing works in micrometres
@@ -218,14 +219,40 @@ def wall_bounds(r, box, walls, s):
     return np.stack([lo.ravel(), hi.ravel()], axis=1)
 
 
-def pack_periodic(r, box, rng, stages=(0.50, 0.58, 0.62), stage_iter=150,
-                  final_iter=800, margin=1e-3, quartic_iter=800, peak_power=4, log=None,
-                  walls=()):
+@dataclass(frozen=True)
+class PackingSchedule:
+    """The packing's minimisation: the volume fractions of its quadratic stages (those below the target)
+    and their iterations, the final stage's at the target grown by the radius margin, and the iterations
+    and power of the stage that flattens the largest overlaps at the true size (0 iterations: none)."""
+    stages: tuple = (0.50, 0.58, 0.62)
+    stage_iter: int = 150
+    final_iter: int = 800
+    margin: float = 1e-3
+    quartic_iter: int = 800
+    peak_power: int = 4
+
+    @classmethod
+    def of_generator(cls, gen, peak_power):
+        """From the parameter file's "generator" block (its keys override the defaults); peak_power: the
+        power when the block gives none."""
+        d = cls()
+        return cls(stages=tuple(gen.get("stages", d.stages)),
+                   stage_iter=int(gen.get("stage_iterations", d.stage_iter)),
+                   final_iter=int(gen.get("final_iterations", d.final_iter)),
+                   margin=float(gen.get("radius_margin", d.margin)),
+                   quartic_iter=int(gen.get("quartic_iterations", d.quartic_iter)),
+                   peak_power=int(gen.get("peak_power", peak_power)))
+
+
+def pack_periodic(r, box, rng, schedule: PackingSchedule | None = None, log=None, walls=()):
     """Positions (N,3) in [0, box) of spheres with radii r (same length unit
-    as box), packed in the periodic box; returns (x, info). walls: the axes
+    as box), packed in the periodic box by `schedule`; returns (x, info). walls: the axes
     (of 0, 1, 2) with rigid flat walls at 0 and box[axis] instead of the
     period (flat faces: every sphere inside them, a hard bound of the
     minimisation, wall_bounds); the other axes stay periodic."""
+    sched = schedule or PackingSchedule()
+    stages, stage_iter, final_iter, margin = sched.stages, sched.stage_iter, sched.final_iter, sched.margin
+    quartic_iter, peak_power = sched.quartic_iter, sched.peak_power
     box = np.asarray(box, float)
     r = np.asarray(r, float)
     walls = tuple(sorted(set(int(a) for a in walls)))
@@ -390,17 +417,11 @@ def generate(params, seed=None, scale=1.0, log=None):
 
     # ---- packing (micrometres) ----
     t0 = time.perf_counter()
-    x_um, pinfo = pack_periodic(
-        radii / UM, box / UM, rng,
-        stages=tuple(gen.get("stages", (0.50, 0.58, 0.62))),
-        stage_iter=int(gen.get("stage_iterations", 150)),
-        final_iter=int(gen.get("final_iterations", 800)),
-        margin=float(gen.get("radius_margin", 1e-3)),
-        quartic_iter=int(gen.get("quartic_iterations", 800)),
-        # walled packings jam with larger overlaps: an 8th-power stage flattens the
-        # largest of them (keeps every bond's L0 > 0 on sections ~3 particles across)
-        peak_power=int(gen.get("peak_power", 8 if flat_faces else 4)), log=log,
-        walls=FLAT_FACE_AXES if flat_faces else ())
+    # walled packings jam with larger overlaps: an 8th-power stage flattens the
+    # largest of them (keeps every bond's L0 > 0 on sections ~3 particles across)
+    schedule = PackingSchedule.of_generator(gen, 8 if flat_faces else PackingSchedule.peak_power)
+    x_um, pinfo = pack_periodic(radii / UM, box / UM, rng, schedule, log=log,
+                                walls=FLAT_FACE_AXES if flat_faces else ())
     t_pack = time.perf_counter() - t0
     # sort along the beam (locality for LIGGGHTS; ids grow with x)
     order = np.lexsort((x_um[:, 2], x_um[:, 1], x_um[:, 0]))
@@ -576,13 +597,13 @@ def write_outputs(result, data_path=None, summary_path=None, extra_bonds_per_ato
     s = result["summary"]
     if data_path:
         t0 = time.perf_counter()
-        write_data(data_path, result["positions"], 2 * result["radii"], result["density"],
+        write_data(data_path, DataFile(result["positions"], 2 * result["radii"], result["density"],
                    result["bonds"], result["data_box"], bond_types=result["bond_types"],
                    n_atom_types=1, n_bond_types=result["n_bond_types"],
                    extra_bonds_per_atom=extra_bonds_per_atom,
                    title=f"copper beam {s['name']}: {s['particles']} particles, "
                          f"{s['bonds']} bonds, phi_Cu {s['copper_vol_fraction']:.4f}, "
-                         f"seed {s['seed']}", geometry=s.get("bending_geometry"))
+                         f"seed {s['seed']}", geometry=s.get("bending_geometry")))
         s["timing_s"]["write_data"] = time.perf_counter() - t0
         s["data_file"] = str(data_path)
         s["extra_bonds_per_atom"] = int(extra_bonds_per_atom)

@@ -14,6 +14,7 @@ the header, and every line stays far below its 256-character line buffer).
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -46,12 +47,9 @@ def header_geometry(lines):
     return g or None
 
 
-def write_data(path, positions, diameters, densities, bonds,
-               box, velocities=None, omegas=None, types=None,
-               bond_types=None, n_atom_types=None, n_bond_types=None,
-               extra_bonds_per_atom=0, molecule_ids=None, bond_coeffs=None,
-               title="liggghts-bpm data file", geometry=None, images=None):
-    """Write a data file.
+@dataclass(frozen=True, eq=False)
+class DataFile:
+    """What a data file holds.
 
     positions (N,3), diameters (N,), densities (N,) in SI units; bonds (M,2)
     of 0-based particle indices (first index owns the bond); box is
@@ -59,7 +57,34 @@ def write_data(path, positions, diameters, densities, bonds,
     set-up (dict), written as header comment lines (geometry_lines);
     images (N,3) integers: image flags after molID (else none, i.e. 0).
     """
-    title = title.replace("\n", " ")
+    positions: object
+    diameters: object
+    densities: object
+    bonds: object
+    box: object
+    velocities: object = None
+    omegas: object = None
+    types: object = None
+    bond_types: object = None
+    n_atom_types: int | None = None
+    n_bond_types: int | None = None
+    extra_bonds_per_atom: int = 0
+    molecule_ids: object = None
+    bond_coeffs: object = None
+    title: str = "liggghts-bpm data file"
+    geometry: dict | None = None
+    images: object = None
+
+
+def write_data(path, data: DataFile):
+    """Write the data file `data` to path."""
+    positions, diameters, densities, bonds, box = data.positions, data.diameters, data.densities, data.bonds, \
+        data.box
+    velocities, omegas, types, bond_types = data.velocities, data.omegas, data.types, data.bond_types
+    n_atom_types, n_bond_types, extra_bonds_per_atom = data.n_atom_types, data.n_bond_types, \
+        data.extra_bonds_per_atom
+    molecule_ids, bond_coeffs, geometry, images = data.molecule_ids, data.bond_coeffs, data.geometry, data.images
+    title = data.title.replace("\n", " ")
     x = np.asarray(positions, dtype=float)
     n = len(x)
     d = np.broadcast_to(np.asarray(diameters, dtype=float), (n,))

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .bondlaw import closed_form_modulus  # noqa: F401
-from .io import read_curve, write_data
+from .io import DataFile, read_curve, write_data
 from .params import COPPER, TABLE3
 
 
@@ -49,8 +49,8 @@ def make_bar(bar: LatticeBar, out="bar.data", summary="bar.json"):
     types = np.where(idx[:, 0] == 0, 2, np.where(idx[:, 0] == bar.shape[0] - 1, 3, 1))
     margin = 4 * bar.spacing
     box = [(x[:, k].min() - margin, x[:, k].max() + margin) for k in range(3)]
-    write_data(out, x, 2 * bar.radius, bar.density, bonds, box, types=types,
-               n_atom_types=3, title="lattice bar: type 2 clamped end, type 3 pulled end")
+    write_data(out, DataFile(x, 2 * bar.radius, bar.density, bonds, box, types=types,
+               n_atom_types=3, title="lattice bar: type 2 clamped end, type 3 pulled end"))
     E_lat, A, L0 = closed_form_modulus(bar.E_b, bar.D_b, bar.radius, bar.spacing)
     s = dict(particles=len(x), bonds=len(bonds), shape=list(bar.shape),
              spacing=bar.spacing, bond_area=A, L0=L0,

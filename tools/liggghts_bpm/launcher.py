@@ -10,6 +10,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 from .io import thermo_row
 from .params import ROOT
@@ -88,15 +89,26 @@ class RunResult:
         return self.timed_out or self.returncode != 0 or any("ERROR" in l for l in self.tail)
 
 
-def run(command, cwd, env=None, timeout=None, thermo_columns=None, nsteps=None,
-        eta_column=None, on_progress=None, tail_lines=60, output_file=None, check=True,
-        first_step=0):
+@dataclass(frozen=True)
+class ThermoWatch:
+    """How a run's thermo lines become Progress events: `columns`, the count of columns of the deck's thermo
+    lines; nsteps, the run's last step; eta_column, the index of a CPULeft column, else the ETA from the rate
+    since first_step (a continued run's start); on_progress, the callback of every event."""
+    columns: int
+    nsteps: int | None = None
+    eta_column: int | None = None
+    on_progress: Callable | None = None
+    first_step: int = 0
+
+
+def run(command, cwd, env=None, timeout=None, watch: ThermoWatch | None = None, tail_lines=60, output_file=None,
+        check=True):
     """Run `command` in cwd; env: variables added to os.environ. With
-    thermo_columns (the count of columns of the deck's thermo lines)
-    every thermo line becomes a Progress event for on_progress;
-    eta_column: the index of a CPULeft column, else the ETA from the rate
-    since first_step (a continued run's start). output_file: keep the whole
-    output there. check: raise LaunchError when it failed."""
+    `watch` every thermo line becomes a Progress event for its on_progress.
+    output_file: keep the whole output there. check: raise LaunchError when it failed."""
+    watch = watch or ThermoWatch(0)
+    thermo_columns, nsteps, eta_column = watch.columns, watch.nsteps, watch.eta_column
+    on_progress, first_step = watch.on_progress, watch.first_step
     e = dict(os.environ)
     e.update(env or {})
     t0 = time.time()

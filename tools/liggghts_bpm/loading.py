@@ -96,3 +96,10 @@ def plan_to_first_break(vload, dt, every, first_break_travel, speedup=params.PLA
     if n_switch <= n_ramp:
         return constant_speed(vload)
     return LoadingPlan(vload=float(vload), speedup=s, ramp_steps=n_ramp, switch_step=int(n_switch))
+
+
+def check_stop_fraction(fraction):
+    """None (the whole travel) or a fraction of the peak load in (0, 1); else ValueError."""
+    if fraction is not None and not 0 < fraction < 1:
+        raise ValueError(f"stop_fraction (of the peak load, to stop after failure) must lie in (0, 1), "
+                         f"got {fraction}")

@@ -5,9 +5,10 @@ run(FourPointOptions) -> FourPointResult:
   1. generate a Table 4 beam (liggghts_bpm.generator, flat faces: the four
      long faces pressed flat, so b, h are what a caliper measures) and bond it;
   2. the static path on the DEM's rollers (frictionless Hertz contacts):
-     E by eq. (6) (liggghts_bpm.static, computed inside bending.run) and the
+     E by eq. (6) (liggghts_bpm.static, after the DEM, to its peak load) and the
      strength by the sequentially linear analysis (liggghts_bpm.strength);
-  3. the DEM four-point bending (liggghts_bpm.bending.run, deck
+  3. the DEM four-point bending (liggghts_bpm.bending: prepare, run, analyse on the beam and rollers
+     read once for every path; deck
      examples/four_point_bending/in.4pb) with the quasi-static acceleration
      (density scaling, loading speed; bench/results_bending.md) to a roller
      travel of TRAVEL_FACTOR x the static path's travel at its peak load,
@@ -26,14 +27,16 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from . import bending, checkpoint, generator, params, strength
 from . import static as static_solver
-from .io import read_data
+from .inputs import beam_inputs, nominal_of
+from .loading import check_stop_fraction
+from .model import Beam, Loading, Rollers, SolveOptions
 from .launcher import DEFAULT_EXECUTABLE, default_log
-from .params import ROOT, TABLE1, TABLE3, BondParams
+from .params import ROOT, TABLE3, BondParams
 
 SAMPLE = ROOT / "inputs" / "sample_65.5.json"
 SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
@@ -168,13 +171,22 @@ def make_beam(params_path, seed, scale, out, log=None):
     return beam, data, summary
 
 
-def static_strength(dat, span, center, load_offset, roller_radius, bond):
-    """The static path's strength on the beam `dat` (read_data) under the DEM's rollers (bending.resolve_setup's
-    center, load offset and roller radius; None: Table 1's): strength.bending_strength with the bond law `bond`."""
-    return strength.bending_strength(
-        dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b, bond.D_b, bond.sigma_n,
-        bond.sigma_t, span, roller_radius=roller_radius or TABLE1.roller_radius, center=center,
-        load_offset=load_offset)
+def static_strength(beam: Beam, rollers: Rollers, bond: BondParams):
+    """The static path's strength on `beam` under the DEM's rollers: strength.bending_strength with the bond
+    law `bond`."""
+    return strength.bending_strength(beam, bond, rollers)
+
+
+def static_modulus(beam: Beam, rollers: Rollers, bond: BondParams, options: SolveOptions, dem):
+    """The static E on the DEM's rollers over the DEM's loads: the network loaded to the DEM's peak load
+    (dem: bending.analyse's result), one secant correction, so the fit window (15-60 % of the peak) covers
+    the DEM's (the Hertz supports stiffen with the load); options: the beam's nominal section and the DEM's
+    cross-sections."""
+
+    def static_to(travel):
+        return static_solver.four_point_bending(beam, bond, rollers, Loading(travel=travel), options)
+    hertz = static_to(dem["d_at_peak"])
+    return static_to(dem["d_at_peak"] * dem["F_max"] / hertz["F"])
 
 
 def run(o: FourPointOptions, log=None) -> FourPointResult:
@@ -182,7 +194,7 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
         log = default_log(o.quiet)
     if o.resume:
         o = resumed_options(o)
-    bending.check_stop_fraction(o.stop_fraction)
+    check_stop_fraction(o.stop_fraction)
     t0 = time.perf_counter()
     seconds = {}
     out = Path(o.out)
@@ -199,22 +211,24 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     else:
         log(f"fourpoint: generating {Path(o.params).name} at scale {' x '.join(map(str, scale))}"
             f" of Table 1, flat faces")
-        beam, data, summary = make_beam(o.params, o.seed, scale, out, log=None if o.quiet else log)
-        s = beam["summary"]
+        generated, data, summary = make_beam(o.params, o.seed, scale, out, log=None if o.quiet else log)
+        s = generated["summary"]
     seconds["generate"] = time.perf_counter() - t0
 
     # 2. static path: strength by the sequentially linear analysis (its
-    #    travel at the peak sizes the DEM run); E comes with bending.run
+    #    travel at the peak sizes the DEM run); E after the DEM, to its peak load
     t1 = time.perf_counter()
-    geo = s["bending_geometry"]
-    span = geo["support_span"]
-    dat = read_data(data)
-    _, center, load_offset, g = bending.resolve_setup(dat, summary=str(summary))
-    bond = o.bond
+    dem = out / "dem"
+    dem_options = bending.BendingOptions(
+        data=str(data), out=str(dem), summary=str(summary), bond=o.bond, vload=o.vload, mass_scale=o.mass_scale,
+        dumps=o.dumps, np=o.np, stop_fraction=o.stop_fraction, checkpoint_every=o.checkpoint_every,
+        speedup=plan_speedup(o.speedup), executable=o.executable, quiet=o.quiet, timeout=o.timeout)
+    beam, rollers, _ = beam_inputs(dem_options)      # the beam read once, for every path below
+    span, bond, nominal = rollers.span, o.bond, nominal_of(beam.geometry)
     if o.static_strength and o.resume and (out / "static_strength.json").exists():
         sla = json.loads((out / "static_strength.json").read_text())
     elif o.static_strength:
-        sla = static_strength(dat, span, center, load_offset, g.roller_radius, bond)
+        sla = static_strength(beam, rollers, bond)
         if "F_max" not in sla:
             raise ValueError(f"static strength: no critical state found ({sla.get('stop')})")
         (out / "static_strength.json").write_text(json.dumps(strength.break_sequence(sla)) + "\n")
@@ -222,43 +236,28 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
         sla = dict(F_max=None, d_at_peak=None, strength=None, broken_at_peak=None)
     seconds["static_strength"] = time.perf_counter() - t1
     travel = o.travel or dem_travel(sla["d_at_peak"], o.travel_factor)
-    speedup = plan_speedup(o.speedup)
-    first_break = first_break_travel(sla)
+    dem_options = replace(dem_options, deflection=travel, first_break_travel=first_break_travel(sla))
 
-    # 3. DEM to failure
+    # 3. DEM to failure: prepared here (its run record kept), or a resumed run's (its run.json)
     t2 = time.perf_counter()
-    dem = out / "dem"
     if o.resume and (dem / "result.json").exists():
-        res = bending.analyse(dem, plot=True)            # the DEM had finished
+        res = bending.analyse_dir(dem, plot=True)            # the DEM had finished
+        info = json.loads((dem / "run.json").read_text())
     elif o.resume and dem.exists() and checkpoint.complete_checkpoints(dem):
         res = bending.resume(dem, quiet=o.quiet, timeout=o.timeout, log=log)
+        info = json.loads((dem / "run.json").read_text())
     else:
-        res = bending.run(bending.BendingOptions(
-            data=str(data), out=str(dem), summary=str(summary), bond=bond,
-            vload=o.vload, deflection=travel, mass_scale=o.mass_scale, dumps=o.dumps, np=o.np,
-            stop_fraction=o.stop_fraction, checkpoint_every=o.checkpoint_every,
-            speedup=speedup, first_break_travel=first_break,
-            executable=o.executable, quiet=o.quiet, timeout=o.timeout), log=log)
+        setup = bending.prepare(beam, rollers, Loading(travel=travel, speed=o.vload), dem_options, log)
+        res = bending.analyse(setup, bending.run(setup, log))
+        info = setup.info
     seconds["dem"] = time.perf_counter() - t2
 
-    # static E on the same rollers over the same loads: the linear network
-    # loaded to the DEM's peak load, so the fit window (15-60 % of the peak)
-    # covers the DEM's (the Hertz supports stiffen with the load)
+    # static E on the same rollers over the same loads
     t_s = time.perf_counter()
-    info = json.loads((out / "dem" / "run.json").read_text())
-    bopt = bending.BendingOptions(data=str(data), summary=str(summary))
-
-    def static_to(travel):
-        return static_solver.four_point_bending(
-            dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b, bond.D_b, span,
-            roller_radius=g.roller_radius or TABLE1.roller_radius, supports="hertz",
-            center=center, load_offset=load_offset, nominal=bending.nominal_section(dat, bopt),
-            travel=travel, section_x=info["section_x"])
-    hertz = static_to(res["d_at_peak"])
-    hertz = static_to(res["d_at_peak"] * res["F_max"] / hertz["F"])   # one secant correction
+    hertz = static_modulus(beam, rollers, bond, SolveOptions(nominal=nominal, section_x=info["section_x"]), res)
     seconds["static_E"] = time.perf_counter() - t_s
 
-    # 4. pictures (the load-deflection plot is written by bending.run)
+    # 4. pictures (the load-deflection plot is written by bending.analyse)
     t3 = time.perf_counter()
     from .pictures import make_pictures
     pics = make_pictures(out / "dem", at_load_levels=True)

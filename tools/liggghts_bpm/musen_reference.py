@@ -7,15 +7,21 @@ and increments the bond history in that start-up step; `startup_increment`
 switches that off, which is what liggghts-bpm does with velocity Verlet (the
 positions of the two integrators are then identical step by step).
 """
+from dataclasses import replace
+
 import numpy as np
 
 from .bondlaw import bond_radius, bond_section, shear_modulus
+from .model import Beam
+from .params import BondParams
 
 
-def bond_forces(x, v, w, r, bonds, hist, E, nu, Db, dt, increment):
-    """Forces and torques of all bonds (length center, rotation musen).
-    hist: dict of arrays L0 (M,), Ft, Mt, Mn, dprev (M,3); updated in place."""
-    G = shear_modulus(E, nu)
+def bond_forces(beam: Beam, v, w, hist, bond: BondParams, dt, increment):
+    """Forces and torques of all bonds of `beam` (length center, rotation musen) moving with velocities v,
+    spins w, bond law `bond`. hist: dict of arrays L0 (M,), Ft, Mt, Mn, dprev (M,3); updated in place."""
+    x, r, bonds = beam.positions, beam.radii, beam.bonds
+    E, Db = bond.E_b, bond.D_b
+    G = shear_modulus(E, bond.nu_b)
     i, j = bonds[:, 0], bonds[:, 1]
     d = x[i] - x[j]
     Lc = np.linalg.norm(d, axis=1)
@@ -51,17 +57,19 @@ def bond_forces(x, v, w, r, bonds, hist, E, nu, Db, dt, increment):
     return F, T
 
 
-def run(x, v, w, r, m, bonds, E, nu, Db, dt, nsteps, startup_increment=True):
-    """Leapfrog (kick-drift, half kick first) as MUSEN; returns positions."""
-    x, v, w = (np.array(a, dtype=float) for a in (x, v, w))
-    bonds = np.asarray(bonds)
+def run(beam: Beam, v, w, m, bond: BondParams, dt, nsteps, startup_increment=True):
+    """Leapfrog (kick-drift, half kick first) as MUSEN of `beam` starting with velocities v, spins w, masses m;
+    returns positions."""
+    x, v, w = (np.array(a, dtype=float) for a in (beam.positions, v, w))
+    bonds, r = np.asarray(beam.bonds), beam.radii
+    beam = replace(beam, bonds=bonds)
     inertia = 0.4 * m * r ** 2
     d = x[bonds[:, 0]] - x[bonds[:, 1]]
     M = len(bonds)
     hist = dict(L0=np.linalg.norm(d, axis=1), Ft=np.zeros((M, 3)),
                 Mt=np.zeros((M, 3)), Mn=np.zeros((M, 3)), dprev=d.copy())
     for step in range(nsteps):
-        F, T = bond_forces(x, v, w, r, bonds, hist, E, nu, Db, dt,
+        F, T = bond_forces(replace(beam, positions=x), v, w, hist, bond, dt,
                            increment=(step > 0 or startup_increment))
         kick = 0.5 * dt if step == 0 else dt
         v += F / m[:, None] * kick

@@ -246,3 +246,15 @@ PLAN_RAMP = 0.2
 # four_point_bending_hertz, bpm study's --deflection, the gap diagnosis' simulations)
 TRAVEL_OVER_SPAN = 0.005
 TABLE3 = table3_bonds()
+# the static path (liggghts_bpm.static, model.SolveOptions / Loading): load increments up to the travel, the
+# fraction of the final load between which eq. (6) is fitted, Newton's tolerance on the Hertz contacts
+STATIC_STEPS = 80
+FIT_WINDOW = (0.15, 0.6)
+STATIC_TOL = 1e-10
+# the sequentially linear analysis (liggghts_bpm.strength, model.StrengthOptions): it stops once the load falls
+# below SLA_DROP_FRACTION of its peak; bonds within SLA_TIE_TOL of the critical ratio break together; SLA_TOL is the
+# critical travel's bisection tolerance, SLA_RESIDUAL the updated factorisation's
+SLA_DROP_FRACTION = 0.6
+SLA_TIE_TOL = 1e-6
+SLA_TOL = 1e-9
+SLA_RESIDUAL = 1e-6

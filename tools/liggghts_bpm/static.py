@@ -22,7 +22,8 @@ import scipy.sparse.linalg as spla
 from .beam_theory import (beam_section, curve_moduli, modulus_from_load_points, modulus_from_midspan,
                           modulus_from_moment_zone)
 from .bondlaw import bond_blocks
-from .params import COPPER, STEEL, TABLE1, TRAVEL_OVER_SPAN
+from .model import Beam, Loading, Rollers, SolveOptions
+from .params import COPPER, STATIC_STEPS, STEEL, BondParams
 
 
 def assemble(x, r, bonds, E, nu, Db, length_mode="surface"):
@@ -117,51 +118,52 @@ def roller_contacts(x, r, X0, Z0, R, reach):
     return held
 
 
-def four_point_bending(x, r, bonds, E, nu, Db, span, length_mode="surface",
-                       roller_radius=TABLE1.roller_radius, deflection=1e-7, center=None,
-                       load_offset=None, supports="hertz", nominal=None, section=None,
-                       contact_reach=None, **hertz):
-    """4PB: lower rollers at center +- span/2 under the beam, upper at
-    center +- load_offset (default span/4, i.e. L/4 from each support) on top.
+ROWS_DEFLECTION = 1e-7     # the upper rows' travel of the rigid-row solver (linear: any small value)
+
+
+def four_point_bending(beam: Beam, bond: BondParams, rollers: Rollers, loading: Loading | None = None,
+                       options: SolveOptions | None = None, supports="hertz", contact_reach=None,
+                       deflection=ROWS_DEFLECTION):
+    """4PB of `beam` with the bond law `bond`: lower rollers at center +- span/2 under the beam, upper at
+    center +- load_offset (default span/4, i.e. L/4 from each support) on top (model.Rollers).
     Returns the modulus from eq. (6), from the midspan deflection and of the
     constant-moment zone.
 
     supports="hertz" (default): the DEM's rollers, frictionless Hertz
     contacts with every particle, nonlinear (four_point_bending_hertz, which
-    takes the keyword arguments in `hertz`; `deflection` does not apply).
+    takes `loading`; `deflection` does not apply).
 
     supports="rows" (not offered by tools/bpm): rigid rollers, each placed as
     the DEM's (roller_geometry: just touching its first particle), hold the
     z displacement of the particles they touch, those whose surface lies
     within contact_reach (default 0.1 mean radius) of the roller surface
-    (roller_contacts), a linear problem. Exact on a lattice (a roller holds
-    the column under it); on a packed beam the held band is bilateral and
+    (roller_contacts), a linear problem, the upper rows moved by `deflection`. Exact on a lattice (a roller
+    holds the column under it); on a packed beam the held band is bilateral and
     clamps: with walled faces E is 0.6x to 9x the Hertz one as the reach
     goes from 1e-6 to 0.3 mean radii (doc/bending_analysis.md).
 
-    nominal: the beam's nominal (b, h) (walls / box), or None; section:
-    "nominal", "measured" or None (nominal when given, else the particles'
-    extents): the b, h of eq. (6), stated in the result's "section"
-    (beam_theory.beam_section)."""
+    options (model.SolveOptions): the bond length mode and the b, h of eq. (6): nominal, the beam's nominal
+    (b, h) (walls / box), or None; section "nominal", "measured" or None (nominal when given, else the
+    particles' extents), stated in the result's "section" (beam_theory.beam_section)."""
+    options = options or SolveOptions()
     if supports == "hertz":
-        if center is not None:
-            hertz["center"] = center
-        return four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode,
-                                        roller_radius, load_offset, nominal=nominal,
-                                        section=section, **hertz)
-    if supports != "rows" or hertz:
-        raise ValueError(f"supports={supports!r} (rows | hertz), extra arguments {list(hertz)}")
+        return four_point_bending_hertz(beam, bond, rollers, loading, options)
+    if supports != "rows" or loading is not None:
+        raise ValueError(f"supports={supports!r} (rows | hertz), a loading {loading} (hertz only)")
+    x, r, bonds = beam.positions, beam.radii, beam.bonds
+    span, center, roller_radius = rollers.span, rollers.center, rollers.radius
+    nominal, section = options.nominal, options.section
     t0 = time.time()
     xc = 0.5 * (x[:, 0].min() + x[:, 0].max()) if center is None else center
     sec = beam_section(x, r, nominal, section)
     b, h = sec["b"], sec["h"]
-    a = span / 4 if load_offset is None else span / 2 - load_offset
+    a = span / 4 if rollers.load_offset is None else span / 2 - rollers.load_offset
     load_x = span / 2 - a
     reach = ROLLER_CONTACT_REACH * np.mean(r) if contact_reach is None else contact_reach
     geo = roller_geometry(x, r, span, roller_radius, load_x, xc)
     lower, upper = ([roller_contacts(x, r, geo[k]["x"], geo[k]["z"], roller_radius, reach)
                      for k in pair] for pair in (("sup1", "sup2"), ("load1", "load2")))
-    K = assemble(x, r, bonds, E, nu, Db, length_mode)
+    K = assemble(x, r, bonds, bond.E_b, bond.nu_b, bond.D_b, options.length_mode)
     fixed, values = [], []
     for rows in lower:
         fixed += list(6 * rows + 2)
@@ -551,18 +553,13 @@ class HertzSupports:
         return u
 
 
-def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface",
-                             roller_radius=TABLE1.roller_radius, load_offset=None, travel=None,
-                             steps=80, E_particle=COPPER.youngs_modulus,
-                             nu_particle=COPPER.poisson, E_roller=STEEL.youngs_modulus,
-                             nu_roller=STEEL.poisson, section_x=None,
-                             fit=(0.15, 0.6), tol=1e-10, center=None, progress=None,
-                             nominal=None, section=None):
+def four_point_bending_hertz(beam: Beam, bond: BondParams, rollers: Rollers, loading: Loading | None = None,
+                             options: SolveOptions | None = None):
     """Four-point bending with the DEM's supports: the four rollers of
     liggghts_bpm.bending (roller_geometry: each just touching the beam) in
     frictionless Hertz contact with every particle (HertzSupports); the
-    upper rollers move down in `steps` equal increments up to `travel`
-    (default 0.5 % of the span, tools/bpm bend's default). The load-deflection
+    upper rollers move down in loading.steps equal increments up to loading.travel
+    (default params.TRAVEL_OVER_SPAN of the span, tools/bpm bend's default). The load-deflection
     curve (the DEM's curve columns: roller travel, load on the upper and on
     the lower rollers, mean z of the rows, midspan and sections) is reduced
     with the DEM analysis' own fits (curve_moduli): E_load
@@ -573,7 +570,13 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
     an end in y (`anchors`; `anchor_reaction_rel` is their largest force
     relative to the load: what the DEM's beam lacks without them)."""
     t0 = time.time()
-    travel = TRAVEL_OVER_SPAN * span if travel is None else travel
+    loading, options = loading or Loading(), options or SolveOptions()
+    x, r, bonds = beam.positions, beam.radii, beam.bonds
+    span, center, load_offset, roller_radius = rollers.span, rollers.center, rollers.load_offset, rollers.radius
+    E_particle, nu_particle = rollers.particle.youngs_modulus, rollers.particle.poisson
+    E_roller, nu_roller = rollers.roller.youngs_modulus, rollers.roller.poisson
+    travel, section_x, tol = loading.travel_for(span), options.section_x, options.tol
+    steps = STATIC_STEPS if loading.steps is None else loading.steps
     geo = roller_geometry(x, r, span, roller_radius, load_offset, center)
     names = ("sup1", "sup2", "load1", "load2")
     rollers = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))
@@ -587,7 +590,7 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
     up = np.concatenate([geo["load1"]["rows"], geo["load2"]["rows"]])
     outputs = [(low, 2), (up, 2), (geo["mid"], 2), (secs[0], 2), (secs[1], 2), (secs[2], 2)]
     c = hertz_coefficient(r, roller_radius, E_particle, nu_particle, E_roller, nu_roller)
-    K = assemble(x, r, bonds, E, nu, Db, length_mode)
+    K = assemble(x, r, bonds, bond.E_b, bond.nu_b, bond.D_b, options.length_mode)
     # the contact set starts with the rows under the rollers (they also hold
     # the z, x-turn and y-turn modes of the factorised matrix); the anchors
     # are away from the rollers
@@ -597,8 +600,8 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
     rows, iters = [], 0
     for k, d in enumerate(travel * np.arange(steps + 1) / steps):
         sol = model.solve(d, tol=tol)
-        if progress:
-            progress(k, steps, time.time() - t0)
+        if options.progress:
+            options.progress(k, steps, time.time() - t0)
         iters += sol["iterations"]
         fz = sol["contacts"]["f"][:, 1]
         up_roll = model.pairs[:, 1] >= 2
@@ -610,8 +613,8 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
                  zm=cur[:, 5], zs1=cur[:, 6], zs2=cur[:, 7], zs3=cur[:, 8])
     x_rows = {k: float(np.mean(x[geo[k]["rows"], 0])) for k in names}
     x_roll = {k: geo[k]["x"] for k in names}
-    sec = beam_section(x, r, nominal, section)
-    m = curve_moduli(curve, x_rows, x_roll, sec["b"], sec["h"], *fit)
+    sec = beam_section(x, r, options.nominal, options.section)
+    m = curve_moduli(curve, x_rows, x_roll, sec["b"], sec["h"], options.fit)
     act = sol["contacts"]["delta"] > 0
     active = [int(np.sum(act & (model.pairs[:, 1] == k))) for k in range(4)]
     return dict(E_load=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
@@ -632,17 +635,17 @@ def four_point_bending_hertz(x, r, bonds, E, nu, Db, span, length_mode="surface"
                 seconds=time.time() - t0, factor_seconds=model.factor_seconds)
 
 
-def tension(x, r, bonds, E, nu, Db, axis=0, length_mode="surface", strain=1e-6,
-            area=None):
+def tension(beam: Beam, bond: BondParams, axis=0, strain=1e-6, area=None, length_mode="surface"):
     """Axial modulus: the end layers (particles within one mean radius of the
     two ends) are displaced along `axis`, everything else free. `area`
     defaults to the particles' extent across the other two axes."""
+    x, r = beam.positions, beam.radii
     lo, hi = x[:, axis].min(), x[:, axis].max()
     tol = np.mean(r) * 0.5
     left = np.where(x[:, axis] < lo + tol)[0]
     right = np.where(x[:, axis] > hi - tol)[0]
     length = np.mean(x[right, axis]) - np.mean(x[left, axis])
-    K = assemble(x, r, bonds, E, nu, Db, length_mode)
+    K = assemble(x, r, beam.bonds, bond.E_b, bond.nu_b, bond.D_b, length_mode)
     fixed = list(6 * left + axis) + list(6 * right + axis)
     values = [0.0] * len(left) + [strain * length] * len(right)
     other = [k for k in range(3) if k != axis]

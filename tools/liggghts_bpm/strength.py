@@ -46,6 +46,7 @@ bond's load).
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -55,7 +56,8 @@ from .beam_theory import flexural_strength
 from .bondlaw import bond_blocks, bond_geometry, bond_section
 from .static import (HertzSupports, ScaledLU, assemble_blocks, hertz_coefficient, roller_anchors,
                      roller_geometry)
-from .params import TABLE1
+from .model import Beam, BreakableNetwork, Rollers, StrengthOptions
+from .params import BondParams
 
 
 # --------------------------------------------------------------------------- bond loads, eq. (5)
@@ -396,17 +398,19 @@ def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40, bisect_tol=1e-6):
 STOP_RULES = {"displacement": "load at the largest travel", "critical": "critical load"}   # what falls
 
 
-def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma_n, sigma_t,
-                        d_start, drop_fraction=0.6, stop_rule="displacement", max_breaks=None, max_travel=None,
-                        tie_tol=1e-6, tol=1e-9, progress=None):
+def sequentially_linear(loading, network: BreakableNetwork, d_start, options: StrengthOptions | None = None):
     """The SLA loop (module docstring) on a loading (solve(d) -> dict(u, F,
-    ...), remove(k)). Returns dict(steps: one record per critical state,
+    ...), remove(k)) of `network`, from the travel d_start. Returns dict(steps: one record per critical state,
     breaks: one per removed bond, stop: why it ended)."""
+    o = options or StrengthOptions()
+    x, pairs, blocks = network.positions, network.pairs, network.blocks
+    drop_fraction, stop_rule, max_breaks, max_travel = o.drop_fraction, o.stop_rule, o.max_breaks, o.max_travel
+    tie_tol, tol, progress = o.tie_tol, o.tol, o.progress
     M = len(pairs)
-    breakable = np.asarray(breakable, bool) * np.ones(M, bool)
-    Rb = np.asarray(bond_radius, float) * np.ones(M)
-    sn = np.asarray(sigma_n, float) * np.ones(M)
-    st = np.asarray(sigma_t, float) * np.ones(M)
+    breakable = np.asarray(network.breakable, bool) * np.ones(M, bool)
+    Rb = np.asarray(network.bond_radius, float) * np.ones(M)
+    sn = np.asarray(network.sigma_n, float) * np.ones(M)
+    st = np.asarray(network.sigma_t, float) * np.ones(M)
     if np.any(Rb[breakable] <= 0) or np.any(sn[breakable] <= 0) or np.any(st[breakable] <= 0):
         raise ValueError("breakable bonds need positive bond radius, sigma_n and sigma_t")
     if not 0 < drop_fraction < 1:
@@ -478,18 +482,16 @@ def bond_network(x, r, bonds, E, nu, Db, length_mode="surface"):
     return blocks, bond_geometry(x, r, bonds, Db, length_mode)[1]
 
 
-def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sigma_n, sigma_t,
-                                span, roller_radius=TABLE1.roller_radius, load_offset=None,
-                                center=None, drop_fraction=0.6, stop_rule="displacement", max_breaks=None,
-                                max_travel=None, tie_tol=1e-6, tol=1e-9, hertz_c=None,
-                                residual=1e-6, anchor_travel=None, progress=None):
+def sequentially_linear_bending(network: BreakableNetwork, rollers: Rollers,
+                                options: StrengthOptions | None = None):
     """Four-point bending to failure by the SLA on the DEM's rollers.
 
-    pairs (M,2), blocks (M,12,12): every stiffness block of the network
+    network (model.BreakableNetwork, with its radii): pairs (M,2), blocks (M,12,12): every stiffness block
     (bonds and any non-breakable extras, e.g. contacts); breakable (M,)
     bool; bond_radius, sigma_n, sigma_t: scalars or (M,) (used where
     breakable). Rollers as static.roller_geometry (span about the centre of
-    the particles' extent, load points at load_offset, default L/4).
+    the particles' extent, load points at load_offset, default L/4); the rollers' radius, the Hertz
+    coefficient of their contacts from options.hertz_c, else from the roller radius.
 
     Returns the envelope (travel d = the upper rollers' travel, F, d_rows =
     load rows' travel relative to the support rows as the DEM's d_beam,
@@ -501,21 +503,20 @@ def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sig
     through the depth, 0 = bottom (tension) face, 1 = top), and the first
     cracks' summary.
 
-    anchor_travel: the anchors (static.roller_anchors: two particles that hold
+    options.anchor_travel: the anchors (static.roller_anchors: two particles that hold
     the rigid x, y and turn-about-z modes the frictionless rollers leave free)
     are chosen farther than 2 anchor_travel + 2 mean radii from every roller
     (default 2 % of the span; pass the DEM run's travel to hold the same
     particles as `bpm bend --anchor`)."""
     t0 = time.perf_counter()
-    x, r = np.asarray(x, float), np.asarray(r, float)
-    pairs = np.asarray(pairs, int)
-    loading = HertzBending(x, r, pairs, blocks, span, roller_radius, load_offset, center,
-                           hertz_c, travel_scale=anchor_travel, residual=residual)
+    o = options or StrengthOptions()
+    x, r = np.asarray(network.positions, float), np.asarray(network.radii, float)
+    pairs, blocks, span = np.asarray(network.pairs, int), network.blocks, rollers.span
+    network = replace(network, positions=x, radii=r, pairs=pairs)
+    loading = HertzBending(x, r, pairs, blocks, span, rollers.radius, rollers.load_offset, rollers.center,
+                           o.hertz_c, travel_scale=o.anchor_travel, residual=o.residual)
     setup = time.perf_counter() - t0
-    res = sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma_n,
-                              sigma_t, d_start=1e-3 * span, drop_fraction=drop_fraction,
-                              stop_rule=stop_rule, max_breaks=max_breaks, max_travel=max_travel, tie_tol=tie_tol,
-                              tol=tol, progress=progress)
+    res = sequentially_linear(loading, network, 1e-3 * span, o)
     geo = loading.geo
     xr = {k: geo[k]["x"] for k in loading.names}
     L = xr["sup2"] - xr["sup1"]
@@ -530,7 +531,7 @@ def sequentially_linear_bending(x, r, pairs, blocks, breakable, bond_radius, sig
              ("d", "F", "d_rows", "d_rows_per_roller", "d_mid")} if st else {}
     out = dict(res, curve=curve, L=L, a=a, b=b, h=h, span=span, support_x=[xr["sup1"], xr["sup2"]],
                load_x=[xr["load1"], xr["load2"]], particles=len(x),
-               breakable=int(np.sum(np.asarray(breakable, bool) * np.ones(len(pairs), bool))),
+               breakable=int(np.sum(np.asarray(network.breakable, bool) * np.ones(len(pairs), bool))),
                pairs=len(pairs), solves=loading.model.solves,
                factor_seconds=loading.model.factor_seconds, setup_seconds=setup,
                anchors=[int(loading.anchors[0]), int(loading.anchors[1])])
@@ -577,24 +578,26 @@ def crack_summary(breaks):
                 mean_x=float(np.mean([b["x"] for b in breaks])), mean_face=float(face.mean()))
 
 
-def bending_strength(x, r, bonds, E, nu, Db, sigma_n, sigma_t, span, length_mode="surface",
-                     **kw):
+def bending_strength(beam: Beam, bond: BondParams, rollers: Rollers, options: StrengthOptions | None = None):
     """sequentially_linear_bending of a musen/elastic network (every pair a
-    breakable bond)."""
-    blocks, Rb = bond_network(x, r, bonds, E, nu, Db, length_mode)
-    return sequentially_linear_bending(x, r, bonds, blocks, np.ones(len(bonds), bool), Rb,
-                                       sigma_n, sigma_t, span, **kw)
+    breakable bond) with the bond law `bond`."""
+    o = options or StrengthOptions()
+    blocks, Rb = bond_network(beam.positions, beam.radii, beam.bonds, bond.E_b, bond.nu_b, bond.D_b,
+                              o.length_mode)
+    net = BreakableNetwork(beam.positions, beam.bonds, blocks, Rb, bond.sigma_n, bond.sigma_t,
+                           np.ones(len(beam.bonds), bool), beam.radii)
+    return sequentially_linear_bending(net, rollers, o)
 
 
-def network_strength(net, sigma_n, sigma_t, span, roller_radius, **kw):
+def network_strength(net, sigma_n, sigma_t, rollers: Rollers, options: StrengthOptions | None = None):
     """sequentially_linear_bending of a gap-simulator Network (duck-typed:
     x, r, bonds, E, nu, D per bond, extra_pairs/extra_blocks the
     non-breakable contacts); sigma_n, sigma_t scalars or per bond. Stops on
-    the critical load (stop_rule "critical") unless told otherwise: the
-    linear contacts go on carrying load across a crack, so the load at the
+    the critical load (stop_rule "critical") unless the options say otherwise (None: the defaults with
+    "critical"): the linear contacts go on carrying load across a crack, so the load at the
     largest travel need not fall and the displacement rule runs on through
     most of the bonds."""
-    kw.setdefault("stop_rule", "critical")
+    options = options or StrengthOptions(stop_rule="critical")
     M = len(net.bonds)
     blocks, Rb = bond_network(net.x, net.r, net.bonds, net.E, net.nu, net.D)
     pairs, allb = net.bonds, blocks
@@ -604,7 +607,7 @@ def network_strength(net, sigma_n, sigma_t, span, roller_radius, **kw):
         allb = np.concatenate([blocks, net.extra_blocks])
     breakable = np.r_[np.ones(M, bool), np.zeros(ne, bool)]
     pad = np.ones(ne)
-    return sequentially_linear_bending(
-        net.x, net.r, pairs, allb, breakable, np.r_[Rb, pad],
-        np.r_[np.asarray(sigma_n, float) * np.ones(M), pad],
-        np.r_[np.asarray(sigma_t, float) * np.ones(M), pad], span, roller_radius, **kw)
+    network = BreakableNetwork(
+        net.x, pairs, allb, np.r_[Rb, pad], np.r_[np.asarray(sigma_n, float) * np.ones(M), pad],
+        np.r_[np.asarray(sigma_t, float) * np.ones(M), pad], breakable, net.r)
+    return sequentially_linear_bending(network, rollers, options)

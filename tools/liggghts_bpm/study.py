@@ -52,9 +52,11 @@ from pathlib import Path
 import numpy as np
 
 from . import generator, static
-from .bending import BendingOptions, MissingGeometry
-from .bending import run as run_bending
+from .bending import BendingOptions
+from .inputs import MissingGeometry
+from .bending import bend as bend_dem
 from .launcher import DEFAULT_EXECUTABLE, default_log, format_eta, no_log
+from .model import Beam, Rollers, SolveOptions
 from .params import TABLE1, TABLE3, TRAVEL_OVER_SPAN, BeamGeometry, BondParams, load_params, sample_path
 from .pictures import make_pictures, snapshots
 
@@ -126,13 +128,12 @@ class StudyOptions:
     executable: str = str(DEFAULT_EXECUTABLE)     # the LIGGGHTS driver of every run
 
 
-def bend(data, out, bond, geometry, deflection, np_, dumps=0, quiet=True, anchor=False,
-         executable=str(DEFAULT_EXECUTABLE)):
-    """One DEM bending run of `data` (reused when done before with the same
-    options, whichever driver ran it); returns its analysis."""
+def bend(data, out, bond, geometry, deflection, o: StudyOptions, dumps=0):
+    """One DEM bending run of `data` with the study o's ranks, anchor and driver (reused when done before
+    with the same options, whichever driver ran it); returns its analysis."""
     opts = BendingOptions(data=str(data), out=str(out), geometry=geometry, bond=bond,
-                          deflection=deflection, np=np_, dumps=dumps, anchor=anchor,
-                          quiet=quiet, executable=str(executable))
+                          deflection=deflection, np=o.np, dumps=dumps, anchor=o.anchor,
+                          quiet=True, executable=str(o.executable))
     key = {k: v for k, v in asdict(opts).items() if k not in ("quiet", "executable")}
     key = json.loads(json.dumps(key, default=str))
     sig = Path(out) / "study_args.json"
@@ -140,7 +141,7 @@ def bend(data, out, bond, geometry, deflection, np_, dumps=0, quiet=True, anchor
             json.loads(sig.read_text()) == key:
         return json.loads((Path(out) / "result.json").read_text())     # done before
     t0 = time.time()
-    res = run_bending(opts)
+    res = bend_dem(opts)
     res["wall_seconds"] = time.time() - t0
     if dumps:
         pictures(out)
@@ -236,8 +237,7 @@ def paper_study(o: StudyOptions, log=None):
         log(f"{eta} {name}: {summ['particles']} particles, "
             f"{summ['bonds']} bonds, phi {summ['copper_vol_fraction']:.4f}: bending "
             f"(uncalibrated) to {o.deflection * span * 1e6:.1f} um ...")
-        res = bend(data, out / f"{name}_uncal", bond, geo, o.deflection * span, o.np,
-                   anchor=o.anchor, executable=o.executable)
+        res = bend(data, out / f"{name}_uncal", bond, geo, o.deflection * span, o)
         eta.step()
         row = dict(sample=s, copper_vol_percent=100 * summ["copper_vol_fraction"],
                    particles=summ["particles"], bonds=summ["bonds"], data=str(data),
@@ -246,8 +246,8 @@ def paper_study(o: StudyOptions, log=None):
             f" quasi-static {res['quasi_static']}, {res['wall_seconds']:.0f} s")
         if o.failure_deflection > 0 and (s == CALIBRATION or o.fail_all):
             log(f"{eta}     ... and to failure ({o.failure_deflection * span * 1e6:.1f} um)")
-            f = bend(data, out / f"{name}_fail", bond, geo, o.failure_deflection * span, o.np,
-                     dumps=3, anchor=o.anchor, executable=o.executable)
+            f = bend(data, out / f"{name}_fail", bond, geo, o.failure_deflection * span, o,
+                     dumps=3)
             eta.step()
             row["failure"] = f
             res["strength"] = f.get("strength")
@@ -267,12 +267,11 @@ def paper_study(o: StudyOptions, log=None):
         log(f"{eta} calibrated: E_b {bond_cal.E_b / 1e9:.3f} GPa, sigma_n {bond_cal.sigma_n / 1e6:.1f} "
             f"MPa, sigma_t {bond_cal.sigma_t / 1e6:.1f} MPa; checking at 65.5 % ...")
         chk = bend(cal["data"], out / "sample_65.5_cal", bond_cal, cal_geo,
-                   o.deflection * cal["span"], o.np, anchor=o.anchor, executable=o.executable)
+                   o.deflection * cal["span"], o)
         eta.step()
         if o.check_strength:
             f = bend(cal["data"], out / "sample_65.5_cal_fail", bond_cal, cal_geo,
-                     o.failure_deflection * cal["span"], o.np, dumps=3, anchor=o.anchor,
-                     executable=o.executable)
+                     o.failure_deflection * cal["span"], o, dumps=3)
             eta.step()
             chk["strength"] = f.get("strength")
         cal["calibrated"] = chk
@@ -294,8 +293,7 @@ def paper_study(o: StudyOptions, log=None):
                 log(f"{eta} {Path(r['sample']).stem}: calibrated run ...")
                 r["calibrated"] = bend(r["data"], out / f"{Path(r['sample']).stem}_cal", bond_cal,
                                        geo, (o.failure_deflection if o.fail_all else
-                                             o.deflection) * r["span"], o.np, anchor=o.anchor,
-                                       executable=o.executable)
+                                             o.deflection) * r["span"], o)
                 eta.step()
             else:
                 u = r["uncalibrated"]
@@ -340,21 +338,21 @@ def beam(sample, scale, seed, flat=True):
     return g
 
 
-def solve(g, E_b, nu_b, D_b, span=None, supports="hertz"):
-    """Static 4PB of a generated beam g; span, roller centre and load points
+def solve(g, bond: BondParams, span=None, supports="hertz"):
+    """Static 4PB of a generated beam g with the bond law `bond`; span, roller centre and load points
     from its bending_geometry unless span is given."""
     center = load_offset = None
     if span is None:
         geo = geometry_of(g["summary"], g["summary"].get("name") or "beam")
         span, center, load_offset = geo.support_span, geo.center, geo.load_offset
-    return static.four_point_bending(g["positions"], g["radii"], g["bonds"], E_b, nu_b,
-                                     D_b, span, supports=supports, center=center,
-                                     load_offset=load_offset)
+    return static.four_point_bending(Beam(g["positions"], g["radii"], g["bonds"]), bond,
+                                     Rollers(span, center, load_offset), supports=supports)
 
 
-def predict(sample, scale, seed, E_b, nu_b, D_b, span=None, supports="hertz", g=None):
+def predict(sample, scale, seed, bond: BondParams, span=None, supports="hertz", g=None):
+    """The static E of `sample` generated at `scale` with `seed` (or the beam g), as one row of a study."""
     g = g or beam(sample, scale, seed)
-    res = solve(g, E_b, nu_b, D_b, span, supports)
+    res = solve(g, bond, span, supports)
     return dict(sample=sample, copper_vol_percent=100 * g["summary"]["copper_vol_fraction"],
                 particles=len(g["radii"]), bonds=len(g["bonds"]), E_load=res["E_load"],
                 E_mid=res["E_mid"], E_zone=res["E_zone"], span=res["span"],
@@ -382,7 +380,7 @@ def predict_compositions(o: PredictOptions, log=None):
     log = log or default_log(o.quiet)
     out = Path(o.out)
     out.mkdir(parents=True, exist_ok=True)
-    E_b, nu_b, D_b = o.bond.E_b, o.bond.nu_b, o.bond.D_b
+    bond = o.bond
     eta = Eta(2 * len(o.samples))
     beams = {}
     for s in o.samples:
@@ -395,19 +393,19 @@ def predict_compositions(o: PredictOptions, log=None):
         # secant on E(E_b) at the calibration sample (exactly linear with rigid
         # rows; the Hertz rollers' compliance does not scale with E_b)
         g = beams[CALIBRATION]
-        E_sim = solve(g, E_b, nu_b, D_b, None, o.supports)["E_load"]
+        E_sim = solve(g, bond, None, o.supports)["E_load"]
         for _ in range(6):
             if abs(E_sim / o.calibrate_to - 1) < 1e-3:
                 break
-            E_b *= o.calibrate_to / E_sim
-            E_sim = solve(g, E_b, nu_b, D_b, None, o.supports)["E_load"]
-            log(f"    calibration: E_b {E_b / 1e9:.4f} GPa -> E {E_sim / 1e9:.4f} GPa")
+            bond = bond.replace(E_b=bond.E_b * o.calibrate_to / E_sim)
+            E_sim = solve(g, bond, None, o.supports)["E_load"]
+            log(f"    calibration: E_b {bond.E_b / 1e9:.4f} GPa -> E {E_sim / 1e9:.4f} GPa")
     rows = []
     for s in o.samples:
         log(f"{eta} solving {s} ({o.supports} supports) ...")
-        rows.append(predict(s, o.scale, o.seed, E_b, nu_b, D_b, None, o.supports, beams[s]))
+        rows.append(predict(s, o.scale, o.seed, bond, None, o.supports, beams[s]))
         eta.step()
-    summary = dict(E_b=E_b, nu_b=nu_b, D_b=D_b, scale=o.scale, seed=o.seed,
+    summary = dict(E_b=bond.E_b, nu_b=bond.nu_b, D_b=bond.D_b, scale=o.scale, seed=o.seed,
                    span=rows[0]["span"] if rows else None,
                    calibrated_to=o.calibrate_to, samples=rows)
     (out / "compositions.json").write_text(json.dumps(summary, indent=2))
@@ -415,7 +413,7 @@ def predict_compositions(o: PredictOptions, log=None):
     modulus_vs_copper(out / "modulus_vs_copper.png",
                       [(r["copper_vol_percent"], r["E_load"]) for r in rows], exp,
                       label=f"static solver ({o.supports} supports), musen/elastic bonds "
-                            f"(E_b {E_b / 1e9:.2f} GPa)")
+                            f"(E_b {bond.E_b / 1e9:.2f} GPa)")
     summary["plot"] = str(out / "modulus_vs_copper.png")
     return summary
 
@@ -451,10 +449,10 @@ def static_of_run(run_dir, info):
     center = 0.5 * (v["xl1"] + v["xl2"])
     nominal = ((info["b_nominal"], info["h_nominal"])
                if info.get("b_nominal") and info.get("h_nominal") else None)
-    res = static.four_point_bending(dat["positions"], dat["radii"], dat["bonds"], v["Eb"],
-                                    v["nub"], v["Db"], span, roller_radius=v["rroller"],
-                                    center=center, load_offset=0.5 * (v["xu2"] - v["xu1"]),
-                                    nominal=nominal)
+    bond = TABLE3.replace(E_b=v["Eb"], nu_b=v["nub"], D_b=v["Db"])
+    res = static.four_point_bending(Beam.from_data(dat), bond,
+                                    Rollers(span, center, 0.5 * (v["xu2"] - v["xu1"]), v["rroller"]),
+                                    options=SolveOptions(nominal=nominal))
     return dict(E_load=res["E_load"], E_mid=res["E_mid"], E_zone=res["E_zone"], source="static path re-solved")
 
 
@@ -505,8 +503,20 @@ def run_composition(run_dir):
     return {}
 
 
-def collect_runs(root, out=None, target_E=None, target_strength=None, experiment=None,
-                 with_static=False, quasi_static_only=False, log=None, label=None):
+@dataclass(frozen=True)
+class CollectOptions:
+    """What collect_runs does with the runs: the calibration targets (E, strength; None: none), the
+    experiment's CSV for the plot, re-solving the static E of the runs without one (with_static), only
+    quasi-static runs in the means, the plot title's description of the runs (label)."""
+    target_E: float | None = None
+    target_strength: float | None = None
+    experiment: str | None = None
+    with_static: bool = False
+    quasi_static_only: bool = False
+    label: str | None = None
+
+
+def collect_runs(root, out=None, options: CollectOptions | None = None, log=None):
     """Analyse every finished run under root (liggghts_bpm.bending.analyse),
     group them by copper fraction and give E (eq. 6), the moment-zone E and
     the flexural strength as mean +- standard deviation over the seeds; with
@@ -523,7 +533,10 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
     which). label: the plot title's description of the runs (default "N runs
     under ROOT"). Writes campaign.json and
     the Fig. 4-like modulus_strength_vs_copper.png (error bars) in out."""
-    from .bending import analyse
+    o = options or CollectOptions()
+    target_E, target_strength, experiment, label = o.target_E, o.target_strength, o.experiment, o.label
+    with_static, quasi_static_only = o.with_static, o.quasi_static_only
+    from .bending import analyse_dir
     log = log or no_log
     out = Path(out or Path(root) / "study")
     out.mkdir(parents=True, exist_ok=True)
@@ -536,7 +549,7 @@ def collect_runs(root, out=None, target_E=None, target_strength=None, experiment
             incomplete.append(dict(dir=str(d), reason="no curve.txt"))
             continue
         try:
-            res = analyse(d, plot=True)
+            res = analyse_dir(d, plot=True)
         except Exception as e:      # a run stopped early: too few curve points to fit
             incomplete.append(dict(dir=str(d), reason=f"analysis failed: {e}"))
             continue

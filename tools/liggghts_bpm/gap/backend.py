@@ -5,6 +5,7 @@ from __future__ import annotations
 from .. import beam_theory as _theory
 from .. import bondlaw as _law
 from .. import generator as _gen
+from .. import model as _model
 from .. import params as _params
 from .. import static as _static
 from .. import strength as _strength
@@ -15,6 +16,8 @@ INPUTS = _params.INPUTS
 # the seed paper's Table 1 beam and test (support span, width, height, roller speed, roller radius): EXP.csv's
 # default specimen
 TABLE1 = _params.TABLE1
+# the fit window of a load-deflection curve: fractions of its peak load
+FIT_WINDOW = _params.FIT_WINDOW
 # the default roller travel, as a fraction of the support span
 TRAVEL_OVER_SPAN = _params.TRAVEL_OVER_SPAN
 # a beam scale as (sx, sy, sz)
@@ -40,8 +43,9 @@ hertz_coefficient = _static.hertz_coefficient
 HertzSupports = _static.HertzSupports
 modulus_from_load_points = _theory.modulus_from_load_points
 
-# static strength path (sequentially linear analysis)
+# static strength path (sequentially linear analysis) on the rollers of a four-point bending test
 network_strength = _strength.network_strength
+Rollers = _model.Rollers
 bond_loads = _strength.bond_loads
 breakage_stresses = _strength.breakage_stresses
 

@@ -10,13 +10,16 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from . import data, inference
-from .pipeline import Progress, diagnose_files
+from .pipeline import DiagnoseOptions, Progress, diagnose_files
 from .report import _clean, write_json
+from .twin import TwinOptions
 
 NO_EFFECT_SEEDS = (101, 102, 103, 104, 105)
 QUICK_NO_EFFECT_SEEDS = (101, 102)
@@ -247,15 +250,35 @@ def null_experiments(experiment, spec, tables, infos, cal_rows, n=N_NULL, seed=4
                        "the template experiment), the gap rule applied to each")
 
 
-def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=None, infos=None, make_twin=None,
-                  campaign_json=None, outside=None, pairs=None, n_null=None, processes=2, scheduler=None):
-    """Make the twins, diagnose each blind, write DIR/benchmark.json and DIR/benchmark.md.
+@dataclass(frozen=True, eq=False)
+class BenchmarkOptions:
+    """How the benchmark runs: quick (the small campaign and fewer twins), quiet, the simulations' cache folder
+    (None: DIR/cache), the simulator, its effects' infos and its twin maker (None: the real ones), the
+    campaign (None: the benchmark's own), outside / pairs: twins of effects outside the library and of two
+    library effects at once (plan(); None: those the twin maker offers, its OUTSIDE_EFFECTS and PAIR_TWINS
+    attributes), n_null: no-effect experiments for the false-alarm rate (None: N_NULL; quick: N_NULL_QUICK),
+    processes / scheduler: where the simulations run (workers.Workers: local processes, or a Dask scheduler)."""
+    quick: bool = False
+    quiet: bool = False
+    cache_dir: object = None
+    simulate: Callable | None = None
+    infos: dict | None = None
+    make_twin: Callable | None = None
+    campaign_json: dict | None = None
+    outside: dict | None = None
+    pairs: tuple | None = None
+    n_null: int | None = None
+    processes: int = 2
+    scheduler: str | None = None
 
-    processes / scheduler: where the simulations run (workers.Workers: local processes, or a Dask scheduler).
 
-    outside / pairs: twins of effects outside the library and of two library effects at once (plan()); by
-    default those the twin maker offers (its OUTSIDE_EFFECTS and PAIR_TWINS attributes). n_null: no-effect
-    experiments for the false-alarm rate (default N_NULL; --quick: N_NULL_QUICK)."""
+def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
+    """Make the twins, diagnose each blind, write DIR/benchmark.json and DIR/benchmark.md."""
+    o = options or BenchmarkOptions()
+    quick, quiet, cache_dir, simulate, infos, make_twin = o.quick, o.quiet, o.cache_dir, o.simulate, o.infos, \
+        o.make_twin
+    campaign_json, outside, pairs, n_null, processes, scheduler = o.campaign_json, o.outside, o.pairs, o.n_null, \
+        o.processes, o.scheduler
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -275,22 +298,23 @@ def run_benchmark(out_dir, quick=False, quiet=False, cache_dir=None, simulate=No
     prog = Progress("benchmark", quiet=quiet)
     twins = plan(infos, quick, outside, pairs)
     # the twin maker's workers (an outside simulator's make_twin may not take them)
-    where = {} if scheduler is None and processes == 2 else dict(processes=processes, scheduler=scheduler)
     results, null_template = [], None
     for k, (label, effect, magnitude, seed, packing_seed) in enumerate(twins, 1):
         t0 = time.perf_counter()
         tdir = out / "twins" / label
         tdir.mkdir(parents=True, exist_ok=True)
         prog.say(f"twin {k}/{len(twins)}: {label} (elapsed {time.perf_counter() - t_start:.0f} s)")
-        answers = make_twin(campaign, effect, magnitude, seed, str(tdir / "EXP.csv"), cache_dir=cache_dir,
-                            packing_seed=packing_seed, **where) or {}
+        answers = make_twin(campaign, effect, magnitude, seed, str(tdir / "EXP.csv"), TwinOptions(
+            cache_dir=cache_dir, processes=processes, packing_seed=packing_seed, scheduler=scheduler)) or {}
         t_twin = time.perf_counter() - t0
-        d = diagnose_files(tdir / "EXP.csv", camp_path, tdir / "diagnosis", simulate=simulate, infos=infos,
-                           memo=memo, cache_dir=cache_dir, progress=Progress(f"diagnose {label}", quiet=quiet),
-                           bonds=False, processes=processes, scheduler=scheduler)
+        d = diagnose_files(tdir / "EXP.csv", camp_path, tdir / "diagnosis", DiagnoseOptions(
+            simulate=simulate, infos=infos, memo=memo, cache_dir=cache_dir,
+            progress=Progress(f"diagnose {label}", quiet=quiet), bonds=False, processes=processes,
+            scheduler=scheduler))
         # reference numbers (the benchmark knows the answer; the diagnosis did not)
         experiment, _, cal_rows = data.load_inputs(tdir / "EXP.csv", camp_path)
-        tables = inference.collect_tables(experiment, campaign, simulate, infos, memo=memo, cache_dir=cache_dir)
+        tables = inference.collect_tables(experiment, campaign, simulate, infos,
+                                          inference.SimulationRuns(memo, cache_dir))
         if effect is None and null_template is None:
             null_template = (experiment, tables, cal_rows)
         signal = signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude,

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from . import benchmark, data, effects, outside, twin, workers
 from .data import InputError
-from .pipeline import Progress, diagnose_files
+from .pipeline import DiagnoseOptions, Progress, diagnose_files
 
 
 # ------------------------------------------------------------------------------------------ commands
@@ -34,9 +34,9 @@ def cmd_diagnose(args):
             raise InputError("--effects", f"unknown effect(s) {', '.join(unknown) or '(none given)'} (the library: "
                                           f"{', '.join(effects.INFO)})")
         simulate, infos = sim_mod.simulate, {n: effects.INFO[n] for n in names}
-    d = diagnose_files(args.experiment, args.campaign, args.out, progress=prog, cache_dir=args.cache_dir,
-                       processes=args.processes, std_floor=args.std_floor, scheduler=args.scheduler,
-                       simulate=simulate, infos=infos)
+    d = diagnose_files(args.experiment, args.campaign, args.out, DiagnoseOptions(
+        simulate=simulate, infos=infos, cache_dir=args.cache_dir, progress=prog, processes=args.processes,
+        std_floor=args.std_floor, scheduler=args.scheduler))
     if args.json:
         print(json.dumps(d, indent=2))
     elif not args.quiet:
@@ -74,7 +74,6 @@ def cmd_twin(args):
         raise InputError("--magnitude", f"effect '{name}' needs {want} magnitude(s), got {len(mags)}")
     magnitude = None if want == 0 else (tuple(mags) if want == 2 else float(mags[0]))
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    kw = {} if args.cache_dir is None else {"cache_dir": args.cache_dir}
     if not args.quiet:
         print(f"[gap twin] simulating {name} at {args.magnitude} (seed {args.seed}) at "
               + (f"the rows of {args.rows}" if args.rows else "the five Table 4 compositions") + " ...",
@@ -82,7 +81,8 @@ def cmd_twin(args):
     rows = data.read_rows(args.rows) if args.rows else None
     try:
         twin.make_twin(spec.to_simulator(), None if name == "none" else name, magnitude, int(args.seed), args.out,
-                       rows=rows, processes=args.processes, scheduler=args.scheduler, **kw)
+                       twin.TwinOptions(cache_dir=args.cache_dir, processes=args.processes, rows=rows,
+                                        scheduler=args.scheduler))
     except ValueError as err:   # e.g. a magnitude the effect does not accept
         raise InputError("--magnitude", str(err)) from None
     if args.json:
@@ -116,9 +116,9 @@ def cmd_benchmark(args):
     if args.campaign:
         campaign_json = data.read_campaign(args.campaign).as_json()   # validated: unknown keys are an error
     sim = load_simulator(args.simulator) if args.simulator else (None, None, None)
-    res = benchmark.run_benchmark(args.out, quick=args.quick, quiet=args.quiet, cache_dir=args.cache_dir,
-                                  campaign_json=campaign_json, simulate=sim[0], infos=sim[1], make_twin=sim[2],
-                                  processes=args.processes, scheduler=args.scheduler)
+    res = benchmark.run_benchmark(args.out, benchmark.BenchmarkOptions(
+        quick=args.quick, quiet=args.quiet, cache_dir=args.cache_dir, simulate=sim[0], infos=sim[1],
+        make_twin=sim[2], campaign_json=campaign_json, processes=args.processes, scheduler=args.scheduler))
     if args.json:
         print(json.dumps(res["summary"], indent=2))
     elif not args.quiet:

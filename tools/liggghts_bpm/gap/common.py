@@ -18,9 +18,10 @@ def base_path(campaign):
     return p
 
 
-def machine_slope(deflection, F, lo=0.15, hi=0.6):
-    """Least-squares slope dF/dd over the linear part of a curve (fit_range of the DEM analysis)."""
-    sel = backend.fit_range(np.asarray(F), lo, hi)
+def machine_slope(deflection, F, fit=None):
+    """Least-squares slope dF/dd over the linear part of a curve (fit_range of the DEM analysis; fit: its
+    (lo, hi) fractions of the peak load, None: the DEM analysis' own)."""
+    sel = backend.fit_range(np.asarray(F), *(fit or backend.FIT_WINDOW))
     if sel.sum() < 4:
         raise RuntimeError("load-deflection curve has fewer than 4 points in its linear range")
     return float(np.polyfit(np.asarray(deflection)[sel], np.asarray(F)[sel], 1)[0])

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 from scipy import interpolate, optimize, stats
@@ -82,16 +83,25 @@ def row_requests(experiment, seeds, jobs):
     return out
 
 
-def collect_tables(experiment, campaign, simulate, infos, progress=None, memo=None, cache_dir=None,
-                   effects=None, batch=None, processes=2):
-    """Run (or reuse from `memo`) every simulation the diagnosis needs and arrange them as SimTables.
+@dataclass(frozen=True, eq=False)
+class SimulationRuns:
+    """How collect_tables gets its simulations. memo: dict shared between diagnoses (benchmark: every twin of
+    one campaign needs the same runs); cache_dir: the simulator's disk cache (None: none); batch: optional
+    simulate_batch(requests, campaign, cache_dir=, processes=) running requests (cu, porosity, effect, value,
+    seed) on `processes` worker processes, called per chunk of (composition, seed) groups for the progress."""
+    memo: dict | None = None
+    cache_dir: object = None
+    batch: Callable | None = None
+    processes: int = 2
 
-    memo: dict shared between diagnoses (benchmark: every twin of one campaign needs the same runs).
-    progress(done, total, elapsed_s): called as simulations finish.
-    batch: optional simulate_batch(requests, campaign, cache_dir=, processes=) running requests (cu, porosity,
-    effect, value, seed) on worker processes; called per chunk of (composition, seed) groups for the progress.
-    """
-    memo = {} if memo is None else memo
+
+def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns | None = None, progress=None,
+                   effects=None):
+    """Run (or reuse from runs.memo) every simulation the diagnosis needs and arrange them as SimTables.
+    progress(done, total, elapsed_s): called as simulations finish."""
+    runs = runs or SimulationRuns()
+    memo = {} if runs.memo is None else runs.memo
+    cache_dir, batch, processes = runs.cache_dir, runs.batch, runs.processes
     cu = np.array([c.cu_vol_frac for c in experiment.compositions])
     por = np.array([c.porosity for c in experiment.compositions])
     seeds = tuple(campaign.seeds)
@@ -721,10 +731,20 @@ def _unseparated_rivals(better, families, quantities, n_boot, rng):
     return rivals, separation
 
 
-def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_boot=N_BOOT, seed=12345,
+@dataclass(frozen=True)
+class Resampling:
+    """The diagnosis' significance level, its bootstrap draws and their random seed."""
+    alpha: float = ALPHA
+    n_boot: int = N_BOOT
+    seed: int = 12345
+
+
+def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Resampling | None = None,
              curve_sims=None):
     """The whole inference on prepared simulation tables. Returns a Diagnosis (JSON-ready via asdict)."""
-    rng = np.random.default_rng(seed)
+    resampling = resampling or Resampling()
+    alpha, n_boot = resampling.alpha, resampling.n_boot
+    rng = np.random.default_rng(resampling.seed)
     comps = experiment.compositions
     C = len(comps)
     cal = np.array(sorted(cal_rows))
@@ -895,7 +915,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, alpha=ALPHA, n_
     weights = ev.model_weights(base, weighed, names_for_weights)
     weights["absorbed_not_weighed"] = [n for n in families if n in uniform_names]
     pair_names = [r["effect"] for r in rows if r["significantly_better"]][:4]
-    band = band_report(base, families, Eq, cu, cal, pred, len(tables.seeds), fits,
+    band = band_report(base, families, Eq, RowRoles(cu, cal, pred), len(tables.seeds), fits,
                        [(a, b) for i, a in enumerate(pair_names) for b in pair_names[i + 1:]])
 
     two = None
@@ -952,12 +972,21 @@ BAND_SEEDS = (3, 5, 10, 20)
 BAND_SPECIMENS_FACTOR = (1, 2)
 
 
-def band_report(base, families, q, cu, cal, pred, n_seed, fits, pairs):
+@dataclass(frozen=True, eq=False)
+class RowRoles:
+    """The experiment's rows: their copper fractions, and which rows calibrate and which are predicted."""
+    cu: np.ndarray
+    cal: np.ndarray
+    pred: np.ndarray
+
+
+def band_report(base, families, q, rows: RowRoles, n_seed, fits, pairs):
     """The band of E per row (specimens, packing seeds, calibration) and what more seeds or specimens would buy:
     the seed part scales as 1/S, the specimen part as 1/n. For every pair of significant effects, the separating
     chi2 of their level-free predictions at their fitted values, sum_h (Delta_h)^2 / (s_h^2 + v_a,h + v_b,h) over
     the predicted rows, at S seeds and f x the experiment's specimens (> chi2_1(0.95) = 3.84: the campaign can tell
     them apart at 5 %)."""
+    cu, cal, pred = rows.cu, rows.cal, rows.pred
     m0, v0 = base.MV["E"]
     _, vk, _ = level_and_chi2(q.y, q.s2, m0, v0, cal, pred)
     rows = [dict(cu_vol_frac=float(cu[i]), role="calibration" if i in set(cal) else "predicted",

@@ -10,7 +10,9 @@ import shutil
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from . import data, inference, report
 from .workers import Workers
@@ -81,13 +83,33 @@ def _bond_analysis(experiment, campaign, simulate, diag, ranking, per, cal_rows,
     return summary, dict(base=bb, alt=ba, alt_name=alt, info=dict(pb.info or {}))
 
 
-def diagnose_files(experiment_path, campaign_path, out_dir, simulate=None, infos=None, memo=None, cache_dir=None,
-                   progress=None, curves=True, bonds=True, processes=2, std_floor=None, scheduler=None):
+@dataclass(frozen=True, eq=False)
+class DiagnoseOptions:
+    """How `gap diagnose` runs: the simulator and its effects' infos (None: the real ones), a memo of finished
+    simulations shared between diagnoses, the simulations' cache folder, a Progress, whether it predicts
+    curves and bond pictures, worker processes or a Dask scheduler, a floor of the experiment's standard
+    deviations."""
+    simulate: Callable | None = None
+    infos: dict | None = None
+    memo: dict | None = None
+    cache_dir: object = None
+    progress: object = None
+    curves: bool = True
+    bonds: bool = True
+    processes: int = 2
+    std_floor: float | None = None
+    scheduler: str | None = None
+
+
+def diagnose_files(experiment_path, campaign_path, out_dir, options: DiagnoseOptions | None = None):
     """The whole `gap diagnose`: read and validate, simulate, infer, write. Returns the diagnosis dict.
 
-    With the real simulator the simulations run on `processes` worker processes, or on the workers of the Dask
-    scheduler `scheduler` (simulate_batch, workers.Workers); they share results through a cache folder:
-    cache_dir (on a cluster: one every worker sees), or a temporary one removed at the end."""
+    With the real simulator the simulations run on options.processes worker processes, or on the workers of the
+    Dask scheduler options.scheduler (simulate_batch, workers.Workers); they share results through a cache
+    folder: options.cache_dir (on a cluster: one every worker sees), or a temporary one removed at the end."""
+    o = options or DiagnoseOptions()
+    simulate, infos, memo, cache_dir, progress = o.simulate, o.infos, o.memo, o.cache_dir, o.progress
+    curves, bonds, processes, std_floor, scheduler = o.curves, o.bonds, o.processes, o.std_floor, o.scheduler
     tmp_cache = None
     pool = Workers(processes, scheduler)
     if cache_dir is None and pool.parallel and (simulate is None or _batch_for(simulate) is not None):
@@ -171,8 +193,8 @@ def _diagnose_files(experiment_path, campaign_path, out_dir, simulate, infos, me
     if batch is not None and pool.scheduler is not None:
         batch = functools.partial(batch, scheduler=pool.scheduler)
         progress.say(f"simulations on the Dask scheduler {pool.scheduler} ({pool.count()} workers)")
-    tables = inference.collect_tables(experiment, campaign, simulate, infos, progress=progress, memo=memo,
-                                      cache_dir=cache_dir, batch=batch, processes=pool.count())
+    tables = inference.collect_tables(experiment, campaign, simulate, infos, inference.SimulationRuns(
+        memo, cache_dir, batch, pool.count()), progress=progress)
     t_sim = time.perf_counter() - t0
     diag = inference.diagnose(experiment, spec, tables, infos, cal_rows)
     if diag.next_measurement is not None:

@@ -355,7 +355,7 @@ def flexural_strength(net, span, roller_radius):
     linear analysis on the same Hertz rollers, the DEM's breakage criterion, contacts unbreakable): eq. (7)
     at the peak load. Returns strength [Pa] and a small record of the failure (peak load, rows' deflection
     at the peak, bonds broken up to the peak, where the first cracks opened)."""
-    res = backend.network_strength(net, net.sigma_n, net.sigma_t, span, roller_radius)
+    res = backend.network_strength(net, net.sigma_n, net.sigma_t, backend.Rollers(span, radius=roller_radius))
     if "strength" not in res:
         raise RuntimeError(f"static strength path: no critical state found ({res.get('stop')})")
     return dict(strength=float(res["strength"]),

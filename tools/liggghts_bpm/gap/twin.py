@@ -27,6 +27,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -54,12 +55,28 @@ def twin_seeds(seed, packings=MAX_SPECIMENS):
 ROW_PACKING_OFFSET = 500000   # packings of added rows (--rows): other beams than the twin's own rows
 
 
-def make_twin(campaign, effect, magnitude, seed, out_csv, answers_json=None, compositions=TWIN_COMPOSITIONS,
-              cache_dir=None, processes=2, packing_seed=None, rows=None, scheduler=None):
+@dataclass(frozen=True)
+class TwinOptions:
+    """How a twin is made: where its answers go besides the return value (answers_json, None: nowhere), its
+    compositions, the simulations' cache folder, worker processes or a Dask scheduler, the packings' seed
+    (None: the twin's own), and rows (dicts cu_vol_frac, porosity, n, set-up) instead of the compositions."""
+    answers_json: str | None = None
+    compositions: tuple = TWIN_COMPOSITIONS
+    cache_dir: object = None
+    processes: int = 2
+    packing_seed: int | None = None
+    rows: list | None = None
+    scheduler: str | None = None
+
+
+def make_twin(campaign, effect, magnitude, seed, out_csv, options: TwinOptions | None = None):
     """Write a twin EXP.csv (+ curve files) for `effect` (None/"none": no effect) at `magnitude`; returns
     the answers dict (effect, magnitude, level, porosity, noise-free E per composition). seed: the twin's
-    scatter, level and porosity draws, and its packings unless packing_seed is given (the benchmark lets
-    effect twins share packings: the beams are then generated once)."""
+    scatter, level and porosity draws, and its packings unless options.packing_seed is given (the benchmark
+    lets effect twins share packings: the beams are then generated once)."""
+    o = options or TwinOptions()
+    answers_json, compositions, cache_dir, processes = o.answers_json, o.compositions, o.cache_dir, o.processes
+    packing_seed, rows, scheduler = o.packing_seed, o.rows, o.scheduler
     impl = None
     if effect in (None, "none"):
         effect, magnitude = None, None
