@@ -49,12 +49,6 @@ class Rollers:
     particle: Material = COPPER
     roller: Material = STEEL
 
-    @classmethod
-    def of_geometry(cls, geometry: BeamGeometry, radius=None):
-        """The rollers of a beam's bending geometry; `radius` overrides the geometry's."""
-        return cls(geometry.support_span, geometry.center, geometry.load_offset,
-                   radius or geometry.roller_radius or TABLE1.roller_radius)
-
 
 @dataclass(frozen=True)
 class Loading:

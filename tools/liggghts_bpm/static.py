@@ -579,8 +579,8 @@ def four_point_bending_hertz(beam: Beam, bond: BondParams, rollers: Rollers, loa
     steps = STATIC_STEPS if loading.steps is None else loading.steps
     geo = roller_geometry(x, r, span, roller_radius, load_offset, center)
     names = ("sup1", "sup2", "load1", "load2")
-    rollers = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))
-               for k in names]
+    axes = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))
+            for k in names]
     load_x = span / 4 if load_offset is None else load_offset
     if section_x is None:      # as four_point_bending (and the DEM deck via bending.run)
         xcc = 0.5 * (x[:, 0].min() + x[:, 0].max()) if center is None else center
@@ -595,8 +595,8 @@ def four_point_bending_hertz(beam: Beam, bond: BondParams, rollers: Rollers, loa
     # the z, x-turn and y-turn modes of the factorised matrix); the anchors
     # are away from the rollers
     base = np.concatenate([geo[k]["rows"] for k in names])
-    pm, pe, fixed = roller_anchors(x, r, geo, rollers, roller_radius, travel)
-    model = HertzSupports(K, x, r, rollers, roller_radius, c, fixed, base, outputs)
+    pm, pe, fixed = roller_anchors(x, r, geo, axes, roller_radius, travel)
+    model = HertzSupports(K, x, r, axes, roller_radius, c, fixed, base, outputs)
     rows, iters = [], 0
     for k, d in enumerate(travel * np.arange(steps + 1) / steps):
         sol = model.solve(d, tol=tol)
