@@ -66,25 +66,37 @@ def pair_dofs(pairs):
     return np.concatenate([6 * i[:, None] + np.arange(6), 6 * j[:, None] + np.arange(6)], axis=1)
 
 
+class BondLoads:
+    """Loads in each bond of a linear solution u (6 DOF per particle): axial
+    force N (tension > 0), |F_t|, bending |M_t| and torsion |M_n| magnitudes,
+    as the DEM's bond stores them. From the block: the force and torque on i
+    are f_i = -(K_b u_e)[:3], t_i = -(K_b u_e)[3:6]; F_t = P f_i; the moment
+    of the bond's rotational springs is t_i + (d/2) x F_t (the torque less the
+    shear force's lever arm, as bpm_bond_kernel.h applies it: torque_i = M -
+    d/2 x F_t). The bonds' DOFs, rows and axes are set up once; calling it on
+    u evaluates the loads."""
+
+    def __init__(self, x, pairs, blocks):
+        self.dofs = pair_dofs(pairs)
+        self.rows_i = np.ascontiguousarray(blocks[:, :6, :])     # the rows of f_i, t_i
+        self.half_d = 0.5 * (x[pairs[:, 0]] - x[pairs[:, 1]])
+        self.n = self.half_d / np.linalg.norm(self.half_d, axis=1)[:, None]
+
+    def __call__(self, u):
+        fi = -np.einsum("mab,mb->ma", self.rows_i, u[self.dofs])
+        n = self.n
+        fn = np.einsum("ma,ma->m", fi[:, :3], n)
+        N = -fn                                          # a stretched bond pulls i towards j
+        Ft = fi[:, :3] - fn[:, None] * n
+        M = fi[:, 3:] + np.cross(self.half_d, Ft)
+        mn = np.einsum("ma,ma->m", M, n)
+        Mt = M - mn[:, None] * n
+        return dict(N=N, Ft=np.linalg.norm(Ft, axis=1), Mt=np.linalg.norm(Mt, axis=1), Mn=np.abs(mn))
+
+
 def bond_loads(x, pairs, blocks, u):
-    """Loads in each bond of the linear solution u (6 DOF per particle):
-    axial force N (tension > 0), |F_t|, bending |M_t| and torsion |M_n|
-    magnitudes, as the DEM's bond stores them. From the block: the force and
-    torque on i are f_i = -(K_b u_e)[:3], t_i = -(K_b u_e)[3:6]; F_t = P f_i;
-    the moment of the bond's rotational springs is t_i + (d/2) x F_t (the
-    torque less the shear force's lever arm, as bpm_bond_kernel.h applies
-    it: torque_i = M - d/2 x F_t)."""
-    ue = u[pair_dofs(pairs)]
-    fi = -np.einsum("mab,mb->ma", blocks[:, :6, :], ue)
-    d = x[pairs[:, 0]] - x[pairs[:, 1]]
-    n = d / np.linalg.norm(d, axis=1)[:, None]
-    fn = np.einsum("ma,ma->m", fi[:, :3], n)
-    N = -fn                                          # a stretched bond pulls i towards j
-    Ft = fi[:, :3] - fn[:, None] * n
-    M = fi[:, 3:] + np.cross(0.5 * d, Ft)
-    mn = np.einsum("ma,ma->m", M, n)
-    Mt = M - mn[:, None] * n
-    return dict(N=N, Ft=np.linalg.norm(Ft, axis=1), Mt=np.linalg.norm(Mt, axis=1), Mn=np.abs(mn))
+    """BondLoads(x, pairs, blocks)(u): the loads of every bond in one solution."""
+    return BondLoads(x, pairs, blocks)(u)
 
 
 def breakage_stresses(N, Ft, Mt, Mn, Rb):
@@ -120,18 +132,33 @@ def removal_columns(block, dofs, pos, residual):
 
 class UpdatedFactor:
     """K^-1 of a factorised sparse K (free DOFs) less removed low-rank blocks
-    (the Woodbury identity, module docstring). solve(B) = K_new^-1 B."""
+    (the Woodbury identity, module docstring). solve(B) = K_new^-1 B.
+    Z = K0^-1 W grows by a few columns per removal in a buffer that doubles
+    (no copy of all of Z per bond)."""
 
     def __init__(self, lu, n_free):
         self.lu, self.nf = lu, n_free
-        self.Z = np.zeros((n_free, 0))          # K0^-1 W
-        self.rows, self.V = [], []              # each removal: its free rows and V
+        self._Z = np.zeros((n_free, 0), order="F")   # K0^-1 W in its first `rank` columns
+        self._rank = 0
         self.L = np.zeros((0, 0))               # Cholesky factor of C = I - W^T Z
         self.solves = 0
 
     @property
     def rank(self):
-        return self.Z.shape[1]
+        return self._rank
+
+    @property
+    def Z(self):
+        return self._Z[:, :self._rank]
+
+    def _append(self, Znew):
+        m, k = self._rank, Znew.shape[1]
+        if m + k > self._Z.shape[1]:
+            grown = np.empty((self.nf, max(2 * self._Z.shape[1], m + k, 64)), order="F")
+            grown[:, :m] = self._Z[:, :m]
+            self._Z = grown
+        self._Z[:, m:m + k] = Znew
+        self._rank = m + k
 
     def remove(self, rows, V):
         """Subtract W W^T, W = V on the free rows `rows` (len(rows) x k)."""
@@ -156,14 +183,19 @@ class UpdatedFactor:
         L = np.zeros((m + V.shape[1],) * 2)
         L[:m, :m], L[m:, :m], L[m:, m:] = self.L, L21, L22
         self.L = L
-        self.Z = np.concatenate([self.Z, Znew], axis=1)
+        self._append(Znew)
+
+    def forward(self, y):
+        """L^-1 y (y: rank x k)."""
+        return sla.solve_triangular(self.L, y, lower=True) if self.rank else y
+
+    def backward(self, y):
+        """L^-T y."""
+        return sla.solve_triangular(self.L, y, lower=True, trans="T") if self.rank else y
 
     def capacitance_solve(self, y):
         """C^-1 y (y: rank x k)."""
-        if not self.rank:
-            return y
-        return sla.solve_triangular(self.L, sla.solve_triangular(self.L, y, lower=True),
-                                    lower=True, trans="T")
+        return self.backward(self.forward(y))
 
     def correction(self, Zrows_T_b):
         """Z C^-1 (Z^T b) from Z^T b."""
@@ -183,14 +215,25 @@ class BreakableHertzSupports(HertzSupports):
     """HertzSupports whose network loses bonds: the contact columns of the
     original K''^-1 are kept in full and every quantity the contact problem
     needs (compliance of the contact set, the particles' x, z, the outputs,
-    the full displacement) gets its Woodbury correction (UpdatedFactor)."""
+    the full displacement) gets its Woodbury correction (UpdatedFactor).
+
+    With Z_A the rows of Z at the contact DOFs and Y = L^-1 Z_A^T (C = L L^T),
+    the contact compliance gains Z_A C^-1 Z_A^T = Y^T Y and a contact load
+    g_c the displacement Z L^-T (Y g_c). Y and Y^T Y are extended, not
+    recomputed: a removal appends rows (forward substitution with the new
+    block rows of L), a new contact particle appends columns. The displacement
+    of the last g_c is kept: the contact check, the outputs and the full
+    displacement of one load step share one product with Z."""
 
     def __init__(self, *args, residual=1e-6, **kw):
         self._Xfull = []
         self.residual = residual
+        self.factor = None
+        self._Y = np.zeros((0, 0))                  # L^-1 Z_A^T of the first rows, columns
+        self._YtY = np.zeros((0, 0))
+        self._last = None                           # (g_c, rank, free displacement)
         super().__init__(*args, **kw)
         self.factor = UpdatedFactor(self.lu, len(self.free))
-        self.WT = self.W.T
 
     def factorise(self, A):
         return ScaledLU(A)
@@ -207,40 +250,56 @@ class BreakableHertzSupports(HertzSupports):
     def _cp_free(self):
         return self.pos[np.stack([6 * self.cp, 6 * self.cp + 2], axis=1).ravel()]
 
-    def _Zxz(self):
-        Z = self.factor.Z[self.xz_pos]
-        Z[self.xz_pos < 0] = 0.0
-        return Z
+    def _sync_Y(self):
+        """Bring Y = L^-1 Z_A^T to the current contact set and rank."""
+        f = self.factor
+        m, c = self._Y.shape
+        rank, cpf = f.rank, self._cp_free()
+        if len(cpf) > c:                            # new contact DOFs: their columns
+            new = sla.solve_triangular(f.L[:m, :m], f.Z[cpf[c:], :m].T, lower=True) if m else \
+                np.zeros((0, len(cpf) - c))
+            self._Y = np.concatenate([self._Y, new], axis=1)
+            self._YtY = self._Y.T @ self._Y
+        if rank > m:                                # removals: forward substitution of the new rows
+            rhs = f.Z[cpf, m:].T - f.L[m:, :m] @ self._Y
+            Y2 = sla.solve_triangular(f.L[m:, m:], rhs, lower=True)
+            self._Y = np.concatenate([self._Y, Y2], axis=0)
+            self._YtY = self._YtY + Y2.T @ Y2
 
     def contact_compliance(self, rows):
         C = self.Xxz[rows]
-        if getattr(self, "factor", None) is not None and self.factor.rank:
-            ZA = self.factor.Z[self._cp_free()]
-            C = C + ZA @ self.factor.capacitance_solve(ZA.T)
+        if self.factor is not None and self.factor.rank:
+            self._sync_Y()
+            C = C + self._YtY
         return C
 
-    def _cap(self, g_c):
-        ZA = self.factor.Z[self._cp_free()]
-        return self.factor.capacitance_solve(ZA.T @ g_c)
+    def _free_displacement(self, g_c):
+        """u on the free DOFs under the contact loads g_c (K_new^-1 E_A g_c), the last one kept."""
+        rank = self.factor.rank
+        if self._last is not None and self._last[1] == rank and np.array_equal(self._last[0], g_c):
+            return self._last[2]
+        uf = self.Xfull @ g_c
+        if rank:
+            self._sync_Y()
+            uf = uf + self.factor.Z @ self.factor.backward(self._Y @ g_c)
+        self._last = (np.array(g_c, copy=True), rank, uf)
+        return uf
 
     def contact_xz(self, g_c):
-        out = self.Xxz @ g_c
-        if getattr(self, "factor", None) is not None and self.factor.rank:
-            out = out + self._Zxz() @ self._cap(g_c)
+        if self.factor is None or not self.factor.rank:
+            return self.Xxz @ g_c
+        out = self._free_displacement(g_c)[self.xz_pos]
+        out[self.xz_pos < 0] = 0.0
         return out
 
     def output_values(self, g_c):
-        out = self.WX @ g_c
-        if self.factor.rank:
-            out = out + (self.WT @ self.factor.Z) @ self._cap(g_c)
-        return out
+        if not self.factor.rank:
+            return self.WX @ g_c
+        return self.W.T @ self._free_displacement(g_c)
 
     def full_displacement(self, g_c):
-        uf = self.Xfull @ g_c
-        if self.factor.rank:
-            uf = uf + self.factor.Z @ self._cap(g_c)
         u = np.zeros(self.n)
-        u[self.free] = uf
+        u[self.free] = self._free_displacement(g_c)
         return u
 
     def remove(self, dofs, block):
@@ -423,10 +482,13 @@ def sequentially_linear(loading, x, pairs, blocks, breakable, bond_radius, sigma
     mid = 0.5 * (x[pairs[idx, 0]] + x[pairs[idx, 1]])
     state = {}
 
+    loads = BondLoads(x, pairs[idx], blocks[idx])
+    Rb_i, sn_i, st_i = Rb[idx], sn[idx], st[idx]
+
     def ratio_of(u):
-        ld = bond_loads(x, pairs[idx], blocks[idx], u)
-        sig, tau = breakage_stresses(ld["N"], ld["Ft"], ld["Mt"], ld["Mn"], Rb[idx])
-        rat, normal = stress_ratios(sig, tau, sn[idx], st[idx])
+        ld = loads(u)
+        sig, tau = breakage_stresses(ld["N"], ld["Ft"], ld["Mt"], ld["Mn"], Rb_i)
+        rat, normal = stress_ratios(sig, tau, sn_i, st_i)
         state.update(sigma=sig, tau=tau, normal=normal)
         return np.where(intact, rat, 0.0)
 

@@ -1,0 +1,132 @@
+"""The static strength path (and, with --modulus, the static modulus) on the 15 archived full-scale beams (bench/fullscale_dem/<run>/), timed, against the
+archived record (static_strength.json, written by bench/fullscale_static_resolve.py with the path of that day):
+the strength, the peak load and the broken-bond sequence (bond ids, in order) must be the same. The beam is
+regenerated (the generator is deterministic; checked by the particle count) unless --beams holds
+<run>/beam.data. One core; nothing in the archive is rewritten.
+
+  PYTHONPATH=tools /usr/bin/python3 bench/fullscale_strength_check.py [--beams DIR] [--keep DIR] [--modulus] [RUN ...]
+
+--modulus: the main job's static modulus instead (static.four_point_bending on the Hertz rollers to the DEM
+run's travel at its peak, then once more to the secant-corrected travel, as mainjob.run does), each of the two
+solves timed, E (eq. 6, zone) against the run's archived static_E_eq6 and static_E_zone.
+
+Prints one markdown row per beam; --json FILE also writes them.
+"""
+import argparse
+import json
+import re
+import tempfile
+import time
+from pathlib import Path
+
+from liggghts_bpm import bending, mainjob, static, strength
+from liggghts_bpm.io import read_data
+from liggghts_bpm.params import TABLE1, TABLE3
+
+BENCH = Path(__file__).resolve().parent
+ROOT = BENCH.parent
+ARCHIVE = BENCH / "fullscale_dem"
+
+
+def beam_of(run, beams, out):
+    """(data, summary) of the run's beam: <beams>/<run>/ if there, else generated into `out`."""
+    if beams and (Path(beams) / run.name / "beam.data").exists():
+        return Path(beams) / run.name / "beam.data", Path(beams) / run.name / "beam.json"
+    cu, seed = re.fullmatch(r"([0-9.]+)_s([0-9]+)", run.name).groups()
+    _, data, summary = mainjob.make_beam(ROOT / "inputs" / f"sample_{cu}.json", int(seed), (1.0, 1.0, 1.0), out)
+    return data, summary
+
+
+def beam_setup(run, beams, keep):
+    """(beam, span, center, load offset, geometry, nominal section) of an archived run, its particle count checked."""
+    particles = json.loads((run / "result.json").read_text())["particles"]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(keep) / run.name if keep else Path(tmp)
+        out.mkdir(parents=True, exist_ok=True)
+        data, summary = beam_of(run, beams, out)
+        dat = read_data(data)
+        _, center, load_offset, g = bending.resolve_setup(dat, summary=str(summary))
+        span = json.loads(Path(summary).read_text())["bending_geometry"]["support_span"]
+        nominal = bending.nominal_section(dat, bending.BendingOptions(data=str(data), summary=str(summary)))
+    if len(dat["radii"]) != particles:
+        raise SystemExit(f"{run.name}: {len(dat['radii'])} particles, the run had {particles}: not its beam")
+    return dat, span, center, load_offset, g, nominal
+
+
+def check_modulus(run, beams=None, keep=None):
+    result = json.loads((run / "result.json").read_text())
+    section_x = json.loads((run / "dem" / "run.json").read_text())["section_x"]
+    dat, span, center, load_offset, g, nominal = beam_setup(run, beams, keep)
+    bond, seconds = TABLE3, []
+
+    def static_to(travel):
+        t0 = time.perf_counter()
+        out = static.four_point_bending(dat["positions"], dat["radii"], dat["bonds"], bond.E_b, bond.nu_b, bond.D_b,
+                                        span, roller_radius=g.roller_radius or TABLE1.roller_radius,
+                                        supports="hertz", center=center, load_offset=load_offset, nominal=nominal,
+                                        travel=travel, section_x=section_x)
+        seconds.append(time.perf_counter() - t0)
+        return out
+    hertz = static_to(result["d_at_peak"])
+    hertz = static_to(result["d_at_peak"] * result["F_max"] / hertz["F"])
+    return dict(run=run.name, particles=result["particles"], seconds=seconds,
+                E_rel=hertz["E_load"] / result["static_E_eq6"] - 1, zone_rel=hertz["E_zone"] / result["static_E_zone"] - 1,
+                E=hertz["E_load"], zone=hertz["E_zone"])
+
+
+def check(run, beams=None, keep=None):
+    archived = json.loads((run / "static_strength.json").read_text())
+    dat, span, center, load_offset, g, _ = beam_setup(run, beams, keep)
+    particles = len(dat["radii"])
+    t0 = time.perf_counter()
+    sla = mainjob.static_strength(dat, span, center, load_offset, g.roller_radius, TABLE3)
+    seconds = time.perf_counter() - t0
+    seq = strength.break_sequence(sla)
+    new_ids = [b["bond"] for b in seq["breaks"]]
+    old_ids = [b["bond"] for b in archived["breaks"]]
+    first_diff = next((k for k, (a, b) in enumerate(zip(new_ids, old_ids)) if a != b),
+                      None if len(new_ids) == len(old_ids) else min(len(new_ids), len(old_ids)))
+    return dict(run=run.name, particles=particles, bonds=len(dat["bonds"]), breaks=len(new_ids),
+                seconds=seconds, strength=seq["strength"], strength_rel=seq["strength"] / archived["strength"] - 1,
+                peak_rel=seq["F_max"] / archived["F_max"] - 1, identical=first_diff is None,
+                first_difference=first_diff)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("runs", nargs="*", help="run names under bench/fullscale_dem (default: all)")
+    ap.add_argument("--beams", help="a directory with <run>/beam.data, beam.json (else regenerated)")
+    ap.add_argument("--keep", help="generate the beams into this directory and keep them")
+    ap.add_argument("--json", type=Path, help="also write the rows here")
+    ap.add_argument("--modulus", action="store_true", help="the static modulus instead of the strength")
+    a = ap.parse_args(argv)
+    runs = [ARCHIVE / r for r in a.runs] or sorted(p for p in ARCHIVE.iterdir()
+                                                   if (p / "static_strength.json").exists())
+    if a.modulus:
+        print("| beam | particles | E eq. 6 (GPa) | / archived − 1 | E zone (GPa) | / archived − 1 | seconds (two solves) |")
+        print("| --- | --- | --- | --- | --- | --- | --- |")
+        rows = []
+        for run in runs:
+            r = check_modulus(run, a.beams, a.keep)
+            rows.append(r)
+            print(f"| {r['run']} | {r['particles']} | {r['E'] / 1e9:.4f} | {r['E_rel']:.1e} | {r['zone'] / 1e9:.4f} "
+                  f"| {r['zone_rel']:.1e} | {r['seconds'][0]:.1f} + {r['seconds'][1]:.1f} |", flush=True)
+            if a.json:
+                a.json.write_text(json.dumps(rows, indent=1) + "\n")
+        return
+    print("| beam | particles | bonds | breaks | strength (MPa) | strength / archived − 1 | peak / archived − 1 "
+          "| broken-bond sequence | seconds |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    rows = []
+    for run in runs:
+        r = check(run, a.beams, a.keep)
+        rows.append(r)
+        same = "identical" if r["identical"] else f"differs from break {r['first_difference'] + 1}"
+        print(f"| {r['run']} | {r['particles']} | {r['bonds']} | {r['breaks']} | {r['strength'] / 1e6:.4f} "
+              f"| {r['strength_rel']:.1e} | {r['peak_rel']:.1e} | {same} | {r['seconds']:.1f} |", flush=True)
+        if a.json:
+            a.json.write_text(json.dumps(rows, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
