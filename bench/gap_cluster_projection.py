@@ -8,6 +8,10 @@ static modulus + static strength seconds, one core); (3) the task count from the
 cut into tasks (simulate.split_groups), scheduled longest first on W workers (LPT), plus Dask's per-task cost.
 
     /usr/bin/python3 bench/gap_cluster_projection.py [--workers 64 256] [--tasks 400]
+        [--strength-json S.json [--modulus-json M.json]]
+
+--strength-json / --modulus-json: per-beam costs measured today by bench/fullscale_strength_check.py --json
+(and its --modulus run) instead of the archived seconds (a beam without a measured modulus keeps its archived one).
 """
 from __future__ import annotations
 
@@ -63,11 +67,16 @@ def measure_dask(n_tasks, entry_bytes):
     return per_noop, per_cache
 
 
-def archived_costs():
+def archived_costs(strength_json=None, modulus_json=None):
+    """Static modulus + static strength seconds per archived full-scale beam: the archived run's own, or where
+    given the measured ones (fullscale_strength_check.py --json rows: run, seconds)."""
+    strength = {r["run"]: r["seconds"] for r in json.loads(Path(strength_json).read_text())} if strength_json else {}
+    modulus = {r["run"]: sum(r["seconds"]) for r in json.loads(Path(modulus_json).read_text())} if modulus_json else {}
     costs = []
     for f in sorted(glob.glob(str(ROOT / "bench" / "fullscale_dem" / "*" / "result.json"))):
+        run = Path(f).parent.name
         s = json.loads(Path(f).read_text())["seconds"]
-        costs.append(s["static_E"] + s["static_strength"])
+        costs.append(modulus.get(run, s["static_E"]) + strength.get(run, s["static_strength"]))
     return np.array(costs)
 
 
@@ -98,13 +107,16 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 16, 64, 256])
     ap.add_argument("--tasks", type=int, default=400, help="tasks for the Dask overhead measurement")
+    ap.add_argument("--strength-json", help="measured static strength seconds per beam")
+    ap.add_argument("--modulus-json", help="measured static modulus seconds per beam")
     a = ap.parse_args()
     entry = ENTRY_BYTES_REDUCED * PARTICLES_FULL / PARTICLES_REDUCED
     per_noop, per_cache = measure_dask(a.tasks, entry)
-    per_sim = archived_costs()
+    per_sim = archived_costs(a.strength_json, a.modulus_json)
     print(f"machine: {os.cpu_count()} cores; Dask per task {1e3 * per_noop:.1f} ms (no-op), "
           f"{1e3 * per_cache:.1f} ms with one {entry / 1e6:.1f} MB cache entry written and read back")
-    print(f"full-scale simulation (static modulus + strength, one core, {len(per_sim)} archived beams): "
+    source = "measured" if a.strength_json else "archived"
+    print(f"full-scale simulation (static modulus + strength, one core, {len(per_sim)} beams, {source}): "
           f"{per_sim.min():.0f}-{per_sim.max():.0f} s, mean {per_sim.mean():.0f} s")
     print("| workers | tasks | simulations | wall time (h) | workers busy |")
     print("| --- | --- | --- | --- | --- |")
