@@ -21,6 +21,25 @@ def test_travel_is_the_sum_of_the_speeds():
     assert p.speed(2999) == pytest.approx(4 * V) and p.speed(3000) == V
 
 
+def test_travel_with_a_slow_down_is_the_sum_of_the_speeds():
+    p = loading.LoadingPlan(vload=V, speedup=4.5, ramp_steps=600, switch_step=3000, decel_steps=450)
+    n = np.arange(1, 4001)
+    cumulative = np.cumsum([p.speed(k) * DT for k in n])
+    for k in (1, 599, 600, 601, 2549, 2550, 2551, 2998, 2999, 3000, 3001, 4000):
+        assert p.travel(k, DT) == pytest.approx(cumulative[k - 1], rel=1e-12)
+    # the speed falls linearly from 4.5 v at the slow-down's start to v at the switch, with no jump
+    assert p.decel_start == 2550 and p.speed(2550) == pytest.approx(4.5 * V)
+    assert p.speed(2775) == pytest.approx(V * (1 + 3.5 * 225 / 450))
+    assert p.speed(2999) == pytest.approx(V * (1 + 3.5 / 450)) and p.speed(3000) == V
+    steps = np.diff([p.speed(k) for k in range(1, 3200)])
+    assert np.abs(steps).max() <= 3.5 * V / 450 * (1 + 1e-9)
+
+
+def test_a_plan_whose_ramps_overlap_is_refused():
+    with pytest.raises(ValueError, match="do not fit before the switch"):
+        loading.LoadingPlan(vload=V, speedup=3.0, ramp_steps=600, switch_step=1000, decel_steps=500)
+
+
 def test_steps_to_a_travel_are_the_fewest():
     p = loading.LoadingPlan(vload=V, speedup=5.0, ramp_steps=400, switch_step=2000)
     for travel in (1e-9, 3e-7, p.travel(1999, DT), p.travel(1999, DT) * 1.0001, 2e-6, 5e-6):
@@ -30,8 +49,11 @@ def test_steps_to_a_travel_are_the_fewest():
 
 def test_plan_to_first_break():
     d1, every = 40e-6, 1500
-    p = loading.plan_to_first_break(V, DT, every, d1, speedup=5.0, switch=0.9, ramp=0.2)
+    p = loading.plan_to_first_break(V, DT, every, d1, speedup=5.0, switch=0.9, ramp=0.2, decel=0.15)
     assert p.switch_step % every == 0
+    # the slow-down covers 0.15 of the fast travel (to the switch's rounding)
+    slow = p.travel(p.switch_step, DT) - p.travel(p.decel_start, DT)
+    assert slow == pytest.approx(0.15 * 0.9 * d1, rel=2e-3)
     # the switch lies within one curve interval of fast travel below 0.9 d1
     assert 0.9 * d1 - 5 * V * DT * every <= p.travel(p.switch_step, DT) <= 0.9 * d1 * (1 + 1e-9)
     assert p.travel(p.ramp_steps, DT) == pytest.approx(0.2 * 0.9 * d1, rel=1e-3)

@@ -117,8 +117,8 @@ def test_no_quasi_static_peak_while_the_supports_carry_nothing():
 
 
 def test_loading_plan_keeps_modulus_and_strength(job, tmp_path, driver):
-    """The loading plan (5 x faster until 0.9 x the static path's first-break travel, then Table 1's speed) on the
-    same beam: the rollers travel exactly as the plan says (the deck's variable velocity against the closed form),
+    """The loading plan (5 x faster until 0.9 x the static path's first-break travel, slowing down over the last
+    part of it, then Table 1's speed) on the same beam: the rollers travel exactly as the plan says (the deck's variable velocity against the closed form),
     and E, the peak load and the strength stay close to the constant-speed run's."""
     r0, _ = job
     r = mainjob.run(mainjob.FourPointOptions(out=str(tmp_path), scale=SCALE, np=1, dumps=5, speedup=5.0,
@@ -128,7 +128,8 @@ def test_loading_plan_keeps_modulus_and_strength(job, tmp_path, driver):
     info = json.loads((tmp_path / "dem" / "run.json").read_text())
     c = read_curve(tmp_path / "dem" / "curve.txt", bending.COLS)
     p = LoadingPlan(vload=plan["vload"], speedup=plan["speedup"], ramp_steps=plan["ramp_steps"],
-                    switch_step=plan["switch_step"])
+                    switch_step=plan["switch_step"], decel_steps=plan["decel_steps"])
+    assert plan["decel_steps"] > 0
     expected = np.array([p.travel(int(s), info["dt_run"]) for s in c["step"]])
     assert np.allclose(c["droll"], expected, rtol=1e-9, atol=0)
     assert r.failed and r.quasi_static and r.seconds["dem"] < r0.seconds["dem"] * 1.5

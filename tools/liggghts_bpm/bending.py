@@ -562,13 +562,18 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
     # the quasi-static peak (rollers balanced), not a dynamic spike at failure
     k_qs, F_qs = quasi_static_peak(c)
     k_intact = last_intact_row(c["broken"])
-    switch = v.get("planswitch", 0) if v.get("vfactor", 1) != 1 else 0
-    if switch:
-        # the fit ends at the loading plan's switch: the speed change's transient is not elasticity
-        before = np.nonzero(c["step"] < switch)[0]
-        k_switch = int(before[-1]) if len(before) else 0
-        k_intact = k_switch if k_intact is None else min(k_intact, k_switch)
-    m = curve_moduli(c, xr, dict(sup1=v["xl1"], sup2=v["xl2"], load1=v["xu1"], load2=v["xu2"]),
+    planned = v.get("vfactor", 1) != 1 and v.get("planswitch", 0) > 0
+    c_fit = c
+    if planned:
+        # a loading plan: the fit ends where the speed starts to fall (a speed change is not elasticity), and it
+        # is on the supports' reaction, which does not carry fix viscous's drag (the upper rollers' load does,
+        # and the drag follows the speed and the speed-up's transient)
+        slow = v["planswitch"] - v.get("plandecel", 1) + 1
+        before = np.nonzero(c["step"] < slow)[0]
+        k_slow = int(before[-1]) if len(before) else 0
+        k_intact = k_slow if k_intact is None else min(k_intact, k_slow)
+        c_fit = dict(c, F=c["Fsup"])
+    m = curve_moduli(c_fit, xr, dict(sup1=v["xl1"], sup2=v["xl2"], load1=v["xu1"], load2=v["xu2"]),
                      b, h, lo, hi, k_peak=k_qs, k_end=k_intact)
     sel, linear, d_beam, slope_beam = m["sel"], m["linear"], m["d_beam"], m["slope_beam"]
     L_roll, a_roll = m["L_roll"], m["a_roll"]
@@ -598,7 +603,8 @@ def analyse(run_dir, plot=False, lo=0.15, hi=0.6):
         kinetic_fraction=float(c["kin"][k_kin] / max(np.trapz(F[:k_kin + 1], c["droll"][:k_kin + 1]), 1e-300)),
         # lower vs upper rollers: their load slopes agree when the beam is
         # quasi-static (a constant offset is the background drag of fix viscous)
-        force_balance=float(abs(np.polyfit(d_beam[sel], c["Fsup"][sel], 1)[0] / slope_beam - 1)),
+        force_balance=float(abs(np.polyfit(d_beam[sel], c["Fsup"][sel], 1)[0]
+                                / (np.polyfit(d_beam[sel], F[sel], 1)[0] if planned else slope_beam) - 1)),
         fit_points=int(sel.sum()), linear_range_found=linear, fit_F=(float(F[sel].min()), float(F[sel].max())),
         L=L_roll, a=a_roll, b=b, h=h, section=sec,
         L_rows=xr["sup2"] - xr["sup1"],

@@ -1,13 +1,14 @@
 """The upper rollers' loading plan of a DEM four-point bending run: a speed-up where the beam is linear and far
 from its first bond break, Table 1's speed wherever bonds break.
 
-Along the steps n of the loading (dt each): the speed ramps linearly from v to s v over the first `ramp_steps`,
-stays at s v until `switch_step`, and is v from then on (in.loading's vplan: v(n) = v (1 + (s - 1) min(n/N_r, 1))
-for n < N_s, v after). fix viscous keeps its gamma (the first mode's damping ratio): its drag on the beam
-(gamma x speed) is s times larger in the fast part, a constant offset of the load there that leaves the slope of
-the elastic fit alone; the fit ends before the switch (bending.analyse). The abrupt drop of the speed at the
-switch sets the rollers' contacts ringing (at full scale still there at the first break:
-bench/results_loading_plan.md). s = 1: the constant speed of Table 1 (no switch)."""
+Along the steps n of the loading (dt each) the speed is v(n) = v (1 + (s - 1) w(n)) with
+    w(n) = min(1, n / N_r, (N_s - n) / N_d)   for n < N_s,   w(n) = 0 from N_s on:
+a linear speed-up over the first N_r steps, s v, a linear slow-down over the last N_d steps before the switch
+N_s, then v (in.loading's vplan). The slow-down keeps the switch from setting the rollers' contacts ringing (an
+abrupt drop from 5 v to v still rang at the first break on full-scale beams: bench/results_loading_plan.md).
+fix viscous keeps its gamma, so its drag on the beam (gamma x speed) follows the speed; the upper rollers carry
+it, the supports do not, and in a planned run the elastic fit is on the supports' reaction and ends where the
+slow-down starts (bending.analyse). s = 1: the constant speed of Table 1 (no switch)."""
 from __future__ import annotations
 
 import math
@@ -16,36 +17,69 @@ from dataclasses import dataclass
 from . import params
 
 
+def _ramp_sum(m, n):
+    """sum_{k=1..m} k / n."""
+    return m * (m + 1) / (2.0 * n)
+
+
 @dataclass(frozen=True)
 class LoadingPlan:
-    """Roller speeds of one run: `vload` (m/s, Table 1's), `speedup` s, the steps of the speed-up ramp and of the
-    switch to vload (multiples of the curve interval, so that runto failure's chunks land on the switch)."""
+    """Roller speeds of one run: `vload` (m/s, Table 1's), `speedup` s, the steps of the speed-up ramp, of the
+    slow-down ramp before the switch and of the switch to vload (multiples of the curve interval, so that
+    runto failure's chunks land on the switch)."""
     vload: float
     speedup: float = 1.0
     ramp_steps: int = 0
     switch_step: int = 0
+    decel_steps: int = 0
+
+    def __post_init__(self):
+        if not self.constant and self.ramp_steps + self.decel_steps > self.switch_step:
+            raise ValueError(f"loading plan: the speed-up ({self.ramp_steps} steps) and the slow-down "
+                             f"({self.decel_steps}) do not fit before the switch at step {self.switch_step}")
 
     @property
     def constant(self):
         return self.speedup == 1.0 or self.switch_step <= 0
 
+    @property
+    def decel_start(self):
+        """The first step of the slow-down (the switch itself without one)."""
+        return self.switch_step - self.decel_steps
+
+    def weight(self, n):
+        """w(n): the fraction of the speed-up at step n."""
+        if self.constant or n >= self.switch_step:
+            return 0.0
+        w = 1.0
+        if self.ramp_steps > 0:
+            w = min(w, n / self.ramp_steps)
+        if self.decel_steps > 0:
+            w = min(w, (self.switch_step - n) / self.decel_steps)
+        return w
+
     def speed(self, n):
         """The roller speed at step n (moving from n - 1 to n)."""
-        if self.constant or n >= self.switch_step:
-            return self.vload
-        ramp = min(n / self.ramp_steps, 1.0) if self.ramp_steps > 0 else 1.0
-        return self.vload * (1.0 + (self.speedup - 1.0) * ramp)
+        return self.vload * (1.0 + (self.speedup - 1.0) * self.weight(n))
+
+    def _weight_sum(self, m):
+        """sum_{k=1..m} w(k) in closed form (m < switch_step)."""
+        nr, nd, ns = self.ramp_steps, self.decel_steps, self.switch_step
+        up = min(m, nr)
+        total = _ramp_sum(up, nr) if nr > 0 else float(up)
+        flat_end = ns - nd if nd > 0 else ns
+        total += max(0, min(m, flat_end - 1) - up)          # the plateau, w = 1
+        if nd > 0 and m >= flat_end:                        # the slow-down: w = (ns - k)/nd, k = flat_end..m
+            total += (_ramp_sum(nd, nd) - _ramp_sum(ns - m - 1, nd))
+        return total
 
     def travel(self, n, dt):
         """Roller travel after n steps: sum_{k=1..n} v(k) dt, in closed form."""
         n = int(n)
         if self.constant:
             return self.vload * dt * n
-        s, nr = self.speedup, self.ramp_steps
         m = min(n, self.switch_step - 1)         # steps of the fast part (k < switch_step)
-        r = min(m, nr)                           # of them on the ramp: sum_{k<=r} (1 + (s - 1) k/nr)
-        fast = (r + (s - 1.0) * r * (r + 1) / (2.0 * nr) if nr > 0 else 0.0) + s * (m - r)
-        return self.vload * dt * (fast + (n - m))
+        return self.vload * dt * (n + (self.speedup - 1.0) * self._weight_sum(m))
 
     def steps_to(self, travel, dt):
         """The fewest steps whose travel reaches `travel`."""
@@ -62,19 +96,22 @@ class LoadingPlan:
 
     def record(self, dt):
         """What run.json keeps of the plan."""
-        out = dict(vload=self.vload, speedup=self.speedup, ramp_steps=self.ramp_steps, switch_step=self.switch_step)
+        out = dict(vload=self.vload, speedup=self.speedup, ramp_steps=self.ramp_steps, switch_step=self.switch_step,
+                   decel_steps=self.decel_steps)
         if not self.constant:
             out["switch_travel"] = self.travel(self.switch_step, dt)
+            out["decel_travel"] = self.travel(self.decel_start, dt)
         return out
 
     def describe(self, dt):
         return (f"{self.speedup:g} x faster to {self.travel(self.switch_step, dt) * 1e6:.2f} um "
-                f"(step {self.switch_step}, after a speed-up over {self.ramp_steps} steps), then "
-                f"{self.vload * 1e3:g} mm/s")
+                f"(step {self.switch_step}, a speed-up over {self.ramp_steps} steps, a slow-down over the last "
+                f"{self.decel_steps}), then {self.vload * 1e3:g} mm/s")
 
     def deck_vars(self):
-        """in.loading's variables of the plan."""
-        return dict(vfactor=float(self.speedup), planramp=int(self.ramp_steps), planswitch=int(self.switch_step))
+        """in.loading's variables of the plan (a ramp of 0 steps is one step: the deck divides by it)."""
+        return dict(vfactor=float(self.speedup), planramp=max(int(self.ramp_steps), 1),
+                    planswitch=int(self.switch_step), plandecel=max(int(self.decel_steps), 1))
 
 
 def constant_speed(vload):
@@ -82,17 +119,22 @@ def constant_speed(vload):
 
 
 def plan_to_first_break(vload, dt, every, first_break_travel, speedup=params.PLAN_SPEEDUP,
-                        switch=params.PLAN_SWITCH, ramp=params.PLAN_RAMP):
+                        switch=params.PLAN_SWITCH, ramp=params.PLAN_RAMP, decel=params.PLAN_DECEL):
     """The plan that is at vload from `switch` x the static path's travel at its first bond break on, the steps
-    rounded down to whole curve intervals (`every`); the speed-up over the first `ramp` of that travel. A beam
-    without a first break (None) or a speed-up of 1 is loaded at constant speed."""
+    rounded down to whole curve intervals (`every`); the speed-up over the first `ramp` of that travel, the
+    slow-down over its last `decel`. A beam without a first break (None) or a speed-up of 1 is loaded at
+    constant speed."""
     if not first_break_travel or first_break_travel <= 0 or speedup <= 1.0:
         return constant_speed(vload)
-    d_switch, d_ramp = switch * first_break_travel, ramp * switch * first_break_travel
+    d_switch = switch * first_break_travel
+    d_ramp, d_decel = ramp * d_switch, decel * d_switch
     s = float(speedup)
+    # a linear ramp between v and s v covers (1 + s)/2 v dt per step
     n_ramp = max(1, int(round(2.0 * d_ramp / ((1.0 + s) * vload * dt))))
-    n_switch = n_ramp + int((d_switch - d_ramp) / (s * vload * dt))
+    n_decel = int(round(2.0 * d_decel / ((1.0 + s) * vload * dt)))
+    n_switch = n_ramp + n_decel + int((d_switch - d_ramp - d_decel) / (s * vload * dt))
     n_switch = (n_switch // every) * every
-    if n_switch <= n_ramp:
+    if n_switch <= n_ramp + n_decel:
         return constant_speed(vload)
-    return LoadingPlan(vload=float(vload), speedup=s, ramp_steps=n_ramp, switch_step=int(n_switch))
+    return LoadingPlan(vload=float(vload), speedup=s, ramp_steps=n_ramp, switch_step=int(n_switch),
+                       decel_steps=n_decel)

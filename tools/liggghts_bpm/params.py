@@ -236,12 +236,13 @@ DEM_RANK_SECONDS_PER_PARTICLE_STEP = 1.45e-7
 # the loading plan of DEM runs to failure (liggghts_bpm.loading, `bpm fourpoint --speedup S`; default off): the
 # upper rollers at S x Table 1's speed until PLAN_SWITCH x the static path's travel at its first bond break (the
 # DEM's first break came at 1.004-1.013 x it on the 15 archived full-scale beams), the first PLAN_RAMP of that
-# travel a linear speed-up; then Table 1's speed through every break. PLAN_SPEEDUP is the factor tried at full
-# scale (bench/results_loading_plan.md: within 1 % on a 62 % beam, E -2.1 % and the kinetic check failed on a
-# 69 % one), so it is not the default.
-PLAN_SPEEDUP = 5.0
+# travel a linear speed-up, its last PLAN_DECEL a linear slow-down; then Table 1's speed through every break.
+# PLAN_SPEEDUP: the kinetic check (kinetic energy / work < 1e-2 at the end of the fit, which grows as S^2) reached
+# 1.0e-2 at S = 5 on a 69 % beam (bench/results_loading_plan.md).
+PLAN_SPEEDUP = 4.5
 PLAN_SWITCH = 0.9
 PLAN_RAMP = 0.2
+PLAN_DECEL = 0.15
 # the default roller travel of an elastic bending test: 0.5 % of the support span (bpm bend, bpm static's
 # four_point_bending_hertz, bpm study's --deflection, the gap diagnosis' simulations)
 TRAVEL_OVER_SPAN = 0.005
