@@ -30,11 +30,16 @@ FIELDS = (("E_eq6", "E (eq. 6)", 1e-9, "GPa"), ("E_zone", "E (zone)", 1e-9, "GPa
           ("strength", "strength", 1e-6, "MPa"))
 
 
-def first_break_load(curve):
-    """The upper rollers' load at the first curve point with a broken bond (curve.txt of in.loading)."""
+def first_break_loads(curve):
+    """(load at the last curve point before the first bond break, load at the first point after it): the upper
+    rollers' load (curve.txt of in.loading). The break lies between the two points. The first is the intact
+    beam's load at most one curve interval before the break. The second can catch the break's own transient: the
+    upper rollers' load spikes for a few hundred steps while the supports' reaction does not."""
     a = np.loadtxt(curve)
     k = int(np.argmax(a[:, 9] > 0))
-    return float(a[k, 2]) if a[k, 9] > 0 else None
+    if not a[k, 9] > 0:
+        return None, None
+    return float(a[k - 1, 2]), float(a[k, 2])
 
 
 def record(run, reanalyse=False):
@@ -46,7 +51,7 @@ def record(run, reanalyse=False):
         r.update(E_eq6=dem["E_beam"], E_zone=dem["E_zone"], F_max=dem["F_max"], strength=dem["strength"],
                  quasi_static=dem["quasi_static"], kinetic_fraction=dem["kinetic_fraction"],
                  force_balance=dem["force_balance"])
-    r["F_first"] = first_break_load(run / "dem" / "curve.txt")
+    r["F_first"], r["F_first_after"] = first_break_loads(run / "dem" / "curve.txt")
     return r
 
 
@@ -61,6 +66,11 @@ def make_run(name, runs, speedup):
     return time.time() - t0
 
 
+def steps_of(run):
+    """The DEM's steps to the end of the run (the last curve point)."""
+    return int(np.loadtxt(run / "dem" / "curve.txt")[-1, 0])
+
+
 def compare(runs, names):
     rows, lines = [], []
     for name in names:
@@ -70,13 +80,15 @@ def compare(runs, names):
         new, old = record(new_dir, reanalyse=True), record(old_dir)
         row = dict(name=name, particles=new["particles"], seconds_new=new["seconds"]["dem"],
                    seconds_old=old["seconds"]["dem"], quasi_static=new["quasi_static"],
-                   kinetic=new["kinetic_fraction"], balance=new["force_balance"], plan=new.get("loading_plan"))
+                   kinetic=new["kinetic_fraction"], balance=new["force_balance"], plan=new.get("loading_plan"),
+                   steps=(steps_of(old_dir), steps_of(new_dir)),
+                   first_after=(old["F_first_after"], new["F_first_after"]))
         for key, *_ in FIELDS:
             row[key] = (old[key], new[key], new[key] / old[key] - 1 if old[key] and new[key] else None)
         rows.append(row)
     head = "| beam | particles | " + " | ".join(f"{label} archived → planned" for _, label, *_ in FIELDS) + \
-        " | quasi-static (kinetic, balance) | DEM s archived → planned |"
-    lines += [head, "|" + "---|" * (len(FIELDS) + 4)]
+        " | quasi-static (kinetic, balance) | steps archived → planned | DEM s archived → planned |"
+    lines += [head, "|" + "---|" * (len(FIELDS) + 5)]
     for r in rows:
         cells = []
         for key, _, f, unit in FIELDS:
@@ -84,7 +96,12 @@ def compare(runs, names):
             cells.append(f"{o * f:.4g} → {n * f:.4g} {unit} ({100 * d:+.2f} %)" if d is not None else "–")
         lines.append(f"| {r['name']} | {r['particles']} | " + " | ".join(cells)
                      + f" | {'yes' if r['quasi_static'] else 'NO'} ({r['kinetic']:.1e}, {r['balance']:.1e}) | "
-                       f"{r['seconds_old']:.0f} → {r['seconds_new']:.0f} |")
+                       f"{r['steps'][0]:,} → {r['steps'][1]:,} | {r['seconds_old']:.0f} → {r['seconds_new']:.0f} |")
+    lines.append("")
+    lines.append("First-break load: the last curve point before the first break (above); the first point after it, "
+                 "which can catch the break's transient: "
+                 + "; ".join(f"{r['name']} {r['first_after'][0] * 1e3:.2f} → {r['first_after'][1] * 1e3:.2f} mN "
+                             f"({100 * (r['first_after'][1] / r['first_after'][0] - 1):+.2f} %)" for r in rows))
     worst = max((abs(r[key][2]) for r in rows for key, *_ in FIELDS if r[key][2] is not None), default=None)
     return rows, lines, worst
 
