@@ -237,8 +237,8 @@ DEM_RANK_SECONDS_PER_PARTICLE_STEP = 1.45e-7
 # upper rollers at S x Table 1's speed until PLAN_SWITCH x the static path's travel at its first bond break (the
 # DEM's first break came at 1.004-1.013 x it on the 15 archived full-scale beams), the first PLAN_RAMP of that
 # travel a linear speed-up, its last PLAN_DECEL a linear slow-down; then Table 1's speed through every break.
-# PLAN_SPEEDUP: the kinetic check (kinetic energy / work < 1e-2 at the end of the fit, which grows as S^2) reached
-# 1.0e-2 at S = 5 on a 69 % beam (bench/results_loading_plan.md).
+# PLAN_SPEEDUP: the factor tried last at full scale (bench/results_loading_plan.md: within 0.92 % and
+# quasi-static on a 62 % and a 65.5 % beam, the kinetic check (grows about as S^2) just over 1e-2 on a 69 % one).
 PLAN_SPEEDUP = 4.5
 PLAN_SWITCH = 0.9
 PLAN_RAMP = 0.2
