@@ -6,9 +6,10 @@ regenerated (the generator is deterministic; checked by the particle count) unle
 
   PYTHONPATH=tools /usr/bin/python3 bench/fullscale_strength_check.py [--beams DIR] [--keep DIR] [--modulus] [RUN ...]
 
---modulus: the main job's static modulus instead (static.four_point_bending on the Hertz rollers to the DEM
-run's travel at its peak, then once more to the secant-corrected travel, as mainjob.run does), each of the two
-solves timed, E (eq. 6, zone) against the run's archived static_E_eq6 and static_E_zone.
+--modulus: the main job's static modulus instead (mainjob.static_modulus: static.HertzFourPoint on the Hertz
+rollers to the DEM run's travel at its peak, then to the secant-corrected travel on the same factorisation), each
+of the two paths timed (the first with the assembly and the factorisation), E (eq. 6, zone) against the run's
+archived static_E_eq6 and static_E_zone.
 
 Prints one markdown row per beam; --json FILE also writes them.
 """
@@ -58,12 +59,14 @@ def check_modulus(run, beams=None, keep=None):
     beam, rollers = beam_setup(run, beams, keep)
     options, seconds = SolveOptions(nominal=nominal_of(beam.geometry), section_x=section_x), []
 
+    t0 = time.perf_counter()
+    solver = static.HertzFourPoint(beam, TABLE3, rollers, options)
+
     def static_to(travel):
-        t0 = time.perf_counter()
-        out = static.four_point_bending(beam, TABLE3, rollers, Loading(travel=travel), options)
-        seconds.append(time.perf_counter() - t0)
+        out = solver.curve(Loading(travel=travel))
+        seconds.append(time.perf_counter() - t0 - sum(seconds))
         return out
-    # mainjob.static_modulus: to the DEM's travel at its peak, then one secant correction
+    # mainjob.static_modulus: to the DEM's travel at its peak, then one secant correction on the same solver
     hertz = static_to(result["d_at_peak"])
     hertz = static_to(result["d_at_peak"] * result["F_max"] / hertz["F"])
     return dict(run=run.name, particles=result["particles"], seconds=seconds,

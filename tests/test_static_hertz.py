@@ -9,7 +9,7 @@ import scipy.sparse as sp
 
 from liggghts_bpm import static
 from liggghts_bpm.lattice import lattice_bar
-from liggghts_bpm.model import Beam, Loading, Rollers
+from liggghts_bpm.model import Beam, Loading, Rollers, SolveOptions
 from liggghts_bpm.params import COPPER, STEEL, TABLE3
 
 R_ROLL = 0.25e-3
@@ -172,3 +172,40 @@ def test_rigid_rows_are_not_offered_by_the_command_line(tmp_path):
     p = subprocess.run([str(ROOT / "tools" / "bpm"), "static", "--data", str(tmp_path / "x.data"),
                         "--supports", "rows"], capture_output=True, text=True)
     assert p.returncode != 0 and "invalid choice: 'rows'" in p.stderr
+
+
+@pytest.fixture(scope="module")
+def packed():
+    """A small generator beam (flat faces) and its rollers: contacts grow along the load path."""
+    from liggghts_bpm import generator
+    from liggghts_bpm.params import ROOT
+    prm = generator.load_params(ROOT / "inputs" / "sample_65.5.json")
+    prm.setdefault("generator", {})["flat_faces"] = True
+    g = generator.generate(prm, seed=2, scale=[0.3, 0.45, 0.45])
+    geo = g["summary"]["bending_geometry"]
+    center = 0.5 * (geo["support_x"][0] + geo["support_x"][1])
+    rollers = Rollers(geo["support_span"], center, center - geo["load_x"][0], geo["roller_radius"])
+    return Beam(g["positions"], g["radii"], g["bonds"]), rollers, (geo["width"], geo["height"])
+
+
+def test_a_second_load_path_reuses_the_factorisation(packed):
+    """HertzFourPoint.curve twice on one network (the main job's static E: to the DEM's peak travel, then a
+    secant-corrected one) gives what two independent solves give, without factorising again or solving the
+    known contact particles' columns again."""
+    beam, rollers, nominal = packed
+    options = SolveOptions(nominal=nominal)
+    travels = (0.012 * rollers.span, 0.0131 * rollers.span)
+    solver = static.HertzFourPoint(beam, TABLE3, rollers, options)
+    shared = [solver.curve(Loading(travel=t, steps=30)) for t in travels]
+    fresh = [static.four_point_bending_hertz(beam, TABLE3, rollers, Loading(travel=t, steps=30), options)
+             for t in travels]
+    assert shared[0]["anchors"] == shared[1]["anchors"] and fresh[1]["contact_set"] > fresh[1]["active_contacts"][0]
+    for s, f in zip(shared, fresh):
+        for key in ("E_load", "E_zone", "E_mid", "E_roller", "F", "F_lower"):
+            assert s[key] == pytest.approx(f[key], rel=1e-9), key
+        dF = np.abs(np.array(s["curve"]["F"]) - f["curve"]["F"]).max() / max(f["curve"]["F"])
+        print(f"largest load difference along the path: {dF:.1e} of the last load")
+        assert dF < 1e-8           # the Newton tolerance (1e-10 of the load) and round-off
+    assert shared[0]["solves"] == fresh[0]["solves"]
+    # the second path solves only for contact particles the first did not meet
+    assert shared[1]["solves"] < fresh[1]["solves"] / 2

@@ -183,10 +183,9 @@ def static_modulus(beam: Beam, rollers: Rollers, bond: BondParams, options: Solv
     the DEM's (the Hertz supports stiffen with the load); options: the beam's nominal section and the DEM's
     cross-sections."""
 
-    def static_to(travel):
-        return static_solver.four_point_bending(beam, bond, rollers, Loading(travel=travel), options)
-    hertz = static_to(dem["d_at_peak"])
-    return static_to(dem["d_at_peak"] * dem["F_max"] / hertz["F"])
+    solver = static_solver.HertzFourPoint(beam, bond, rollers, options)    # one factorisation for both paths
+    hertz = solver.curve(Loading(travel=dem["d_at_peak"]))
+    return solver.curve(Loading(travel=dem["d_at_peak"] * dem["F_max"] / hertz["F"]))
 
 
 def run(o: FourPointOptions, log=None) -> FourPointResult:

@@ -543,6 +543,13 @@ class HertzSupports:
         return dict(v=v, f=f, contacts=ct, outputs=self.output_values(g_c), iterations=iters,
                     g_c=g_c, uxz=uxz)
 
+    def reset(self):
+        """Back to the unloaded state (d = 0, every contact displacement 0), keeping the factorisation and
+        the contact particles' columns: a second load path on the same network costs no solve for them.
+        Contacts found on the first path stay in the set; at d = 0 they are open."""
+        self.v = np.zeros(2 * len(self.cp))
+        self.v_prev, self.d_prev, self.d_last = None, 0.0, 0.0
+
     def full_displacement(self, g_c):
         """All DOFs of the solution with contact loads g_c (one solve)."""
         b = np.zeros(len(self.free))
@@ -553,86 +560,111 @@ class HertzSupports:
         return u
 
 
+class HertzFourPoint:
+    """Four-point bending with the DEM's supports on one network, for one or more load paths: the four rollers
+    of liggghts_bpm.bending (roller_geometry: each just touching the beam) in frictionless Hertz contact with
+    every particle (HertzSupports). curve(loading) moves the upper rollers down in loading.steps equal increments
+    up to loading.travel (default params.TRAVEL_OVER_SPAN of the span, tools/bpm bend's default) and reduces the
+    load-deflection curve (the DEM's curve columns: roller travel, load on the upper and on the lower rollers,
+    mean z of the rows, midspan and sections) with the DEM analysis' own fits (curve_moduli): E_load (eq. 6 at
+    the rows, the DEM's E_beam), E_roller, E_mid, E_zone.
+
+    The frictionless rollers leave x, y translation and the turn about z free: one particle near the beam's
+    centre is held in x and y, one near an end in y (`anchors`; `anchor_reaction_rel` is their largest force
+    relative to the load: what the DEM's beam lacks without them). A second curve whose travel keeps the same
+    anchors reuses the first one's factorisation and contact columns (HertzSupports.reset)."""
+
+    def __init__(self, beam: Beam, bond: BondParams, rollers: Rollers, options: SolveOptions | None = None):
+        self.beam, self.rollers, self.options = beam, rollers, options or SolveOptions()
+        x, r = beam.positions, beam.radii
+        span, center, load_offset = rollers.span, rollers.center, rollers.load_offset
+        self.geo = geo = roller_geometry(x, r, span, rollers.radius, load_offset, center)
+        self.names = names = ("sup1", "sup2", "load1", "load2")
+        self.axes = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))
+                     for k in names]
+        load_x = span / 4 if load_offset is None else load_offset
+        section_x = self.options.section_x
+        if section_x is None:      # as four_point_bending (and the DEM deck via bending.run)
+            xcc = 0.5 * (x[:, 0].min() + x[:, 0].max()) if center is None else center
+            section_x = [xcc - load_x, xcc, xcc + load_x]
+        self.section_x = section_x
+        secs = [section_members(x, r, X) for X in section_x]
+        low = np.concatenate([geo["sup1"]["rows"], geo["sup2"]["rows"]])
+        up = np.concatenate([geo["load1"]["rows"], geo["load2"]["rows"]])
+        self.outputs = [(low, 2), (up, 2), (geo["mid"], 2), (secs[0], 2), (secs[1], 2), (secs[2], 2)]
+        self.c = hertz_coefficient(r, rollers.radius, rollers.particle.youngs_modulus, rollers.particle.poisson,
+                                   rollers.roller.youngs_modulus, rollers.roller.poisson)
+        self.K = assemble(x, r, beam.bonds, bond.E_b, bond.nu_b, bond.D_b, self.options.length_mode)
+        # the contact set starts with the rows under the rollers (they also hold
+        # the z, x-turn and y-turn modes of the factorised matrix); the anchors
+        # are away from the rollers
+        self.base = np.concatenate([geo[k]["rows"] for k in names])
+        self.model, self.fixed = None, None
+
+    def supports(self, travel):
+        """The HertzSupports for a path to `travel`: the last one, reset, when its anchors are this travel's."""
+        x, r = self.beam.positions, self.beam.radii
+        pm, pe, fixed = roller_anchors(x, r, self.geo, self.axes, self.rollers.radius, travel)
+        if self.model is not None and list(fixed) == list(self.fixed):
+            self.model.reset()
+        else:
+            self.model = HertzSupports(self.K, x, r, self.axes, self.rollers.radius, self.c, fixed, self.base,
+                                       self.outputs)
+            self.fixed = fixed
+        return self.model, (pm, pe)
+
+    def curve(self, loading: Loading | None = None):
+        t0 = time.time()
+        loading, options = loading or Loading(), self.options
+        x, r, rollers, geo, names = self.beam.positions, self.beam.radii, self.rollers, self.geo, self.names
+        travel, tol = loading.travel_for(rollers.span), options.tol
+        steps = STATIC_STEPS if loading.steps is None else loading.steps
+        model, (pm, pe) = self.supports(travel)
+        solves0 = model.solves
+        rows, iters = [], 0
+        for k, d in enumerate(travel * np.arange(steps + 1) / steps):
+            sol = model.solve(d, tol=tol)
+            if options.progress:
+                options.progress(k, steps, time.time() - t0)
+            iters += sol["iterations"]
+            fz = sol["contacts"]["f"][:, 1]
+            up_roll = model.pairs[:, 1] >= 2
+            rows.append([d, -fz[up_roll].sum(), fz[~up_roll].sum(), *sol["outputs"]])
+        u = model.full_displacement(sol["g_c"])
+        reac = (model.K @ u)[model.fixed]
+        cur = np.array(rows)
+        curve = dict(droll=cur[:, 0], F=cur[:, 1], Fsup=cur[:, 2], zl=cur[:, 3], zu=cur[:, 4],
+                     zm=cur[:, 5], zs1=cur[:, 6], zs2=cur[:, 7], zs3=cur[:, 8])
+        x_rows = {k: float(np.mean(x[geo[k]["rows"], 0])) for k in names}
+        x_roll = {k: geo[k]["x"] for k in names}
+        sec = beam_section(x, r, options.nominal, options.section)
+        m = curve_moduli(curve, x_rows, x_roll, sec["b"], sec["h"], options.fit)
+        act = sol["contacts"]["delta"] > 0
+        active = [int(np.sum(act & (model.pairs[:, 1] == k))) for k in range(4)]
+        E_particle, nu_particle = rollers.particle.youngs_modulus, rollers.particle.poisson
+        E_roller, nu_roller = rollers.roller.youngs_modulus, rollers.roller.poisson
+        return dict(E_load=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
+                    linear_range_found=m["linear"], fit_points=int(m["sel"].sum()),
+                    F=float(cur[-1, 1]), F_lower=float(cur[-1, 2]), travel=travel, steps=steps,
+                    curve={k: v.tolist() for k, v in curve.items()},
+                    active_contacts=active, contact_set=int(len(model.cp)), solves=model.solves - solves0,
+                    newton_iterations=iters, anchors=[int(pm), int(pe)],
+                    anchor_reactions=reac.tolist(),
+                    anchor_reaction_rel=float(np.abs(reac).max() / max(abs(cur[-1, 1]), 1e-300)),
+                    section_x=list(self.section_x), x_rows=x_rows, x_rollers=x_roll,
+                    rollers_rows=[len(geo[k]["rows"]) for k in names],
+                    b=sec["b"], h=sec["h"], section=sec, L_eff=x_rows["sup2"] - x_rows["sup1"],
+                    a_eff=0.5 * ((x_rows["load1"] - x_rows["sup1"]) + (x_rows["sup2"] - x_rows["load2"])),
+                    span=rollers.span, dofs=6 * len(x), bonds=len(self.beam.bonds),
+                    E_contact=float(1.0 / ((1 - nu_particle ** 2) / E_particle
+                                           + (1 - nu_roller ** 2) / E_roller)),
+                    seconds=time.time() - t0, factor_seconds=model.factor_seconds)
+
+
 def four_point_bending_hertz(beam: Beam, bond: BondParams, rollers: Rollers, loading: Loading | None = None,
                              options: SolveOptions | None = None):
-    """Four-point bending with the DEM's supports: the four rollers of
-    liggghts_bpm.bending (roller_geometry: each just touching the beam) in
-    frictionless Hertz contact with every particle (HertzSupports); the
-    upper rollers move down in loading.steps equal increments up to loading.travel
-    (default params.TRAVEL_OVER_SPAN of the span, tools/bpm bend's default). The load-deflection
-    curve (the DEM's curve columns: roller travel, load on the upper and on
-    the lower rollers, mean z of the rows, midspan and sections) is reduced
-    with the DEM analysis' own fits (curve_moduli): E_load
-    (eq. 6 at the rows, the DEM's E_beam), E_roller, E_mid, E_zone.
-
-    The frictionless rollers leave x, y translation and the turn about z
-    free: one particle near the beam's centre is held in x and y, one near
-    an end in y (`anchors`; `anchor_reaction_rel` is their largest force
-    relative to the load: what the DEM's beam lacks without them)."""
-    t0 = time.time()
-    loading, options = loading or Loading(), options or SolveOptions()
-    x, r, bonds = beam.positions, beam.radii, beam.bonds
-    span, center, load_offset, roller_radius = rollers.span, rollers.center, rollers.load_offset, rollers.radius
-    E_particle, nu_particle = rollers.particle.youngs_modulus, rollers.particle.poisson
-    E_roller, nu_roller = rollers.roller.youngs_modulus, rollers.roller.poisson
-    travel, section_x, tol = loading.travel_for(span), options.section_x, options.tol
-    steps = STATIC_STEPS if loading.steps is None else loading.steps
-    geo = roller_geometry(x, r, span, roller_radius, load_offset, center)
-    names = ("sup1", "sup2", "load1", "load2")
-    axes = [dict(x=geo[k]["x"], z=geo[k]["z"], dir=(0.0, 0.0 if k.startswith("sup") else -1.0))
-            for k in names]
-    load_x = span / 4 if load_offset is None else load_offset
-    if section_x is None:      # as four_point_bending (and the DEM deck via bending.run)
-        xcc = 0.5 * (x[:, 0].min() + x[:, 0].max()) if center is None else center
-        section_x = [xcc - load_x, xcc, xcc + load_x]
-    secs = [section_members(x, r, X) for X in section_x]
-    low = np.concatenate([geo["sup1"]["rows"], geo["sup2"]["rows"]])
-    up = np.concatenate([geo["load1"]["rows"], geo["load2"]["rows"]])
-    outputs = [(low, 2), (up, 2), (geo["mid"], 2), (secs[0], 2), (secs[1], 2), (secs[2], 2)]
-    c = hertz_coefficient(r, roller_radius, E_particle, nu_particle, E_roller, nu_roller)
-    K = assemble(x, r, bonds, bond.E_b, bond.nu_b, bond.D_b, options.length_mode)
-    # the contact set starts with the rows under the rollers (they also hold
-    # the z, x-turn and y-turn modes of the factorised matrix); the anchors
-    # are away from the rollers
-    base = np.concatenate([geo[k]["rows"] for k in names])
-    pm, pe, fixed = roller_anchors(x, r, geo, axes, roller_radius, travel)
-    model = HertzSupports(K, x, r, axes, roller_radius, c, fixed, base, outputs)
-    rows, iters = [], 0
-    for k, d in enumerate(travel * np.arange(steps + 1) / steps):
-        sol = model.solve(d, tol=tol)
-        if options.progress:
-            options.progress(k, steps, time.time() - t0)
-        iters += sol["iterations"]
-        fz = sol["contacts"]["f"][:, 1]
-        up_roll = model.pairs[:, 1] >= 2
-        rows.append([d, -fz[up_roll].sum(), fz[~up_roll].sum(), *sol["outputs"]])
-    u = model.full_displacement(sol["g_c"])
-    reac = (model.K @ u)[model.fixed]
-    cur = np.array(rows)
-    curve = dict(droll=cur[:, 0], F=cur[:, 1], Fsup=cur[:, 2], zl=cur[:, 3], zu=cur[:, 4],
-                 zm=cur[:, 5], zs1=cur[:, 6], zs2=cur[:, 7], zs3=cur[:, 8])
-    x_rows = {k: float(np.mean(x[geo[k]["rows"], 0])) for k in names}
-    x_roll = {k: geo[k]["x"] for k in names}
-    sec = beam_section(x, r, options.nominal, options.section)
-    m = curve_moduli(curve, x_rows, x_roll, sec["b"], sec["h"], options.fit)
-    act = sol["contacts"]["delta"] > 0
-    active = [int(np.sum(act & (model.pairs[:, 1] == k))) for k in range(4)]
-    return dict(E_load=m["E_beam"], E_roller=m["E_roller"], E_mid=m["E_mid"], E_zone=m["E_zone"],
-                linear_range_found=m["linear"], fit_points=int(m["sel"].sum()),
-                F=float(cur[-1, 1]), F_lower=float(cur[-1, 2]), travel=travel, steps=steps,
-                curve={k: v.tolist() for k, v in curve.items()},
-                active_contacts=active, contact_set=int(len(model.cp)), solves=model.solves,
-                newton_iterations=iters, anchors=[int(pm), int(pe)],
-                anchor_reactions=reac.tolist(),
-                anchor_reaction_rel=float(np.abs(reac).max() / max(abs(cur[-1, 1]), 1e-300)),
-                section_x=list(section_x), x_rows=x_rows, x_rollers=x_roll,
-                rollers_rows=[len(geo[k]["rows"]) for k in names],
-                b=sec["b"], h=sec["h"], section=sec, L_eff=x_rows["sup2"] - x_rows["sup1"],
-                a_eff=0.5 * ((x_rows["load1"] - x_rows["sup1"]) + (x_rows["sup2"] - x_rows["load2"])),
-                span=span, dofs=6 * len(x), bonds=len(bonds),
-                E_contact=float(1.0 / ((1 - nu_particle ** 2) / E_particle
-                                       + (1 - nu_roller ** 2) / E_roller)),
-                seconds=time.time() - t0, factor_seconds=model.factor_seconds)
+    """Four-point bending with the DEM's supports, one load path (HertzFourPoint.curve)."""
+    return HertzFourPoint(beam, bond, rollers, options).curve(loading)
 
 
 def tension(beam: Beam, bond: BondParams, axis=0, strain=1e-6, area=None, length_mode="surface"):
