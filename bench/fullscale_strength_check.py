@@ -55,7 +55,8 @@ def beam_setup(run, beams, keep):
 
 def check_modulus(run, beams=None, keep=None):
     result = json.loads((run / "result.json").read_text())
-    section_x = json.loads((run / "dem" / "run.json").read_text())["section_x"]
+    run_json = run / "dem" / "run.json"          # the DEM's cross-sections; without it the solver's own (the same rule)
+    section_x = json.loads(run_json.read_text())["section_x"] if run_json.exists() else None
     beam, rollers = beam_setup(run, beams, keep)
     options, seconds = SolveOptions(nominal=nominal_of(beam.geometry), section_x=section_x), []
 

@@ -202,15 +202,19 @@ def four_point_bending(beam: Beam, bond: BondParams, rollers: Rollers, loading: 
                 dofs=6 * len(x), bonds=len(bonds), seconds=time.time() - t0)
 
 
+def anchor_clearance(x, r, rollers, roller_radius):
+    """Every particle's surface distance in (x, z) from the nearest roller at zero load."""
+    axes = np.array([[rl["x"], rl["z"]] for rl in rollers])
+    return np.min([np.hypot(x[:, 0] - X, x[:, 2] - Z) - roller_radius - r for X, Z in axes], axis=0)
+
+
 def roller_anchors(x, r, geo, rollers, roller_radius, travel):
     """The two particles that hold the modes frictionless rollers leave free
     (x, y translation, turn about z): one near the beam's centre (held in x
     and y) and one near an end (held in y), both farther than 2 travel + 2
     mean radii from every roller. Returns (centre particle, end particle,
     the fixed DOFs)."""
-    axes = np.array([[rl["x"], rl["z"]] for rl in rollers])
-    gap = np.min([np.hypot(x[:, 0] - X, x[:, 2] - Z) - roller_radius - r for X, Z in axes], axis=0)
-    ok = np.where(gap > 2 * travel + 2 * np.mean(r))[0]
+    ok = np.where(anchor_clearance(x, r, rollers, roller_radius) > 2 * travel + 2 * np.mean(r))[0]
     cen = np.array([geo["xc"], 0.5 * (x[:, 1].min() + x[:, 1].max()),
                     0.5 * (x[:, 2].min() + x[:, 2].max())])
     pm = ok[np.argmin(np.linalg.norm(x[ok] - cen, axis=1))]
@@ -571,8 +575,8 @@ class HertzFourPoint:
 
     The frictionless rollers leave x, y translation and the turn about z free: one particle near the beam's
     centre is held in x and y, one near an end in y (`anchors`; `anchor_reaction_rel` is their largest force
-    relative to the load: what the DEM's beam lacks without them). A second curve whose travel keeps the same
-    anchors reuses the first one's factorisation and contact columns (HertzSupports.reset)."""
+    relative to the load: what the DEM's beam lacks without them). A second curve whose travel leaves the first
+    one's anchors clear of the rollers reuses its factorisation and contact columns (HertzSupports.reset)."""
 
     def __init__(self, beam: Beam, bond: BondParams, rollers: Rollers, options: SolveOptions | None = None):
         self.beam, self.rollers, self.options = beam, rollers, options or SolveOptions()
@@ -599,19 +603,23 @@ class HertzFourPoint:
         # the z, x-turn and y-turn modes of the factorised matrix); the anchors
         # are away from the rollers
         self.base = np.concatenate([geo[k]["rows"] for k in names])
-        self.model, self.fixed = None, None
+        self.model, self.anchors = None, None
 
     def supports(self, travel):
-        """The HertzSupports for a path to `travel`: the last one, reset, when its anchors are this travel's."""
+        """The HertzSupports for a path to `travel`: the last one, reset, while its anchors stay clear of the
+        rollers at this travel (roller_anchors' criterion; the anchors hold only the modes the frictionless
+        rollers leave free, so which clear particles they are changes E by round-off), else a new one."""
         x, r = self.beam.positions, self.beam.radii
+        if self.model is not None:
+            clear = anchor_clearance(x, r, self.axes, self.rollers.radius)[list(self.anchors)]
+            if np.all(clear > 2 * travel + 2 * np.mean(r)):
+                self.model.reset()
+                return self.model, self.anchors
         pm, pe, fixed = roller_anchors(x, r, self.geo, self.axes, self.rollers.radius, travel)
-        if self.model is not None and list(fixed) == list(self.fixed):
-            self.model.reset()
-        else:
-            self.model = HertzSupports(self.K, x, r, self.axes, self.rollers.radius, self.c, fixed, self.base,
-                                       self.outputs)
-            self.fixed = fixed
-        return self.model, (pm, pe)
+        self.model = HertzSupports(self.K, x, r, self.axes, self.rollers.radius, self.c, fixed, self.base,
+                                   self.outputs)
+        self.anchors = (pm, pe)
+        return self.model, self.anchors
 
     def curve(self, loading: Loading | None = None):
         t0 = time.time()
