@@ -485,7 +485,7 @@ def build_parser():
     p = command(sub, "bend", cmd_bend,
                     help="DEM four-point bending run (LIGGGHTS under mpirun) and its analysis",
                     description="Run examples/four_point_bending/in.4pb on a bonded beam "
-                                "(liggghts_bpm.bending.run): rollers placed on the beam, static "
+                                "(liggghts_bpm.bending.bend: prepare, run, analyse): rollers placed on the beam, static "
                                 "references, mpirun with progress/ETA, analysis.")
     p.add_argument("--data", help="the bonded beam (LIGGGHTS data file); required unless --resume")
     p.add_argument("--out", default="out/bending")

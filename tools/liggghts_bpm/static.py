@@ -588,7 +588,7 @@ class HertzFourPoint:
                      for k in names]
         load_x = span / 4 if load_offset is None else load_offset
         section_x = self.options.section_x
-        if section_x is None:      # as four_point_bending (and the DEM deck via bending.run)
+        if section_x is None:      # as four_point_bending (and the DEM deck via bending.prepare)
             xcc = 0.5 * (x[:, 0].min() + x[:, 0].max()) if center is None else center
             section_x = [xcc - load_x, xcc, xcc + load_x]
         self.section_x = section_x
