@@ -69,15 +69,29 @@ def fake_curve(E, effect, value, seed, cu):
     return d, F
 
 
+def fake_point(cu, effect, value, seed, seed_cv=0.02, strength=True, want_curve=False):
+    E = 5e9 * math.exp(8 * (cu - X0) + ln_factor(cu, effect, value)) * noise(cu, seed, seed_cv)
+    S = 6e7 * (1 + 2 * (cu - X0)) * noise(cu, seed + 100, seed_cv) if strength else None
+    curve = fake_curve(E, effect, value, seed, cu) if want_curve else None
+    return SimpleNamespace(E=E, strength=S, curve=curve, bond_forces=None, info={})
+
+
 def make_fake(seed_cv=0.02, strength=True):
+    def simulate(request, campaign, *, want_curve=False, want_bonds=False, cache_dir=None):
+        return fake_point(request.cu_vol_frac, request.effect, request.value, request.seed, seed_cv, strength,
+                          want_curve)
+    # the calling convention (liggghts_bpm.gap.protocol); what it does beyond E (liggghts_bpm.gap.inference.supports):
+    # curves, and a second test (which leaves E as it is); no per-bond forces
+    simulate.protocol = 2
+    simulate.supports = frozenset({"curve", "measurement"})
+    return simulate
+
+
+def make_positional_fake(seed_cv=0.02, strength=True):
+    """The same fake in the first calling convention (positional, no `protocol` attribute)."""
     def simulate(cu, porosity, effect, value, seed, campaign, want_curve=False, want_bonds=False, cache_dir=None,
                  measurement=None):
-        E = 5e9 * math.exp(8 * (cu - X0) + ln_factor(cu, effect, value)) * noise(cu, seed, seed_cv)
-        S = 6e7 * (1 + 2 * (cu - X0)) * noise(cu, seed + 100, seed_cv) if strength else None
-        curve = fake_curve(E, effect, value, seed, cu) if want_curve else None
-        return SimpleNamespace(E=E, strength=S, curve=curve, bond_forces=None, info={})
-    # what it does beyond E (liggghts_bpm.gap.inference.supports): curves, and a second test (which leaves E as
-    # it is); no per-bond forces
+        return fake_point(cu, effect, value, seed, seed_cv, strength, want_curve)
     simulate.supports = frozenset({"curve", "measurement"})
     return simulate
 
@@ -85,13 +99,12 @@ def make_fake(seed_cv=0.02, strength=True):
 def fake_experiment(effects, seed, level=1.3, cv=0.05, n=4, cus=CUS, seed_cv=0.02, curves=False):
     """effects: list of (name, value) switched on together; each specimen its own packing seed."""
     from liggghts_bpm.gap.data import Composition, Curve, Experiment
-    sim = make_fake(seed_cv)
     rng = np.random.default_rng(seed)
     comps = []
     for row, cu in enumerate(cus, start=2):
         Es, Ss = [], []
         for j in range(n):
-            p = sim(cu, 0.05, None, None, 1000 + 50 * seed + j, None)
+            p = fake_point(cu, None, None, 1000 + 50 * seed + j, seed_cv)
             f = math.exp(sum(ln_factor(cu, e, v) for e, v in effects))
             Es.append(p.E * f * level * (1 + cv * rng.standard_normal()))
             Ss.append(p.strength * 1.1 * (1 + cv * rng.standard_normal()))

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 from liggghts_bpm.gap import simulate as sim
+from liggghts_bpm.gap.protocol import SimRequest
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable if "python3" in Path(sys.executable).name else "/usr/bin/python3"
+POROUS = SimRequest(0.655, 0.05, "pores", 1.0, 2)
 
 
 def code_version(tools):
@@ -54,13 +56,13 @@ def test_the_key_follows_every_dependency_and_nothing_else(copy):
 def test_a_cache_hit_is_the_fresh_solve(tmp_path):
     camp = sim.Campaign()
     sim._MEMO.clear()
-    fresh = sim.simulate(0.655, 0.05, "pores", 1.0, 2, camp)                  # no disk cache
+    fresh = sim.simulate(POROUS, camp)                  # no disk cache
     sim._MEMO.clear()
-    first = sim.simulate(0.655, 0.05, "pores", 1.0, 2, camp, cache_dir=tmp_path)
+    first = sim.simulate(POROUS, camp, cache_dir=tmp_path)
     files = sorted(tmp_path.glob("solve_*.pkl"))
     assert files and not list(tmp_path.glob("*.tmp*"))                          # written whole, then renamed
     sim._MEMO.clear()
-    hit = sim.simulate(0.655, 0.05, "pores", 1.0, 2, camp, cache_dir=tmp_path)   # read back from disk
+    hit = sim.simulate(POROUS, camp, cache_dir=tmp_path)   # read back from disk
     assert hit.E == first.E == fresh.E and hit.strength == fresh.strength
     assert np.array_equal(hit.info["beam"]["particles"], fresh.info["beam"]["particles"])
 
@@ -77,8 +79,8 @@ def test_a_cut_group_gives_the_serial_results(tmp_path):
     """One (composition, seed) group of six requests on two processes is cut into four tasks, which share the
     beam through the cache: the same SimPoints as one after the other in this process."""
     camp = sim.Campaign()
-    reqs = [(0.655, 0.05, None, None, 1)] + [(0.655, 0.05, "pores", v, 1) for v in (0.5, 1.0, 1.5)] + \
-        [(0.655, 0.05, "bridges", v, 1) for v in (0.9, 1.2)]
+    reqs = [SimRequest(0.655, 0.05, None, None, 1)] + [SimRequest(0.655, 0.05, "pores", v, 1) for v in (0.5, 1.0, 1.5)] \
+        + [SimRequest(0.655, 0.05, "bridges", v, 1) for v in (0.9, 1.2)]
     sim._MEMO.clear()
     serial = sim.simulate_batch(reqs, camp, processes=1)
     sim._MEMO.clear()

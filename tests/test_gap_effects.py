@@ -8,13 +8,14 @@ import pytest
 from liggghts_bpm.gap import effects as fx
 from liggghts_bpm.gap import common
 from liggghts_bpm.gap import simulate as sim
+from liggghts_bpm.gap.protocol import SimRequest
 
 CAMPAIGN = sim.Campaign(seeds=[1])                                  # default scale (~900-1000 particles)
 TINY = sim.Campaign(seeds=[1], scale=(0.2, 0.35, 0.4))              # ~450 particles
 
 
-def E(cu, effect=None, value=None, porosity=0.05, campaign=CAMPAIGN, **kw):
-    return sim.simulate(cu, porosity, effect, value, 1, campaign, **kw)
+def E(cu, effect=None, value=None, porosity=0.05, campaign=CAMPAIGN, measurement=None, **kw):
+    return sim.simulate(SimRequest(cu, porosity, effect, value, 1, measurement or ()), campaign, **kw)
 
 
 @pytest.mark.parametrize("effect", fx.EFFECTS)

@@ -10,6 +10,7 @@ from scipy import stats
 
 from liggghts_bpm.gap import effects as fx
 from liggghts_bpm.gap import simulate as sim
+from liggghts_bpm.gap.protocol import SimRequest
 from liggghts_bpm.gap import twin
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -105,7 +106,7 @@ def test_make_twin_format_determinism_and_seed(tmp_path):
     assert header == HEADER and len(rows) == 2
     # the curve is the machine's: compliance included (its slope gives the twin's modulus scale)
     d, F = np.loadtxt(tmp_path / "a" / rows[0]["curve_file"], delimiter=",", skiprows=1, unpack=True)
-    p = sim.simulate(0.62, 0.05, "compliance", 6e-5, a1["packing_seeds"][0],
+    p = sim.simulate(SimRequest(0.62, 0.05, "compliance", 6e-5, a1["packing_seeds"][0]),
                      twin.dataclasses.replace(TINY, seeds=a1["packing_seeds"]), want_curve=True)
     assert np.allclose(d, p.curve[0], rtol=1e-6)
 

@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import data, inference
+from . import data, inference, protocol
 from .pipeline import DiagnoseOptions, Progress, diagnose_files
 from .report import _clean, write_json
 from .twin import TwinOptions
@@ -285,6 +285,7 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
     if simulate is None or infos is None or make_twin is None:
         from . import effects, simulate as sim_mod, twin as twin_mod
         simulate, infos, make_twin = sim_mod.simulate, effects.INFO, twin_mod.make_twin
+    simulate = protocol.simulator(simulate)
     outside = getattr(make_twin, "OUTSIDE_EFFECTS", {}) if outside is None else outside
     pairs = getattr(make_twin, "PAIR_TWINS", ()) if pairs is None else pairs
     camp_path = out / "CAMPAIGN.json"

@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import benchmark, data, effects, outside, twin, workers
+from . import benchmark, data, effects, outside, protocol, twin, workers
 from .data import InputError
 from .pipeline import DiagnoseOptions, Progress, diagnose_files
 
@@ -93,10 +93,10 @@ def cmd_twin(args):
 
 
 def load_simulator(path):
-    """A simulator from a Python file (`--simulator FILE.py`): it defines `simulate` (simulate.simulate's
-    signature; `simulate.supports` says what it does beyond E, inference.supports), `INFOS` (name ->
-    EffectInfo-like) and `make_twin` (twin.make_twin's signature) -- e.g. the analytic fake of the tests, or
-    another model of the same specimens."""
+    """A simulator from a Python file (`--simulator FILE.py`): it defines `simulate` (the calling convention of
+    protocol.py, declared in `simulate.protocol`; `simulate.supports` says what it does beyond E,
+    inference.supports), `INFOS` (name -> EffectInfo-like) and `make_twin` (twin.make_twin's signature) -- e.g. the
+    analytic fake of the tests, or another model of the same specimens."""
     import importlib.util
     path = Path(path)
     if not path.is_file():
@@ -108,7 +108,11 @@ def load_simulator(path):
     if missing:
         raise InputError(path, f"a simulator file must define simulate, INFOS and make_twin (missing: "
                                f"{', '.join(missing)})")
-    return module.simulate, module.INFOS, module.make_twin
+    try:
+        simulate = protocol.simulator(module.simulate)
+    except ValueError as e:
+        raise InputError(path, str(e)) from None
+    return simulate, module.INFOS, module.make_twin
 
 
 def cmd_benchmark(args):

@@ -1,7 +1,7 @@
 """Inference of the gap diagnosis: calibration, held-out prediction, ranking, significance, verdict.
 
 Pure functions on arrays and dataclasses; the simulator enters only through `collect_tables`, which calls a
-`simulate(cu, porosity, effect, value, seed, campaign, ...)` function and returns `SimTables`.
+`simulate(request, campaign, ...)` function (protocol.py) and returns `SimTables`.
 
 Statistical model (all in log space, so a level factor is additive):
     y_i      = ln Q_exp,i            Q = E (and strength when given), i = composition
@@ -19,6 +19,7 @@ composition-out over the predicted compositions: p fitted without h, then h pred
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -28,6 +29,7 @@ from scipy import interpolate, optimize, stats
 
 from . import evidence as ev
 from .data import Setup
+from .protocol import SimRequest
 
 ALPHA = 0.01          # significance level of "there is a gap" and "the effect is better than the baseline"
 ALPHA_SEPARATE = 0.05  # level at which the best effect must beat each rival to be named alone
@@ -65,30 +67,19 @@ class SimTables:
     seconds: float = 0.0
 
 
-def _sim_key(cu, porosity, effect, value, seed, kwargs=None):
-    meas = None if not kwargs or not kwargs.get("measurement") else tuple(sorted(kwargs["measurement"].items()))
-    return (round(float(cu), 6), round(float(porosity), 6), effect,
-            None if value is None else round(float(value), 12), int(seed), meas)
-
-
 def row_requests(experiment, seeds, jobs):
-    """(cu, porosity, effect, value, seed, kwargs) of every row x seed x (effect, value): each row simulated in its
-    own test (EXP.csv span_mm, b_mm, h_mm, rate_mm_s as simulate's measurement; none for Table 1's test)."""
-    out = []
-    for c in experiment.compositions:
-        meas = c.setup.measurement()
-        kw = {} if meas is None else {"measurement": meas}
-        out += [(float(c.cu_vol_frac), float(c.porosity), effect, value, int(s), kw) for s in seeds
-                for effect, value in jobs]
-    return out
+    """The SimRequest of every row x seed x (effect, value): each row simulated in its own test (EXP.csv span_mm,
+    b_mm, h_mm, rate_mm_s as the request's measurement; none for Table 1's test)."""
+    return [SimRequest(c.cu_vol_frac, c.porosity, effect, value, s, c.setup.measurement() or ())
+            for c in experiment.compositions for s in seeds for effect, value in jobs]
 
 
 @dataclass(frozen=True, eq=False)
 class SimulationRuns:
     """How collect_tables gets its simulations. memo: dict shared between diagnoses (benchmark: every twin of
     one campaign needs the same runs); cache_dir: the simulator's disk cache (None: none); batch: optional
-    simulate_batch(requests, campaign, cache_dir=, processes=) running requests (cu, porosity, effect, value,
-    seed) on `processes` worker processes, called per chunk of (composition, seed) groups for the progress."""
+    simulate_batch(requests, campaign, cache_dir=, processes=) running SimRequests on `processes` worker
+    processes, called per chunk of (composition, seed) groups for the progress."""
     memo: dict | None = None
     cache_dir: object = None
     batch: Callable | None = None
@@ -110,45 +101,43 @@ def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns |
     total = len(jobs) * len(cu) * len(seeds)
     t0, calls = time.perf_counter(), 0
     requests = row_requests(experiment, seeds, jobs)
-    done = sum(_sim_key(*r) in memo for r in requests)
-    missing = [r for r in requests if _sim_key(*r) not in memo]
+    done = sum(r.key() in memo for r in requests)
+    missing = [r for r in requests if r.key() not in memo]
     kwargs = {} if cache_dir is None else {"cache_dir": cache_dir}
     if batch is not None and len(missing) > 1:
         groups = {}
         for r in missing:
-            groups.setdefault((r[0], r[4]), []).append(r)
+            groups.setdefault((r.cu_vol_frac, r.seed), []).append(r)
         groups = list(groups.values())
         step = max(processes * 2, 1)
         for k in range(0, len(groups), step):
             chunk = [r for g in groups[k:k + step] for r in g]
             points = batch(chunk, campaign, processes=processes, **kwargs)
             for r, pt in zip(chunk, points):
-                memo[_sim_key(*r)] = pt
+                memo[r.key()] = pt
             calls += len(chunk)
             done += len(chunk)
             if progress is not None:
                 progress(done, total, time.perf_counter() - t0)
     else:
         for r in missing:
-            memo[_sim_key(*r)] = simulate(*r[:5], campaign, **kwargs, **r[5])
+            memo[r.key()] = simulate(r, campaign, **kwargs)
             calls += 1
             done += 1
             if progress is not None:
                 progress(done, total, time.perf_counter() - t0)
     if progress is not None and not missing:
         progress(total, total, time.perf_counter() - t0)
-    results = {_sim_key(*r): memo[_sim_key(*r)] for r in requests}
+    comps = experiment.compositions
 
-    kws = [{} if c.setup.measurement() is None else {"measurement": c.setup.measurement()}
-           for c in experiment.compositions]
+    def point(c, effect, value, seed):
+        return memo[SimRequest(c.cu_vol_frac, c.porosity, effect, value, seed, c.setup.measurement() or ()).key()]
 
     def table(name, effect, values):
-        E = np.array([[[results[_sim_key(c, p, effect, v, s, kw)].E for s in seeds]
-                       for c, p, kw in zip(cu, por, kws)] for v in values], dtype=float)
-        S = [[[results[_sim_key(c, p, effect, v, s, kw)].strength for s in seeds] for c, p, kw in zip(cu, por, kws)]
-             for v in values]
+        E = np.array([[[point(c, effect, v, s).E for s in seeds] for c in comps] for v in values], dtype=float)
+        S = [[[point(c, effect, v, s).strength for s in seeds] for c in comps] for v in values]
         S = None if any(x is None for a in S for b in a for x in b) else np.array(S, dtype=float)
-        last = results[_sim_key(cu[0], por[0], effect, values[-1], seeds[0], kws[0])]
+        last = point(comps[0], effect, values[-1], seeds[0])
         note = (getattr(last, "info", None) or {}).get("effect_note")
         return ModelTable(name=name, grid=np.array([0.0 if v is None else v for v in values]), E=E, strength=S,
                           note=note)
@@ -1133,7 +1122,7 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
     meas = np.array(meas, dtype=float)
 
     def model_features(effect, value):
-        pts = [[simulate(c.cu_vol_frac, c.porosity, effect, value, s, campaign, want_curve=True, **kw)
+        pts = [[simulate(SimRequest(c.cu_vol_frac, c.porosity, effect, value, s), campaign, want_curve=True, **kw)
                 for s in seeds] for c in comps]
         return np.array([_features(p) for p in pts]), pts      # (n_curves, S, 2)
 
@@ -1206,13 +1195,13 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
     for k, c in enumerate(comps):
         sims = [("baseline", base_pts[k][0].curve, "tab:red")]
         if diag.effect is not None and diag.value is not None:
-            p = simulate(c.cu_vol_frac, c.porosity, diag.effect, float(diag.value), seeds[0], campaign,
+            p = simulate(SimRequest(c.cu_vol_frac, c.porosity, diag.effect, diag.value, seeds[0]), campaign,
                          want_curve=True, **kw)
             if p.curve is not None:
                 sims.append((diag.effect, p.curve, "tab:green"))
         for e, color in zip([e for e in evidence if e["explains"]], ["tab:purple", "tab:brown", "tab:olive"]):
-            p = simulate(c.cu_vol_frac, c.porosity, e["effect"], e["value"], seeds[0], campaign, want_curve=True,
-                         **kw)
+            p = simulate(SimRequest(c.cu_vol_frac, c.porosity, e["effect"], e["value"], seeds[0]), campaign,
+                         want_curve=True, **kw)
             sims.append((f"{e['effect']} {e['value']:.3g}", p.curve, color))
         plot.append(dict(cu_vol_frac=c.cu_vol_frac, measured=(c.curve.deflection, c.curve.force), simulated=sims))
     return dict(table=table, chi2_baseline=chi_b, n=n_b, p_value_baseline=p_b, mismatch=bool(mismatch),
@@ -1259,7 +1248,7 @@ def recommend_rows(experiment, campaign, simulate, diag, infos, cal_rows, cache_
     cal_c = [comps[i] for i in cal_rows]
 
     def ln_mean(c_cu, por, meas, effect):
-        E = [simulate(c_cu, por, effect, float(values[effect]), s, campaign, measurement=meas, **kw).E
+        E = [simulate(SimRequest(c_cu, por, effect, values[effect], s, meas or ()), campaign, **kw).E
              for s in seeds]
         return float(np.log(np.mean(E))), float(np.var(E, ddof=1) / np.mean(E) ** 2 / len(seeds))
 
@@ -1345,8 +1334,9 @@ def candidate_predictions(experiment, campaign, simulate, diag, cache_dir=None):
             ratios = []
             try:
                 for c in comps:
-                    r = [simulate(c.cu_vol_frac, c.porosity, name, float(v), s, campaign, measurement=meas, **kw).E /
-                         simulate(c.cu_vol_frac, c.porosity, name, float(v), s, campaign, **kw).E for s in seeds]
+                    here = SimRequest(c.cu_vol_frac, c.porosity, name, v)
+                    r = [simulate(dataclasses.replace(here, seed=s, measurement=meas), campaign, **kw).E /
+                         simulate(dataclasses.replace(here, seed=s), campaign, **kw).E for s in seeds]
                     ratios.append(float(np.mean(r)))
             except ValueError:                 # a second test outside what the simulator can run
                 continue

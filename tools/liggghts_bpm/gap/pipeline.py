@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import copy
 import functools
-import json
 import shutil
 import sys
 import tempfile
@@ -14,7 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from . import data, inference, report
+from . import data, inference, protocol, report
+from .protocol import SimRequest
 from .workers import Workers
 
 
@@ -72,8 +72,9 @@ def _bond_analysis(experiment, campaign, simulate, diag, ranking, per, cal_rows,
     kw = {} if cache_dir is None else {"cache_dir": cache_dir}
     if not inference.supports(simulate, "bonds"):
         return None, "per-bond forces not available from the simulator: no bond map"
-    pb = simulate(comp.cu_vol_frac, comp.porosity, None, None, seed, campaign, want_bonds=True, **kw)
-    pa = simulate(comp.cu_vol_frac, comp.porosity, alt, float(value), seed, campaign, want_bonds=True, **kw)
+    base = SimRequest(comp.cu_vol_frac, comp.porosity, seed=seed)
+    pb = simulate(base, campaign, want_bonds=True, **kw)
+    pa = simulate(base.with_effect(alt, value), campaign, want_bonds=True, **kw)
     bb, ba = getattr(pb, "bond_forces", None), getattr(pa, "bond_forces", None)
     need = ("x", "z", "F_n")
     if not bb or not ba or not all(k in bb and k in ba for k in need):
@@ -108,7 +109,8 @@ def diagnose_files(experiment_path, campaign_path, out_dir, options: DiagnoseOpt
     Dask scheduler options.scheduler (simulate_batch, workers.Workers); they share results through a cache
     folder: options.cache_dir (on a cluster: one every worker sees), or a temporary one removed at the end."""
     o = options or DiagnoseOptions()
-    simulate, infos, memo, cache_dir, progress = o.simulate, o.infos, o.memo, o.cache_dir, o.progress
+    simulate, infos, memo, cache_dir, progress = (protocol.simulator(o.simulate), o.infos, o.memo, o.cache_dir,
+                                                  o.progress)
     curves, bonds, processes, std_floor, scheduler = o.curves, o.bonds, o.processes, o.std_floor, o.scheduler
     tmp_cache = None
     pool = Workers(processes, scheduler)
@@ -137,14 +139,13 @@ def prefetch(steps, diag, batch, campaign, cache_dir, processes, supports=()):
     the cache. supports: what the real simulator does (its `supports`), which the recorder says it does too."""
     requests, seen = [], set()
 
-    def record(cu, porosity, effect, value, seed, campaign_, **kw):
-        extra = {k: v for k, v in kw.items() if k != "cache_dir"}
-        key = (float(cu), float(porosity), effect, value, int(seed), json.dumps(extra, sort_keys=True, default=str))
-        if key not in seen:
-            seen.add(key)
-            requests.append((float(cu), float(porosity), effect, value, int(seed), extra))
+    def record(request, campaign_, *, want_curve=False, want_bonds=False, cache_dir=None):
+        if request.key() not in seen:
+            seen.add(request.key())
+            requests.append(request)
         return _Requested()
     record.supports = frozenset(supports)
+    record.protocol = protocol.PROTOCOL
     for step in steps:
         try:
             step(record, copy.deepcopy(diag))

@@ -44,6 +44,7 @@ import numpy as np
 from . import backend
 from . import effects as fx
 from .common import base_path, modulus_from_curve
+from .protocol import PROTOCOL
 from .workers import Workers
 
 def _source_hash(*paths):
@@ -420,27 +421,24 @@ def baseline_solve(cu_vol_frac, seed, campaign, cache_dir=None, scale=None, span
                              float(span_factor)], compute, cache_dir)
 
 
-def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=False,
-             want_bonds=False, cache_dir=None, measurement=None, effect_impl=None):
-    """Apparent flexural modulus of one composition and packing seed with one effect switched on
-    (effect None or value == INFO[effect].baseline_value: the baseline). Deterministic; cached in
-    memory and under cache_dir. measurement: the row's test (check_measurement: span_factor,
-    rate_factor, b_factor, h_factor); None = Table 1's test. effect_impl: an effect the library does not
-    have (a twin's: outside.implementation(effect)), (value, ctx) -> solve, under a name not in the library."""
+def simulate(request, campaign, *, want_curve=False, want_bonds=False, cache_dir=None, effect_impl=None):
+    """Apparent flexural modulus of one protocol.SimRequest (composition, packing seed, one effect at one value,
+    the row's test) on the campaign's beams (effect None or value == INFO[effect].baseline_value: the
+    baseline). Deterministic; cached in memory and under cache_dir. The request's measurement: the row's test
+    (check_measurement: span_factor, rate_factor, b_factor, h_factor); () = Table 1's test. effect_impl: an effect
+    the library does not have (a twin's: outside.implementation(effect)), (value, ctx) -> solve, under a name
+    not in the library."""
     t0 = time.perf_counter()
+    effect, value = request.effect, request.value
     if effect_impl is not None:
-        if effect in fx.EFFECTS or effect in (None, "none"):
+        if effect in fx.EFFECTS or effect is None:
             raise ValueError(f"effect_impl is for effects outside the library, not {effect!r}")
-    elif effect in (None, "none"):
-        effect, value = None, None
-    elif effect not in fx.EFFECTS:
+    elif effect is not None and effect not in fx.EFFECTS:
         raise ValueError(f"unknown effect {effect!r}; known: {', '.join(fx.EFFECTS)}")
-    else:
-        value = float(value)
-    cu, po, seed = float(cu_vol_frac), float(porosity), int(seed)
+    cu, po, seed = request.cu_vol_frac, request.porosity, request.seed
     composition_params(cu, po, campaign)            # validates the composition
     sc = scale3(campaign.scale)
-    meas = check_measurement(measurement)
+    meas = check_measurement(request.measurement_dict())
     sf = meas["span_factor"]
     base = baseline_solve(cu, seed, campaign, cache_dir, span_factor=sf)
     if effect_impl is None and (effect is None or value == fx.INFO[effect].baseline_value):
@@ -482,17 +480,18 @@ def simulate(cu_vol_frac, porosity, effect, value, seed, campaign, want_curve=Fa
 
 
 simulate.check_measurement = check_measurement     # what a row's test may be (the pipeline asks the simulator)
+simulate.protocol = PROTOCOL                        # simulate(request, campaign, ...): protocol.py
 simulate.supports = frozenset({"curve", "bonds", "measurement"})   # beyond E: inference.supports
 
 
 # --------------------------------------------------------------------------- batches on several cores
 
 def _run_group(args):
-    campaign, cache_dir, group, skip_failures = args
+    campaign, group, skip_failures, options = args
     out = []
-    for idx, (cu, po, effect, value, seed, kw) in group:
+    for idx, request in group:
         try:
-            out.append((idx, simulate(cu, po, effect, value, seed, campaign, cache_dir=cache_dir, **kw)))
+            out.append((idx, simulate(request, campaign, **options)))
         except RuntimeError:            # a packing the rollers cannot load (twins take a spare one)
             if not skip_failures:
                 raise
@@ -523,26 +522,24 @@ def split_groups(groups, tasks):
     return sorted(out, key=len, reverse=True), cut
 
 
-def simulate_batch(requests, campaign, cache_dir=None, processes=2, skip_failures=False, scheduler=None):
-    """simulate() for many requests (tuples (cu, porosity, effect, value, seed[, kwargs dict])) on
-    `processes` worker processes, or on the workers of the Dask scheduler `scheduler` (workers.Workers);
-    returns the SimPoints in request order. Requests are grouped by (composition, seed) so that each beam is
-    generated once; the size effect's larger beams are solved first as tasks of their own. Results are
-    identical to serial calls (deterministic). Without a cache_dir the workers' results are still returned,
-    but nothing is shared between groups."""
+def simulate_batch(requests, campaign, *, cache_dir=None, processes=2, skip_failures=False, scheduler=None,
+                   want_curve=False, effect_impl=None):
+    """simulate() for many protocol.SimRequests on `processes` worker processes, or on the workers of the Dask
+    scheduler `scheduler` (workers.Workers); returns the SimPoints in request order (None for a packing the
+    rollers cannot load, with skip_failures). want_curve and effect_impl apply to every request. Requests are
+    grouped by (composition, seed) so that each beam is generated once; the size effect's larger beams are
+    solved first as tasks of their own. Results are identical to serial calls (deterministic). Without a
+    cache_dir the workers' results are still returned, but nothing is shared between groups."""
     pool = Workers(processes, scheduler)
-    reqs = []
-    for k, r in enumerate(requests):
-        r = tuple(r)
-        kw = dict(r[5]) if len(r) > 5 else {}
-        reqs.append((k, (float(r[0]), float(r[1]), r[2], r[3], int(r[4]), kw)))
+    reqs = list(enumerate(requests))
+    options = dict(cache_dir=cache_dir, want_curve=want_curve, effect_impl=effect_impl)
     if not pool.parallel or len(reqs) < 2:
-        return [p for _, p in sorted(_run_group((campaign, cache_dir, reqs, skip_failures)), key=lambda t: t[0])]
+        return [p for _, p in sorted(_run_group((campaign, reqs, skip_failures, options)), key=lambda t: t[0])]
     groups = {}
     for k, r in reqs:
-        groups.setdefault((r[0], r[4]), []).append((k, r))
+        groups.setdefault((r.cu_vol_frac, r.seed), []).append((k, r))
     pre = []
-    if any(r[2] == "size" and r[3] != fx.INFO["size"].baseline_value for _, r in reqs):
+    if any(r.effect == "size" and r.value != fx.INFO["size"].baseline_value for _, r in reqs):
         big = tuple(fx.SIZE_FACTOR * s for s in scale3(campaign.scale))
         pre = [(cu, int(s), sc, campaign, cache_dir) for cu in fx.SIZE_COMPOSITIONS for s in campaign.seeds
                for sc in (big, scale3(campaign.scale))]
@@ -551,9 +548,9 @@ def simulate_batch(requests, campaign, cache_dir=None, processes=2, skip_failure
     if cache_dir is not None:
         order, beams = split_groups(order, 2 * pool.count())
         # each beam and its baseline solved once, before its group's tasks share them through the cache
-        pre += [(r[0], r[4], scale3(campaign.scale), campaign, cache_dir) for r in beams]
+        pre += [(r.cu_vol_frac, r.seed, scale3(campaign.scale), campaign, cache_dir) for r in beams]
     if pre and cache_dir is not None:
         pool.map(_prepare_beam, pre)
-    results = pool.map(_run_group, [(campaign, cache_dir, g, skip_failures) for g in order])
+    results = pool.map(_run_group, [(campaign, g, skip_failures, options) for g in order])
     flat = sorted((t for grp in results for t in grp), key=lambda t: t[0])
     return [p for _, p in flat]

@@ -35,6 +35,7 @@ import numpy as np
 from . import effects as fx
 from . import outside
 from .data import SETUP_COLUMNS, Setup
+from .protocol import SimRequest
 from .simulate import simulate_batch
 
 TWIN_COMPOSITIONS = (0.62, 0.64, 0.655, 0.67, 0.69)
@@ -116,9 +117,9 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, options: TwinOptions |
     # (simulate raises), the next of SPARE_PACKINGS spare packings takes its place
     spare = twin_seeds(pseed, MAX_SPECIMENS + SPARE_PACKINGS)
 
-    def run(requests):      # simulate_batch runs serially for processes <= 1
+    def run(requests, want_curve=False, effect_impl=None):      # simulate_batch runs serially for processes <= 1
         return simulate_batch(requests, twin_campaign, cache_dir=cache_dir, processes=processes, scheduler=scheduler,
-                              skip_failures=True)
+                              skip_failures=True, want_curve=want_curve, effect_impl=effect_impl)
     got = [[] for _ in plan]
     tried = [0] * len(plan)
     for _ in range(SPARE_PACKINGS + 1):
@@ -126,11 +127,8 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, options: TwinOptions |
                 for k in range(n - len(got[ci])) if tried[ci] + k < len(spare)]
         if not want:
             break
-        pts = run([(plan[ci][0], plan[ci][1], effect, magnitude, sd,
-                    dict(want_curve=True, **({} if plan[ci][3].is_default else
-                                             {"measurement": plan[ci][3].measurement()}),
-                         **({} if impl is None else {"effect_impl": impl})))
-                   for ci, sd in want])
+        pts = run([SimRequest(plan[ci][0], plan[ci][1], effect, magnitude, sd, plan[ci][3].measurement() or ())
+                   for ci, sd in want], want_curve=True, effect_impl=impl)
         for (ci, sd), p in zip(want, pts):
             tried[ci] += 1
             if p is not None:
@@ -143,8 +141,7 @@ def make_twin(campaign, effect, magnitude, seed, out_csv, options: TwinOptions |
     # the same specimens without the effect: the effect's noise-free change of ln E per row (the benchmark's
     # signal of an effect it cannot simulate on the campaign's packings)
     base_points = all_points if effect is None else run(
-        [(p.cu_vol_frac, p.porosity, None, None, p.seed,
-          {} if pl[3].is_default else {"measurement": pl[3].measurement()})
+        [SimRequest(p.cu_vol_frac, p.porosity, None, None, p.seed, pl[3].measurement() or ())
          for pl, k in zip(plan, np.cumsum([0] + [n for *_, n, _ in plan])[:-1])
          for p in all_points[k:k + pl[2]]])
     rows_out, truth, k0 = [], [], 0
