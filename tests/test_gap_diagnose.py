@@ -115,8 +115,9 @@ def test_verdict_on_shipped_twin(diagnosed, session_cache, name):
     if a.get("effect") not in (None, "none") and d["verdict"] == a["effect"]:
         assert d["gap_after"]["E"]["rms"] < d["gap_before"]["E"]["rms"]
         assert d["adequacy"]["adequate"]
-    if d["verdict"] == "ambiguous":
-        assert len(d["candidates"]) >= 2 and d["next_measurement"]["summary"]
+    if d["verdict"] == "ambiguous":        # rival library effects, or one and the trend outside the library
+        assert len(d["candidates"]) >= 2 or not d["outside_rival"]["separated"]
+        assert d["next_measurement"]["summary"]
     assert d["verdict"] != "none" or not d["tests"]["gap"]["significant"]   # none means only "no gap"
     w = d["weights"]["weights"]
     assert abs(sum(w.values()) - 1) < 1e-9 and "none of these" in w
@@ -193,26 +194,28 @@ def test_campaign_unknown_key_and_unknown_effect_exit_2(tmp_path):
 
 
 def test_the_measurement_loop_turns_an_ambiguous_twin_into_the_right_effect(session_cache, tmp_path):
-    """Moduli alone cannot tell coordination from bridges on a coordination twin: ambiguous, with the separating
-    measurement as EXP.csv rows (two porosities at the calibration composition: bridges depend on the polymer
-    fraction, coordination does not). `gap twin --rows` makes those rows with the same withheld effect and seed,
-    `gap merge` adds them, and the diagnosis of the merged file names coordination alone."""
-    from liggghts_bpm.gap import data, twin
+    """Moduli alone cannot tell bridges from coordination, nor from an effect outside the library that only makes E
+    rise faster with Cu (the trend rival), on a bridges twin: ambiguous, with the separating measurement as EXP.csv
+    rows (two porosities at the calibration composition: bridges depend on the polymer fraction, coordination and
+    a tilt in Cu do not). `gap twin --rows` makes those rows with the same withheld effect and seed, `gap merge`
+    adds them, and the diagnosis of the merged file names bridges alone, separated from the trend too."""
+    from liggghts_bpm.gap import data, inference, twin
     from liggghts_bpm.gap.pipeline import DiagnoseOptions, diagnose_files
     camp = tmp_path / "CAMPAIGN.json"
     camp.write_text("{}\n")                                   # moduli decide: E_b calibrated only
     spec = data.read_campaign(camp)
     options = DiagnoseOptions(memo=session_cache["memo"], cache_dir=session_cache["cache"], bonds=False,
                               curves=False)
-    twin.make_twin(spec.to_simulator(), "coordination", 3.0, 7, tmp_path / "EXP.csv",
+    twin.make_twin(spec.to_simulator(), "bridges", 2.0, 7, tmp_path / "EXP.csv",
                    twin.TwinOptions(cache_dir=session_cache["cache"]))
     d1 = diagnose_files(tmp_path / "EXP.csv", camp, tmp_path / "d1", options)
-    assert d1["verdict"] == "ambiguous" and set(d1["candidates"]) == {"coordination", "bridges"}
+    assert d1["verdict"] == "ambiguous" and "bridges" in d1["candidates"]
+    assert d1["outside_rival"]["separated"] is False                 # a tilt in Cu fits the moduli as well
     rows = d1["next_measurement"]["rows"]
     assert rows and all(r["cu_vol_frac"] == 0.655 for r in rows)
     assert sorted(r["porosity"] for r in rows) == [0.02, 0.12]
     (tmp_path / "rows.csv").write_text(d1["next_measurement"]["rows_csv"])
-    proc = subprocess.run(CLI + ["twin", "--effect", "coordination", "--magnitude", "3", "--seed", "7", "--rows",
+    proc = subprocess.run(CLI + ["twin", "--effect", "bridges", "--magnitude", "2", "--seed", "7", "--rows",
                                  str(tmp_path / "rows.csv"), "--out", str(tmp_path / "EXP_rows.csv"), "--cache-dir",
                                  str(session_cache["cache"]), "--quiet"],
                           cwd=ROOT, env=env(), capture_output=True, text=True, timeout=1200)
@@ -224,6 +227,7 @@ def test_the_measurement_loop_turns_an_ambiguous_twin_into_the_right_effect(sess
     merged = data.read_experiment(tmp_path / "EXP_all.csv")
     assert len(merged.compositions) == 7 and sum(c.cu_vol_frac == 0.655 for c in merged.compositions) == 3
     d2 = diagnose_files(tmp_path / "EXP_all.csv", camp, tmp_path / "d2", options)
-    assert d2["verdict"] == "coordination" and d2["adequacy"]["adequate"]
+    assert d2["verdict"] == "bridges" and d2["adequacy"]["adequate"] and d2["outside_rival"]["separated"]
     w1, w2 = d1["weights"]["weights"], d2["weights"]["weights"]
-    assert w2["coordination"] > max(w1["coordination"], 0.9) and w2["bridges"] < w1["bridges"]
+    assert w2["bridges"] > max(w1["bridges"], 0.9)
+    assert w2["coordination"] < w1["coordination"] and w2[inference.TREND_RIVAL] < w1[inference.TREND_RIVAL]

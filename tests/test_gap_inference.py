@@ -3,6 +3,8 @@
 The fake's effects have known shapes (linear trend, a copy of it, curvature, a uniform level), so the right
 verdict, the fitted parameter and the absorbed effects are known in closed form.
 """
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy import stats
@@ -349,3 +351,30 @@ def test_simulators_say_what_they_support():
     assert inference.supports(sim, "measurement") and inference.supports(sim, "curve")
     assert not inference.supports(sim, "bonds")
     assert not inference.supports(lambda *a, **k: None, "measurement")
+
+
+def test_an_effect_that_only_tilts_E_is_not_confirmed_against_an_outside_trend():
+    """With `trend` alone in the library (its rival trend_twin left out), a trend twin is still not named alone:
+    its signature, ln E tilted linearly in Cu, is what the mechanism-free rival gives, so the data cannot tell it
+    from an effect outside the library (ambiguous, the rival not separated). `curve` has a shape no tilt makes:
+    named alone, the rival separated. An outside softening is unexplained, and the report gives the tilt's sign."""
+    from liggghts_bpm.gap import report
+    sim = fake.make_fake()
+    lib = {k: fake.INFOS[k] for k in ("trend", "curve")}
+
+    def diag(effects, seed):
+        exp = fake.fake_experiment(effects, seed)
+        tables = inference.collect_tables(exp, SPEC, sim, lib)
+        return inference.diagnose(exp, SPEC, tables, lib, CAL, inference.Resampling(n_boot=100))
+    d = diag([("trend", 15.0)], 8)
+    assert d.verdict == "ambiguous" and d.candidates == ["trend"] and d.effect == "trend"
+    assert d.outside_rival["separated"] is False and d.outside_rival["bayes_factor"] < 10
+    assert d.outside_rival["slope_per_unit_cu"] == pytest.approx(15.0, abs=3.0)    # the twin's own tilt
+    assert inference.TREND_RIVAL in d.weights["weights"]
+    text = report.verdict_sentence(dataclasses.asdict(d))
+    assert "outside the library" in text and "do not confirm trend" in text
+    c = diag([("curve", 3.0)], 8)
+    assert c.verdict == "curve" and c.outside_rival["separated"] is True
+    s = diag([("softening", 15.0)], 8)
+    assert s.verdict == "unexplained" and s.outside_rival["slope_per_unit_cu"] < -5
+    assert "slower with Cu" in report.verdict_sentence(dataclasses.asdict(s))

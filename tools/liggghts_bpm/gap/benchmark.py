@@ -327,6 +327,7 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
         row = dict(label=label, effect=effect, magnitude=magnitude, seed=seed, packing_seed=packing_seed,
                    verdict=d["verdict"], effects=d.get("effects", []),
                    chosen=d["effect"], value=d["value"], candidates=d["candidates"],
+                   outside_rival_fits=not (d.get("outside_rival") or {}).get("separated", True),
                    absorbed=[a["effect"] for a in d["absorbed"]], gap_p_value=d["tests"]["gap"]["p_value"],
                    adequacy_p=(d.get("adequacy") or {}).get("p_value"),
                    explained_fraction=(d.get("explained") or {}).get("fraction_removed"),
@@ -429,6 +430,8 @@ def write_markdown(res, path):
         change = ("–" if ab is None else
                   f"{100 * r['level_change']:+.0f} % / {100 * r['shape_change']:.1f} % ({100 * ab:.0f} %)")
         named = ", ".join(r["candidates"] if r["verdict"] == "ambiguous" else r.get("effects") or []) or "–"
+        if r.get("outside_rival_fits"):
+            named += " or outside (trend)"
         true_after = "–" if r["gap_after_true"] is None else f"{100 * r['gap_after_true']:.1f} %"
         L.append(f"| {r['label']} | {r['kind']} | {r['verdict']} | {named} | "
                  f"{'–' if not isinstance(r['value'], (int, float)) else format(r['value'], '.3g')} | "

@@ -121,7 +121,7 @@ def tau_range_text():
     return f"{TAU_RANGE[0]:g}, {TAU_RANGE[1]:g}"
 
 
-def decide(gap_significant, better, candidates, adequacy_best, pair):
+def decide(gap_significant, better, candidates, adequacy_best, pair, outside_separated=True):
     """The verdict from the tests (every argument plain data).
 
     gap_significant: the baseline misses the held-out compositions (inference's gap rule);
@@ -129,11 +129,14 @@ def decide(gap_significant, better, candidates, adequacy_best, pair):
     candidates: the best and every rival the bootstrap cannot separate from it, each adequate;
     adequacy_best: adequacy() of the best effect, or None;
     pair: the best pair {"pair": [a, b], "better": bool (LR and LPD against the best single), "adequacy": ...}
-          or None.
+          or None;
+    outside_separated: the data separate the best effect from a mechanism-free trend in Cu (an effect outside
+          the library); when not, even a lone adequate candidate is only consistent with the data: ambiguous.
     Returns (verdict, named effects).
       none         no significant gap;
       <effect>     one effect closes the gap, adequate, separated from every rival;
-      ambiguous    several adequate effects close it and the moduli cannot separate them;
+      ambiguous    several adequate effects close it and the moduli cannot separate them, or one does and
+                   the data cannot separate it from an effect outside the library (a trend in Cu);
       two_effects  no single effect is adequate, a pair is significantly better and adequate;
       partial      the best effect closes a significant part of the gap but leaves a residual inconsistent
                    with its band (the effect named, the residual reported);
@@ -146,7 +149,8 @@ def decide(gap_significant, better, candidates, adequacy_best, pair):
             return "two_effects", list(pair["pair"])
         return "unexplained", []
     if adequacy_best["adequate"]:
-        return (better[0], [better[0]]) if len(candidates) <= 1 else ("ambiguous", list(candidates))
+        alone = len(candidates) <= 1 and outside_separated
+        return (better[0], [better[0]]) if alone else ("ambiguous", list(candidates))
     if pair is not None and pair.get("better") and pair["adequacy"]["adequate"]:
         return "two_effects", list(pair["pair"])
     return "partial", [better[0]]
@@ -154,8 +158,9 @@ def decide(gap_significant, better, candidates, adequacy_best, pair):
 
 VERDICT_MEANING = {
     "none": "no significant gap: the calibrated model predicts the other compositions within the band",
-    "ambiguous": "several effects each close the gap and are consistent with the band; the data cannot tell "
-                 "them apart (consistent with, not confirmed by, the data)",
+    "ambiguous": "several effects each close the gap and are consistent with the band, or one does but an effect "
+                 "outside the library that only changes how E rises with Cu would fit as well; the data cannot "
+                 "tell them apart (consistent with, not confirmed by, the data)",
     "two_effects": "no single effect is consistent with the band; two effects together are",
     "partial": "the named effect closes a significant part of the gap, but the residual it leaves is "
                "inconsistent with the band: something else is at work too",

@@ -594,6 +594,7 @@ class Diagnosis:
     weights: dict | None = None                        # marginal-likelihood weights of every model
     named_model: str | None = None                     # per_composition key of the named model
     band: dict | None = None                           # what limits the diagnosis, and what more seeds would buy
+    outside_rival: dict | None = None                  # the best effect against a mechanism-free trend in Cu
     meaning: str = ""
 
 
@@ -628,6 +629,26 @@ def model_families(tables, quantities, cal, pred, infos):
         families[name] = ModelFamily(table, quantities, cal, pred, baseline_value=float(infos[name].baseline_value))
         shape_max[name] = float(shape_change_chi2(families[name], base)[0].max())
     return base, families, shape_max
+
+
+# A rival without a mechanism: the baseline's ln E tilted linearly in the copper content,
+# ln E -> ln E + k (Cu - Cu_cal), strength unchanged; one parameter like every effect, k uniform on TREND_SLOPES'
+# range (per unit volume fraction: +-20 is a factor e^1.4 between 62 and 69 vol.%). An effect is confirmed only
+# when the data separate it from this trend as they must separate it from every other effect: else an effect
+# outside the library that only steepens or flattens E(Cu) would fit as well.
+TREND_RIVAL = "a trend outside the library"
+TREND_SLOPES = tuple(float(k) for k in np.linspace(-20.0, 20.0, 9))
+
+
+def trend_family(tables, quantities, cal, pred):
+    """The mechanism-free trend (TREND_RIVAL) as a ModelFamily on the baseline's simulations (every seed tilted
+    alike, so the seed scatter is the baseline's)."""
+    base = tables.baseline
+    k = np.array(TREND_SLOPES)
+    tilt = np.exp(k[:, None, None] * (np.asarray(tables.cu) - float(np.mean(tables.cu[cal])))[None, :, None])
+    strength = None if base.strength is None else np.repeat(base.strength[:1], len(k), axis=0)
+    table = ModelTable(name=TREND_RIVAL, grid=k, E=base.E[:1] * tilt, strength=strength)
+    return ModelFamily(table, quantities, cal, pred, baseline_value=0.0)
 
 
 def absorbed_effects(tables, infos):
@@ -718,6 +739,23 @@ def _unseparated_rivals(better, families, quantities, n_boot, rng):
         if not separated:
             rivals.append(r)
     return rivals, separation
+
+
+def outside_rival(trend, best=None, quantities=None, n_boot=0, rng=None):
+    """The mechanism-free trend's fit and held-out error; with `best` (an effect family), whether the data
+    separate the best effect from it (the same test as for a library rival: bootstrap p < ALPHA_SEPARATE under
+    "the trend is true" and a Bayes factor >= BAYES_FACTOR_SEPARATE)."""
+    ft = trend.fit()
+    ho, _ = trend.held_out()
+    out = dict(rival=TREND_RIVAL, slope_per_unit_cu=ft.value, chi2=ft.chi2, heldout_rms_E=float(rms(ho["E"][0])),
+               meaning="ln E of the baseline tilted by k (Cu - Cu_cal), strength unchanged: what an effect outside "
+                       "the library that only changes how E rises with Cu would give")
+    if best is not None:
+        t_obs, p = _bootstrap_pair(best, trend, quantities, n_boot, rng)
+        bf = float(np.exp(min(ev.log_marginal(best) - ev.log_marginal(trend), 700.0)))
+        out.update(best=best.name, delta_chi2=t_obs, p_value=p, bayes_factor=bf,
+                   separated=bool(p < ALPHA_SEPARATE and bf >= BAYES_FACTOR_SEPARATE))
+    return out
 
 
 @dataclass(frozen=True)
@@ -839,12 +877,20 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
         rivals, separation = _unseparated_rivals(better, families, quantities, n_boot, rng)
         candidates = [better[0]] + [r for r in rivals if adequacies[r]["adequate"]]
     adequacy_best = adequacies.get(better[0]) if better else None
+    trend = trend_family(tables, quantities, cal, pred)
+    rival_outside = None
+    if better and adequacy_best["adequate"]:     # its own random stream: the other draws stay as they were
+        rival_outside = outside_rival(trend, families[better[0]], quantities, n_boot,
+                                      np.random.default_rng([resampling.seed, 1]))
+    elif gap_significant:
+        rival_outside = outside_rival(trend)
     pair = None
     if gap_significant and len(pred) >= 3 and (adequacy_best is None or not adequacy_best["adequate"]):
         ref = (families[better[0]], fits[better[0]], ev.heldout_lpd(hos[better[0]], vq)) if better else (
             base, fb, base_lpd)
         pair = _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng)
-    verdict, named = ev.decide(gap_significant, better, candidates, adequacy_best, pair)
+    verdict, named = ev.decide(gap_significant, better, candidates, adequacy_best, pair,
+                               outside_separated=(rival_outside or {}).get("separated", True))
     chosen = named[0] if named and verdict != "two_effects" else None     # the one effect a verdict names
 
     # --- gap before / after with a parametric bootstrap over specimens and seeds: replicated experiments drawn
@@ -901,6 +947,8 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
     if pair is not None:
         weighed[pair["family"].name] = pair["family"]
         names_for_weights.append(pair["family"].name)
+    weighed[TREND_RIVAL] = trend
+    names_for_weights.append(TREND_RIVAL)
     weights = ev.model_weights(base, weighed, names_for_weights)
     weights["absorbed_not_weighed"] = [n for n in families if n in uniform_names]
     pair_names = [r["effect"] for r in rows if r["significantly_better"]][:4]
@@ -938,7 +986,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
         next_measurement=nxt, ranking=rows, gap_before=gap_before, gap_after=gap_after, per_composition=per,
         absorbed=absorbed, weak=weak, shape=shape, tests=tests,
         two_effects=two, curves=None, calibration=calib, notes=notes, effects=list(named),
-        adequacy=adequacy_named, explained=explained, weights=weights, named_model=key,
+        adequacy=adequacy_named, explained=explained, weights=weights, named_model=key, outside_rival=rival_outside,
         meaning=ev.VERDICT_MEANING["effect" if verdict in families else verdict], band=band)
 
 
@@ -1246,10 +1294,17 @@ def recommend_rows(experiment, campaign, simulate, diag, infos, cal_rows, cache_
     comps = experiment.compositions
     cv2 = float(np.mean([(c.E_std / c.E) ** 2 for c in comps if c.E_std > 0]))
     cal_c = [comps[i] for i in cal_rows]
+    rival = diag.outside_rival or {}
+    if rival and not rival.get("separated", True):      # the mechanism-free trend is a candidate too
+        cands.append(TREND_RIVAL)
+    cu_cal = float(np.mean([c.cu_vol_frac for c in cal_c]))
 
     def ln_mean(c_cu, por, meas, effect):
-        E = [simulate(SimRequest(c_cu, por, effect, values[effect], s, meas or ()), campaign, **kw).E
-             for s in seeds]
+        if effect == TREND_RIVAL:                        # the baseline tilted by k (Cu - Cu_cal)
+            m, v = ln_mean(c_cu, por, meas, None)
+            return m + rival["slope_per_unit_cu"] * (c_cu - cu_cal), v
+        value = None if effect is None else values[effect]
+        E = [simulate(SimRequest(c_cu, por, effect, value, s, meas or ()), campaign, **kw).E for s in seeds]
         return float(np.log(np.mean(E))), float(np.var(E, ddof=1) / np.mean(E) ** 2 / len(seeds))
 
     options, seen = [], []

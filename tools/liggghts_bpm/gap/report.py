@@ -260,6 +260,20 @@ def _weights_text(d):
     return "Model weights (marginal likelihood): " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top) + "."
 
 
+TREND_TEXT = "an effect outside the library that only changes how E rises with Cu"
+
+
+def _trend_text(d):
+    """What a mechanism-free trend in Cu does to the gap (the user's hint at the missing effect's shape)."""
+    out = d.get("outside_rival") or {}
+    if out.get("slope_per_unit_cu") is None:
+        return ""
+    k = out["slope_per_unit_cu"]
+    return (f"A trend without a mechanism, ln E tilted by {_fmt(k)} per unit Cu fraction (E rising "
+            f"{'faster' if k > 0 else 'slower'} with Cu than simulated), leaves a held-out RMS error of "
+            f"{_pct(out['heldout_rms_E'])}. ")
+
+
 def verdict_sentence(d):
     v = d["verdict"]
     gb, ga = d["gap_before"]["E"], d["gap_after"]["E"]
@@ -276,7 +290,7 @@ def verdict_sentence(d):
                 f"(held-out RMS error {_pct(gb['rms'])}, gap test p = {d['tests']['gap']['p_value']:.2g}; "
                 f"residual shape: {ex.get('residual_shape', d['shape']['label'])}), and no effect of the library, "
                 "alone or in pairs, closes a significant part of it on held-out compositions: the cause is outside "
-                "the library. " + weights)
+                "the library. " + _trend_text(d) + weights)
     if v == "partial":
         return (f"**Verdict: partial — {d['effect']}** ({d['parameter']} = {_fmt(d['value'])}) closes "
                 f"{100 * ex.get('fraction_removed', 0):.0f} % of the held-out gap ({_pct(gb['rms'])} → "
@@ -284,10 +298,25 @@ def verdict_sentence(d):
                 f"shape: {ex.get('residual_shape')}): something the library does not contain is at work too. "
                 + weights)
     if v == "ambiguous":
-        return (f"**Verdict: ambiguous** between {', '.join(d['candidates'])}. Each closes the held-out gap "
-                f"significantly (best: {d['effect']}, {_pct(gb['rms'])} → {_pct(ga['rms'])}) and is consistent "
-                f"with the band ({ad} for {d['effect']}), but the moduli cannot tell them apart: the candidates "
-                f"are consistent with the data, not confirmed by it. Next measurement: "
+        out = d.get("outside_rival") or {}
+        alone = len(d["candidates"]) == 1
+        between = " and ".join(d["candidates"]) if alone else ", ".join(d["candidates"])
+        if out and not out.get("separated", True):
+            between += f" or {TREND_TEXT}"
+            trend = (f" A trend outside the library (ln E tilted by {_fmt(out['slope_per_unit_cu'])} per unit Cu "
+                     f"fraction, no mechanism) fits as well (Bayes factor {_fmt(out['bayes_factor'])} for "
+                     f"{d['effect']}, bootstrap p = {out['p_value']:.2g}): the data do not confirm "
+                     f"{d['effect']}'s mechanism.")
+        else:
+            trend = ""
+        what = ("closes the held-out gap significantly" if alone else
+                "Each closes the held-out gap significantly")
+        return (f"**Verdict: ambiguous** between {between}. "
+                + (f"{d['effect']} {what}" if alone else what)
+                + f" ({'' if alone else 'best: ' + d['effect'] + ', '}{_pct(gb['rms'])} → {_pct(ga['rms'])}) and "
+                f"is consistent with the band ({ad}{'' if alone else ' for ' + d['effect']}), but "
+                + ("" if alone else "the moduli cannot tell the candidates apart: ")
+                + f"the candidates are consistent with the data, not confirmed by it.{trend} Next measurement: "
                 f"{d['next_measurement']['summary']}. " + weights)
     if v == "two_effects":
         t = d.get("two_effects") or {}
