@@ -89,7 +89,7 @@ def check(run, beams=None, keep=None):
     return dict(run=run.name, particles=len(beam.radii), bonds=len(beam.bonds), breaks=len(new_ids),
                 seconds=seconds, strength=seq["strength"], strength_rel=seq["strength"] / archived["strength"] - 1,
                 peak_rel=seq["F_max"] / archived["F_max"] - 1, identical=first_diff is None,
-                first_difference=first_diff)
+                first_difference=first_diff, searches=sla.get("searches"))
 
 
 def main(argv=None):

@@ -6,6 +6,7 @@ removal against a fresh factorisation; the breakage stresses against the
 C++ kernel (compute bond/musen/local of a LIGGGHTS run)."""
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -363,3 +364,73 @@ def test_stop_rules_displacement_control_and_critical_load():
     with pytest.raises(ValueError, match="stop_rule"):
         strength.bending_strength(Beam(x, r, bonds), BondParams(E, NU, SN, SN, DB), Rollers(24 * A_LAT),
                                   StrengthOptions(stop_rule="load"))
+
+
+def _sla_path(res):
+    return ([b["bond"] for b in res["breaks"]], [(b["sigma"], b["tau"], b["load"], b["d"]) for b in res["breaks"]],
+            [(s["d"], s["F"], s["d_rows"], s["d_mid"]) for s in res["steps"]])
+
+
+@pytest.mark.parametrize("squeeze", [None, "bonds", "travel"])
+def test_subset_search_gives_the_full_search_states(monkeypatch, squeeze):
+    """The critical-state search on the most stressed bonds (strength.focused_critical_state) takes the full
+    search's trials number for number: on a perturbed lattice beam the same broken bonds in the same order,
+    with the same stresses, loads and travels, as the full search (subset_search off). Squeezed, its subset
+    (the least stressed bonds) or its travel range (none) cannot hold the next state: it must
+    notice and do the full search there, with the same result."""
+    idx, x, bonds = lattice.lattice_bar(40, 2, 8, A_LAT)
+    rng = np.random.default_rng(5)
+    x = x + rng.uniform(-1.5e-6, 1.5e-6, x.shape)
+    r = rng.uniform(14e-6, 16e-6, len(x))
+    bond = BondParams(E, NU, 0.1 * SN, 0.1 * SN, DB)
+    rollers = Rollers(32 * A_LAT, radius=60e-6)
+    options = StrengthOptions(drop_fraction=0.1, max_breaks=40)
+    full = strength.bending_strength(Beam(x, r, bonds), bond, rollers, replace(options, subset_search=False))
+    if squeeze == "bonds":       # the least stressed half
+        monkeypatch.setattr(strength, "search_bonds",
+                            lambda rat, intact, near: np.where(intact & (rat < 0.5 * rat.max()))[0])
+    if squeeze == "travel":
+        focus = strength.HertzBending.focus
+
+        def no_travel(self, *a):
+            self.focus_travel = 0.0
+            return focus(self, *a)
+        monkeypatch.setattr(strength.HertzBending, "focus", no_travel)
+    sub = strength.bending_strength(Beam(x, r, bonds), bond, rollers, options)
+    assert len(full["breaks"]) >= 10
+    assert _sla_path(sub) == _sla_path(full)
+    assert sub["strength"] == full["strength"]
+    assert full["searches"] == dict(focused=0, full=len(full["steps"]))
+    n = len(sub["steps"])
+    if squeeze is None:
+        assert sub["searches"] == dict(focused=n - 1, full=1)      # the first state's search is the full one
+    else:
+        assert sub["searches"]["full"] > n // 2
+
+
+def test_a_focused_step_sees_the_contacts_it_does_not_watch():
+    """A focused load step watches only the particles near the rollers for new contacts; its expansion to
+    the whole network must notice a particle it did not watch that touches a roller (the full step would
+    have taken it in). Here nothing is watched and the travel grows until the contact set does."""
+    x, r, bonds = perturbed_lattice()
+    blocks, _ = strength.bond_network(x, r, bonds, E, NU, DB)
+    span = 24 * A_LAT
+
+    def loading():
+        return strength.HertzBending(x, r, bonds, blocks, span, 60e-6)
+    d1 = 1e-4 * span
+    probe = loading()
+    probe.solve(d1)
+    pairs1 = len(probe.model.pairs)
+    d2 = d1
+    while len(probe.model.pairs) == pairs1:
+        d2 *= 2
+        probe.solve(d2)
+    focused = loading()
+    sol = focused.solve(d1)
+    focused.focus_gap, focused.focus_travel = -np.inf, np.inf      # watch no particle, at any travel
+    focused.focus(focused.dofs[:5], sol["u"], d1)
+    step = focused.solve_focused(d2)
+    assert len(focused.model.pairs) == pairs1
+    with pytest.raises(strength.OutOfFocus, match="outside the watched"):
+        focused.expand(step)

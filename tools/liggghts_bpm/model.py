@@ -99,7 +99,9 @@ class StrengthOptions:
     or after max_breaks breaks or past max_travel; tie_tol (bonds within it of the critical ratio
     break together), tol (the critical travel's bisection); hertz_c (roller contact coefficient,
     None: the materials'), residual (of the updated factorisation), anchor_travel (anchors' distance
-    from the rollers, None: 2 % of the span), bond length mode, a progress callback."""
+    from the rollers, None: 2 % of the span), bond length mode, a progress callback; subset_search: the
+    critical-state search on the most stressed bonds where the loading allows it
+    (strength.focused_critical_state: the same states, the whole network evaluated once per state)."""
     drop_fraction: float = params.SLA_DROP_FRACTION
     stop_rule: str = "displacement"
     max_breaks: int | None = None
@@ -111,3 +113,4 @@ class StrengthOptions:
     anchor_travel: float | None = None
     length_mode: str = "surface"
     progress: Callable | None = None
+    subset_search: bool = True

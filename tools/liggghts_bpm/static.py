@@ -412,12 +412,28 @@ class HertzSupports:
     def keep_columns(self, X):
         """Hook: the new contact DOFs' full columns of K''^-1 (subclasses keep them)."""
 
+    def touching(self, uxz, d, particles=None):
+        """(particle, roller) pairs not yet in the contact set whose particle overlaps its roller at load
+        parameter d, delta = r + R - |(x, z) + u_xz - axis| > 0, and those particles' u_xz; uxz: the x, z
+        displacements of `particles` (sorted; None: every particle)."""
+        p = np.arange(len(self.x)) if particles is None else particles
+        pxz = self.x[p][:, [0, 2]] + uxz
+        new = []
+        for k, (X, Z) in enumerate(self.axes(d)):
+            delta = self.r[p] + self.R - np.hypot(pxz[:, 0] - X, pxz[:, 1] - Z)
+            delta[np.isin(p, self.pairs[self.pairs[:, 1] == k, 0])] = -np.inf
+            new += [(q, k) for q in np.where(delta > 0)[0]]
+        new = np.array(new, dtype=int).reshape(-1, 2)
+        return np.stack([p[new[:, 0]], new[:, 1]], axis=1), uxz[new[:, 0]]
+
     def contact_compliance(self, rows):
         """C_A: the x, z displacements of the contact particles (rows of Xxz) per unit contact load."""
         return self.Xxz[rows]
 
+    watched = None      # the particles checked against the rollers after a load step (None: every one)
+
     def contact_xz(self, g_c):
-        """x, z displacements of every particle under the contact loads g_c."""
+        """x, z displacements of the watched particles (every particle) under the contact loads g_c."""
         return self.Xxz @ g_c
 
     def output_values(self, g_c):
@@ -529,17 +545,11 @@ class HertzSupports:
             uxz = self.contact_xz(g_c).reshape(-1, 2)
             if not grow:
                 break
-            pxz = self.x[:, [0, 2]] + uxz
-            new = []
-            for k, (X, Z) in enumerate(self.axes(d)):
-                delta = self.r + self.R - np.hypot(pxz[:, 0] - X, pxz[:, 1] - Z)
-                delta[self.pairs[self.pairs[:, 1] == k, 0]] = -np.inf
-                new += [(q, k) for q in np.where(delta > 0)[0]]
-            if not new:
+            new, v_new = self.touching(uxz, d, self.watched)
+            if not len(new):
                 break
-            new = np.array(new, dtype=int)
             self.v = v
-            self.add_pairs(new, uxz[new[:, 0]])
+            self.add_pairs(new, v_new)
         else:
             raise RuntimeError("Hertz supports: contact set did not settle")
         self.v_prev, self.d_prev = self.v, self.d_last

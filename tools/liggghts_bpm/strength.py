@@ -84,13 +84,16 @@ class BondLoads:
         self.half_d = 0.5 * (x[pairs[:, 0]] - x[pairs[:, 1]])
         self.n = self.half_d / np.linalg.norm(self.half_d, axis=1)[:, None]
 
-    def __call__(self, u):
-        fi = -np.einsum("mab,mb->ma", self.rows_i, u[self.dofs])
-        n = self.n
+    def __call__(self, u, bonds=None):
+        """The loads of every bond, or of the bonds `bonds` only (the same numbers, bond by bond)."""
+        rows, dofs, n, half_d = self.rows_i, self.dofs, self.n, self.half_d
+        if bonds is not None:
+            rows, dofs, n, half_d = rows[bonds], dofs[bonds], n[bonds], half_d[bonds]
+        fi = -np.einsum("mab,mb->ma", rows, u[dofs])
         fn = np.einsum("ma,ma->m", fi[:, :3], n)
         N = -fn                                          # a stretched bond pulls i towards j
         Ft = fi[:, :3] - fn[:, None] * n
-        M = fi[:, 3:] + np.cross(self.half_d, Ft)
+        M = fi[:, 3:] + np.cross(half_d, Ft)
         mn = np.einsum("ma,ma->m", M, n)
         Mt = M - mn[:, None] * n
         return dict(N=N, Ft=np.linalg.norm(Ft, axis=1), Mt=np.linalg.norm(Mt, axis=1), Mn=np.abs(mn))
@@ -136,7 +139,7 @@ class UpdatedFactor:
     """K^-1 of a factorised sparse K (free DOFs) less removed low-rank blocks
     (the Woodbury identity, module docstring). solve(B) = K_new^-1 B.
     Z = K0^-1 W grows by a few columns per removal in a buffer that doubles
-    (no copy of all of Z per bond)."""
+    (no copy of all of Z per bond; room for 64 bonds at first)."""
 
     def __init__(self, lu, n_free):
         self.lu, self.nf = lu, n_free
@@ -156,7 +159,7 @@ class UpdatedFactor:
     def _append(self, Znew):
         m, k = self._rank, Znew.shape[1]
         if m + k > self._Z.shape[1]:
-            grown = np.empty((self.nf, max(2 * self._Z.shape[1], m + k, 64)), order="F")
+            grown = np.empty((self.nf, max(2 * self._Z.shape[1], m + k, 384)), order="F")
             grown[:, :m] = self._Z[:, :m]
             self._Z = grown
         self._Z[:, m:m + k] = Znew
@@ -173,7 +176,7 @@ class UpdatedFactor:
         C12 = -(self.Z[rows].T @ V)                 # -W_old^T K0^-1 W_new
         C22 = np.eye(V.shape[1]) - V.T @ Znew[rows]
         if self.rank:
-            L21 = sla.solve_triangular(self.L, C12, lower=True).T
+            L21 = sla.solve_triangular(self.L, C12, lower=True, check_finite=False).T
         else:
             L21 = np.zeros((V.shape[1], 0))
         S = C22 - L21 @ L21.T
@@ -189,11 +192,11 @@ class UpdatedFactor:
 
     def forward(self, y):
         """L^-1 y (y: rank x k)."""
-        return sla.solve_triangular(self.L, y, lower=True) if self.rank else y
+        return sla.solve_triangular(self.L, y, lower=True, check_finite=False) if self.rank else y
 
     def backward(self, y):
         """L^-T y."""
-        return sla.solve_triangular(self.L, y, lower=True, trans="T") if self.rank else y
+        return sla.solve_triangular(self.L, y, lower=True, trans="T", check_finite=False) if self.rank else y
 
     def capacitance_solve(self, y):
         """C^-1 y (y: rank x k)."""
@@ -234,6 +237,7 @@ class BreakableHertzSupports(HertzSupports):
         self._Y = np.zeros((0, 0))                  # L^-1 Z_A^T of the first rows, columns
         self._YtY = np.zeros((0, 0))
         self._last = None                           # (g_c, rank, free displacement)
+        self._focus, self._last_rows = None, None
         super().__init__(*args, **kw)
         self.factor = UpdatedFactor(self.lu, len(self.free))
 
@@ -258,13 +262,13 @@ class BreakableHertzSupports(HertzSupports):
         m, c = self._Y.shape
         rank, cpf = f.rank, self._cp_free()
         if len(cpf) > c:                            # new contact DOFs: their columns
-            new = sla.solve_triangular(f.L[:m, :m], f.Z[cpf[c:], :m].T, lower=True) if m else \
-                np.zeros((0, len(cpf) - c))
+            new = sla.solve_triangular(f.L[:m, :m], f.Z[cpf[c:], :m].T, lower=True, check_finite=False) \
+                if m else np.zeros((0, len(cpf) - c))
             self._Y = np.concatenate([self._Y, new], axis=1)
             self._YtY = self._Y.T @ self._Y
         if rank > m:                                # removals: forward substitution of the new rows
             rhs = f.Z[cpf, m:].T - f.L[m:, :m] @ self._Y
-            Y2 = sla.solve_triangular(f.L[m:, m:], rhs, lower=True)
+            Y2 = sla.solve_triangular(f.L[m:, m:], rhs, lower=True, check_finite=False)
             self._Y = np.concatenate([self._Y, Y2], axis=0)
             self._YtY = self._YtY + Y2.T @ Y2
 
@@ -288,6 +292,8 @@ class BreakableHertzSupports(HertzSupports):
         return uf
 
     def contact_xz(self, g_c):
+        if self._focus is not None:
+            return self._focus_xz(g_c)
         if self.factor is None or not self.factor.rank:
             return self.Xxz @ g_c
         out = self._free_displacement(g_c)[self.xz_pos]
@@ -295,9 +301,62 @@ class BreakableHertzSupports(HertzSupports):
         return out
 
     def output_values(self, g_c):
+        if self._focus is not None:                 # a focused load step: the outputs wait for its expansion
+            return None
         if not self.factor.rank:
             return self.WX @ g_c
         return self.W.T @ self._free_displacement(g_c)
+
+    # ---- the response on a few rows (the focused search of strength.focused_critical_state)
+
+    def focus(self, rows, watched):
+        """Evaluate the load steps on the free-DOF rows `rows` (sorted) only, and check only the particles
+        `watched` (sorted; their x, z DOFs among the rows) against the rollers; focus(None, None): every row
+        and particle again. The rows' displacement is the full one's rows, number for number: the same
+        products, row by row (X_r g_c + Z_r L^-T Y g_c)."""
+        self._last_rows = None
+        if rows is None:
+            self._focus, self.watched = None, None
+            return
+        self._sync_Y()
+        xz = self.xz_pos[np.stack([2 * watched, 2 * watched + 1], axis=1).ravel()]
+        self._focus = dict(rows=rows, X=self.Xfull[rows], Z=self.factor.Z[rows], rank=self.factor.rank,
+                           xz=np.searchsorted(rows, xz), held=xz < 0)
+        self.watched = watched
+
+    def rows_displacement(self, g_c):
+        """u on the focused rows under the contact loads g_c (the last one kept)."""
+        f = self._focus
+        if f["rank"] != self.factor.rank:
+            raise RuntimeError("the network changed under a focused search")
+        if self._last_rows is not None and np.array_equal(self._last_rows[0], g_c):
+            return self._last_rows[1]
+        if f["X"].shape[1] < len(g_c):              # contact particles joined: their columns' rows
+            f["X"] = self.Xfull[f["rows"]]
+        self._sync_Y()
+        u = f["X"] @ g_c
+        if f["rank"]:
+            u = u + f["Z"] @ self.factor.backward(self._Y @ g_c)
+        self._last_rows = (np.array(g_c, copy=True), u)
+        return u
+
+    def _focus_xz(self, g_c):
+        f = self._focus
+        out = self.rows_displacement(g_c)[f["xz"]]
+        out[f["held"]] = 0.0
+        return out
+
+    SNAPSHOT = ("v", "v_prev", "d_prev", "d_last", "cp", "pairs", "pair_slot", "Xxz", "WX", "S", "D0",
+                "_Y", "_YtY", "_last", "solves")
+
+    def snapshot(self):
+        """The load-step state (the last solution, its extrapolation, the contact set and its columns):
+        restore(snapshot()) undoes every load step since. Nothing here is changed in place."""
+        return {k: getattr(self, k) for k in self.SNAPSHOT} | {"_Xfull": list(self._Xfull)}
+
+    def restore(self, snap):
+        for k, v in snap.items():
+            setattr(self, k, list(v) if k == "_Xfull" else v)
 
     def full_displacement(self, g_c):
         u = np.zeros(self.n)
@@ -313,6 +372,10 @@ class BreakableHertzSupports(HertzSupports):
         """After removals: new Schur complement, no extrapolation across the change."""
         self.condense()
         self.v_prev = None
+
+
+class OutOfFocus(Exception):
+    """A focused search left the rows or particles it watches: the full search must be done."""
 
 
 class HertzBending:
@@ -340,16 +403,74 @@ class HertzBending:
                                             self.anchors[2], base, outputs, residual=residual)
         self.geo, self.names, self.span = geo, names, span
         self.dofs = pair_dofs(pairs)
+        self._focus = None
+        self.focus_gap, self.focus_travel = 6.0 * np.mean(r), 2.0 * np.mean(r)
 
     def solve(self, d):
-        sol = self.model.solve(d, tol=self.tol)
+        return self._state(self.model.solve(d, tol=self.tol))
+
+    def _state(self, sol):
         fz = sol["contacts"]["f"][:, 1]
         up = self.model.pairs[:, 1] >= 2
-        o = sol["outputs"]
+        o = self.model.output_values(sol["g_c"]) if sol["outputs"] is None else sol["outputs"]
         u = self.model.full_displacement(sol["g_c"])
         return dict(u=u, F=float(-fz[up].sum()), F_support=float(fz[~up].sum()),
                     d_rows=float(o[0] - o[1]), d_mid=float(o[0] - o[2]),
                     d_rows_per_roller=float(0.5 * (o[3] + o[4]) - 0.5 * (o[5] + o[6])))
+
+    # ---- the focused search (strength.focused_critical_state)
+
+    def focus(self, bond_dofs, u, d):
+        """Load steps on the DOFs `bond_dofs` (global) only, for travels within focus_travel of d; the
+        particles checked against the rollers are those within focus_gap of one in the full solution u at d
+        (one farther away would have to close that gap while the rollers move by at most focus_travel).
+        Returns the numbers of rows and of watched particles."""
+        m = self.model
+        watched = np.where(self.clearance(u, d) < self.focus_gap)[0]
+        xz = np.stack([6 * watched, 6 * watched + 2], axis=1).ravel()
+        rows = m.pos[np.concatenate([np.ravel(bond_dofs), xz])]
+        m.focus(np.unique(rows[rows >= 0]), watched)
+        self._focus = (d, self.focus_travel)
+        return len(m._focus["rows"]), len(watched)
+
+    def clearance(self, u, d):
+        """Each particle's smallest gap to a roller surface, |(x, z) + u_xz - axis| - r - R, at travel d."""
+        pxz = self.x[:, [0, 2]] + u.reshape(-1, 6)[:, [0, 2]]
+        ax = self.model.axes(d)
+        dist = np.hypot(pxz[:, 0, None] - ax[None, :, 0], pxz[:, 1, None] - ax[None, :, 1]).min(axis=1)
+        return dist - self.r - self.model.R
+
+    def unfocus(self):
+        self.model.focus(None, None)
+        self._focus = None
+
+    def solve_focused(self, d):
+        """A load step at d on the focused DOFs: dict(u: zero off them, F, g_c)."""
+        d_ref, travel = self._focus
+        if abs(d - d_ref) > travel:
+            raise OutOfFocus(f"travel {d:g} farther than {travel:g} from {d_ref:g}")
+        m = self.model
+        sol = m.solve(d, tol=self.tol)
+        u = np.zeros(m.n)
+        u[m.free[m._focus["rows"]]] = m.rows_displacement(sol["g_c"])
+        return dict(sol, u=u)
+
+    def expand(self, sol):
+        """The full solution (solve's) of a focused load step; OutOfFocus if an unwatched particle touches
+        a roller there (the full step would have taken it into the contact set)."""
+        m = self.model
+        self.unfocus()
+        new, _ = m.touching(m.contact_xz(sol["g_c"]).reshape(-1, 2), m.d_last)
+        if len(new):
+            raise OutOfFocus(f"{len(new)} particle-roller contacts outside the watched particles")
+        return self._state(sol)
+
+    def snapshot(self):
+        return self.model.snapshot()
+
+    def restore(self, snap):
+        self.unfocus()
+        self.model.restore(snap)
 
     def remove(self, k):
         for b in np.atleast_1d(k):
@@ -402,33 +523,65 @@ class PrescribedDisplacement:
 # --------------------------------------------------------------------------- the SLA
 
 def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40, bisect_tol=1e-6):
-    """The load parameter d at which the largest stress ratio is 1 (secant
-    iteration on ratio(d) - 1 from d0 and d0/ratio(d0)). ratio_of(sol) ->
-    per-bond ratios. Returns (d, solution, ratios). Where the secant does not
-    converge (the Hertz supports gain or lose a contact between two trials, so
-    ratio(d) has a kink), bisection on the bracket [ratio < 1, ratio > 1]
-    seen so far, to |ratio - 1| <= bisect_tol."""
+    """The load parameter d at which the largest stress ratio is 1 (root_search on the whole network).
+    ratio_of(u) -> per-bond ratios. Returns (d, solution, ratios)."""
+    def trial(d):
+        sol = loading.solve(d)
+        rat = ratio_of(sol["u"])
+        return (sol, rat), float(rat.max(initial=0.0))
+    d, (sol, rat) = root_search(trial, d0, tol, maxit, bisect_tol)
+    return d, sol, rat
+
+
+def focused_critical_state(loading, ratio_of, bonds, d0, tol=1e-9, guard=0.05, maxit=40, bisect_tol=1e-6):
+    """critical_state with the trials evaluated on the bonds `bonds` only (loading.solve_focused: their
+    DOFs' rows of the response) and the whole network only at the state found (loading.expand). The
+    trials' ratios are the full ones bond by bond, so where the largest ratio of every trial is among
+    `bonds` the search is the full one, trial for trial. Checked at the state found: every other bond
+    must lie below (1 - guard) of its largest ratio, and no unwatched particle may touch a roller; else
+    (or if a trial leaves the loading's focus) the loading is put back and the full search is done.
+    Returns (d, solution, ratios of every bond, focused?)."""
+    snap = loading.snapshot()
+
+    def trial(d):
+        sol = loading.solve_focused(d)
+        return sol, float(ratio_of(sol["u"], bonds).max(initial=0.0))
+    try:
+        d, sol = root_search(trial, d0, tol, maxit, bisect_tol)
+        full = loading.expand(sol)
+        rat = ratio_of(full["u"])
+        if np.delete(rat, bonds).max(initial=0.0) < (1.0 - guard) * rat[bonds].max(initial=0.0):
+            return d, full, rat, True
+    except (OutOfFocus, RuntimeError):
+        pass
+    loading.restore(snap)
+    return (*critical_state(loading, ratio_of, d0, tol, maxit, bisect_tol), False)
+
+
+def root_search(trial, d0, tol=1e-9, maxit=40, bisect_tol=1e-6):
+    """The load parameter d at which the largest stress ratio r(d) is 1 (secant iteration on r(d) - 1 from
+    d0 and d0/r(d0)). trial(d) -> (state, r). Returns (d, state). Where the secant does not converge (the
+    Hertz supports gain or lose a contact between two trials, so r(d) has a kink), bisection on the
+    bracket [r < 1, r > 1] seen so far, to |r - 1| <= bisect_tol."""
     lo, hi = (0.0, None), (None, None)           # (d, ratio) below and above 1
 
     def at(d):
         nonlocal lo, hi
-        sol = loading.solve(d)
-        rat = ratio_of(sol["u"])
-        r = float(rat.max(initial=0.0))
+        state, r = trial(d)
         if r < 1.0 and d > lo[0]:
             lo = (d, r)
         if r > 1.0 and (hi[0] is None or d < hi[0]):
             hi = (d, r)
-        return sol, rat, r
+        return state, r
     d_a = d0
-    sol, rat, r_a = at(d_a)
+    state, r_a = at(d_a)
     if not r_a > 0:
         raise RuntimeError(f"no bond is loaded at d = {d_a:g} (a mechanism?)")
     d_b = d_a / r_a
     for _ in range(maxit):
-        sol, rat, r_b = at(d_b)
+        state, r_b = at(d_b)
         if abs(r_b - 1.0) <= tol:
-            return d_b, sol, rat
+            return d_b, state
         if r_b != r_a and d_b != d_a:
             d_next = d_b + (1.0 - r_b) * (d_b - d_a) / (r_b - r_a)
         else:
@@ -437,21 +590,32 @@ def critical_state(loading, ratio_of, d0, tol=1e-9, maxit=40, bisect_tol=1e-6):
             d_next = d_b / max(r_b, 1e-300)
         d_a, r_a, d_b = d_b, r_b, d_next
     while hi[0] is None:                        # no trial above 1 yet: grow until one is
-        sol, rat, r = at(2.0 * max(lo[0], d0))
+        state, r = at(2.0 * max(lo[0], d0))
         if lo[0] > 1e6 * d0:
             break
     if hi[0] is not None:
         for _ in range(200):
             d = 0.5 * (lo[0] + hi[0])
-            sol, rat, r = at(d)
+            state, r = at(d)
             if abs(r - 1.0) <= bisect_tol:
-                return d, sol, rat
+                return d, state
             # a jump across 1 (a contact switch), or a bond over its strength at any load (a loose
             # fragment held by the residual stiffness): it breaks at the bracket's top
             if hi[0] - lo[0] <= 1e-12 * hi[0] or hi[0] <= 1e-9 * d0:
-                sol, rat, r = at(hi[0])
-                return hi[0], sol, rat
+                state, r = at(hi[0])
+                return hi[0], state
     raise RuntimeError(f"critical load not found (ratio {r_b:.9f} after {maxit} iterations)")
+
+
+# The focused search (focused_critical_state): its bonds are those within FOCUS_RATIO of the largest ratio at
+# the last critical state and those within FOCUS_REACH median bond lengths of the bonds broken there
+FOCUS_RATIO = 0.5
+FOCUS_REACH = 3.0
+
+def search_bonds(rat, intact, near):
+    """The next focused search's bonds: the intact ones within FOCUS_RATIO of the largest ratio `rat` at
+    this critical state and those `near` the bonds broken there."""
+    return np.where(intact & ((rat >= FOCUS_RATIO * rat.max()) | near))[0]
 
 
 STOP_RULES = {"displacement": "load at the largest travel", "critical": "critical load"}   # what falls
@@ -489,13 +653,22 @@ def sequentially_linear(loading, network: BreakableNetwork, d_start, options: St
     loads = BondLoads(x, pairs[idx], blocks[idx])
     Rb_i, sn_i, st_i = Rb[idx], sn[idx], st[idx]
 
-    def ratio_of(u):
+    def ratio_of(u, bonds=None):
+        """The stress ratios of every bond (kept with their stresses and modes for the break records), or
+        of the bonds `bonds` only."""
+        if bonds is not None:
+            ld = loads(u, bonds)
+            sig, tau = breakage_stresses(ld["N"], ld["Ft"], ld["Mt"], ld["Mn"], Rb_i[bonds])
+            return np.where(intact[bonds], stress_ratios(sig, tau, sn_i[bonds], st_i[bonds])[0], 0.0)
         ld = loads(u)
         sig, tau = breakage_stresses(ld["N"], ld["Ft"], ld["Mt"], ld["Mn"], Rb_i)
         rat, normal = stress_ratios(sig, tau, sn_i, st_i)
         state.update(sigma=sig, tau=tau, normal=normal)
         return np.where(intact, rat, 0.0)
 
+    focused = o.subset_search and hasattr(loading, "solve_focused")
+    reach = FOCUS_REACH * np.median(np.linalg.norm(x[pairs[idx, 0]] - x[pairs[idx, 1]], axis=1))
+    subset, searches = None, dict(focused=0, full=0)
     steps, breaks, peak, d, d_record = [], [], 0.0, d_start, 0.0
     stop = "bond limit"
     t0 = time.perf_counter()
@@ -504,10 +677,14 @@ def sequentially_linear(loading, network: BreakableNetwork, d_start, options: St
             stop = "every breakable bond broken"
             break
         try:
-            d, sol, rat = critical_state(loading, ratio_of, d, tol)
+            if subset is not None:
+                d, sol, rat, on_subset = focused_critical_state(loading, ratio_of, subset, d, tol)
+            else:
+                (d, sol, rat), on_subset = critical_state(loading, ratio_of, d, tol), False
         except RuntimeError as e:
             stop = f"solver: {e}"
             break
+        searches["focused" if on_subset else "full"] += 1
         F = sol["F"]
         peak = max(peak, F)
         d_record = max(d_record, d)
@@ -532,10 +709,15 @@ def sequentially_linear(loading, network: BreakableNetwork, d_start, options: St
                                sigma=float(state["sigma"][k]), tau=float(state["tau"][k]),
                                load=F, d=d))
         intact[crit] = False
+        if focused:
+            near = np.min(np.linalg.norm(mid[:, None, :] - mid[None, crit, :], axis=2), axis=1) <= reach
+            subset = search_bonds(rat, intact, near)
         loading.remove(idx[crit])
+        if focused:
+            loading.focus(loads.dofs[subset], sol["u"], d)
         if progress:
             progress(len(breaks), max_breaks, time.perf_counter() - t0)
-    return dict(steps=steps, breaks=breaks, stop=stop, seconds=time.perf_counter() - t0)
+    return dict(steps=steps, breaks=breaks, stop=stop, searches=searches, seconds=time.perf_counter() - t0)
 
 
 def bond_network(x, r, bonds, E, nu, Db, length_mode="surface"):
