@@ -42,6 +42,16 @@ bordered block per removal. `residual` (default 1e-6) is the fraction of a
 removed bond's stiffness that is kept so that particles or fragments that
 lose all their bonds do not make K singular (they then carry ~1e-6 of a
 bond's load).
+
+The search of step 3 runs on the most stressed bonds (focused_critical_state,
+on the rollers): a trial's displacement is u = X g_c + Z C^-1 Z_A^T g_c (X the
+contact columns, g_c the contact loads), so its rows at those bonds' DOFs
+and at the x, z of the particles near the rollers need only those rows of X
+and Z -- the same products row by row, so the same numbers. The whole
+network is evaluated once per critical state, at the one found, and checked
+there (every other bond below 0.95 of the largest ratio, no other particle
+on a roller); where the check fails, the full search is done from the same
+start.
 """
 from __future__ import annotations
 
