@@ -121,7 +121,7 @@ def tau_range_text():
     return f"{TAU_RANGE[0]:g}, {TAU_RANGE[1]:g}"
 
 
-def decide(gap_significant, better, candidates, adequacy_best, pair, outside_separated=True):
+def decide(gap_significant, better, candidates, adequacy_best, pair, outside_separated=True, outside_better=False):
     """The verdict from the tests (every argument plain data).
 
     gap_significant: the baseline misses the held-out compositions (inference's gap rule);
@@ -131,7 +131,9 @@ def decide(gap_significant, better, candidates, adequacy_best, pair, outside_sep
     pair: the best pair {"pair": [a, b], "better": bool (LR and LPD against the best single), "adequacy": ...}
           or None;
     outside_separated: the data separate the best effect from a mechanism-free trend in Cu (an effect outside
-          the library); when not, even a lone adequate candidate is only consistent with the data: ambiguous.
+          the library); when not, even a lone adequate candidate is only consistent with the data: ambiguous;
+    outside_better: the data separate that trend from the best effect in the trend's favour: the best effect is
+          then only a partial account (partial), whatever its own adequacy.
     Returns (verdict, named effects).
       none         no significant gap;
       <effect>     one effect closes the gap, adequate, separated from every rival;
@@ -139,7 +141,8 @@ def decide(gap_significant, better, candidates, adequacy_best, pair, outside_sep
                    the data cannot separate it from an effect outside the library (a trend in Cu);
       two_effects  no single effect is adequate, a pair is significantly better and adequate;
       partial      the best effect closes a significant part of the gap but leaves a residual inconsistent
-                   with its band (the effect named, the residual reported);
+                   with its band, or an effect outside the library (the trend) describes the data better
+                   (the effect named, the residual reported);
       unexplained  the gap is significant and no effect of the library closes a significant part of it.
     """
     if not gap_significant:
@@ -148,6 +151,8 @@ def decide(gap_significant, better, candidates, adequacy_best, pair, outside_sep
         if pair is not None and pair.get("better") and pair["adequacy"]["adequate"]:
             return "two_effects", list(pair["pair"])
         return "unexplained", []
+    if adequacy_best["adequate"] and outside_better:
+        return "partial", [better[0]]
     if adequacy_best["adequate"]:
         alone = len(candidates) <= 1 and outside_separated
         return (better[0], [better[0]]) if alone else ("ambiguous", list(candidates))
@@ -163,7 +168,8 @@ VERDICT_MEANING = {
                  "tell them apart (consistent with, not confirmed by, the data)",
     "two_effects": "no single effect is consistent with the band; two effects together are",
     "partial": "the named effect closes a significant part of the gap, but the residual it leaves is "
-               "inconsistent with the band: something else is at work too",
+               "inconsistent with the band, or an effect outside the library describes the data better: "
+               "something else is at work too",
     "unexplained": "the gap is significant and no effect of the library closes a significant part of it",
     "effect": "one effect closes the gap, its residual is consistent with the band, and it is separated from "
               "every other effect",

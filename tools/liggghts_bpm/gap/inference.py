@@ -744,7 +744,9 @@ def _unseparated_rivals(better, families, quantities, n_boot, rng):
 def outside_rival(trend, best=None, quantities=None, n_boot=0, rng=None):
     """The mechanism-free trend's fit and held-out error; with `best` (an effect family), whether the data
     separate the best effect from it (the same test as for a library rival: bootstrap p < ALPHA_SEPARATE under
-    "the trend is true" and a Bayes factor >= BAYES_FACTOR_SEPARATE)."""
+    "the trend is true" and a Bayes factor >= BAYES_FACTOR_SEPARATE), and whether they separate the trend from
+    the best effect the other way round (under "the best effect is true", the Bayes factor inverted): then the
+    outside trend describes the data better than anything the library has."""
     ft = trend.fit()
     ho, _ = trend.held_out()
     out = dict(rival=TREND_RIVAL, slope_per_unit_cu=ft.value, chi2=ft.chi2, heldout_rms_E=float(rms(ho["E"][0])),
@@ -753,8 +755,11 @@ def outside_rival(trend, best=None, quantities=None, n_boot=0, rng=None):
     if best is not None:
         t_obs, p = _bootstrap_pair(best, trend, quantities, n_boot, rng)
         bf = float(np.exp(min(ev.log_marginal(best) - ev.log_marginal(trend), 700.0)))
+        t_rev, p_rev = _bootstrap_pair(trend, best, quantities, n_boot, rng)
         out.update(best=best.name, delta_chi2=t_obs, p_value=p, bayes_factor=bf,
-                   separated=bool(p < ALPHA_SEPARATE and bf >= BAYES_FACTOR_SEPARATE))
+                   separated=bool(p < ALPHA_SEPARATE and bf >= BAYES_FACTOR_SEPARATE),
+                   p_value_trend_better=p_rev,
+                   trend_better=bool(p_rev < ALPHA_SEPARATE and 1.0 / max(bf, 1e-300) >= BAYES_FACTOR_SEPARATE))
     return out
 
 
@@ -890,7 +895,8 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
             base, fb, base_lpd)
         pair = _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng)
     verdict, named = ev.decide(gap_significant, better, candidates, adequacy_best, pair,
-                               outside_separated=(rival_outside or {}).get("separated", True))
+                               outside_separated=(rival_outside or {}).get("separated", True),
+                               outside_better=(rival_outside or {}).get("trend_better", False))
     chosen = named[0] if named and verdict != "two_effects" else None     # the one effect a verdict names
 
     # --- gap before / after with a parametric bootstrap over specimens and seeds: replicated experiments drawn

@@ -291,6 +291,16 @@ def verdict_sentence(d):
                 f"residual shape: {ex.get('residual_shape', d['shape']['label'])}), and no effect of the library, "
                 "alone or in pairs, closes a significant part of it on held-out compositions: the cause is outside "
                 "the library. " + _trend_text(d) + weights)
+    out = d.get("outside_rival") or {}
+    if v == "partial" and out.get("trend_better"):
+        return (f"**Verdict: partial — {d['effect']}** ({d['parameter']} = {_fmt(d['value'])}) closes "
+                f"{100 * ex.get('fraction_removed', 0):.0f} % of the held-out gap ({_pct(gb['rms'])} → "
+                f"{_pct(ga['rms'])}) and its residual is consistent with the band ({ad}), but a trend outside the "
+                f"library, ln E tilted by {_fmt(out['slope_per_unit_cu'])} per unit Cu fraction with no mechanism, "
+                f"describes the data better (Bayes factor {_fmt(1 / out['bayes_factor'])} for the trend, bootstrap "
+                f"p = {out['p_value_trend_better']:.2g} under {d['effect']}; held-out RMS error "
+                f"{_pct(out['heldout_rms_E'])}): {d['effect']} is at most part of the answer, and an effect the "
+                "library does not contain is at work. " + weights)
     if v == "partial":
         return (f"**Verdict: partial — {d['effect']}** ({d['parameter']} = {_fmt(d['value'])}) closes "
                 f"{100 * ex.get('fraction_removed', 0):.0f} % of the held-out gap ({_pct(gb['rms'])} → "
