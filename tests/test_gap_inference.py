@@ -378,3 +378,22 @@ def test_an_effect_that_only_tilts_E_is_not_confirmed_against_an_outside_trend()
     s = diag([("softening", 15.0)], 8)
     assert s.verdict == "unexplained" and s.outside_rival["slope_per_unit_cu"] < -5
     assert "slower with Cu" in report.verdict_sentence(dataclasses.asdict(s))
+
+
+def test_an_adequate_effect_beaten_by_the_outside_trend_is_partial():
+    """trend_twin simulated only up to 5 (a tilt of 10 per unit Cu) against data tilted by 14: at its grid end it
+    closes most of the gap and its residual passes the adequacy test at this scatter, but the mechanism-free trend
+    describes the data better, separated the other way round (bootstrap under trend_twin, Bayes factor >= 10 for
+    the trend): partial, trend_twin named as at most part of the answer."""
+    from liggghts_bpm.gap import evidence, report
+    sim = fake.make_fake()
+    lib = {"trend_twin": dataclasses.replace(fake.INFOS["trend_twin"], grid=(0.0, 2.5, 5.0))}
+    exp = fake.fake_experiment([("trend", 14.0)], 5, cv=0.08)
+    tables = inference.collect_tables(exp, SPEC, sim, lib)
+    d = inference.diagnose(exp, SPEC, tables, lib, CAL, inference.Resampling(n_boot=200))
+    o = d.outside_rival
+    assert d.adequacy["adequate"] and o["trend_better"] and o["bayes_factor"] < 0.1 and o["p_value_trend_better"] < 0.05
+    assert d.verdict == "partial" and d.effects == ["trend_twin"]
+    # the same tests without the outside rival's verdict would have named it alone
+    assert evidence.decide(True, ["trend_twin"], ["trend_twin"], d.adequacy, None) == ("trend_twin", ["trend_twin"])
+    assert "describes the data better" in report.verdict_sentence(dataclasses.asdict(d))
