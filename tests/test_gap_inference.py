@@ -372,7 +372,7 @@ def test_an_effect_that_only_tilts_E_is_not_confirmed_against_an_outside_trend()
     assert d.outside_rival["slope_per_unit_cu"] == pytest.approx(15.0, abs=3.0)    # the twin's own tilt
     assert inference.TREND_RIVAL in d.weights["weights"]
     text = report.verdict_sentence(dataclasses.asdict(d))
-    assert "outside the library" in text and "do not confirm trend" in text
+    assert "outside the library" in text and "do not confirm the mechanism of trend" in text
     c = diag([("curve", 3.0)], 8)
     assert c.verdict == "curve" and c.outside_rival["separated"] is True
     s = diag([("softening", 15.0)], 8)

@@ -312,11 +312,11 @@ def verdict_sentence(d):
         alone = len(d["candidates"]) == 1
         between = " and ".join(d["candidates"]) if alone else ", ".join(d["candidates"])
         if out and not out.get("separated", True):
-            between += f" or {TREND_TEXT}"
+            between += f" and {TREND_TEXT}"
             trend = (f" A trend outside the library (ln E tilted by {_fmt(out['slope_per_unit_cu'])} per unit Cu "
                      f"fraction, no mechanism) fits as well (Bayes factor {_fmt(out['bayes_factor'])} for "
-                     f"{d['effect']}, bootstrap p = {out['p_value']:.2g}): the data do not confirm "
-                     f"{d['effect']}'s mechanism.")
+                     f"{d['effect']}, bootstrap p = {out['p_value']:.2g}): the data do not confirm the "
+                     f"mechanism of {d['effect']}.")
         else:
             trend = ""
         what = ("closes the held-out gap significantly" if alone else
