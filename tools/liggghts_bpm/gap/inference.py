@@ -67,11 +67,17 @@ class SimTables:
     seconds: float = 0.0
 
 
+def row_request(composition, effect, value, seed):
+    """The SimRequest of one EXP.csv row in its own test (span_mm, b_mm, h_mm, rate_mm_s as the request's
+    measurement; none for Table 1's test)."""
+    c = composition
+    return SimRequest(c.cu_vol_frac, c.porosity, effect, value, seed, c.setup.measurement() or ())
+
+
 def row_requests(experiment, seeds, jobs):
-    """The SimRequest of every row x seed x (effect, value): each row simulated in its own test (EXP.csv span_mm,
-    b_mm, h_mm, rate_mm_s as the request's measurement; none for Table 1's test)."""
-    return [SimRequest(c.cu_vol_frac, c.porosity, effect, value, s, c.setup.measurement() or ())
-            for c in experiment.compositions for s in seeds for effect, value in jobs]
+    """row_request of every row x seed x (effect, value)."""
+    return [row_request(c, effect, value, s) for c in experiment.compositions for s in seeds
+            for effect, value in jobs]
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,7 +137,7 @@ def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns |
     comps = experiment.compositions
 
     def point(c, effect, value, seed):
-        return memo[SimRequest(c.cu_vol_frac, c.porosity, effect, value, seed, c.setup.measurement() or ()).key()]
+        return memo[row_request(c, effect, value, seed).key()]
 
     def table(name, effect, values):
         E = np.array([[[point(c, effect, v, s).E for s in seeds] for c in comps] for v in values], dtype=float)
