@@ -330,15 +330,63 @@ def test_fit_is_not_drawn_to_a_wide_seed_band():
 
 def test_seed_correlation_across_rows_is_measured():
     """A common seed factor (every row's packing alike) gives a pooled correlation near 1 and is flagged;
-    independent seeds are consistent with independence."""
+    independent seeds are consistent with independence, and none of it enters the band."""
     rng = np.random.default_rng(4)
     common = rng.standard_normal(20)
     shared = 0.05 * common[None, :] + 0.005 * rng.standard_normal((5, 20))
     c = inference.seed_correlation(shared)
     assert c["rho"] > 0.9 and not c["consistent_with_independent"]
+    assert c["rho_in_covariance"] == pytest.approx(c["rho"] - c["null_interval"][1])
+    assert c["rho_in_covariance"] > 0.6
     indep = 0.05 * rng.standard_normal((5, 20))
     c = inference.seed_correlation(indep)
     assert abs(c["rho"]) < 2 * c["resolution"] and c["consistent_with_independent"]
+    assert c["rho_in_covariance"] == 0.0
+
+
+def test_independent_seeds_rarely_put_a_correlation_into_the_band():
+    """Seeds independent across rows: the permutation null holds the pooled correlation's spread (its standard
+    deviation is about 1/sqrt((S - 1) C (C - 1)/2), the closed form for independent pairs), and a correlation
+    enters the band in about SEED_RHO_LEVEL of such campaigns, half of them narrowing it."""
+    rng = np.random.default_rng(11)
+    for C, S in ((5, 3), (5, 10), (7, 4)):
+        draws = [inference.seed_correlation(rng.standard_normal((C, S))) for _ in range(800)]
+        rho = np.array([d["rho"] for d in draws])
+        assert abs(rho.std() * np.sqrt((S - 1) * C * (C - 1) / 2) - 1.0) < 0.1
+        assert abs(draws[0]["resolution"] / rho.std() - 1.0) < 0.1
+        used = np.array([d["rho_in_covariance"] for d in draws])
+        assert np.mean(used != 0.0) < 2.5 * inference.SEED_RHO_LEVEL
+        assert np.mean(used > 0.0) < 1.5 * inference.SEED_RHO_LEVEL
+
+
+def test_shared_seed_scatter_narrows_the_calibrated_band_to_what_it_is():
+    """Seeds that share a factor across rows (rho = 0.8): the calibrated held-out residual
+    ln E_h - ln E_cal - (m_h - m_cal) has variance s2_h + s2_cal + (1 - rho)(v_h + v_cal) (the shared part cancels).
+    With the true rho in the band its z-scores have unit variance (up to the band's nu/(nu - 2) inflation); with
+    rho estimated from the seeds (a lower bound: soft-thresholded) the band is wider, never narrower, and still
+    closer to the truth than seeds treated as independent (z variance about 1 - rho)."""
+    rng = np.random.default_rng(5)
+    C, S, rho, sd_seed, s2 = 5, 20, 0.8, 0.05, 1e-6
+    cal, pred = np.array([2]), np.array([0, 1, 3, 4])
+    truth = np.log(5e9) + 8 * (np.array(fake.CUS) - 0.655)
+    z = {"true": [], "estimated": [], "independent": []}
+    used = []
+    for _ in range(300):
+        dev = sd_seed * (np.sqrt(rho) * rng.standard_normal(S)[None, :]
+                         + np.sqrt(1 - rho) * rng.standard_normal((C, S)))
+        table = inference.ModelTable(name="baseline", grid=np.array([0.0]), E=np.exp(truth[None, :, None] + dev[None]))
+        y = truth + np.sqrt(s2) * rng.standard_normal(C)
+        q = [inference.Quantity("E", np.exp(y), y, np.full(C, s2), True)]
+        est = inference.seed_rho(table)
+        used.append(est["E"])
+        for kind, sr in (("true", {"E": rho}), ("estimated", est), ("independent", None)):
+            fam = inference.ModelFamily(table, q, cal, pred, seed_rho=sr)
+            z[kind].append(fam.held_out()[0]["E"][1])
+    var = {k: float(np.var(np.concatenate(v))) for k, v in z.items()}
+    assert 0 < np.median(used) < rho
+    assert 0.8 < var["true"] < 1.05, var
+    assert 2 * var["independent"] < var["estimated"] < var["true"], var
+    assert var["independent"] < 0.3, var
 
 
 def test_simulators_say_what_they_support():

@@ -158,8 +158,9 @@ def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns |
 class Surrogate:
     """ln mean_s Q(p) and the relative variance of the seed mean, from PCHIP of ln Q per composition and seed."""
 
-    def __init__(self, grid, Q):
+    def __init__(self, grid, Q, unshared=1.0):
         self.grid = np.asarray(grid, dtype=float)
+        self.unshared = float(unshared)   # (1 - rho): the seed variance's part not shared by every row
         self.logQ = np.log(np.asarray(Q, dtype=float))          # (n_grid, C, S)
         self.n_seed = self.logQ.shape[2]
         if len(self.grid) > 1:
@@ -191,7 +192,7 @@ class Surrogate:
             return np.log(mean), np.zeros_like(mean)
         cv2 = q.var(axis=2, ddof=1) / mean ** 2
         cv2 = predictive_variance(cv2, np.full(cv2.shape[-1], self.n_seed - 1))
-        return np.log(mean), cv2 / self.n_seed
+        return np.log(mean), self.unshared * cv2 / self.n_seed
 
 
 # ------------------------------------------------------------------------------------------ statistics
@@ -300,13 +301,17 @@ class Fit:
 class ModelFamily:
     """One model (baseline or effect) with its surrogate per quantity, evaluated on a dense parameter grid."""
 
-    def __init__(self, table, quantities, cal, pred, combine=None, baseline_value=None):
+    def __init__(self, table, quantities, cal, pred, combine=None, baseline_value=None, seed_rho=None):
+        """seed_rho: {quantity: rho}, the packing seeds' correlation across rows put into the band
+        (seed_correlation's rho_in_covariance of the baseline; none: independent seeds)."""
         self.name = table.name if table is not None else combine[0]
         self.baseline_value = baseline_value
         self.quantities = [q for q in quantities if self._has(table, q, combine)]
         self.cal, self.pred = np.asarray(cal), np.asarray(pred)
+        seed_rho = seed_rho or {}
         if combine is None:
-            self.surr = {q.name: Surrogate(table.grid, table.E if q.name == "E" else table.strength)
+            self.surr = {q.name: Surrogate(table.grid, table.E if q.name == "E" else table.strength,
+                                           unshared_seed_fraction(seed_rho.get(q.name, 0.0), q.level_calibrated))
                          for q in self.quantities}
             any_s = next(iter(self.surr.values()))
             self.P = any_s.dense()
@@ -629,10 +634,12 @@ def _bootstrap_pair(best, rival, quantities, n_boot, rng):
 def model_families(tables, quantities, cal, pred, infos):
     """The baseline and every effect as ModelFamily, with the largest level-free change of shape of E(Cu) each
     effect can make over its grid (decided from the model and the experiment's variances, not its values)."""
-    base = ModelFamily(tables.baseline, quantities, cal, pred)
+    rho = seed_rho(tables.baseline)
+    base = ModelFamily(tables.baseline, quantities, cal, pred, seed_rho=rho)
     families, shape_max = {}, {}
     for name, table in tables.effects.items():
-        families[name] = ModelFamily(table, quantities, cal, pred, baseline_value=float(infos[name].baseline_value))
+        families[name] = ModelFamily(table, quantities, cal, pred, baseline_value=float(infos[name].baseline_value),
+                                     seed_rho=rho)
         shape_max[name] = float(shape_change_chi2(families[name], base)[0].max())
     return base, families, shape_max
 
@@ -654,7 +661,7 @@ def trend_family(tables, quantities, cal, pred):
     tilt = np.exp(k[:, None, None] * (np.asarray(tables.cu) - float(np.mean(tables.cu[cal])))[None, :, None])
     strength = None if base.strength is None else np.repeat(base.strength[:1], len(k), axis=0)
     table = ModelTable(name=TREND_RIVAL, grid=k, E=base.E[:1] * tilt, strength=strength)
-    return ModelFamily(table, quantities, cal, pred, baseline_value=0.0)
+    return ModelFamily(table, quantities, cal, pred, baseline_value=0.0, seed_rho=seed_rho(base))
 
 
 def absorbed_effects(tables, infos):
@@ -1065,21 +1072,63 @@ def band_report(base, families, q, rows: RowRoles, n_seed, fits, pairs):
                      "(not extrapolated here)")
 
 
+SEED_RHO_LEVEL = 0.01         # a seed correlation enters the band only beyond this two-sided permutation level
+SEED_RHO_PERMUTATIONS = 4000
+SEED_RHO_MAX = 0.9            # at most this share of the seed variance is taken as shared by every row
+
+
+def _pooled_rho(r):
+    """Mean over the pairs of rows of the correlation of their (centred) seed deviations; r: (..., C, S)."""
+    z = r / np.linalg.norm(r, axis=-1, keepdims=True)
+    c = z @ np.swapaxes(z, -1, -2)
+    iu = np.triu_indices(r.shape[-2], 1)
+    return c[..., iu[0], iu[1]].mean(axis=-1)
+
+
 def seed_correlation(lnq):
     """The pooled correlation of the packing seeds' deviations across rows (lnq: (C, S) of ln Q): a seed draws
-    the same random stream at every composition, so its packings could be alike across them. The band treats them
-    as independent; this says whether the campaign's own seeds contradict that (with S seeds a pooled |rho| below
-    about 1/sqrt((S - 1) C/2) is not distinguishable from 0)."""
+    the same random stream at every composition, so its packings could be alike across them.
+
+    rho: the mean over the C(C-1)/2 pairs of rows of the correlation of their seed deviations. Its distribution
+    for independent seeds comes from permuting the seeds within each row (exact for exchangeable seeds; skewed,
+    bounded below by about -1/(C-1)); resolution: its standard deviation. rho_in_covariance: rho soft-thresholded
+    at that null's two-sided SEED_RHO_LEVEL quantiles (rho - q_hi above q_hi, rho - q_lo below q_lo, else 0; at most
+    SEED_RHO_MAX): what the seeds show beyond their own noise, never more."""
+    lnq = np.asarray(lnq, dtype=float)
     r = lnq - lnq.mean(axis=1, keepdims=True)
     C, S = r.shape
-    if S < 3 or C < 2:
+    if S < 3 or C < 2 or np.any(np.linalg.norm(r, axis=1) == 0):
         return None
-    c = np.corrcoef(r)
-    iu = np.triu_indices(C, 1)
-    rho = float(np.nanmean(c[iu]))
-    se = float(1.0 / np.sqrt(max((S - 1) * C / 2.0, 1.0)))
-    return dict(rho=rho, resolution=se, consistent_with_independent=bool(abs(rho) < 2 * se),
-                note="pooled over the pairs of rows of the baseline's seeds; not in the covariance")
+    rho = float(_pooled_rho(r))
+    rng = np.random.default_rng(0)
+    order = np.argsort(rng.random((SEED_RHO_PERMUTATIONS, C, S)), axis=-1)
+    null = _pooled_rho(np.take_along_axis(np.broadcast_to(r, order.shape), order, axis=-1))
+    lo, hi = np.quantile(null, [0.5 * SEED_RHO_LEVEL, 1 - 0.5 * SEED_RHO_LEVEL])
+    used = rho - hi if rho > hi else (rho - lo if rho < lo else 0.0)
+    used = float(np.clip(used, -SEED_RHO_MAX, SEED_RHO_MAX))
+    return dict(rho=rho, resolution=float(null.std()), null_interval=[float(lo), float(hi)],
+                consistent_with_independent=bool(lo <= rho <= hi), rho_in_covariance=used,
+                note="pooled over the pairs of rows of the baseline's seeds, against seeds permuted within each row "
+                     f"(two-sided level {SEED_RHO_LEVEL}); in the band as a seed part shared by every row, which the "
+                     "calibrated level absorbs: the band's seed variance x (1 - rho_in_covariance)")
+
+
+def seed_rho(baseline):
+    """{quantity: rho_in_covariance} of a baseline ModelTable's seeds (E, and strength when simulated)."""
+    out = {}
+    for name, Q in (("E", baseline.E), ("strength", baseline.strength)):
+        if Q is not None:
+            c = seed_correlation(np.log(np.asarray(Q, dtype=float)[0]))
+            out[name] = 0.0 if c is None else c["rho_in_covariance"]
+    return out
+
+
+def unshared_seed_fraction(rho, level_calibrated):
+    """The share of the seed variance that enters the calibrated band. With seed deviations correlated rho across
+    rows (equal seed sds), cov = (1 - rho) v I + rho v 11^T; the second part moves every row alike, and a level
+    calibrated with a flat prior absorbs it exactly, so the band is that of independent seeds of variance
+    (1 - rho) v. An uncalibrated level keeps the whole variance (the shared part then is not absorbed)."""
+    return 1.0 - float(rho) if level_calibrated else 1.0
 
 
 def _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng):

@@ -511,10 +511,13 @@ def _honesty_section(d):
               + ", ".join(f"{S} seeds {100 * x1:.1f} / {100 * x2:.1f} %" for S, x1, x2 in _band_pairs(b)) + "."]
         sc = b.get("seed_correlation")
         if sc:
-            L.append(f"- The band treats the packing seeds as independent across rows; their pooled correlation in "
-                     f"this campaign is {sc['rho']:+.2f} (resolution ±{sc['resolution']:.2f}: "
-                     f"{'consistent with independent' if sc['consistent_with_independent'] else 'NOT independent'}"
-                     f").")
+            used = sc.get("rho_in_covariance", 0.0)
+            L.append(f"- The packing seeds' pooled correlation across rows in this campaign is {sc['rho']:+.2f} "
+                     f"(resolution ±{sc['resolution']:.2f}): "
+                     + ("consistent with independent seeds, so the band treats them as independent."
+                        if not used else
+                        f"not independent; the band takes {used:+.2f} of the seed variance as shared by every row "
+                        f"(which the calibrated level absorbs), the seed part of the band x {1 - used:.2f}."))
         for sp in b["separation"]:
             at = sp["separable_at"]
             L.append(f"- {sp['pair'][0]} vs {sp['pair'][1]}: separating chi2 "
