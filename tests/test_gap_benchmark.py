@@ -72,6 +72,21 @@ def test_score_rules(effect, diag, signal, ok):
     assert benchmark.score(row, diag, fake.INFOS, signal)["ok"] is ok
 
 
+@pytest.mark.parametrize("diag, ok, wrong", [
+    (_diag("curve", ["curve"]), True, False),
+    (_diag("partial", ["trend"]), True, False),
+    (_diag("two_effects", ["trend", "curve"]), True, False),
+    (_diag("trend_twin", ["trend_twin"]), False, True),
+    (_diag("none"), False, False),
+])
+def test_score_of_a_pair_whose_second_effect_is_below_the_band(diag, ok, wrong):
+    """Two effects where one of them alone describes the pair's change within 3x the band: naming either is
+    right (the data cannot require both), naming another effect is a wrong name."""
+    row = dict(effect="curve+trend", absorbed_share=None, pair_beyond_single=1.5)
+    sc = benchmark.score(row, diag, fake.INFOS, 9.0)
+    assert sc["kind"] == "two-effect-weak" and sc["ok"] is ok and sc["confident_wrong"] is wrong
+
+
 def test_confusion_table_and_scores(result):
     out, res = result
     s, twins = res["summary"], res["twins"]
@@ -104,6 +119,8 @@ def test_confusion_table_and_scores(result):
     # two library effects at once: both named
     t = by["curve_2+trend_12"]
     assert t["kind"] == "two-effect" and t["verdict"] == "two_effects" and set(t["effects"]) == {"curve", "trend"}
+    assert t["pair_beyond_single"] >= benchmark.SIGNAL_OVER_BAND      # neither alone describes the pair
+    assert all(r.get("pair_beyond_single") is None for r in twins if "+" not in (r["effect"] or ""))
     assert s["none_on_no_effect"] == s["no_effect"] >= 4
     assert s["right_first"] == s["identifiable"] == 6
     assert s["targets_met"]["identifiable"] and s["targets_met"]["absorbed"] and s["targets_met"]["shrink_error"]

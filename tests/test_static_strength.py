@@ -374,8 +374,8 @@ def _sla_path(res):
 @pytest.mark.parametrize("squeeze", [None, "bonds", "travel"])
 def test_subset_search_gives_the_full_search_states(monkeypatch, squeeze):
     """The critical-state search on the most stressed bonds (strength.focused_critical_state) takes the full
-    search's trials number for number: on a perturbed lattice beam the same broken bonds in the same order,
-    with the same stresses, loads and travels, as the full search (subset_search off). Squeezed, its subset
+    search's trials (the same products row by row): on a perturbed lattice beam the same broken bonds in the same
+    order, with the same stresses, loads and travels to round-off, as the full search (subset_search off). Squeezed, its subset
     (the least stressed bonds) or its travel range (none) cannot hold the next state: it must
     notice and do the full search there, with the same result."""
     idx, x, bonds = lattice.lattice_bar(40, 2, 8, A_LAT)
@@ -398,8 +398,14 @@ def test_subset_search_gives_the_full_search_states(monkeypatch, squeeze):
         monkeypatch.setattr(strength.HertzBending, "focus", no_travel)
     sub = strength.bending_strength(Beam(x, r, bonds), bond, rollers, options)
     assert len(full["breaks"]) >= 10
-    assert _sla_path(sub) == _sla_path(full)
-    assert sub["strength"] == full["strength"]
+    bonds_sub, breaks_sub, steps_sub = _sla_path(sub)
+    bonds_full, breaks_full, steps_full = _sla_path(full)
+    assert bonds_sub == bonds_full
+    # the same products row by row: with the reference BLAS the same numbers; an optimised BLAS sums a row in
+    # other blocks than the full product, so the travels found agree to the search's tolerance (1e-9)
+    np.testing.assert_allclose(breaks_sub, breaks_full, rtol=1e-9, atol=0)
+    np.testing.assert_allclose(steps_sub, steps_full, rtol=1e-9, atol=0)
+    assert sub["strength"] == pytest.approx(full["strength"], rel=1e-9)
     assert full["searches"] == dict(focused=0, full=len(full["steps"]))
     n = len(sub["steps"])
     if squeeze is None:

@@ -47,7 +47,8 @@ The search of step 3 runs on the most stressed bonds (focused_critical_state,
 on the rollers): a trial's displacement is u = X g_c + Z C^-1 Z_A^T g_c (X the
 contact columns, g_c the contact loads), so its rows at those bonds' DOFs
 and at the x, z of the particles near the rollers need only those rows of X
-and Z -- the same products row by row, so the same numbers. The whole
+and Z -- the same products row by row (with the reference BLAS the same numbers, with an optimised
+one equal to round-off: it sums a row in other blocks than the full product). The whole
 network is evaluated once per critical state, at the one found, and checked
 there (every other bond below 0.95 of the largest ratio, no other particle
 on a roller); where the check fails, the full search is done from the same
@@ -322,8 +323,8 @@ class BreakableHertzSupports(HertzSupports):
     def focus(self, rows, watched):
         """Evaluate the load steps on the free-DOF rows `rows` (sorted) only, and check only the particles
         `watched` (sorted; their x, z DOFs among the rows) against the rollers; focus(None, None): every row
-        and particle again. The rows' displacement is the full one's rows, number for number: the same
-        products, row by row (X_r g_c + Z_r L^-T Y g_c)."""
+        and particle again. The rows' displacement is the full one's rows: the same products, row by row
+        (X_r g_c + Z_r L^-T Y g_c; equal to round-off where the BLAS blocks a row's sum differently)."""
         self._last_rows = None
         if rows is None:
             self._focus, self.watched = None, None

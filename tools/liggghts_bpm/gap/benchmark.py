@@ -133,6 +133,31 @@ def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_
     return float(np.max(np.abs(d[pred]) / sigma[pred]))
 
 
+def pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude, n_grid=201):
+    """For a twin with two library effects: the largest held-out change of ln E that the pair makes beyond the
+    best single effect of the two (either one, refitted over its grid to the pair's change), over the band
+    sigma -- as signal_over_band, for what only the pair explains. Below SIGNAL_OVER_BAND a single effect of the
+    pair describes the twin's moduli within the band, so the data cannot require the second one. None for any
+    other twin."""
+    parts = _library_parts(effect, magnitude, tables.effects)
+    if len(parts) != 2:
+        return None
+    cal, pred = _split(experiment, cal_rows)
+    q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
+    m0, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    sigma = np.sqrt(q.s2 + v0[0])
+    pair = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
+    best = np.inf
+    for name, _ in parts:
+        t = tables.effects[name]
+        grid = np.linspace(float(t.grid[0]), float(t.grid[-1]), n_grid)
+        m1, _ = inference.Surrogate(t.grid, t.E)(grid)
+        res = pair[None, :] - (m1 - m0[0])                       # (grid, C)
+        res = res - res[:, cal].mean(axis=1, keepdims=True)
+        best = min(best, float(np.min(np.max(np.abs(res[:, pred]) / sigma[pred], axis=1))))
+    return best
+
+
 def level_and_shape(experiment, tables, cal_rows, effect, magnitude):
     """How the effect changes ln E: the level shift at the calibration composition(s), which calibration
     removes, and the largest change of shape left at a held-out composition. absorbed = the share of the
@@ -174,6 +199,8 @@ def score(twin, d, infos, signal):
         single effect named confidently (the effect's name as the verdict, or two_effects) is a wrong name.
     two-effect (two library effects at once): right when the verdict is two_effects with that pair, or partial
         naming one of them; a single name is incomplete (not right).
+    two-effect-weak (two library effects, but one of them alone describes the pair's change of E within 3x the
+        band: pair_beyond_single): right when the verdict puts forward either effect of the pair.
     """
     effect, verdict = twin["effect"], d["verdict"]
     named = named_effects(d)
@@ -191,6 +218,13 @@ def score(twin, d, infos, signal):
                     why="an effect outside the library: right is unexplained or partial")
     if "+" in effect:
         pair = set(effect.split("+"))
+        beyond = twin.get("pair_beyond_single")
+        if beyond is not None and beyond < SIGNAL_OVER_BAND:
+            ok = bool(set(named) & pair) or (verdict == "ambiguous" and bool(set(d["candidates"]) & pair))
+            return dict(kind="two-effect-weak", ok=bool(ok), confident_wrong=bool(named and not set(named) & pair),
+                        why=f"two effects, but one of them alone describes the pair's change of E within "
+                            f"{beyond:.1f} < {SIGNAL_OVER_BAND:g} x band: right is a verdict that puts forward "
+                            "either effect of the pair")
         ok = (verdict == "two_effects" and set(named) == pair) or (verdict == "partial" and named[0] in pair)
         return dict(kind="two-effect", ok=bool(ok), confident_wrong=bool(named and not set(named) & pair),
                     incomplete=bool(verdict in pair))
@@ -335,6 +369,7 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
                    shrink_true=shrink_true, shrink_pred=shrink_pred, signal_over_band=signal,
                    seconds_twin=t_twin, seconds_diagnose=time.perf_counter() - t0 - t_twin)
         row["uniform_on_campaign"] = bool(effect in inference.absorbed_effects(tables, infos))
+        row["pair_beyond_single"] = pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude)
         ls = level_and_shape(experiment, tables, cal_rows, effect, magnitude)
         row.update(level_change=ls["level"], shape_change=ls["shape"], absorbed_share=ls["absorbed"])
         if shrink_true is not None and shrink_true > 0 and named_effects(d):
@@ -357,7 +392,8 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
     return res
 
 
-KINDS = ("identifiable", "outside", "two-effect", "absorbed", "weak", "outside-weak", "no-effect")
+KINDS = ("identifiable", "outside", "two-effect", "absorbed", "weak", "outside-weak", "two-effect-weak",
+         "no-effect")
 
 
 def summarise(results, infos):

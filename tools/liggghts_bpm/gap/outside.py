@@ -61,7 +61,8 @@ def apply_plasticizer(value, ctx):
 IMPLEMENTATIONS = {"starved_bridges": apply_starved_bridges, "plasticizer": apply_plasticizer}
 MAGNITUDES = {"starved_bridges": (0.5, 0.9), "plasticizer": (2.0, 4.0)}
 NETWORK_EFFECTS = ("contacts", "pores", "coordination", "bridges")
-PAIRS = ((("coordination", 3.0), ("compliance", 8e-4)), (("pores", 1.0), ("bridges", 2.0)))
+PAIRS = ((("coordination", 3.0), ("compliance", 8e-4)), (("pores", 1.0), ("bridges", 2.0)),
+         (("coordination", 3.0), ("bridges", 2.0)))
 
 
 class _Capture(Exception):
