@@ -134,6 +134,7 @@ def test_submit_runs_the_array_then_collects(slurm, tmp_path, driver):
     env = dict(slurm["env"], BPM_SAMPLES="62 65.5", BPM_SEEDS="1", BPM_SCALE="0.3", BPM_OUT=str(out),
                BPM_EXE=str(driver), BPM_MPIRUN="srun --mpi=pmix", BPM_PYTHON=PY,
                BPM_VARS="-var runto failure")
+    submitted = time.time()
     sub = subprocess.run(["bash", "examples/cluster/submit.sh", "--ntasks=1"], cwd=ROOT, env=env,
                          capture_output=True, text=True, timeout=120)
     assert sub.returncode == 0, sub.stderr
@@ -150,9 +151,13 @@ def test_submit_runs_the_array_then_collects(slurm, tmp_path, driver):
         run = out / f"sample_{sample}" / "seed1"
         assert (run / "result.json").exists() and (run / "analyse.json").exists(), task
         assert json.loads((run / "analyse.json").read_text())["E_beam"] > 0
-        ends += stamps(logs / f"bpm-study_{array}_{task}.out", r"ended at (\d+\.\d+)")
+        # this run's lines only: a fresh slurmctld numbers its jobs from 1 again, so in a working tree the
+        # log files of earlier test runs carry the same names
+        ends += [t for t in stamps(logs / f"bpm-study_{array}_{task}.out", r"ended at (\d+\.\d+)")
+                 if t >= submitted]
     assert len(ends) == 2
-    start = stamps(next(logs.glob(f"*_{collect}.out")), r"collect\.sbatch: started at (\d+\.\d+)")
+    start = [t for t in stamps(next(logs.glob(f"*_{collect}.out")), r"collect\.sbatch: started at (\d+\.\d+)")
+             if t >= submitted]
     assert start and start[0] > max(ends)                       # after both tasks: the dependency held
     summary = json.loads((out / "study" / "summary.json").read_text())
     assert summary and list((out / "study").glob("*.png"))
