@@ -119,9 +119,7 @@ def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_
     answers (`log_change`: its noise-free change of ln E per composition), else 0."""
     parts = _library_parts(effect, magnitude, tables.effects)
     cal, pred = _split(experiment, cal_rows)
-    q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
-    _, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
-    v0 = v0[0]
+    sigma = _band_sigma(experiment, spec, tables)
     if parts:
         d = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
     elif log_change is not None and effect is not None:
@@ -129,8 +127,15 @@ def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_
     else:
         return 0.0
     d = d - d[cal].mean()
-    sigma = np.sqrt(q.s2 + v0)
     return float(np.max(np.abs(d[pred]) / sigma[pred]))
+
+
+def _band_sigma(experiment, spec, tables):
+    """The band of ln E per row that the benchmark's signals are measured against: the experiment's specimens and
+    the baseline's seed scatter."""
+    q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
+    _, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    return np.sqrt(q.s2 + v0[0])
 
 
 def pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude, n_grid=201):
@@ -143,9 +148,8 @@ def pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude, n_
     if len(parts) != 2:
         return None
     cal, pred = _split(experiment, cal_rows)
-    q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
-    m0, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
-    sigma = np.sqrt(q.s2 + v0[0])
+    sigma = _band_sigma(experiment, spec, tables)
+    m0, _ = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
     pair = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
     best = np.inf
     for name, _ in parts:

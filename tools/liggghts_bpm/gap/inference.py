@@ -20,6 +20,7 @@ composition-out over the predicted compositions: p fitted without h, then h pred
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -65,6 +66,11 @@ class SimTables:
     effects: dict             # name -> ModelTable
     n_calls: int = 0
     seconds: float = 0.0
+
+    @functools.cached_property
+    def seed_rho(self):
+        """{quantity: rho_in_covariance} of the baseline's seeds, once per set of tables (seed_rho)."""
+        return seed_rho(self.baseline)
 
 
 def row_request(composition, effect, value, seed):
@@ -634,7 +640,7 @@ def _bootstrap_pair(best, rival, quantities, n_boot, rng):
 def model_families(tables, quantities, cal, pred, infos):
     """The baseline and every effect as ModelFamily, with the largest level-free change of shape of E(Cu) each
     effect can make over its grid (decided from the model and the experiment's variances, not its values)."""
-    rho = seed_rho(tables.baseline)
+    rho = tables.seed_rho
     base = ModelFamily(tables.baseline, quantities, cal, pred, seed_rho=rho)
     families, shape_max = {}, {}
     for name, table in tables.effects.items():
@@ -661,7 +667,7 @@ def trend_family(tables, quantities, cal, pred):
     tilt = np.exp(k[:, None, None] * (np.asarray(tables.cu) - float(np.mean(tables.cu[cal])))[None, :, None])
     strength = None if base.strength is None else np.repeat(base.strength[:1], len(k), axis=0)
     table = ModelTable(name=TREND_RIVAL, grid=k, E=base.E[:1] * tilt, strength=strength)
-    return ModelFamily(table, quantities, cal, pred, baseline_value=0.0, seed_rho=seed_rho(base))
+    return ModelFamily(table, quantities, cal, pred, baseline_value=0.0, seed_rho=tables.seed_rho)
 
 
 def absorbed_effects(tables, infos):
