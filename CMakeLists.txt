@@ -40,6 +40,11 @@ add_executable(liggghts-bpm src_plugin/plugin/liggghts_bpm_main.cpp)
 target_link_libraries(liggghts-bpm PRIVATE liggghts_bpm ${LIGGGHTS_LIBRARY} MPI::MPI_CXX)
 set_target_properties(liggghts-bpm PROPERTIES BUILD_RPATH "${CMAKE_BINARY_DIR}")
 
+# the static solver's triangular solves (tools/liggghts_bpm/triangular.py loads it through ctypes):
+# no -march=native and no fused multiply-add, so its numbers are the same on every x86-64 machine
+add_library(bpm_static SHARED src_static/triangular_solve.cpp)
+target_compile_options(bpm_static PRIVATE -Wall -ffp-contract=off)
+
 # test-only: the same driver linked with libliggghts BEFORE the plugin, so the
 # hook cannot fire; tests/test_plugin_loading.py checks that this fails loudly
 add_executable(liggghts-bpm-mislinked src_plugin/plugin/liggghts_bpm_main.cpp)

@@ -23,4 +23,4 @@ fi
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release > build.cmake.log 2>&1 || { cat build.cmake.log; exit 1; }
 cmake --build build -j"$(nproc)" > build.make.log 2>&1 || { tail -50 build.make.log; exit 1; }
 rm -f build.cmake.log build.make.log
-echo "liggghts-bpm setup: built build/liggghts-bpm and build/libliggghts_bpm.so"
+echo "liggghts-bpm setup: built build/liggghts-bpm, build/libliggghts_bpm.so and build/libbpm_static.so"

@@ -24,6 +24,7 @@ from .beam_theory import (beam_section, curve_moduli, modulus_from_load_points, 
 from .bondlaw import bond_blocks
 from .model import Beam, Loading, Rollers, SolveOptions
 from .params import COPPER, STATIC_STEPS, STEEL, BondParams
+from .triangular import TriangularFactor
 
 
 def assemble(x, r, bonds, E, nu, Db, length_mode="surface"):
@@ -46,7 +47,8 @@ class ScaledLU:
     D = diag(A)^-1/2 (Jacobi scaling: the translations' and rotations' stiffnesses differ by ~1e10 in SI units,
     and the Woodbury capacitance needs accurate solves), in SuperLU's symmetric mode: diagonal pivots and the
     minimum-degree ordering of A + A^T (on a full-scale beam 2.9x less fill and 3x faster than COLAMD with
-    partial pivoting: bench/results_fullscale_static.md). solve(B) = A^-1 B."""
+    partial pivoting: bench/results_fullscale_static.md). solve(B) = A^-1 B, by the project's triangular
+    solves where they are built (triangular.py: one pass over the factors for all columns), else SuperLU's."""
 
     def __init__(self, A):
         A = sp.csc_matrix(A)
@@ -56,12 +58,15 @@ class ScaledLU:
                              "(a DOF without stiffness: hold it or connect it)")
         self.D = 1.0 / np.sqrt(dg)
         Ds = sp.diags(self.D)
-        self.lu = spla.splu((Ds @ A @ Ds).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                            options=dict(SymmetricMode=True))
+        lu = spla.splu((Ds @ A @ Ds).tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options=dict(SymmetricMode=True))
+        triangular = TriangularFactor.of(lu)
+        self.backend = "triangular" if triangular else "superlu"
+        self._solve = triangular.solve if triangular else lu.solve     # SuperLU's factor freed with the former
 
     def solve(self, B):
         D = self.D if B.ndim == 1 else self.D[:, None]
-        return D * self.lu.solve(D * B)
+        return D * self._solve(D * B)
 
 
 def solve_constrained(K, fixed_dofs, fixed_values):

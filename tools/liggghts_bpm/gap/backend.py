@@ -9,6 +9,7 @@ from .. import model as _model
 from .. import params as _params
 from .. import static as _static
 from .. import strength as _strength
+from .. import triangular as _triangular
 
 REPO_ROOT = _params.ROOT
 INPUTS = _params.INPUTS
@@ -42,6 +43,8 @@ section_members = _static.section_members
 hertz_coefficient = _static.hertz_coefficient
 HertzSupports = _static.HertzSupports
 modulus_from_load_points = _theory.modulus_from_load_points
+# the static solves' compiled part (its source keys the cache like the modules do)
+STATIC_KERNEL_SOURCE = _triangular.SOURCE
 
 # static strength path (sequentially linear analysis) on the rollers of a four-point bending test
 network_strength = _strength.network_strength

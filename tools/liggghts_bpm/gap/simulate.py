@@ -82,6 +82,7 @@ _HERE = Path(__file__).resolve().parent
 # cache keys change whenever any module a simulation runs through changes (the bond blocks of bondlaw.py and the
 # defaults of params.py included), or any of the input tables; the beams' whenever the generator or its imports do
 SIMULATION_SOURCES = (package_dependencies(__file__) + [_HERE / "outside.py"]
+                      + [p for p in (backend.STATIC_KERNEL_SOURCE,) if p.exists()]       # the static solves' compiled part
                       + sorted(backend.INPUTS.glob("*.json")))
 CODE_VERSION = "gap-sim-6-" + _source_hash(*SIMULATION_SOURCES)
 BEAM_VERSION = "gap-beam-2-" + _source_hash(*package_dependencies(backend._gen.__file__),
