@@ -155,6 +155,24 @@ def test_calibration_composition_absent(tmp_path):
     expect_error(data.load_inputs, p, c, file=p, column="cu_vol_frac", words=("0.655", "absent"))
 
 
+def test_default_calibration_at_the_nearest_row(tmp_path):
+    """Without calibrate_at and no row at Table 3's 0.655, the row nearest to it (at the base sample's porosity
+    and the default set-up) is the calibration composition, with a warning naming it; given explicitly, an
+    absent composition stays an error that lists the rows."""
+    rows = ["0.60,0.05,3.0,0.2,3", "0.66,0.10,5.0,0.3,3", "0.665,0.05,5.1,0.3,3", "0.64,0.05,4.4,0.3,3",
+            "0.71,0.05,7.0,0.4,3"]
+    p = exp_file(tmp_path, rows=rows)
+    experiment, spec, cal_rows = data.load_inputs(p, None)
+    assert spec.calibrate_at == (0.665,)                 # 0.66 is nearer but at another porosity
+    assert [experiment.compositions[i].cu_vol_frac for i in cal_rows] == [0.665]
+    assert any("65.5" in w and "66.5" in w and "row 4" in w for w in experiment.warnings), experiment.warnings
+    c = write(tmp_path, json.dumps({"calibrate_at": [0.655]}), "CAMPAIGN.json")
+    expect_error(data.load_inputs, p, c, file=p, column="cu_vol_frac", words=("absent", "0.6, 0.64, 0.66, 0.665"))
+    with_table3_row = exp_file(tmp_path, rows=rows + ["0.655,0.05,4.9,0.3,3"])
+    experiment, spec, _ = data.load_inputs(with_table3_row, None)
+    assert spec.calibrate_at == (0.655,) and not experiment.warnings
+
+
 def test_campaign_defaults_from_inputs():
     spec = data.read_campaign(None)
     assert spec.calibrate_at == (0.655,)  # Table 3 calibration composition

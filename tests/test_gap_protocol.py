@@ -78,3 +78,20 @@ def test_the_prefetcher_hands_each_request_once_to_the_batch():
         simulate(r.baseline(), None, want_bonds=True)
     assert pipeline.prefetch([step], {}, batch, None, None, 2, supports=("curve",)) == 2
     assert got == [r, r.baseline()]
+
+
+def test_a_failed_simulation_names_its_request(tmp_path):
+    """A simulation the simulator cannot complete is an error naming the composition, porosity, seed and effect
+    (not a bare traceback from a worker); a twin's batch (skip_failures) gets None for it instead."""
+    from liggghts_bpm.gap import simulate
+
+    def unloadable(value, ctx):
+        raise RuntimeError("the rollers carry no load")
+    campaign = simulate.Campaign()
+    request = SimRequest(0.64, 0.05, "starved_bridges", 0.9, 2)
+    with pytest.raises(protocol.SimulationError) as info:
+        simulate.simulate_batch([request], campaign, processes=1, effect_impl=unloadable, cache_dir=tmp_path)
+    for words in ("64 vol.% Cu", "porosity 0.05", "packing seed 2", "starved_bridges = 0.9", "no load"):
+        assert words in str(info.value)
+    assert simulate.simulate_batch([request], campaign, processes=1, effect_impl=unloadable, cache_dir=tmp_path,
+                                   skip_failures=True) == [None]

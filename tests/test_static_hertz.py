@@ -209,3 +209,21 @@ def test_a_second_load_path_reuses_the_factorisation(packed):
     assert shared[0]["solves"] == fresh[0]["solves"]
     # the second path solves only for contact particles the first did not meet
     assert shared[1]["solves"] < fresh[1]["solves"] / 2
+
+
+def test_first_touch_does_not_float_the_beam():
+    """A packing that the rollers first touch at near-zero Hertz stiffness (the gap simulator's 66 % beam, seed 2,
+    default scale): the first load step's Newton solve, its step unbounded, took a rigid turn that no closed contact
+    held yet (2 rad: linearised, a turn dilates the body) and floated clear of every roller, so the rollers carried
+    no load at any travel. With the step bounded by the travel, the load at the end of 30 steps is the one reached
+    in 10 steps, positive, and the displacements stay of the order of the travel."""
+    from liggghts_bpm.gap import simulate
+    campaign = simulate.Campaign(calibrate_at=[0.66])
+    net = simulate.base_network(simulate.make_beam(0.66, 2, simulate.DEFAULT_SCALE, campaign))
+    span, R = simulate.geometry(simulate.DEFAULT_SCALE)
+    fine = simulate.bend(net, span, R, want_bonds=False, want_strength=False)
+    coarse = simulate.bend(net, span, R, steps=10, want_bonds=False, want_strength=False)
+    assert fine["travel"] == coarse["travel"] == pytest.approx(simulate.backend.TRAVEL_OVER_SPAN * span)
+    assert fine["F"][-1] > 0
+    assert fine["F"][-1] == pytest.approx(coarse["F"][-1], rel=1e-6)
+    assert np.abs(fine["d"]).max() < 2 * fine["travel"]

@@ -511,6 +511,13 @@ class HertzSupports:
                     break
                 except np.linalg.LinAlgError:
                     mu = max(10 * mu, 1e-12 * hs)
+            # trust region: the kinematics are linear, so a rigid mode the closed contacts do not yet hold
+            # (near-zero Hertz stiffness at first touch) must not take a step far beyond the travel, where
+            # a linearised turn dilates the body and it floats clear of every roller
+            reach = 2.0 * max(abs(d), np.abs(v).max(initial=0.0), 1e-6 * float(np.mean(self.r)))
+            longest = np.abs(step).max(initial=0.0)
+            if longest > reach:
+                step = step * (reach / longest)
             # line search on the directional derivative phi'(t) = g(v + t step).step
             # (the energy itself is too flat to compare near a mechanism: its
             # changes drown in round-off while the gradient is still accurate)

@@ -138,13 +138,17 @@ def cmd_merge(args):
 
 
 def _guarded(fn):
-    """Input errors (InputError) -> message on stderr and exit code 2, whoever dispatches args.func."""
+    """Input errors (InputError) -> message on stderr and exit code 2, a simulation that failed (SimulationError)
+    -> its message and exit code 1, whoever dispatches args.func."""
     def wrapper(args):
         try:
             return fn(args)
         except InputError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2
+        except protocol.SimulationError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 1
     wrapper.__name__ = fn.__name__
     return wrapper
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from .backend import INPUTS, REPO_ROOT, TABLE1
@@ -162,6 +162,7 @@ class CampaignSpec:
     scale: tuple | None = None   # None = the simulator's default
     seeds: tuple = (1, 2, 3)
     base: Path = field(default_factory=lambda: INPUTS / "sample_65.5.json")
+    calibrate_at_given: bool = True   # False: Table 3's calibration composition by default
 
     def to_simulator(self):
         from . import simulate
@@ -534,7 +535,26 @@ def read_campaign(path=None):
     else:
         base = default_base(float(cal[0]))
     return CampaignSpec(path=path, calibrate_at=tuple(float(x) for x in cal), calibrate=tuple(calibrate),
-                        scale=scale, seeds=tuple(seeds), base=base)
+                        scale=scale, seeds=tuple(seeds), base=base, calibrate_at_given="calibrate_at" in raw)
+
+
+def default_calibration_row(experiment, campaign):
+    """(campaign, warning): with calibrate_at not given and no row at Table 3's calibration composition, the
+    campaign calibrated at the row nearest to it (a row of the default test set-up at the base sample's porosity
+    where there is one), and a warning naming it; else the campaign unchanged and None."""
+    if campaign.calibrate_at_given or any(experiment.index_of(f) is not None for f in campaign.calibrate_at):
+        return campaign, None
+    target, base_porosity = campaign.calibrate_at[0], _base_porosity(campaign.base)
+    rows = [c for c in experiment.compositions if CAL_MARGIN < c.cu_vol_frac < 1.0 - CAL_MARGIN]
+    preferred = ([c for c in rows if c.setup.is_default and abs(c.porosity - base_porosity) <= COMPOSITION_TOL]
+                 or [c for c in rows if c.setup.is_default] or rows)
+    if not preferred:
+        return campaign, None
+    chosen = min(preferred, key=lambda c: (abs(c.cu_vol_frac - target), c.row))
+    warning = (f"{experiment.path}: no row at Table 3's calibration composition {100 * target:g} vol.% Cu: "
+               f"calibrated at {100 * chosen.cu_vol_frac:g} % (row {chosen.row}), the nearest "
+               f"(set calibrate_at in CAMPAIGN.json to choose)")
+    return replace(campaign, calibrate_at=(chosen.cu_vol_frac,)), warning
 
 
 def check_consistent(experiment, campaign):
@@ -544,8 +564,10 @@ def check_consistent(experiment, campaign):
     for frac in campaign.calibrate_at:
         i = experiment.index_of(frac, base_porosity)
         if i is None:
+            present = ", ".join(f"{c.cu_vol_frac:g}" for c in experiment.compositions)
             raise InputError(experiment.path, f"calibration composition {frac:g} (calibrate_at in "
-                                              f"{campaign.path or 'the campaign defaults'}) is absent",
+                                              f"{campaign.path or 'the campaign defaults'}) is absent (the rows "
+                                              f"have {present}: calibrate_at must be one of them)",
                              None, "cu_vol_frac")
         cal_rows.append(i)
     if len(set(cal_rows)) >= len(experiment.compositions):
@@ -571,4 +593,7 @@ def load_inputs(experiment_path, campaign_path, std_floor=None):
     """Both files, validated against each other: (Experiment, CampaignSpec, calibration row indices)."""
     campaign = read_campaign(campaign_path)
     experiment = read_experiment(experiment_path, std_floor)
+    campaign, warning = default_calibration_row(experiment, campaign)
+    if warning:
+        experiment = replace(experiment, warnings=experiment.warnings + (warning,))
     return experiment, campaign, check_consistent(experiment, campaign)

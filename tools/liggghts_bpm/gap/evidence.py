@@ -172,5 +172,7 @@ VERDICT_MEANING = {
                "something else is at work too",
     "unexplained": "the gap is significant and no effect of the library closes a significant part of it",
     "effect": "one effect closes the gap, its residual is consistent with the band, and it is separated from "
-              "every other effect",
+              "every other effect of the library and from a trend in Cu without a mechanism; the best explanation "
+              "the library has, not a proof: an effect outside the library that changes these rows' moduli (and "
+              "strengths) the same way within the band would read the same",
 }

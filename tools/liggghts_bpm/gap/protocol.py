@@ -25,6 +25,10 @@ def _number(value, digits=None):
     return float(value) if digits is None else round(float(value), digits)
 
 
+class SimulationError(RuntimeError):
+    """A simulation the simulator could not complete (e.g. a packing the rollers cannot load), its request named."""
+
+
 @dataclass(frozen=True)
 class SimRequest:
     """One simulation. effect None (or "none") with value None is the baseline; value is one number, or one per

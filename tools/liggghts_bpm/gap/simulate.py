@@ -44,7 +44,7 @@ import numpy as np
 from . import backend
 from . import effects as fx
 from .common import base_path, modulus_from_curve
-from .protocol import PROTOCOL
+from .protocol import PROTOCOL, SimulationError
 from .workers import Workers
 
 def _source_hash(*paths):
@@ -493,9 +493,13 @@ def _run_group(args):
     for idx, request in group:
         try:
             out.append((idx, simulate(request, campaign, **options)))
-        except RuntimeError:            # a packing the rollers cannot load (twins take a spare one)
+        except RuntimeError as err:     # a packing the rollers cannot load (twins take a spare one)
             if not skip_failures:
-                raise
+                what = "the baseline" if request.effect in (None, "none") else f"{request.effect} = {request.value}"
+                test = f", test {dict(request.measurement)}" if request.measurement else ""
+                raise SimulationError(f"the simulation of {100 * request.cu_vol_frac:g} vol.% Cu at porosity "
+                                      f"{request.porosity:g}, packing seed {request.seed}, {what}{test} failed: "
+                                      f"{err}") from err
             out.append((idx, None))
     return out
 
