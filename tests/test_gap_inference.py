@@ -445,3 +445,30 @@ def test_an_adequate_effect_beaten_by_the_outside_trend_is_partial():
     # the same tests without the outside rival's verdict would have named it alone
     assert evidence.decide(True, ["trend_twin"], ["trend_twin"], d.adequacy, None) == ("trend_twin", ["trend_twin"])
     assert "describes the data better" in report.verdict_sentence(dataclasses.asdict(d))
+
+
+def test_a_grid_value_the_simulator_cannot_make_leaves_the_grid():
+    """A simulation that fails (RuntimeError or ValueError, e.g. a network the rollers cannot load) takes its value
+    out of that effect's grid, named in the notes, and the diagnosis still finds the effect on the values left; a
+    failed baseline is an error naming the row and seed."""
+    good = fake.make_fake()
+
+    def simulate(request, campaign, **kw):
+        if request.effect == "curve" and request.value == 4.0 and request.cu_vol_frac > 0.68:
+            raise RuntimeError("the rollers carry no load")
+        return good(request, campaign, **kw)
+    exp = fake.fake_experiment([("curve", 2.0)], seed=4)
+    tables = inference.collect_tables(exp, SPEC, simulate, fake.INFOS)
+    assert list(tables.effects["curve"].grid) == [0.0, 1.0, 2.0]
+    assert list(tables.effects["trend"].grid) == list(fake.INFOS["trend"].grid)
+    assert any("curve = 4" in n and "0, 1, 2" in n for n in tables.notes), tables.notes
+    d = inference.diagnose(exp, SPEC, tables, fake.INFOS, CAL, inference.Resampling(n_boot=50))
+    assert d.verdict == "curve" and any("curve = 4" in n for n in d.notes)
+    assert d.ranking[0]["value"] == pytest.approx(2.0, abs=0.5)
+
+    def no_baseline(request, campaign, **kw):
+        if request.effect is None and request.seed == 2 and request.cu_vol_frac == 0.64:
+            raise ValueError("3 bonds have L0 <= 0")
+        return good(request, campaign, **kw)
+    with pytest.raises(inference.SimulationError, match=r"baseline simulation of 64 vol.% Cu .* seed 2 failed: 3 bonds"):
+        inference.collect_tables(exp, SPEC, no_baseline, fake.INFOS)

@@ -30,7 +30,7 @@ from scipy import interpolate, optimize, stats
 
 from . import evidence as ev
 from .data import Setup
-from .protocol import SimRequest
+from .protocol import SimRequest, SimulationError
 
 ALPHA = 0.01          # significance level of "there is a gap" and "the effect is better than the baseline"
 ALPHA_SEPARATE = 0.05  # level at which the best effect must beat each rival to be named alone
@@ -66,6 +66,7 @@ class SimTables:
     effects: dict             # name -> ModelTable
     n_calls: int = 0
     seconds: float = 0.0
+    notes: list = field(default_factory=list)        # effect grid values the simulator could not complete
 
     @functools.cached_property
     def seed_rho(self):
@@ -112,6 +113,7 @@ def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns |
     jobs = [(None, None)] + [(name, float(v)) for name in names for v in sorted(infos[name].grid)]
     total = len(jobs) * len(cu) * len(seeds)
     t0, calls = time.perf_counter(), 0
+    failures = {}
     requests = row_requests(experiment, seeds, jobs)
     done = sum(r.key() in memo for r in requests)
     missing = [r for r in requests if r.key() not in memo]
@@ -124,7 +126,7 @@ def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns |
         step = max(processes * 2, 1)
         for k in range(0, len(groups), step):
             chunk = [r for g in groups[k:k + step] for r in g]
-            points = batch(chunk, campaign, processes=processes, **kwargs)
+            points = batch(chunk, campaign, processes=processes, skip_failures=True, **kwargs)
             for r, pt in zip(chunk, points):
                 memo[r.key()] = pt
             calls += len(chunk)
@@ -133,7 +135,11 @@ def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns |
                 progress(done, total, time.perf_counter() - t0)
     else:
         for r in missing:
-            memo[r.key()] = simulate(r, campaign, **kwargs)
+            try:
+                memo[r.key()] = simulate(r, campaign, **kwargs)
+            except (RuntimeError, ValueError) as err:   # the effect's grid loses this value (below)
+                memo[r.key()] = None
+                failures[r.key()] = str(err)
             calls += 1
             done += 1
             if progress is not None:
@@ -145,6 +151,30 @@ def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns |
     def point(c, effect, value, seed):
         return memo[row_request(c, effect, value, seed).key()]
 
+    notes = []
+    failed = [row_request(c, None, None, s) for c in comps for s in seeds if point(c, None, None, s) is None]
+    if failed:
+        r = failed[0]
+        if r.key() not in failures:                  # a worker's failure: run it here for its message
+            try:
+                simulate(r, campaign, **kwargs)
+            except (RuntimeError, ValueError) as err:
+                failures[r.key()] = str(err)
+        raise SimulationError(f"the baseline simulation of {100 * r.cu_vol_frac:g} vol.% Cu at porosity "
+                              f"{r.porosity:g}, packing seed {r.seed} failed"
+                              + (f": {failures[r.key()]}" if r.key() in failures else "")
+                              + (f" (and {len(failed) - 1} more)" if len(failed) > 1 else ""))
+
+    def simulated(name, values):
+        """The grid values whose every (row, seed) simulation succeeded; the others named in the notes."""
+        kept = [v for v in values if all(point(c, name, v, s) is not None for c in comps for s in seeds)]
+        lost = [v for v in values if v not in kept]
+        if lost:
+            notes.append(f"{name}: the simulator could not complete {name} = "
+                         f"{', '.join(f'{v:g}' for v in lost)} at every row and seed (e.g. a network the "
+                         f"rollers cannot load): its grid is {', '.join(f'{v:g}' for v in kept)} here")
+        return kept
+
     def table(name, effect, values):
         E = np.array([[[point(c, effect, v, s).E for s in seeds] for c in comps] for v in values], dtype=float)
         S = [[[point(c, effect, v, s).strength for s in seeds] for c in comps] for v in values]
@@ -155,9 +185,9 @@ def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns |
                           note=note)
 
     base = table("baseline", None, [None])
-    effs = {name: table(name, name, sorted(float(v) for v in infos[name].grid)) for name in names}
+    effs = {name: table(name, name, simulated(name, sorted(float(v) for v in infos[name].grid))) for name in names}
     return SimTables(cu=cu, porosity=por, seeds=seeds, baseline=base, effects=effs, n_calls=calls,
-                     seconds=time.perf_counter() - t0)
+                     seconds=time.perf_counter() - t0, notes=notes)
 
 
 # ------------------------------------------------------------------------------------------- surrogate
@@ -811,6 +841,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
         notes.append('strength given but "sigma_b" not in calibrate: its level is uncalibrated, so strength '
                      "is reported but not used for the verdict")
     Eq = quantities[0]
+    notes.extend(tables.notes)
 
     base, families, shape_max = model_families(tables, quantities, cal, pred, infos)
     vq = base.verdict_quantities()
@@ -1267,7 +1298,10 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
         for v in sorted(infos[name].grid):
             if float(v) == float(infos[name].baseline_value):
                 continue
-            fe, _ = model_features(name, float(v))
+            try:
+                fe, _ = model_features(name, float(v))
+            except (RuntimeError, ValueError):        # a value the simulator cannot complete (collect_tables)
+                continue
             chi, n = _curve_chi2(meas, np.nanmean(fe, axis=1), var)
             if best is None or chi < best[1]:
                 best = (float(v), chi, n)

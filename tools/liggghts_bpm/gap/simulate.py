@@ -493,7 +493,7 @@ def _run_group(args):
     for idx, request in group:
         try:
             out.append((idx, simulate(request, campaign, **options)))
-        except RuntimeError as err:     # a packing the rollers cannot load (twins take a spare one)
+        except (RuntimeError, ValueError) as err:   # e.g. a packing the rollers cannot load (twins take a spare one)
             if not skip_failures:
                 what = "the baseline" if request.effect in (None, "none") else f"{request.effect} = {request.value}"
                 test = f", test {dict(request.measurement)}" if request.measurement else ""
@@ -506,7 +506,10 @@ def _run_group(args):
 
 def _prepare_beam(args):
     cu, seed, scale, campaign, cache_dir = args
-    baseline_solve(cu, seed, campaign, cache_dir, scale)
+    try:
+        baseline_solve(cu, seed, campaign, cache_dir, scale)
+    except (RuntimeError, ValueError):      # its group's requests fail again and say so (_run_group)
+        return False
     return True
 
 
