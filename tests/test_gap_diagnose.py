@@ -171,7 +171,9 @@ def test_missing_curve_file_and_absent_calibration_exit_2(tmp_path):
     proc = run_cli(["diagnose", "--experiment", str(p), "--out", str(tmp_path / "o")])
     assert proc.returncode == 2 and "row 2" in proc.stderr and "gone.csv" in proc.stderr
     p.write_text(GOOD.replace("0.655,0.05,5.0,0.3,4\n", ""))
-    proc = run_cli(["diagnose", "--experiment", str(p), "--out", str(tmp_path / "o")])
+    c = tmp_path / "CAMPAIGN.json"              # given explicitly (by default the nearest row calibrates)
+    c.write_text(json.dumps({"calibrate_at": [0.655]}))
+    proc = run_cli(["diagnose", "--experiment", str(p), "--campaign", str(c), "--out", str(tmp_path / "o")])
     assert proc.returncode == 2 and "0.655" in proc.stderr and "absent" in proc.stderr
     p.write_text(GOOD.splitlines()[0] + "\n" + GOOD.splitlines()[1] + "\n")
     proc = run_cli(["diagnose", "--experiment", str(p), "--out", str(tmp_path / "o")])

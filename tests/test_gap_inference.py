@@ -472,3 +472,19 @@ def test_a_grid_value_the_simulator_cannot_make_leaves_the_grid():
         return good(request, campaign, **kw)
     with pytest.raises(inference.SimulationError, match=r"baseline simulation of 64 vol.% Cu .* seed 2 failed: 3 bonds"):
         inference.collect_tables(exp, SPEC, no_baseline, fake.INFOS)
+
+
+def test_a_pair_answers_for_the_trend_only_when_separated_from_it():
+    """The verdict rule (evidence.decide) when the trend beats an adequate best single effect: two_effects if a
+    pair is significantly better than that effect, adequate and separated from the trend; partial otherwise."""
+    from liggghts_bpm.gap import evidence
+    ok, bad = {"adequate": True}, {"adequate": False}
+    pair = dict(pair=["a", "b"], better=True, adequacy=ok, outside_separated=True)
+    args = (True, ["a", "b"], ["a"], ok)
+    assert evidence.decide(*args, pair, outside_better=True) == ("two_effects", ["a", "b"])
+    assert evidence.decide(*args, dict(pair, outside_separated=False), outside_better=True) == ("partial", ["a"])
+    assert evidence.decide(*args, dict(pair, adequacy=bad), outside_better=True) == ("partial", ["a"])
+    assert evidence.decide(*args, dict(pair, better=False), outside_better=True) == ("partial", ["a"])
+    assert evidence.decide(*args, None, outside_better=True) == ("partial", ["a"])
+    # without the trend's verdict the adequate single effect stands, whatever the pair
+    assert evidence.decide(*args, pair) == ("a", ["a"])

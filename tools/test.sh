@@ -6,4 +6,4 @@ ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 bash "$ROOT/tools/setup.sh"
 cd "$ROOT"
 ctest --test-dir build --output-on-failure
-/usr/bin/python3 -m pytest -v -p no:cacheprovider tests "$@"
+/usr/bin/python3 -m pytest -v -p no:cacheprovider --durations=20 tests "$@"

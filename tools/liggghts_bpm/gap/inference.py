@@ -940,10 +940,23 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
     elif gap_significant:
         rival_outside = outside_rival(trend)
     pair = None
-    if gap_significant and len(pred) >= 3 and (adequacy_best is None or not adequacy_best["adequate"]):
+    trend_better = bool((rival_outside or {}).get("trend_better", False))
+    if gap_significant and len(pred) >= 3 and (adequacy_best is None or not adequacy_best["adequate"]
+                                               or trend_better):
         ref = (families[better[0]], fits[better[0]], ev.heldout_lpd(hos[better[0]], vq)) if better else (
             base, fb, base_lpd)
         pair = _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng)
+        single_adequate = adequacy_best is not None and adequacy_best["adequate"]
+        if pair is not None:
+            pair["fitted_because"] = "trend_better" if single_adequate else "no_adequate_single"
+        if pair is not None and single_adequate and pair["better"] and pair["adequacy"]["adequate"]:
+            # the trend beat the best single effect: a pair answers for "something else" only when the data
+            # separate it from the trend as a named single effect must be
+            vs_trend = outside_rival(trend, pair["family"], quantities, n_boot,
+                                     np.random.default_rng([resampling.seed, 2]))
+            pair["outside_separated"] = bool(vs_trend.get("separated", False))
+            pair["versus_trend"] = dict(p_value=vs_trend.get("p_value"), bayes_factor=vs_trend.get("bayes_factor"),
+                                        alpha=ALPHA_SEPARATE, bayes_factor_needed=BAYES_FACTOR_SEPARATE)
     verdict, named = ev.decide(gap_significant, better, candidates, adequacy_best, pair,
                                outside_separated=(rival_outside or {}).get("separated", True),
                                outside_better=(rival_outside or {}).get("trend_better", False))

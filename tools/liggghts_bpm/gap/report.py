@@ -461,12 +461,25 @@ def write_markdown(d, out_dir, figures):
     if d.get("two_effects"):
         t = d["two_effects"]
         if "pair" in t:
+            fits = t["better"] and t["adequacy"]["adequate"]
+            why = ("a trend outside the library describes the data better than the best single effect"
+                   if t.get("fitted_because") == "trend_better" else "no single effect is consistent with the band")
+            if not fits:
+                outcome = "the pair does not explain it"
+            elif t.get("outside_separated", True):
+                outcome = "two effects explain it"
+            else:
+                vt = t.get("versus_trend") or {}
+                outcome = (f"the pair fits, but the data do not separate it from the trend outside the library "
+                           f"(bootstrap p = {vt.get('p_value', float('nan')):.2g}, Bayes factor "
+                           f"{vt.get('bayes_factor', float('nan')):.2g}; a named model needs p < "
+                           f"{vt.get('alpha', float('nan')):g} and >= {vt.get('bayes_factor_needed', float('nan')):g}): "
+                           f"not named")
             L += ["### Two effects together?", "",
-                  f"No single effect is consistent with the band, so every pair of testable effects was fitted. "
+                  f"{why[0].upper() + why[1:]}, so every pair of testable effects was fitted. "
                   f"Best pair: {' + '.join(t['pair'])} at {', '.join(_fmt(v) for v in t['values'])}: "
                   f"likelihood-ratio p = {t['p_value']:.2g} against {t['against']}, held-out RMS "
-                  f"{_pct(t['heldout_rms_E'])}; adequacy: {_adequacy_text(t['adequacy'])} → "
-                  f"**{'two effects explain it' if t['better'] and t['adequacy']['adequate'] else 'the pair does not explain it'}**. "
+                  f"{_pct(t['heldout_rms_E'])}; adequacy: {_adequacy_text(t['adequacy'])} → **{outcome}**. "
                   f"{t['note']}.", ""]
     gb, ga = d["gap_before"], d["gap_after"]
     L += ["## How far it shrinks", "",
