@@ -171,8 +171,8 @@ def collect_tables(experiment, campaign, simulate, infos, runs: SimulationRuns |
         lost = [v for v in values if v not in kept]
         if lost:
             notes.append(f"{name}: the simulator could not complete {name} = "
-                         f"{', '.join(f'{v:g}' for v in lost)} at every row and seed (e.g. a network the "
-                         f"rollers cannot load): its grid is {', '.join(f'{v:g}' for v in kept)} here")
+                         f"{', '.join(f'{v:g}' for v in lost)} at one or more rows or seeds (e.g. a network "
+                         f"the rollers cannot load): its grid is {', '.join(f'{v:g}' for v in kept)} here")
         return kept
 
     def table(name, effect, values):
