@@ -41,8 +41,9 @@ def munge_running():
 
 
 def start_munge():
+    """Start munged unless one runs; True when this test started it (and so stops it)."""
     if munge_running():
-        return
+        return False
     Path("/run/munge").mkdir(parents=True, exist_ok=True)
     shutil.chown("/run/munge", "munge", "munge")
     subprocess.run(["runuser", "-u", "munge", "--", shutil.which("munged")], check=True, timeout=30)
@@ -50,6 +51,7 @@ def start_munge():
     while not munge_running() and time.time() - t0 < 30:
         time.sleep(0.5)
     assert munge_running(), "munged did not start"
+    return True
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +62,7 @@ def slurm(tmp_path_factory):
                     f"and munge")
     if os.geteuid() != 0:
         pytest.skip("the single-node SLURM test starts slurmctld and slurmd as root (SlurmUser=root)")
-    start_munge()
+    started_munge = start_munge()
     d = tmp_path_factory.mktemp("slurm")
     for sub in ("state", "spool", "log"):
         (d / sub).mkdir()
@@ -108,9 +110,10 @@ PartitionName=test Nodes=ALL Default=YES MaxTime=INFINITE State=UP
     print(f"single-node SLURM up: {version}, node {host}")
     yield dict(env=env, dir=d)
     subprocess.run(["scancel", "--user", "root"], env=env, capture_output=True)
-    for pid_file in ("slurmd.pid", "slurmctld.pid"):
+    pid_files = [d / "slurmd.pid", d / "slurmctld.pid"] + ([Path("/run/munge/munged.pid")] if started_munge else [])
+    for pid_file in pid_files:
         try:
-            os.kill(int((d / pid_file).read_text()), 15)
+            os.kill(int(pid_file.read_text()), 15)
         except (OSError, ValueError):
             pass
 

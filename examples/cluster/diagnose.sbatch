@@ -21,7 +21,7 @@
 #SBATCH --job-name=bpm-diagnose
 #SBATCH --ntasks=64              # Dask workers (bench/results_gap.md: the projection to 64 and 256)
 #SBATCH --cpus-per-task=1
-#SBATCH --mem-per-cpu=2G         # a full-scale static solve: ~1 GB
+#SBATCH --mem-per-cpu=3G         # a full-scale static strength peaks at 2.3 GB (67_s1, 220 breaks; modulus 1.4 GB)
 #SBATCH --time=08:00:00
 #SBATCH --output=out/cluster/logs/%x_%j.out
 ##SBATCH --partition=compute
