@@ -8,8 +8,11 @@ import scipy.sparse.linalg as spla
 from liggghts_bpm import lattice, static, triangular
 from test_pair_oscillation import DB, E, NU
 
-pytestmark = pytest.mark.skipif(not triangular.available(),
-                                reason="build/libbpm_static.so not built (bash tools/setup.sh)")
+
+def test_the_library_is_built_and_used():
+    """tools/setup.sh builds build/libbpm_static.so; without it every test below would test SuperLU alone."""
+    assert triangular.available(), f"{triangular.LIBRARY} not built: bash tools/setup.sh"
+    assert static.ScaledLU(sp.identity(4, format="csc")).backend == "triangular"
 
 
 def network_stiffness():

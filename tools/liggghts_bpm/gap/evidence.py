@@ -121,6 +121,11 @@ def tau_range_text():
     return f"{TAU_RANGE[0]:g}, {TAU_RANGE[1]:g}"
 
 
+def pair_fits(pair):
+    """The best pair is significantly better than the best single effect (or the baseline) and adequate."""
+    return pair is not None and bool(pair.get("better")) and pair["adequacy"]["adequate"]
+
+
 def decide(gap_significant, better, candidates, adequacy_best, pair, outside_separated=True, outside_better=False):
     """The verdict from the tests (every argument plain data).
 
@@ -151,18 +156,17 @@ def decide(gap_significant, better, candidates, adequacy_best, pair, outside_sep
     if not gap_significant:
         return "none", []
     if not better:
-        if pair is not None and pair.get("better") and pair["adequacy"]["adequate"]:
+        if pair_fits(pair):
             return "two_effects", list(pair["pair"])
         return "unexplained", []
     if adequacy_best["adequate"] and outside_better:
-        if (pair is not None and pair.get("better") and pair["adequacy"]["adequate"]
-                and pair.get("outside_separated")):
+        if pair_fits(pair) and pair.get("outside_separated"):
             return "two_effects", list(pair["pair"])
         return "partial", [better[0]]
     if adequacy_best["adequate"]:
         alone = len(candidates) <= 1 and outside_separated
         return (better[0], [better[0]]) if alone else ("ambiguous", list(candidates))
-    if pair is not None and pair.get("better") and pair["adequacy"]["adequate"]:
+    if pair_fits(pair):
         return "two_effects", list(pair["pair"])
     return "partial", [better[0]]
 

@@ -949,7 +949,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
         single_adequate = adequacy_best is not None and adequacy_best["adequate"]
         if pair is not None:
             pair["fitted_because"] = "trend_better" if single_adequate else "no_adequate_single"
-        if pair is not None and single_adequate and pair["better"] and pair["adequacy"]["adequate"]:
+        if single_adequate and ev.pair_fits(pair):
             # the trend beat the best single effect: a pair answers for "something else" only when the data
             # separate it from the trend as a named single effect must be
             vs_trend = outside_rival(trend, pair["family"], quantities, n_boot,
@@ -959,7 +959,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
                                         alpha=ALPHA_SEPARATE, bayes_factor_needed=BAYES_FACTOR_SEPARATE)
     verdict, named = ev.decide(gap_significant, better, candidates, adequacy_best, pair,
                                outside_separated=(rival_outside or {}).get("separated", True),
-                               outside_better=(rival_outside or {}).get("trend_better", False))
+                               outside_better=trend_better)
     chosen = named[0] if named and verdict != "two_effects" else None     # the one effect a verdict names
 
     # --- gap before / after with a parametric bootstrap over specimens and seeds: replicated experiments drawn
