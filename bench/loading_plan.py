@@ -55,11 +55,11 @@ def record(run, reanalyse=False):
     return r
 
 
-def make_run(name, runs, speedup):
+def make_run(name, runs, speedup, switch):
     cu, seed = name.split("_s")
     out = runs / name
     cmd = [sys.executable, str(ROOT / "tools" / "bpm"), "fourpoint", "--scale", "1", "--np", "2",
-           "--speedup", str(speedup), "--travel-factor", "1.15", "--seed", seed, "--params", str(ROOT / "inputs" / f"sample_{cu}.json"), "--out", str(out)]
+           "--speedup", str(speedup), "--plan-switch", str(switch), "--travel-factor", "1.15", "--seed", seed, "--params", str(ROOT / "inputs" / f"sample_{cu}.json"), "--out", str(out)]
     t0 = time.time()
     with open(runs / f"{name}.log", "w") as log:
         subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT)
@@ -113,10 +113,12 @@ def main(argv=None):
     ap.add_argument("--names", nargs="*", default=["62_s1", "65.5_s2", "69_s3"])
     ap.add_argument("--md", type=Path, default=None, help="write the table here")
     ap.add_argument("--speedup", type=float, default=params.PLAN_SPEEDUP, help="the plan's speed-up")
+    ap.add_argument("--plan-switch", type=float, default=params.PLAN_SWITCH,
+                    help="the plan's switch to 10 mm/s, x the static path's first-break travel")
     a = ap.parse_args(argv)
     a.runs.mkdir(parents=True, exist_ok=True)
     for name in a.run or []:
-        print(f"{name}: {make_run(name, a.runs, a.speedup):.0f} s", flush=True)
+        print(f"{name}: {make_run(name, a.runs, a.speedup, a.plan_switch):.0f} s", flush=True)
     rows, lines, worst = compare(a.runs, a.names)
     print("\n".join(lines))
     print(f"largest |planned/archived - 1|: {100 * worst:.2f} %" if worst is not None else "no runs")

@@ -179,16 +179,17 @@ class BondBPM : public Bond {
    the batched bond loop of every law (templates: one kernel call per batch)
 ------------------------------------------------------------------------- */
 
-// forces of one bond onto its atoms, energy and virial tallies
+// forces of one bond onto its atoms, energy and virial tallies (f, torque:
+// the atoms' contiguous [nmax][3] arrays as flat pointers, one load less per access)
 inline void BondBPM::accumulate(const LocalBond &b, const double *F, const double *Ti,
                          const double *Tj, double energy_bond, const double *d)
 {
-  double **f = atom->f, **torque = atom->torque;
-  const int i = b.i, j = b.j;
-  f[i][0] += F[0]; f[i][1] += F[1]; f[i][2] += F[2];
-  f[j][0] -= F[0]; f[j][1] -= F[1]; f[j][2] -= F[2];
-  torque[i][0] += Ti[0]; torque[i][1] += Ti[1]; torque[i][2] += Ti[2];
-  torque[j][0] += Tj[0]; torque[j][1] += Tj[1]; torque[j][2] += Tj[2];
+  double *f = atom->f[0], *torque = atom->torque[0];
+  double *fi = f + 3*b.i, *fj = f + 3*b.j, *ti = torque + 3*b.i, *tj = torque + 3*b.j;
+  fi[0] += F[0]; fi[1] += F[1]; fi[2] += F[2];
+  fj[0] -= F[0]; fj[1] -= F[1]; fj[2] -= F[2];
+  ti[0] += Ti[0]; ti[1] += Ti[1]; ti[2] += Ti[2];
+  tj[0] += Tj[0]; tj[1] += Tj[1]; tj[2] += Tj[2];
   if (evflag) {
     if (eflag_global) energy += energy_bond;
     if (vflag_global) {
@@ -206,16 +207,17 @@ inline void BondBPM::accumulate(const LocalBond &b, const double *F, const doubl
 template <class Batch>
 inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b)
 {
-  double **x = atom->x, **v = atom->v, **omega = atom->omega;
-  const int i = b.i, j = b.j;
+  const double *xi = atom->x[0] + 3*b.i, *xj = atom->x[0] + 3*b.j;
+  const double *vi = atom->v[0] + 3*b.i, *vj = atom->v[0] + 3*b.j;
+  const double *wi = atom->omega[0] + 3*b.i, *wj = atom->omega[0] + 3*b.j;
   for (int a = 0; a < 3; a++) {
-    batch.d[a][k] = x[i][a] - x[j][a];
-    batch.dv[a][k] = v[i][a] - v[j][a];
-    batch.wi[a][k] = omega[i][a];
-    batch.wj[a][k] = omega[j][a];
+    batch.d[a][k] = xi[a] - xj[a];
+    batch.dv[a][k] = vi[a] - vj[a];
+    batch.wi[a][k] = wi[a];
+    batch.wj[a][k] = wj[a];
   }
   if (options.damping > 0.0) {
-    batch.mi[k] = atom->rmass[i]; batch.mj[k] = atom->rmass[j];
+    batch.mi[k] = atom->rmass[b.i]; batch.mj[k] = atom->rmass[b.j];
     batch.c_n[k] = b.damp[0]; batch.c_t[k] = b.damp[1];
     batch.c_b[k] = b.damp[2]; batch.c_r[k] = b.damp[3];
     batch.damp_known = (k == 0 || batch.damp_known) && b.damp_known;

@@ -14,6 +14,7 @@
 #include "input.h"
 #include "memory.h"
 #include "modify.h"
+#include "neighbor.h"
 #include "update.h"
 #include "variable.h"
 #include <cmath>
@@ -52,7 +53,8 @@ FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
   Fix(lmp, narg, arg), axis(1), radius(0.0), vel_varying(false), E_r(200.0e9), nu_r(0.3),
   E_p_kw(-1.0), nu_p_kw(-2.0), mu(0.0), beta(0.0), E_p(NULL), nu_p(NULL),
   ntypes_alloc(0), last_move_step(0), last_increment_step(-1), force_flag(0),
-  shear(NULL), nmax(0)
+  shear(NULL), nmax(0), candidates(NULL), ncandidates(0), maxcandidates(0),
+  candidates_valid(false), candidates_ncalls(-1), candidates_nlocal(-1)
 {
   for (int k = 0; k < 3; k++) {
     vstr[k] = NULL;
@@ -189,6 +191,7 @@ FixBendRoller::~FixBendRoller()
   atom->delete_callback(id,0);
   atom->delete_callback(id,1);
   memory->destroy(shear);
+  memory->destroy(candidates);
   delete [] E_p;
   delete [] nu_p;
   delete [] extlist;
@@ -274,6 +277,7 @@ void FixBendRoller::init()
 
 void FixBendRoller::setup(int /*vflag*/)
 {
+  candidates_valid = false;   // commands between runs may have moved or removed atoms
   apply(false);
 }
 
@@ -336,8 +340,9 @@ void FixBendRoller::apply(bool increment)
   force_flag = 0;
   const bool periodic = domain->xperiodic || domain->yperiodic || domain->zperiodic;
 
-  for (int i = 0; i < nlocal; i++) {
-    if (!(mask[i] & groupbit)) continue;
+  // one atom: its contact with the roller, or its spring cleared when out of reach
+  auto contact = [&](int i) {
+    if (!(mask[i] & groupbit)) return;
     double d[3] = {0.0,0.0,0.0};
     d[perp[0]] = x[i][perp[0]] - p0;
     d[perp[1]] = x[i][perp[1]] - p1;
@@ -350,7 +355,7 @@ void FixBendRoller::apply(bool increment)
     if (dist2 >= reach*reach) {
       double *s = shear[i];
       if (s[0] != 0.0 || s[1] != 0.0 || s[2] != 0.0) s[0] = s[1] = s[2] = 0.0;
-      continue;
+      return;
     }
     const double dist = sqrt(dist2);
     if (dist <= 1.0e-12*radius)
@@ -361,13 +366,73 @@ void FixBendRoller::apply(bool increment)
     const BPM::RollerContactResult c =
       BPM::roller_contact(law,d,rad[i],E_p[t],nu_p[t],rmass ? rmass[i] : mass[t],vrel,
                           omega ? omega[i] : NULL,dt,do_inc,shear[i]);
-    if (!c.touching) continue;
+    if (!c.touching) return;
     for (int k = 0; k < 3; k++) {
       f[i][k] += c.F[k];
       force_local[k] -= c.F[k];
     }
     if (mu > 0.0) for (int k = 0; k < 3; k++) torque[i][k] += c.T[k];
+  };
+
+  if (!candidates_usable()) {
+    candidates_valid = false;
+    for (int i = 0; i < nlocal; i++) contact(i);
+    return;
   }
+  // listed again at reneighboring (atoms moved < skin/2 since the last build,
+  // their indices may change there) or once the roller moved skin/4
+  const double q0 = p0 - candidates_p[0], q1 = p1 - candidates_p[1];
+  const double quarter_skin = 0.25*neighbor->skin;
+  if (!candidates_valid || neighbor->ncalls != candidates_ncalls || nlocal != candidates_nlocal ||
+      q0*q0 + q1*q1 >= quarter_skin*quarter_skin)
+    build_candidates(p0,p1);
+  for (int n = 0; n < ncandidates; n++) contact(candidates[n]);
+}
+
+/* ----------------------------------------------------------------------
+   the candidate list is exact (a superset of the touching atoms) only where
+   reneighboring bounds every atom's displacement by skin/2: a distance check
+   every step without delay, in a box without periodic images
+------------------------------------------------------------------------- */
+
+bool FixBendRoller::candidates_usable() const
+{
+  return !(domain->xperiodic || domain->yperiodic || domain->zperiodic) &&
+         neighbor->dist_check && neighbor->every == 1 && neighbor->delay == 0 &&
+         neighbor->skin > 0.0;
+}
+
+// atoms within R + r + skin of the axis (displacements since reneighboring
+// < skin/2, the roller's since listing < skin/4); the others have their
+// springs cleared, as a scan of all atoms would
+void FixBendRoller::build_candidates(double p0, double p1)
+{
+  double **x = atom->x;
+  double *rad = atom->radius;
+  int *mask = atom->mask;
+  const int nlocal = atom->nlocal;
+  const double skin = neighbor->skin;
+  if (nlocal > maxcandidates) {
+    maxcandidates = nlocal;
+    memory->destroy(candidates);
+    memory->create(candidates,maxcandidates,"bend/roller:candidates");
+  }
+  ncandidates = 0;
+  for (int i = 0; i < nlocal; i++) {
+    if (!(mask[i] & groupbit)) continue;
+    const double d0 = x[i][perp[0]] - p0, d1 = x[i][perp[1]] - p1;
+    const double reach = rad[i] + radius + skin;
+    if (d0*d0 + d1*d1 < reach*reach) candidates[ncandidates++] = i;
+    else {
+      double *s = shear[i];
+      s[0] = s[1] = s[2] = 0.0;
+    }
+  }
+  candidates_valid = true;
+  candidates_ncalls = neighbor->ncalls;
+  candidates_nlocal = nlocal;
+  candidates_p[0] = p0;
+  candidates_p[1] = p1;
 }
 
 /* ----------------------------------------------------------------------

@@ -50,6 +50,8 @@ class FixBendRoller : public Fix {
 
  private:
   void apply(bool increment);
+  bool candidates_usable() const;
+  void build_candidates(double p0, double p1);
   void update_velocity();
   double read_value(int narg, char **arg, int iarg, const char *keyword, int k, int need);
 
@@ -79,6 +81,16 @@ class FixBendRoller : public Fix {
 
   double **shear;            // per-atom tangential spring displacement [3]
   int nmax;
+
+  // the atoms that can touch the roller until the next reneighboring: those
+  // within R + r + skin of the axis when listed (ascending index, so the
+  // roller's force is summed in the order of a scan of all atoms)
+  int *candidates;
+  int ncandidates, maxcandidates;
+  bool candidates_valid;
+  bigint candidates_ncalls;  // neighbor->ncalls when listed
+  int candidates_nlocal;
+  double candidates_p[2];    // the axis position when listed
 };
 
 }

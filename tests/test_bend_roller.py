@@ -382,6 +382,52 @@ run             2500
     assert np.abs(out[1][1][-1][2] - out[2][1][-1][2]).max() < 1e-12
 
 
+@pytest.mark.parametrize("spheres", ["moving", "still"])
+def test_candidate_list_equals_full_scan(exe, tmp_path, spheres):
+    """Between reneighborings the roller visits only the atoms listed within R + r + skin of its axis. With
+    the roller travelling many skins, onto still spheres (no reneighboring: the list follows the roller) or
+    onto spheres that slide and rise (reneighboring), the forces, springs and trajectories must be the ones
+    of a scan of every atom at every step (`check no`: no list)."""
+    skin, v_roll, dt, nsteps = 1e-7, 2.0, 1e-10, 3000            # the roller travels 6 skins
+    z0 = R_R + R_P
+    gaps = [-2e-9, 5e-8, 1.5e-7, 2.5e-7, 3.5e-7, 5e-7]            # beyond R + r + skin: listed later
+    pos, vel = [], []
+    for k, g in enumerate(gaps):
+        c, n = place(1, (0.0, z0), -g, -np.pi / 2 + 0.04 * (k - 2), along=(k - 2.5) * 4e-5)
+        pos.append(c)
+        vel.append((1.5 if k % 2 else -1.0, 0.0, 0.5 * (k % 3)))   # sliding, some rising (reneighboring)
+    pos.append((3e-4, 0.0, 0.0))                                   # never near the roller
+    vel.append((0.0, 0.0, 0.0))
+    integrate = "fix             integ all nve/sphere" if spheres == "moving" else ""
+    out = {}
+    for check in ("yes", "no"):
+        d = tmp_path / check
+        d.mkdir()
+        spheres_data(d / "s.data", pos, velocities=vel)
+        text = deck("s.data", roller_args(1, (0.0, z0), f"velocity 0 0 {-v_roll!r} friction {MU} " + PARTICLE),
+                    f"""
+{integrate}
+dump            d all custom {nsteps} x.dump id x y z vx vy vz omegax omegay omegaz
+dump_modify     d sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g"
+run             {nsteps}
+""", skin=skin, dt=dt, every=10).replace("check yes", f"check {check}")
+        res = run_deck(d, text, executable=exe)
+        out[check] = (roller_force(res.thermo()), read_dump(d / "x.dump")[-1][2], res.output)
+    F_list, F_scan = out["yes"][0], out["no"][0]
+    builds = [int(line.split("=")[1]) for line in out["yes"][2].splitlines()
+              if line.startswith("Neighbor list builds")]
+    assert np.abs(F_scan[:, 2]).max() > 1e-3                  # contact
+    if spheres == "moving":
+        assert np.abs(F_scan[:, 0]).max() > 1e-5               # friction along the axis' normal plane
+        # the farthest sphere (gap 5e-7 > R + r + skin at the start) was reached: its vertical speed changed
+        assert abs(out["no"][1][5, 6] - vel[5][2]) > 1e-3
+        assert builds and builds[-1] >= 2
+    else:
+        assert builds == [0]                                   # only the roller's travel renews the list
+    assert np.array_equal(F_list, F_scan)
+    assert np.array_equal(out["yes"][1], out["no"][1])
+
+
 # ---------------------------------------------------------------- 5. friction
 @pytest.mark.parametrize("case", ["along_axis", "around_axis", "roller_moves"])
 def test_friction_saturates_at_coulomb_limit(exe, tmp_path, case):

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from liggghts_bpm import loading
+from liggghts_bpm import loading, mainjob
 
 DT, V = 1.3e-8, 0.01
 
@@ -69,3 +69,10 @@ def test_no_plan_without_a_first_break_or_speedup():
     assert loading.plan_to_first_break(V, DT, 100, 40e-6, speedup=1.0).constant
     c = loading.constant_speed(V)
     assert c.travel(1234, DT) == V * DT * 1234 and c.deck_vars()["vfactor"] == 1.0
+
+
+@pytest.mark.parametrize("fraction", [0.0, -0.5, 1.2, float("nan")])
+def test_switch_outside_the_first_break_travel_is_refused(fraction):
+    with pytest.raises(ValueError, match="switch must be a fraction in \\(0, 1\\]"):
+        mainjob.plan_switch(fraction)
+    assert mainjob.plan_switch(0.7) == 0.7

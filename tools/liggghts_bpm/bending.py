@@ -41,7 +41,7 @@ from .launcher import run as launch
 from .inputs import beam_inputs, nominal_of, own_geometry
 from .loading import check_stop_fraction
 from .model import Beam, Loading, Rollers, SolveOptions
-from .params import FIT_WINDOW, ROOT, TABLE1, TABLE3, TRAVEL_OVER_SPAN, BeamGeometry, BondParams
+from .params import FIT_WINDOW, PLAN_SWITCH, ROOT, TABLE1, TABLE3, TRAVEL_OVER_SPAN, BeamGeometry, BondParams
 from . import stock
 
 DECK_DIR = ROOT / "examples" / "four_point_bending"
@@ -116,6 +116,7 @@ class BendingOptions:
     # (the static path's travel at its first bond break), then vload; 1 or no first_break_travel: constant speed
     speedup: float = 1.0
     first_break_travel: float | None = None
+    plan_switch: float = PLAN_SWITCH   # the switch to vload, as a fraction of first_break_travel
 
 
 def nominal_section(dat, o):
@@ -363,9 +364,11 @@ def loading_steps(load, o, vload, dt_run, deflection):
     every = max(1, nsteps // o.points)
     if o.speedup > 1 and o.first_break_travel:
         # the interval from the plan's (fewer) steps, then the plan again with its switch on that interval
-        first = loading.plan_to_first_break(vload, dt_run, every, o.first_break_travel, o.speedup)
+        first = loading.plan_to_first_break(vload, dt_run, every, o.first_break_travel, o.speedup,
+                                            switch=o.plan_switch)
         every = max(1, (load.steps or first.steps_to(deflection, dt_run)) // o.points)
-        plan = loading.plan_to_first_break(vload, dt_run, every, o.first_break_travel, o.speedup)
+        plan = loading.plan_to_first_break(vload, dt_run, every, o.first_break_travel, o.speedup,
+                                           switch=o.plan_switch)
         nsteps = load.steps or plan.steps_to(deflection, dt_run)
     return plan, nsteps, every
 

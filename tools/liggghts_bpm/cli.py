@@ -285,6 +285,7 @@ def cmd_fourpoint(a):
         mass_scale=a.mass_scale, vload=a.vload, travel_factor=a.travel_factor,
         travel=a.travel, stop_fraction=a.stop_fraction or None, dumps=a.dumps, np=a.np,
         checkpoint_every=a.checkpoint_every, resume=bool(a.resume), speedup=a.speedup,
+        plan_switch=a.plan_switch,
         static_strength=not a.no_static_strength,
         executable=a.executable, quiet=a.quiet, timeout=a.timeout)
     r = mainjob.run(o, log=log_for(a))
@@ -613,6 +614,9 @@ def build_parser():
                         f"{PLAN_SWITCH:g} x the static path's travel at its first bond break, then "
                         "--vload through every break (liggghts_bpm.loading; default 1: constant speed; "
                         f"{PLAN_SPEEDUP:g} was tried at full scale, doc/fourpoint.md)")
+    p.add_argument("--plan-switch", type=float, default=PLAN_SWITCH, metavar="F",
+                   help="loading plan: back to --vload at F x the static path's first-break travel "
+                        "(0 < F <= 1)")
     add_checkpoint_arguments(p, "fourpoint")
     p.add_argument("--np", type=int, default=1, help="MPI ranks")
     p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))

@@ -36,7 +36,7 @@ from .inputs import beam_inputs, nominal_of
 from .loading import check_stop_fraction
 from .model import Beam, Loading, Rollers, SolveOptions
 from .launcher import DEFAULT_EXECUTABLE, default_log
-from .params import ROOT, TABLE3, BondParams
+from .params import PLAN_SWITCH, ROOT, TABLE3, BondParams
 
 SAMPLE = ROOT / "inputs" / "sample_65.5.json"
 SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
@@ -70,6 +70,7 @@ class FourPointOptions:
     # loading plan (liggghts_bpm.loading): the upper rollers `speedup` x faster until params.PLAN_SWITCH x the
     # static path's first-break travel; 1: constant speed (needs the static strength, whose first break places it)
     speedup: float = 1.0
+    plan_switch: float = PLAN_SWITCH   # the plan's switch to vload, x the static first-break travel
     resume: bool = False               # continue the killed run in `out` with its own options (OPTIONS_FILE)
 
 
@@ -154,6 +155,14 @@ def plan_speedup(speedup):
     return float(speedup)
 
 
+def plan_switch(fraction):
+    """The loading plan's switch to Table 1's speed as a fraction of the static first-break travel, checked."""
+    if not 0.0 < fraction <= 1.0:
+        raise ValueError(f"the loading plan's switch must be a fraction in (0, 1] of the static path's "
+                         f"first-break travel, not {fraction}")
+    return float(fraction)
+
+
 def first_break_travel(sla):
     """The static path's roller travel at its first bond break (None without a static strength)."""
     breaks = sla.get("breaks") or []
@@ -221,7 +230,7 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     dem_options = bending.BendingOptions(
         data=str(data), out=str(dem), summary=str(summary), bond=o.bond, vload=o.vload, mass_scale=o.mass_scale,
         dumps=o.dumps, np=o.np, stop_fraction=o.stop_fraction, checkpoint_every=o.checkpoint_every,
-        speedup=plan_speedup(o.speedup), executable=o.executable, quiet=o.quiet, timeout=o.timeout)
+        speedup=plan_speedup(o.speedup), plan_switch=plan_switch(o.plan_switch), executable=o.executable, quiet=o.quiet, timeout=o.timeout)
     beam, rollers, _ = beam_inputs(dem_options)      # the beam read once, for every path below
     span, bond, nominal = rollers.span, o.bond, nominal_of(beam.geometry)
     if o.static_strength and o.resume and (out / "static_strength.json").exists():
