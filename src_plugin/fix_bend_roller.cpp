@@ -537,5 +537,5 @@ void FixBendRoller::restart(char *buf)
 
 double FixBendRoller::memory_usage()
 {
-  return static_cast<double>(nmax)*3*sizeof(double);
+  return static_cast<double>(nmax)*3*sizeof(double) + static_cast<double>(maxcandidates)*sizeof(int);
 }

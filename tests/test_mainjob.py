@@ -7,6 +7,7 @@ missing from the dump, and its lost count ([4]) apart
 (tests/test_broken_lost.py: the two numbers, the stop after failure)."""
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from conftest import ROOT
 from liggghts_bpm import bending, mainjob
 from liggghts_bpm.loading import LoadingPlan
 from liggghts_bpm.io import read_curve
+from liggghts_bpm.params import PLAN_SPEEDUP
 from liggghts_bpm.pictures import load_level_steps
 
 SCALE = (0.15, 0.4, 0.4)          # ~380 particles, span 0.54 mm, h 94 um
@@ -117,21 +119,23 @@ def test_no_quasi_static_peak_while_the_supports_carry_nothing():
 
 
 def test_loading_plan_keeps_modulus_and_strength(job, tmp_path, driver):
-    """The loading plan (5 x faster until 0.9 x the static path's first-break travel, slowing down over the last
-    part of it, then Table 1's speed) on the same beam: the rollers travel exactly as the plan says (the deck's variable velocity against the closed form),
-    and E, the peak load and the strength stay close to the constant-speed run's."""
-    r0, _ = job
-    r = mainjob.run(mainjob.FourPointOptions(out=str(tmp_path), scale=SCALE, np=1, dumps=5, speedup=5.0,
-                                             executable=str(driver), quiet=True))
+    """The default loading plan (params.PLAN_SPEEDUP x faster until params.PLAN_SWITCH x the static path's
+    first-break travel, slowing down over the last part of it, then Table 1's speed) on the same beam: the rollers
+    travel exactly as the plan says (the deck's variable velocity against the closed form), in fewer steps, and E,
+    the peak load and the strength stay close to the constant-speed run's."""
+    r0, d0 = job
+    r = mainjob.run(mainjob.FourPointOptions(out=str(tmp_path), scale=SCALE, np=1, dumps=5,
+                                             speedup=PLAN_SPEEDUP, executable=str(driver), quiet=True))
     plan = r.loading_plan
-    assert plan["speedup"] == 5.0 and plan["switch_step"] > 0
+    assert plan["speedup"] == PLAN_SPEEDUP and plan["switch_step"] > 0
     info = json.loads((tmp_path / "dem" / "run.json").read_text())
     c = read_curve(tmp_path / "dem" / "curve.txt", bending.COLS)
+    c0 = read_curve(Path(d0) / "dem" / "curve.txt", bending.COLS)
     p = LoadingPlan(vload=plan["vload"], speedup=plan["speedup"], ramp_steps=plan["ramp_steps"],
                     switch_step=plan["switch_step"], decel_steps=plan["decel_steps"])
     assert plan["decel_steps"] > 0
     expected = np.array([p.travel(int(s), info["dt_run"]) for s in c["step"]])
     assert np.allclose(c["droll"], expected, rtol=1e-9, atol=0)
-    assert r.failed and r.quasi_static and r.seconds["dem"] < r0.seconds["dem"] * 1.5
+    assert r.failed and r.quasi_static and c["step"][-1] < c0["step"][-1]
     assert abs(r.E_eq6 / r0.E_eq6 - 1) < 0.03 and abs(r.E_zone / r0.E_zone - 1) < 0.03
     assert abs(r.F_max / r0.F_max - 1) < 0.02 and abs(r.strength / r0.strength - 1) < 0.02
