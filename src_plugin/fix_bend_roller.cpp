@@ -56,6 +56,7 @@ FixBendRoller::FixBendRoller(LAMMPS *lmp, int narg, char **arg) :
   shear(NULL), nmax(0), candidates(NULL), ncandidates(0), maxcandidates(0),
   candidates_valid(false), candidates_ncalls(-1), candidates_nlocal(-1)
 {
+  candidates_p[0] = candidates_p[1] = 0.0;
   for (int k = 0; k < 3; k++) {
     vstr[k] = NULL;
     vvar[k] = -1;
@@ -379,41 +380,46 @@ void FixBendRoller::apply(bool increment)
     for (int i = 0; i < nlocal; i++) contact(i);
     return;
   }
-  // listed again at reneighboring (atoms moved < skin/2 since the last build,
-  // their indices may change there) or once the roller moved skin/4
-  const double q0 = p0 - candidates_p[0], q1 = p1 - candidates_p[1];
-  const double quarter_skin = 0.25*neighbor->skin;
-  if (!candidates_valid || neighbor->ncalls != candidates_ncalls || nlocal != candidates_nlocal ||
-      q0*q0 + q1*q1 >= quarter_skin*quarter_skin)
+  // listed again at reneighboring (atom indices may change there) and once
+  // the roller has moved skin/4 since the list was made
+  if (!candidates_valid || neighbor->ncalls != candidates_ncalls || nlocal != candidates_nlocal) {
     build_candidates(p0,p1);
+  } else {
+    const double q0 = p0 - candidates_p[0], q1 = p1 - candidates_p[1];
+    const double quarter_skin = 0.25*neighbor->skin;
+    if (q0*q0 + q1*q1 >= quarter_skin*quarter_skin) build_candidates(p0,p1);
+  }
   for (int n = 0; n < ncandidates; n++) contact(candidates[n]);
 }
 
 /* ----------------------------------------------------------------------
    the candidate list is exact (a superset of the touching atoms) only where
-   reneighboring bounds every atom's displacement by skin/2: a distance check
-   every step without delay, in a box without periodic images
+   reneighboring bounds every atom's displacement from its position at the
+   last build by skin/2: a distance check of every atom at every step, without
+   delay, lists built more than once, in a box without periodic images
 ------------------------------------------------------------------------- */
 
 bool FixBendRoller::candidates_usable() const
 {
   return !(domain->xperiodic || domain->yperiodic || domain->zperiodic) &&
          neighbor->dist_check && neighbor->every == 1 && neighbor->delay == 0 &&
-         neighbor->skin > 0.0;
+         !neighbor->build_once && !neighbor->includegroup && neighbor->skin > 0.0;
 }
 
-// atoms within R + r + skin of the axis (displacements since reneighboring
-// < skin/2, the roller's since listing < skin/4); the others have their
-// springs cleared, as a scan of all atoms would
+// atoms within R + r + 1.5 skin of the axis, the others with their springs
+// cleared, as a scan of all atoms would. Margin: an atom is within skin/2 of
+// its position at the last build, now and until the next one, so it moves
+// less than skin from where it was listed (listed between two builds); the
+// roller moves less than skin/4: skin + skin/4 < 1.5 skin.
 void FixBendRoller::build_candidates(double p0, double p1)
 {
   double **x = atom->x;
   double *rad = atom->radius;
   int *mask = atom->mask;
   const int nlocal = atom->nlocal;
-  const double skin = neighbor->skin;
+  const double margin = 1.5*neighbor->skin;
   if (nlocal > maxcandidates) {
-    maxcandidates = nlocal;
+    maxcandidates = atom->nmax;
     memory->destroy(candidates);
     memory->create(candidates,maxcandidates,"bend/roller:candidates");
   }
@@ -421,7 +427,7 @@ void FixBendRoller::build_candidates(double p0, double p1)
   for (int i = 0; i < nlocal; i++) {
     if (!(mask[i] & groupbit)) continue;
     const double d0 = x[i][perp[0]] - p0, d1 = x[i][perp[1]] - p1;
-    const double reach = rad[i] + radius + skin;
+    const double reach = rad[i] + radius + margin;
     if (d0*d0 + d1*d1 < reach*reach) candidates[ncandidates++] = i;
     else {
       double *s = shear[i];

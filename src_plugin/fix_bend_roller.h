@@ -82,8 +82,8 @@ class FixBendRoller : public Fix {
   double **shear;            // per-atom tangential spring displacement [3]
   int nmax;
 
-  // the atoms that can touch the roller until the next reneighboring: those
-  // within R + r + skin of the axis when listed (ascending index, so the
+  // the atoms that can touch the roller until they are listed again: those
+  // within R + r + 1.5 skin of the axis when listed (ascending index, so the
   // roller's force is summed in the order of a scan of all atoms)
   int *candidates;
   int ncandidates, maxcandidates;

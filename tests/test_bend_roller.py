@@ -382,31 +382,40 @@ run             2500
     assert np.abs(out[1][1][-1][2] - out[2][1][-1][2]).max() < 1e-12
 
 
-@pytest.mark.parametrize("spheres", ["moving", "still"])
+@pytest.mark.parametrize("spheres", ["moving", "still", "wiggling"])
 def test_candidate_list_equals_full_scan(exe, tmp_path, spheres):
-    """Between reneighborings the roller visits only the atoms listed within R + r + skin of its axis. With
-    the roller travelling many skins, onto still spheres (no reneighboring: the list follows the roller) or
-    onto spheres that slide and rise (reneighboring), the forces, springs and trajectories must be the ones
-    of a scan of every atom at every step (`check no`: no list)."""
-    skin, v_roll, dt, nsteps = 1e-7, 2.0, 1e-10, 3000            # the roller travels 6 skins
+    """Between reneighborings the roller visits only the atoms it listed within R + r + 1.5 skin of its axis. The
+    forces, springs and trajectories must be those of a scan of every atom at every step (`check no`: no list):
+    with the roller travelling many skins onto still spheres (no reneighboring: the list follows the roller), onto
+    spheres that slide and rise (reneighboring), and onto spheres wiggling towards it and back by 0.45 skin (never
+    reneighboring, each listed or not at any phase: an atom can come skin closer than where it was listed)."""
+    skin, dt = 1e-7, 1e-10
     z0 = R_R + R_P
-    gaps = [-2e-9, 5e-8, 1.5e-7, 2.5e-7, 3.5e-7, 5e-7]            # beyond R + r + skin: listed later
+    if spheres == "wiggling":
+        v_roll, nsteps = 0.34, 6000               # listed every 0.37 wiggle periods; 2 skins of travel
+        gaps = list(np.arange(0.5, 2.6, 0.1) * skin)
+    else:
+        v_roll, nsteps = 2.0, 3000                # 6 skins of travel
+        gaps = [-2e-9, 5e-8, 1.5e-7, 2.5e-7, 3.5e-7, 5e-7]    # beyond R + r + 1.5 skin: listed later
     pos, vel = [], []
     for k, g in enumerate(gaps):
-        c, n = place(1, (0.0, z0), -g, -np.pi / 2 + 0.04 * (k - 2), along=(k - 2.5) * 4e-5)
+        tilt, spacing = (0.01, 3e-5) if spheres == "wiggling" else (0.04, 4e-5)
+        c, n = place(1, (0.0, z0), -g, -np.pi / 2 + tilt * (k - 2), along=(k - 2.5) * spacing)
         pos.append(c)
         vel.append((1.5 if k % 2 else -1.0, 0.0, 0.5 * (k % 3)))   # sliding, some rising (reneighboring)
     pos.append((3e-4, 0.0, 0.0))                                   # never near the roller
     vel.append((0.0, 0.0, 0.0))
-    integrate = "fix             integ all nve/sphere" if spheres == "moving" else ""
+    motion = {"moving": "fix             integ all nve/sphere",
+              "still": "",
+              "wiggling": f"fix             wig all move wiggle NULL NULL {0.45 * skin!r} {2000 * dt!r} units box"}
     out = {}
     for check in ("yes", "no"):
         d = tmp_path / check
         d.mkdir()
-        spheres_data(d / "s.data", pos, velocities=vel)
+        spheres_data(d / "s.data", pos, velocities=vel if spheres == "moving" else None)
         text = deck("s.data", roller_args(1, (0.0, z0), f"velocity 0 0 {-v_roll!r} friction {MU} " + PARTICLE),
                     f"""
-{integrate}
+{motion[spheres]}
 dump            d all custom {nsteps} x.dump id x y z vx vy vz omegax omegay omegaz
 dump_modify     d sort id format "%d %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g"
 run             {nsteps}
@@ -419,13 +428,13 @@ run             {nsteps}
     assert np.abs(F_scan[:, 2]).max() > 1e-3                  # contact
     if spheres == "moving":
         assert np.abs(F_scan[:, 0]).max() > 1e-5               # friction along the axis' normal plane
-        # the farthest sphere (gap 5e-7 > R + r + skin at the start) was reached: its vertical speed changed
+        # the farthest sphere (gap 5e-7 > R + r + 1.5 skin at the start) was reached: its vertical speed changed
         assert abs(out["no"][1][5, 6] - vel[5][2]) > 1e-3
         assert builds and builds[-1] >= 2
+        assert np.array_equal(out["yes"][1], out["no"][1])
     else:
         assert builds == [0]                                   # only the roller's travel renews the list
     assert np.array_equal(F_list, F_scan)
-    assert np.array_equal(out["yes"][1], out["no"][1])
 
 
 # ---------------------------------------------------------------- 5. friction

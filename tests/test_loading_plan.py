@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from liggghts_bpm import loading, mainjob
+from liggghts_bpm.bending import BendingOptions, loading_steps
+from liggghts_bpm.model import Loading
 
 DT, V = 1.3e-8, 0.01
 
@@ -76,3 +78,15 @@ def test_switch_outside_the_first_break_travel_is_refused(fraction):
     with pytest.raises(ValueError, match="switch must be a fraction in \\(0, 1\\]"):
         mainjob.plan_switch(fraction)
     assert mainjob.plan_switch(0.7) == 0.7
+
+
+@pytest.mark.parametrize("switch", [0.5, 0.9])
+def test_the_run_switches_where_asked(switch):
+    """bending.loading_steps (the deck's plan from BendingOptions) puts the switch at plan_switch x the first-break
+    travel, rounded down to a curve point."""
+    d1 = 40e-6
+    o = BendingOptions(data="beam.data", out="out", speedup=4.0, first_break_travel=d1, plan_switch=switch)
+    plan, nsteps, every = loading_steps(Loading(), o, V, DT, 60e-6)
+    assert plan.speedup == 4.0 and plan.switch_step % every == 0
+    assert switch * d1 - plan.speedup * V * DT * every <= plan.travel(plan.switch_step, DT) <= switch * d1
+    assert plan.travel(nsteps, DT) >= 60e-6 > plan.travel(nsteps - 1, DT)

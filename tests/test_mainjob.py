@@ -6,6 +6,7 @@ broken-bond count of the bond style (compute bond/musen [2]), not the bonds
 missing from the dump, and its lost count ([4]) apart
 (tests/test_broken_lost.py: the two numbers, the stop after failure)."""
 import json
+from dataclasses import asdict
 import re
 from pathlib import Path
 
@@ -139,3 +140,16 @@ def test_loading_plan_keeps_modulus_and_strength(job, tmp_path, driver):
     assert r.failed and r.quasi_static and c["step"][-1] < c0["step"][-1]
     assert abs(r.E_eq6 / r0.E_eq6 - 1) < 0.03 and abs(r.E_zone / r0.E_zone - 1) < 0.03
     assert abs(r.F_max / r0.F_max - 1) < 0.02 and abs(r.strength / r0.strength - 1) < 0.02
+
+
+def test_a_run_from_before_the_switch_option_resumes_with_its_switch(tmp_path):
+    """A fourpoint.json written before --plan-switch existed resumes with the switch it was run with (0.9),
+    not today's default; one that has it keeps it."""
+    d = asdict(mainjob.FourPointOptions(out=str(tmp_path), speedup=4.0))
+    d.pop("plan_switch")
+    (tmp_path / mainjob.OPTIONS_FILE).write_text(json.dumps(d))
+    o = mainjob.resumed_options(mainjob.FourPointOptions(out=str(tmp_path)))
+    assert o.plan_switch == 0.9 and o.speedup == 4.0 and o.resume
+    d["plan_switch"] = 0.6
+    (tmp_path / mainjob.OPTIONS_FILE).write_text(json.dumps(d))
+    assert mainjob.resumed_options(mainjob.FourPointOptions(out=str(tmp_path))).plan_switch == 0.6

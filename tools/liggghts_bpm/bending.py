@@ -112,7 +112,7 @@ class BendingOptions:
     # restart files during the loading (liggghts_bpm.checkpoint): wall time ('5min'), steps ('20000steps')
     # or 'off'; None: params.CHECKPOINT_EVERY (musen bonds without contacts; other models: off)
     checkpoint_every: str | None = None
-    # the loading plan (liggghts_bpm.loading): speedup x vload until params.PLAN_SWITCH x first_break_travel
+    # the loading plan (liggghts_bpm.loading): speedup x vload until plan_switch x first_break_travel
     # (the static path's travel at its first bond break), then vload; 1 or no first_break_travel: constant speed
     speedup: float = 1.0
     first_break_travel: float | None = None
@@ -298,7 +298,9 @@ def prepare(beam: Beam, rollers: Rollers, load: Loading, o: BendingOptions, log=
                     section_x=section_x,
                     omega1_estimate=omega1, viscous_zeta=o.viscous,
                     mass_scale=o.mass_scale, dt_real=dt, dt_run=dt_run, nsteps=nsteps,
-                    stop_fraction=o.stop_fraction, loading_plan=plan.record(dt_run),
+                    stop_fraction=o.stop_fraction,
+                    loading_plan=dict(plan.record(dt_run), **({} if plan.constant else
+                                                              {"switch_fraction": o.plan_switch})),
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(beam.positions[geo[k]["rows"], 0]))
                             for k in ("sup1", "sup2", "load1", "load2")})

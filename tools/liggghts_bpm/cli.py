@@ -611,7 +611,7 @@ def build_parser():
                    help="skip the static strength (then give --travel)")
     p.add_argument("--speedup", type=float, default=1.0, metavar="S",
                    help="loading plan: the upper rollers at S x --vload until "
-                        f"{PLAN_SWITCH:g} x the static path's travel at its first bond break, then "
+                        "--plan-switch x the static path's travel at its first bond break, then "
                         "--vload through every break (liggghts_bpm.loading; default 1: constant speed; "
                         f"{PLAN_SPEEDUP:g} was tried at full scale, doc/fourpoint.md)")
     p.add_argument("--plan-switch", type=float, default=PLAN_SWITCH, metavar="F",

@@ -67,7 +67,7 @@ class FourPointOptions:
     quiet: bool = False
     timeout: float | None = None
     checkpoint_every: str | None = None   # DEM restart files (bending.BendingOptions); None: params' default
-    # loading plan (liggghts_bpm.loading): the upper rollers `speedup` x faster until params.PLAN_SWITCH x the
+    # loading plan (liggghts_bpm.loading): the upper rollers `speedup` x faster until `plan_switch` x the
     # static path's first-break travel; 1: constant speed (needs the static strength, whose first break places it)
     speedup: float = 1.0
     plan_switch: float = PLAN_SWITCH   # the plan's switch to vload, x the static first-break travel
@@ -75,6 +75,7 @@ class FourPointOptions:
 
 
 OPTIONS_FILE = "fourpoint.json"        # the options of the run in `out`, for --resume
+LEGACY_PLAN_SWITCH = 0.9               # the switch of runs whose OPTIONS_FILE has no plan_switch
 
 
 def save_options(o: FourPointOptions, out):
@@ -90,6 +91,7 @@ def resumed_options(o: FourPointOptions) -> FourPointOptions:
     if not path.exists():
         raise ValueError(f"{o.out}: no {OPTIONS_FILE}: not the --out of a `bpm fourpoint` run")
     d = json.loads(path.read_text())
+    d.setdefault("plan_switch", LEGACY_PLAN_SWITCH)    # written before the switch was an option
     d.update(bond=BondParams(**d["bond"]), scale=tuple(d["scale"]) if isinstance(d["scale"], list)
              else d["scale"], resume=True, quiet=o.quiet, timeout=o.timeout, out=o.out)
     return FourPointOptions(**d)
@@ -157,7 +159,7 @@ def plan_speedup(speedup):
 
 def plan_switch(fraction):
     """The loading plan's switch to Table 1's speed as a fraction of the static first-break travel, checked."""
-    if not 0.0 < fraction <= 1.0:
+    if not isinstance(fraction, (int, float)) or not 0.0 < fraction <= 1.0:
         raise ValueError(f"the loading plan's switch must be a fraction in (0, 1] of the static path's "
                          f"first-break travel, not {fraction}")
     return float(fraction)
@@ -301,8 +303,9 @@ def report_lines(r: FourPointResult):
         f"h {r.h * 1e6:.1f} um ({r.section})",
         f"DEM: density (mass) scaling x{r.mass_scale:g}, time step {r.dt:.3e} s, rollers at "
         f"{r.vload * 1e3:g} mm/s to {r.travel * 1e6:.2f} um of travel"
-        + (f" ({r.loading_plan['speedup']:g} x faster to {r.loading_plan['switch_travel'] * 1e6:.2f} um, "
-           f"where the static path's first bond break is {params.PLAN_SWITCH:g} x away)"
+        + (f" ({r.loading_plan['speedup']:g} x faster to {r.loading_plan['switch_travel'] * 1e6:.2f} um"
+           + (f", {r.loading_plan['switch_fraction']:g} x the static path's first-break travel"
+              if "switch_fraction" in r.loading_plan else "") + ")"
            if r.loading_plan and r.loading_plan.get("speedup", 1) != 1 else "")
         + (f", stopped after failure at {r.d_end * 1e6:.2f} um (load below {r.stop_fraction:g} x its peak)"
            if r.stopped_after_failure else ""),
