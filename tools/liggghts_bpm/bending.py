@@ -298,9 +298,7 @@ def prepare(beam: Beam, rollers: Rollers, load: Loading, o: BendingOptions, log=
                     section_x=section_x,
                     omega1_estimate=omega1, viscous_zeta=o.viscous,
                     mass_scale=o.mass_scale, dt_real=dt, dt_run=dt_run, nsteps=nsteps,
-                    stop_fraction=o.stop_fraction,
-                    loading_plan=dict(plan.record(dt_run), **({} if plan.constant else
-                                                              {"switch_fraction": o.plan_switch})),
+                    stop_fraction=o.stop_fraction, loading_plan=plan.record(dt_run),
                     rows={k: int(len(geo[k]["rows"])) for k in ("sup1", "sup2", "load1", "load2")},
                     x_rows={k: float(np.mean(beam.positions[geo[k]["rows"], 0]))
                             for k in ("sup1", "sup2", "load1", "load2")})

@@ -32,6 +32,7 @@ class LoadingPlan:
     ramp_steps: int = 0
     switch_step: int = 0
     decel_steps: int = 0
+    switch_fraction: float | None = None   # the switch as a fraction of the first-break travel it was placed by
 
     def __post_init__(self):
         if not self.constant and self.ramp_steps + self.decel_steps > self.switch_step:
@@ -101,6 +102,8 @@ class LoadingPlan:
         if not self.constant:
             out["switch_travel"] = self.travel(self.switch_step, dt)
             out["decel_travel"] = self.travel(self.decel_start, dt)
+            if self.switch_fraction is not None:
+                out["switch_fraction"] = self.switch_fraction
         return out
 
     def describe(self, dt):
@@ -137,7 +140,7 @@ def plan_to_first_break(vload, dt, every, first_break_travel, speedup=params.PLA
     if n_switch <= n_ramp + n_decel:
         return constant_speed(vload)
     return LoadingPlan(vload=float(vload), speedup=s, ramp_steps=n_ramp, switch_step=int(n_switch),
-                       decel_steps=n_decel)
+                       decel_steps=n_decel, switch_fraction=float(switch))
 
 
 def check_stop_fraction(fraction):

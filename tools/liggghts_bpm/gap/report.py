@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import evidence as ev
+
 
 def _clean(x):
     """JSON-ready: numpy scalars/arrays to Python, NaN/inf to None."""
@@ -461,10 +463,9 @@ def write_markdown(d, out_dir, figures):
     if d.get("two_effects"):
         t = d["two_effects"]
         if "pair" in t:
-            fits = t["better"] and t["adequacy"]["adequate"]
             why = ("a trend outside the library describes the data better than the best single effect"
                    if t.get("fitted_because") == "trend_better" else "no single effect is consistent with the band")
-            if not fits:
+            if not ev.pair_fits(t):
                 outcome = "the pair does not explain it"
             elif t.get("outside_separated", True):
                 outcome = "two effects explain it"
