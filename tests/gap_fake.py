@@ -32,7 +32,7 @@ class FakeInfo:
 
 
 INFOS = {
-    "trend": FakeInfo("trend", "k_trend", "1", 0.0, (0.0, 5.0, 10.0, 20.0), (8.0, 15.0), False, "second span"),
+    "trend": FakeInfo("trend", "k_trend", "1", 0.0, (0.0, 5.0, 10.0, 20.0), (12.0, 18.0), False, "second span"),
     "trend_twin": FakeInfo("trend_twin", "k2", "1", 0.0, (0.0, 2.5, 5.0, 10.0), (4.0, 8.0), False, "strength"),
     "curve": FakeInfo("curve", "k_curve", "1", 0.0, (0.0, 1.0, 2.0, 4.0), (1.5, 3.0), False, "curves"),
     "level": FakeInfo("level", "c", "1", 0.0, (0.0, 0.2, 0.5), (0.3, 0.5), True, "second loading rate"),
@@ -41,7 +41,7 @@ X0 = 0.655
 CUS = (0.62, 0.64, 0.655, 0.67, 0.69)
 
 
-OUTSIDE = {"softening": (8.0, 15.0), "step": (0.06, 0.12)}
+OUTSIDE = {"softening": (8.0, 15.0), "step": (0.06, 0.2)}
 PAIRS = ((("curve", 2.0), ("trend", 12.0)),)
 
 

@@ -6,9 +6,10 @@ bench/results_gap.md: it takes about an hour.)"""
 import json
 
 import gap_fake as fake
+import numpy as np
 import pytest
 
-from liggghts_bpm.gap import benchmark, inference
+from liggghts_bpm.gap import benchmark, data, inference
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +86,68 @@ def test_score_of_a_pair_whose_second_effect_is_below_the_band(diag, ok, wrong):
     row = dict(effect="curve+trend", absorbed_share=None, pair_beyond_single=1.5)
     sc = benchmark.score(row, diag, fake.INFOS, 9.0)
     assert sc["kind"] == "two-effect-weak" and sc["ok"] is ok and sc["confident_wrong"] is wrong
+
+
+@pytest.mark.parametrize("diag, rival_fits, ok, wrong", [
+    (_diag("unexplained"), False, True, False),
+    (_diag("partial", ["trend"]), False, True, False),
+    (_diag("none"), False, True, False),
+    (_diag("ambiguous", candidates=["trend", "trend_twin"]), True, True, False),
+    (_diag("ambiguous", candidates=["trend", "trend_twin"]), False, False, False),
+    (_diag("trend", ["trend"]), True, False, True),
+])
+def test_score_of_an_outside_effect_a_library_effect_mimics(diag, rival_fits, ok, wrong):
+    """An outside effect that a library effect, refitted, describes within 3x the band: the data cannot show that
+    the library lacks it, so a verdict that names no library effect as the answer is right (ambiguous only with
+    the outside trend among its explanations); a confident name stays a wrong name."""
+    row = dict(effect="softening", absorbed_share=None, outside_rival_fits=rival_fits,
+               outside_beyond_library=dict(value=1.2, mimic="trend"))
+    sc = benchmark.score(row, diag, fake.INFOS, 9.0)
+    assert sc["kind"] == "outside-weak" and sc["ok"] is ok and sc["confident_wrong"] is wrong
+    row["outside_beyond_library"] = dict(value=4.0, mimic="trend")
+    assert benchmark.score(row, diag, fake.INFOS, 9.0)["kind"] == "outside"
+
+
+@pytest.fixture(scope="module")
+def fake_tables():
+    exp = fake.fake_experiment([], 5, cv=0.06, n=3)
+    spec = data.CampaignSpec(path=None)
+    return exp, spec, inference.collect_tables(exp, spec, fake.make_fake(), fake.INFOS)
+
+
+def test_band_is_the_spread_of_a_calibrated_prediction(fake_tables):
+    """The band the signals are measured in is the standard deviation of calibrate-then-predict: Monte Carlo of
+    experiments scattered by the rows' specimen and seed variances, the level fitted at the calibration row,
+    the held-out row's residual -- which carries the calibration row's scatter too."""
+    exp, spec, tables = fake_tables
+    cal_rows = [2]
+    sigma = benchmark._band_sigma(exp, spec, tables, cal_rows)
+    q = inference.quantities_from_experiment(exp, spec.calibrate)[0]
+    _, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    sd = np.sqrt(q.s2 + v0[0])
+    draws = np.random.default_rng(1).standard_normal((200000, len(sd))) * sd
+    residual = draws - draws[:, [2]]                     # the level set by the calibration row
+    spread = residual.std(axis=0)
+    held_out = [0, 1, 3, 4]
+    assert np.allclose(sigma[held_out], spread[held_out], rtol=0.01)
+    assert np.all(sigma[held_out] > sd[held_out] * 1.05)   # wider than the row's own scatter
+
+
+def test_outside_beyond_library_finds_a_library_mimic(fake_tables):
+    """A change of ln E that is a library effect's own (trend at 12) is mimicked exactly (value ~ 0, by trend or
+    its twin); softening, E falling with Cu, a sign no library effect has, is not."""
+    exp, spec, tables = fake_tables
+    cal_rows = [2]
+    cus = [c.cu_vol_frac for c in exp.compositions]
+    own = [fake.ln_factor(cu, "trend", 12.0) for cu in cus]
+    got = benchmark.outside_beyond_library(exp, spec, tables, cal_rows, "softening", own)
+    assert got["value"] < 0.05 and got["mimic"] in ("trend", "trend_twin")
+    soft = [fake.ln_factor(cu, "softening", 15.0) for cu in cus]
+    got = benchmark.outside_beyond_library(exp, spec, tables, cal_rows, "softening", soft)
+    signal = benchmark.signal_over_band(exp, spec, tables, cal_rows, "softening", 15.0, soft)
+    # the library's best (level's slight tilt of the same sign) takes off a sliver at most
+    assert benchmark.SIGNAL_OVER_BAND < 0.9 * signal < got["value"] <= signal + 1e-9
+    assert benchmark.outside_beyond_library(exp, spec, tables, cal_rows, "trend", own) is None
 
 
 def test_confusion_table_and_scores(result):

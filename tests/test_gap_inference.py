@@ -10,7 +10,7 @@ import pytest
 from scipy import stats
 
 import gap_fake as fake
-from liggghts_bpm.gap import data, inference
+from liggghts_bpm.gap import data, inference, report
 
 SPEC = data.CampaignSpec(path=None)
 CAL = [2]  # 0.655 is the third of the five compositions
@@ -488,3 +488,25 @@ def test_a_pair_answers_for_the_trend_only_when_separated_from_it():
     assert evidence.decide(*args, None, outside_better=True) == ("partial", ["a"])
     # without the trend's verdict the adequate single effect stands, whatever the pair
     assert evidence.decide(*args, pair) == ("a", ["a"])
+
+
+def test_a_none_verdict_says_which_effect_the_data_lean_towards(run):
+    """Below significance the verdict stays `none`, but a curvature the data favour (its own LR p < alpha, not
+    below the family's alpha/(2n); weight above the baseline's) is reported as a leaning with the measurement
+    that would show it, and never another effect; no-effect experiments lean nowhere."""
+    leaned = []
+    for k, seed in ((0.4, 1), (0.6, 1), (0.6, 2), (1.0, 2), (1.0, 3)):
+        _, _, d = run([("curve", k)], seed)
+        if d.verdict != "none" or d.leaning is None:
+            continue
+        lean = d.leaning
+        assert lean["effect"] == "curve"
+        assert lean["p_needed"] <= lean["p_value"] < inference.ALPHA and lean["weight"] > lean["baseline_weight"]
+        assert d.next_measurement["versus_baseline"] and d.next_measurement["candidates"] == ["curve"]
+        text = report.verdict_sentence(dataclasses.asdict(d))
+        assert "lean towards curve" in text and "a hint, not a finding" in text
+        leaned.append((k, seed))
+    assert len(leaned) >= 2
+    for seed in range(1, 11):
+        _, _, d = run([], seed)
+        assert d.verdict == "none" and d.leaning is None and d.next_measurement is None

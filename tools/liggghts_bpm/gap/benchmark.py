@@ -30,7 +30,7 @@ N_NULL = 400             # no-effect experiments drawn from the baseline for the
 N_NULL_QUICK = 100
 
 
-QUICK_IDENTIFIABLE = ("bridges",)   # --quick: an effect whose held-out signal is far above the band (11x)
+QUICK_IDENTIFIABLE = ("bridges",)   # --quick: an effect whose held-out signal is well above the band (4.6x)
 EFFECT_PACKING_GROUPS = (301, 302, 303)   # effect twins cycle over these packing sets (each twin its own scatter)
 
 
@@ -119,7 +119,7 @@ def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_
     answers (`log_change`: its noise-free change of ln E per composition), else 0."""
     parts = _library_parts(effect, magnitude, tables.effects)
     cal, pred = _split(experiment, cal_rows)
-    sigma = _band_sigma(experiment, spec, tables)
+    sigma = _band_sigma(experiment, spec, tables, cal_rows)
     if parts:
         d = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
     elif log_change is not None and effect is not None:
@@ -130,12 +130,34 @@ def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_
     return float(np.max(np.abs(d[pred]) / sigma[pred]))
 
 
-def _band_sigma(experiment, spec, tables):
-    """The band of ln E per row that the benchmark's signals are measured against: the experiment's specimens and
-    the baseline's seed scatter."""
+def _band_sigma(experiment, spec, tables, cal_rows):
+    """The band of ln E per row that the benchmark's signals are measured against: the band the diagnosis predicts
+    a held-out row with (inference.prediction), sigma_h^2 = s2_h + v_h + var ln k -- the row's specimens and seed
+    scatter, and the calibrated level's variance var ln k = 1 / sum_cal 1/(s2_c + v_c), which a held-out row
+    inherits from the calibration row(s)."""
     q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
     _, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
-    return np.sqrt(q.s2 + v0[0])
+    cal, _ = _split(experiment, cal_rows)
+    var_level = 1.0 / float(np.sum(1.0 / (q.s2[cal] + v0[0][cal])))
+    return np.sqrt(q.s2 + v0[0] + var_level)
+
+
+def _best_mimic(change, tables, names, cal, pred, sigma, n_grid=201):
+    """The smallest largest held-out |change of ln E - an effect's change| over the band that one of `names`,
+    refitted over its grid, leaves (both recalibrated at `cal`): below SIGNAL_OVER_BAND that effect describes
+    `change` within the band. Returns (value, the effect)."""
+    m0, _ = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    best, who = np.inf, None
+    for name in names:
+        t = tables.effects[name]
+        grid = np.linspace(float(t.grid[0]), float(t.grid[-1]), n_grid)
+        m1, _ = inference.Surrogate(t.grid, t.E)(grid)
+        res = np.asarray(change)[None, :] - (m1 - m0[0])          # (grid, C)
+        res = res - res[:, cal].mean(axis=1, keepdims=True)
+        value = float(np.min(np.max(np.abs(res[:, pred]) / sigma[pred], axis=1)))
+        if value < best:
+            best, who = value, name
+    return best, who
 
 
 def pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude, n_grid=201):
@@ -148,18 +170,23 @@ def pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude, n_
     if len(parts) != 2:
         return None
     cal, pred = _split(experiment, cal_rows)
-    sigma = _band_sigma(experiment, spec, tables)
-    m0, _ = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    sigma = _band_sigma(experiment, spec, tables, cal_rows)
     pair = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
-    best = np.inf
-    for name, _ in parts:
-        t = tables.effects[name]
-        grid = np.linspace(float(t.grid[0]), float(t.grid[-1]), n_grid)
-        m1, _ = inference.Surrogate(t.grid, t.E)(grid)
-        res = pair[None, :] - (m1 - m0[0])                       # (grid, C)
-        res = res - res[:, cal].mean(axis=1, keepdims=True)
-        best = min(best, float(np.min(np.max(np.abs(res[:, pred]) / sigma[pred], axis=1))))
-    return best
+    return _best_mimic(pair, tables, [name for name, _ in parts], cal, pred, sigma, n_grid)[0]
+
+
+def outside_beyond_library(experiment, spec, tables, cal_rows, effect, log_change, n_grid=201):
+    """For a twin of an effect outside the library: what of its noise-free change of ln E (`log_change`, the twin
+    maker's answer) no single library effect, refitted over its grid, describes -- the largest held-out residual
+    over the band sigma, as pair_beyond_single. Below SIGNAL_OVER_BAND a library effect mimics the outside one
+    within the band, so no data at this band can show that the library lacks it. Returns {"value", "mimic"} or
+    None for any other twin."""
+    if effect is None or effect in tables.effects or "+" in effect or log_change is None:
+        return None
+    cal, pred = _split(experiment, cal_rows)
+    sigma = _band_sigma(experiment, spec, tables, cal_rows)
+    value, mimic = _best_mimic(log_change, tables, list(tables.effects), cal, pred, sigma, n_grid)
+    return dict(value=value, mimic=mimic)
 
 
 def level_and_shape(experiment, tables, cal_rows, effect, magnitude):
@@ -201,6 +228,9 @@ def score(twin, d, infos, signal):
     identifiable library effect: right when the verdict is the effect, or ambiguous with it among the candidates.
     outside (an effect the library does not contain): right when the verdict is unexplained or partial; a
         single effect named confidently (the effect's name as the verdict, or two_effects) is a wrong name.
+    outside-weak (an outside effect whose held-out signal is < 3x the band, or that a library effect refitted
+        describes within 3x the band: outside_beyond_library): right when the verdict is none, unexplained,
+        partial, or ambiguous with the outside trend among its explanations; a confident name is still wrong.
     two-effect (two library effects at once): right when the verdict is two_effects with that pair, or partial
         naming one of them; a single name is incomplete (not right).
     two-effect-weak (two library effects, but one of them alone describes the pair's change of E within 3x the
@@ -213,11 +243,19 @@ def score(twin, d, infos, signal):
         return dict(kind="no-effect", ok=verdict == "none", confident_wrong=bool(named))
     if effect not in infos and "+" not in effect:
         confident = verdict not in ("none", "unexplained", "partial", "ambiguous")
-        if signal < SIGNAL_OVER_BAND:
-            return dict(kind="outside-weak", ok=verdict in ("none", "unexplained", "partial"),
-                        confident_wrong=bool(confident),
-                        why=f"an effect outside the library, held-out signal {signal:.1f} < {SIGNAL_OVER_BAND:g} x "
-                            "band: right is none, unexplained or partial")
+        beyond = twin.get("outside_beyond_library") or {}
+        mimicked = beyond.get("value") is not None and beyond["value"] < SIGNAL_OVER_BAND
+        if signal < SIGNAL_OVER_BAND or mimicked:
+            # the data cannot show that the library lacks it: any verdict that does not name a library effect
+            # as the answer is right, an ambiguous one only when it puts the outside trend forward
+            ok = verdict in ("none", "unexplained", "partial") or (verdict == "ambiguous"
+                                                                   and bool(twin.get("outside_rival_fits")))
+            why = (f"held-out signal {signal:.1f} < {SIGNAL_OVER_BAND:g} x band" if signal < SIGNAL_OVER_BAND else
+                   f"{beyond['mimic']} refitted describes its change of E within {beyond['value']:.1f} < "
+                   f"{SIGNAL_OVER_BAND:g} x band")
+            return dict(kind="outside-weak", ok=bool(ok), confident_wrong=bool(confident),
+                        why=f"an effect outside the library, {why}: right is none, unexplained, partial, or "
+                            "ambiguous with the outside trend among the explanations")
         return dict(kind="outside", ok=verdict in ("unexplained", "partial"), confident_wrong=bool(confident),
                     why="an effect outside the library: right is unexplained or partial")
     if "+" in effect:
@@ -374,6 +412,8 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
                    seconds_twin=t_twin, seconds_diagnose=time.perf_counter() - t0 - t_twin)
         row["uniform_on_campaign"] = bool(effect in inference.absorbed_effects(tables, infos))
         row["pair_beyond_single"] = pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude)
+        row["outside_beyond_library"] = outside_beyond_library(experiment, spec, tables, cal_rows, effect,
+                                                               answers.get("effect_log_change"))
         ls = level_and_shape(experiment, tables, cal_rows, effect, magnitude)
         row.update(level_change=ls["level"], shape_change=ls["shape"], absorbed_share=ls["absorbed"])
         if shrink_true is not None and shrink_true > 0 and named_effects(d):

@@ -643,6 +643,7 @@ class Diagnosis:
     band: dict | None = None                           # what limits the diagnosis, and what more seeds would buy
     outside_rival: dict | None = None                  # the best effect against a mechanism-free trend in Cu
     meaning: str = ""
+    leaning: dict | None = None                        # under none: the effect the data lean towards, if any
 
 
 def _percomp(cu, pred, q):
@@ -686,6 +687,7 @@ def model_families(tables, quantities, cal, pred, infos):
 # when the data separate it from this trend as they must separate it from every other effect: else an effect
 # outside the library that only steepens or flattens E(Cu) would fit as well.
 TREND_RIVAL = "a trend outside the library"
+BASELINE = "baseline"     # no effect at all, as a candidate of the next measurement (a leaning `none`)
 TREND_SLOPES = tuple(float(k) for k in np.linspace(-20.0, 20.0, 9))
 
 
@@ -1027,9 +1029,13 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
     two = None
     if pair is not None:
         two = {k: v for k, v in pair.items() if k != "family"}
+    leaning = leaning_effect(verdict, rows, weights["weights"], testable, alpha, gap["alpha_effect"])
     nxt = None
     if verdict == "ambiguous":
         nxt = next_measurement(candidates, families, rows, infos, Eq, tables, curve_sims)
+    elif leaning is not None:
+        nxt = next_measurement([leaning["effect"]], families, rows, infos, Eq, tables, curve_sims)
+        nxt["versus_baseline"] = True
     if verdict == "unexplained":
         notes.append("the baseline leaves a significant gap and no effect of the library (alone or in pairs) "
                      "closes a significant part of it: verdict unexplained")
@@ -1056,7 +1062,28 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
         absorbed=absorbed, weak=weak, shape=shape, tests=tests,
         two_effects=two, curves=None, calibration=calib, notes=notes, effects=list(named),
         adequacy=adequacy_named, explained=explained, weights=weights, named_model=key, outside_rival=rival_outside,
-        meaning=ev.VERDICT_MEANING["effect" if verdict in families else verdict], band=band)
+        meaning=ev.VERDICT_MEANING["effect" if verdict in families else verdict], band=band, leaning=leaning)
+
+
+def leaning_effect(verdict, rows, weights, testable, alpha, alpha_effect):
+    """Under a `none` verdict, the effect the data lean towards without reaching significance: a testable effect
+    whose likelihood-ratio p is below alpha on its own (not below the family's alpha_effect, which "there is a
+    gap" needs), whose held-out predictive density beats the baseline's, and whose weight is the largest and
+    above the baseline's. A hint for the next measurement, never a verdict. None when there is no such effect."""
+    if verdict != "none":
+        return None
+    lean = [r for r in rows if r["effect"] in testable and r["p_value"] < alpha and r["heldout_better"]]
+    if not lean:
+        return None
+    top = max(lean, key=lambda r: weights.get(r["effect"], 0.0))
+    w, w0 = float(weights.get(top["effect"], 0.0)), float(weights.get("baseline", 0.0))
+    if w <= w0:
+        return None
+    return dict(effect=top["effect"], parameter=top["parameter"], value=top["value"], weight=w, baseline_weight=w0,
+                p_value=top["p_value"], p_needed=float(alpha_effect),
+                heldout_rms_E_before=top["heldout_rms_E_before"], heldout_rms_E_after=top["heldout_rms_E_after"],
+                meaning="not significant after the correction for the several effects tested: the data lean "
+                        "towards this effect but do not show it; the next measurement says what would")
 
 
 def _gap_summary(ho, ho_boot):
@@ -1411,12 +1438,16 @@ def recommend_rows(experiment, campaign, simulate, diag, infos, cal_rows, cache_
     rival = diag.outside_rival or {}
     if rival and not rival.get("separated", True):      # the mechanism-free trend is a candidate too
         cands.append(TREND_RIVAL)
+    if nm.get("versus_baseline"):                        # a leaning effect against no effect at all
+        cands.append(BASELINE)
     cu_cal = float(np.mean([c.cu_vol_frac for c in cal_c]))
 
     def ln_mean(c_cu, por, meas, effect):
         if effect == TREND_RIVAL:                        # the baseline tilted by k (Cu - Cu_cal)
             m, v = ln_mean(c_cu, por, meas, None)
             return m + rival["slope_per_unit_cu"] * (c_cu - cu_cal), v
+        if effect == BASELINE:
+            effect = None
         value = None if effect is None else values[effect]
         E = [simulate(SimRequest(c_cu, por, effect, value, s, meas or ()), campaign, **kw).E for s in seeds]
         return float(np.log(np.mean(E))), float(np.var(E, ddof=1) / np.mean(E) ** 2 / len(seeds))
@@ -1495,15 +1526,18 @@ def candidate_predictions(experiment, campaign, simulate, diag, cache_dir=None):
     values = {r["effect"]: r["value"] for r in diag.ranking}
     comps = experiment.compositions
     sims = {}
-    for name in diag.next_measurement["candidates"]:
+    names = list(diag.next_measurement["candidates"])
+    if diag.next_measurement.get("versus_baseline"):
+        names.append(BASELINE)
+    for name in names:
         v = values.get(name)
-        if v is None or not supports(simulate, "measurement"):
+        if (v is None and name != BASELINE) or not supports(simulate, "measurement"):
             continue
         for label, meas in SECOND_MEASUREMENTS:
             ratios = []
             try:
                 for c in comps:
-                    here = SimRequest(c.cu_vol_frac, c.porosity, name, v)
+                    here = SimRequest(c.cu_vol_frac, c.porosity, None if name == BASELINE else name, v)
                     r = [simulate(dataclasses.replace(here, seed=s, measurement=meas), campaign, **kw).E /
                          simulate(dataclasses.replace(here, seed=s), campaign, **kw).E for s in seeds]
                     ratios.append(float(np.mean(r)))

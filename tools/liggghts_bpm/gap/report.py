@@ -283,10 +283,20 @@ def verdict_sentence(d):
     ad = _adequacy_text(d.get("adequacy"))
     weights = _weights_text(d)
     if v == "none":
+        lean = d.get("leaning")
+        hint = ""
+        if lean:
+            hint = (f"The data lean towards {lean['effect']} ({lean['parameter']} = {_fmt(lean['value'])}: weight "
+                    f"{100 * lean['weight']:.0f} % against the baseline's {100 * lean['baseline_weight']:.0f} %, "
+                    f"held-out RMS error {_pct(lean['heldout_rms_E_before'])} → {_pct(lean['heldout_rms_E_after'])}),"
+                    f" but its likelihood-ratio p = {lean['p_value']:.2g} does not reach the {lean['p_needed']:.2g} "
+                    "that a gap needs when several effects are tested: a hint, not a finding."
+                    + (f" What would settle it: {d['next_measurement']['summary']}." if d.get("next_measurement")
+                       else "") + " ")
         return ("**Verdict: none.** The calibrated baseline predicts the other compositions within the scatter "
                 f"of the seeds and specimens (held-out RMS error {_pct(gb['rms'])} ± {_pct(gb['std'])}, "
                 f"chi2 p = {d['tests']['gap']['p_value']:.2g}): there is no significant gap in the moduli. "
-                + weights)
+                + hint + weights)
     if v == "unexplained":
         return ("**Verdict: unexplained.** The calibrated baseline misses the held-out compositions significantly "
                 f"(held-out RMS error {_pct(gb['rms'])}, gap test p = {d['tests']['gap']['p_value']:.2g}; "
@@ -447,7 +457,9 @@ def write_markdown(d, out_dir, figures):
         L.append("")
     if d.get("next_measurement"):
         n = d["next_measurement"]
-        L += ["### The measurement that separates the candidates", "", n["summary"] + ".", ""]
+        title = ("The measurement that would show the leaning effect" if n.get("versus_baseline") else
+                 "The measurement that separates the candidates")
+        L += [f"### {title}", "", n["summary"] + ".", ""]
         for pd in n["predicted_differences"]:
             for q, vals in pd["relative_difference_vs_cu"].items():
                 L.append(f"- {pd['pair'][0]} vs {pd['pair'][1]}, {q}: level-free difference per composition "
