@@ -17,21 +17,25 @@ def result(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
     res = benchmark.run_benchmark(out, benchmark.BenchmarkOptions(
         quiet=True, simulate=fake.make_fake(), infos=fake.INFOS, make_twin=fake.make_twin,
-        campaign_json={"calibrate": ["E_b"]}))
+        campaign_json={"calibrate": ["E_b"]}, draws=1))
     return out, res
 
 
 def test_plan_covers_library_outside_pairs_and_no_effect_twins():
-    twins = benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS)
+    one = benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS, draws=1)
+    twins = benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS, draws=2)
     for name, info in fake.INFOS.items():
-        assert sorted(m for _, e, m, _, _ in twins if e == name) == sorted(info.twin_magnitudes)
+        assert sorted(m for _, e, m, _, _ in twins if e == name) == sorted(info.twin_magnitudes * 2)
     for name, mags in fake.OUTSIDE.items():
-        assert sorted(m for _, e, m, _, _ in twins if e == name) == sorted(mags)
-    assert [e for _, e, *_ in twins if e and "+" in e] == ["curve+trend"]
+        assert sorted(m for _, e, m, _, _ in twins if e == name) == sorted(mags * 2)
+    assert [e for _, e, *_ in twins if e and "+" in e] == ["curve+trend"] * 2
     assert sum(e is None for _, e, _, _, _ in twins) >= 4
     assert len({s for *_, s, _ in twins}) == len(twins)                  # every twin its own scatter seed
+    assert len({label for label, *_ in twins}) == len(twins)
+    first = {label: t for label, *t in twins}
+    assert all(first[label] == t for label, *t in one)                 # the first draw does not move
     quick = benchmark.plan(fake.INFOS, quick=True)
-    assert len(quick) < len(twins) and any(e is None for _, e, *_ in quick)
+    assert len(quick) < len(one) and any(e is None for _, e, *_ in quick)
 
 
 def _diag(verdict, effects=(), candidates=(), absorbed=()):
@@ -153,7 +157,7 @@ def test_outside_beyond_library_finds_a_library_mimic(fake_tables):
 def test_confusion_table_and_scores(result):
     out, res = result
     s, twins = res["summary"], res["twins"]
-    planned = benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS)
+    planned = benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS, draws=1)
     assert s["n_twins"] == len(planned) == len(twins)
     assert sum(sum(row.values()) for row in s["confusion"].values()) == len(twins)
     by = {t["label"]: t for t in twins}
@@ -227,8 +231,11 @@ def test_benchmark_through_the_command_line_on_the_fake(tmp_path):
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     s = json.loads(p.stdout)
-    assert s["n_twins"] == len(benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS))
-    assert s["kinds"]["identifiable"]["ok"] == s["kinds"]["identifiable"]["n"] == 6
+    assert s["n_twins"] == len(benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS,
+                                              draws=benchmark.DRAWS))
+    # the second draw's twins are scored as the first's: every one the band can see is named right
+    assert s["kinds"]["identifiable"]["ok"] == s["kinds"]["identifiable"]["n"] >= 6
+    assert all(k["confident_wrong"] == 0 for k in s["kinds"].values())
     assert s["none_on_no_effect"] == s["no_effect"] and s["false_alarm"]["consistent"]
     assert (out / "benchmark.md").is_file() and (out / "benchmark.json").is_file()
     bad = tmp_path / "bad.py"

@@ -510,3 +510,36 @@ def test_a_none_verdict_says_which_effect_the_data_lean_towards(run):
     for seed in range(1, 11):
         _, _, d = run([], seed)
         assert d.verdict == "none" and d.leaning is None and d.next_measurement is None
+
+
+def test_a_pair_with_one_effect_at_its_baseline_value_is_the_other_effect():
+    """Two effects combined from their single-effect simulations: with one of them at its baseline value the pair
+    is the other effect exactly -- its mean, its seed band and so its deviance at every value. Here one effect
+    narrows the seeds' scatter (as machine compliance does: E_app = E/(1 + C k) compresses differences of E), so
+    a pair whose band were a mix of its members' would fit better than its one working member."""
+    exp = fake.fake_experiment([], 4)
+    cu = np.array([c.cu_vol_frac for c in exp.compositions])
+    rng = np.random.default_rng(8)
+    seeds = 1.0 + 0.05 * rng.standard_normal((1, len(cu), 3))
+    e0 = 5e9 * np.exp(8.0 * (cu - 0.655))[None, :, None] * seeds                  # (1, C, S)
+    squeeze = np.array([0.0, 0.5, 1.0])                                            # scatter x (1 - 0.9 p)
+    mean0 = e0.mean(axis=2, keepdims=True)
+    e_sq = np.concatenate([mean0 * (e0 / mean0) ** (1.0 - 0.9 * p) * (1.0 - 0.2 * p) for p in squeeze])
+    slopes = np.array([0.0, 10.0, 20.0])
+    e_tr = np.concatenate([e0 * np.exp(k * (cu - 0.655))[None, :, None] for k in slopes])
+    quantities = [q for q in inference.quantities_from_experiment(exp, SPEC.calibrate) if q.name == "E"]
+    pred = [i for i in range(len(cu)) if i not in CAL]
+    base = inference.ModelFamily(inference.ModelTable("baseline", np.array([0.0]), e0), quantities, CAL, pred)
+    a = inference.ModelFamily(inference.ModelTable("trend", slopes, e_tr), quantities, CAL, pred, baseline_value=0.0)
+    b = inference.ModelFamily(inference.ModelTable("squeeze", squeeze, e_sq), quantities, CAL, pred,
+                              baseline_value=0.0)
+    assert b.MV["E"][1][-1].max() < 0.05 * base.MV["E"][1][0].min()             # the scatter narrowed 10x
+    pair = inference.ModelFamily(None, quantities, CAL, pred, combine=("trend+squeeze", a, b, base))
+    at_base = np.flatnonzero(pair.P[:, 0] == 0.0)                                 # trend at 0, squeeze over its grid
+    assert len(at_base) == len(b.P)
+    m, v = pair.MV["E"]
+    mb, vb = b.MV["E"]
+    assert np.allclose(m[at_base], mb, rtol=0, atol=1e-12) and np.allclose(v[at_base], vb, rtol=1e-10)
+    assert np.allclose(pair.chi2_all()[at_base], b.chi2_all(), rtol=1e-10)
+    at_base = np.flatnonzero(pair.P[:, 1] == 0.0)                                 # and the other way round
+    assert np.allclose(pair.MV["E"][1][at_base], a.MV["E"][1], rtol=1e-10)

@@ -32,16 +32,19 @@ N_NULL_QUICK = 100
 
 QUICK_IDENTIFIABLE = ("bridges",)   # --quick: an effect whose held-out signal is well above the band (4.6x)
 EFFECT_PACKING_GROUPS = (301, 302, 303)   # effect twins cycle over these packing sets (each twin its own scatter)
+DRAWS = 2   # every effect twin made twice: one draw of a twin near 3x the band is a coin's toss, two halve that
 
 
-def plan(infos, quick=False, outside=None, pairs=()):
+def plan(infos, quick=False, outside=None, pairs=(), draws=DRAWS):
     """[(label, effect or None, magnitude or None, seed, packing seed)]. --quick: the larger magnitude of the
     first identifiable effect and of the first absorbed one, and two no-effect twins. Effect twins draw
     their specimen scatter, level and porosities from their own seed and take their packings from one of
     EFFECT_PACKING_GROUPS in turn (never the diagnosis's); no-effect twins have packings of their own.
     outside: {name: magnitudes} of effects that only the twin maker knows (not in `infos`: the library cannot
     name them); pairs: ((effect_a, magnitude_a), (effect_b, magnitude_b)) twins with two library effects at
-    once (effect "a+b", magnitude (m_a, m_b))."""
+    once (effect "a+b", magnitude (m_a, m_b)). draws: every effect twin is made this many times, each draw
+    with seeds of its own (labels "_d2", "_d3", ...), the later draws after the first so that the first draw's
+    seeds do not depend on their number."""
     twins = []
     seed = 200
 
@@ -59,14 +62,16 @@ def plan(infos, quick=False, outside=None, pairs=()):
             add(f"{n}_{max(infos[n].twin_magnitudes):g}", n, float(max(infos[n].twin_magnitudes)))
         no_seeds = QUICK_NO_EFFECT_SEEDS
     else:
-        for n in names:
-            for mag in infos[n].twin_magnitudes:
-                add(f"{n}_{mag:g}", n, float(mag))
-        for n, mags in (outside or {}).items():
-            for mag in mags:
-                add(f"{n}_{mag:g}", n, float(mag))
-        for (a, ma), (b, mb) in pairs:
-            add(f"{a}_{ma:g}+{b}_{mb:g}", f"{a}+{b}", (float(ma), float(mb)))
+        for draw in range(1, draws + 1):
+            tag = "" if draw == 1 else f"_d{draw}"
+            for n in names:
+                for mag in infos[n].twin_magnitudes:
+                    add(f"{n}_{mag:g}{tag}", n, float(mag))
+            for n, mags in (outside or {}).items():
+                for mag in mags:
+                    add(f"{n}_{mag:g}{tag}", n, float(mag))
+            for (a, ma), (b, mb) in pairs:
+                add(f"{a}_{ma:g}+{b}_{mb:g}{tag}", f"{a}+{b}", (float(ma), float(mb)))
         no_seeds = NO_EFFECT_SEEDS
     twins += [(f"none_seed{s}", None, None, s, s) for s in no_seeds]
     return twins
@@ -90,11 +95,11 @@ def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos=
     parts = _library_parts(effect, magnitude, infos if infos is not None else tables.effects)
     if effect is not None and not parts:
         return None
-    m, v = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
-    for name, mag in parts:
+    m0, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
+    m, v = m0, v0
+    for name, mag in parts:     # as the diagnosis combines a pair: ln m additive, seed-scatter ratios multiply
         mi, vi = inference.Surrogate(tables.effects[name].grid, tables.effects[name].E)(np.array([mag]))
-        m = m + (mi - inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))[0])
-        v = vi if len(parts) == 1 else 0.5 * (v + vi)
+        m, v = m + (mi - m0), v * vi / np.maximum(v0, 1e-300)
     logk, vk, _ = inference.level_and_chi2(q.y, q.s2, m, v, cal, pred)
     rel = np.exp(m[0, pred] + logk[0] - q.y[pred]) - 1.0
     return float(inference.rms(rel))
@@ -333,7 +338,8 @@ class BenchmarkOptions:
     campaign (None: the benchmark's own), outside / pairs: twins of effects outside the library and of two
     library effects at once (plan(); None: those the twin maker offers, its OUTSIDE_EFFECTS and PAIR_TWINS
     attributes), n_null: no-effect experiments for the false-alarm rate (None: N_NULL; quick: N_NULL_QUICK),
-    processes / scheduler: where the simulations run (workers.Workers: local processes, or a Dask scheduler)."""
+    processes / scheduler: where the simulations run (workers.Workers: local processes, or a Dask scheduler),
+    draws: how many times every effect twin is made (plan())."""
     quick: bool = False
     quiet: bool = False
     cache_dir: object = None
@@ -346,6 +352,7 @@ class BenchmarkOptions:
     n_null: int | None = None
     processes: int = 2
     scheduler: str | None = None
+    draws: int = DRAWS
 
 
 def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
@@ -373,7 +380,7 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
     cache_dir = cache_dir or str(out / "cache")
     memo = {}
     prog = Progress("benchmark", quiet=quiet)
-    twins = plan(infos, quick, outside, pairs)
+    twins = plan(infos, quick, outside, pairs, o.draws)
     # the twin maker's workers (an outside simulator's make_twin may not take them)
     results, null_template = [], None
     for k, (label, effect, magnitude, seed, packing_seed) in enumerate(twins, 1):

@@ -115,6 +115,16 @@ def load_simulator(path):
     return simulate, module.INFOS, module.make_twin
 
 
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"a whole number >= 1, not {text!r}")
+    return value
+
+
 def cmd_benchmark(args):
     campaign_json = None
     if args.campaign:
@@ -122,7 +132,8 @@ def cmd_benchmark(args):
     sim = load_simulator(args.simulator) if args.simulator else (None, None, None)
     res = benchmark.run_benchmark(args.out, benchmark.BenchmarkOptions(
         quick=args.quick, quiet=args.quiet, cache_dir=args.cache_dir, simulate=sim[0], infos=sim[1],
-        make_twin=sim[2], campaign_json=campaign_json, processes=args.processes, scheduler=args.scheduler))
+        make_twin=sim[2], campaign_json=campaign_json, processes=args.processes, scheduler=args.scheduler,
+        draws=args.draws))
     if args.json:
         print(json.dumps(res["summary"], indent=2))
     elif not args.quiet:
@@ -215,6 +226,9 @@ def register(subparsers):
     p = sub.add_parser("benchmark", help="blind diagnosis of twins of every effect; confusion table")
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true", help="a subset in a few minutes")
+    p.add_argument("--draws", type=_positive_int, default=benchmark.DRAWS, metavar="N",
+                   help=f"make every effect twin N times, each draw with seeds of its own (default "
+                        f"{benchmark.DRAWS}; --quick: one)")
     p.add_argument("--simulator", default=None, metavar="FILE.py",
                    help="benchmark another simulator: a Python file defining simulate, INFOS and make_twin "
                         "(default: the static fast path and its effect library)")

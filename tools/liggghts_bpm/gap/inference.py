@@ -353,7 +353,9 @@ class ModelFamily:
             self.P = any_s.dense()
             self.axes = (self.P,)                    # the parameter grid(s) the marginal likelihood integrates
             self.MV = {k: s(self.P) for k, s in self.surr.items()}
-        else:  # two effects combined multiplicatively (additive in ln Q) from their single-effect surrogates
+        else:  # two effects combined multiplicatively (additive in ln Q) from their single-effect surrogates:
+            # ln m = ln m_a + ln m_b - ln m_0, and the seed scatter's ratios to the baseline's multiply the same
+            # way, v = v_a v_b / v_0 -- either effect at its baseline value gives the other one exactly
             _, fa, fb, fbase = combine
             self.quantities = [q for q in quantities if q.name in fa.MV and q.name in fb.MV]
             na, nb = len(fa.P), len(fb.P)
@@ -363,9 +365,9 @@ class ModelFamily:
             for q in self.quantities:
                 ma, va = fa.MV[q.name]
                 mb, vb = fb.MV[q.name]
-                m0, _ = fbase.MV[q.name]
+                m0, v0 = fbase.MV[q.name]
                 m = (ma[:, None, :] + mb[None, :, :] - m0[0]).reshape(na * nb, -1)
-                v = (0.5 * (va[:, None, :] + vb[None, :, :])).reshape(na * nb, -1)
+                v = (va[:, None, :] * vb[None, :, :] / np.maximum(v0[0], 1e-300)).reshape(na * nb, -1)
                 self.MV[q.name] = (m, v)
             self.surr = None
 
