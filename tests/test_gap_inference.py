@@ -543,3 +543,20 @@ def test_a_pair_with_one_effect_at_its_baseline_value_is_the_other_effect():
     assert np.allclose(pair.chi2_all()[at_base], b.chi2_all(), rtol=1e-10)
     at_base = np.flatnonzero(pair.P[:, 1] == 0.0)                                 # and the other way round
     assert np.allclose(pair.MV["E"][1][at_base], a.MV["E"][1], rtol=1e-10)
+
+
+@pytest.mark.parametrize("better, adequate, separated, verdict", [
+    ([], None, True, "two_effects"),
+    ([], None, False, "unexplained"),
+    (["curve"], False, True, "two_effects"),
+    (["curve"], False, False, "partial"),
+])
+def test_a_pair_is_named_only_when_separated_from_the_trend(better, adequate, separated, verdict):
+    """Whether or not a single effect is adequate, a pair that fits is named only when the data separate it from
+    the trend outside the library, as a named single effect must be; else nothing (no single effect better) or
+    the best single effect as partial."""
+    pair = dict(pair=["curve", "trend"], better=True, adequacy=dict(adequate=True), outside_separated=separated)
+    adequacy_best = None if adequate is None else dict(adequate=adequate)
+    got, named = inference.ev.decide(True, better, better[:1], adequacy_best, pair)
+    assert got == verdict
+    assert named == (["curve", "trend"] if verdict == "two_effects" else better[:1])

@@ -134,8 +134,8 @@ def decide(gap_significant, better, candidates, adequacy_best, pair, outside_sep
     candidates: the best and every rival the bootstrap cannot separate from it, each adequate;
     adequacy_best: adequacy() of the best effect, or None;
     pair: the best pair {"pair": [a, b], "better": bool (LR and LPD against the best single), "adequacy": ...,
-          "outside_separated": bool (when the trend beat the best single effect: the data separate the pair from
-          that trend)} or None;
+          "outside_separated": bool (the data separate the pair from the trend in Cu, as a named single effect
+          must be)} or None;
     outside_separated: the data separate the best effect from a mechanism-free trend in Cu (an effect outside
           the library); when not, even a lone adequate candidate is only consistent with the data: ambiguous;
     outside_better: the data separate that trend from the best effect in the trend's favour: the best effect is
@@ -145,28 +145,30 @@ def decide(gap_significant, better, candidates, adequacy_best, pair, outside_sep
       <effect>     one effect closes the gap, adequate, separated from every rival;
       ambiguous    several adequate effects close it and the moduli cannot separate them, or one does and
                    the data cannot separate it from an effect outside the library (a trend in Cu);
-      two_effects  no single effect is adequate, a pair is significantly better and adequate; or the best single
-                   effect is adequate but the trend describes the data better, and a pair is significantly
-                   better than that effect, adequate and separated from the trend;
+      two_effects  no single effect is adequate, or the best one is but the trend describes the data better; a
+                   pair is significantly better (than that effect, or the baseline), adequate and separated from
+                   the trend;
       partial      the best effect closes a significant part of the gap but leaves a residual inconsistent
                    with its band, or an effect outside the library (the trend) describes the data better
                    (the effect named, the residual reported);
-      unexplained  the gap is significant and no effect of the library closes a significant part of it.
+      unexplained  the gap is significant and no effect of the library closes a significant part of it (a pair
+                   that does but that the data cannot tell from the trend is not named).
     """
     if not gap_significant:
         return "none", []
+    separated_pair = pair_fits(pair) and pair.get("outside_separated", True)
     if not better:
-        if pair_fits(pair):
+        if separated_pair:
             return "two_effects", list(pair["pair"])
         return "unexplained", []
     if adequacy_best["adequate"] and outside_better:
-        if pair_fits(pair) and pair.get("outside_separated"):
+        if separated_pair:
             return "two_effects", list(pair["pair"])
         return "partial", [better[0]]
     if adequacy_best["adequate"]:
         alone = len(candidates) <= 1 and outside_separated
         return (better[0], [better[0]]) if alone else ("ambiguous", list(candidates))
-    if pair_fits(pair):
+    if separated_pair:
         return "two_effects", list(pair["pair"])
     return "partial", [better[0]]
 
@@ -177,12 +179,13 @@ VERDICT_MEANING = {
                  "outside the library that only changes how E rises with Cu would fit as well; the data cannot "
                  "tell them apart (consistent with, not confirmed by, the data)",
     "two_effects": "no single effect is consistent with the band, or the one that is is described better by a "
-                   "trend in Cu without a mechanism; two effects together are consistent with the band (and then "
-                   "separated from that trend)",
+                   "trend in Cu without a mechanism; two effects together are consistent with the band and "
+                   "separated from that trend",
     "partial": "the named effect closes a significant part of the gap, but the residual it leaves is "
                "inconsistent with the band, or an effect outside the library describes the data better: "
                "something else is at work too",
-    "unexplained": "the gap is significant and no effect of the library closes a significant part of it",
+    "unexplained": "the gap is significant and no effect of the library closes a significant part of it (a pair "
+                   "that would, but that the data cannot tell from a trend in Cu without a mechanism, is not named)",
     "effect": "one effect closes the gap, its residual is consistent with the band, and it is separated from "
               "every other effect of the library and from a trend in Cu without a mechanism; the best explanation "
               "the library has, not a proof: an effect outside the library that changes these rows' moduli (and "

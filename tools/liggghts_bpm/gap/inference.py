@@ -953,9 +953,9 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
         single_adequate = adequacy_best is not None and adequacy_best["adequate"]
         if pair is not None:
             pair["fitted_because"] = "trend_better" if single_adequate else "no_adequate_single"
-        if single_adequate and ev.pair_fits(pair):
-            # the trend beat the best single effect: a pair answers for "something else" only when the data
-            # separate it from the trend as a named single effect must be
+        if ev.pair_fits(pair):
+            # a pair is named only when the data separate it from the trend as a named single effect must be
+            # (whether the trend beat an adequate single effect or no single effect is adequate)
             vs_trend = outside_rival(trend, pair["family"], quantities, n_boot,
                                      np.random.default_rng([resampling.seed, 2]))
             pair["outside_separated"] = bool(vs_trend.get("separated", False))
