@@ -1041,6 +1041,11 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
     if verdict == "unexplained":
         notes.append("the baseline leaves a significant gap and no effect of the library (alone or in pairs) "
                      "closes a significant part of it: verdict unexplained")
+        if ev.pair_fits(pair) and not pair.get("outside_separated", True):
+            vt = pair.get("versus_trend") or {}
+            notes.append(f"the pair {' + '.join(pair['pair'])} would close it, but the data do not separate it from "
+                         f"a trend in Cu without a mechanism (bootstrap p = {vt.get('p_value', float('nan')):.2g}, "
+                         f"Bayes factor {vt.get('bayes_factor', float('nan')):.3g}): not named")
     info = infos.get(chosen) if chosen else None
     calib = dict(calibrate_at=[float(cu[i]) for i in cal], calibrate=list(campaign_spec.calibrate),
                  E_level_factor=float(np.exp(level_and_chi2(Eq.y, Eq.s2, m0, v0, cal, pred)[0][0])),
