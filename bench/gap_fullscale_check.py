@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from liggghts_bpm.gap.pipeline import Progress, diagnose_files
+from liggghts_bpm.gap.pipeline import DiagnoseOptions, Progress, diagnose_files
 
 ROOT = Path(__file__).resolve().parents[1]
 ARCHIVE = ROOT / "bench" / "fullscale_dem"
@@ -61,13 +61,15 @@ def main():
         exp = write_exp(out / f"EXP_{label}.csv", rows, strength)
         camp = out / f"CAMPAIGN_{label}.json"
         camp.write_text(json.dumps(campaign) + "\n")
-        d = diagnose_files(exp, camp, out / label, cache_dir=args.cache_dir, progress=Progress(label), bonds=False)
+        d = diagnose_files(exp, camp, out / label, DiagnoseOptions(cache_dir=args.cache_dir, progress=Progress(label),
+                                                                  bonds=False))
         per = d["per_composition"]["baseline"]
         summary[label] = dict(verdict=d["verdict"], effects=d["effects"], candidates=d["candidates"],
                               gap_p=d["tests"]["gap"]["p_value"], heldout_rms_before=d["gap_before"]["E"]["rms"],
                               heldout_rms_after=d["gap_after"]["E"]["rms"],
                               adequacy_p=d["adequacy"]["p_value"], weights=d["weights"]["weights"],
                               residuals=[(r["cu_vol_frac"], r["residual"], r["z"]) for r in per],
+                              leaning=d.get("leaning"),
                               size_row=next((r for r in d["ranking"] if r["effect"] == "size"), None))
         print(f"{label}: verdict {d['verdict']} {d['effects']} (gap p = {d['tests']['gap']['p_value']:.3g}; "
               f"held-out RMS {100 * d['gap_before']['E']['rms']:.1f} % -> {100 * d['gap_after']['E']['rms']:.1f} %)")
