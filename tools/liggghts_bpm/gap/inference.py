@@ -1038,6 +1038,9 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
     elif leaning is not None:
         nxt = next_measurement([leaning["effect"]], families, rows, infos, Eq, tables, curve_sims)
         nxt["versus_baseline"] = True
+    if nxt is not None and any(q.name == "strength" for q in base.verdict_quantities()):
+        nxt["strength_given"] = True          # a measurement the file already holds is not the next one
+        nxt["summary"] += STRENGTH_GIVEN
     if verdict == "unexplained":
         notes.append("the baseline leaves a significant gap and no effect of the library (alone or in pairs) "
                      "closes a significant part of it: verdict unexplained")
@@ -1073,24 +1076,31 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
 
 
 def leaning_effect(verdict, rows, weights, testable, alpha, alpha_effect):
-    """Under a `none` verdict, the effect the data lean towards without reaching significance: a testable effect
-    whose likelihood-ratio p is below alpha on its own (not below the family's alpha_effect, which "there is a
-    gap" needs), whose held-out predictive density beats the baseline's, and whose weight is the largest and
-    above the baseline's. A hint for the next measurement, never a verdict. None when there is no such effect."""
-    if verdict != "none":
+    """Under a `none` verdict, the effect the data lean towards without reaching significance: an identifiable
+    effect (testable, or weak: never chosen because its shape is small against the band) whose likelihood-ratio
+    p is below alpha on its own (not below the family's alpha_effect, which "there is a gap" needs), whose
+    held-out predictive density beats the baseline's, and whose weight is the largest of every model weighed
+    (the baseline, the trend outside the library, "none of these" and the pair included). A hint for the next
+    measurement, never a verdict. None when there is no such effect."""
+    if verdict != "none" or not weights:
         return None
-    lean = [r for r in rows if r["effect"] in testable and r["p_value"] < alpha and r["heldout_better"]]
+    lean = [r for r in rows if r["identifiable"] and r["p_value"] < alpha and r["heldout_better"]]
     if not lean:
         return None
     top = max(lean, key=lambda r: weights.get(r["effect"], 0.0))
-    w, w0 = float(weights.get(top["effect"], 0.0)), float(weights.get("baseline", 0.0))
-    if w <= w0:
+    w = float(weights.get(top["effect"], 0.0))
+    if w < max(weights.values()):
         return None
-    return dict(effect=top["effect"], parameter=top["parameter"], value=top["value"], weight=w, baseline_weight=w0,
-                p_value=top["p_value"], p_needed=float(alpha_effect),
+    return dict(effect=top["effect"], parameter=top["parameter"], value=top["value"], weight=w,
+                baseline_weight=float(weights.get("baseline", 0.0)), p_value=top["p_value"],
+                p_needed=float(alpha_effect), weak=bool(top["effect"] not in testable),
+                at_grid_end=bool(top["at_grid_end"]),
                 heldout_rms_E_before=top["heldout_rms_E_before"], heldout_rms_E_after=top["heldout_rms_E_after"],
-                meaning="not significant after the correction for the several effects tested: the data lean "
-                        "towards this effect but do not show it; the next measurement says what would")
+                meaning="not significant after the correction for the several effects tested"
+                        + (" (and weak: its largest change of shape is small against the band, so it is never "
+                           "tested for the verdict)" if top["effect"] not in testable else "")
+                        + ": the data lean towards this effect but do not show it; the next measurement says what "
+                          "would")
 
 
 def _gap_summary(ho, ho_boot):
@@ -1406,6 +1416,7 @@ def curve_evidence(experiment, campaign, simulate, infos, diag, cal_rows, cache_
 
 
 ROW_SPECIMENS = 5    # specimens suggested per recommended row
+STRENGTH_GIVEN = " (the strengths are already in EXP.csv and in the verdict)"
 
 
 def rows_for(spec, experiment, cal_rows):
@@ -1496,12 +1507,14 @@ def recommend_rows(experiment, campaign, simulate, diag, infos, cal_rows, cache_
     nm["rows_csv"] = rows_csv(nm["rows"])
     nm["row_options"] = [{k: (v if k != "rows" else [{kk: vv for kk, vv in r.items() if not kk.startswith("_")}
                                                      for r in v]) for k, v in o.items()} for o in options]
+    ratio = float(np.expm1(top["predicted_difference"]))      # the difference is in ln E: E_a / E_b - 1
     lead = (f"add these rows to EXP.csv (measure them, ROW_SPECIMENS specimens each): the simulator predicts "
-            f"{top['pair'][0]} and {top['pair'][1]} to differ by {100 * top['predicted_difference']:+.1f} % in the "
-            f"level-free modulus there, {top['separation']:.1f} x the expected band")
+            f"{top['pair'][0]} and {top['pair'][1]} to differ by {100 * ratio:+.1f} % in the level-free modulus "
+            f"there, {top['separation']:.1f} x the expected band")
     others = sorted({infos[c].separating_measurement for c in nm["candidates"] if c in infos})
     nm["summary"] = (lead.replace("ROW_SPECIMENS", str(ROW_SPECIMENS))
-                     + ("; other measurements that separate them: " + "; ".join(others) if others else ""))
+                     + ("; other measurements that separate them: " + "; ".join(others) if others else "")
+                     + (STRENGTH_GIVEN if nm.get("strength_given") else ""))
     return nm
 
 

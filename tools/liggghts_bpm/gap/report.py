@@ -286,11 +286,17 @@ def verdict_sentence(d):
         lean = d.get("leaning")
         hint = ""
         if lean:
-            hint = (f"The data lean towards {lean['effect']} ({lean['parameter']} = {_fmt(lean['value'])}: weight "
-                    f"{100 * lean['weight']:.0f} % against the baseline's {100 * lean['baseline_weight']:.0f} %, "
-                    f"held-out RMS error {_pct(lean['heldout_rms_E_before'])} → {_pct(lean['heldout_rms_E_after'])}),"
-                    f" but its likelihood-ratio p = {lean['p_value']:.2g} does not reach the {lean['p_needed']:.2g} "
-                    "that a gap needs when several effects are tested: a hint, not a finding."
+            hint = (f"The data lean towards {lean['effect']} ({lean['parameter']} = {_fmt(lean['value'])}"
+                    + (" at its grid end" if lean.get("at_grid_end") else "")
+                    + f": weight {100 * lean['weight']:.0f} % against the baseline's "
+                    f"{100 * lean['baseline_weight']:.0f} %, held-out RMS error {_pct(lean['heldout_rms_E_before'])} "
+                    f"→ {_pct(lean['heldout_rms_E_after'])}), but "
+                    + ("it is weakly identifiable from these moduli and never tested for the verdict (its "
+                       f"likelihood-ratio p = {lean['p_value']:.2g})" if lean.get("weak") else
+                       f"its likelihood-ratio p = {lean['p_value']:.2g} does not reach the {lean['p_needed']:.2g} "
+                       "that a gap needs when several effects are tested")
+                    + ": a hint, not a finding; an effect outside the library with a similar shape would read the "
+                      "same."
                     + (f" What would settle it: {d['next_measurement']['summary']}." if d.get("next_measurement")
                        else "") + " ")
         return ("**Verdict: none.** The calibrated baseline predicts the other compositions within the scatter "
