@@ -2,7 +2,7 @@
 
     tools/bpm gap diagnose  --experiment EXP.csv --campaign CAMPAIGN.json --out DIR
     tools/bpm gap twin      --campaign CAMPAIGN.json --effect NAME --magnitude X --seed K --out EXP.csv
-    tools/bpm gap benchmark --out DIR [--quick]
+    tools/bpm gap benchmark --out DIR [--quick] [--draws N]
 
 Without tools/bpm: PYTHONPATH=tools /usr/bin/python3 -m liggghts_bpm.gap.cli gap diagnose ...
 Progress and ETA go to stderr (--quiet: none); --json prints the result JSON on stdout. Input errors exit 2.
