@@ -97,9 +97,9 @@ def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos=
         return None
     m0, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
     m, v = m0, v0
-    for name, mag in parts:     # as the diagnosis combines a pair: ln m additive, seed-scatter ratios multiply
+    for name, mag in parts:     # as the diagnosis combines a pair
         mi, vi = inference.Surrogate(tables.effects[name].grid, tables.effects[name].E)(np.array([mag]))
-        m, v = m + (mi - m0), v * vi / np.maximum(v0, 1e-300)
+        m, v = inference.combine_effects(m, v, mi, vi, m0, v0)
     logk, vk, _ = inference.level_and_chi2(q.y, q.s2, m, v, cal, pred)
     rel = np.exp(m[0, pred] + logk[0] - q.y[pred]) - 1.0
     return float(inference.rms(rel))

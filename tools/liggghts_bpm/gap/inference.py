@@ -334,6 +334,13 @@ class Fit:
     deviance: float = float("nan")   # chi2 + ln det Sigma (relative): the criterion that is minimised
 
 
+def combine_effects(m_a, v_a, m_b, v_b, m_0, v_0):
+    """Two effects at once from their single-effect seed means m (ln Q) and seed variances v (broadcasting): the
+    effects multiply, ln m = ln m_a + ln m_b - ln m_0, and so do the seed scatter's ratios to the baseline's,
+    v = v_a v_b / v_0 -- either effect at its baseline value gives the other one exactly, band included."""
+    return m_a + m_b - m_0, v_a * v_b / np.maximum(v_0, 1e-300)
+
+
 class ModelFamily:
     """One model (baseline or effect) with its surrogate per quantity, evaluated on a dense parameter grid."""
 
@@ -353,9 +360,7 @@ class ModelFamily:
             self.P = any_s.dense()
             self.axes = (self.P,)                    # the parameter grid(s) the marginal likelihood integrates
             self.MV = {k: s(self.P) for k, s in self.surr.items()}
-        else:  # two effects combined multiplicatively (additive in ln Q) from their single-effect surrogates:
-            # ln m = ln m_a + ln m_b - ln m_0, and the seed scatter's ratios to the baseline's multiply the same
-            # way, v = v_a v_b / v_0 -- either effect at its baseline value gives the other one exactly
+        else:  # two effects combined from their single-effect surrogates (combine_effects)
             _, fa, fb, fbase = combine
             self.quantities = [q for q in quantities if q.name in fa.MV and q.name in fb.MV]
             na, nb = len(fa.P), len(fb.P)
@@ -366,9 +371,8 @@ class ModelFamily:
                 ma, va = fa.MV[q.name]
                 mb, vb = fb.MV[q.name]
                 m0, v0 = fbase.MV[q.name]
-                m = (ma[:, None, :] + mb[None, :, :] - m0[0]).reshape(na * nb, -1)
-                v = (va[:, None, :] * vb[None, :, :] / np.maximum(v0[0], 1e-300)).reshape(na * nb, -1)
-                self.MV[q.name] = (m, v)
+                m, v = combine_effects(ma[:, None, :], va[:, None, :], mb[None, :, :], vb[None, :, :], m0[0], v0[0])
+                self.MV[q.name] = (m.reshape(na * nb, -1), v.reshape(na * nb, -1))
             self.surr = None
 
     @staticmethod
