@@ -55,11 +55,11 @@ def record(run, reanalyse=False):
     return r
 
 
-def make_run(name, runs, speedup, switch):
+def make_run(name, runs, speedup, switch, safety):
     cu, seed = name.split("_s")
     out = runs / name
     cmd = [sys.executable, str(ROOT / "tools" / "bpm"), "fourpoint", "--scale", "1", "--np", "2",
-           "--speedup", str(speedup), "--plan-switch", str(switch), "--travel-factor", "1.15", "--seed", seed, "--params", str(ROOT / "inputs" / f"sample_{cu}.json"), "--out", str(out)]
+           "--speedup", str(speedup), "--plan-switch", str(switch), "--timestep-safety", str(safety), "--travel-factor", "1.15", "--seed", seed, "--params", str(ROOT / "inputs" / f"sample_{cu}.json"), "--out", str(out)]
     t0 = time.time()
     with open(runs / f"{name}.log", "w") as log:
         subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT)
@@ -115,10 +115,12 @@ def main(argv=None):
     ap.add_argument("--speedup", type=float, default=params.PLAN_SPEEDUP, help="the plan's speed-up")
     ap.add_argument("--plan-switch", type=float, default=params.PLAN_SWITCH,
                     help="the plan's switch to 10 mm/s, x the static path's first-break travel")
+    ap.add_argument("--timestep-safety", type=float, default=params.TIMESTEP_SAFETY,
+                    help="the DEM time step, dt x omega_max of the real masses")
     a = ap.parse_args(argv)
     a.runs.mkdir(parents=True, exist_ok=True)
     for name in a.run or []:
-        print(f"{name}: {make_run(name, a.runs, a.speedup, a.plan_switch):.0f} s", flush=True)
+        print(f"{name}: {make_run(name, a.runs, a.speedup, a.plan_switch, a.timestep_safety):.0f} s", flush=True)
     rows, lines, worst = compare(a.runs, a.names)
     print("\n".join(lines))
     print(f"largest |planned/archived - 1|: {100 * worst:.2f} %" if worst is not None else "no runs")

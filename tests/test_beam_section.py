@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from liggghts_bpm import beam_theory, bending, generator, io, static
+from liggghts_bpm import beam_theory, bending, bondlaw, generator, io, params, static
 from liggghts_bpm.params import TABLE3
 from liggghts_bpm.model import Beam, Loading, Rollers, SolveOptions
 
@@ -176,3 +176,25 @@ def test_rigid_rows_clamp_a_walled_beam(flat):
           f"0.1 r {row['rollers_rows']} E {row['E_load'] / 1e9:.3f} GPa; Hertz {hz / 1e9:.3f} GPa")
     assert min(row["rollers_rows"]) > max(near["rollers_rows"])
     assert row["E_load"] > 2 * near["E_load"] and row["E_load"] > 1.5 * hz
+
+
+def test_time_step_safety_sets_the_deck_step(flat, tmp_path):
+    """The deck's dt is safety / omega_max (bondlaw.stable_timestep): half the safety, half the step, and the
+    default the params' safety; a safety where velocity Verlet is unstable (>= 2) is refused."""
+    runs = iter(range(100))
+
+    def dt_of(**kw):
+        o = bending.BendingOptions(data=str(flat["data"]), out=str(tmp_path / f"run{next(runs)}"),
+                                   prepare_only=True, quiet=True, **kw)
+        return bending.bend(o)["vars"]["dt"]
+
+    base = dt_of()
+    expected, _ = bondlaw.stable_timestep(io.read_data(flat["data"]), TABLE3.E_b, TABLE3.D_b)
+    assert base == pytest.approx(expected, rel=1e-12)
+    assert dt_of(timestep_safety=params.TIMESTEP_SAFETY / 2) == pytest.approx(base / 2, rel=1e-12)
+    for bad in (0.0, -1.0, 2.0, float("nan")):
+        with pytest.raises(ValueError, match="time step's safety"):
+            bondlaw.timestep_safety(bad)
+        with pytest.raises(ValueError, match="time step's safety"):
+            dt_of(timestep_safety=bad)
+    assert bondlaw.timestep_safety(1.5) == 1.5

@@ -143,13 +143,14 @@ def test_loading_plan_keeps_modulus_and_strength(job, tmp_path, driver):
 
 
 def test_a_run_from_before_the_switch_option_resumes_with_its_switch(tmp_path):
-    """A fourpoint.json written before --plan-switch existed resumes with the switch it was run with (0.9),
-    not today's default; one that has it keeps it."""
+    """A fourpoint.json written before --plan-switch and --timestep-safety existed resumes with the switch
+    and the step it was run with (0.9, 1.2), not today's defaults; one that has them keeps them."""
     d = asdict(mainjob.FourPointOptions(out=str(tmp_path), speedup=4.0))
-    d.pop("plan_switch")
+    d.pop("plan_switch"), d.pop("timestep_safety")
     (tmp_path / mainjob.OPTIONS_FILE).write_text(json.dumps(d))
     o = mainjob.resumed_options(mainjob.FourPointOptions(out=str(tmp_path)))
     assert o.plan_switch == 0.9 and o.speedup == 4.0 and o.resume
+    assert o.timestep_safety == 1.2       # the step such runs were made with
     d["plan_switch"] = 0.6
     (tmp_path / mainjob.OPTIONS_FILE).write_text(json.dumps(d))
     assert mainjob.resumed_options(mainjob.FourPointOptions(out=str(tmp_path))).plan_switch == 0.6

@@ -41,7 +41,7 @@ from .launcher import run as launch
 from .inputs import beam_inputs, nominal_of, own_geometry
 from .loading import check_stop_fraction
 from .model import Beam, Loading, Rollers, SolveOptions
-from .params import FIT_WINDOW, PLAN_SWITCH, ROOT, TABLE1, TABLE3, TRAVEL_OVER_SPAN, BeamGeometry, BondParams
+from .params import FIT_WINDOW, PLAN_SWITCH, ROOT, TABLE1, TABLE3, TIMESTEP_SAFETY, TRAVEL_OVER_SPAN, BeamGeometry, BondParams
 from . import stock
 
 DECK_DIR = ROOT / "examples" / "four_point_bending"
@@ -95,6 +95,8 @@ class BendingOptions:
     prepare_only: bool = False
     np: int = 2
     dt: float | None = None             # time step for the real masses; None: stable estimate
+    # dt = timestep_safety / omega_max when dt is None (bondlaw.stable_timestep; params.TIMESTEP_SAFETY)
+    timestep_safety: float = TIMESTEP_SAFETY
     # density (mass) scaling; the run's step is dt sqrt(mass_scale). 1 here: a short (elastic) run's start
     # transient lasts sqrt(S) times longer (tests/test_bending_dem.py at 1 um of travel: not quasi-static,
     # E 0.70 x static at S = 9); runs to failure take params.MASS_SCALE (bpm fourpoint, the paper decks)
@@ -239,7 +241,7 @@ def prepare(beam: Beam, rollers: Rollers, load: Loading, o: BendingOptions, log=
     xcc = 0.5 * (beam.positions[:, 0].min() + beam.positions[:, 0].max()) \
         if center is None else center
     section_x = [xcc - load_x, xcc, xcc + load_x]
-    dt, longest = stable_timestep(dat, bond.E_b, bond.D_b)
+    dt, longest = stable_timestep(dat, bond.E_b, bond.D_b, safety=o.timestep_safety)
     dt = o.dt or dt                      # for the real masses: the deck's dt variable
     dt_run = scaled_timestep(dt, o.mass_scale)
     deflection = load.travel or TRAVEL_OVER_SPAN * span

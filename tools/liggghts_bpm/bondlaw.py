@@ -115,11 +115,21 @@ def normal_stiffness(x, r, bonds, E_b, D_b, length_mode="surface"):
     return d, E_b * bond_section(Rb)[0] / L0
 
 
+def timestep_safety(safety):
+    """The time step's safety dt omega_max, checked: velocity Verlet is stable below 2 (the runs of
+    bench/results_bending.md, "time step", went unstable between 1.8 and 2.4 of omega_max's estimate)."""
+    if not isinstance(safety, (int, float)) or not 0.0 < safety < 2.0:
+        raise ValueError(f"the time step's safety (dt x omega_max) must lie in (0, 2), where velocity Verlet is "
+                         f"stable, not {safety}")
+    return float(safety)
+
+
 def stable_timestep(dat, E_b, D_b, length_mode="surface", safety=None):
     """(dt, longest bond centre distance) of a bonded packing `dat` (io.read_data): dt = safety/omega_max
     (default params.TIMESTEP_SAFETY)."""
     if safety is None:
         from .params import TIMESTEP_SAFETY as safety
+    safety = timestep_safety(safety)
     x, r, bonds = dat["positions"], dat["radii"], dat["bonds"]
     m = dat["densities"] * 4 / 3 * np.pi * r ** 3
     d, kn = normal_stiffness(x, r, bonds, E_b, D_b, length_mode)

@@ -285,7 +285,7 @@ def cmd_fourpoint(a):
         mass_scale=a.mass_scale, vload=a.vload, travel_factor=a.travel_factor,
         travel=a.travel, stop_fraction=a.stop_fraction or None, dumps=a.dumps, np=a.np,
         checkpoint_every=a.checkpoint_every, resume=bool(a.resume), speedup=a.speedup,
-        plan_switch=a.plan_switch,
+        plan_switch=a.plan_switch, timestep_safety=a.timestep_safety,
         static_strength=not a.no_static_strength,
         executable=a.executable, quiet=a.quiet, timeout=a.timeout)
     r = mainjob.run(o, log=log_for(a))
@@ -617,6 +617,9 @@ def build_parser():
     p.add_argument("--plan-switch", type=float, default=PLAN_SWITCH, metavar="F",
                    help="loading plan: back to --vload at F x the static path's first-break travel "
                         "(0 < F <= 1)")
+    p.add_argument("--timestep-safety", type=float, default=mainjob.TIMESTEP_SAFETY, metavar="C",
+                   help="the DEM time step: C / omega_max for the real masses, omega_max^2 the largest "
+                        "3 sum(k_n)/m (x sqrt(--mass-scale)); 0 < C < 2")
     add_checkpoint_arguments(p, "fourpoint")
     p.add_argument("--np", type=int, default=1, help="MPI ranks")
     p.add_argument("--executable", default=str(ROOT / "build" / "liggghts-bpm"))

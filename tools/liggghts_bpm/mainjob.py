@@ -30,7 +30,7 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from . import bending, checkpoint, generator, params, strength
+from . import bending, bondlaw, checkpoint, generator, params, strength
 from . import static as static_solver
 from .inputs import beam_inputs, nominal_of
 from .loading import check_stop_fraction
@@ -41,6 +41,7 @@ from .params import PLAN_SWITCH, ROOT, TABLE3, BondParams
 SAMPLE = ROOT / "inputs" / "sample_65.5.json"
 SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
 MASS_SCALE = params.MASS_SCALE    # density scaling factor (time step x 3): bench/results_bending.md
+TIMESTEP_SAFETY = params.TIMESTEP_SAFETY   # dt x omega_max of the real masses (bondlaw.stable_timestep)
 VLOAD = 0.01                  # upper roller speed (m/s): Table 1 (the same lever as the mass)
 TRAVEL_FACTOR = 1.6           # DEM roller travel / static path's travel at its peak
 STOP_FRACTION = 0.2           # stop the DEM once the load is below this fraction of its peak after a bond broke
@@ -71,11 +72,14 @@ class FourPointOptions:
     # static path's first-break travel; 1: constant speed (needs the static strength, whose first break places it)
     speedup: float = 1.0
     plan_switch: float = PLAN_SWITCH   # the plan's switch to vload, x the static first-break travel
+    # the DEM time step: timestep_safety / omega_max for the real masses (bondlaw.stable_timestep), x sqrt(mass_scale)
+    timestep_safety: float = TIMESTEP_SAFETY
     resume: bool = False               # continue the killed run in `out` with its own options (OPTIONS_FILE)
 
 
 OPTIONS_FILE = "fourpoint.json"        # the options of the run in `out`, for --resume
 LEGACY_PLAN_SWITCH = 0.9               # the switch of runs whose OPTIONS_FILE has no plan_switch
+LEGACY_TIMESTEP_SAFETY = 1.2           # the time step's safety of runs whose OPTIONS_FILE has none
 
 
 def save_options(o: FourPointOptions, out):
@@ -92,6 +96,7 @@ def resumed_options(o: FourPointOptions) -> FourPointOptions:
         raise ValueError(f"{o.out}: no {OPTIONS_FILE}: not the --out of a `bpm fourpoint` run")
     d = json.loads(path.read_text())
     d.setdefault("plan_switch", LEGACY_PLAN_SWITCH)    # written before the switch was an option
+    d.setdefault("timestep_safety", LEGACY_TIMESTEP_SAFETY)
     d.update(bond=BondParams(**d["bond"]), scale=tuple(d["scale"]) if isinstance(d["scale"], list)
              else d["scale"], resume=True, quiet=o.quiet, timeout=o.timeout, out=o.out)
     return FourPointOptions(**d)
@@ -205,6 +210,7 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     if o.resume:
         o = resumed_options(o)
     check_stop_fraction(o.stop_fraction)
+    plan_speedup(o.speedup), plan_switch(o.plan_switch), bondlaw.timestep_safety(o.timestep_safety)
     t0 = time.perf_counter()
     seconds = {}
     out = Path(o.out)
@@ -232,7 +238,8 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     dem_options = bending.BendingOptions(
         data=str(data), out=str(dem), summary=str(summary), bond=o.bond, vload=o.vload, mass_scale=o.mass_scale,
         dumps=o.dumps, np=o.np, stop_fraction=o.stop_fraction, checkpoint_every=o.checkpoint_every,
-        speedup=plan_speedup(o.speedup), plan_switch=plan_switch(o.plan_switch), executable=o.executable, quiet=o.quiet, timeout=o.timeout)
+        speedup=plan_speedup(o.speedup), plan_switch=plan_switch(o.plan_switch),
+        timestep_safety=o.timestep_safety, executable=o.executable, quiet=o.quiet, timeout=o.timeout)
     beam, rollers, _ = beam_inputs(dem_options)      # the beam read once, for every path below
     span, bond, nominal = rollers.span, o.bond, nominal_of(beam.geometry)
     if o.static_strength and o.resume and (out / "static_strength.json").exists():
