@@ -8,6 +8,7 @@ import json
 import gap_fake as fake
 import numpy as np
 import pytest
+from scipy import stats
 
 from liggghts_bpm.gap import benchmark, data, inference
 
@@ -191,6 +192,10 @@ def test_confusion_table_and_scores(result):
     assert s["none_on_no_effect"] == s["no_effect"] >= 4
     assert s["right_first"] == s["identifiable"] == 6
     assert s["targets_met"]["identifiable"] and s["targets_met"]["absorbed"] and s["targets_met"]["shrink_error"]
+    # the 68 % interval the diagnosis reports for its gap after holds the true gap after about 68 % of the time
+    cov = s["after_coverage68"]
+    lo, hi = stats.binom.interval(0.99, cov["n"], 0.68)
+    assert cov["n"] >= 10 and lo <= cov["inside"] <= hi
 
 
 def test_false_alarm_rate_over_400_no_effect_experiments(result):
@@ -227,12 +232,11 @@ def test_benchmark_through_the_command_line_on_the_fake(tmp_path):
     camp = tmp_path / "C.json"
     camp.write_text('{"calibrate": ["E_b"]}')
     p = subprocess.run([str(ROOT / "tools" / "bpm"), "gap", "benchmark", "--simulator", str(ROOT / "tests" /
-                        "gap_fake.py"), "--campaign", str(camp), "--out", str(out), "--json", "--quiet"],
+                        "gap_fake.py"), "--campaign", str(camp), "--out", str(out), "--draws", "2", "--json", "--quiet"],
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     s = json.loads(p.stdout)
-    assert s["n_twins"] == len(benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS,
-                                              draws=benchmark.DRAWS))
+    assert s["n_twins"] == len(benchmark.plan(fake.INFOS, outside=fake.OUTSIDE, pairs=fake.PAIRS, draws=2))
     # the second draw's twins are scored as the first's: every one the band can see is named right
     assert s["kinds"]["identifiable"]["ok"] == s["kinds"]["identifiable"]["n"] >= 6
     assert all(k["confident_wrong"] == 0 for k in s["kinds"].values())
@@ -244,3 +248,32 @@ def test_benchmark_through_the_command_line_on_the_fake(tmp_path):
                         str(tmp_path / "b2")], capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "INFOS" in p.stderr and str(bad) in p.stderr
 
+
+
+def test_summary_sets_a_large_shrink_error_against_the_stated_uncertainty():
+    """A shrink error beyond 20 % is listed with |gap after - true gap after| over the std the diagnosis reported
+    for its gap after; the coverage counts the twins whose true gap after lies in the reported 68 % interval."""
+    def row(label, after, true, std, ci, error=None, kind="identifiable"):
+        return dict(label=label, kind=kind, ok=True, verdict="pores", effect="pores", gap_after=after,
+                    gap_after_true=true, gap_after_std=std, gap_after_ci68=ci, shrink_error=error)
+    rows = [row("a", 0.014, 0.043, 0.034, [0.041, 0.106], 0.5),      # true inside the interval, 0.85 std off
+            row("b", 0.060, 0.058, 0.030, [0.040, 0.100], 0.03),     # inside, within 20 %
+            row("c", 0.050, 0.120, 0.020, [0.030, 0.080], None, kind="weak"),
+            row("d", 0.050, None, 0.020, [0.030, 0.080], None, kind="outside")]
+    s = benchmark.summarise(rows, fake.INFOS)
+    assert [b["label"] for b in s["shrink_beyond_20pct"]] == ["a"]
+    assert s["shrink_beyond_20pct"][0]["misses_over_std"] == pytest.approx(0.029 / 0.034)
+    assert s["shrink_within_20pct"] == 1 and not s["targets_met"]["shrink_error"]
+    assert s["after_coverage68"] == dict(n=3, inside=2)   # c: true 0.120 above [0.030, 0.080]
+
+
+def test_shrink_of_an_ambiguous_verdict_is_the_true_candidates():
+    """An ambiguous verdict lists each candidate with its own gap after: the shrink compared with the true one is
+    the true effect's; a named verdict's is its model's, and so is an ambiguous one's without the true effect."""
+    d = dict(verdict="ambiguous", candidates=["coordination", "bridges"], gap_after={"E": {"rms": 0.014}},
+             ranking=[dict(effect="coordination", heldout_rms_E_after=0.014),
+                      dict(effect="bridges", heldout_rms_E_after=0.030)])
+    assert benchmark.predicted_gap_after(d, "bridges") == 0.030
+    assert benchmark.predicted_gap_after(d, "coordination") == 0.014
+    assert benchmark.predicted_gap_after(d, "pores") == 0.014
+    assert benchmark.predicted_gap_after(dict(d, verdict="bridges"), "bridges") == 0.014

@@ -41,7 +41,8 @@ from .launcher import run as launch
 from .inputs import beam_inputs, nominal_of, own_geometry
 from .loading import check_stop_fraction
 from .model import Beam, Loading, Rollers, SolveOptions
-from .params import FIT_WINDOW, PLAN_SWITCH, ROOT, TABLE1, TABLE3, TIMESTEP_SAFETY, TRAVEL_OVER_SPAN, BeamGeometry, BondParams
+from .params import (FIT_WINDOW, PLAN_SWITCH, ROOT, TABLE1, TABLE3, TIMESTEP_SAFETY, TRAVEL_OVER_SPAN, BeamGeometry,
+                     BondParams)
 from . import stock
 
 DECK_DIR = ROOT / "examples" / "four_point_bending"

@@ -41,7 +41,7 @@ from .params import PLAN_SWITCH, ROOT, TABLE3, BondParams
 SAMPLE = ROOT / "inputs" / "sample_65.5.json"
 SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
 MASS_SCALE = params.MASS_SCALE    # density scaling factor (time step x 3): bench/results_bending.md
-TIMESTEP_SAFETY = params.TIMESTEP_SAFETY   # dt x omega_max of the real masses (bondlaw.stable_timestep)
+TIMESTEP_SAFETY = params.TIMESTEP_SAFETY    # dt x omega_max, real masses (bondlaw.stable_timestep)
 VLOAD = 0.01                  # upper roller speed (m/s): Table 1 (the same lever as the mass)
 TRAVEL_FACTOR = 1.6           # DEM roller travel / static path's travel at its peak
 STOP_FRACTION = 0.2           # stop the DEM once the load is below this fraction of its peak after a bond broke

@@ -32,7 +32,9 @@ N_NULL_QUICK = 100
 
 QUICK_IDENTIFIABLE = ("bridges",)   # --quick: an effect whose held-out signal is well above the band (4.6x)
 EFFECT_PACKING_GROUPS = (301, 302, 303)   # effect twins cycle over these packing sets (each twin its own scatter)
-DRAWS = 2   # every effect twin made twice: one draw of a twin near 3x the band is a coin's toss, two halve that
+# every effect twin made four times: one draw of a twin near 3x the band is a coin's toss, and with two draws the
+# identifiable twins were 6, so one miss moved their share by 17 points (bench/results_gap.md)
+DRAWS = 4
 
 
 def plan(infos, quick=False, outside=None, pairs=(), draws=DRAWS):
@@ -222,6 +224,17 @@ def named_effects(d):
     return list(d.get("effects") or [d["verdict"]])
 
 
+def predicted_gap_after(d, effect):
+    """The held-out RMS error of E the diagnosis predicts once the twin's true effect is added: an ambiguous
+    verdict with the true (single) effect among its candidates reports each candidate's own gap after (its
+    ranking row), and the shrink is that candidate's; every other verdict, the gap after of the model it names."""
+    if d["verdict"] == "ambiguous" and effect in d["candidates"]:
+        for row in d.get("ranking") or []:
+            if row.get("effect") == effect and row.get("heldout_rms_E_after") is not None:
+                return float(row["heldout_rms_E_after"])
+    return float(d["gap_after"]["E"]["rms"])
+
+
 def score(twin, d, infos, signal):
     """Right / wrong for one twin, by kind.
 
@@ -406,7 +419,8 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
         before = d["gap_before"]["E"]["rms"]
         after_true = true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos)
         shrink_true = None if after_true is None else before - after_true
-        shrink_pred = before - d["gap_after"]["E"]["rms"]
+        after_pred = predicted_gap_after(d, effect)
+        shrink_pred = before - after_pred
         row = dict(label=label, effect=effect, magnitude=magnitude, seed=seed, packing_seed=packing_seed,
                    verdict=d["verdict"], effects=d.get("effects", []),
                    chosen=d["effect"], value=d["value"], candidates=d["candidates"],
@@ -415,6 +429,8 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
                    adequacy_p=(d.get("adequacy") or {}).get("p_value"),
                    explained_fraction=(d.get("explained") or {}).get("fraction_removed"),
                    gap_before=before, gap_after=d["gap_after"]["E"]["rms"], gap_after_true=after_true,
+                   gap_after_of_true_effect=after_pred,
+                   gap_after_std=d["gap_after"]["E"].get("std"), gap_after_ci68=d["gap_after"]["E"].get("ci68"),
                    shrink_true=shrink_true, shrink_pred=shrink_pred, signal_over_band=signal,
                    seconds_twin=t_twin, seconds_diagnose=time.perf_counter() - t0 - t_twin)
         row["uniform_on_campaign"] = bool(effect in inference.absorbed_effects(tables, infos))
@@ -460,6 +476,18 @@ def summarise(results, infos):
              for k, rs in by_kind.items()}
     ident = by_kind["identifiable"]
     shrink = [r["shrink_error"] for r in ident if r.get("shrink_error") is not None]
+    # the shrink errors beyond 20 % against the diagnosis's own uncertainty of its gap after (the std of the
+    # held-out RMS over experiments replicated from the named model): |after - true after| / std
+    def miss(r):
+        return abs(r.get("gap_after_of_true_effect", r["gap_after"]) - r["gap_after_true"])
+    beyond = [dict(label=r["label"], error=r["shrink_error"], miss=miss(r), std=r.get("gap_after_std"),
+                   misses_over_std=miss(r) / r["gap_after_std"] if r.get("gap_after_std") else None)
+              for r in ident if r.get("shrink_error") is not None and r["shrink_error"] > 0.2]
+    # how often the true gap after lies inside the 68 % interval the diagnosis reports (every twin with a true
+    # gap after): near 68 % when the stated uncertainty is right
+    covered = [r["gap_after_ci68"][0] <= r["gap_after_true"] <= r["gap_after_ci68"][1] for r in results
+               if r.get("gap_after_true") is not None and r.get("gap_after_ci68")
+               and None not in r["gap_after_ci68"]]
     targets = dict(identifiable=">= 0.90", outside=">= 0.80 and no confident wrong name", no_effect="all",
                    absorbed="all none", shrink_error="<= 0.20 on every named identifiable twin",
                    false_alarm="95 % interval contains or lies below alpha")
@@ -476,6 +504,8 @@ def summarise(results, infos):
                 no_effect=len(by_kind["no-effect"]), none_on_no_effect=kinds["no-effect"]["ok"],
                 shrink_errors=shrink, shrink_within_20pct=sum(e <= 0.2 for e in shrink),
                 median_shrink_error=float(np.median(shrink)) if shrink else None,
+                shrink_beyond_20pct=beyond,
+                after_coverage68=dict(n=len(covered), inside=int(sum(covered))),
                 targets=targets, targets_met=met)
 
 
@@ -502,6 +532,16 @@ def write_markdown(res, path):
               f"{len(s['shrink_errors'])} within 20 %"
           + (f", median {100 * s['median_shrink_error']:.0f} %" if s["median_shrink_error"] is not None else "")
           + f" (target: {s['targets']['shrink_error']}; met: {'yes' if s['targets_met']['shrink_error'] else '**no**'})"]
+    for b in s.get("shrink_beyond_20pct") or []:
+        L.append(f"  - {b['label']}: shrink error {100 * b['error']:.0f} %: its gap after misses the true one by "
+                 f"{100 * b['miss']:.1f} points"
+                 + (f", {b['misses_over_std']:.2f}× the std the diagnosis reports for it ({100 * b['std']:.1f} points)"
+                    if b.get("misses_over_std") is not None else ""))
+    cov = s.get("after_coverage68")
+    if cov and cov["n"]:
+        L.append(f"- the true gap after inside the diagnosis's reported 68 % interval of its gap after: "
+                 f"{cov['inside']}/{cov['n']} twins ({100 * cov['inside'] / cov['n']:.0f} %; near 68 % when that "
+                 f"uncertainty is right)")
     fa = s.get("false_alarm")
     if fa:
         L.append(f"- false alarms on {fa['n']} no-effect experiments: {fa['fired']} = {100 * fa['rate']:.2f} % "
@@ -528,10 +568,11 @@ def write_markdown(res, path):
                  f"{'–' if r.get('shrink_error') is None else format(100 * r['shrink_error'], '.0f') + ' %'} | "
                  f"{'yes' if r['ok'] else '**no**'} | {r['seconds_twin'] + r['seconds_diagnose']:.0f} |")
     L += ["", "true after: held-out RMS error with the true effect(s) at the true magnitude(s) (the floor the "
-              "diagnosis can reach; – for an effect outside the library); shrink = gap before − gap after. E level "
-              "/ shape change: the effect's change of E at the calibration composition (calibration removes it) "
-              "and its largest change of ln E left at a held-out composition; absorbed: the share of its largest "
-              "raw change of E that calibration takes out. adequacy p: the named model's held-out chi2 against "
+              "diagnosis can reach; – for an effect outside the library); shrink = gap before − gap after (of the "
+              "true effect where an ambiguous verdict lists it among its candidates, each with its own gap after). "
+              "E level / shape change: the effect's change of E at the calibration composition (calibration "
+              "removes it) and its largest change of ln E left at a held-out composition; absorbed: the share of "
+              "its largest raw change of E that calibration takes out. adequacy p: the named model's held-out chi2 against "
               "replicated experiments (the baseline's for none / unexplained).", ""]
     whys = [(r["label"], r["why"]) for r in twins if r.get("why")]
     if whys:
