@@ -59,7 +59,9 @@ def make_run(name, runs, speedup, switch, safety):
     cu, seed = name.split("_s")
     out = runs / name
     cmd = [sys.executable, str(ROOT / "tools" / "bpm"), "fourpoint", "--scale", "1", "--np", "2",
-           "--speedup", str(speedup), "--plan-switch", str(switch), "--timestep-safety", str(safety), "--travel-factor", "1.15", "--seed", seed, "--params", str(ROOT / "inputs" / f"sample_{cu}.json"), "--out", str(out)]
+           "--speedup", str(speedup), "--plan-switch", str(switch), "--timestep-safety", str(safety),
+           "--travel-factor", "1.15", "--seed", seed, "--params", str(ROOT / "inputs" / f"sample_{cu}.json"),
+           "--out", str(out)]
     t0 = time.time()
     with open(runs / f"{name}.log", "w") as log:
         subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT)

@@ -232,7 +232,8 @@ def test_benchmark_through_the_command_line_on_the_fake(tmp_path):
     camp = tmp_path / "C.json"
     camp.write_text('{"calibrate": ["E_b"]}')
     p = subprocess.run([str(ROOT / "tools" / "bpm"), "gap", "benchmark", "--simulator", str(ROOT / "tests" /
-                        "gap_fake.py"), "--campaign", str(camp), "--out", str(out), "--draws", "2", "--json", "--quiet"],
+                        "gap_fake.py"), "--campaign", str(camp), "--out", str(out), "--draws", "2", "--json",
+                        "--quiet"],
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     s = json.loads(p.stdout)

@@ -210,7 +210,9 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     if o.resume:
         o = resumed_options(o)
     check_stop_fraction(o.stop_fraction)
-    plan_speedup(o.speedup), plan_switch(o.plan_switch), bondlaw.timestep_safety(o.timestep_safety)
+    plan_speedup(o.speedup)                 # the options checked before the minutes of generation and statics
+    plan_switch(o.plan_switch)
+    bondlaw.timestep_safety(o.timestep_safety)
     t0 = time.perf_counter()
     seconds = {}
     out = Path(o.out)

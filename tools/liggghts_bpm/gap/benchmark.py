@@ -535,8 +535,8 @@ def write_markdown(res, path):
     for b in s.get("shrink_beyond_20pct") or []:
         L.append(f"  - {b['label']}: shrink error {100 * b['error']:.0f} %: its gap after misses the true one by "
                  f"{100 * b['miss']:.1f} points"
-                 + (f", {b['misses_over_std']:.2f}× the std the diagnosis reports for it ({100 * b['std']:.1f} points)"
-                    if b.get("misses_over_std") is not None else ""))
+                 + (f", {b['misses_over_std']:.2f}× the std the diagnosis reports for its gap after "
+                    f"({100 * b['std']:.1f} points)" if b.get("misses_over_std") is not None else ""))
     cov = s.get("after_coverage68")
     if cov and cov["n"]:
         L.append(f"- the true gap after inside the diagnosis's reported 68 % interval of its gap after: "
@@ -572,8 +572,8 @@ def write_markdown(res, path):
               "true effect where an ambiguous verdict lists it among its candidates, each with its own gap after). "
               "E level / shape change: the effect's change of E at the calibration composition (calibration "
               "removes it) and its largest change of ln E left at a held-out composition; absorbed: the share of "
-              "its largest raw change of E that calibration takes out. adequacy p: the named model's held-out chi2 against "
-              "replicated experiments (the baseline's for none / unexplained).", ""]
+              "its largest raw change of E that calibration takes out. adequacy p: the named model's held-out "
+              "chi2 against replicated experiments (the baseline's for none / unexplained).", ""]
     whys = [(r["label"], r["why"]) for r in twins if r.get("why")]
     if whys:
         L += ["Notes on the twins:", ""] + [f"- {label}: {why}" for label, why in whys] + [""]
