@@ -256,7 +256,8 @@ def test_summary_sets_a_large_shrink_error_against_the_stated_uncertainty():
     for its gap after; the coverage counts the twins whose true gap after lies in the reported 68 % interval."""
     def row(label, after, true, std, ci, error=None, kind="identifiable"):
         return dict(label=label, kind=kind, ok=True, verdict="pores", effect="pores", gap_after=after,
-                    gap_after_true=true, gap_after_std=std, gap_after_ci68=ci, shrink_error=error)
+                    gap_after_of_true_effect=after, gap_after_true=true, gap_after_std=std, gap_after_ci68=ci,
+                    shrink_error=error)
     rows = [row("a", 0.014, 0.043, 0.034, [0.041, 0.106], 0.5),      # true inside the interval, 0.85 std off
             row("b", 0.060, 0.058, 0.030, [0.040, 0.100], 0.03),     # inside, within 20 %
             row("c", 0.050, 0.120, 0.020, [0.030, 0.080], None, kind="weak"),

@@ -240,7 +240,7 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
     dem_options = bending.BendingOptions(
         data=str(data), out=str(dem), summary=str(summary), bond=o.bond, vload=o.vload, mass_scale=o.mass_scale,
         dumps=o.dumps, np=o.np, stop_fraction=o.stop_fraction, checkpoint_every=o.checkpoint_every,
-        speedup=plan_speedup(o.speedup), plan_switch=plan_switch(o.plan_switch),
+        speedup=float(o.speedup), plan_switch=float(o.plan_switch),
         timestep_safety=o.timestep_safety, executable=o.executable, quiet=o.quiet, timeout=o.timeout)
     beam, rollers, _ = beam_inputs(dem_options)      # the beam read once, for every path below
     span, bond, nominal = rollers.span, o.bond, nominal_of(beam.geometry)

@@ -478,11 +478,12 @@ def summarise(results, infos):
     shrink = [r["shrink_error"] for r in ident if r.get("shrink_error") is not None]
     # the shrink errors beyond 20 % against the diagnosis's own uncertainty of its gap after (the std of the
     # held-out RMS over experiments replicated from the named model): |after - true after| / std
-    def miss(r):
-        return abs(r.get("gap_after_of_true_effect", r["gap_after"]) - r["gap_after_true"])
-    beyond = [dict(label=r["label"], error=r["shrink_error"], miss=miss(r), std=r.get("gap_after_std"),
-                   misses_over_std=miss(r) / r["gap_after_std"] if r.get("gap_after_std") else None)
-              for r in ident if r.get("shrink_error") is not None and r["shrink_error"] > 0.2]
+    beyond = []
+    for r in ident:
+        if r.get("shrink_error") is not None and r["shrink_error"] > 0.2:
+            miss = abs(r["gap_after_of_true_effect"] - r["gap_after_true"])
+            beyond.append(dict(label=r["label"], error=r["shrink_error"], miss=miss, std=r.get("gap_after_std"),
+                               misses_over_std=miss / r["gap_after_std"] if r.get("gap_after_std") else None))
     # how often the true gap after lies inside the 68 % interval the diagnosis reports (every twin with a true
     # gap after): near 68 % when the stated uncertainty is right
     covered = [r["gap_after_ci68"][0] <= r["gap_after_true"] <= r["gap_after_ci68"][1] for r in results
