@@ -87,14 +87,18 @@ def deck_head(data, boundary="f f f", cutoff=1e-4, skin=2e-5, processors=""):
 
 
 class Run:
-    def __init__(self, proc, cwd):
+    def __init__(self, proc, cwd, log="log.liggghts"):
         self.returncode = proc.returncode
         self.output = proc.stdout + proc.stderr
         self.cwd = Path(cwd)
+        # the log is rank 0's alone: on the screen another rank's late-flushed lines (stock read_restart prints
+        # "version 3 8" on every rank) can land inside a thermo row
+        path = self.cwd / log
+        self.log = path.read_text(errors="replace") if path.is_file() else ""
 
     def thermo(self):
-        """Thermo rows of the last run as a dict of column -> array."""
-        return parse_thermo(self.output)
+        """Thermo rows of the last run as a dict of column -> array (from the log when there is one)."""
+        return parse_thermo(self.log if "Step " in self.log else self.output)
 
 
 def run_deck(cwd, deck, np_=1, executable=None, check=True, timeout=900,
