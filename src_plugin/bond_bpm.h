@@ -153,11 +153,17 @@ class BondBPM : public Bond {
   void allocate();
   void find_or_create_history_fix();
   void init_bond(const LocalBond &, double *hist);   // L0 at first use, checked
+  struct AtomArrays {
+    const double *x, *v, *omega, *rmass, *radius;
+    double *f, *torque;
+  };
+  AtomArrays atom_arrays() const;
   void accumulate(const LocalBond &b, const double *F, const double *Ti,
-                  const double *Tj, double energy_bond, const double *d);
+                  const double *Tj, double energy_bond, const double *d, const AtomArrays &at);
   bool find_bond(int i, int j, LocalBond &b);
 
-  template <class Batch> void load_lane(Batch &batch, int k, const LocalBond &b);
+  template <class Batch>
+  void load_lane(Batch &batch, int k, const LocalBond &b, const AtomArrays &at);
   template <class Batch, class Type,
             void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
   void run_batches(const Type *types, bool increment, unsigned want);
@@ -168,8 +174,8 @@ class BondBPM : public Bond {
   template <class Batch, class Type,
             void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool),
             bool REACH>
-  void flush(Batch &batch, const Type *types, int &nb, const int *which, bool increment,
-             unsigned want);
+  void flush(Batch &batch, int &nb, const int *which, bool increment, unsigned want,
+             const AtomArrays &at, double *pool, int width);
   template <class Batch, class Type,
             void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool)>
   void report_batches(const Type *types, const LocalBond *bonds, int n, BondReport *out);
@@ -179,13 +185,25 @@ class BondBPM : public Bond {
    the batched bond loop of every law (templates: one kernel call per batch)
 ------------------------------------------------------------------------- */
 
-// forces of one bond onto its atoms, energy and virial tallies (f, torque:
-// the atoms' contiguous [nmax][3] arrays as flat pointers, one load less per access)
-inline void BondBPM::accumulate(const LocalBond &b, const double *F, const double *Ti,
-                         const double *Tj, double energy_bond, const double *d)
+// the atoms' arrays a bond loop reads and adds to ([nmax][3] arrays as flat
+// pointers), taken once per loop: loads through this->atom inside the loop
+// cannot be hoisted by the compiler past the stores into f and torque
+inline BondBPM::AtomArrays BondBPM::atom_arrays() const
 {
-  double *f = atom->f[0], *torque = atom->torque[0];
-  double *fi = f + 3*b.i, *fj = f + 3*b.j, *ti = torque + 3*b.i, *tj = torque + 3*b.j;
+  AtomArrays a;
+  a.x = atom->x[0]; a.v = atom->v[0]; a.omega = atom->omega[0];
+  a.rmass = atom->rmass; a.radius = atom->radius;
+  a.f = atom->f[0]; a.torque = atom->torque[0];
+  return a;
+}
+
+// forces of one bond onto its atoms, energy and virial tallies
+inline void BondBPM::accumulate(const LocalBond &b, const double *F, const double *Ti,
+                                const double *Tj, double energy_bond, const double *d,
+                                const AtomArrays &at)
+{
+  double *fi = at.f + 3*b.i, *fj = at.f + 3*b.j;
+  double *ti = at.torque + 3*b.i, *tj = at.torque + 3*b.j;
   fi[0] += F[0]; fi[1] += F[1]; fi[2] += F[2];
   fj[0] -= F[0]; fj[1] -= F[1]; fj[2] -= F[2];
   ti[0] += Ti[0]; ti[1] += Ti[1]; ti[2] += Ti[2];
@@ -205,11 +223,11 @@ inline void BondBPM::accumulate(const LocalBond &b, const double *F, const doubl
 
 // bond b's kinematics, type and history into lane k
 template <class Batch>
-inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b)
+inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b, const AtomArrays &at)
 {
-  const double *xi = atom->x[0] + 3*b.i, *xj = atom->x[0] + 3*b.j;
-  const double *vi = atom->v[0] + 3*b.i, *vj = atom->v[0] + 3*b.j;
-  const double *wi = atom->omega[0] + 3*b.i, *wj = atom->omega[0] + 3*b.j;
+  const double *xi = at.x + 3*b.i, *xj = at.x + 3*b.j;
+  const double *vi = at.v + 3*b.i, *vj = at.v + 3*b.j;
+  const double *wi = at.omega + 3*b.i, *wj = at.omega + 3*b.j;
   for (int a = 0; a < 3; a++) {
     batch.d[a][k] = xi[a] - xj[a];
     batch.dv[a][k] = vi[a] - vj[a];
@@ -217,7 +235,7 @@ inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b)
     batch.wj[a][k] = wj[a];
   }
   if (options.damping > 0.0) {
-    batch.mi[k] = atom->rmass[b.i]; batch.mj[k] = atom->rmass[b.j];
+    batch.mi[k] = at.rmass[b.i]; batch.mj[k] = at.rmass[b.j];
     batch.c_n[k] = b.damp[0]; batch.c_t[k] = b.damp[1];
     batch.c_b[k] = b.damp[2]; batch.c_r[k] = b.damp[3];
     batch.damp_known = (k == 0 || batch.damp_known) && b.damp_known;
@@ -227,8 +245,10 @@ inline void BondBPM::load_lane(Batch &batch, int k, const LocalBond &b)
 template <class Batch, class Type,
           void (*KERNEL)(Batch &, const BPM::BondOptions &, double, unsigned, bool),
           bool REACH>
-inline __attribute__((always_inline)) void BondBPM::flush(Batch &batch, const Type * /*types*/, int &nb, const int *which,
-                           bool increment, unsigned want)
+inline __attribute__((always_inline)) void BondBPM::flush(Batch &batch, int &nb, const int *which,
+                                                          bool increment, unsigned want,
+                                                          const AtomArrays &at, double *pool,
+                                                          int width)
 {
   if (nb == 0) return;
   batch.n = nb;
@@ -254,14 +274,14 @@ inline __attribute__((always_inline)) void BondBPM::flush(Batch &batch, const Ty
     }
   for (int k = 0; k < nb; k++) {
     const LocalBond &b = list[which[k]];
-    if (increment) batch.store(k,fix_history->row_ptr(b.row));
+    if (increment) batch.store(k,pool + (bigint) b.row*width);
     if (batch.broke[k]) continue;
     const double F[3] = {batch.F[0][k],batch.F[1][k],batch.F[2][k]};
     const double Ti[3] = {batch.Ti[0][k],batch.Ti[1][k],batch.Ti[2][k]};
     const double Tj[3] = {batch.Tj[0][k],batch.Tj[1][k],batch.Tj[2][k]};
     const double d[3] = {batch.d[0][k],batch.d[1][k],batch.d[2][k]};
     const double e = (want & BPM::WANT_ENERGY) ? batch.energy[k] : 0.0;
-    accumulate(b,F,Ti,Tj,e,d);
+    accumulate(b,F,Ti,Tj,e,d,at);
   }
   nb = 0;
 }
@@ -284,15 +304,18 @@ void BondBPM::run_batches_loop(const Type *types, bool increment, unsigned want)
 {
   static const int PREFETCH_AHEAD = 8;   // bonds ahead whose history rows are prefetched
   const int width = fix_history->width, broken_column = fix_history->broken_column;
-  double *radius = atom->radius;
+  double *const pool = fix_history->row_ptr(0);
+  const AtomArrays at = atom_arrays();
+  const LocalBond *const bonds = list;
+  const int nbonds = nlist;
   Batch batch, fresh;
   int which[BPM::BATCH_SIZE], which_fresh[BPM::BATCH_SIZE];
   int nb = 0, nf = 0;
-  for (int n = 0; n < nlist; n++) {
-    const LocalBond &b = list[n];
-    double *hist = fix_history->row_ptr(b.row);
-    if (n + PREFETCH_AHEAD < nlist) {       // rows stream in order: fetch ahead
-      const double *ahead = fix_history->row_ptr(list[n + PREFETCH_AHEAD].row);
+  for (int n = 0; n < nbonds; n++) {
+    const LocalBond &b = bonds[n];
+    double *hist = pool + (bigint) b.row*width;
+    if (n + PREFETCH_AHEAD < nbonds) {      // rows stream in order: fetch ahead
+      const double *ahead = pool + (bigint) bonds[n + PREFETCH_AHEAD].row*width;
       __builtin_prefetch(ahead, 1);
       __builtin_prefetch(ahead + width - 1, 1);
     }
@@ -300,21 +323,22 @@ void BondBPM::run_batches_loop(const Type *types, bool increment, unsigned want)
     if (!(hist[0] > 0.0)) {                 // L0 not taken yet
       init_bond(b,hist);
       if (increment) {
-        load_lane(fresh,nf,b);
-        fresh.load(nf,types[b.type],radius[b.i],radius[b.j],hist);
+        load_lane(fresh,nf,b,at);
+        fresh.load(nf,types[b.type],at.radius[b.i],at.radius[b.j],hist);
         which_fresh[nf++] = n;
         if (nf == BPM::BATCH_SIZE)
-          flush<Batch,Type,KERNEL,REACH>(fresh,types,nf,which_fresh,false,want);
+          flush<Batch,Type,KERNEL,REACH>(fresh,nf,which_fresh,false,want,at,pool,width);
         continue;
       }
     }
-    load_lane(batch,nb,b);
-    batch.load(nb,types[b.type],radius[b.i],radius[b.j],hist);
+    load_lane(batch,nb,b,at);
+    batch.load(nb,types[b.type],at.radius[b.i],at.radius[b.j],hist);
     which[nb++] = n;
-    if (nb == BPM::BATCH_SIZE) flush<Batch,Type,KERNEL,REACH>(batch,types,nb,which,increment,want);
+    if (nb == BPM::BATCH_SIZE)
+      flush<Batch,Type,KERNEL,REACH>(batch,nb,which,increment,want,at,pool,width);
   }
-  flush<Batch,Type,KERNEL,REACH>(batch,types,nb,which,increment,want);
-  flush<Batch,Type,KERNEL,REACH>(fresh,types,nf,which_fresh,false,want);
+  flush<Batch,Type,KERNEL,REACH>(batch,nb,which,increment,want,at,pool,width);
+  flush<Batch,Type,KERNEL,REACH>(fresh,nf,which_fresh,false,want,at,pool,width);
 }
 
 // reported quantities of n bonds (computes, single()): the kernel without
@@ -324,7 +348,7 @@ template <class Batch, class Type,
 void BondBPM::report_batches(const Type *types, const LocalBond *bonds, int n,
                              BondReport *out)
 {
-  double *radius = atom->radius;
+  const AtomArrays at = atom_arrays();
   Batch batch;
   int which[BPM::BATCH_SIZE];
   int nb = 0;
@@ -340,8 +364,8 @@ void BondBPM::report_batches(const Type *types, const LocalBond *bonds, int n,
         r.sigma = r.tau = r.energy = 0.0;
         continue;
       }
-      load_lane(batch,nb,b);
-      batch.load(nb,types[b.type],radius[b.i],radius[b.j],hist);
+      load_lane(batch,nb,b,at);
+      batch.load(nb,types[b.type],at.radius[b.i],at.radius[b.j],hist);
       which[nb++] = m;
       if (nb < BPM::BATCH_SIZE) continue;
     }

@@ -52,11 +52,19 @@ struct BondBatch {
   // (> 0 in tension) and the magnitudes of the (total) stored loads
   alignas(64) Lanes sigma, tau, stretch, normal_force, Ft_abs, Mt_abs, Mn_abs;
 
+  // the type whose constants lane k holds (a batch reused by a loop keeps
+  // them: most lanes see the same type batch after batch)
+  const BondType *lane_type[BATCH_SIZE] = {};
+
   // load bond k's radii, type and history (layout of HistoryIndex)
   void load(int k, const BondType &t, double r_i, double r_j, const double *h)
   {
-    ri[k] = r_i; rj[k] = r_j; Db[k] = t.diameter;
-    E[k] = t.E; G[k] = t.G; sigma_n[k] = t.sigma_n; sigma_t[k] = t.sigma_t;
+    ri[k] = r_i; rj[k] = r_j;
+    if (lane_type[k] != &t) {
+      Db[k] = t.diameter;
+      E[k] = t.E; G[k] = t.G; sigma_n[k] = t.sigma_n; sigma_t[k] = t.sigma_t;
+      lane_type[k] = &t;
+    }
     L0[k] = h[H_L0];
     for (int a = 0; a < 3; a++) {
       Ft[a][k] = h[H_FT+a]; Mt[a][k] = h[H_MT+a]; Mn[a][k] = h[H_MN+a];
@@ -74,6 +82,7 @@ struct BondBatch {
       }
       L0[k] = L0[0]; ri[k] = ri[0]; rj[k] = rj[0]; Db[k] = Db[0];
       E[k] = E[0]; G[k] = G[0]; sigma_n[k] = sigma_n[0]; sigma_t[k] = sigma_t[0];
+      lane_type[k] = lane_type[0];
       mi[k] = mi[0]; mj[k] = mj[0];
       c_n[k] = c_n[0]; c_t[k] = c_t[0]; c_b[k] = c_b[0]; c_r[k] = c_r[0];
     }
