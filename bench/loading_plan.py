@@ -68,6 +68,18 @@ def make_run(name, runs, speedup, switch, safety):
     return time.time() - t0
 
 
+def dem_stage_seconds(result):
+    """The DEM stage of a `fourpoint` run with its set-up (the static reference solve), as the archived runs
+    counted it."""
+    return result["seconds"]["dem"] + result["seconds"].get("dem_setup", 0.0)
+
+
+def liggghts_seconds(run):
+    """The wall time of the LIGGGHTS process alone (run.json): the DEM stage less its set-up (the static reference
+    solve) and analysis."""
+    return float(json.loads((run / "dem" / "run.json").read_text())["wall_seconds"])
+
+
 def steps_of(run):
     """The DEM's steps to the end of the run (the last curve point)."""
     return int(np.loadtxt(run / "dem" / "curve.txt")[-1, 0])
@@ -80,8 +92,9 @@ def compare(runs, names):
         if not (new_dir / "result.json").exists():
             continue
         new, old = record(new_dir, reanalyse=True), record(old_dir)
-        row = dict(name=name, particles=new["particles"], seconds_new=new["seconds"]["dem"],
-                   seconds_old=old["seconds"]["dem"], quasi_static=new["quasi_static"],
+        row = dict(name=name, particles=new["particles"], seconds_new=dem_stage_seconds(new),
+                   seconds_old=dem_stage_seconds(old), liggghts=(liggghts_seconds(old_dir), liggghts_seconds(new_dir)),
+                   quasi_static=new["quasi_static"],
                    kinetic=new["kinetic_fraction"], balance=new["force_balance"], plan=new.get("loading_plan"),
                    steps=(steps_of(old_dir), steps_of(new_dir)),
                    first_after=(old["F_first_after"], new["F_first_after"]))
@@ -89,8 +102,9 @@ def compare(runs, names):
             row[key] = (old[key], new[key], new[key] / old[key] - 1 if old[key] and new[key] else None)
         rows.append(row)
     head = "| beam | particles | " + " | ".join(f"{label} archived → planned" for _, label, *_ in FIELDS) + \
-        " | quasi-static (kinetic, balance) | steps archived → planned | DEM s archived → planned |"
-    lines += [head, "|" + "---|" * (len(FIELDS) + 5)]
+        " | quasi-static (kinetic, balance) | steps archived → planned | DEM stage s archived → planned " \
+        "| LIGGGHTS run s archived → planned |"
+    lines += [head, "|" + "---|" * (len(FIELDS) + 6)]
     for r in rows:
         cells = []
         for key, _, f, unit in FIELDS:
@@ -98,7 +112,8 @@ def compare(runs, names):
             cells.append(f"{o * f:.4g} → {n * f:.4g} {unit} ({100 * d:+.2f} %)" if d is not None else "–")
         lines.append(f"| {r['name']} | {r['particles']} | " + " | ".join(cells)
                      + f" | {'yes' if r['quasi_static'] else 'NO'} ({r['kinetic']:.1e}, {r['balance']:.1e}) | "
-                       f"{r['steps'][0]:,} → {r['steps'][1]:,} | {r['seconds_old']:.0f} → {r['seconds_new']:.0f} |")
+                       f"{r['steps'][0]:,} → {r['steps'][1]:,} | {r['seconds_old']:.0f} → {r['seconds_new']:.0f} | "
+                       f"{r['liggghts'][0]:.0f} → {r['liggghts'][1]:.0f} |")
     lines.append("")
     lines.append("First-break load: the last curve point before the first break (above); the first point after it, "
                  "which can catch the break's transient: "

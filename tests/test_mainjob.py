@@ -26,7 +26,7 @@ SCALE = (0.15, 0.4, 0.4)          # ~380 particles, span 0.54 mm, h 94 um
 @pytest.fixture(scope="module")
 def job(tmp_path_factory, driver):
     d = tmp_path_factory.mktemp("mainjob")
-    r = mainjob.run(mainjob.FourPointOptions(out=str(d), scale=SCALE, np=1, dumps=30,
+    r = mainjob.run(mainjob.FourPointOptions(out=str(d), scale=SCALE, np=1, dumps=30, speedup=1.0,
                                              executable=str(driver), quiet=True))
     return r, d
 
@@ -120,15 +120,16 @@ def test_no_quasi_static_peak_while_the_supports_carry_nothing():
 
 
 def test_loading_plan_keeps_modulus_and_strength(job, tmp_path, driver):
-    """The default loading plan (params.PLAN_SPEEDUP x faster until params.PLAN_SWITCH x the static path's
+    """The loading plan, the default (params.PLAN_SPEEDUP x faster until params.PLAN_SWITCH x the static path's
     first-break travel, slowing down over the last part of it, then Table 1's speed) on the same beam: the rollers
     travel exactly as the plan says (the deck's variable velocity against the closed form), in fewer steps, and E,
     the peak load and the strength stay close to the constant-speed run's."""
     r0, d0 = job
     r = mainjob.run(mainjob.FourPointOptions(out=str(tmp_path), scale=SCALE, np=1, dumps=5,
-                                             speedup=PLAN_SPEEDUP, executable=str(driver), quiet=True))
+                                             executable=str(driver), quiet=True))
     plan = r.loading_plan
     assert plan["speedup"] == PLAN_SPEEDUP and plan["switch_step"] > 0
+    assert r.broken_before_switch == 0       # every bond broke at Table 1's speed
     info = json.loads((tmp_path / "dem" / "run.json").read_text())
     c = read_curve(tmp_path / "dem" / "curve.txt", bending.COLS)
     c0 = read_curve(Path(d0) / "dem" / "curve.txt", bending.COLS)
@@ -154,3 +155,15 @@ def test_a_run_from_before_the_switch_option_resumes_with_its_switch(tmp_path):
     d["plan_switch"] = 0.6
     (tmp_path / mainjob.OPTIONS_FILE).write_text(json.dumps(d))
     assert mainjob.resumed_options(mainjob.FourPointOptions(out=str(tmp_path))).plan_switch == 0.6
+
+
+def test_bonds_broken_before_the_plan_switch_are_not_quasi_static():
+    """broken_before_switch counts the bonds broken at the last curve point before the plan's switch step: a hand-
+    made curve whose first break comes one point before the switch counts it, one whose break comes at the switch
+    counts none."""
+    step = np.arange(1, 11) * 100.0
+    broken = np.array([0, 0, 0, 0, 0, 0, 2, 3, 5, 9])
+    c = {"step": step, "broken": broken}
+    assert bending.broken_before_switch(c, {"planswitch": 701}) == 2     # points 100..700 before it
+    assert bending.broken_before_switch(c, {"planswitch": 700}) == 0     # the break at the switch's point
+    assert bending.broken_before_switch(c, {"planswitch": 50}) == 0      # no point before the switch

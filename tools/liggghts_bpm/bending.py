@@ -639,13 +639,22 @@ def reduce_run(run_dir, info, c, plot=False, lo=FIT_WINDOW[0], hi=FIT_WINDOW[1])
         static_anchor_reaction_rel=(info.get("static_hertz") or {}).get("anchor_reaction_rel"),
         anchor=info.get("anchor", False),
         mass_scale=info.get("mass_scale", 1.0), dt=info.get("dt_run", v.get("dt")))
+    # a loading plan keeps Table 1's speed wherever bonds break: a bond broken before the switch broke fast
+    res["broken_before_switch"] = broken_before_switch(c, v) if planned else None
     res["quasi_static"] = bool(linear and res["kinetic_fraction"] < 0.01
-                               and res["force_balance"] < 0.02)
+                               and res["force_balance"] < 0.02 and not res["broken_before_switch"])
     stock_record(res, info, Path(run_dir))
     (Path(run_dir) / "result.json").write_text(json.dumps(res, indent=2))
     if plot:
         plot_curve(Path(run_dir) / "load_deflection.png", c, d_beam, sel, res)
     return res
+
+
+def broken_before_switch(c, v):
+    """Bonds broken at the last curve point before the loading plan's switch (deck variable planswitch), while the
+    rollers still moved faster than vload; 0 when the first break came at Table 1's speed."""
+    before = np.nonzero(c["step"] < v["planswitch"])[0]
+    return int(c["broken"][before[-1]]) if len(before) else 0
 
 
 def stock_record(res, info, run_dir):

@@ -609,11 +609,11 @@ def build_parser():
                    help="particle/bond dumps over the run (the side-view panels are chosen among them)")
     p.add_argument("--no-static-strength", action="store_true",
                    help="skip the static strength (then give --travel)")
-    p.add_argument("--speedup", type=float, default=1.0, metavar="S",
+    p.add_argument("--speedup", type=float, default=PLAN_SPEEDUP, metavar="S",
                    help="loading plan: the upper rollers at S x --vload until "
                         "--plan-switch x the static path's travel at its first bond break, then "
-                        "--vload through every break (liggghts_bpm.loading; default 1: constant speed; "
-                        f"{PLAN_SPEEDUP:g} was tried at full scale, doc/fourpoint.md)")
+                        f"--vload through every break (liggghts_bpm.loading; default {PLAN_SPEEDUP:g}, checked "
+                        "at full scale in doc/fourpoint.md; 1: constant speed, as without the static strength)")
     p.add_argument("--plan-switch", type=float, default=PLAN_SWITCH, metavar="F",
                    help="loading plan: back to --vload at F x the static path's first-break travel "
                         "(0 < F <= 1)")

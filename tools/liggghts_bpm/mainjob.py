@@ -36,7 +36,7 @@ from .inputs import beam_inputs, nominal_of
 from .loading import check_stop_fraction
 from .model import Beam, Loading, Rollers, SolveOptions
 from .launcher import DEFAULT_EXECUTABLE, default_log
-from .params import PLAN_SWITCH, ROOT, TABLE3, BondParams
+from .params import PLAN_SPEEDUP, PLAN_SWITCH, ROOT, TABLE3, BondParams
 
 SAMPLE = ROOT / "inputs" / "sample_65.5.json"
 SCALE = (0.3, 0.45, 0.45)     # of Table 1's beam: ~970 particles, span 1.08 mm
@@ -69,8 +69,9 @@ class FourPointOptions:
     timeout: float | None = None
     checkpoint_every: str | None = None   # DEM restart files (bending.BendingOptions); None: params' default
     # loading plan (liggghts_bpm.loading): the upper rollers `speedup` x faster until `plan_switch` x the
-    # static path's first-break travel; 1: constant speed (needs the static strength, whose first break places it)
-    speedup: float = 1.0
+    # static path's first-break travel; 1: constant speed (needs the static strength, whose first break places it:
+    # without it the run is at constant speed)
+    speedup: float = PLAN_SPEEDUP
     plan_switch: float = PLAN_SWITCH   # the plan's switch to vload, x the static first-break travel
     # the DEM time step: timestep_safety / omega_max for the real masses (bondlaw.stable_timestep), x sqrt(mass_scale)
     timestep_safety: float = TIMESTEP_SAFETY
@@ -145,6 +146,7 @@ class FourPointResult:
     out: str
     seconds: dict                      # wall time per stage
     loading_plan: dict | None = None   # liggghts_bpm.loading.LoadingPlan.record (speedup 1: constant speed)
+    broken_before_switch: int | None = None   # a planned run: bonds broken before the plan's switch (0: none)
 
 
 def dem_travel(static_peak_travel, factor=TRAVEL_FACTOR):
@@ -267,9 +269,11 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
         info = json.loads((dem / "run.json").read_text())
     else:
         setup = bending.prepare(beam, rollers, Loading(travel=travel, speed=o.vload), dem_options, log)
+        # the set-up's static reference solve (the background damping's modulus, the anchor check) is not DEM
+        seconds["dem_setup"] = time.perf_counter() - t2
         res = bending.analyse(setup, bending.run(setup, log))
         info = setup.info
-    seconds["dem"] = time.perf_counter() - t2
+    seconds["dem"] = time.perf_counter() - t2 - seconds.get("dem_setup", 0.0)
 
     # static E on the same rollers over the same loads
     t_s = time.perf_counter()
@@ -299,7 +303,8 @@ def run(o: FourPointOptions, log=None) -> FourPointResult:
         static_F_max=sla["F_max"], static_d_at_peak=sla["d_at_peak"],
         static_strength=sla["strength"], static_broken_at_peak=sla["broken_at_peak"],
         panels=pics["panels"], load_deflection_png=str(out / "dem" / "load_deflection.png"),
-        side_view_png=pics["side_view"], out=str(out), seconds=seconds, loading_plan=info.get("loading_plan"))
+        side_view_png=pics["side_view"], out=str(out), seconds=seconds, loading_plan=info.get("loading_plan"),
+        broken_before_switch=res.get("broken_before_switch"))
     (out / "result.json").write_text(json.dumps(asdict(result), indent=2) + "\n")
     return result
 
@@ -339,12 +344,17 @@ def report_lines(r: FourPointResult):
     lines.append(f"quasi-static: {'yes' if r.quasi_static else 'NO (the figures above are not quasi-static)'} "
                  f"(kinetic energy/work of the rollers {r.kinetic_fraction:.2e}, "
                  f"|dF_lower/dF_upper - 1| {r.force_balance:.2e})")
+    if r.broken_before_switch:
+        lines.append(f"NO: {r.broken_before_switch} bonds broke before the loading plan's switch to "
+                     f"{r.vload * 1e3:g} mm/s, while the rollers moved faster: rerun with a smaller "
+                     "--plan-switch, or --speedup 1 (constant speed)")
     lines.append("side-view panels (cumulative broken / lost bonds): " + ", ".join(
         f"{p['broken']} / {'?' if p.get('lost') is None else p['lost']} at {p['F'] * 1e3:.1f} mN"
         for p in r.panels) + " (half the peak, the peak, the end)")
     lines.append(f"wrote {r.load_deflection_png}, {r.side_view_png}, {Path(r.out) / 'result.json'}")
     sec = r.seconds
+    setup = f"DEM set-up with its static reference {sec['dem_setup']:.1f} s, " if "dem_setup" in sec else ""
     lines.append(f"wall time {sec['total']:.0f} s (generation {sec['generate']:.1f} s, static "
-                 f"strength {sec['static_strength']:.1f} s, DEM {sec['dem']:.0f} s, static E "
+                 f"strength {sec['static_strength']:.1f} s, {setup}DEM {sec['dem']:.0f} s, static E "
                  f"{sec['static_E']:.1f} s, pictures {sec['pictures']:.1f} s)")
     return lines
