@@ -237,9 +237,10 @@ DEM_RANK_SECONDS_PER_PARTICLE_STEP = 1.45e-7
 # upper rollers at S x Table 1's speed until PLAN_SWITCH x the static path's travel at its first bond break (the
 # DEM's first break came at 1.004-1.013 x it on the 15 archived full-scale beams), the first PLAN_RAMP of that
 # travel a linear speed-up, its last PLAN_DECEL a linear slow-down; then Table 1's speed through every break.
-# PLAN_SPEEDUP, PLAN_SWITCH: the plan tried last at full scale (bench/results_loading_plan.md: E, the zone's E and
-# the first break within 0.93 %, quasi-static, on a 62, 65.5, 67 and 69 % beam; the kinetic check grows as
-# S^2 / switch^2, 9.6e-3 on the 69 % one; the switch at 0.9 changed that beam's peak by -4.25 %).
+# PLAN_SPEEDUP, PLAN_SWITCH: `bpm fourpoint`'s default plan (bench/results_loading_plan.md: E, the zone's E and
+# the first break within 0.93 %, quasi-static, on a 62, 65.5, 67 and 69 % beam, every figure within 1.3 % on four;
+# the kinetic check grows as S^2 / switch^2, 9.6e-3 on the 69 % one; the switch at 0.9 changed that beam's peak
+# by -4.25 %).
 PLAN_SPEEDUP = 3.2
 PLAN_SWITCH = 0.7
 PLAN_RAMP = 0.2
