@@ -18,7 +18,9 @@ SCALE = (0.15, 0.4, 0.4)          # ~380 particles (tests/test_mainjob.py's beam
 @pytest.fixture(scope="module")
 def job(tmp_path_factory, driver):
     d = tmp_path_factory.mktemp("broken_lost")
-    r = mainjob.run(mainjob.FourPointOptions(out=str(d), scale=SCALE, np=1, dumps=30,
+    # at constant speed: test_np2_stops_at_the_same_step bends the same beam again through bending.bend, whose
+    # default is constant speed
+    r = mainjob.run(mainjob.FourPointOptions(out=str(d), scale=SCALE, np=1, dumps=30, speedup=1.0,
                                              executable=str(driver), quiet=True))
     return r, d
 

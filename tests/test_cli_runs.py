@@ -69,7 +69,7 @@ def beam(tmp_path_factory):
 @pytest.fixture(scope="module")
 def fourpoint(tmp_path_factory, driver):
     d = tmp_path_factory.mktemp("fourpoint")
-    p = bpm_ok("fourpoint", "--scale", *SCALE, "--np", 1, "--dumps", 12, "--out", d / "fp",
+    p = bpm_ok("fourpoint", "--scale", *SCALE, "--np", 1, "--dumps", 16, "--out", d / "fp",
                "--executable", driver, "--json", d / "fp.json")
     return dict(dir=d / "fp", json=json.loads((d / "fp.json").read_text()), stdout=p.stdout)
 
