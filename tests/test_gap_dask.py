@@ -1,6 +1,7 @@
 """The diagnosis on a real Dask distributed cluster: a `dask scheduler` and two `dask worker` processes started
 here (no mocks). Through them a small diagnosis gives the local run's diagnosis.json (numbers to 1e-12); a
-worker killed with SIGKILL mid-run costs only its tasks; two diagnoses at once on one cache folder (one on the
+worker killed with SIGKILL mid-run costs only its tasks; the diagnosing process killed mid-run and started again
+reuses what was finished; two diagnoses at once on one cache folder (one on the
 Dask workers, one on local processes: four writers) both give it too, and the cache holds only whole entries."""
 import json
 import math
@@ -148,6 +149,28 @@ def test_two_diagnoses_at_once_on_one_cache(cluster, local):
     cache = cluster["dir"] / "cache_shared"
     entries = list(cache.glob("*.pkl"))
     assert entries and not [p for p in cache.iterdir() if p.name.endswith(".tmp")]   # only whole entries left
+
+
+def test_a_client_killed_mid_run_and_started_again_reuses_what_was_finished(cluster, local):
+    """The diagnosing process itself killed with SIGKILL mid-run (the scheduler and workers stay), then the same
+    diagnosis started again on the same cache folder: the uninterrupted run's diagnosis.json, every entry
+    written before the kill read again and not rewritten, and the rest solved."""
+    proc, out = diagnose(cluster, "client_killed", "cache_client", scheduler=cluster["scheduler"], wait=False)
+    cache = cluster["dir"] / "cache_client"
+    t0 = time.time()
+    while len(list(cache.glob("solve_*.pkl"))) < 20 and proc.poll() is None and time.time() - t0 < 900:
+        time.sleep(0.2)
+    assert proc.poll() is None, "the diagnosis ended before its client could be killed"
+    proc.kill()
+    proc.wait()
+    restart_workers(cluster["scheduler"])          # tasks the dead client left running end here
+    before = {p.name: p.stat().st_mtime_ns for p in cache.glob("solve_*.pkl")}
+    again = diagnose(cluster, "client_killed", "cache_client", scheduler=cluster["scheduler"])
+    assert differences(local, load(again)) == []
+    after = {p.name: p.stat().st_mtime_ns for p in cache.glob("solve_*.pkl")}
+    assert len(before) >= 20 and all(after[name] == t for name, t in before.items())
+    assert len(after) > len(before)
+    assert not [p for p in cache.iterdir() if p.name.endswith(".tmp")]
 
 
 def test_a_worker_killed_mid_run_costs_only_its_tasks(cluster, local):
