@@ -125,6 +125,13 @@ def differences(a, b, path=""):
     return [] if a == b else [f"{path}: {a!r} vs {b!r}"]
 
 
+def wait_for_entries(proc, cache, n=20):
+    """Until the running diagnosis `proc` has written n cache entries (or ended, or 15 minutes passed)."""
+    t0 = time.time()
+    while len(list(cache.glob("solve_*.pkl"))) < n and proc.poll() is None and time.time() - t0 < 900:
+        time.sleep(0.2)
+
+
 def load(out):
     return json.loads((out / "diagnosis.json").read_text())
 
@@ -157,9 +164,7 @@ def test_a_client_killed_mid_run_and_started_again_reuses_what_was_finished(clus
     written before the kill read again and not rewritten, and the rest solved."""
     proc, out = diagnose(cluster, "client_killed", "cache_client", scheduler=cluster["scheduler"], wait=False)
     cache = cluster["dir"] / "cache_client"
-    t0 = time.time()
-    while len(list(cache.glob("solve_*.pkl"))) < 20 and proc.poll() is None and time.time() - t0 < 900:
-        time.sleep(0.2)
+    wait_for_entries(proc, cache)
     assert proc.poll() is None, "the diagnosis ended before its client could be killed"
     proc.kill()
     proc.wait()
@@ -176,9 +181,7 @@ def test_a_client_killed_mid_run_and_started_again_reuses_what_was_finished(clus
 def test_a_worker_killed_mid_run_costs_only_its_tasks(cluster, local):
     proc, out = diagnose(cluster, "killed", "cache_killed", scheduler=cluster["scheduler"], wait=False)
     cache = cluster["dir"] / "cache_killed"
-    t0 = time.time()
-    while len(list(cache.glob("solve_*.pkl"))) < 20 and proc.poll() is None and time.time() - t0 < 900:
-        time.sleep(0.2)
+    wait_for_entries(proc, cache)
     assert proc.poll() is None, "the diagnosis ended before a worker could be killed"
     kill(cluster["procs"][1])                       # worker w1 and its nanny
     finish(proc)
