@@ -580,7 +580,7 @@ def build_parser():
                     help="the main job: a Table 4 beam bent to failure by DEM, with the static path",
                     description="Generate a reduced Table 4 beam (flat faces), bond it, bend it "
                                 "by DEM to failure with the quasi-static acceleration (density "
-                                "scaling, loading speed), and print E (eq. 6, moment zone), the "
+                                "scaling, the loading plan), and print E (eq. 6, moment zone), the "
                                 "flexural strength and the quasi-static report beside the static "
                                 "path's E and strength (Hertz supports); writes the "
                                 "load-deflection plot and the Fig. 3-like bond-force side view "
