@@ -10,7 +10,9 @@ run(FourPointOptions) -> FourPointResult:
   3. the DEM four-point bending (liggghts_bpm.bending: prepare, run, analyse on the beam and rollers
      read once for every path; deck
      examples/four_point_bending/in.4pb) with the quasi-static acceleration
-     (density scaling, loading speed; bench/results_bending.md) to a roller
+     (density scaling, bench/results_bending.md; the loading plan, PLAN_SPEEDUP
+     x faster until PLAN_SWITCH x the static path's first-break travel, then
+     VLOAD: doc/fourpoint.md) to a roller
      travel of TRAVEL_FACTOR x the static path's travel at its peak load,
      stopped once the beam has failed (STOP_FRACTION: the load below that
      fraction of its peak after a bond broke), so the pieces stay in the box;
