@@ -328,6 +328,39 @@ def test_fit_is_not_drawn_to_a_wide_seed_band():
     assert np.mean(fitted > 10.0) < 0.05
 
 
+def test_gap_after_at_the_fit_is_nearer_the_true_gap_than_leave_one_out():
+    """The gap left once an effect is added is the RMS error at its TRUE magnitude. Estimated with the parameter
+    fitted to the predicted rows, its error is second order in the parameter's error and optimistic; leaving each
+    row out of the fit makes it first order and pessimistic. Data drawn at p = 2 of an effect that tilts and bends
+    E(Cu): the two bracket the truth on average, and the fitted one is the nearer."""
+    rng = np.random.default_rng(5)
+    cus = np.array(fake.CUS)
+    C = len(cus)
+    x = cus - fake.X0
+    grid = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    lnE = np.log(5e9) + 8 * x
+    shape = 6.0 * x + 300.0 * x ** 2
+    table = inference.ModelTable("bend", grid, np.exp(lnE[None, :, None] + grid[:, None, None] * shape[None, :, None]
+                                                      + 0.004 * np.array([-1.0, 0.0, 1.0])[None, None, :]))
+    s2 = np.full(C, 0.03 ** 2)
+    cal, pred = np.array([2]), np.array([0, 1, 3, 4])
+    y0 = lnE + 0.3
+    fam = inference.ModelFamily(table, [inference.Quantity("E", np.exp(y0), y0, s2, True)], cal, pred,
+                                baseline_value=0.0)
+    m, v = inference.Surrogate(table.grid, table.E)(np.array([2.0]))
+    ys = m[0] + 0.3 + rng.standard_normal((3000, C)) * np.sqrt(s2 + v[0])
+    logk, _, _ = inference.level_and_chi2(ys, s2, m, v, cal, pred)
+    true = inference.rms(np.exp(m[0, pred] + logk - ys[:, pred]) - 1.0)
+    at_fit = inference.rms(fam.at_fit({"E": ys})["E"])
+    loco = inference.rms(fam.held_out({"E": ys})[0]["E"][0])
+    assert np.mean(at_fit) < np.mean(true) < np.mean(loco)
+    assert np.median(np.abs(at_fit - true)) < 0.6 * np.median(np.abs(loco - true))
+    # the observed-data path (refined fit) is the replicated path's up to the dense grid's spacing
+    q1 = inference.Quantity("E", np.exp(ys[0]), ys[0], s2, True)
+    fam1 = inference.ModelFamily(table, [q1], cal, pred, baseline_value=0.0)
+    assert inference.rms(fam1.at_fit()["E"]) == pytest.approx(at_fit[0], abs=2e-3)
+
+
 def test_seed_correlation_across_rows_is_measured():
     """A common seed factor (every row's packing alike) gives a pooled correlation near 1 and is flagged;
     independent seeds are consistent with independence, and none of it enters the band."""

@@ -225,13 +225,14 @@ def named_effects(d):
 
 
 def predicted_gap_after(d, effect):
-    """The held-out RMS error of E the diagnosis predicts once the twin's true effect is added: an ambiguous
-    verdict with the true (single) effect among its candidates reports each candidate's own gap after (its
-    ranking row), and the shrink is that candidate's; every other verdict, the gap after of the model it names."""
+    """The RMS error of E at the held-out compositions that the diagnosis predicts once the twin's true effect is
+    added (its parameter fitted): an ambiguous verdict with the true (single) effect among its candidates reports
+    each candidate's own (its ranking row), and the shrink is that candidate's; every other verdict, the gap after
+    of the model it names."""
     if d["verdict"] == "ambiguous" and effect in d["candidates"]:
         for row in d.get("ranking") or []:
-            if row.get("effect") == effect and row.get("heldout_rms_E_after") is not None:
-                return float(row["heldout_rms_E_after"])
+            if row.get("effect") == effect and row.get("rms_E_after") is not None:
+                return float(row["rms_E_after"])
     return float(d["gap_after"]["E"]["rms"])
 
 

@@ -510,6 +510,34 @@ class ModelFamily:
                 out[q.name][2].append(var)
         return {k: tuple(np.stack(a, axis=-1) for a in arrays) for k, arrays in out.items() if arrays[0]}, values
 
+    def at_fit(self, ys=None):
+        """The gap left at the predicted compositions with the parameter fitted to all of them at once (the level
+        from the calibration rows only): {quantity: relative error (..., H)}.
+
+        This is the estimate of the gap once the effect is added at its true magnitude. The deviance is minimised,
+        so the error of rms(at_fit) against rms at the true value is second order in the parameter's error. The
+        leave-one-composition-out error is first order and larger in expectation: each row is predicted from a
+        parameter fitted without it. ys: replicated data {quantity: (B, C)}; the fits are then dense-grid fits.
+        """
+        out = {}
+        if ys is None:
+            f = self.fit()
+            for q in self.quantities:
+                m, v = self.model_at(f, q.name)
+                logk, _, _ = level_and_chi2(q.y, q.s2, m, v, self.cal, self.pred, q.level_calibrated)
+                out[q.name] = np.exp(m[0, self.pred] + logk[0] - q.y[self.pred]) - 1.0
+            return out
+        B = next(iter(ys.values())).shape[0]
+        j = np.zeros(B, dtype=int) if len(self.P) == 1 else np.argmin(self.chi2_all(None, ys), axis=-1)
+        for q in self.quantities:
+            if q.name not in ys:
+                continue
+            m, v = self.MV[q.name]
+            logk, _, _ = level_and_chi2(ys[q.name], q.s2, m, v, self.cal, self.pred, q.level_calibrated)
+            out[q.name] = (np.exp(m[j][:, self.pred] + logk[np.arange(B), j][:, None] - ys[q.name][:, self.pred])
+                           - 1.0)
+        return out
+
 
 def profile_interval(fam, fit, delta=1.0):
     """Profile-likelihood interval {p: deviance(p) <= deviance_min + delta} (68 % for delta = 1), by scipy
@@ -892,6 +920,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
                    baseline_value=float(info.baseline_value), chi2=f.chi2, deviance=f.deviance, lr_stat=lr,
                    p_value=p_lr,
                    heldout_rms_E_before=float(rms(base_ho["E"][0])), heldout_rms_E_after=float(rms(ho["E"][0])),
+                   rms_E_after=float(rms(fam.at_fit()["E"])),
                    heldout_chi2_before=base_ho_chi2,
                    heldout_chi2_after=float(ev.heldout_chi2(ho, fam.verdict_quantities())),
                    heldout_lpd_before=base_lpd, heldout_lpd_after=lpd,
@@ -984,13 +1013,14 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
         ys[q.name] = np.log(pr["E_sim"]) + rng.standard_normal((n_boot, C)) * np.sqrt(
             q.s2 + gen.model_at(fgen, q.name)[1][0])
     b_ho, _ = base.held_out(ys)
-    gap_before = _gap_summary(base_ho, b_ho)
+    gap_before = _gap_summary({k: v[0] for k, v in base_ho.items()}, {k: v[0] for k, v in b_ho.items()},
+                              GAP_BEFORE_METHOD)
     per = {"baseline": _percomp(cu, base_pred["E"], Eq)}
     key = "+".join(named) if verdict == "two_effects" else chosen
     if named_fam is not None:
         n_ho, _ = named_fam.held_out()
-        n_ho_b, _ = named_fam.held_out(ys)
-        gap_after = _gap_summary(n_ho, n_ho_b)
+        gap_after = _gap_summary(named_fam.at_fit(), named_fam.at_fit(ys), GAP_AFTER_METHOD,
+                                 loco={k: v[0] for k, v in n_ho.items()})
         per[key] = _percomp(cu, named_fam.predict(fgen, Eq), Eq)
         if "strength" in base_pred and "strength" in named_fam.MV:
             per["baseline_strength"] = _percomp(cu, base_pred["strength"], quantities[1])
@@ -1100,6 +1130,7 @@ def leaning_effect(verdict, rows, weights, testable, alpha, alpha_effect):
                 p_needed=float(alpha_effect), weak=bool(top["effect"] not in testable),
                 at_grid_end=bool(top["at_grid_end"]),
                 heldout_rms_E_before=top["heldout_rms_E_before"], heldout_rms_E_after=top["heldout_rms_E_after"],
+                rms_E_after=top["rms_E_after"],
                 meaning="not significant after the correction for the several effects tested"
                         + (" (and weak: its largest change of shape is small against the band, so it is never "
                            "tested for the verdict)" if top["effect"] not in testable else "")
@@ -1107,19 +1138,32 @@ def leaning_effect(verdict, rows, weights, testable, alpha, alpha_effect):
                           "would")
 
 
-def _gap_summary(ho, ho_boot):
+def _gap_summary(rel, rel_boot, method, loco=None):
+    """{quantity: rms, std and 68 % interval (from the bootstrap's replicated errors), per composition} of relative
+    errors rel {quantity: (H,)}; loco {quantity: (H,)}: the same model's leave-one-composition-out errors."""
     out = {}
-    for name, (rel, *_) in ho.items():
-        out[name] = dict(rms=float(rms(rel)), std=None, ci68=[None, None], per_composition=[float(x) for x in rel])
-        if name in ho_boot:
-            boot = rms(ho_boot[name][0])
+    for name, r in rel.items():
+        out[name] = dict(rms=float(rms(r)), std=None, ci68=[None, None], per_composition=[float(x) for x in r])
+        if name in rel_boot:
+            boot = rms(rel_boot[name])
             out[name].update(std=float(np.std(boot, ddof=1)),
                              ci68=[float(np.percentile(boot, 16)), float(np.percentile(boot, 84))])
-    out["method"] = ("held-out RMS relative error (E_sim/E_exp - 1) over the predicted compositions, leave-one-"
-                     "composition-out for a fitted effect; uncertainty (std, 68 % interval): parametric bootstrap, "
-                     "experiments replicated from the chosen model within the specimen and seed scatter and "
-                     "diagnosed again")
+        if loco is not None and name in loco:
+            out[name].update(rms_leave_one_out=float(rms(loco[name])),
+                             per_composition_leave_one_out=[float(x) for x in loco[name]])
+    out["method"] = method + ("; uncertainty (std, 68 % interval): parametric bootstrap, experiments replicated "
+                              "from the chosen model within the specimen and seed scatter and diagnosed again")
     return out
+
+
+GAP_BEFORE_METHOD = ("RMS relative error (E_sim/E_exp - 1) of the baseline over the predicted compositions, the "
+                     "level calibrated at the calibration compositions only")
+GAP_AFTER_METHOD = ("RMS relative error (E_sim/E_exp - 1) over the predicted compositions with the named model's "
+                    "parameter fitted to them and the level calibrated at the calibration compositions only: the "
+                    "gap left once the effect is added at its magnitude (its error against the gap at the true "
+                    "magnitude is second order in the parameter's error); rms_leave_one_out: each predicted "
+                    "composition from a parameter fitted without it, the predictive figure that the ranking and "
+                    "the adequacy test use")
 
 
 BAND_SEEDS = (3, 5, 10, 20)

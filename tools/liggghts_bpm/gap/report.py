@@ -129,7 +129,7 @@ def plot_ranking(d, path):
     ax.axvline(before, color="tab:red", ls="--", label=f"baseline {before:.1f} %")
     ax.set_yticks(y)
     ax.set_yticklabels([n + ("" if r["identifiable"] else " (absorbed)") for n, r in zip(names, rows)])
-    ax.set_xlabel("held-out RMS relative error of E [%]")
+    ax.set_xlabel("held-out RMS relative error of E, each composition left out of the fit [%]")
     ax.set_title("effects ranked (green: significantly better; grey: not identifiable from moduli)", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -290,7 +290,8 @@ def verdict_sentence(d):
                     + (" at its grid end" if lean.get("at_grid_end") else "")
                     + f": weight {100 * lean['weight']:.0f} % against the baseline's "
                     f"{100 * lean['baseline_weight']:.0f} %, held-out RMS error {_pct(lean['heldout_rms_E_before'])} "
-                    f"→ {_pct(lean['heldout_rms_E_after'])}), but "
+                    f"→ {_pct(lean['rms_E_after'])} with it fitted, "
+                    f"{_pct(lean['heldout_rms_E_after'])} leaving each composition out), but "
                     + ("it is weakly identifiable from these moduli and never tested for the verdict (its "
                        f"likelihood-ratio p = {lean['p_value']:.2g})" if lean.get("weak") else
                        f"its likelihood-ratio p = {lean['p_value']:.2g} does not reach the {lean['p_needed']:.2g} "
@@ -422,7 +423,11 @@ def write_markdown(d, out_dir, figures):
           "Each effect is refitted (its one parameter; E_b recalibrated at the calibration composition only) and "
           "scored by leave-one-composition-out over the predicted compositions. p: likelihood-ratio test "
           f"against the baseline (chi2, 1 dof; Bonferroni level {d['tests']['effect_alpha']:.3g}).", "",
-          "| rank | effect | parameter | fitted | held-out RMS E before → after | p vs baseline | identifiable |"
+          "Before → after: the held-out compositions' RMS error of E without the effect → with it at its fitted "
+          "value (the gap left once it is added); in brackets, each composition predicted with the parameter "
+          "fitted without it (the figure the ranking uses).", "",
+          "| rank | effect | parameter | fitted | held-out RMS E before → after (leave one out) | p vs baseline | "
+          "identifiable |"
           " significantly better |", "|---|---|---|---|---|---|---|---|"]
     for r in d["ranking"]:
         extra = ""
@@ -432,7 +437,8 @@ def write_markdown(d, out_dir, figures):
                 if r.get("level_exponent") and r.get("value_physical") is not None else "")
         L.append(f"| {r['rank']} | {r['effect']} | {r['parameter']} [{r['unit']}] | {_fmt(r['value'])}{phys}"
                  f"{' (grid end)' if r.get('at_grid_end') else ''} | "
-                 f"{_pct(r['heldout_rms_E_before'])} → {_pct(r['heldout_rms_E_after'])}{extra} | "
+                 f"{_pct(r['heldout_rms_E_before'])} → {_pct(r['rms_E_after'])} "
+                 f"({_pct(r['heldout_rms_E_after'])}){extra} | "
                  f"{r['p_value']:.2g} | {'yes' if r['identifiable'] else 'no'} | "
                  f"{'**yes**' if r['significantly_better'] else 'no'} |")
         if r.get("weak"):
@@ -504,9 +510,13 @@ def write_markdown(d, out_dir, figures):
     L += ["## How far it shrinks", "",
           f"Held-out RMS relative error of E: before {_pct(gb['E']['rms'])} (68 %: {_pct(gb['E']['ci68'][0])}–"
           f"{_pct(gb['E']['ci68'][1])}), after {_pct(ga['E']['rms'])} (68 %: {_pct(ga['E']['ci68'][0])}–"
-          f"{_pct(ga['E']['ci68'][1])})." + (f" Strength: {_pct(gb['strength']['rms'])} → "
-                                            f"{_pct(ga['strength']['rms'])}." if "strength" in gb else ""), "",
-          gb["method"] + ".", ""]
+          f"{_pct(ga['E']['ci68'][1])})"
+          + (f"; leaving each composition out of the fit, {_pct(ga['E']['rms_leave_one_out'])}"
+             if ga["E"].get("rms_leave_one_out") is not None else "") + "."
+          + (f" Strength: {_pct(gb['strength']['rms'])} → {_pct(ga['strength']['rms'])}." if "strength" in gb
+             and "strength" in ga else ""), "",
+          "Before: " + gb["method"] + ".", ""] + (["After: " + ga["method"] + ".", ""]
+                                                  if ga.get("method") != gb.get("method") else [])
     if d.get("notes"):
         L += ["## Notes", ""] + [f"- {n}" for n in d["notes"]] + [""]
     (Path(out_dir) / "report.md").write_text("\n".join(L))

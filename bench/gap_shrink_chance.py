@@ -1,0 +1,102 @@
+"""How much of a benchmark twin's shrink error is chance, with the diagnosis's own model exactly right.
+
+For every named identifiable twin of a `gap benchmark` run, experiments are drawn from the TRUE effect at its TRUE
+magnitude on the campaign's simulations (the twin's own level, its specimens' variances s2 and the campaign's
+seed variance v: the band the diagnosis assumes), and each is scored as the benchmark scores the twin:
+
+    shrink error = |gap after - gap after (true effect, true magnitude)|
+                   / (gap before - gap after (true effect, true magnitude))
+
+with the gap after as the diagnosis reports it (the parameter fitted to the predicted compositions) and, for
+comparison, leaving each composition out of the fit. These draws hold no model error at all: what they give is
+the spread of the shrink error that the specimens' and seeds' scatter alone makes, at that twin's signal. The
+printout has per twin the probability of a shrink error above 20 %, the quantile of the twin's observed error
+among the draws, and over all twins the expected number beyond 20 % and the chance that none is (the target
+"every named twin within 20 %").
+
+    PYTHONPATH=tools /usr/bin/python3 bench/gap_shrink_chance.py BENCHMARK_OUT CACHE_DIR [--draws 2000]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from liggghts_bpm.gap import data, effects, inference, simulate
+
+
+def chance(experiment, spec, tables, cal_rows, effect, magnitude, n, rng):
+    """Shrink errors of n experiments drawn from `effect` at `magnitude` (dense-grid refits, as the diagnosis's
+    own bootstrap), and the signal's true reference."""
+    C = len(experiment.compositions)
+    cal = np.array(sorted(cal_rows))
+    pred = np.array([i for i in range(C) if i not in set(cal_rows)])
+    quantities = inference.quantities_from_experiment(experiment, spec.calibrate)
+    if tables.baseline.strength is None:
+        quantities = [q for q in quantities if q.name == "E"]
+    base, families, _ = inference.model_families(tables, quantities, cal, pred, effects.INFO)
+    fam = families[effect]
+    ys, truth = {}, {}
+    for q in fam.verdict_quantities():
+        m, v = fam.surr[q.name](np.array([magnitude]))
+        logk, _, _ = inference.level_and_chi2(q.y, q.s2, m, v, cal, pred, q.level_calibrated)
+        ys[q.name] = m[0] + logk[0] + rng.standard_normal((n, C)) * np.sqrt(q.s2 + v[0])
+        truth[q.name] = (m, v)
+    Eq = next(q for q in quantities if q.name == "E")
+    m, v = truth["E"]
+    logk, _, _ = inference.level_and_chi2(ys["E"], Eq.s2, m, v, cal, pred, True)
+    after_true = inference.rms(np.exp(m[0, pred] + logk - ys["E"][:, pred]) - 1.0)
+    after_fit = inference.rms(fam.at_fit(ys)["E"])
+    after_loco = inference.rms(fam.held_out(ys)[0]["E"][0])
+    before = inference.rms(base.held_out(ys)[0]["E"][0])
+    shrink = before - after_true
+    ok = shrink > 0
+    return (np.abs(after_fit[ok] - after_true[ok]) / shrink[ok],
+            np.abs(after_loco[ok] - after_true[ok]) / shrink[ok])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("benchmark_out")
+    ap.add_argument("cache_dir")
+    ap.add_argument("--draws", type=int, default=2000)
+    ap.add_argument("--seed", type=int, default=7)
+    args = ap.parse_args()
+    out = Path(args.benchmark_out)
+    rows = json.loads((out / "benchmark.json").read_text())["twins"]
+    camp_path = out / "CAMPAIGN.json"
+    spec = data.read_campaign(camp_path)
+    campaign = spec.to_simulator()
+    memo, rng, res = {}, np.random.default_rng(args.seed), []
+    for r in rows:
+        if r.get("kind") != "identifiable" or r.get("shrink_error") is None:
+            continue
+        experiment, spec_, cal_rows = data.load_inputs(out / "twins" / r["label"] / "EXP.csv", camp_path)
+        tables = inference.collect_tables(experiment, campaign, simulate.simulate, effects.INFO,
+                                          inference.SimulationRuns(memo, args.cache_dir))
+        e, e_loco = chance(experiment, spec_, tables, cal_rows, r["effect"], float(r["magnitude"]), args.draws, rng)
+        res.append(dict(label=r["label"], signal=r["signal_over_band"], observed=r["shrink_error"],
+                        p_beyond=float(np.mean(e > 0.2)), median=float(np.median(e)),
+                        q90=float(np.percentile(e, 90)), quantile=float(np.mean(e <= r["shrink_error"])),
+                        p_beyond_leave_one_out=float(np.mean(e_loco > 0.2)),
+                        median_leave_one_out=float(np.median(e_loco))))
+    print("| twin | signal / band | observed shrink error | P(> 20 %) by chance | median | 90 % point | "
+          "observed's quantile | leaving each composition out: P(> 20 %), median |")
+    print("|---|---|---|---|---|---|---|---|")
+    for x in sorted(res, key=lambda x: x["signal"]):
+        print(f"| {x['label']} | {x['signal']:.2f} | {100 * x['observed']:.0f} % | {100 * x['p_beyond']:.0f} % | "
+              f"{100 * x['median']:.0f} % | {100 * x['q90']:.0f} % | {x['quantile']:.2f} | "
+              f"{100 * x['p_beyond_leave_one_out']:.0f} %, {100 * x['median_leave_one_out']:.0f} % |")
+    p = np.array([x["p_beyond"] for x in res])
+    obs = sum(x["observed"] > 0.2 for x in res)
+    p_loco = np.array([x["p_beyond_leave_one_out"] for x in res])
+    print(f"\n{len(res)} named identifiable twins; beyond 20 %: observed {obs}, expected by chance alone "
+          f"{p.sum():.1f}; chance that none is beyond: {100 * np.prod(1 - p):.0f} % (leaving each composition "
+          f"out of the fit: expected {p_loco.sum():.1f}, none beyond {100 * np.prod(1 - p_loco):.0f} %)")
+    (out / "shrink_chance.json").write_text(json.dumps(res, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
