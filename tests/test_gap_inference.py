@@ -361,6 +361,40 @@ def test_gap_after_at_the_fit_is_nearer_the_true_gap_than_leave_one_out():
     assert inference.rms(fam1.at_fit()["E"]) == pytest.approx(at_fit[0], abs=2e-3)
 
 
+def test_interval_of_the_true_gap_covers_it():
+    """gap_after's true_gap_ci68: the gap at the effect's true magnitude lies inside it about 68 % of the time
+    (a little more: the error's spread is taken at the fitted value). 600 experiments drawn at p = 2 of an effect
+    that tilts and bends E(Cu), each with its own parametric bootstrap from its own fit."""
+    rng = np.random.default_rng(2)
+    cus = np.array(fake.CUS)
+    C = len(cus)
+    x = cus - fake.X0
+    grid = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    lnE = np.log(5e9) + 8 * x
+    shape = 6.0 * x + 300.0 * x ** 2
+    table = inference.ModelTable("bend", grid, np.exp(lnE[None, :, None] + grid[:, None, None] * shape[None, :, None]
+                                                      + 0.004 * np.array([-1.0, 0.0, 1.0])[None, None, :]))
+    s2 = np.full(C, 0.03 ** 2)
+    cal, pred = np.array([2]), np.array([0, 1, 3, 4])
+    m, v = inference.Surrogate(table.grid, table.E)(np.array([2.0]))
+    n, inside = 600, 0
+    for _ in range(n):
+        y = m[0] + 0.3 + rng.standard_normal(C) * np.sqrt(s2 + v[0])
+        fam = inference.ModelFamily(table, [inference.Quantity("E", np.exp(y), y, s2, True)], cal, pred,
+                                    baseline_value=0.0)
+        f = fam.fit()
+        mf, vf = fam.model_at(f, "E")
+        lk, _, _ = inference.level_and_chi2(y, s2, mf, vf, cal, pred)
+        ys = {"E": mf[0] + lk[0] + rng.standard_normal((300, C)) * np.sqrt(s2 + vf[0])}
+        boot = fam.at_fit(ys)
+        ci = inference.gap_summary(fam.at_fit(), boot, "", error_boot=inference.error_at_generator(
+            fam, f, ys, boot))["E"]["true_gap_ci68"]
+        lkt, _, _ = inference.level_and_chi2(y, s2, m, v, cal, pred)
+        true = inference.rms(np.exp(m[0, pred] + lkt[0] - y[pred]) - 1.0)
+        inside += ci[0] <= true <= ci[1]
+    assert 0.62 < inside / n < 0.82
+
+
 def test_seed_correlation_across_rows_is_measured():
     """A common seed factor (every row's packing alike) gives a pooled correlation near 1 and is flagged;
     independent seeds are consistent with independence, and none of it enters the band."""

@@ -432,6 +432,8 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
                    gap_before=before, gap_after=d["gap_after"]["E"]["rms"], gap_after_true=after_true,
                    gap_after_of_true_effect=after_pred,
                    gap_after_std=d["gap_after"]["E"].get("std"), gap_after_ci68=d["gap_after"]["E"].get("ci68"),
+                   true_gap_ci68=(d["gap_after"]["E"].get("true_gap_ci68") if d["effect"] == effect else None),
+                   true_gap_std=(d["gap_after"]["E"].get("true_gap_std") if d["effect"] == effect else None),
                    shrink_true=shrink_true, shrink_pred=shrink_pred, signal_over_band=signal,
                    seconds_twin=t_twin, seconds_diagnose=time.perf_counter() - t0 - t_twin)
         row["uniform_on_campaign"] = bool(effect in inference.absorbed_effects(tables, infos))
@@ -477,19 +479,28 @@ def summarise(results, infos):
              for k, rs in by_kind.items()}
     ident = by_kind["identifiable"]
     shrink = [r["shrink_error"] for r in ident if r.get("shrink_error") is not None]
-    # the shrink errors beyond 20 % against the diagnosis's own uncertainty of its gap after (the std of the
-    # held-out RMS over experiments replicated from the named model): |after - true after| / std
+    # the shrink errors beyond 20 % against the diagnosis's own uncertainty of its gap after: |after - true
+    # after| / std, the std of the gap at the true magnitude where the verdict names the true effect (else the
+    # std of the gap after over repeats of the experiment)
     beyond = []
     for r in ident:
         if r.get("shrink_error") is not None and r["shrink_error"] > 0.2:
             miss = abs(r["gap_after_of_true_effect"] - r["gap_after_true"])
-            beyond.append(dict(label=r["label"], error=r["shrink_error"], miss=miss, std=r.get("gap_after_std"),
-                               misses_over_std=miss / r["gap_after_std"] if r.get("gap_after_std") else None))
-    # how often the true gap after lies inside the 68 % interval the diagnosis reports (every twin with a true
-    # gap after): near 68 % when the stated uncertainty is right
-    covered = [r["gap_after_ci68"][0] <= r["gap_after_true"] <= r["gap_after_ci68"][1] for r in results
+            std = r.get("true_gap_std") or r.get("gap_after_std")
+            beyond.append(dict(label=r["label"], error=r["shrink_error"], miss=miss, std=std,
+                               std_of="true gap" if r.get("true_gap_std") else "repeats",
+                               misses_over_std=miss / std if std else None))
+
+    def inside(ci, t):
+        return bool(ci and None not in ci and ci[0] <= t <= ci[1])
+    # how often the true gap after lies inside the 68 % intervals the diagnosis reports: over repeats of the
+    # experiment (every twin with a true gap after), and of the gap at the true magnitude (twins whose verdict
+    # names the true effect); near 68 % when the stated uncertainty is right
+    covered = [inside(r.get("gap_after_ci68"), r["gap_after_true"]) for r in results
                if r.get("gap_after_true") is not None and r.get("gap_after_ci68")
                and None not in r["gap_after_ci68"]]
+    covered_true = [inside(r["true_gap_ci68"], r["gap_after_true"]) for r in results
+                    if r.get("gap_after_true") is not None and r.get("true_gap_ci68")]
     targets = dict(identifiable=">= 0.90", outside=">= 0.80 and no confident wrong name", no_effect="all",
                    absorbed="all none", shrink_error="<= 0.20 on every named identifiable twin",
                    false_alarm="95 % interval contains or lies below alpha")
@@ -508,6 +519,7 @@ def summarise(results, infos):
                 median_shrink_error=float(np.median(shrink)) if shrink else None,
                 shrink_beyond_20pct=beyond,
                 after_coverage68=dict(n=len(covered), inside=int(sum(covered))),
+                true_gap_coverage68=dict(n=len(covered_true), inside=int(sum(covered_true))),
                 targets=targets, targets_met=met)
 
 
@@ -537,13 +549,18 @@ def write_markdown(res, path):
     for b in s.get("shrink_beyond_20pct") or []:
         L.append(f"  - {b['label']}: shrink error {100 * b['error']:.0f} %: its gap after misses the true one by "
                  f"{100 * b['miss']:.1f} points"
-                 + (f", {b['misses_over_std']:.2f}× the std the diagnosis reports for its gap after "
-                    f"({100 * b['std']:.1f} points)" if b.get("misses_over_std") is not None else ""))
-    cov = s.get("after_coverage68")
+                 + (f", {b['misses_over_std']:.2f}× the std the diagnosis reports for "
+                    + ("the gap at the true magnitude" if b.get("std_of") == "true gap" else
+                       "its gap after over repeats of the experiment")
+                    + f" ({100 * b['std']:.1f} points)" if b.get("misses_over_std") is not None else ""))
+    cov, cov_t = s.get("after_coverage68"), s.get("true_gap_coverage68")
+    if cov_t and cov_t["n"]:
+        L.append(f"- the true gap after inside the diagnosis's 68 % interval of the gap at the true magnitude "
+                 f"(verdicts naming the true effect): {cov_t['inside']}/{cov_t['n']} twins "
+                 f"({100 * cov_t['inside'] / cov_t['n']:.0f} %; near 68 % when that uncertainty is right)")
     if cov and cov["n"]:
-        L.append(f"- the true gap after inside the diagnosis's reported 68 % interval of its gap after: "
-                 f"{cov['inside']}/{cov['n']} twins ({100 * cov['inside'] / cov['n']:.0f} %; near 68 % when that "
-                 f"uncertainty is right)")
+        L.append(f"- the true gap after inside the 68 % interval of the gap after over repeats of the experiment: "
+                 f"{cov['inside']}/{cov['n']} twins ({100 * cov['inside'] / cov['n']:.0f} %)")
     fa = s.get("false_alarm")
     if fa:
         L.append(f"- false alarms on {fa['n']} no-effect experiments: {fa['fired']} = {100 * fa['rate']:.2f} % "

@@ -1013,14 +1013,16 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
         ys[q.name] = np.log(pr["E_sim"]) + rng.standard_normal((n_boot, C)) * np.sqrt(
             q.s2 + gen.model_at(fgen, q.name)[1][0])
     b_ho, _ = base.held_out(ys)
-    gap_before = _gap_summary({k: v[0] for k, v in base_ho.items()}, {k: v[0] for k, v in b_ho.items()},
+    gap_before = gap_summary({k: v[0] for k, v in base_ho.items()}, {k: v[0] for k, v in b_ho.items()},
                               GAP_BEFORE_METHOD)
     per = {"baseline": _percomp(cu, base_pred["E"], Eq)}
     key = "+".join(named) if verdict == "two_effects" else chosen
     if named_fam is not None:
         n_ho, _ = named_fam.held_out()
-        gap_after = _gap_summary(named_fam.at_fit(), named_fam.at_fit(ys), GAP_AFTER_METHOD,
-                                 loco={k: v[0] for k, v in n_ho.items()})
+        after_boot = named_fam.at_fit(ys)
+        gap_after = gap_summary(named_fam.at_fit(), after_boot, GAP_AFTER_METHOD,
+                                 loco={k: v[0] for k, v in n_ho.items()},
+                                 error_boot=error_at_generator(named_fam, fgen, ys, after_boot))
         per[key] = _percomp(cu, named_fam.predict(fgen, Eq), Eq)
         if "strength" in base_pred and "strength" in named_fam.MV:
             per["baseline_strength"] = _percomp(cu, base_pred["strength"], quantities[1])
@@ -1138,9 +1140,11 @@ def leaning_effect(verdict, rows, weights, testable, alpha, alpha_effect):
                           "would")
 
 
-def _gap_summary(rel, rel_boot, method, loco=None):
-    """{quantity: rms, std and 68 % interval (from the bootstrap's replicated errors), per composition} of relative
-    errors rel {quantity: (H,)}; loco {quantity: (H,)}: the same model's leave-one-composition-out errors."""
+def gap_summary(rel, rel_boot, method, loco=None, error_boot=None):
+    """{quantity: rms, std and 68 % interval over repeats of the experiment (the bootstrap's replicated errors),
+    per composition} of relative errors rel {quantity: (H,)}; loco {quantity: (H,)}: the same model's
+    leave-one-composition-out errors; error_boot {quantity: (B,)}: the replicates' estimate minus their gap at the
+    generating value, which gives the interval of the gap at the effect's true magnitude."""
     out = {}
     for name, r in rel.items():
         out[name] = dict(rms=float(rms(r)), std=None, ci68=[None, None], per_composition=[float(x) for x in r])
@@ -1151,8 +1155,32 @@ def _gap_summary(rel, rel_boot, method, loco=None):
         if loco is not None and name in loco:
             out[name].update(rms_leave_one_out=float(rms(loco[name])),
                              per_composition_leave_one_out=[float(x) for x in loco[name]])
-    out["method"] = method + ("; uncertainty (std, 68 % interval): parametric bootstrap, experiments replicated "
-                              "from the chosen model within the specimen and seed scatter and diagnosed again")
+        if error_boot is not None and name in error_boot:
+            e, g = error_boot[name], float(rms(r))
+            # G_true = G_hat - e: its interval from the estimate's error in replicates of known truth
+            out[name].update(true_gap_std=float(np.std(e, ddof=1)),
+                             true_gap_ci68=[max(g - float(np.percentile(e, 84)), 0.0),
+                                            max(g - float(np.percentile(e, 16)), 0.0)])
+    out["method"] = method + ("; std and 68 % interval over repeats of the experiment: parametric bootstrap, "
+                              "experiments replicated from the chosen model within the specimen and seed scatter "
+                              "and diagnosed again" + ("; true_gap_ci68: the interval of the gap at the effect's "
+                                                       "true magnitude, from the estimate's error in those "
+                                                       "replicates, whose true value is the fitted one"
+                                                       if error_boot is not None else ""))
+    return out
+
+
+def error_at_generator(fam, fit, ys, rel_boot):
+    """{quantity: (B,)} rms(at_fit) - rms at the generating value `fit` of replicated data ys drawn from fam at
+    fit: the error of the gap after as an estimate of the gap at the true value."""
+    out = {}
+    for q in fam.quantities:
+        if q.name not in ys or q.name not in rel_boot:
+            continue
+        m, v = fam.model_at(fit, q.name)
+        logk, _, _ = level_and_chi2(ys[q.name], q.s2, m, v, fam.cal, fam.pred, q.level_calibrated)
+        at_true = rms(np.exp(m[0, fam.pred] + logk - ys[q.name][:, fam.pred]) - 1.0)
+        out[q.name] = rms(rel_boot[q.name]) - at_true
     return out
 
 

@@ -508,9 +508,11 @@ def write_markdown(d, out_dir, figures):
                   f"{t['note']}.", ""]
     gb, ga = d["gap_before"], d["gap_after"]
     L += ["## How far it shrinks", "",
-          f"Held-out RMS relative error of E: before {_pct(gb['E']['rms'])} (68 %: {_pct(gb['E']['ci68'][0])}–"
-          f"{_pct(gb['E']['ci68'][1])}), after {_pct(ga['E']['rms'])} (68 %: {_pct(ga['E']['ci68'][0])}–"
-          f"{_pct(ga['E']['ci68'][1])})"
+          f"Held-out RMS relative error of E: before {_pct(gb['E']['rms'])} (68 % over repeats of the experiment: "
+          f"{_pct(gb['E']['ci68'][0])}–{_pct(gb['E']['ci68'][1])}), after {_pct(ga['E']['rms'])} ("
+          + (f"the gap at the effect's true magnitude, 68 %: {_pct(ga['E']['true_gap_ci68'][0])}–"
+             f"{_pct(ga['E']['true_gap_ci68'][1])}; " if ga["E"].get("true_gap_ci68") else "")
+          + f"over repeats of the experiment: {_pct(ga['E']['ci68'][0])}–{_pct(ga['E']['ci68'][1])})"
           + (f"; leaving each composition out of the fit, {_pct(ga['E']['rms_leave_one_out'])}"
              if ga["E"].get("rms_leave_one_out") is not None else "") + "."
           + (f" Strength: {_pct(gb['strength']['rms'])} → {_pct(ga['strength']['rms'])}." if "strength" in gb
