@@ -328,22 +328,26 @@ def test_fit_is_not_drawn_to_a_wide_seed_band():
     assert np.mean(fitted > 10.0) < 0.05
 
 
+def _bending_effect():
+    """An effect that tilts and bends E(Cu): ln E = ln E0 + 8 x + p (6 x + 300 x^2), x = Cu - X0, p on 0..4, three
+    seeds 0.4 % apart; 3 % specimen scatter, calibrated at the middle row. Returns (table, s2, cal, pred, ln E0 row)."""
+    x = np.array(fake.CUS) - fake.X0
+    grid = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    lnE = np.log(5e9) + 8 * x
+    shape = 6.0 * x + 300.0 * x ** 2
+    table = inference.ModelTable("bend", grid, np.exp(lnE[None, :, None] + grid[:, None, None] * shape[None, :, None]
+                                                      + 0.004 * np.array([-1.0, 0.0, 1.0])[None, None, :]))
+    return table, np.full(len(x), 0.03 ** 2), np.array([2]), np.array([0, 1, 3, 4]), lnE
+
+
 def test_gap_after_at_the_fit_is_nearer_the_true_gap_than_leave_one_out():
     """The gap left once an effect is added is the RMS error at its TRUE magnitude. Estimated with the parameter
     fitted to the predicted rows, its error is second order in the parameter's error and optimistic; leaving each
     row out of the fit makes it first order and pessimistic. Data drawn at p = 2 of an effect that tilts and bends
     E(Cu): the two bracket the truth on average, and the fitted one is the nearer."""
     rng = np.random.default_rng(5)
-    cus = np.array(fake.CUS)
-    C = len(cus)
-    x = cus - fake.X0
-    grid = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
-    lnE = np.log(5e9) + 8 * x
-    shape = 6.0 * x + 300.0 * x ** 2
-    table = inference.ModelTable("bend", grid, np.exp(lnE[None, :, None] + grid[:, None, None] * shape[None, :, None]
-                                                      + 0.004 * np.array([-1.0, 0.0, 1.0])[None, None, :]))
-    s2 = np.full(C, 0.03 ** 2)
-    cal, pred = np.array([2]), np.array([0, 1, 3, 4])
+    table, s2, cal, pred, lnE = _bending_effect()
+    C = len(s2)
     y0 = lnE + 0.3
     fam = inference.ModelFamily(table, [inference.Quantity("E", np.exp(y0), y0, s2, True)], cal, pred,
                                 baseline_value=0.0)
@@ -366,16 +370,8 @@ def test_interval_of_the_true_gap_covers_it():
     (a little more: the error's spread is taken at the fitted value). 600 experiments drawn at p = 2 of an effect
     that tilts and bends E(Cu), each with its own parametric bootstrap from its own fit."""
     rng = np.random.default_rng(2)
-    cus = np.array(fake.CUS)
-    C = len(cus)
-    x = cus - fake.X0
-    grid = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
-    lnE = np.log(5e9) + 8 * x
-    shape = 6.0 * x + 300.0 * x ** 2
-    table = inference.ModelTable("bend", grid, np.exp(lnE[None, :, None] + grid[:, None, None] * shape[None, :, None]
-                                                      + 0.004 * np.array([-1.0, 0.0, 1.0])[None, None, :]))
-    s2 = np.full(C, 0.03 ** 2)
-    cal, pred = np.array([2]), np.array([0, 1, 3, 4])
+    table, s2, cal, pred, lnE = _bending_effect()
+    C = len(s2)
     m, v = inference.Surrogate(table.grid, table.E)(np.array([2.0]))
     n, inside = 600, 0
     for _ in range(n):
