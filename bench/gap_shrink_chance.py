@@ -46,8 +46,7 @@ def chance(experiment, spec, tables, cal_rows, effect, magnitude, n, rng):
         truth[q.name] = (m, v)
     Eq = next(q for q in quantities if q.name == "E")
     m, v = truth["E"]
-    logk, _, _ = inference.level_and_chi2(ys["E"], Eq.s2, m, v, cal, pred, True)
-    after_true = inference.rms(np.exp(m[0, pred] + logk - ys["E"][:, pred]) - 1.0)
+    after_true = inference.rms(inference.relative_error_at(ys["E"], Eq.s2, m, v, cal, pred))
     after_fit = inference.rms(fam.at_fit(ys)["E"])
     after_loco = inference.rms(fam.held_out(ys)[0]["E"][0])
     before = inference.rms(base.held_out(ys)[0]["E"][0])

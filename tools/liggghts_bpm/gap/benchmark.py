@@ -102,9 +102,7 @@ def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos=
     for name, mag in parts:     # as the diagnosis combines a pair
         mi, vi = inference.Surrogate(tables.effects[name].grid, tables.effects[name].E)(np.array([mag]))
         m, v = inference.combine_effects(m, v, mi, vi, m0, v0)
-    logk, vk, _ = inference.level_and_chi2(q.y, q.s2, m, v, cal, pred)
-    rel = np.exp(m[0, pred] + logk[0] - q.y[pred]) - 1.0
-    return float(inference.rms(rel))
+    return float(inference.rms(inference.relative_error_at(q.y, q.s2, m, v, cal, pred)))
 
 
 def _split(experiment, cal_rows):

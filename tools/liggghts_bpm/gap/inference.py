@@ -316,6 +316,13 @@ def level_and_chi2(y, s2, m, v, cal, pred, calibrated=True, deviance=False):
     return logk, vk, chi2
 
 
+def relative_error_at(y, s2, m, v, cal, pred, calibrated=True):
+    """E_model/E - 1 at the predicted rows for one model row (m, v: (1, C)), the level ln k calibrated on the
+    calibration rows of y (..., C): (..., H)."""
+    logk, _, _ = level_and_chi2(y, s2, m, v, cal, pred, calibrated)
+    return np.exp(m[0, pred] + logk - np.asarray(y)[..., pred]) - 1.0
+
+
 def prediction(q, m, v, cal, j, logk, vk):
     """Predicted ln Q, relative error and z at every composition for model row j."""
     pred_log = m[j] + logk
@@ -510,22 +517,22 @@ class ModelFamily:
                 out[q.name][2].append(var)
         return {k: tuple(np.stack(a, axis=-1) for a in arrays) for k, arrays in out.items() if arrays[0]}, values
 
-    def at_fit(self, ys=None):
+    def at_fit(self, ys=None, fit=None):
         """The gap left at the predicted compositions with the parameter fitted to all of them at once (the level
         from the calibration rows only): {quantity: relative error (..., H)}.
 
         This is the estimate of the gap once the effect is added at its true magnitude. The deviance is minimised,
         so the error of rms(at_fit) against rms at the true value is second order in the parameter's error. The
         leave-one-composition-out error is first order and larger in expectation: each row is predicted from a
-        parameter fitted without it. ys: replicated data {quantity: (B, C)}; the fits are then dense-grid fits.
+        parameter fitted without it. fit: this family's fit() when already made. ys: replicated data
+        {quantity: (B, C)}; the fits are then dense-grid fits.
         """
         out = {}
         if ys is None:
-            f = self.fit()
+            f = self.fit() if fit is None else fit
             for q in self.quantities:
                 m, v = self.model_at(f, q.name)
-                logk, _, _ = level_and_chi2(q.y, q.s2, m, v, self.cal, self.pred, q.level_calibrated)
-                out[q.name] = np.exp(m[0, self.pred] + logk[0] - q.y[self.pred]) - 1.0
+                out[q.name] = relative_error_at(q.y, q.s2, m, v, self.cal, self.pred, q.level_calibrated)
             return out
         B = next(iter(ys.values())).shape[0]
         j = np.zeros(B, dtype=int) if len(self.P) == 1 else np.argmin(self.chi2_all(None, ys), axis=-1)
@@ -920,7 +927,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
                    baseline_value=float(info.baseline_value), chi2=f.chi2, deviance=f.deviance, lr_stat=lr,
                    p_value=p_lr,
                    heldout_rms_E_before=float(rms(base_ho["E"][0])), heldout_rms_E_after=float(rms(ho["E"][0])),
-                   rms_E_after=float(rms(fam.at_fit()["E"])),
+                   rms_E_after=float(rms(fam.at_fit(fit=f)["E"])),
                    heldout_chi2_before=base_ho_chi2,
                    heldout_chi2_after=float(ev.heldout_chi2(ho, fam.verdict_quantities())),
                    heldout_lpd_before=base_lpd, heldout_lpd_after=lpd,
@@ -1020,7 +1027,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
     if named_fam is not None:
         n_ho, _ = named_fam.held_out()
         after_boot = named_fam.at_fit(ys)
-        gap_after = gap_summary(named_fam.at_fit(), after_boot, GAP_AFTER_METHOD,
+        gap_after = gap_summary(named_fam.at_fit(fit=fgen), after_boot, GAP_AFTER_METHOD,
                                  loco={k: v[0] for k, v in n_ho.items()},
                                  error_boot=error_at_generator(named_fam, fgen, ys, after_boot))
         per[key] = _percomp(cu, named_fam.predict(fgen, Eq), Eq)
@@ -1178,8 +1185,7 @@ def error_at_generator(fam, fit, ys, rel_boot):
         if q.name not in ys or q.name not in rel_boot:
             continue
         m, v = fam.model_at(fit, q.name)
-        logk, _, _ = level_and_chi2(ys[q.name], q.s2, m, v, fam.cal, fam.pred, q.level_calibrated)
-        at_true = rms(np.exp(m[0, fam.pred] + logk - ys[q.name][:, fam.pred]) - 1.0)
+        at_true = rms(relative_error_at(ys[q.name], q.s2, m, v, fam.cal, fam.pred, q.level_calibrated))
         out[q.name] = rms(rel_boot[q.name]) - at_true
     return out
 
