@@ -277,10 +277,18 @@ def test_summary_sets_a_large_shrink_error_against_the_stated_uncertainty():
 def test_shrink_of_an_ambiguous_verdict_is_the_true_candidates():
     """An ambiguous verdict lists each candidate with its own gap after: the shrink compared with the true one is
     the true effect's; a named verdict's is its model's, and so is an ambiguous one's without the true effect."""
-    d = dict(verdict="ambiguous", candidates=["coordination", "bridges"], gap_after={"E": {"rms": 0.014}},
-             ranking=[dict(effect="coordination", rms_E_after=0.014, heldout_rms_E_after=0.02),
-                      dict(effect="bridges", rms_E_after=0.030, heldout_rms_E_after=0.04)])
+    d = dict(verdict="ambiguous", candidates=["coordination", "bridges"], effect="coordination",
+             gap_after={"E": {"rms": 0.014, "true_gap_ci68": [0.014, 0.02], "true_gap_std": 0.004}},
+             ranking=[dict(effect="coordination", rms_E_after=0.014, heldout_rms_E_after=0.02,
+                           true_gap_ci68=[0.014, 0.02], true_gap_std=0.004),
+                      dict(effect="bridges", rms_E_after=0.030, heldout_rms_E_after=0.04,
+                           true_gap_ci68=[0.03, 0.05], true_gap_std=0.01)])
     assert benchmark.predicted_gap_after(d, "bridges") == 0.030
     assert benchmark.predicted_gap_after(d, "coordination") == 0.014
     assert benchmark.predicted_gap_after(d, "pores") == 0.014
     assert benchmark.predicted_gap_after(dict(d, verdict="bridges"), "bridges") == 0.014
+    # and so is the interval of the gap at the true magnitude; none for a verdict without the true effect
+    assert benchmark.predicted_true_gap(d, "bridges") == ([0.03, 0.05], 0.01)
+    assert benchmark.predicted_true_gap(d, "pores") == (None, None)
+    assert benchmark.predicted_true_gap(dict(d, verdict="bridges", effect="bridges"), "bridges") == ([0.014, 0.02],
+                                                                                                   0.004)

@@ -213,6 +213,13 @@ def test_the_measurement_loop_turns_an_ambiguous_twin_into_the_right_effect(sess
     d1 = diagnose_files(tmp_path / "EXP.csv", camp, tmp_path / "d1", options)
     assert d1["verdict"] == "ambiguous" and "bridges" in d1["candidates"]
     assert d1["outside_rival"]["separated"] is False                 # a tilt in Cu fits the moduli as well
+    # each library candidate with its own interval of the gap at its true magnitude, in the report too
+    library = {r["effect"]: r for r in d1["ranking"] if r["effect"] in d1["candidates"]}
+    assert {"bridges", "coordination"} <= set(library)
+    report_md = (tmp_path / "d1" / "report.md").read_text()
+    for name, r in library.items():
+        lo, hi = r["true_gap_ci68"]
+        assert lo < hi and f"- {name} (" in report_md
     rows = d1["next_measurement"]["rows"]
     assert rows and all(r["cu_vol_frac"] == 0.655 for r in rows)
     assert sorted(r["porosity"] for r in rows) == [0.02, 0.12]

@@ -98,6 +98,12 @@ def test_same_shape_effects_are_ambiguous_with_the_separating_measurement(run):
     fitted = {r["effect"]: r["value"] for r in d.ranking}
     assert fitted["trend"] == pytest.approx(12.0, abs=1.5)
     assert fitted["trend_twin"] == pytest.approx(6.0, abs=0.8)  # ln factor 2 p x
+    # each candidate its own interval of the gap at its true magnitude; the first one's is gap_after's
+    rows = {r["effect"]: r for r in d.ranking}
+    assert rows[d.effect]["true_gap_ci68"] == d.gap_after["E"]["true_gap_ci68"]
+    for name in d.candidates:
+        lo, hi = rows[name]["true_gap_ci68"]
+        assert 0.0 <= lo < hi and rows[name]["true_gap_std"] > 0.0
 
 
 def test_uniform_effect_is_absorbed_not_chosen(run):
@@ -366,9 +372,10 @@ def test_gap_after_at_the_fit_is_nearer_the_true_gap_than_leave_one_out():
 
 
 def test_interval_of_the_true_gap_covers_it():
-    """gap_after's true_gap_ci68: the gap at the effect's true magnitude lies inside it about 68 % of the time
-    (a little more: the error's spread is taken at the fitted value). 600 experiments drawn at p = 2 of an effect
-    that tilts and bends E(Cu), each with its own parametric bootstrap from its own fit."""
+    """The interval of the gap at the effect's true magnitude (gap_after's true_gap_ci68, and each candidate's of an
+    ambiguous verdict): the true gap lies inside it about 68 % of the time (a little more: the error's spread is
+    taken at the fitted value). 600 experiments drawn at p = 2 of an effect that tilts and bends E(Cu), each with
+    its own parametric bootstrap from its own fit."""
     rng = np.random.default_rng(2)
     table, s2, cal, pred, lnE = _bending_effect()
     C = len(s2)
@@ -378,13 +385,7 @@ def test_interval_of_the_true_gap_covers_it():
         y = m[0] + 0.3 + rng.standard_normal(C) * np.sqrt(s2 + v[0])
         fam = inference.ModelFamily(table, [inference.Quantity("E", np.exp(y), y, s2, True)], cal, pred,
                                     baseline_value=0.0)
-        f = fam.fit()
-        mf, vf = fam.model_at(f, "E")
-        lk, _, _ = inference.level_and_chi2(y, s2, mf, vf, cal, pred)
-        ys = {"E": mf[0] + lk[0] + rng.standard_normal((300, C)) * np.sqrt(s2 + vf[0])}
-        boot = fam.at_fit(ys)
-        ci = inference.gap_summary(fam.at_fit(), boot, "", error_boot=inference.error_at_generator(
-            fam, f, ys, boot))["E"]["true_gap_ci68"]
+        ci = inference.candidate_true_gap(fam, fam.fit(), fam.quantities, 300, rng)["true_gap_ci68"]
         lkt, _, _ = inference.level_and_chi2(y, s2, m, v, cal, pred)
         true = inference.rms(np.exp(m[0, pred] + lkt[0] - y[pred]) - 1.0)
         inside += ci[0] <= true <= ci[1]

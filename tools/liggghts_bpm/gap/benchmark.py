@@ -222,16 +222,30 @@ def named_effects(d):
     return list(d.get("effects") or [d["verdict"]])
 
 
+def _candidate_row(d, effect):
+    """The ranking row of the twin's true (single) effect when an ambiguous verdict has it among its candidates."""
+    if d["verdict"] == "ambiguous" and effect in d["candidates"]:
+        return next((r for r in d.get("ranking") or [] if r.get("effect") == effect), None)
+    return None
+
+
 def predicted_gap_after(d, effect):
     """The RMS error of E at the held-out compositions that the diagnosis predicts once the twin's true effect is
     added (its parameter fitted): an ambiguous verdict with the true (single) effect among its candidates reports
     each candidate's own (its ranking row), and the shrink is that candidate's; every other verdict, the gap after
     of the model it names."""
-    if d["verdict"] == "ambiguous" and effect in d["candidates"]:
-        for row in d.get("ranking") or []:
-            if row.get("effect") == effect and row.get("rms_E_after") is not None:
-                return float(row["rms_E_after"])
+    row = _candidate_row(d, effect)
+    if row is not None and row.get("rms_E_after") is not None:
+        return float(row["rms_E_after"])
     return float(d["gap_after"]["E"]["rms"])
+
+
+def predicted_true_gap(d, effect):
+    """(68 % interval, std) of the gap at the true effect's true magnitude that the diagnosis states: the named
+    model's when it is the true effect, the true candidate's own for an ambiguous verdict; (None, None) else."""
+    row = _candidate_row(d, effect)
+    src = row if row is not None else (d["gap_after"]["E"] if d["effect"] == effect else {})
+    return src.get("true_gap_ci68"), src.get("true_gap_std")
 
 
 def score(twin, d, infos, signal):
@@ -430,8 +444,7 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
                    gap_before=before, gap_after=d["gap_after"]["E"]["rms"], gap_after_true=after_true,
                    gap_after_of_true_effect=after_pred,
                    gap_after_std=d["gap_after"]["E"].get("std"), gap_after_ci68=d["gap_after"]["E"].get("ci68"),
-                   true_gap_ci68=(d["gap_after"]["E"].get("true_gap_ci68") if d["effect"] == effect else None),
-                   true_gap_std=(d["gap_after"]["E"].get("true_gap_std") if d["effect"] == effect else None),
+                   true_gap_ci68=predicted_true_gap(d, effect)[0], true_gap_std=predicted_true_gap(d, effect)[1],
                    shrink_true=shrink_true, shrink_pred=shrink_pred, signal_over_band=signal,
                    seconds_twin=t_twin, seconds_diagnose=time.perf_counter() - t0 - t_twin)
         row["uniform_on_campaign"] = bool(effect in inference.absorbed_effects(tables, infos))
@@ -554,7 +567,8 @@ def write_markdown(res, path):
     cov, cov_t = s.get("after_coverage68"), s.get("true_gap_coverage68")
     if cov_t and cov_t["n"]:
         L.append(f"- the true gap after inside the diagnosis's 68 % interval of the gap at the true magnitude "
-                 f"(verdicts naming the true effect): {cov_t['inside']}/{cov_t['n']} twins "
+                 f"(verdicts naming the true effect, or with it among their candidates): "
+                 f"{cov_t['inside']}/{cov_t['n']} twins "
                  f"({100 * cov_t['inside'] / cov_t['n']:.0f} %; near 68 % when that uncertainty is right)")
     if cov and cov["n"]:
         L.append(f"- the true gap after inside the 68 % interval of the gap after over repeats of the experiment: "

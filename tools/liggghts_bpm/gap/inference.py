@@ -1012,13 +1012,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
     named_fam = (pair["family"] if verdict == "two_effects" else families.get(chosen)) if named else None
     gen = named_fam if named_fam is not None else base
     fgen = gen.fit()
-    ys = {}
-    for q in base.quantities:
-        if q.name not in gen.MV:
-            continue
-        pr = gen.predict(fgen, q)
-        ys[q.name] = np.log(pr["E_sim"]) + rng.standard_normal((n_boot, C)) * np.sqrt(
-            q.s2 + gen.model_at(fgen, q.name)[1][0])
+    ys = replicate(gen, fgen, base.quantities, n_boot, rng)
     b_ho, _ = base.held_out(ys)
     gap_before = gap_summary({k: v[0] for k, v in base_ho.items()}, {k: v[0] for k, v in b_ho.items()},
                               GAP_BEFORE_METHOD)
@@ -1052,6 +1046,13 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
         adequacy_named = adequacies[chosen]
     else:
         adequacy_named = ev.adequacy(base, fb, base_ho, rng)
+    if verdict == "ambiguous":     # each candidate's own interval, from replicates of its own fitted model
+        candidate_rng = np.random.default_rng([resampling.seed, 3])
+        for r in rows:
+            if r["effect"] in candidates:
+                r.update(candidate_true_gap(families[r["effect"]], fits[r["effect"]], base.quantities, n_boot,
+                                            candidate_rng) if r["effect"] != chosen else
+                         {k: gap_after["E"].get(k) for k in ("true_gap_std", "true_gap_ci68")})
     g_before, g_after = gap_before["E"]["rms"], gap_after["E"]["rms"]
     explained = dict(heldout_rms_before=g_before, heldout_rms_after=g_after,
                      fraction_removed=float(1.0 - g_after / g_before) if g_before > 0 else 0.0,
@@ -1163,11 +1164,7 @@ def gap_summary(rel, rel_boot, method, loco=None, error_boot=None):
             out[name].update(rms_leave_one_out=float(rms(loco[name])),
                              per_composition_leave_one_out=[float(x) for x in loco[name]])
         if error_boot is not None and name in error_boot:
-            e, g = error_boot[name], float(rms(r))
-            # G_true = G_hat - e: its interval from the estimate's error in replicates of known truth
-            out[name].update(true_gap_std=float(np.std(e, ddof=1)),
-                             true_gap_ci68=[max(g - float(np.percentile(e, 84)), 0.0),
-                                            max(g - float(np.percentile(e, 16)), 0.0)])
+            out[name].update(true_gap_interval(float(rms(r)), error_boot[name]))
     out["method"] = method + ("; std and 68 % interval over repeats of the experiment: parametric bootstrap, "
                               "experiments replicated from the chosen model within the specimen and seed scatter "
                               "and diagnosed again" + ("; true_gap_ci68: the interval of the gap at the effect's "
@@ -1175,6 +1172,35 @@ def gap_summary(rel, rel_boot, method, loco=None, error_boot=None):
                                                        "replicates, whose true value is the fitted one"
                                                        if error_boot is not None else ""))
     return out
+
+
+def true_gap_interval(gap, error):
+    """The gap at the effect's true magnitude, G_true = G_hat - e, from the estimate G_hat and its errors e (B,) in
+    replicates of known truth: {true_gap_std, true_gap_ci68}."""
+    return dict(true_gap_std=float(np.std(error, ddof=1)),
+                true_gap_ci68=[max(gap - float(np.percentile(error, 84)), 0.0),
+                               max(gap - float(np.percentile(error, 16)), 0.0)])
+
+
+def replicate(fam, fit, quantities, n_boot, rng):
+    """{quantity: (n_boot, C)} experiments replicated from fam at `fit` (ln Q: the calibrated prediction plus the
+    specimens' and seeds' scatter), for the quantities fam models."""
+    ys = {}
+    for q in quantities:
+        if q.name not in fam.MV:
+            continue
+        ys[q.name] = np.log(fam.predict(fit, q)["E_sim"]) + rng.standard_normal((n_boot, len(q.s2))) * np.sqrt(
+            q.s2 + fam.model_at(fit, q.name)[1][0])
+    return ys
+
+
+def candidate_true_gap(fam, fit, quantities, n_boot, rng):
+    """The interval of the gap at a candidate's true magnitude (the candidate taken as the truth), for the
+    candidates of an ambiguous verdict: its own replicates, its own fit."""
+    ys = replicate(fam, fit, quantities, n_boot, rng)
+    after_boot = fam.at_fit(ys)
+    e = error_at_generator(fam, fit, ys, after_boot)
+    return true_gap_interval(float(rms(fam.at_fit(fit=fit)["E"])), e["E"])
 
 
 def error_at_generator(fam, fit, ys, rel_boot):

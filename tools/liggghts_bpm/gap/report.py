@@ -516,12 +516,28 @@ def write_markdown(d, out_dir, figures):
           + (f"; leaving each composition out of the fit, {_pct(ga['E']['rms_leave_one_out'])}"
              if ga["E"].get("rms_leave_one_out") is not None else "") + "."
           + (f" Strength: {_pct(gb['strength']['rms'])} → {_pct(ga['strength']['rms'])}." if "strength" in gb
-             and "strength" in ga else ""), "",
+             and "strength" in ga else ""), ""] + _candidates_after(d) + [
           "Before: " + gb["method"] + ".", ""] + (["After: " + ga["method"] + ".", ""]
                                                   if ga.get("method") != gb.get("method") else [])
     if d.get("notes"):
         L += ["## Notes", ""] + [f"- {n}" for n in d["notes"]] + [""]
     (Path(out_dir) / "report.md").write_text("\n".join(L))
+
+
+def _candidates_after(d):
+    """For an ambiguous verdict between library effects, the gap each candidate would leave, with its own interval
+    at its true magnitude (replicates drawn from that candidate): the figures above are the first candidate's."""
+    if d["verdict"] != "ambiguous":
+        return []
+    L = [f"Each candidate's own figures (each taken as the truth, with replicates of its own; the figures above "
+         f"are those of {d['effect']}):", ""]
+    for r in d["ranking"]:
+        if r["effect"] in d["candidates"] and r.get("true_gap_ci68"):
+            lo, hi = r["true_gap_ci68"]
+            L.append(f"- {r['effect']} ({r['parameter']} = {_fmt(r['value'])}): after {_pct(r['rms_E_after'])} "
+                     f"(the gap at its true magnitude, 68 %: {_pct(lo)}–{_pct(hi)}); leaving each composition out, "
+                     f"{_pct(r['heldout_rms_E_after'])}")
+    return L + [""] if len(L) > 3 else []       # two candidates of the library at least
 
 
 def _honesty_section(d):
