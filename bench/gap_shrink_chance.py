@@ -26,36 +26,18 @@ from pathlib import Path
 
 import numpy as np
 
-from liggghts_bpm.gap import data, effects, inference, simulate
+from liggghts_bpm.gap import benchmark, data, effects, inference, simulate
 
 
 def chance(experiment, spec, tables, cal_rows, effect, magnitude, n, rng, n_boot=200):
-    """Shrink errors of n experiments drawn from `effect` at `magnitude` (dense-grid refits, as the diagnosis's
-    own bootstrap), and the signal's true reference."""
-    C = len(experiment.compositions)
-    cal = np.array(sorted(cal_rows))
-    pred = np.array([i for i in range(C) if i not in set(cal_rows)])
-    quantities = inference.quantities_from_experiment(experiment, spec.calibrate)
-    if tables.baseline.strength is None:
-        quantities = [q for q in quantities if q.name == "E"]
-    base, families, _ = inference.model_families(tables, quantities, cal, pred, effects.INFO)
-    fam = families[effect]
-    ys, truth = {}, {}
-    for q in fam.verdict_quantities():
-        m, v = fam.surr[q.name](np.array([magnitude]))
-        logk, _, _ = inference.level_and_chi2(q.y, q.s2, m, v, cal, pred, q.level_calibrated)
-        ys[q.name] = m[0] + logk[0] + rng.standard_normal((n, C)) * np.sqrt(q.s2 + v[0])
-        truth[q.name] = (m, v)
-    Eq = next(q for q in quantities if q.name == "E")
-    m, v = truth["E"]
-    after_true = inference.rms(inference.relative_error_at(ys["E"], Eq.s2, m, v, cal, pred))
+    """Shrink errors of n experiments drawn from `effect` at `magnitude` (benchmark.chance_draws): the reported gap
+    after, leaving each composition out, and the reported one less its median optimism."""
+    draws = benchmark.chance_draws(experiment, spec, tables, cal_rows, effect, magnitude, n, rng, effects.INFO)
+    fam, ys = draws.family, draws.ys
     after_fit = inference.rms(fam.at_fit(ys)["E"])
     after_loco = inference.rms(fam.held_out(ys)[0]["E"][0])
     after_bc = after_fit - optimism(fam, ys, n_boot, rng)
-    before = inference.rms(base.held_out(ys)[0]["E"][0])
-    shrink = before - after_true
-    ok = shrink > 0
-    return tuple(np.abs(a[ok] - after_true[ok]) / shrink[ok] for a in (after_fit, after_loco, after_bc))
+    return tuple(draws.shrink_error(a) for a in (after_fit, after_loco, after_bc))
 
 
 def optimism(fam, ys, n_boot, rng):

@@ -197,6 +197,14 @@ def test_confusion_table_and_scores(result):
     # the shrink: typically a few per cent off the true one (one draw of a twin can miss 20 % by chance: the
     # curvature twins' check above bounds such a miss by the stated uncertainty)
     assert s["median_shrink_error"] <= 0.05
+    # the number beyond 20 % set against its chance with an exact model (the fake's twins are its own model): the
+    # named identifiable twins each get their chance from draws of their own, and the misses are within it
+    named = [t for t in twins if t["kind"] == "identifiable" and t.get("shrink_error") is not None]
+    assert all(0.0 <= t["shrink_chance_beyond"] < 0.5 and 0.0 <= t["shrink_error_quantile"] <= 1.0 for t in named)
+    bc = s["shrink_by_chance"]
+    assert bc["n"] == len(named) == len(s["shrink_errors"])
+    assert bc["expected_beyond"] == pytest.approx(sum(t["shrink_chance_beyond"] for t in named))
+    assert bc["p_at_least_observed"] > 0.01
     # the 68 % interval the diagnosis reports for its gap after holds the true gap after about 68 % of the time
     cov = s["after_coverage68"]
     lo, hi = stats.binom.interval(0.99, cov["n"], 0.68)
@@ -272,6 +280,18 @@ def test_summary_sets_a_large_shrink_error_against_the_stated_uncertainty():
     assert s["shrink_beyond_20pct"][0]["misses_over_std"] == pytest.approx(0.029 / 0.034)
     assert s["shrink_within_20pct"] == 1 and not s["targets_met"]["shrink_error"]
     assert s["after_coverage68"] == dict(n=3, inside=2)   # c: true 0.120 above [0.030, 0.080]
+
+
+def test_at_least_tail_is_the_binomial_tail_for_equal_chances():
+    """The Poisson-binomial tail P(X >= k) is the binomial survival function when every chance is the same, and
+    matches a direct count of a Monte Carlo for unequal chances."""
+    for n, p in ((25, 0.06), (8, 0.3), (1, 0.5)):
+        for k in range(n + 1):
+            assert benchmark.at_least_tail([p] * n, k) == pytest.approx(stats.binom.sf(k - 1, n, p), abs=1e-12)
+    chances = np.array([0.02, 0.1, 0.15, 0.3, 0.05, 0.11])
+    hits = (np.random.default_rng(3).random((200000, len(chances))) < chances).sum(axis=1)
+    for k in (1, 2, 3):
+        assert benchmark.at_least_tail(chances, k) == pytest.approx(np.mean(hits >= k), abs=0.005)
 
 
 def test_shrink_of_an_ambiguous_verdict_is_the_true_candidates():

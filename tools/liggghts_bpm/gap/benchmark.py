@@ -28,6 +28,8 @@ QUICK_CAMPAIGN = BENCH_CAMPAIGN   # --quick: the default three seeds (two gave a
 SIGNAL_OVER_BAND = 3.0   # each magnitude's held-out signal >= 3x the scatter band
 N_NULL = 400             # no-effect experiments drawn from the baseline for the false-alarm rate
 N_NULL_QUICK = 100
+CHANCE_DRAWS = 400       # experiments per named identifiable twin drawn from its true effect: the shrink's chance
+SHRINK_TOLERANCE = 0.2   # the shrink error the target allows
 
 
 QUICK_IDENTIFIABLE = ("bridges",)   # --quick: an effect whose held-out signal is well above the band (4.6x)
@@ -103,6 +105,58 @@ def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos=
         mi, vi = inference.Surrogate(tables.effects[name].grid, tables.effects[name].E)(np.array([mag]))
         m, v = inference.combine_effects(m, v, mi, vi, m0, v0)
     return float(inference.rms(inference.relative_error_at(q.y, q.s2, m, v, cal, pred)))
+
+
+@dataclass(frozen=True, eq=False)
+class ChanceDraws:
+    """Experiments drawn from a twin's true (single) effect at its true magnitude within the band the diagnosis
+    assumes (the twin's specimens' variances s2, the campaign's seed variance v, the twin's level): no model error
+    at all. family: the effect's model family; ys {quantity: (n, C)}; before and after_true (n,): each draw's gap
+    before and its gap with the true effect at the true magnitude."""
+    family: object
+    ys: dict
+    before: np.ndarray
+    after_true: np.ndarray
+
+    def shrink_error(self, after):
+        """|after - after_true| / (before - after_true) for the draws whose true shrink is positive (as
+        the benchmark scores a twin)."""
+        shrink = self.before - self.after_true
+        ok = shrink > 0
+        return np.abs(after[ok] - self.after_true[ok]) / shrink[ok]
+
+    def reported_shrink_error(self):
+        """The shrink error of the gap after the diagnosis reports (the parameter fitted to the predicted rows)."""
+        return self.shrink_error(inference.rms(self.family.at_fit(self.ys)["E"]))
+
+
+def chance_draws(experiment, spec, tables, cal_rows, effect, magnitude, n, rng, infos):
+    """n ChanceDraws of a twin's library effect at its magnitude (dense-grid refits, as the diagnosis's bootstrap)."""
+    cal, pred = _split(experiment, cal_rows)
+    C = len(experiment.compositions)
+    quantities = inference.quantities_from_experiment(experiment, spec.calibrate)
+    if tables.baseline.strength is None:
+        quantities = [q for q in quantities if q.name == "E"]
+    base, families, _ = inference.model_families(tables, quantities, cal, pred, infos)
+    fam = families[effect]
+    ys = {}
+    for q in fam.verdict_quantities():
+        m, v = fam.surr[q.name](np.array([float(magnitude)]))
+        logk, _, _ = inference.level_and_chi2(q.y, q.s2, m, v, cal, pred, q.level_calibrated)
+        ys[q.name] = m[0] + logk[0] + rng.standard_normal((n, C)) * np.sqrt(q.s2 + v[0])
+    Eq = next(q for q in quantities if q.name == "E")
+    m, v = fam.surr["E"](np.array([float(magnitude)]))
+    after_true = inference.rms(inference.relative_error_at(ys["E"], Eq.s2, m, v, cal, pred))
+    before = inference.rms(base.held_out(ys)[0]["E"][0])
+    return ChanceDraws(fam, ys, before, after_true)
+
+
+def at_least_tail(p, k):
+    """P(at least k of independent events with probabilities p occur): the Poisson-binomial tail, by convolution."""
+    pmf = np.array([1.0])
+    for pi in p:
+        pmf = np.convolve(pmf, [1.0 - pi, pi])
+    return float(pmf[k:].sum())
 
 
 def _split(experiment, cal_rows):
@@ -456,6 +510,12 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
         if shrink_true is not None and shrink_true > 0 and named_effects(d):
             row["shrink_error"] = abs(shrink_pred - shrink_true) / shrink_true
         row.update(score(row, d, infos, signal))
+        if row["kind"] == "identifiable" and row.get("shrink_error") is not None and effect in infos:
+            # the same twin with the diagnosis's model exactly right: how often its shrink error is beyond 20 %
+            e = chance_draws(experiment, spec, tables, cal_rows, effect, magnitude, CHANCE_DRAWS,
+                             np.random.default_rng([seed, 20]), infos).reported_shrink_error()
+            row.update(shrink_chance_beyond=float(np.mean(e > SHRINK_TOLERANCE)),
+                       shrink_error_quantile=float(np.mean(e <= row["shrink_error"])))
         results.append(row)
         write_json(out / "benchmark.json", _clean(dict(twins=results, partial=True)))
     null = None
@@ -490,12 +550,20 @@ def summarise(results, infos):
              for k, rs in by_kind.items()}
     ident = by_kind["identifiable"]
     shrink = [r["shrink_error"] for r in ident if r.get("shrink_error") is not None]
+    # the number beyond 20 % against its distribution with an exact model (each twin's chance from its own draws)
+    chance = [r for r in ident if r.get("shrink_chance_beyond") is not None]
+    p_beyond = [r["shrink_chance_beyond"] for r in chance]
+    observed = sum(r["shrink_error"] > SHRINK_TOLERANCE for r in chance)
+    by_chance = dict(n=len(chance), observed_beyond=int(observed), expected_beyond=float(sum(p_beyond)),
+                     p_all_within=float(np.prod([1.0 - p for p in p_beyond])),
+                     p_at_least_observed=at_least_tail(p_beyond, observed),
+                     above_median=int(sum(r["shrink_error_quantile"] > 0.5 for r in chance)))
     # the shrink errors beyond 20 % against the diagnosis's own uncertainty of its gap after: |after - true
     # after| / std, the std of the gap at the true magnitude where the verdict names the true effect (else the
     # std of the gap after over repeats of the experiment)
     beyond = []
     for r in ident:
-        if r.get("shrink_error") is not None and r["shrink_error"] > 0.2:
+        if r.get("shrink_error") is not None and r["shrink_error"] > SHRINK_TOLERANCE:
             miss = abs(r["gap_after_of_true_effect"] - r["gap_after_true"])
             std = r.get("true_gap_std") or r.get("gap_after_std")
             beyond.append(dict(label=r["label"], error=r["shrink_error"], miss=miss, std=std,
@@ -520,15 +588,15 @@ def summarise(results, infos):
                                                              and kinds["outside"]["confident_wrong"] == 0),
                no_effect=kinds["no-effect"]["ok"] == kinds["no-effect"]["n"],
                absorbed=kinds["absorbed"]["ok"] == kinds["absorbed"]["n"],
-               shrink_error=all(e <= 0.2 for e in shrink))
+               shrink_error=all(e <= SHRINK_TOLERANCE for e in shrink))
     return dict(confusion=confusion, verdict_columns=verdicts, kinds=kinds,
                 identifiable=len(ident), right_first=kinds["identifiable"]["ok"],
                 right_first_share=kinds["identifiable"]["share"],
                 strictly_first=sum(bool(r.get("strictly_first")) for r in ident),
                 no_effect=len(by_kind["no-effect"]), none_on_no_effect=kinds["no-effect"]["ok"],
-                shrink_errors=shrink, shrink_within_20pct=sum(e <= 0.2 for e in shrink),
+                shrink_errors=shrink, shrink_within_20pct=sum(e <= SHRINK_TOLERANCE for e in shrink),
                 median_shrink_error=float(np.median(shrink)) if shrink else None,
-                shrink_beyond_20pct=beyond,
+                shrink_beyond_20pct=beyond, shrink_by_chance=by_chance,
                 after_coverage68=dict(n=len(covered), inside=int(sum(covered))),
                 true_gap_coverage68=dict(n=len(covered_true), inside=int(sum(covered_true))),
                 targets=targets, targets_met=met)
@@ -564,6 +632,16 @@ def write_markdown(res, path):
                     + ("the gap at the true magnitude" if b.get("std_of") == "true gap" else
                        "its gap after over repeats of the experiment")
                     + f" ({100 * b['std']:.1f} points)" if b.get("misses_over_std") is not None else ""))
+    bc = s.get("shrink_by_chance")
+    if bc and bc["n"]:
+        beyond_chance = bc["p_at_least_observed"] < 0.05
+        L.append(f"- the same twins with the diagnosis's model exactly right ({CHANCE_DRAWS} experiments each, drawn "
+                 f"from the true effect at its true magnitude within the band): beyond 20 % expected "
+                 f"{bc['expected_beyond']:.2g} of {bc['n']} (all within: {100 * bc['p_all_within']:.0f} % likely), "
+                 f"observed {bc['observed_beyond']} (P(at least that many) = {bc['p_at_least_observed']:.2g}: "
+                 + ("**more than chance**: the shrink is worse than the band allows" if beyond_chance else
+                    "within chance") + f"); observed errors above the draws' median on {bc['above_median']} of "
+                 f"{bc['n']} (half when only chance acts; every twin shares the campaign's packing draw)")
     cov, cov_t = s.get("after_coverage68"), s.get("true_gap_coverage68")
     if cov_t and cov_t["n"]:
         L.append(f"- the true gap after inside the diagnosis's 68 % interval of the gap at the true magnitude "
