@@ -219,7 +219,8 @@ def test_the_measurement_loop_turns_an_ambiguous_twin_into_the_right_effect(sess
     report_md = (tmp_path / "d1" / "report.md").read_text()
     for name, r in library.items():
         lo, hi = r["true_gap_ci68"]
-        assert lo < hi and f"- {name} (" in report_md
+        line = next(x for x in report_md.splitlines() if x.startswith(f"- {name} ("))
+        assert lo < hi and f"weight {100 * d1['weights']['weights'][name]:.0f} %" in line
     rows = d1["next_measurement"]["rows"]
     assert rows and all(r["cu_vol_frac"] == 0.655 for r in rows)
     assert sorted(r["porosity"] for r in rows) == [0.02, 0.12]

@@ -530,11 +530,14 @@ def _candidates_after(d):
     if d["verdict"] != "ambiguous":
         return []
     L = [f"Each candidate's own figures (each taken as the truth, with replicates of its own; the figures above "
-         f"are those of {d['effect']}):", ""]
+         f"are those of {d['effect']}, the first by held-out prediction; the weights are the models' marginal "
+         f"likelihoods):", ""]
+    weights = (d.get("weights") or {}).get("weights") or {}
     for r in d["ranking"]:
         if r["effect"] in d["candidates"] and r.get("true_gap_ci68"):
             lo, hi = r["true_gap_ci68"]
-            L.append(f"- {r['effect']} ({r['parameter']} = {_fmt(r['value'])}): after {_pct(r['rms_E_after'])} "
+            w = f", weight {100 * weights[r['effect']]:.0f} %" if r["effect"] in weights else ""
+            L.append(f"- {r['effect']} ({r['parameter']} = {_fmt(r['value'])}{w}): after {_pct(r['rms_E_after'])} "
                      f"(the gap at its true magnitude, 68 %: {_pct(lo)}–{_pct(hi)}); leaving each composition out, "
                      f"{_pct(r['heldout_rms_E_after'])}")
     return L + [""] if len(L) > 3 else []       # two candidates of the library at least
