@@ -139,14 +139,13 @@ def chance_draws(experiment, spec, tables, cal_rows, effect, magnitude, n, rng, 
         quantities = [q for q in quantities if q.name == "E"]
     base, families, _ = inference.model_families(tables, quantities, cal, pred, infos)
     fam = families[effect]
-    ys = {}
+    ys, truth = {}, {}
     for q in fam.verdict_quantities():
-        m, v = fam.surr[q.name](np.array([float(magnitude)]))
+        m, v = truth[q.name] = fam.surr[q.name](np.array([float(magnitude)]))
         logk, _, _ = inference.level_and_chi2(q.y, q.s2, m, v, cal, pred, q.level_calibrated)
         ys[q.name] = m[0] + logk[0] + rng.standard_normal((n, C)) * np.sqrt(q.s2 + v[0])
     Eq = next(q for q in quantities if q.name == "E")
-    m, v = fam.surr["E"](np.array([float(magnitude)]))
-    after_true = inference.rms(inference.relative_error_at(ys["E"], Eq.s2, m, v, cal, pred))
+    after_true = inference.rms(inference.relative_error_at(ys["E"], Eq.s2, *truth["E"], cal, pred))
     before = inference.rms(base.held_out(ys)[0]["E"][0])
     return ChanceDraws(fam, ys, before, after_true)
 

@@ -44,10 +44,14 @@ def heldout_chi2(ho, quantities):
     return sum(np.sum(ho[q.name][1] ** 2, axis=-1) for q in quantities)
 
 
-def replicate(fam, fit, n, rng):
-    """Experiments drawn from `fam` at `fit` within the band: {quantity: (n, C)} of ln Q."""
+def replicate(fam, fit, n, rng, quantities=None):
+    """Experiments drawn from `fam` at `fit` within the band (the calibrated prediction plus the specimens' and
+    seeds' scatter): {quantity: (n, C)} of ln Q, for `quantities` that fam models (default: its verdict
+    quantities)."""
     ys = {}
-    for q in fam.verdict_quantities():
+    for q in fam.verdict_quantities() if quantities is None else quantities:
+        if q.name not in fam.MV:
+            continue
         pr = fam.predict(fit, q)
         sd = np.sqrt(q.s2 + fam.model_at(fit, q.name)[1][0])
         ys[q.name] = np.log(pr["E_sim"]) + rng.standard_normal((n, len(sd))) * sd

@@ -1012,7 +1012,7 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
     named_fam = (pair["family"] if verdict == "two_effects" else families.get(chosen)) if named else None
     gen = named_fam if named_fam is not None else base
     fgen = gen.fit()
-    ys = replicate(gen, fgen, base.quantities, n_boot, rng)
+    ys = ev.replicate(gen, fgen, n_boot, rng, base.quantities)
     b_ho, _ = base.held_out(ys)
     gap_before = gap_summary({k: v[0] for k, v in base_ho.items()}, {k: v[0] for k, v in b_ho.items()},
                               GAP_BEFORE_METHOD)
@@ -1182,22 +1182,10 @@ def true_gap_interval(gap, error):
                                max(gap - float(np.percentile(error, 16)), 0.0)])
 
 
-def replicate(fam, fit, quantities, n_boot, rng):
-    """{quantity: (n_boot, C)} experiments replicated from fam at `fit` (ln Q: the calibrated prediction plus the
-    specimens' and seeds' scatter), for the quantities fam models."""
-    ys = {}
-    for q in quantities:
-        if q.name not in fam.MV:
-            continue
-        ys[q.name] = np.log(fam.predict(fit, q)["E_sim"]) + rng.standard_normal((n_boot, len(q.s2))) * np.sqrt(
-            q.s2 + fam.model_at(fit, q.name)[1][0])
-    return ys
-
-
 def candidate_true_gap(fam, fit, quantities, n_boot, rng):
     """The interval of the gap at a candidate's true magnitude (the candidate taken as the truth), for the
     candidates of an ambiguous verdict: its own replicates, its own fit."""
-    ys = replicate(fam, fit, quantities, n_boot, rng)
+    ys = ev.replicate(fam, fit, n_boot, rng, quantities)
     after_boot = fam.at_fit(ys)
     e = error_at_generator(fam, fit, ys, after_boot)
     return true_gap_interval(float(rms(fam.at_fit(fit=fit)["E"])), e["E"])
