@@ -35,6 +35,10 @@ def test_plan_covers_library_outside_pairs_and_no_effect_twins():
     assert len({label for label, *_ in twins}) == len(twins)
     first = {label: t for label, *t in twins}
     assert all(first[label] == t for label, *t in one)                 # the first draw does not move
+    # a twin drawn again has packings of its own (else its draws would share one packing draw)
+    packings = {label: p for label, *_, p in twins if label.endswith("_d2")}
+    assert packings and all(p != first[label.removesuffix("_d2")][-1] for label, p in packings.items())
+    assert not set(packings.values()) & {p for *_, p in one}
     quick = benchmark.plan(fake.INFOS, quick=True)
     assert len(quick) < len(one) and any(e is None for _, e, *_ in quick)
 
@@ -138,6 +142,19 @@ def test_band_is_the_spread_of_a_calibrated_prediction(fake_tables):
     assert np.all(sigma[held_out] > sd[held_out] * 1.05)   # wider than the row's own scatter
 
 
+def test_chance_draws_see_a_gap_at_the_gap_rules_level_and_power(fake_tables):
+    """The chance draws' gap rule: at zero magnitude (no effect at all) it fires at most at alpha, as the gap rule
+    is built to (exact binomial interval over 2000 draws); its power rises with the effect's magnitude and is
+    near one far above the band."""
+    exp, spec, tables = fake_tables
+    seen = {m: benchmark.chance_draws(exp, spec, tables, [2], "curve", m, 2000, np.random.default_rng(5),
+                                      fake.INFOS).gap_seen for m in (0.0, 1.0, 2.0, 4.0)}
+    lo, _ = inference.clopper_pearson(int(seen[0.0].sum()), seen[0.0].size)
+    assert seen[0.0].dtype == bool and lo <= inference.ALPHA
+    rates = [seen[m].mean() for m in (0.0, 1.0, 2.0, 4.0)]
+    assert all(a < b for a, b in zip(rates, rates[1:])) and rates[-1] > 0.95
+
+
 def test_outside_beyond_library_finds_a_library_mimic(fake_tables):
     """A change of ln E that is a library effect's own (trend at 12) is mimicked exactly (value ~ 0, by trend or
     its twin); softening, E falling with Cu, a sign no library effect has, is not."""
@@ -205,6 +222,15 @@ def test_confusion_table_and_scores(result):
     assert bc["n"] == len(named) == len(s["shrink_errors"])
     assert bc["expected_beyond"] == pytest.approx(sum(t["shrink_chance_beyond"] for t in named))
     assert bc["p_at_least_observed"] > 0.01
+    # above its own draws' median each twin is a coin's toss: the count's binomial tail (a shared bias shows here)
+    assert 0 <= bc["above_median"] <= bc["n"]
+    assert bc["above_median_p"] == pytest.approx(stats.binom.sf(bc["above_median"] - 1, bc["n"], 0.5), abs=1e-12)
+    # the identifiable twins' gap seen or not, against the gap rule's power at their signals
+    sc = s["seen_by_chance"]
+    ident = [t for t in twins if t["kind"] == "identifiable"]
+    assert sc["n"] == len(ident) and all(0.0 <= t["gap_seen_chance"] <= 1.0 for t in ident)
+    assert sc["expected_unseen"] == pytest.approx(sum(1.0 - t["gap_seen_chance"] for t in ident))
+    assert sc["observed_unseen"] == sum(t["verdict"] == "none" for t in ident) and sc["p_at_least_observed"] > 0.01
     # the 68 % interval the diagnosis reports for its gap after holds the true gap after about 68 % of the time
     cov = s["after_coverage68"]
     lo, hi = stats.binom.interval(0.99, cov["n"], 0.68)

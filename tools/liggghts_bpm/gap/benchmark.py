@@ -33,7 +33,8 @@ SHRINK_TOLERANCE = 0.2   # the shrink error the target allows
 
 
 QUICK_IDENTIFIABLE = ("bridges",)   # --quick: an effect whose held-out signal is well above the band (4.6x)
-EFFECT_PACKING_GROUPS = (301, 302, 303)   # effect twins cycle over these packing sets (each twin its own scatter)
+EFFECT_PACKING_GROUPS = (301, 302, 303)   # a draw's effect twins cycle over these packing sets (own scatter each)
+PACKING_DRAW_STRIDE = 1000   # draw d takes the groups + (d - 1) x this: every draw its own packings
 # every effect twin made four times: one draw of a twin near 3x the band is a coin's toss, and with two draws the
 # identifiable twins were 6, so one miss moved their share by 17 points (bench/results_gap.md)
 DRAWS = 4
@@ -43,7 +44,9 @@ def plan(infos, quick=False, outside=None, pairs=(), draws=DRAWS):
     """[(label, effect or None, magnitude or None, seed, packing seed)]. --quick: the larger magnitude of the
     first identifiable effect and of the first absorbed one, and two no-effect twins. Effect twins draw
     their specimen scatter, level and porosities from their own seed and take their packings from one of
-    EFFECT_PACKING_GROUPS in turn (never the diagnosis's); no-effect twins have packings of their own.
+    EFFECT_PACKING_GROUPS in turn, moved by PACKING_DRAW_STRIDE for every later draw (never the diagnosis's; a
+    twin drawn again has other packings, so its draws differ by the packings' scatter too); no-effect twins have
+    packings of their own.
     outside: {name: magnitudes} of effects that only the twin maker knows (not in `infos`: the library cannot
     name them); pairs: ((effect_a, magnitude_a), (effect_b, magnitude_b)) twins with two library effects at
     once (effect "a+b", magnitude (m_a, m_b)). draws: every effect twin is made this many times, each draw
@@ -52,10 +55,11 @@ def plan(infos, quick=False, outside=None, pairs=(), draws=DRAWS):
     twins = []
     seed = 200
 
-    def add(label, effect, magnitude):
+    def add(label, effect, magnitude, draw=1):
         nonlocal seed
         seed += 1
-        twins.append((label, effect, magnitude, seed, EFFECT_PACKING_GROUPS[(seed - 201) % len(EFFECT_PACKING_GROUPS)]))
+        group = EFFECT_PACKING_GROUPS[(seed - 201) % len(EFFECT_PACKING_GROUPS)] + PACKING_DRAW_STRIDE * (draw - 1)
+        twins.append((label, effect, magnitude, seed, group))
 
     names = list(infos)
     if quick:
@@ -70,12 +74,12 @@ def plan(infos, quick=False, outside=None, pairs=(), draws=DRAWS):
             tag = "" if draw == 1 else f"_d{draw}"
             for n in names:
                 for mag in infos[n].twin_magnitudes:
-                    add(f"{n}_{mag:g}{tag}", n, float(mag))
+                    add(f"{n}_{mag:g}{tag}", n, float(mag), draw)
             for n, mags in (outside or {}).items():
                 for mag in mags:
-                    add(f"{n}_{mag:g}{tag}", n, float(mag))
+                    add(f"{n}_{mag:g}{tag}", n, float(mag), draw)
             for (a, ma), (b, mb) in pairs:
-                add(f"{a}_{ma:g}+{b}_{mb:g}{tag}", f"{a}+{b}", (float(ma), float(mb)))
+                add(f"{a}_{ma:g}+{b}_{mb:g}{tag}", f"{a}+{b}", (float(ma), float(mb)), draw)
         no_seeds = NO_EFFECT_SEEDS
     twins += [(f"none_seed{s}", None, None, s, s) for s in no_seeds]
     return twins
@@ -112,11 +116,13 @@ class ChanceDraws:
     """Experiments drawn from a twin's true (single) effect at its true magnitude within the band the diagnosis
     assumes (the twin's specimens' variances s2, the campaign's seed variance v, the twin's level): no model error
     at all. family: the effect's model family; ys {quantity: (n, C)}; before and after_true (n,): each draw's gap
-    before and its gap with the true effect at the true magnitude."""
+    before and its gap with the true effect at the true magnitude; gap_seen (n,): the diagnosis's gap rule fires
+    on the draw (a verdict can name the effect only then)."""
     family: object
     ys: dict
     before: np.ndarray
     after_true: np.ndarray
+    gap_seen: np.ndarray
 
     def shrink_error(self, after):
         """|after - after_true| / (before - after_true) for the draws whose true shrink is positive (as
@@ -137,7 +143,8 @@ def chance_draws(experiment, spec, tables, cal_rows, effect, magnitude, n, rng, 
     quantities = inference.quantities_from_experiment(experiment, spec.calibrate)
     if tables.baseline.strength is None:
         quantities = [q for q in quantities if q.name == "E"]
-    base, families, _ = inference.model_families(tables, quantities, cal, pred, infos)
+    base, families, shape_max = inference.model_families(tables, quantities, cal, pred, infos)
+    testable, _ = inference.testable_effects(families, shape_max, inference.absorbed_effects(tables, infos), C)
     fam = families[effect]
     ys, truth = {}, {}
     for q in fam.verdict_quantities():
@@ -147,7 +154,8 @@ def chance_draws(experiment, spec, tables, cal_rows, effect, magnitude, n, rng, 
     Eq = next(q for q in quantities if q.name == "E")
     after_true = inference.rms(inference.relative_error_at(ys["E"], Eq.s2, *truth["E"], cal, pred))
     before = inference.rms(base.held_out(ys)[0]["E"][0])
-    return ChanceDraws(fam, ys, before, after_true)
+    seen = np.asarray(inference.gap_rule(base, families, testable, ys=ys)["significant"], dtype=bool)
+    return ChanceDraws(fam, ys, before, after_true, seen)
 
 
 def at_least_tail(p, k):
@@ -509,12 +517,16 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
         if shrink_true is not None and shrink_true > 0 and named_effects(d):
             row["shrink_error"] = abs(shrink_pred - shrink_true) / shrink_true
         row.update(score(row, d, infos, signal))
-        if row["kind"] == "identifiable" and row.get("shrink_error") is not None and effect in infos:
-            # the same twin with the diagnosis's model exactly right: how often its shrink error is beyond 20 %
-            e = chance_draws(experiment, spec, tables, cal_rows, effect, magnitude, CHANCE_DRAWS,
-                             np.random.default_rng([seed, 20]), infos).reported_shrink_error()
-            row.update(shrink_chance_beyond=float(np.mean(e > SHRINK_TOLERANCE)),
-                       shrink_error_quantile=float(np.mean(e <= row["shrink_error"])))
+        if row["kind"] == "identifiable" and effect in infos:
+            # the same twin with the diagnosis's model exactly right: how often its gap is seen at all, and how
+            # often its shrink error is beyond 20 %
+            draws = chance_draws(experiment, spec, tables, cal_rows, effect, magnitude, CHANCE_DRAWS,
+                                 np.random.default_rng([seed, 20]), infos)
+            row["gap_seen_chance"] = float(np.mean(draws.gap_seen))
+            if row.get("shrink_error") is not None:
+                e = draws.reported_shrink_error()
+                row.update(shrink_chance_beyond=float(np.mean(e > SHRINK_TOLERANCE)),
+                           shrink_error_quantile=float(np.mean(e <= row["shrink_error"])))
         results.append(row)
         write_json(out / "benchmark.json", _clean(dict(twins=results, partial=True)))
     null = None
@@ -553,10 +565,22 @@ def summarise(results, infos):
     chance = [r for r in ident if r.get("shrink_chance_beyond") is not None]
     p_beyond = [r["shrink_chance_beyond"] for r in chance]
     observed = sum(r["shrink_error"] > SHRINK_TOLERANCE for r in chance)
+    # above its own draws' median a twin's error is a coin toss with an exact model; many more than half above
+    # means a bias the twins share (one campaign diagnoses them all), which the count's tail does not see
+    above = int(sum(r["shrink_error_quantile"] > 0.5 for r in chance))
     by_chance = dict(n=len(chance), observed_beyond=int(observed), expected_beyond=float(sum(p_beyond)),
                      p_all_within=float(np.prod([1.0 - p for p in p_beyond])),
                      p_at_least_observed=at_least_tail(p_beyond, observed),
-                     above_median=int(sum(r["shrink_error_quantile"] > 0.5 for r in chance)))
+                     above_median=above, above_median_p=at_least_tail([0.5] * len(chance), above))
+    # identifiable twins whose gap the diagnosis did not see (verdict none) against their chance of being seen
+    # with an exact model: the share the gap rule's power allows at these signals
+    drawn = [r for r in ident if r.get("gap_seen_chance") is not None]
+    p_unseen = [1.0 - r["gap_seen_chance"] for r in drawn]
+    unseen = sum(r["verdict"] == "none" for r in drawn)
+    allowed = int(np.floor(0.1 * len(drawn) + 1e-9))       # unseen twins the >= 90 % target allows
+    seen_by_chance = dict(n=len(drawn), observed_unseen=int(unseen), expected_unseen=float(sum(p_unseen)),
+                          p_at_least_observed=at_least_tail(p_unseen, unseen),
+                          p_seen_90pct=1.0 - at_least_tail(p_unseen, allowed + 1))
     # the shrink errors beyond 20 % against the diagnosis's own uncertainty of its gap after: |after - true
     # after| / std, the std of the gap at the true magnitude where the verdict names the true effect (else the
     # std of the gap after over repeats of the experiment)
@@ -595,7 +619,7 @@ def summarise(results, infos):
                 no_effect=len(by_kind["no-effect"]), none_on_no_effect=kinds["no-effect"]["ok"],
                 shrink_errors=shrink, shrink_within_20pct=sum(e <= SHRINK_TOLERANCE for e in shrink),
                 median_shrink_error=float(np.median(shrink)) if shrink else None,
-                shrink_beyond_20pct=beyond, shrink_by_chance=by_chance,
+                shrink_beyond_20pct=beyond, shrink_by_chance=by_chance, seen_by_chance=seen_by_chance,
                 after_coverage68=dict(n=len(covered), inside=int(sum(covered))),
                 true_gap_coverage68=dict(n=len(covered_true), inside=int(sum(covered_true))),
                 targets=targets, targets_met=met)
@@ -620,6 +644,14 @@ def write_markdown(res, path):
         t = target_of.get(k)
         L.append(f"| {k} | {v['n']} | {v['ok']} | {100 * v['share']:.0f} % | {v['confident_wrong']} | "
                  f"{s['targets'][t] if t else '–'} | {('yes' if s['targets_met'][t] else '**no**') if t else '–'} |")
+    sc = s.get("seen_by_chance")
+    if sc and sc["n"]:
+        L += ["", f"- identifiable twins whose gap was not seen (verdict none): {sc['observed_unseen']} of {sc['n']}; "
+                  f"with the diagnosis's model exactly right ({CHANCE_DRAWS} experiments each, as below) expected "
+                  f"{sc['expected_unseen']:.2g}, at least that many P = {sc['p_at_least_observed']:.2g} ("
+                  + ("**more than chance**" if sc["p_at_least_observed"] < 0.05 else "within chance")
+                  + f"); the gap seen on >= 90 % of them {100 * sc['p_seen_90pct']:.0f} % likely: the gap rule's "
+                  f"power at these signals bounds the identifiable share"]
     L += ["", f"- shrink error |predicted - true| / true on named identifiable twins: {s['shrink_within_20pct']}/"
               f"{len(s['shrink_errors'])} within 20 %"
           + (f", median {100 * s['median_shrink_error']:.0f} %" if s["median_shrink_error"] is not None else "")
@@ -640,7 +672,10 @@ def write_markdown(res, path):
                  f"observed {bc['observed_beyond']} (P(at least that many) = {bc['p_at_least_observed']:.2g}: "
                  + ("**more than chance**: the shrink is worse than the band allows" if beyond_chance else
                     "within chance") + f"); observed errors above the draws' median on {bc['above_median']} of "
-                 f"{bc['n']} (half when only chance acts; every twin shares the campaign's packing draw)")
+                 f"{bc['n']} (half when only chance acts: P(at least that many) = {bc['above_median_p']:.2g}"
+                 + (": **more than chance**, a bias the twins share -- the campaign's packing draw, which more "
+                    "seeds narrow, or the effects' form" if bc["above_median_p"] < 0.05 else ": within chance")
+                 + ")")
     cov, cov_t = s.get("after_coverage68"), s.get("true_gap_coverage68")
     if cov_t and cov_t["n"]:
         L.append(f"- the true gap after inside the diagnosis's 68 % interval of the gap at the true magnitude "
