@@ -30,6 +30,7 @@ N_NULL = 400             # no-effect experiments drawn from the baseline for the
 N_NULL_QUICK = 100
 CHANCE_DRAWS = 400       # experiments per named identifiable twin drawn from its true effect: the shrink's chance
 SHRINK_TOLERANCE = 0.2   # the shrink error the target allows
+IDENTIFIABLE_TARGET = 0.9   # the share of identifiable library twins the target wants right
 
 
 QUICK_IDENTIFIABLE = ("bridges",)   # --quick: an effect whose held-out signal is well above the band (4.6x)
@@ -577,10 +578,10 @@ def summarise(results, infos):
     drawn = [r for r in ident if r.get("gap_seen_chance") is not None]
     p_unseen = [1.0 - r["gap_seen_chance"] for r in drawn]
     unseen = sum(r["verdict"] == "none" for r in drawn)
-    allowed = int(np.floor(0.1 * len(drawn) + 1e-9))       # unseen twins the >= 90 % target allows
+    allowed = int(np.floor((1.0 - IDENTIFIABLE_TARGET) * len(drawn) + 1e-9))   # unseen twins the target allows
     seen_by_chance = dict(n=len(drawn), observed_unseen=int(unseen), expected_unseen=float(sum(p_unseen)),
                           p_at_least_observed=at_least_tail(p_unseen, unseen),
-                          p_seen_90pct=1.0 - at_least_tail(p_unseen, allowed + 1))
+                          p_seen_target=1.0 - at_least_tail(p_unseen, allowed + 1))
     # the shrink errors beyond 20 % against the diagnosis's own uncertainty of its gap after: |after - true
     # after| / std, the std of the gap at the true magnitude where the verdict names the true effect (else the
     # std of the gap after over repeats of the experiment)
@@ -603,10 +604,11 @@ def summarise(results, infos):
                and None not in r["gap_after_ci68"]]
     covered_true = [inside(r["true_gap_ci68"], r["gap_after_true"]) for r in results
                     if r.get("gap_after_true") is not None and r.get("true_gap_ci68")]
-    targets = dict(identifiable=">= 0.90", outside=">= 0.80 and no confident wrong name", no_effect="all",
-                   absorbed="all none", shrink_error="<= 0.20 on every named identifiable twin",
+    targets = dict(identifiable=f">= {IDENTIFIABLE_TARGET:.2f}", outside=">= 0.80 and no confident wrong name",
+                   no_effect="all", absorbed="all none", shrink_error="<= 0.20 on every named identifiable twin",
                    false_alarm="95 % interval contains or lies below alpha")
-    met = dict(identifiable=kinds["identifiable"]["share"] is None or kinds["identifiable"]["share"] >= 0.9,
+    share = kinds["identifiable"]["share"]
+    met = dict(identifiable=share is None or share >= IDENTIFIABLE_TARGET,
                outside=kinds["outside"]["share"] is None or (kinds["outside"]["share"] >= 0.8
                                                              and kinds["outside"]["confident_wrong"] == 0),
                no_effect=kinds["no-effect"]["ok"] == kinds["no-effect"]["n"],
@@ -650,7 +652,8 @@ def write_markdown(res, path):
                   f"with the diagnosis's model exactly right ({CHANCE_DRAWS} experiments each, as below) expected "
                   f"{sc['expected_unseen']:.2g}, at least that many P = {sc['p_at_least_observed']:.2g} ("
                   + ("**more than chance**" if sc["p_at_least_observed"] < 0.05 else "within chance")
-                  + f"); the gap seen on >= 90 % of them {100 * sc['p_seen_90pct']:.0f} % likely: the gap rule's "
+                  + f"); the gap seen on >= {100 * IDENTIFIABLE_TARGET:.0f} % of them "
+                  f"{100 * sc['p_seen_target']:.0f} % likely: the gap rule's "
                   f"power at these signals bounds the identifiable share"]
     L += ["", f"- shrink error |predicted - true| / true on named identifiable twins: {s['shrink_within_20pct']}/"
               f"{len(s['shrink_errors'])} within 20 %"
