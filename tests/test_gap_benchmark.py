@@ -97,6 +97,20 @@ def test_score_of_a_pair_whose_second_effect_is_below_the_band(diag, ok, wrong):
     assert sc["kind"] == "two-effect-weak" and sc["ok"] is ok and sc["confident_wrong"] is wrong
 
 
+@pytest.mark.parametrize("diag, signal, ok", [
+    (_diag("none"), 1.2, True),
+    (_diag("unexplained"), 1.2, True),
+    (_diag("trend_twin", ["trend_twin"]), 1.2, False),
+    (_diag("none"), 3.5, False),
+])
+def test_score_of_a_pair_below_the_band(diag, signal, ok):
+    """A pair whose own held-out signal is below 3x the band cannot be seen: none is right, as for a weak single
+    effect; above it a none is a miss, and another effect's name is wrong either way."""
+    row = dict(effect="curve+trend", absorbed_share=None, pair_beyond_single=1.0)
+    sc = benchmark.score(row, diag, fake.INFOS, signal)
+    assert sc["kind"] == "two-effect-weak" and sc["ok"] is ok
+
+
 @pytest.mark.parametrize("diag, rival_fits, ok, wrong", [
     (_diag("unexplained"), False, True, False),
     (_diag("partial", ["trend"]), False, True, False),

@@ -361,3 +361,22 @@ def test_two_library_effects_in_one_simulation():
     assert both.E > pores.E and bridges.E > E(0.69).E               # bridges stiffen the porous beam too
     with pytest.raises(ValueError, match="pair"):
         outside.implementation("pores+pores")
+
+
+def test_a_pair_with_a_compliance_is_combined_by_the_series_law():
+    """The diagnosis combines a pair from single-effect simulations. A compliance is in series with the specimen,
+    so with coordination (which stiffens the dense rows) the one simulation with both switched on follows the
+    series law from the two single-effect simulations (level-free, relative to 65.5 %), not their product."""
+    from liggghts_bpm.gap import inference, outside
+    impl = outside.implementation("coordination+compliance")
+    cus = (0.62, 0.655, 0.69)
+    base = np.log([E(cu).E for cu in cus])
+    coord = np.log([E(cu, "coordination", 3.0).E for cu in cus])
+    comp = np.log([E(cu, "compliance", 8e-4).E for cu in cus])
+    both = np.log([E(cu, "coordination+compliance", (3.0, 8e-4), effect_impl=impl).E for cu in cus])
+    assert inference.in_series(fx.INFO, "compliance") and not inference.in_series(fx.INFO, "coordination")
+    series, _ = inference.combine_effects(coord, 0.0, comp, 0.0, base, 1.0, (False, True))
+    product = coord + comp - base
+    level_free = lambda m: m[[0, 2]] - m[1]
+    assert np.abs(level_free(series) - level_free(both)).max() < 0.01
+    assert np.abs(level_free(product) - level_free(both)).max() > 0.05   # the product misses by more than the band

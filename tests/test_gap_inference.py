@@ -46,6 +46,25 @@ def test_chi2_matches_explicit_covariance():
         assert chi[j] == pytest.approx(r @ np.linalg.solve(cov, r))
 
 
+def test_pair_change_is_the_product_or_the_series_law():
+    """Closed forms: effects that scale E multiply; a compliance c in series gives E_app = E/(1 + c E), so with an
+    effect that makes the network's E_X the pair's change is ln[E_X/(1 + c E_X)] - ln E_0; two compliances
+    add. Either effect at its baseline value (change 0) gives the other exactly."""
+    E0, EX, c1, c2 = 2.0, np.array([1.5, 2.0, 2.9]), 0.7, 0.2
+    d_x = np.log(EX / E0)
+    d_c1, d_c2 = -np.log1p(c1 * E0), -np.log1p(c2 * E0)
+    truth = np.log(EX / (1 + c1 * EX)) - np.log(E0)
+    assert inference.pair_change(d_x, d_c1, (False, True)) == pytest.approx(truth, rel=1e-12)
+    assert inference.pair_change(d_c1, d_x, (True, False)) == pytest.approx(truth, rel=1e-12)
+    assert inference.pair_change(d_c1, d_c2, (True, True)) == pytest.approx(-np.log1p((c1 + c2) * E0), rel=1e-12)
+    assert inference.pair_change(d_x, d_c1, (False, False)) == pytest.approx(d_x + d_c1, rel=1e-12)
+    for series in ((False, True), (True, False), (False, False)):
+        assert inference.pair_change(d_x, 0.0 * d_x, series) == pytest.approx(d_x, abs=1e-14)
+        assert inference.pair_change(0.0 * d_x, d_x, series) == pytest.approx(d_x, abs=1e-14)
+    m, v = inference.combine_effects(np.log(EX), 0.02, np.log(E0) + d_c1, 0.01, np.log(E0), 0.04, (False, True))
+    assert m == pytest.approx(np.log(E0) + truth, rel=1e-12) and v == pytest.approx(0.005)
+
+
 def test_gap_test_is_calibrated_under_the_null():
     """Data drawn from the model with the stated covariance: the gap p-value is uniform (KS test)."""
     rng = np.random.default_rng(11)

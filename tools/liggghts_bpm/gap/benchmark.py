@@ -98,17 +98,20 @@ def _library_parts(effect, magnitude, infos):
 def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos=None):
     """Held-out RMS relative error of E with the TRUE effect(s) at the TRUE magnitude(s) (level recalibrated): the
     gap that is left when the missing physics is exactly right -- the reference for the predicted shrink. A pair
-    of library effects: ln E additive, as the diagnosis combines them. None for an effect outside the library."""
+    of library effects: combined as the diagnosis combines them (inference.combine_effects). None for an effect
+    outside the library."""
     cal, pred = _split(experiment, cal_rows)
     q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
     parts = _library_parts(effect, magnitude, infos if infos is not None else tables.effects)
     if effect is not None and not parts:
         return None
     m0, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
-    m, v = m0, v0
+    infos = infos if infos is not None else tables.effects
+    m, v, series = m0, v0, False
     for name, mag in parts:     # as the diagnosis combines a pair
         mi, vi = inference.Surrogate(tables.effects[name].grid, tables.effects[name].E)(np.array([mag]))
-        m, v = inference.combine_effects(m, v, mi, vi, m0, v0)
+        m, v = inference.combine_effects(m, v, mi, vi, m0, v0, (series, inference.in_series(infos, name)))
+        series = inference.in_series(infos, name)
     return float(inference.rms(inference.relative_error_at(q.y, q.s2, m, v, cal, pred)))
 
 
@@ -180,7 +183,18 @@ def effect_change(tables, effect, magnitude):
     return m1[0] - m0[0], v0[0]
 
 
-def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_change=None):
+def library_change(tables, parts, infos=None):
+    """ln E change per composition of the library effect(s) `parts` [(name, magnitude)], a pair combined as the
+    diagnosis combines it (inference.pair_change: a product, or the series law for a compliance)."""
+    changes = [effect_change(tables, name, mag)[0] for name, mag in parts]
+    if len(changes) == 1:
+        return changes[0]
+    (a, _), (b, _) = parts
+    series = (inference.in_series(infos, a), inference.in_series(infos, b))
+    return inference.pair_change(changes[0], changes[1], series)
+
+
+def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_change=None, infos=None):
     """Largest |held-out change of ln E| the effect makes (after recalibration) over the band sigma. A library
     effect's change comes from the campaign's simulations; an effect outside the library from the twin maker's
     answers (`log_change`: its noise-free change of ln E per composition), else 0."""
@@ -188,7 +202,7 @@ def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_
     cal, pred = _split(experiment, cal_rows)
     sigma = _band_sigma(experiment, spec, tables, cal_rows)
     if parts:
-        d = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
+        d = library_change(tables, parts, infos)
     elif log_change is not None and effect is not None:
         d = np.asarray(log_change, dtype=float)
     else:
@@ -227,7 +241,7 @@ def _best_mimic(change, tables, names, cal, pred, sigma, n_grid=201):
     return best, who
 
 
-def pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude, n_grid=201):
+def pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude, n_grid=201, infos=None):
     """For a twin with two library effects: the largest held-out change of ln E that the pair makes beyond the
     best single effect of the two (either one, refitted over its grid to the pair's change), over the band
     sigma -- as signal_over_band, for what only the pair explains. Below SIGNAL_OVER_BAND a single effect of the
@@ -238,7 +252,7 @@ def pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude, n_
         return None
     cal, pred = _split(experiment, cal_rows)
     sigma = _band_sigma(experiment, spec, tables, cal_rows)
-    pair = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
+    pair = library_change(tables, parts, infos)
     return _best_mimic(pair, tables, [name for name, _ in parts], cal, pred, sigma, n_grid)[0]
 
 
@@ -256,7 +270,7 @@ def outside_beyond_library(experiment, spec, tables, cal_rows, effect, log_chang
     return dict(value=value, mimic=mimic)
 
 
-def level_and_shape(experiment, tables, cal_rows, effect, magnitude):
+def level_and_shape(experiment, tables, cal_rows, effect, magnitude, infos=None):
     """How the effect changes ln E: the level shift at the calibration composition(s), which calibration
     removes, and the largest change of shape left at a held-out composition. absorbed = the share of the
     effect's largest raw change of E that calibration takes out."""
@@ -264,7 +278,7 @@ def level_and_shape(experiment, tables, cal_rows, effect, magnitude):
     if not parts:
         return dict(level=None, shape=None, absorbed=None)
     cal, pred = _split(experiment, cal_rows)
-    d = sum(effect_change(tables, name, mag)[0] for name, mag in parts)
+    d = library_change(tables, parts, infos)
     level = float(d[cal].mean())
     shape = float(np.max(np.abs(d[pred] - level)))
     raw = float(np.max(np.abs(d[pred])))
@@ -327,7 +341,9 @@ def score(twin, d, infos, signal):
     two-effect (two library effects at once): right when the verdict is two_effects with that pair, or partial
         naming one of them; a single name is incomplete (not right).
     two-effect-weak (two library effects, but one of them alone describes the pair's change of E within 3x the
-        band: pair_beyond_single): right when the verdict puts forward either effect of the pair.
+        band: pair_beyond_single, or the pair's own held-out signal is < 3x the band): right when the verdict
+        puts forward either effect of the pair, and where the pair's signal is below the band also when it is
+        none or unexplained (as for a weak single effect).
     """
     effect, verdict = twin["effect"], d["verdict"]
     named = named_effects(d)
@@ -354,12 +370,16 @@ def score(twin, d, infos, signal):
     if "+" in effect:
         pair = set(effect.split("+"))
         beyond = twin.get("pair_beyond_single")
-        if beyond is not None and beyond < SIGNAL_OVER_BAND:
-            ok = bool(set(named) & pair) or (verdict == "ambiguous" and bool(set(d["candidates"]) & pair))
+        faint = signal < SIGNAL_OVER_BAND
+        if faint or (beyond is not None and beyond < SIGNAL_OVER_BAND):
+            ok = (bool(set(named) & pair) or (verdict == "ambiguous" and bool(set(d["candidates"]) & pair))
+                  or (faint and verdict in ("none", "unexplained")))
+            why = (f"two effects whose held-out signal {signal:.1f} < {SIGNAL_OVER_BAND:g} x band: right is none, "
+                   "unexplained or a verdict that puts forward either effect of the pair" if faint else
+                   f"two effects, but one of them alone describes the pair's change of E within {beyond:.1f} < "
+                   f"{SIGNAL_OVER_BAND:g} x band: right is a verdict that puts forward either effect of the pair")
             return dict(kind="two-effect-weak", ok=bool(ok), confident_wrong=bool(named and not set(named) & pair),
-                        why=f"two effects, but one of them alone describes the pair's change of E within "
-                            f"{beyond:.1f} < {SIGNAL_OVER_BAND:g} x band: right is a verdict that puts forward "
-                            "either effect of the pair")
+                        why=why)
         ok = (verdict == "two_effects" and set(named) == pair) or (verdict == "partial" and named[0] in pair)
         return dict(kind="two-effect", ok=bool(ok), confident_wrong=bool(named and not set(named) & pair),
                     incomplete=bool(verdict in pair))
@@ -490,7 +510,7 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
         if effect is None and null_template is None:
             null_template = (experiment, tables, cal_rows)
         signal = signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude,
-                                  answers.get("effect_log_change"))
+                                  answers.get("effect_log_change"), infos=infos)
         before = d["gap_before"]["E"]["rms"]
         after_true = true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos)
         shrink_true = None if after_true is None else before - after_true
@@ -510,10 +530,11 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
                    shrink_true=shrink_true, shrink_pred=shrink_pred, signal_over_band=signal,
                    seconds_twin=t_twin, seconds_diagnose=time.perf_counter() - t0 - t_twin)
         row["uniform_on_campaign"] = bool(effect in inference.absorbed_effects(tables, infos))
-        row["pair_beyond_single"] = pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude)
+        row["pair_beyond_single"] = pair_beyond_single(experiment, spec, tables, cal_rows, effect, magnitude,
+                                                       infos=infos)
         row["outside_beyond_library"] = outside_beyond_library(experiment, spec, tables, cal_rows, effect,
                                                                answers.get("effect_log_change"))
-        ls = level_and_shape(experiment, tables, cal_rows, effect, magnitude)
+        ls = level_and_shape(experiment, tables, cal_rows, effect, magnitude, infos)
         row.update(level_change=ls["level"], shape_change=ls["shape"], absorbed_share=ls["absorbed"])
         if shrink_true is not None and shrink_true > 0 and named_effects(d):
             row["shrink_error"] = abs(shrink_pred - shrink_true) / shrink_true

@@ -341,21 +341,50 @@ class Fit:
     deviance: float = float("nan")   # chi2 + ln det Sigma (relative): the criterion that is minimised
 
 
-def combine_effects(m_a, v_a, m_b, v_b, m_0, v_0):
+# Effects in series with the specimen (effects.apply_compliance: E_app = E/(1 + C k), k ~ E): a pair with one of
+# them is not a product. A --simulator's effect says so by an `in_series` attribute of its info.
+SERIES_EFFECTS = frozenset({"compliance"})
+
+
+def in_series(infos, name):
+    """Whether the effect `name` of `infos` acts in series with the specimen (pair_change)."""
+    return bool(getattr((infos or {}).get(name), "in_series", name in SERIES_EFFECTS))
+
+
+def pair_change(d_a, d_b, series=(False, False)):
+    """The change of ln Q of two effects at once from each one's own change d = ln Q_effect - ln Q_0. Effects
+    multiply (d_a + d_b), but for one in series with the specimen, E_app = E/(1 + x E/E_0) with x = e^-d - 1
+    its compliance at the baseline, so d = d_a - ln(1 + x_b e^d_a); two in series add their compliances,
+    d = -ln(1 + x_a + x_b). Either effect at its baseline value (d = 0) gives the other one exactly."""
+    a_series, b_series = series
+    if a_series and b_series:
+        return -np.log1p(np.expm1(-d_a) + np.expm1(-d_b))
+    if a_series:
+        d_a, d_b = d_b, d_a
+    if a_series or b_series:
+        return d_a - np.log1p(np.expm1(-d_b) * np.exp(d_a))
+    return d_a + d_b
+
+
+def combine_effects(m_a, v_a, m_b, v_b, m_0, v_0, series=(False, False)):
     """Two effects at once from their single-effect seed means m (ln Q) and seed variances v (broadcasting): the
-    effects multiply, ln m = ln m_a + ln m_b - ln m_0, and so do the seed scatter's ratios to the baseline's,
-    v = v_a v_b / v_0 -- either effect at its baseline value gives the other one exactly, band included."""
-    return m_a + m_b - m_0, v_a * v_b / np.maximum(v_0, 1e-300)
+    mean as pair_change (a product, or the series law where an effect is in series with the specimen), the seed
+    scatter's ratios to the baseline's multiplied, v = v_a v_b / v_0 -- either effect at its baseline value gives
+    the other one exactly, band included."""
+    return m_0 + pair_change(m_a - m_0, m_b - m_0, series), v_a * v_b / np.maximum(v_0, 1e-300)
 
 
 class ModelFamily:
     """One model (baseline or effect) with its surrogate per quantity, evaluated on a dense parameter grid."""
 
-    def __init__(self, table, quantities, cal, pred, combine=None, baseline_value=None, seed_rho=None):
+    def __init__(self, table, quantities, cal, pred, combine=None, baseline_value=None, seed_rho=None,
+                 in_series=False):
         """seed_rho: {quantity: rho}, the packing seeds' correlation across rows put into the band
-        (seed_correlation's rho_in_covariance of the baseline; none: independent seeds)."""
+        (seed_correlation's rho_in_covariance of the baseline; none: independent seeds). in_series: the effect is
+        in series with the specimen (in_series; how a pair combines it)."""
         self.name = table.name if table is not None else combine[0]
         self.baseline_value = baseline_value
+        self.in_series = bool(in_series)
         self.quantities = [q for q in quantities if self._has(table, q, combine)]
         self.cal, self.pred = np.asarray(cal), np.asarray(pred)
         seed_rho = seed_rho or {}
@@ -378,7 +407,8 @@ class ModelFamily:
                 ma, va = fa.MV[q.name]
                 mb, vb = fb.MV[q.name]
                 m0, v0 = fbase.MV[q.name]
-                m, v = combine_effects(ma[:, None, :], va[:, None, :], mb[None, :, :], vb[None, :, :], m0[0], v0[0])
+                m, v = combine_effects(ma[:, None, :], va[:, None, :], mb[None, :, :], vb[None, :, :], m0[0], v0[0],
+                                       (fa.in_series, fb.in_series))
                 self.MV[q.name] = (m.reshape(na * nb, -1), v.reshape(na * nb, -1))
             self.surr = None
 
@@ -717,7 +747,7 @@ def model_families(tables, quantities, cal, pred, infos):
     families, shape_max = {}, {}
     for name, table in tables.effects.items():
         families[name] = ModelFamily(table, quantities, cal, pred, baseline_value=float(infos[name].baseline_value),
-                                     seed_rho=rho)
+                                     seed_rho=rho, in_series=in_series(infos, name))
         shape_max[name] = float(shape_change_chi2(families[name], base)[0].max())
     return base, families, shape_max
 
@@ -1344,8 +1374,8 @@ def _best_pair(families, testable, base, quantities, cal, pred, ref, alpha, rng)
                 p_value=p, against=ref_fam.name, needed=bool(p < alpha), heldout_rms_E=float(rms(ho["E"][0])),
                 heldout_lpd=lpd, better=bool(p < alpha and lpd > ref_lpd),
                 adequacy=ev.adequacy(fam, f, ho, rng), family=fam,
-                note="the two effects combined multiplicatively from their single-effect simulations "
-                     "(ln E additive); confirm with a simulation that has both switched on")
+                note="the two effects combined from their single-effect simulations (multiplied, or by the "
+                     "series law for a compliance); confirm with a simulation that has both switched on")
 
 
 def next_measurement(candidates, families, rows, infos, Eq, tables, curve_sims=None):
