@@ -102,16 +102,16 @@ def true_gap_after(experiment, spec, tables, cal_rows, effect, magnitude, infos=
     outside the library."""
     cal, pred = _split(experiment, cal_rows)
     q = inference.quantities_from_experiment(experiment, spec.calibrate)[0]
-    parts = _library_parts(effect, magnitude, infos if infos is not None else tables.effects)
+    infos = infos if infos is not None else tables.effects
+    parts = _library_parts(effect, magnitude, infos)
     if effect is not None and not parts:
         return None
     m0, v0 = inference.Surrogate(tables.baseline.grid, tables.baseline.E)(np.array([0.0]))
-    infos = infos if infos is not None else tables.effects
-    m, v, series = m0, v0, False
-    for name, mag in parts:     # as the diagnosis combines a pair
-        mi, vi = inference.Surrogate(tables.effects[name].grid, tables.effects[name].E)(np.array([mag]))
-        m, v = inference.combine_effects(m, v, mi, vi, m0, v0, (series, inference.in_series(infos, name)))
-        series = inference.in_series(infos, name)
+    single = [inference.Surrogate(tables.effects[name].grid, tables.effects[name].E)(np.array([mag]))
+              for name, mag in parts]
+    m, v = single[0] if single else (m0, v0)
+    if len(single) == 2:     # as the diagnosis combines a pair
+        m, v = inference.combine_effects(*single[0], *single[1], m0, v0, _series_flags(infos, parts))
     return float(inference.rms(inference.relative_error_at(q.y, q.s2, m, v, cal, pred)))
 
 
@@ -189,9 +189,11 @@ def library_change(tables, parts, infos=None):
     changes = [effect_change(tables, name, mag)[0] for name, mag in parts]
     if len(changes) == 1:
         return changes[0]
-    (a, _), (b, _) = parts
-    series = (inference.in_series(infos, a), inference.in_series(infos, b))
-    return inference.pair_change(changes[0], changes[1], series)
+    return inference.pair_change(changes[0], changes[1], _series_flags(infos, parts))
+
+
+def _series_flags(infos, parts):
+    return tuple(inference.in_series(infos, name) for name, _ in parts)
 
 
 def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_change=None, infos=None):
