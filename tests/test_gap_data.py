@@ -139,6 +139,34 @@ def test_malformed_curve_file_names_the_curve(tmp_path):
     expect_error(data.read_experiment, p, file=bad, row=3, column="force_N")
 
 
+def test_spreadsheet_exports_are_read_or_named(tmp_path):
+    """What spreadsheets write: a UTF-8 byte-order mark and CRLF line ends are read as the plain file; a Latin-1
+    byte is read with a warning naming the file (a CAMPAIGN.json with a mark too); semicolons as separators, and a
+    row with more values than the header (a decimal comma), are errors naming the file and row."""
+    plain = data.read_experiment(exp_file(tmp_path))
+    text = "\r\n".join([HEADER] + GOOD_ROWS) + "\r\n"
+    marked = tmp_path / "bom.csv"
+    marked.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    e = data.read_experiment(marked)
+    assert [c.E for c in e.compositions] == [c.E for c in plain.compositions] and not e.warnings
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes(("\n".join([HEADER + ",note"] + [r + ",caf" for r in GOOD_ROWS]) + "\n").encode()
+                      .replace(b"caf\n", b"caf\xe9\n", 1))
+    e = data.read_experiment(latin)
+    assert e.cu == plain.cu and any("Latin-1" in w and "row 2" in w for w in e.warnings), e.warnings
+    c = tmp_path / "CAMPAIGN.json"
+    c.write_bytes(b"\xef\xbb\xbf" + json.dumps({"seeds": [1, 2, 4]}).encode())
+    assert data.read_campaign(c).seeds == (1, 2, 4)
+    semi = exp_file(tmp_path, HEADER.replace(",", ";"), [r.replace(",", ";") for r in GOOD_ROWS])
+    expect_error(data.read_experiment, semi, file=semi, row=1, words=("';'", "comma"))
+    comma = exp_file(tmp_path, rows=[GOOD_ROWS[0], "0,655,0.05,5.0,0.3,4", GOOD_ROWS[2]])
+    expect_error(data.read_experiment, comma, file=comma, row=3, words=("6 fields", "header has 5"))
+    trailing = exp_file(tmp_path, rows=[r + ",," for r in GOOD_ROWS])      # empty cells past the header: fine
+    assert data.read_experiment(trailing).cu == plain.cu
+    bad_curve = tmp_path / "c.csv"
+    bad_curve.write_bytes(b"deflection_m,force_N\n0,0\n1e-6,0.1\xe9\n2e-6,0.2\n")
+    expect_error(data.read_curve, bad_curve, file=bad_curve, row=3, words=("UTF-8",))
+
 def test_fewer_than_two_compositions(tmp_path):
     p = exp_file(tmp_path, rows=GOOD_ROWS[:1])
     expect_error(data.read_experiment, p, file=p, words=("fewer than two",))

@@ -7,7 +7,8 @@ EXP.csv columns (header row, one row per composition):
     required  cu_vol_frac, porosity (fractions, 0.655 not 65.5), E_GPa, E_std_GPa, n (specimens)
     optional  strength_MPa, strength_std_MPa (on every row or on none), curve_file (path relative to the
               CSV's folder; CSV with columns deflection_m, force_N: load-point travel relative to the supports)
-    other columns are named in a warning and not used.
+    other columns are named in a warning and not used. Comma-separated, UTF-8 (a byte-order mark allowed;
+    other bytes read as Latin-1 with a warning); a row with more values than the header is an error.
 
 CAMPAIGN.json keys (all optional; unknown keys are an error). Defaults come from inputs/:
     calibrate_at  [0.655]   inputs/table3_bonds.json: bonds.calibrated_at_copper_vol_fraction (Table 3)
@@ -20,6 +21,7 @@ CAMPAIGN.json keys (all optional; unknown keys are an error). Defaults come from
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from dataclasses import dataclass, field, replace
@@ -189,6 +191,38 @@ def _number(text, file, row, column):
     return value
 
 
+SEPARATORS = {";": "';'", "\t": "tabs"}
+
+
+def _csv_lines(path, warnings=None):
+    """The rows (lists of cells) of a CSV file. UTF-8 with or without a byte-order mark (Excel's "CSV UTF-8");
+    other bytes: Latin-1 with a warning when `warnings` (a list) is given, else an error naming the file. A
+    header of one cell holding ';' or tabs is an error that says so (comma-separated files only); a data row
+    with more non-empty cells than the header is an error naming the row (a decimal comma splits a number)."""
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        row = raw[:err.start].count(b"\n") + 1
+        if warnings is None:
+            raise InputError(path, f"not UTF-8 text (byte 0x{raw[err.start]:02x}): save it as UTF-8", row) from None
+        warnings.append(f"{path}: not UTF-8 (byte 0x{raw[err.start]:02x} in row {row}): read as Latin-1")
+        text = raw.decode("latin-1")
+    lines = list(csv.reader(io.StringIO(text, newline="")))
+    if lines and len(lines[0]) == 1:
+        sep = next((name for ch, name in SEPARATORS.items() if ch in lines[0][0]), None)
+        if sep:
+            raise InputError(path, f"the fields are separated by {sep}, not commas: save the file as "
+                                   "comma-separated values (decimals with a point)", 1)
+    width = len(lines[0]) if lines else 0
+    for line_no, cells in enumerate(lines[1:], start=2):
+        extra = [c for c in cells[width:] if c.strip()]
+        if extra:
+            raise InputError(path, f"{len(cells)} fields where the header has {width} (a decimal comma, or a "
+                                   "value without its column?)", line_no)
+    return lines
+
+
 def _optional_number(text, file, row, column):
     return None if text is None or text.strip() == "" else _number(text, file, row, column)
 
@@ -198,25 +232,24 @@ def read_curve(path, csv_file=None, csv_row=None):
     path = Path(path)
     if not path.is_file():
         raise InputError(csv_file or path, f"curve file '{path}' not found", csv_row, "curve_file")
-    with open(path, newline="") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None:
-            raise InputError(path, "empty curve file", 1)
-        header = [h.strip() for h in header]
-        for col in CURVE_COLUMNS:
-            if col not in header:
-                raise InputError(path, f"missing column (need {', '.join(CURVE_COLUMNS)})", 1, col)
-        idx = [header.index(c) for c in CURVE_COLUMNS]
-        deflection, force = [], []
-        for line_no, cells in enumerate(reader, start=2):
-            if not cells or all(c.strip() == "" for c in cells):
-                continue
-            vals = []
-            for col, i in zip(CURVE_COLUMNS, idx):
-                vals.append(_number(cells[i] if i < len(cells) else "", path, line_no, col))
-            deflection.append(vals[0])
-            force.append(vals[1])
+    reader = iter(_csv_lines(path))
+    header = next(reader, None)
+    if header is None:
+        raise InputError(path, "empty curve file", 1)
+    header = [h.strip() for h in header]
+    for col in CURVE_COLUMNS:
+        if col not in header:
+            raise InputError(path, f"missing column (need {', '.join(CURVE_COLUMNS)})", 1, col)
+    idx = [header.index(c) for c in CURVE_COLUMNS]
+    deflection, force = [], []
+    for line_no, cells in enumerate(reader, start=2):
+        if not cells or all(c.strip() == "" for c in cells):
+            continue
+        vals = []
+        for col, i in zip(CURVE_COLUMNS, idx):
+            vals.append(_number(cells[i] if i < len(cells) else "", path, line_no, col))
+        deflection.append(vals[0])
+        force.append(vals[1])
     if len(deflection) < 3:
         raise InputError(path, "a curve needs at least three points", None, None)
     return Curve(path=path, deflection=tuple(deflection), force=tuple(force))
@@ -245,80 +278,79 @@ def read_experiment(path, std_floor=None, min_rows=2):
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "file not found")
-    with open(path, newline="") as fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None or all(h.strip() == "" for h in header):
-            raise InputError(path, "empty file (need a header row)", 1)
-        header = [h.strip() for h in header]
-        for col in REQUIRED_COLUMNS:
-            if col not in header:
-                raise InputError(path, "missing required column", 1, col)
-        has_strength = "strength_MPa" in header
-        if has_strength != ("strength_std_MPa" in header):
-            missing = "strength_std_MPa" if has_strength else "strength_MPa"
-            raise InputError(path, "strength_MPa and strength_std_MPa go together", 1, missing)
-        pos = {h: i for i, h in enumerate(header)}
-        warnings = []
-        unknown = [h for h in header if h and h not in REQUIRED_COLUMNS + OPTIONAL_COLUMNS]
-        if unknown:
-            warnings.append(f"{path}: column(s) {', '.join(repr(u) for u in unknown)} not used by the diagnosis "
-                            f"(known: {', '.join(REQUIRED_COLUMNS + OPTIONAL_COLUMNS)})")
-        floored = []
-        rows = []
-        for line_no, cell in _data_rows(reader, pos):
-            values = {col: _number(cell(col) if cell(col) is not None else "", path, line_no, col)
-                      for col in REQUIRED_COLUMNS if col != "E_std_GPa"}
-            values["E_std_GPa"] = _optional_number(cell("E_std_GPa"), path, line_no, "E_std_GPa")
-            cu, por = values["cu_vol_frac"], values["porosity"]
-            if not 0.0 < cu < 1.0:
-                raise InputError(path, f"fraction {cu:g} outside (0, 1) (write 0.655, not 65.5)", line_no,
-                                 "cu_vol_frac")
-            if not 0.0 <= por < 1.0:
-                raise InputError(path, f"fraction {por:g} outside [0, 1)", line_no, "porosity")
-            if cu + por >= 1.0:
-                raise InputError(path, f"cu_vol_frac + porosity = {cu + por:g} leaves no polymer", line_no,
-                                 "porosity")
-            if values["E_GPa"] <= 0.0:
-                raise InputError(path, f"modulus {values['E_GPa']:g} GPa must be positive", line_no, "E_GPa")
-            n = values["n"]
-            if n < 1 or n != int(n):
-                raise InputError(path, f"n = {cell('n')} must be a positive whole number of specimens",
-                                 line_no, "n")
-            if values["E_std_GPa"] is not None and values["E_std_GPa"] < 0.0:
-                raise InputError(path, f"standard deviation {values['E_std_GPa']:g} is negative", line_no,
-                                 "E_std_GPa")
-            values["E_std_GPa"] = _checked_std(values["E_std_GPa"], values["E_GPa"], int(n), std_floor, path,
-                                               line_no, "E_std_GPa", floored)
-            strength = strength_std = None
-            if has_strength:
-                strength = _optional_number(cell("strength_MPa"), path, line_no, "strength_MPa")
-                strength_std = _optional_number(cell("strength_std_MPa"), path, line_no, "strength_std_MPa")
-                if (strength is None) != (strength_std is None):
-                    col = "strength_std_MPa" if strength_std is None else "strength_MPa"
-                    raise InputError(path, "strength and its standard deviation go together", line_no, col)
-                if strength is not None and strength <= 0.0:
-                    raise InputError(path, f"strength {strength:g} MPa must be positive", line_no,
-                                     "strength_MPa")
-                if strength_std is not None and strength_std < 0.0:
-                    raise InputError(path, f"standard deviation {strength_std:g} is negative", line_no,
-                                     "strength_std_MPa")
-                if strength is not None:
-                    strength_std = _checked_std(strength_std, strength, int(n), std_floor, path, line_no,
-                                                "strength_std_MPa", floored)
-            setup = _read_setup(cell, path, line_no)
-            curve = None
-            curve_name = cell("curve_file")
-            if curve_name:
-                curve_path = Path(curve_name)
-                if not curve_path.is_absolute():
-                    curve_path = path.parent / curve_path
-                curve = read_curve(curve_path, path, line_no)
-            rows.append(Composition(
-                row=line_no, cu_vol_frac=cu, porosity=por, E=values["E_GPa"] * 1e9,
-                E_std=values["E_std_GPa"] * 1e9, n=int(n),
-                strength=None if strength is None else strength * 1e6,
-                strength_std=None if strength_std is None else strength_std * 1e6, curve=curve, setup=setup))
+    warnings = []
+    reader = iter(_csv_lines(path, warnings))
+    header = next(reader, None)
+    if header is None or all(h.strip() == "" for h in header):
+        raise InputError(path, "empty file (need a header row)", 1)
+    header = [h.strip() for h in header]
+    for col in REQUIRED_COLUMNS:
+        if col not in header:
+            raise InputError(path, "missing required column", 1, col)
+    has_strength = "strength_MPa" in header
+    if has_strength != ("strength_std_MPa" in header):
+        missing = "strength_std_MPa" if has_strength else "strength_MPa"
+        raise InputError(path, "strength_MPa and strength_std_MPa go together", 1, missing)
+    pos = {h: i for i, h in enumerate(header)}
+    unknown = [h for h in header if h and h not in REQUIRED_COLUMNS + OPTIONAL_COLUMNS]
+    if unknown:
+        warnings.append(f"{path}: column(s) {', '.join(repr(u) for u in unknown)} not used by the diagnosis "
+                        f"(known: {', '.join(REQUIRED_COLUMNS + OPTIONAL_COLUMNS)})")
+    floored = []
+    rows = []
+    for line_no, cell in _data_rows(reader, pos):
+        values = {col: _number(cell(col) if cell(col) is not None else "", path, line_no, col)
+                  for col in REQUIRED_COLUMNS if col != "E_std_GPa"}
+        values["E_std_GPa"] = _optional_number(cell("E_std_GPa"), path, line_no, "E_std_GPa")
+        cu, por = values["cu_vol_frac"], values["porosity"]
+        if not 0.0 < cu < 1.0:
+            raise InputError(path, f"fraction {cu:g} outside (0, 1) (write 0.655, not 65.5)", line_no,
+                             "cu_vol_frac")
+        if not 0.0 <= por < 1.0:
+            raise InputError(path, f"fraction {por:g} outside [0, 1)", line_no, "porosity")
+        if cu + por >= 1.0:
+            raise InputError(path, f"cu_vol_frac + porosity = {cu + por:g} leaves no polymer", line_no,
+                             "porosity")
+        if values["E_GPa"] <= 0.0:
+            raise InputError(path, f"modulus {values['E_GPa']:g} GPa must be positive", line_no, "E_GPa")
+        n = values["n"]
+        if n < 1 or n != int(n):
+            raise InputError(path, f"n = {cell('n')} must be a positive whole number of specimens",
+                             line_no, "n")
+        if values["E_std_GPa"] is not None and values["E_std_GPa"] < 0.0:
+            raise InputError(path, f"standard deviation {values['E_std_GPa']:g} is negative", line_no,
+                             "E_std_GPa")
+        values["E_std_GPa"] = _checked_std(values["E_std_GPa"], values["E_GPa"], int(n), std_floor, path,
+                                           line_no, "E_std_GPa", floored)
+        strength = strength_std = None
+        if has_strength:
+            strength = _optional_number(cell("strength_MPa"), path, line_no, "strength_MPa")
+            strength_std = _optional_number(cell("strength_std_MPa"), path, line_no, "strength_std_MPa")
+            if (strength is None) != (strength_std is None):
+                col = "strength_std_MPa" if strength_std is None else "strength_MPa"
+                raise InputError(path, "strength and its standard deviation go together", line_no, col)
+            if strength is not None and strength <= 0.0:
+                raise InputError(path, f"strength {strength:g} MPa must be positive", line_no,
+                                 "strength_MPa")
+            if strength_std is not None and strength_std < 0.0:
+                raise InputError(path, f"standard deviation {strength_std:g} is negative", line_no,
+                                 "strength_std_MPa")
+            if strength is not None:
+                strength_std = _checked_std(strength_std, strength, int(n), std_floor, path, line_no,
+                                            "strength_std_MPa", floored)
+        setup = _read_setup(cell, path, line_no)
+        curve = None
+        curve_name = cell("curve_file")
+        if curve_name:
+            curve_path = Path(curve_name)
+            if not curve_path.is_absolute():
+                curve_path = path.parent / curve_path
+            curve = read_curve(curve_path, path, line_no)
+        rows.append(Composition(
+            row=line_no, cu_vol_frac=cu, porosity=por, E=values["E_GPa"] * 1e9,
+            E_std=values["E_std_GPa"] * 1e9, n=int(n),
+            strength=None if strength is None else strength * 1e6,
+            strength_std=None if strength_std is None else strength_std * 1e6, curve=curve, setup=setup))
     for i, a in enumerate(rows):
         for b in rows[:i]:
             if (abs(a.cu_vol_frac - b.cu_vol_frac) <= COMPOSITION_TOL and abs(a.porosity - b.porosity)
@@ -378,25 +410,24 @@ def read_rows(path):
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "file not found")
-    with open(path, newline="") as fh:
-        reader = csv.reader(fh)
-        header = [h.strip() for h in (next(reader, None) or [])]
-        for col in ("cu_vol_frac", "porosity"):
-            if col not in header:
-                raise InputError(path, "missing required column", 1, col)
-        pos = {h: i for i, h in enumerate(header)}
-        out = []
-        for line_no, cell in _data_rows(reader, pos):
-            cu = _number(cell("cu_vol_frac") or "", path, line_no, "cu_vol_frac")
-            por = _number(cell("porosity") or "", path, line_no, "porosity")
-            if not 0.0 < cu < 1.0 or not 0.0 <= por < 1.0 or cu + por >= 1.0:
-                raise InputError(path, f"cu_vol_frac {cu:g} and porosity {por:g} must be fractions with "
-                                       "cu + porosity < 1", line_no, "cu_vol_frac")
-            setup = _read_setup(cell, path, line_no)
-            n = _optional_number(cell("n"), path, line_no, "n")
-            if n is not None and (n < 2 or n != int(n)):
-                raise InputError(path, f"n = {n:g} must be a whole number >= 2", line_no, "n")
-            out.append(dict(cu_vol_frac=cu, porosity=por, **setup.columns(), n=int(n or 5)))
+    reader = iter(_csv_lines(path))
+    header = [h.strip() for h in (next(reader, None) or [])]
+    for col in ("cu_vol_frac", "porosity"):
+        if col not in header:
+            raise InputError(path, "missing required column", 1, col)
+    pos = {h: i for i, h in enumerate(header)}
+    out = []
+    for line_no, cell in _data_rows(reader, pos):
+        cu = _number(cell("cu_vol_frac") or "", path, line_no, "cu_vol_frac")
+        por = _number(cell("porosity") or "", path, line_no, "porosity")
+        if not 0.0 < cu < 1.0 or not 0.0 <= por < 1.0 or cu + por >= 1.0:
+            raise InputError(path, f"cu_vol_frac {cu:g} and porosity {por:g} must be fractions with "
+                                   "cu + porosity < 1", line_no, "cu_vol_frac")
+        setup = _read_setup(cell, path, line_no)
+        n = _optional_number(cell("n"), path, line_no, "n")
+        if n is not None and (n < 2 or n != int(n)):
+            raise InputError(path, f"n = {n:g} must be a whole number >= 2", line_no, "n")
+        out.append(dict(cu_vol_frac=cu, porosity=por, **setup.columns(), n=int(n or 5)))
     if not out:
         raise InputError(path, "no rows")
     return out
@@ -412,21 +443,21 @@ def merge_experiments(paths, out):
     header, rows = [], []
     for p in paths:
         p = Path(p)
-        with open(p, newline="") as fh:
-            reader = csv.DictReader(fh)
-            for h in reader.fieldnames or []:
-                if h.strip() and h.strip() not in header:
-                    header.append(h.strip())
-            for r in reader:
-                r = {k.strip(): (v or "").strip() for k, v in r.items() if k}
-                if r.get("curve_file"):
-                    c = Path(r["curve_file"])
-                    c = c if c.is_absolute() else (p.parent / c).resolve()
-                    try:
-                        r["curve_file"] = str(c.relative_to(out.parent.resolve()))
-                    except ValueError:
-                        r["curve_file"] = str(c)
-                rows.append(r)
+        names, *lines = _csv_lines(p, [])
+        names = [h.strip() for h in names]
+        header += [h for h in names if h and h not in header]
+        for cells in lines:
+            if not any(c.strip() for c in cells):
+                continue
+            r = {k: v.strip() for k, v in zip(names, cells) if k}
+            if r.get("curve_file"):
+                c = Path(r["curve_file"])
+                c = c if c.is_absolute() else (p.parent / c).resolve()
+                try:
+                    r["curve_file"] = str(c.relative_to(out.parent.resolve()))
+                except ValueError:
+                    r["curve_file"] = str(c)
+            rows.append(r)
     out.parent.mkdir(parents=True, exist_ok=True)
     with open(out, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -481,7 +512,7 @@ def read_campaign(path=None):
         if not path.is_file():
             raise InputError(path, "file not found")
         try:
-            raw = json.loads(path.read_text())
+            raw = json.loads(path.read_text(encoding="utf-8-sig"))
         except json.JSONDecodeError as err:
             raise InputError(path, f"not valid JSON: {err.msg}", err.lineno) from None
         if not isinstance(raw, dict):
