@@ -140,6 +140,7 @@ def test_gap_outside_the_library_is_not_forced_onto_an_effect(run):
     assert d.tests["gap"]["significant"]
     assert d.verdict == "unexplained" and d.effect is None and d.effects == []
     assert any("no effect of the library" in n for n in d.notes)
+    assert "the cause is outside the library" in report.verdict_sentence(dataclasses.asdict(d))
     # the baseline's own held-out residual is inconsistent with its band, and "none of these" outweighs it
     assert not d.adequacy["adequate"] and d.adequacy["p_value"] < 0.01
     assert d.weights["weights"]["none of these"] > d.weights["weights"]["baseline"]
@@ -226,6 +227,11 @@ def test_one_predicted_composition_is_never_fitted_in_sample():
     assert d.verdict == ("unexplained" if d.tests["gap"]["significant"] else "none") and d.effects == []
     for r in d.ranking:
         assert r["heldout_rms_E_after"] == pytest.approx(r["heldout_rms_E_before"], rel=1e-9)
+    # nor is the gap then put outside the library: one predicted row cannot tell
+    assert d.verdict == "unexplained"
+    assert any("one predicted row" in n and "may still be in the library" in n for n in d.notes), d.notes
+    text = report.verdict_sentence(dataclasses.asdict(d))
+    assert "one predicted row" in text and "the cause is outside the library" not in text
 
 
 def test_files_in_report_out(tmp_path):

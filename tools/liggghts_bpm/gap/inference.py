@@ -1118,6 +1118,10 @@ def diagnose(experiment, campaign_spec, tables, infos, cal_rows, resampling: Res
     if verdict == "unexplained":
         notes.append("the baseline leaves a significant gap and no effect of the library (alone or in pairs) "
                      "closes a significant part of it: verdict unexplained")
+        if len(pred) < 2:
+            notes.append("only one predicted row: no effect can be judged on a held-out row (each would be fitted "
+                         "to the row it predicts), so the cause may still be in the library; measure two or more "
+                         "compositions besides the calibration one")
         if ev.pair_fits(pair) and not pair.get("outside_separated", True):
             vt = pair.get("versus_trend") or {}
             notes.append(f"the pair {' + '.join(pair['pair'])} would close it, but the data do not separate it from "

@@ -262,6 +262,9 @@ def _weights_text(d):
     return "Model weights (marginal likelihood): " + ", ".join(f"{k} {100 * v:.0f} %" for k, v in top) + "."
 
 
+ONE_PREDICTED_ROW = ("; but with one predicted row no effect can be judged on a held-out row (each would be "
+                     "fitted to the row it predicts), so the cause may still be in the library: measure two "
+                     "or more compositions besides the calibration one. ")
 TREND_TEXT = "an effect outside the library that only changes how E rises with Cu"
 
 
@@ -308,8 +311,9 @@ def verdict_sentence(d):
         return ("**Verdict: unexplained.** The calibrated baseline misses the held-out compositions significantly "
                 f"(held-out RMS error {_pct(gb['rms'])}, gap test p = {d['tests']['gap']['p_value']:.2g}; "
                 f"residual shape: {ex.get('residual_shape', d['shape']['label'])}), and no effect of the library, "
-                "alone or in pairs, closes a significant part of it on held-out compositions: the cause is outside "
-                "the library. " + _trend_text(d) + weights)
+                "alone or in pairs, closes a significant part of it on held-out compositions"
+                + (": the cause is outside the library. " if len(gb["per_composition"]) > 1 else ONE_PREDICTED_ROW)
+                + _trend_text(d) + weights)
     out = d.get("outside_rival") or {}
     if v == "partial" and out.get("trend_better"):
         return (f"**Verdict: partial — {d['effect']}** ({d['parameter']} = {_fmt(d['value'])}) closes "
