@@ -224,6 +224,16 @@ def test_confusion_table_and_scores(result):
     assert all(r.get("pair_beyond_single") is None for r in twins if "+" not in (r["effect"] or ""))
     assert s["none_on_no_effect"] == s["no_effect"] >= 4
     assert s["right_first"] == s["identifiable"] == 6
+    # the signal the twin's data hold (the fake's exact change) against the campaign's simulated one: they differ
+    # by the campaign's seed-mean error only, a fraction of the band; an outside twin has only the first
+    for t in twins:
+        if t["effect"] is None:
+            assert "signal_in_data" not in t
+        elif t["effect"] in fake.OUTSIDE:
+            assert t["signal_in_data"] == pytest.approx(t["signal_over_band"]) and t["kind_by_data"] == t["kind"]
+        else:
+            assert abs(t["signal_in_data"] - t["signal_over_band"]) < 1.0, t["label"]
+    assert sum(k["n"] for k in s["kinds_by_data"].values()) == len(twins)
     assert s["targets_met"]["identifiable"] and s["targets_met"]["absorbed"]
     # the shrink: typically a few per cent off the true one (one draw of a twin can miss 20 % by chance: the
     # curvature twins' check above bounds such a miss by the stated uncertainty)

@@ -201,14 +201,20 @@ def signal_over_band(experiment, spec, tables, cal_rows, effect, magnitude, log_
     effect's change comes from the campaign's simulations; an effect outside the library from the twin maker's
     answers (`log_change`: its noise-free change of ln E per composition), else 0."""
     parts = _library_parts(effect, magnitude, tables.effects)
+    if parts:
+        return change_over_band(experiment, spec, tables, cal_rows, library_change(tables, parts, infos))
+    if log_change is not None and effect is not None:
+        return change_over_band(experiment, spec, tables, cal_rows, log_change)
+    return 0.0
+
+
+def change_over_band(experiment, spec, tables, cal_rows, log_change):
+    """Largest |held-out change of ln E| (per composition, recalibrated at the calibration rows) over the band
+    sigma. With the twin maker's noise-free change on the twin's own packings (`effect_log_change`), the signal
+    the twin's data hold; with the library's change, the signal the diagnosis's simulations predict for it."""
     cal, pred = _split(experiment, cal_rows)
     sigma = _band_sigma(experiment, spec, tables, cal_rows)
-    if parts:
-        d = library_change(tables, parts, infos)
-    elif log_change is not None and effect is not None:
-        d = np.asarray(log_change, dtype=float)
-    else:
-        return 0.0
+    d = np.asarray(log_change, dtype=float)
     d = d - d[cal].mean()
     return float(np.max(np.abs(d[pred]) / sigma[pred]))
 
@@ -541,6 +547,12 @@ def run_benchmark(out_dir, options: BenchmarkOptions | None = None):
         if shrink_true is not None and shrink_true > 0 and named_effects(d):
             row["shrink_error"] = abs(shrink_pred - shrink_true) / shrink_true
         row.update(score(row, d, infos, signal))
+        if effect is not None and answers.get("effect_log_change") is not None:
+            # the same twin scored by the signal its data hold (the effect's change on the twin's own packings,
+            # which differs from the campaign's by the packings' response scatter)
+            in_data = change_over_band(experiment, spec, tables, cal_rows, answers["effect_log_change"])
+            by_data = score(row, d, infos, in_data)
+            row.update(signal_in_data=in_data, kind_by_data=by_data["kind"], ok_by_data=by_data["ok"])
         if row["kind"] == "identifiable" and effect in infos:
             # the same twin with the diagnosis's model exactly right: how often its gap is seen at all, and how
             # often its shrink error is beyond 20 %
@@ -583,6 +595,11 @@ def summarise(results, infos):
                      share=(sum(bool(r["ok"]) for r in rs) / len(rs)) if rs else None,
                      confident_wrong=sum(bool(r.get("confident_wrong")) for r in rs))
              for k, rs in by_kind.items()}
+    kinds_by_data = {}
+    for r in results:
+        k = kinds_by_data.setdefault(r.get("kind_by_data", r["kind"]), dict(n=0, ok=0))
+        k["n"] += 1
+        k["ok"] += bool(r.get("ok_by_data", r["ok"]))
     ident = by_kind["identifiable"]
     shrink = [r["shrink_error"] for r in ident if r.get("shrink_error") is not None]
     # the number beyond 20 % against its distribution with an exact model (each twin's chance from its own draws)
@@ -637,7 +654,7 @@ def summarise(results, infos):
                no_effect=kinds["no-effect"]["ok"] == kinds["no-effect"]["n"],
                absorbed=kinds["absorbed"]["ok"] == kinds["absorbed"]["n"],
                shrink_error=all(e <= SHRINK_TOLERANCE for e in shrink))
-    return dict(confusion=confusion, verdict_columns=verdicts, kinds=kinds,
+    return dict(confusion=confusion, verdict_columns=verdicts, kinds=kinds, kinds_by_data=kinds_by_data,
                 identifiable=len(ident), right_first=kinds["identifiable"]["ok"],
                 right_first_share=kinds["identifiable"]["share"],
                 strictly_first=sum(bool(r.get("strictly_first")) for r in ident),
@@ -678,6 +695,12 @@ def write_markdown(res, path):
                   + f"); the gap seen on >= {100 * IDENTIFIABLE_TARGET:.0f} % of them "
                   f"{100 * sc['p_seen_target']:.0f} % likely: the gap rule's "
                   f"power at these signals bounds the identifiable share"]
+    kd = (s.get("kinds_by_data") or {}).get("identifiable")
+    if kd and kd["n"]:
+        L += ["", f"- scored by the signal each twin's data hold (the effect's noise-free change on the twin's own "
+                  f"packings, not the campaign's): identifiable {kd['n']} twins, {kd['ok']} right "
+                  f"({100 * kd['ok'] / kd['n']:.0f} %); the two differ by the effects' response scatter across "
+                  "packings (the table's signal/band, in brackets)"]
     L += ["", f"- shrink error |predicted - true| / true on named identifiable twins: {s['shrink_within_20pct']}/"
               f"{len(s['shrink_errors'])} within 20 %"
           + (f", median {100 * s['median_shrink_error']:.0f} %" if s["median_shrink_error"] is not None else "")
@@ -718,7 +741,7 @@ def write_markdown(res, path):
                  f"{100 * fa['alpha']:g} %: {'consistent' if fa['consistent'] else '**above alpha**'}); "
                  f"{fa['method']}")
     L += ["", "## Twins", "",
-          "| twin | kind | verdict | named | fitted | signal/band | E level / shape change (absorbed) | "
+          "| twin | kind | verdict | named | fitted | signal/band (in its data) | E level / shape change (absorbed) | "
           "gap before → after (true after) | adequacy p | shrink error | ok | s |",
           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in twins:
@@ -731,12 +754,17 @@ def write_markdown(res, path):
         true_after = "–" if r["gap_after_true"] is None else f"{100 * r['gap_after_true']:.1f} %"
         L.append(f"| {r['label']} | {r['kind']} | {r['verdict']} | {named} | "
                  f"{'–' if not isinstance(r['value'], (int, float)) else format(r['value'], '.3g')} | "
-                 f"{r['signal_over_band']:.1f} | {change} | "
+                 f"{r['signal_over_band']:.1f}"
+                 + (f" ({r['signal_in_data']:.1f})" if r.get("signal_in_data") is not None else "")
+                 + f" | {change} | "
                  f"{100 * r['gap_before']:.1f} % → {100 * r['gap_after']:.1f} % ({true_after}) | "
                  f"{'–' if r.get('adequacy_p') is None else format(r['adequacy_p'], '.2g')} | "
                  f"{'–' if r.get('shrink_error') is None else format(100 * r['shrink_error'], '.0f') + ' %'} | "
                  f"{'yes' if r['ok'] else '**no**'} | {r['seconds_twin'] + r['seconds_diagnose']:.0f} |")
-    L += ["", "true after: held-out RMS error with the true effect(s) at the true magnitude(s) (the floor the "
+    L += ["", "signal/band: the largest held-out change of ln E the effect makes over the band, from the "
+              "campaign's simulations (a library effect; it sets the kind) and, in brackets, from the twin maker's "
+              "noise-free change on the twin's own packings (the signal its data hold).",
+          "", "true after: held-out RMS error with the true effect(s) at the true magnitude(s) (the floor the "
               "diagnosis can reach; – for an effect outside the library); shrink = gap before − gap after (of the "
               "true effect where an ambiguous verdict lists it among its candidates, each with its own gap after). "
               "E level / shape change: the effect's change of E at the calibration composition (calibration "
