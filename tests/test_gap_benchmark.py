@@ -234,6 +234,8 @@ def test_confusion_table_and_scores(result):
         else:
             assert abs(t["signal_in_data"] - t["signal_over_band"]) < 1.0, t["label"]
     assert sum(k["n"] for k in s["kinds_by_data"].values()) == len(twins)
+    by_data = [t for t in twins if t.get("kind_by_data") == "identifiable" and t.get("shrink_error") is not None]
+    assert s["kinds_by_data"]["identifiable"]["named"] == len(by_data) >= 1
     assert s["targets_met"]["identifiable"] and s["targets_met"]["absorbed"]
     # the shrink: typically a few per cent off the true one (one draw of a twin can miss 20 % by chance: the
     # curvature twins' check above bounds such a miss by the stated uncertainty)

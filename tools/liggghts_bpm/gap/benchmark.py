@@ -600,6 +600,11 @@ def summarise(results, infos):
         k = kinds_by_data.setdefault(r.get("kind_by_data", r["kind"]), dict(n=0, ok=0))
         k["n"] += 1
         k["ok"] += bool(r.get("ok_by_data", r["ok"]))
+    shrink_by_data = [r["shrink_error"] for r in results
+                      if r.get("kind_by_data") == "identifiable" and r.get("shrink_error") is not None]
+    if "identifiable" in kinds_by_data:
+        kinds_by_data["identifiable"].update(named=len(shrink_by_data), shrink_within_20pct=sum(
+            e <= SHRINK_TOLERANCE for e in shrink_by_data))
     ident = by_kind["identifiable"]
     shrink = [r["shrink_error"] for r in ident if r.get("shrink_error") is not None]
     # the number beyond 20 % against its distribution with an exact model (each twin's chance from its own draws)
@@ -699,7 +704,8 @@ def write_markdown(res, path):
     if kd and kd["n"]:
         L += ["", f"- scored by the signal each twin's data hold (the effect's noise-free change on the twin's own "
                   f"packings, not the campaign's): identifiable {kd['n']} twins, {kd['ok']} right "
-                  f"({100 * kd['ok'] / kd['n']:.0f} %); the two differ by the effects' response scatter across "
+                  f"({100 * kd['ok'] / kd['n']:.0f} %), shrink within 20 % on {kd.get('shrink_within_20pct', 0)} of "
+                  f"{kd.get('named', 0)} named; the two kinds differ by the effects' response scatter across "
                   "packings (the table's signal/band, in brackets)"]
     L += ["", f"- shrink error |predicted - true| / true on named identifiable twins: {s['shrink_within_20pct']}/"
               f"{len(s['shrink_errors'])} within 20 %"
