@@ -417,6 +417,21 @@ def test_interval_of_the_true_gap_covers_it():
     assert 0.62 < inside / n < 0.82
 
 
+def test_band_report_with_more_seeds_or_a_larger_beam(run):
+    """The band report at the campaign's own seeds and specimens is the rows' own band (the calibrated level's
+    variance computed independently); a beam lambda x larger in every dimension divides the seed variance by
+    lambda^3 (volume^-1), so it sits where lambda^3 x the seeds would: 1.5x (3.375) between 10 and 20 seeds
+    from 3, 2x (8) below 20."""
+    _, tables, d = run([("curve", 2.5)], 3)
+    b = d.band
+    assert b["seeds"] == len(tables.seeds) == 3 and b["seed_variance_volume_exponent"] == 1.0
+    own = np.mean([r["total_sd"] for r in b["rows"] if r["role"] == "predicted"])
+    by = {(o["seeds"], o["specimens_factor"]): o["band_sd_mean"] for o in b["by_campaign"]}
+    assert by[(3, 1)] == pytest.approx(own, rel=1e-9)
+    beam = {o["beam_factor"]: o["band_sd_mean"] for o in b["by_beam"]}
+    assert by[(10, 1)] > beam[1.5] > by[(20, 1)] > beam[2.0]
+    assert all(o["particles_factor"] == pytest.approx(o["beam_factor"] ** 3) for o in b["by_beam"])
+
 def test_seed_correlation_across_rows_is_measured():
     """A common seed factor (every row's packing alike) gives a pooled correlation near 1 and is flagged;
     independent seeds are consistent with independence, and none of it enters the band."""

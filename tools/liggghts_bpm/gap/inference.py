@@ -1250,6 +1250,11 @@ GAP_AFTER_METHOD = ("RMS relative error (E_sim/E_exp - 1) over the predicted com
 
 BAND_SEEDS = (3, 5, 10, 20)
 BAND_SPECIMENS_FACTOR = (1, 2)
+BAND_BEAM_FACTORS = (1.5, 2.0)     # beams this many times the campaign's in every dimension
+# the seed variance of ln E falls as volume^-a: a = 1 when regions of a fixed size average out independently.
+# Measured on the default beam (bench/gap_band_scale.py, 16 seeds at 3 compositions): a = 0.91 +- 0.14 from 1x to
+# 2x, but 1.5x and 2x scatter alike (2.2 % per seed), so one step of the law is good to about 30 % in sd
+SEED_VARIANCE_VOLUME_EXPONENT = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -1261,11 +1266,13 @@ class RowRoles:
 
 
 def band_report(base, families, q, rows: RowRoles, n_seed, fits, pairs):
-    """The band of E per row (specimens, packing seeds, calibration) and what more seeds or specimens would buy:
-    the seed part scales as 1/S, the specimen part as 1/n. For every pair of significant effects, the separating
-    chi2 of their level-free predictions at their fitted values, sum_h (Delta_h)^2 / (s_h^2 + v_a,h + v_b,h) over
-    the predicted rows, at S seeds and f x the experiment's specimens (> chi2_1(0.95) = 3.84: the campaign can tell
-    them apart at 5 %)."""
+    """The band of E per row (specimens, packing seeds, calibration) and what more seeds, specimens or a larger
+    beam would buy: the seed part scales as 1/S and as (beam volume)^-a (SEED_VARIANCE_VOLUME_EXPONENT), the
+    specimen part as 1/n, and the calibrated level's variance 1 / sum_cal 1/(s_c^2 + v_c) with them. For every
+    pair of significant effects, the separating chi2 of their level-free predictions at their fitted values,
+    sum_h (Delta_h)^2 / (s_h^2 + v_a,h + v_b,h) over the predicted rows, at S seeds and f x the experiment's
+    specimens, and at the campaign's seeds on a beam lambda x larger in every dimension (> chi2_1(0.95) = 3.84: the
+    campaign can tell them apart at 5 %)."""
     cu, cal, pred = rows.cu, rows.cal, rows.pred
     m0, v0 = base.MV["E"]
     _, vk, _ = level_and_chi2(q.y, q.s2, m0, v0, cal, pred)
@@ -1273,27 +1280,44 @@ def band_report(base, families, q, rows: RowRoles, n_seed, fits, pairs):
                  specimen_sd=float(np.sqrt(q.s2[i])), seed_sd=float(np.sqrt(v0[0, i])),
                  total_sd=float(np.sqrt(q.s2[i] + v0[0, i] + (vk[0] if i in set(pred) else 0.0))))
             for i in range(len(cu))]
-    seeds_table = [dict(seeds=S, specimens_factor=f,
-                        band_sd_mean=float(np.mean(np.sqrt(q.s2[pred] / f + v0[0, pred] * n_seed / S + vk[0]))))
+
+    def band_sd(seed_factor, specimens_factor):
+        """Mean band of a predicted row with the seed variance x seed_factor, the specimens x specimens_factor."""
+        s2, v = q.s2 / specimens_factor, v0[0] * seed_factor
+        var_level = 1.0 / np.sum(1.0 / (s2[cal] + v[cal]))
+        return float(np.mean(np.sqrt(s2[pred] + v[pred] + var_level)))
+
+    def volume_factor(lam):
+        return lam ** (-3.0 * SEED_VARIANCE_VOLUME_EXPONENT)
+    seeds_table = [dict(seeds=S, specimens_factor=f, band_sd_mean=band_sd(n_seed / S, f))
                    for S in BAND_SEEDS for f in BAND_SPECIMENS_FACTOR]
+    beam_table = [dict(beam_factor=lam, seeds=n_seed, particles_factor=lam ** 3,
+                       band_sd_mean=band_sd(volume_factor(lam), 1)) for lam in BAND_BEAM_FACTORS]
     separation = []
     for a, b in pairs:
         ma, va = families[a].model_at(fits[a], "E")
         mb, vb = families[b].model_at(fits[b], "E")
         d = (ma[0] - mb[0]) - np.mean(ma[0][cal] - mb[0][cal])
-        out = []
-        for S in BAND_SEEDS:
-            for f in BAND_SPECIMENS_FACTOR:
-                var = q.s2[pred] / f + (va[0][pred] + vb[0][pred]) * n_seed / S
-                out.append(dict(seeds=S, specimens_factor=f, chi2=float(np.sum(d[pred] ** 2 / var))))
+
+        def chi2(seed_factor, specimens_factor):
+            var = q.s2[pred] / specimens_factor + (va[0][pred] + vb[0][pred]) * seed_factor
+            return float(np.sum(d[pred] ** 2 / var))
+        out = [dict(seeds=S, specimens_factor=f, chi2=chi2(n_seed / S, f))
+               for S in BAND_SEEDS for f in BAND_SPECIMENS_FACTOR]
+        by_beam = [dict(beam_factor=lam, seeds=n_seed, chi2=chi2(volume_factor(lam), 1)) for lam in BAND_BEAM_FACTORS]
         separation.append(dict(pair=[a, b], level_free_difference=[float(x) for x in d], by_campaign=out,
+                               by_beam=by_beam,
                                separable_at=next((dict(seeds=o["seeds"], specimens_factor=o["specimens_factor"])
-                                                  for o in out if o["chi2"] > 3.84), None)))
+                                                  for o in out if o["chi2"] > 3.84), None),
+                               separable_with_beam=next((o["beam_factor"] for o in by_beam if o["chi2"] > 3.84),
+                                                        None)))
     corr = seed_correlation(base.surr["E"].logQ[0]) if base.surr is not None else None
-    return dict(rows=rows, seeds=n_seed, by_campaign=seeds_table, separation=separation, seed_correlation=corr,
-                note="the seed part of the band scales as 1/seeds (choose them with CAMPAIGN.json \"seeds\"), "
-                     "the specimen part as 1/specimens; a larger beam has a smaller packing scatter per seed "
-                     "(not extrapolated here)")
+    return dict(rows=rows, seeds=n_seed, by_campaign=seeds_table, by_beam=beam_table, separation=separation,
+                seed_correlation=corr, seed_variance_volume_exponent=SEED_VARIANCE_VOLUME_EXPONENT,
+                note="the seed part of the band scales as 1/seeds (choose them with CAMPAIGN.json \"seeds\") and as "
+                     f"(beam volume)^-{SEED_VARIANCE_VOLUME_EXPONENT:g} (a beam lambda x larger in every dimension, "
+                     "CAMPAIGN.json \"scale\": about lambda^3 x the particles and the time per solve, and a "
+                     "smaller size bias), the specimen part as 1/specimens")
 
 
 SEED_RHO_LEVEL = 0.01         # a seed correlation enters the band only beyond this two-sided permutation level

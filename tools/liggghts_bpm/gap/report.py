@@ -575,7 +575,13 @@ def _honesty_section(d):
               + ", ".join(f"{100 * r['cu_vol_frac']:.1f} %: specimens {100 * r['specimen_sd']:.1f} %, seeds "
                           f"{100 * r['seed_sd']:.1f} %" for r in b["rows"])
               + f" ({b['seeds']} seeds). Mean band of a predicted row with more seeds (specimens x1 / x2): "
-              + ", ".join(f"{S} seeds {100 * x1:.1f} / {100 * x2:.1f} %" for S, x1, x2 in _band_pairs(b)) + "."]
+              + ", ".join(f"{S} seeds {100 * x1:.1f} / {100 * x2:.1f} %" for S, x1, x2 in _band_pairs(b)) + "."
+              + ("" if not b.get("by_beam") else
+                 f" With a beam larger in every dimension ({b['seeds']} seeds; an estimate: seed variance ∝ "
+                 f"volume^-{b['seed_variance_volume_exponent']:g}, which on the default beam held to about 30 % in "
+                 "the seeds' sd; time per solve about ∝ particles): "
+                 + ", ".join(f"{o['beam_factor']:g}× ({o['particles_factor']:.1f}× the particles) "
+                             f"{100 * o['band_sd_mean']:.1f} %" for o in b["by_beam"]) + ".")]
         sc = b.get("seed_correlation")
         if sc:
             used = sc.get("rho_in_covariance", 0.0)
@@ -591,8 +597,11 @@ def _honesty_section(d):
                      + ", ".join(f"{o['chi2']:.1f}" for o in sp["by_campaign"] if o["specimens_factor"] == 1)
                      + f" at {', '.join(str(S) for S in sorted({o['seeds'] for o in sp['by_campaign']}))} seeds; "
                      + (f"separable (chi2 > 3.84) from {at['seeds']} seeds and {at['specimens_factor']} x the "
-                        "specimens" if at else "not separable by more seeds or twice the specimens: measure the "
-                                               "recommended rows"))
+                        "specimens" if at else "not separable by more seeds or twice the specimens")
+                     + ("" if not sp.get("by_beam") else
+                        "; on a larger beam: " + ", ".join(f"{o['beam_factor']:g}× {o['chi2']:.1f}"
+                                                           for o in sp["by_beam"]))
+                     + ("" if at or sp.get("separable_with_beam") else ": measure the recommended rows"))
     L.append("")
     return L
 
