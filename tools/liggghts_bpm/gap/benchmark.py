@@ -703,7 +703,7 @@ def write_markdown(res, path):
     kd = (s.get("kinds_by_data") or {}).get("identifiable")
     if kd and kd["n"]:
         L += ["", f"- scored by the signal each twin's data hold (the effect's noise-free change on the twin's own "
-                  f"packings, not the campaign's): identifiable {kd['n']} twins, {kd['ok']} right "
+                  f"packings, not the campaign's): identifiable twins {kd['n']}, right {kd['ok']} "
                   f"({100 * kd['ok'] / kd['n']:.0f} %), shrink within 20 % on {kd.get('shrink_within_20pct', 0)} of "
                   f"{kd.get('named', 0)} named; the two kinds differ by the effects' response scatter across "
                   "packings (the table's signal/band, in brackets)"]
