@@ -287,6 +287,17 @@ def test_a_test_the_simulator_cannot_run_is_named(tmp_path):
     with pytest.raises(InputError) as info:
         pipeline.check_rows(e, simulate.simulate)
     assert info.value.row == 3 and info.value.column == "span_mm" and "span_factor" in str(info.value)
+    # the beam holds the specimen's slenderness, not its span: Table 1's specimen scaled as a whole by 2 is run
+    # (as Table 1's test), a specimen at a shorter span than that slenderness allows is refused
+    p = exp_file(tmp_path, HEADER + ",span_mm,b_mm,h_mm", ["0.62,0.05,4.0,0.2,3,,,",
+                                                           "0.655,0.05,5.0,0.3,4,7.2,0.512,0.47",
+                                                           "0.69,0.05,6.0,0.3,4,1.5,,"])
+    e = data.read_experiment(p)
+    with pytest.raises(InputError) as info:
+        pipeline.check_rows(e, simulate.simulate)
+    assert info.value.row == 4 and "slenderness" in str(info.value)
+    assert simulate.beam_span_factor(simulate.check_measurement(e.compositions[1].setup.measurement())) == \
+        pytest.approx(1.0)
 
 
 def test_rows_file_and_merge(tmp_path):
@@ -304,3 +315,17 @@ def test_rows_file_and_merge(tmp_path):
     assert len(m.compositions) == 4
     moved = next(c for c in m.compositions if c.curve is not None)
     assert moved.curve.path.resolve() == curve.resolve() and moved.setup.span == pytest.approx(2.52e-3)
+
+
+def test_every_separating_measurement_is_a_row_the_simulator_runs(tmp_path):
+    """Each effect's separating measurement, written as EXP.csv rows (inference.rows_for), is a test the
+    simulator accepts; the size measurement (the specimen scaled as a whole) keeps Table 1's slenderness."""
+    from liggghts_bpm.gap import effects, inference, simulate
+    p = exp_file(tmp_path, HEADER, ["0.62,0.05,4.0,0.2,3", "0.655,0.05,5.0,0.3,4", "0.69,0.05,6,0.3,4"])
+    e = data.read_experiment(p)
+    for name, info in effects.INFO.items():
+        for spec in info.separating_rows:
+            for row in inference.rows_for(spec, e, [1]):
+                meas = simulate.check_measurement(row["_setup"].measurement())
+                if name == "size":
+                    assert simulate.beam_span_factor(meas) == pytest.approx(1.0) and meas["h_factor"] == 2.0

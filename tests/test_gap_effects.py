@@ -145,12 +145,20 @@ def test_compliance_is_series_compliance_of_the_table1_specimen():
     b07 = E(0.655, measurement=m)
     r07 = E(0.655, "compliance", C, measurement=m).E / b07.E
     assert r07 == pytest.approx(1 / (1 + C * b07.E * K_OVER_E_SPAN07), rel=5e-3)
-    # a specimen twice as high and as wide (k ~ b h^3: 16x stiffer) at the same span
-    m2 = dict(b_factor=2.0, h_factor=2.0)
+    # Table 1's specimen scaled as a whole by 2 (k ~ b h^3/L^3: 2x stiffer): its slenderness is Table 1's, so the
+    # simulated beam is bent as in Table 1's test and only C k_spec changes
+    m2 = dict(span_factor=2.0, b_factor=2.0, h_factor=2.0)
     b2 = E(0.655, measurement=m2)
-    assert b2.E == E(0.655).E                              # the simulated beam is the same; only C k_spec changes
+    assert b2.E == E(0.655).E
     r2 = E(0.655, "compliance", C, measurement=m2).E / b2.E
-    assert r2 == pytest.approx(1 / (1 + C * b2.E * 16 * K_OVER_E_TABLE1), rel=5e-3)
+    assert r2 == pytest.approx(1 / (1 + C * b2.E * 2 * K_OVER_E_TABLE1), rel=5e-3)
+    # twice as high and as wide at Table 1's span (16x stiffer): the simulated beam is bent at half its span, the
+    # slenderness of that specimen
+    m3 = dict(b_factor=2.0, h_factor=2.0)
+    b3 = E(0.655, measurement=m3)
+    assert b3.E == E(0.655, measurement=dict(span_factor=0.5)).E
+    r3 = E(0.655, "compliance", C, measurement=m3).E / b3.E
+    assert r3 == pytest.approx(1 / (1 + C * b3.E * 16 * K_OVER_E_TABLE1), rel=5e-3)
 
 
 def test_sls_hereditary_integral_matches_closed_form():
@@ -258,6 +266,8 @@ def test_second_measurement_span_and_rate():
     assert E(0.655, "contacts", 0.25, measurement=dict(rate_factor=0.1)).E == E(0.655, "contacts", 0.25).E
     with pytest.raises(ValueError, match="span_factor"):
         E(0.655, measurement=dict(span_factor=3.0))
+    with pytest.raises(ValueError, match="slenderness"):        # Table 1's span on a specimen 2.5x as high
+        E(0.655, measurement=dict(h_factor=2.5))
 
 
 def test_bond_forces_bending_pattern():

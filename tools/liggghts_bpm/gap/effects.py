@@ -532,7 +532,7 @@ INFO = {
         "composition signal is bounded by the baseline's own rise of E with Cu (~10 %)."),
     "size": EffectInfo(
         "size", "specimen_size_ratio", "-", 1.0, (1.0, 2.0, 5.0, 10.0), (5.0, 10.0),
-        False, "a second specimen size (thickness)",
+        False, "a second specimen size (scaled as a whole)",
         "A specimen value x the simulated beam: E(n) = E_inf (1 - c/n) from solves at two beam sizes at 62, "
         "65.5 and 69 vol.%; the surface layer matters less in a larger beam. c follows the copper content where "
         "the campaign's seeds resolve its slope, else it is one constant (uniform: calibration absorbs it)."),
@@ -547,7 +547,7 @@ SEPARATING_ROWS = {
     "bridges": (dict(at="calibration", porosity=0.02), dict(at="calibration", porosity=0.12)),
     "compliance": (dict(at="all", span_factor=0.7),),
     "viscoelastic": (dict(at="all", rate_factor=0.1),),
-    "size": (dict(at="all", h_factor=2.0),),
+    "size": (dict(at="all", span_factor=2.0, b_factor=2.0, h_factor=2.0),),   # scaled as a whole: same slenderness
 }
 # The calibration scales the simulated E by the level k (E_b x k). The static network is homogeneous of degree one in
 # its stiffnesses (but for the steel rollers' Hertz contacts: 0.2-0.6 %, tests/test_gap_effects.py), so a family

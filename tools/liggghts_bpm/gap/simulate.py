@@ -390,16 +390,25 @@ def geometry(scale, span_factor=1.0):
     return span, backend.TABLE1.roller_radius * sx
 
 
-MEASUREMENT_KEYS = {"span_factor": (0.5, 1.15), "rate_factor": (1e-3, 1e3), "b_factor": (0.1, 100.0),
+MEASUREMENT_KEYS = {"span_factor": (0.1, 100.0), "rate_factor": (1e-3, 1e3), "b_factor": (0.1, 100.0),
                     "h_factor": (0.1, 100.0)}
+BEAM_SPAN_RANGE = (0.5, 1.15)    # the simulated beam's span x this must fit on the beam
+
+
+def beam_span_factor(measurement):
+    """The simulated beam's span relative to its Table 1 test: the specimen's slenderness (span/h) relative to
+    Table 1's, span_factor / h_factor. A specimen scaled as a whole is bent as Table 1's; its absolute size enters
+    only the size effect (its height) and the machine compliance (its stiffness b h^3/L^3)."""
+    return measurement["span_factor"] / measurement["h_factor"]
 
 
 def check_measurement(measurement):
-    """The test of an EXP.csv row relative to Table 1's (data.Setup.measurement): "span_factor" f (support span
-    x f, load points at L/4, same rollers; f in [0.5, 1.15]: the simulated beam must hold the span),
-    "rate_factor" q (crosshead speed x q; only rate-dependent effects respond), "b_factor", "h_factor" (the
-    specimen's width and height: the machine compliance acts on the specimen's stiffness, the size effect on its
-    height). None: Table 1's test."""
+    """The test of an EXP.csv row relative to Table 1's (data.Setup.measurement): "span_factor" (the specimen's
+    support span, load points at L/4), "rate_factor" q (crosshead speed x q; only rate-dependent effects
+    respond), "b_factor", "h_factor" (the specimen's width and height). The simulated beam is bent at its span x
+    beam_span_factor (the slenderness ratio; in [0.5, 1.15]: the beam must hold the span, same rollers); the
+    machine compliance acts on the specimen's own stiffness, the size effect on its height. None: Table 1's
+    test."""
     m = dict(span_factor=1.0, rate_factor=1.0, b_factor=1.0, h_factor=1.0)
     for k, v in (measurement or {}).items():
         if k not in MEASUREMENT_KEYS:
@@ -408,6 +417,11 @@ def check_measurement(measurement):
         if not lo <= float(v) <= hi:
             raise ValueError(f"measurement: {k} = {v} outside [{lo}, {hi}]")
         m[k] = float(v)
+    lo, hi = BEAM_SPAN_RANGE
+    if not lo <= beam_span_factor(m) <= hi:
+        raise ValueError(f"measurement: span_factor / h_factor = {beam_span_factor(m):.4g} (the specimen's "
+                         f"slenderness span/h relative to Table 1's) outside [{lo}, {hi}]: the simulated beam "
+                         f"cannot hold that span")
     return m
 
 
@@ -440,13 +454,13 @@ def simulate(request, campaign, *, want_curve=False, want_bonds=False, cache_dir
     composition_params(cu, po, campaign)            # validates the composition
     sc = scale3(campaign.scale)
     meas = check_measurement(request.measurement_dict())
-    sf = meas["span_factor"]
+    sf = beam_span_factor(meas)
     base = baseline_solve(cu, seed, campaign, cache_dir, span_factor=sf)
     if effect_impl is None and (effect is None or value == fx.INFO[effect].baseline_value):
         res = base
     else:
         ctx = fx.Context(cu_vol_frac=cu, porosity=po, seed=seed, scale=sc, campaign=campaign,
-                         cache_dir=cache_dir, baseline=base, span_factor=sf,
+                         cache_dir=cache_dir, baseline=base, span_factor=meas["span_factor"],
                          rate_factor=meas["rate_factor"],
                          beam=lambda: make_beam(cu, seed, sc, campaign, cache_dir),
                          network=lambda: base_network(make_beam(cu, seed, sc, campaign, cache_dir)),
