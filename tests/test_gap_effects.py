@@ -68,6 +68,36 @@ def test_pores_soften_and_more_porosity_softens_more():
     assert many.info["bonds_removed_fraction"] == pytest.approx(0.10, abs=0.04)
 
 
+def test_void_placement_is_random_sequential_addition():
+    """The cell-list placement accepts exactly the candidates that a check against every placed void accepts
+    (the same random stream gives the same voids), and the voids fill the porosity without overlapping."""
+    def every_void(lo, hi, porosity, D, rng):
+        n, placed = int(round(porosity * np.prod(hi - lo) / (np.pi / 6 * D ** 3))), []
+        while len(placed) < n:
+            c = lo + rng.random(3) * (hi - lo)
+            if all(np.linalg.norm(q - c) >= D for q in placed):
+                placed.append(c)
+        return np.array(placed)
+    lo, hi = np.zeros(3), np.array([1.0, 0.5, 0.4])
+    for D, porosity in ((0.05, 0.3), (0.02, 0.1)):
+        fast = fx.place_pores(lo, hi, porosity, D, np.random.default_rng(5))
+        assert np.array_equal(fast, every_void(lo, hi, porosity, D, np.random.default_rng(5)))
+        gaps = np.linalg.norm(fast[:, None] - fast[None], axis=2) + np.eye(len(fast)) * D
+        assert gaps.min() >= D and len(fast) * np.pi / 6 * D ** 3 == pytest.approx(porosity * 0.2, rel=1e-3)
+
+
+def test_voids_much_smaller_than_the_bridges_take_their_limit():
+    """Below PORE_DIAMETER_MIN x d_mean each bridge's midpoint is in a void with probability = the porosity (the
+    D -> 0 limit of voids of total volume porosity): the removed fraction is binomial about the porosity, as is
+    that of the smallest voids still placed one by one; both soften the beam."""
+    base = E(0.655)
+    for value in (0.5 * fx.PORE_DIAMETER_MIN, fx.PORE_DIAMETER_MIN):
+        p = E(0.655, "pores", value, porosity=0.05)
+        n = base.info["bonds"]
+        assert p.info["bonds_removed_fraction"] == pytest.approx(0.05, abs=4 * np.sqrt(0.05 * 0.95 / n))
+        assert p.E < base.E
+
+
 def _contact_number_brute_force(x, r):
     """Touching neighbours per particle from all pair distances (no tree): surface gap <= 0.1 % of d_mean."""
     d = np.linalg.norm(x[:, None, :] - x[None, :, :], axis=2) - r[:, None] - r[None, :]

@@ -69,6 +69,7 @@ TAU_OVER_LOADING_TIME = 1.0      # viscoelastic: relaxation time = the test's ti
 SIZE_FACTOR = 1.5                # size: second beam, every side x 1.5
 SIZE_COMPOSITIONS = (0.62, 0.655, 0.69)   # size: both ends of the paper's range and its calibration composition
 SIZE_TREND_Z = 2.0               # size: c's slope in Cu used only where it exceeds 2 standard errors
+PORE_DIAMETER_MIN = 0.1          # pores: below 0.1 d_mean (>10^5 voids) the D -> 0 limit is used
 SECOND_RATE = 0.1                # viscoelastic: the separating test at a 10x slower crosshead
 
 
@@ -129,18 +130,26 @@ def apply_contacts(value, ctx):
 
 # =========================================================================== pores
 
-def place_pores(box_lo, box_hi, porosity, diameter, rng, max_tries=200000):
+def place_pores(box_lo, box_hi, porosity, diameter, rng, max_tries=None):
     """Non-overlapping spherical voids of one diameter, centres uniform in the box (random sequential
-    addition), their total volume porosity x box volume (the last one's count rounded)."""
+    addition), their total volume porosity x box volume (the last one's count rounded). A candidate is checked
+    against the voids of its own and the 26 neighbouring cells of side `diameter`, which hold every void
+    nearer than one diameter. max_tries: candidates drawn before giving up (default 20 per void, at least
+    200,000)."""
     vol = float(np.prod(box_hi - box_lo))
     v1 = np.pi / 6 * diameter ** 3
     n = int(round(porosity * vol / v1))
-    centres = []
+    max_tries = max(200000, 20 * n) if max_tries is None else max_tries
+    centres, cells = [], {}
     tries = 0
+    offsets = [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)]
     while len(centres) < n and tries < max_tries:
         c = box_lo + rng.random(3) * (box_hi - box_lo)
         tries += 1
-        if not centres or np.min(np.linalg.norm(np.array(centres) - c, axis=1)) >= diameter:
+        cell = tuple(int(v) for v in np.floor((c - box_lo) / diameter))
+        near = [centres[m] for o in offsets for m in cells.get((cell[0] + o[0], cell[1] + o[1], cell[2] + o[2]), ())]
+        if not near or np.min(np.linalg.norm(np.array(near) - c, axis=1)) >= diameter:
+            cells.setdefault(cell, []).append(len(centres))
             centres.append(c)
     if len(centres) < n:
         raise RuntimeError(f"pores: could place only {len(centres)} of {n} voids of {diameter:.3g} m")
@@ -168,18 +177,25 @@ def subnetwork(net, keep_bond):
 
 def apply_pores(value, ctx):
     """Voids of diameter value x mean particle diameter, total volume = the composition's porosity (the
-    EXP.csv column): a polymer bridge whose midpoint lies in a void does not exist."""
+    EXP.csv column): a polymer bridge whose midpoint lies in a void does not exist. Voids below
+    PORE_DIAMETER_MIN x d_mean are not placed: their limit removes each bridge with probability = the porosity."""
     net = ctx.network()
     d_mean = 2 * np.mean(net.r)
     rng = np.random.default_rng([int(ctx.seed), 104729, int(round(ctx.cu_vol_frac * 1e6)),
                                  int(round(ctx.porosity * 1e6)), int(round(value * 1e6))])
-    lo, hi = net.x.min(axis=0), net.x.max(axis=0)
-    centres = place_pores(lo, hi, ctx.porosity, value * d_mean, rng)
     mid = 0.5 * (net.x[net.bonds[:, 0]] + net.x[net.bonds[:, 1]])
-    inside = np.zeros(len(mid), bool)
-    if len(centres):
-        dist, _ = cKDTree(centres).query(mid)
-        inside = dist < 0.5 * value * d_mean
+    if value < PORE_DIAMETER_MIN:
+        # voids far smaller than the bridges' spacing: the limit D -> 0, where a bridge's midpoint lies in a
+        # void with probability = the voids' volume fraction, independently of every other bridge
+        centres = np.zeros((0, 3))
+        inside = rng.random(len(mid)) < ctx.porosity
+    else:
+        lo, hi = net.x.min(axis=0), net.x.max(axis=0)
+        centres = place_pores(lo, hi, ctx.porosity, value * d_mean, rng)
+        inside = np.zeros(len(mid), bool)
+        if len(centres):
+            dist, _ = cKDTree(centres).query(mid)
+            inside = dist < 0.5 * value * d_mean
     sub, dropped = subnetwork(net, ~inside)
     res = ctx.bend(sub)
     res["effect_info"] = dict(pores=len(centres), bonds_removed=int(inside.sum()),
@@ -503,7 +519,8 @@ INFO = {
         "pores", "pore_diameter_over_d_mean", "-", 0.0, (0.0, 0.5, 1.0, 2.0), (0.5, 1.0),
         False, "specimens of one composition at two porosities (density), strength",
         "Spherical voids of diameter value x d_mean, total volume = the porosity of each composition "
-        "(EXP.csv); bonds whose midpoint lies in a void are removed. Nearly uniform when the porosity is "
+        "(EXP.csv); bonds whose midpoint lies in a void are removed (below 0.1 d_mean: each with probability = "
+        "the porosity, the small-void limit). Nearly uniform when the porosity is "
         "the same at every composition: its signal comes from the porosity column. Twins use pores of at most "
         "one particle diameter: on the simulated beam (~6 particles deep) pores of 2 d_mean are a handful "
         "per beam and their placement dominates the scatter (seed CV of E up to 18 %)."),
